@@ -1,0 +1,361 @@
+//! The cart on its ring (thesis 2.2.3).
+//!
+//! The lidar cart runs on a circle of radius `r` around `ring_centre`, in the
+//! plane spanned by the orthonormal `ring_axes` `[a₁, a₂]`: at angle `γ` its
+//! centre of mass is `p(γ) = c + r (cos γ a₁ + sin γ a₂)` and the cart is turned
+//! by `γ` about the ring normal `n = a₁ × a₂` (its own inertia is given at
+//! `γ = 0`). The combined centre of mass is the mass-weighted mean (2.32); the
+//! combined inertia follows from the parallel-axis theorem, or from a table
+//! `I(γ)` of CAD values interpolated linearly and periodically, as the thesis
+//! suggests.
+//!
+//! [`CartProfile`] describes how the cart moves over time: fixed, at a constant
+//! rate, or sweeping back and forth (smoothly, so that its acceleration is finite).
+
+use nalgebra::{Matrix3, Vector3};
+
+use crate::error::{CoreError, Field};
+use crate::math;
+use crate::quaternion::skew;
+use crate::vehicle::{Body, finite_vector, positive, validate_inertia};
+
+/// Largest number of rows of an [`InertiaTable`].
+pub const MAX_INERTIA_ROWS: usize = 32;
+
+/// Mass, centre of mass and inertia of the vehicle at one cart angle.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MassProperties {
+    /// Total mass, kg.
+    pub mass: f64,
+    /// Combined centre of mass in the body frame (2.32), m.
+    pub centre_of_mass: Vector3<f64>,
+    /// Inertia about the combined centre of mass, body axes, kg·m².
+    pub inertia: Matrix3<f64>,
+}
+
+/// A table of combined inertias `I(γ)` about the combined centre of mass, from CAD.
+///
+/// Angles are in `[0, 2π)`, strictly increasing; interpolation is linear and wraps
+/// around the turn.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct InertiaTable {
+    angles: [f64; MAX_INERTIA_ROWS],
+    inertias: [Matrix3<f64>; MAX_INERTIA_ROWS],
+    len: usize,
+}
+
+impl InertiaTable {
+    /// Builds a table from `(angle, inertia)` rows.
+    ///
+    /// # Errors
+    /// [`CoreError::InvalidInertiaTable`] for fewer than 2 or more than
+    /// [`MAX_INERTIA_ROWS`] rows or angles not strictly increasing within
+    /// `[0, 2π)`; an inertia error for any row that is not a physical inertia.
+    pub fn new(rows: &[(f64, Matrix3<f64>)]) -> Result<Self, CoreError> {
+        if rows.len() < 2 || rows.len() > MAX_INERTIA_ROWS {
+            return Err(CoreError::InvalidInertiaTable);
+        }
+        let mut table = Self {
+            angles: [0.0; MAX_INERTIA_ROWS],
+            inertias: [Matrix3::zeros(); MAX_INERTIA_ROWS],
+            len: rows.len(),
+        };
+        let mut previous = -1.0;
+        for (i, (angle, inertia)) in rows.iter().enumerate() {
+            if !angle.is_finite()
+                || *angle < 0.0
+                || *angle >= 2.0 * core::f64::consts::PI
+                || *angle <= previous
+            {
+                return Err(CoreError::InvalidInertiaTable);
+            }
+            validate_inertia(inertia, Field::indexed("cart.inertia_table.inertia", i))?;
+            previous = *angle;
+            table.angles[i] = *angle;
+            table.inertias[i] = *inertia;
+        }
+        Ok(table)
+    }
+
+    /// The rows as `(angle, inertia)`.
+    pub fn rows(&self) -> impl Iterator<Item = (f64, Matrix3<f64>)> + '_ {
+        self.angles[..self.len]
+            .iter()
+            .copied()
+            .zip(self.inertias[..self.len].iter().copied())
+    }
+
+    /// The interpolated inertia at `angle` (any real angle, rad).
+    #[must_use]
+    pub fn at(&self, angle: f64) -> Matrix3<f64> {
+        let two_pi = 2.0 * core::f64::consts::PI;
+        let a = angle - two_pi * math::floor(angle / two_pi);
+        let n = self.len;
+        let upper = self.angles[..n].iter().position(|&x| x > a).unwrap_or(n);
+        let (lo, hi) = if upper == 0 || upper == n {
+            (n - 1, 0)
+        } else {
+            (upper - 1, upper)
+        };
+        let mut span = self.angles[hi] - self.angles[lo];
+        let mut offset = a - self.angles[lo];
+        if span <= 0.0 {
+            span += two_pi;
+        }
+        if offset < 0.0 {
+            offset += two_pi;
+        }
+        let w = offset / span;
+        self.inertias[lo] * (1.0 - w) + self.inertias[hi] * w
+    }
+}
+
+/// The cart and its ring.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Cart {
+    /// Cart mass (with the lidar), kg.
+    pub mass: f64,
+    /// Inertia about the cart's own centre of mass at `γ = 0`, body axes, kg·m²;
+    /// all zeros for a point mass.
+    pub inertia: Matrix3<f64>,
+    /// Centre of the ring in the body frame, m.
+    pub ring_centre: Vector3<f64>,
+    /// Orthonormal pair `[a₁, a₂]` spanning the ring's plane; `γ = 0` is along `a₁`.
+    pub ring_axes: [Vector3<f64>; 2],
+    /// Ring radius to the cart's centre of mass, m.
+    pub radius: f64,
+    /// CAD inertias of the whole vehicle `I(γ)`; when present they replace the
+    /// parallel-axis inertia.
+    pub inertia_table: Option<InertiaTable>,
+}
+
+impl Cart {
+    /// Checks every field; called by [`crate::Vehicle::new`].
+    ///
+    /// # Errors
+    /// A [`CoreError`] naming the invalid `cart.*` field.
+    pub fn validate(&self) -> Result<(), CoreError> {
+        positive(self.mass, Field::new("cart.mass"))?;
+        if self.inertia != Matrix3::zeros() {
+            validate_inertia(&self.inertia, Field::new("cart.inertia"))?;
+        }
+        finite_vector(&self.ring_centre, Field::new("cart.ring_centre"))?;
+        finite_vector(&self.ring_axes[0], Field::new("cart.ring_axes"))?;
+        finite_vector(&self.ring_axes[1], Field::new("cart.ring_axes"))?;
+        let [a1, a2] = self.ring_axes;
+        if (a1.norm() - 1.0).abs() > 1e-6
+            || (a2.norm() - 1.0).abs() > 1e-6
+            || a1.dot(&a2).abs() > 1e-6
+        {
+            return Err(CoreError::RingAxesNotOrthonormal);
+        }
+        positive(self.radius, Field::new("cart.radius"))?;
+        Ok(())
+    }
+
+    /// The ring normal `n = a₁ × a₂` (the axis the cart turns about).
+    #[must_use]
+    pub fn normal(&self) -> Vector3<f64> {
+        self.ring_axes[0].cross(&self.ring_axes[1])
+    }
+
+    /// The cart's centre of mass at angle `γ`, body frame, m.
+    #[must_use]
+    pub fn position(&self, angle: f64) -> Vector3<f64> {
+        let [a1, a2] = self.ring_axes;
+        self.ring_centre + (a1 * math::cos(angle) + a2 * math::sin(angle)) * self.radius
+    }
+
+    /// `∂p/∂γ`, m/rad.
+    #[must_use]
+    pub fn position_tangent(&self, angle: f64) -> Vector3<f64> {
+        let [a1, a2] = self.ring_axes;
+        (a2 * math::cos(angle) - a1 * math::sin(angle)) * self.radius
+    }
+
+    /// The cart's velocity and acceleration relative to the body frame for the
+    /// given cart kinematics, m/s and m/s².
+    #[must_use]
+    pub fn relative_motion(&self, k: &CartKinematics) -> (Vector3<f64>, Vector3<f64>) {
+        let tangent = self.position_tangent(k.angle);
+        let centripetal = self.ring_centre - self.position(k.angle);
+        (
+            tangent * k.rate,
+            centripetal * (k.rate * k.rate) + tangent * k.acceleration,
+        )
+    }
+
+    /// The cart's own inertia about its centre of mass at angle `γ`, body axes:
+    /// `R_n(γ) I₀ R_n(γ)ᵀ`.
+    #[must_use]
+    pub fn own_inertia(&self, angle: f64) -> Matrix3<f64> {
+        let r = ring_rotation(&self.normal(), angle);
+        r * self.inertia * r.transpose()
+    }
+
+    /// The combined mass properties of `body` and this cart at angle `γ`.
+    #[must_use]
+    pub fn combined_with(&self, body: &Body, angle: f64) -> MassProperties {
+        let mass = body.mass + self.mass;
+        let p = self.position(angle);
+        let com = (body.centre_of_mass * body.mass + p * self.mass) / mass;
+        let inertia = match &self.inertia_table {
+            Some(table) => table.at(angle),
+            None => {
+                body.inertia
+                    + inertia_shift(body.mass, &(body.centre_of_mass - com))
+                    + self.own_inertia(angle)
+                    + inertia_shift(self.mass, &(p - com))
+            }
+        };
+        MassProperties {
+            mass,
+            centre_of_mass: com,
+            inertia,
+        }
+    }
+}
+
+/// The parallel-axis term `m (|d|² 1 - d dᵀ)`, kg·m².
+#[must_use]
+pub fn inertia_shift(mass: f64, d: &Vector3<f64>) -> Matrix3<f64> {
+    (Matrix3::identity() * d.norm_squared() - d * d.transpose()) * mass
+}
+
+/// Rotation by `angle` about the unit axis `n` (Rodrigues).
+fn ring_rotation(n: &Vector3<f64>, angle: f64) -> Matrix3<f64> {
+    let k = skew(n);
+    Matrix3::identity() + k * math::sin(angle) + k * k * (1.0 - math::cos(angle))
+}
+
+/// Cart angle, rate and acceleration at one instant.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct CartKinematics {
+    /// Angle on the ring `γ`, rad.
+    pub angle: f64,
+    /// `γ̇`, rad/s.
+    pub rate: f64,
+    /// `γ̈`, rad/s².
+    pub acceleration: f64,
+}
+
+/// How the cart moves over time `t` (s, from the start of the flight).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum CartProfile {
+    /// Held at `angle` (rad).
+    Fixed {
+        /// Angle, rad.
+        angle: f64,
+    },
+    /// `γ(t) = initial_angle + rate · t`.
+    ConstantRate {
+        /// Angle at `t = 0`, rad.
+        initial_angle: f64,
+        /// Rate, rad/s (either sign).
+        rate: f64,
+    },
+    /// Back and forth between `from` and `to`, starting at `from` at rest:
+    /// `γ(t) = m - a cos(ω t)` with `m` the mid angle, `a` the half range and
+    /// `ω = rate / a`, so `rate` (rad/s, positive) is the peak rate and the motion
+    /// is smooth (finite acceleration `rate²/a` at the ends).
+    Sweep {
+        /// Start (and one end) of the sweep, rad.
+        from: f64,
+        /// The other end, rad.
+        to: f64,
+        /// Peak rate, rad/s.
+        rate: f64,
+    },
+}
+
+impl Default for CartProfile {
+    fn default() -> Self {
+        Self::Fixed { angle: 0.0 }
+    }
+}
+
+impl CartProfile {
+    /// Checks the profile's numbers.
+    ///
+    /// # Errors
+    /// Non-finite numbers, a sweep with equal ends or a non-positive rate.
+    pub fn validate(&self) -> Result<(), CoreError> {
+        let all_finite = match *self {
+            Self::Fixed { angle } => angle.is_finite(),
+            Self::ConstantRate {
+                initial_angle,
+                rate,
+            } => initial_angle.is_finite() && rate.is_finite(),
+            Self::Sweep { from, to, rate } => {
+                from.is_finite() && to.is_finite() && rate.is_finite()
+            }
+        };
+        if !all_finite {
+            return Err(CoreError::InvalidCartProfile {
+                reason: "angles and rates must be finite",
+            });
+        }
+        if let Self::Sweep { from, to, rate } = *self {
+            if from == to {
+                return Err(CoreError::InvalidCartProfile {
+                    reason: "a sweep needs two different angles",
+                });
+            }
+            if rate <= 0.0 {
+                return Err(CoreError::InvalidCartProfile {
+                    reason: "a sweep needs a positive rate",
+                });
+            }
+        }
+        Ok(())
+    }
+
+    /// Angle, rate and acceleration at time `t` (s).
+    #[must_use]
+    pub fn at(&self, t: f64) -> CartKinematics {
+        match *self {
+            Self::Fixed { angle } => CartKinematics {
+                angle,
+                rate: 0.0,
+                acceleration: 0.0,
+            },
+            Self::ConstantRate {
+                initial_angle,
+                rate,
+            } => CartKinematics {
+                angle: initial_angle + rate * t,
+                rate,
+                acceleration: 0.0,
+            },
+            Self::Sweep { from, to, rate } => {
+                let mid = 0.5 * (from + to);
+                let half = 0.5 * (to - from);
+                let w = rate / half.abs();
+                let (s, c) = (math::sin(w * t), math::cos(w * t));
+                CartKinematics {
+                    angle: mid - half * c,
+                    rate: half * w * s,
+                    acceleration: half * w * w * c,
+                }
+            }
+        }
+    }
+
+    /// The angle at time `t`, rad.
+    #[must_use]
+    pub fn angle(&self, t: f64) -> f64 {
+        self.at(t).angle
+    }
+
+    /// The rate at time `t`, rad/s.
+    #[must_use]
+    pub fn rate(&self, t: f64) -> f64 {
+        self.at(t).rate
+    }
+
+    /// The acceleration at time `t`, rad/s².
+    #[must_use]
+    pub fn acceleration(&self, t: f64) -> f64 {
+        self.at(t).acceleration
+    }
+}

@@ -1,0 +1,354 @@
+//! The nonlinear model of the vehicle with its moving cart (thesis (2.20)-(2.31), 2.2.3).
+//!
+//! State: position `p` and velocity `v` of the body-frame origin `O` in the world,
+//! attitude `q` (body to world), body rates `ω`, motor states `u`, and the cart
+//! angle `γ` (prescribed by a [`CartProfile`] as a function of time).
+//!
+//! Newton-Euler for the whole vehicle, written about `O` in body axes and solved
+//! for `(a_O, ω̇)`. With `c` the combined centre of mass, `I` the inertia about
+//! it, `r` the cart's position and `ṙ`, `r̈` its velocity and acceleration
+//! relative to the body:
+//!
+//! ```text
+//! I ω̇ = τ_c − ω × I ω − m_cart (r − c) × (2 ω × ṙ + r̈) − [İ_cart (ω + γ̇ n) + I_cart γ̈ n + ω × I_cart γ̇ n]
+//! a_O = (F − M ω × (ω × c) − m_cart (2 ω × ṙ + r̈)) / M + c × ω̇ + Rᵀ g
+//! ```
+//!
+//! where `F = Σ max_thrust_i u_i² n_i` and `τ_c = Σ l_i × F_i + direction_i max_torque_i u_i² n_i`
+//! about the combined centre of mass (2.26). Position and velocity integrate in
+//! the world frame (`ṗ = v`, `v̇ = R a_O`), which avoids the `ω × v` term that
+//! (2.29)/(2.30) drop (erratum 4); `q̇ = ½ q ⊗ [0, ω]` (erratum 2, not (2.31) as
+//! printed); the thrust is quadratic in `u` (erratum 3, not (2.23) as printed).
+//!
+//! [`CartCoupling::QuasiStatic`] is the thesis' model: only the centre of mass and
+//! the inertia change with `γ`; the cart's relative velocity and acceleration
+//! (the bracketed and `ṙ`, `r̈` terms above) are dropped, so a moving cart does not
+//! push the body and total momentum is not conserved. [`CartCoupling::Full`]
+//! keeps them: with the rotors off, the combined centre of mass falls on a
+//! parabola and the angular momentum about it is constant while the cart moves.
+
+use nalgebra::{Matrix3, SVector, Vector3, Vector4};
+
+use crate::cart::{CartKinematics, CartProfile, inertia_shift};
+use crate::error::CoreError;
+use crate::quaternion::Quaternion;
+use crate::vehicle::Vehicle;
+use crate::{GRAVITY, ROTOR_COUNT};
+
+/// How the moving cart acts on the body.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum CartCoupling {
+    /// The thesis' model: the cart only moves the centre of mass and changes the inertia.
+    QuasiStatic,
+    /// The cart's motion relative to the body (its velocity, acceleration and spin)
+    /// also acts on the body, so momentum is conserved. The default.
+    #[default]
+    Full,
+}
+
+/// The full state of the vehicle.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct State {
+    /// Time since the start, s.
+    pub time: f64,
+    /// Position of the body-frame origin in the world, m.
+    pub position: Vector3<f64>,
+    /// Velocity of the body-frame origin in the world, m/s.
+    pub velocity: Vector3<f64>,
+    /// Attitude, body to world.
+    pub attitude: Quaternion,
+    /// Body rates, rad/s.
+    pub omega: Vector3<f64>,
+    /// Motor states `u_i ∈ [0, 1]` (normalised rotor speeds).
+    pub motor: Vector4<f64>,
+    /// Cart angle on the ring, rad (set from the cart profile at `time`).
+    pub cart_angle: f64,
+}
+
+impl State {
+    /// At rest at the origin, level, motors at `motor`, cart at `cart_angle`.
+    #[must_use]
+    pub fn at_rest(motor: Vector4<f64>, cart_angle: f64) -> Self {
+        Self {
+            time: 0.0,
+            position: Vector3::zeros(),
+            velocity: Vector3::zeros(),
+            attitude: Quaternion::IDENTITY,
+            omega: Vector3::zeros(),
+            motor,
+            cart_angle,
+        }
+    }
+
+    /// At rest at the origin with the motors spinning at the hover command for
+    /// the cart held at `cart_angle`.
+    ///
+    /// # Errors
+    /// As [`Dynamics::hover_command`].
+    pub fn hover(dynamics: &Dynamics, cart_angle: f64) -> Result<Self, CoreError> {
+        Ok(Self::at_rest(
+            dynamics.hover_command(cart_angle)?,
+            cart_angle,
+        ))
+    }
+
+    /// Whether every component is finite.
+    #[must_use]
+    pub fn is_finite(&self) -> bool {
+        self.time.is_finite()
+            && self.position.iter().all(|x| x.is_finite())
+            && self.velocity.iter().all(|x| x.is_finite())
+            && self.attitude.to_vector().iter().all(|x| x.is_finite())
+            && self.omega.iter().all(|x| x.is_finite())
+            && self.motor.iter().all(|x| x.is_finite())
+            && self.cart_angle.is_finite()
+    }
+}
+
+/// What drives the vehicle over one step: motor commands (held) and the cart profile.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Input {
+    /// Motor commands `u_in ∈ [0, 1]`; values outside saturate and are reported.
+    pub u_in: Vector4<f64>,
+    /// How the cart moves.
+    pub cart: CartProfile,
+}
+
+impl Input {
+    /// Commands `u_in` with the cart held at angle 0.
+    #[must_use]
+    pub fn held(u_in: Vector4<f64>) -> Self {
+        Self {
+            u_in,
+            cart: CartProfile::default(),
+        }
+    }
+
+    /// Commands `u_in` with the cart following `cart`.
+    #[must_use]
+    pub fn new(u_in: Vector4<f64>, cart: CartProfile) -> Self {
+        Self { u_in, cart }
+    }
+}
+
+/// Linear and angular acceleration at one instant.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Accelerations {
+    /// Specific force of the body-frame origin (acceleration minus gravity), body axes, m/s².
+    pub specific_force: Vector3<f64>,
+    /// World acceleration of the body-frame origin, m/s².
+    pub acceleration: Vector3<f64>,
+    /// Angular acceleration `ω̇`, body axes, rad/s².
+    pub omega_dot: Vector3<f64>,
+}
+
+/// Number of integrated state components `[p, v, q, ω, u]`.
+pub(crate) const STATE_DIM: usize = 17;
+
+/// The model: a vehicle, how its cart couples to the body, and gravity.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Dynamics {
+    /// The vehicle.
+    pub vehicle: Vehicle,
+    /// Cart coupling, [`CartCoupling::Full`] by default.
+    pub coupling: CartCoupling,
+    /// Gravity magnitude, m/s² (world `[0, 0, -g]`).
+    pub gravity: f64,
+}
+
+impl Dynamics {
+    /// The model of `vehicle` with full cart coupling and `g = 9.81 m/s²`.
+    #[must_use]
+    pub fn new(vehicle: Vehicle) -> Self {
+        Self {
+            vehicle,
+            coupling: CartCoupling::Full,
+            gravity: GRAVITY,
+        }
+    }
+
+    /// The same model with another cart coupling.
+    #[must_use]
+    pub fn with_coupling(mut self, coupling: CartCoupling) -> Self {
+        self.coupling = coupling;
+        self
+    }
+
+    /// Rotor thrusts (N) that hold the vehicle still and level with the cart
+    /// fixed at `cart_angle`: collective `M g` along world z and zero torque about
+    /// the combined centre of mass. Asymmetric when the cart moves the centre of mass.
+    ///
+    /// # Errors
+    /// [`CoreError::NotLevelHoverable`] if tilted rotors leave a horizontal force,
+    /// [`CoreError::HoverInfeasible`] if a rotor would need a thrust outside `[0, max_thrust]`.
+    pub fn hover_thrusts(&self, cart_angle: f64) -> Result<Vector4<f64>, CoreError> {
+        let mass = self.vehicle.total_mass();
+        let b = self.vehicle.effectiveness(cart_angle);
+        let wrench = Vector4::new(mass * self.gravity, 0.0, 0.0, 0.0);
+        let thrusts = b
+            .lu()
+            .solve(&wrench)
+            .ok_or(CoreError::RotorsNotControllable)?;
+        let mut horizontal = Vector3::zeros();
+        for (rotor, t) in self.vehicle.rotors().iter().zip(thrusts.iter()) {
+            horizontal += rotor.axis * *t;
+        }
+        let residual = horizontal.xy().norm();
+        if residual > 1e-9 * mass * self.gravity {
+            return Err(CoreError::NotLevelHoverable { residual });
+        }
+        for (i, (rotor, t)) in self.vehicle.rotors().iter().zip(thrusts.iter()).enumerate() {
+            if t.is_nan() || *t < 0.0 || *t > rotor.max_thrust {
+                return Err(CoreError::HoverInfeasible {
+                    rotor: i,
+                    thrust: *t,
+                    max_thrust: rotor.max_thrust,
+                });
+            }
+        }
+        Ok(thrusts)
+    }
+
+    /// Motor commands `u_in = sqrt(T_i / max_thrust_i)` for [`Self::hover_thrusts`].
+    ///
+    /// # Errors
+    /// As [`Self::hover_thrusts`].
+    pub fn hover_command(&self, cart_angle: f64) -> Result<Vector4<f64>, CoreError> {
+        let thrusts = self.hover_thrusts(cart_angle)?;
+        let rotors = self.vehicle.rotors();
+        Ok(Vector4::from_fn(|i, _| {
+            rotors[i].speed_for_thrust(thrusts[i])
+        }))
+    }
+
+    /// Linear and angular accelerations at `state` with the cart moving as `cart`.
+    #[must_use]
+    pub fn accelerations(&self, state: &State, cart: &CartKinematics) -> Accelerations {
+        let q = state.attitude.normalize().unwrap_or(Quaternion::IDENTITY);
+        let w = state.omega;
+        let mp = self.vehicle.mass_properties(cart.angle);
+        let (mass, com, inertia) = (mp.mass, mp.centre_of_mass, mp.inertia);
+
+        let mut force = Vector3::zeros();
+        let mut torque = Vector3::zeros();
+        for (rotor, u) in self.vehicle.rotors().iter().zip(state.motor.iter()) {
+            let f = rotor.axis * rotor.thrust(*u);
+            force += f;
+            torque += (rotor.position - com).cross(&f) + rotor.axis * rotor.reaction_torque(*u);
+        }
+
+        let mut lin_extra = Vector3::zeros();
+        if let (Some(c), CartCoupling::Full) = (self.vehicle.cart(), self.coupling) {
+            let (rel_v, rel_a) = c.relative_motion(cart);
+            let coriolis = (w.cross(&rel_v) * 2.0 + rel_a) * c.mass;
+            lin_extra = coriolis;
+            let n = c.normal();
+            let own = c.own_inertia(cart.angle);
+            let spin = n * cart.rate;
+            let k = crate::quaternion::skew(&n);
+            let own_dot = (k * own - own * k) * cart.rate;
+            torque -= (c.position(cart.angle) - com).cross(&coriolis)
+                + own_dot * (w + spin)
+                + own * (n * cart.acceleration)
+                + w.cross(&(own * spin));
+        }
+        torque -= w.cross(&(inertia * w));
+        let omega_dot = solve_spd(&inertia, &torque);
+        let specific_force =
+            (force - w.cross(&w.cross(&com)) * mass - lin_extra) / mass + com.cross(&omega_dot);
+        let acceleration = q.rotate(&specific_force) - Vector3::z() * self.gravity;
+        Accelerations {
+            specific_force,
+            acceleration,
+            omega_dot,
+        }
+    }
+
+    /// The time derivative of the packed state `[p, v, q, ω, u]` for saturated commands `u_in`.
+    pub(crate) fn derivative(
+        &self,
+        state: &State,
+        u_in: &Vector4<f64>,
+        cart: &CartKinematics,
+    ) -> SVector<f64, STATE_DIM> {
+        let acc = self.accelerations(state, cart);
+        let q_dot = state.attitude.derivative_from_body_rate(&state.omega);
+        let rotors = self.vehicle.rotors();
+        let mut d = SVector::<f64, STATE_DIM>::zeros();
+        d.fixed_rows_mut::<3>(0).copy_from(&state.velocity);
+        d.fixed_rows_mut::<3>(3).copy_from(&acc.acceleration);
+        d.fixed_rows_mut::<4>(6).copy_from(&q_dot.to_vector());
+        d.fixed_rows_mut::<3>(10).copy_from(&acc.omega_dot);
+        for i in 0..ROTOR_COUNT {
+            d[13 + i] = (u_in[i] - state.motor[i]) / rotors[i].time_constant;
+        }
+        d
+    }
+
+    /// The combined centre of mass in the world, m.
+    #[must_use]
+    pub fn centre_of_mass_world(&self, state: &State) -> Vector3<f64> {
+        let c = self
+            .vehicle
+            .mass_properties(state.cart_angle)
+            .centre_of_mass;
+        state.position + state.attitude.rotate(&c)
+    }
+
+    /// World velocity of the combined centre of mass, m/s, with the cart moving as `cart`.
+    #[must_use]
+    pub fn centre_of_mass_velocity(&self, state: &State, cart: &CartKinematics) -> Vector3<f64> {
+        let c = self.vehicle.mass_properties(cart.angle).centre_of_mass;
+        let c_dot = self.vehicle.cart().map_or(Vector3::zeros(), |k| {
+            k.relative_motion(cart).0 * (k.mass / self.vehicle.total_mass())
+        });
+        state.velocity + state.attitude.rotate(&(state.omega.cross(&c) + c_dot))
+    }
+
+    /// Total angular momentum about the combined centre of mass, world axes, kg·m²/s:
+    /// `R (I ω + m_cart (r − c) × ṙ + I_cart γ̇ n)`.
+    #[must_use]
+    pub fn angular_momentum(&self, state: &State, cart: &CartKinematics) -> Vector3<f64> {
+        let mp = self.vehicle.mass_properties(cart.angle);
+        let mut h = mp.inertia * state.omega;
+        if let Some(c) = self.vehicle.cart() {
+            let (rel_v, _) = c.relative_motion(cart);
+            h += (c.position(cart.angle) - mp.centre_of_mass).cross(&rel_v) * c.mass
+                + c.own_inertia(cart.angle) * (c.normal() * cart.rate);
+        }
+        state.attitude.rotate(&h)
+    }
+
+    /// Total kinetic energy (translation, rotation and the cart's relative motion), J.
+    #[must_use]
+    pub fn kinetic_energy(&self, state: &State, cart: &CartKinematics) -> f64 {
+        let body = self.vehicle.body();
+        let v = state.attitude.inverse_rotate(&state.velocity);
+        let w = state.omega;
+        let vb = v + w.cross(&body.centre_of_mass);
+        let mut energy = 0.5 * body.mass * vb.norm_squared() + 0.5 * w.dot(&(body.inertia * w));
+        if let Some(c) = self.vehicle.cart() {
+            let (rel_v, _) = c.relative_motion(cart);
+            let vc = v + w.cross(&c.position(cart.angle)) + rel_v;
+            let wc = w + c.normal() * cart.rate;
+            energy +=
+                0.5 * c.mass * vc.norm_squared() + 0.5 * wc.dot(&(c.own_inertia(cart.angle) * wc));
+        }
+        energy
+    }
+
+    /// Inertia of the whole vehicle about the body-frame origin at cart angle `γ`, kg·m².
+    #[must_use]
+    pub fn inertia_about_origin(&self, cart_angle: f64) -> Matrix3<f64> {
+        let mp = self.vehicle.mass_properties(cart_angle);
+        mp.inertia + inertia_shift(mp.mass, &mp.centre_of_mass)
+    }
+}
+
+/// Solves `A x = b` for a symmetric positive definite 3×3 `A` (Cholesky; LU as fallback).
+fn solve_spd(a: &Matrix3<f64>, b: &Vector3<f64>) -> Vector3<f64> {
+    match a.cholesky() {
+        Some(ch) => ch.solve(b),
+        None => a.lu().solve(b).unwrap_or_else(Vector3::zeros),
+    }
+}

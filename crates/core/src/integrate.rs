@@ -1,0 +1,123 @@
+//! Fixed-step fourth-order Runge-Kutta integration of [`Dynamics`].
+//!
+//! One [`step`] advances `[p, v, q, ω, u]` by the classical RK4 with the motor
+//! commands held (zero-order hold, as a flight controller outputs them) and the
+//! cart following its profile at each stage time; the attitude is then
+//! projected back onto the unit sphere. Allocation-free and deterministic: the
+//! same state, input and step always give the same bits.
+
+use nalgebra::{SVector, Vector3, Vector4};
+
+use crate::ROTOR_COUNT;
+use crate::cart::CartProfile;
+use crate::dynamics::{Dynamics, Input, STATE_DIM, State};
+use crate::error::CoreError;
+use crate::quaternion::Quaternion;
+
+/// What happened during one step.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct StepReport {
+    /// Per rotor: the command was outside `[0, 1]` and was saturated.
+    pub saturated: [bool; ROTOR_COUNT],
+}
+
+impl StepReport {
+    /// Whether any command saturated.
+    #[must_use]
+    pub fn any_saturated(&self) -> bool {
+        self.saturated.iter().any(|s| *s)
+    }
+}
+
+/// Saturates commands into `[0, 1]` and reports which were outside.
+///
+/// # Errors
+/// [`CoreError::NonFiniteCommand`] for a NaN or infinite command.
+pub fn saturate(u_in: &Vector4<f64>) -> Result<(Vector4<f64>, StepReport), CoreError> {
+    let mut report = StepReport::default();
+    let mut u = *u_in;
+    for i in 0..ROTOR_COUNT {
+        if !u[i].is_finite() {
+            return Err(CoreError::NonFiniteCommand { rotor: i });
+        }
+        if u[i] < 0.0 || u[i] > 1.0 {
+            report.saturated[i] = true;
+            u[i] = u[i].clamp(0.0, 1.0);
+        }
+    }
+    Ok((u, report))
+}
+
+/// Advances `state` by `dt` seconds under `input` with one RK4 step.
+///
+/// On error the state is left untouched.
+///
+/// # Errors
+/// [`CoreError::InvalidTimeStep`] for a non-finite or non-positive `dt`,
+/// [`CoreError::NonFiniteCommand`] for a NaN or infinite command, an invalid cart
+/// profile, or [`CoreError::StateNotFinite`] if the result is not finite.
+///
+/// ```
+/// use quadcart_core::{Vehicle, dynamics::{Dynamics, Input, State}, integrate};
+/// let dynamics = Dynamics::new(Vehicle::prometheus());
+/// let mut state = State::at_rest(nalgebra::Vector4::zeros(), 0.0);
+/// let report = integrate::step(&dynamics, &mut state, &Input::held(nalgebra::Vector4::zeros()), 0.1)?;
+/// assert!(!report.any_saturated());
+/// assert!((state.velocity.z + 0.981).abs() < 1e-12); // free fall
+/// # Ok::<(), quadcart_core::CoreError>(())
+/// ```
+pub fn step(
+    dynamics: &Dynamics,
+    state: &mut State,
+    input: &Input,
+    dt: f64,
+) -> Result<StepReport, CoreError> {
+    if !(dt.is_finite() && dt > 0.0) {
+        return Err(CoreError::InvalidTimeStep { dt });
+    }
+    input.cart.validate()?;
+    let (u_in, report) = saturate(&input.u_in)?;
+    let t0 = state.time;
+    let x0 = pack(state);
+    let eval = |t: f64, x: &SVector<f64, STATE_DIM>| {
+        let s = unpack(x, t, &input.cart);
+        dynamics.derivative(&s, &u_in, &input.cart.at(t))
+    };
+    let k1 = eval(t0, &x0);
+    let k2 = eval(t0 + 0.5 * dt, &(x0 + k1 * (0.5 * dt)));
+    let k3 = eval(t0 + 0.5 * dt, &(x0 + k2 * (0.5 * dt)));
+    let k4 = eval(t0 + dt, &(x0 + k3 * dt));
+    let x1 = x0 + (k1 + k2 * 2.0 + k3 * 2.0 + k4) * (dt / 6.0);
+    let mut next = unpack(&x1, t0 + dt, &input.cart);
+    next.attitude = next
+        .attitude
+        .normalize()
+        .map_err(|_| CoreError::StateNotFinite)?;
+    if !next.is_finite() {
+        return Err(CoreError::StateNotFinite);
+    }
+    *state = next;
+    Ok(report)
+}
+
+fn pack(s: &State) -> SVector<f64, STATE_DIM> {
+    let mut x = SVector::<f64, STATE_DIM>::zeros();
+    x.fixed_rows_mut::<3>(0).copy_from(&s.position);
+    x.fixed_rows_mut::<3>(3).copy_from(&s.velocity);
+    x.fixed_rows_mut::<4>(6).copy_from(&s.attitude.to_vector());
+    x.fixed_rows_mut::<3>(10).copy_from(&s.omega);
+    x.fixed_rows_mut::<4>(13).copy_from(&s.motor);
+    x
+}
+
+fn unpack(x: &SVector<f64, STATE_DIM>, time: f64, cart: &CartProfile) -> State {
+    State {
+        time,
+        position: Vector3::new(x[0], x[1], x[2]),
+        velocity: Vector3::new(x[3], x[4], x[5]),
+        attitude: Quaternion::new(x[6], x[7], x[8], x[9]),
+        omega: Vector3::new(x[10], x[11], x[12]),
+        motor: Vector4::new(x[13], x[14], x[15], x[16]),
+        cart_angle: cart.angle(time),
+    }
+}

@@ -1,0 +1,778 @@
+//! Quaternion algebra for the attitude: thesis section 2.2.1, equations (2.1)-(2.19).
+//!
+//! A [`Quaternion`] is stored scalar first, `[w, x, y, z]` (the thesis'
+//! `[q0, q1, q2, q3]`, (2.1)), and multiplied with the Hamilton product (`i j = k`).
+//! A unit quaternion `q` is the attitude of the body: it maps body-frame vectors to
+//! the world frame (z up), `v_world = q ⊗ [0, v_body] ⊗ q*`. Angles are radians.
+//! The type is a plain `Copy` struct built on nalgebra's fixed-size vectors, and all
+//! float functions go through [`crate::math`], so it works without `std`.
+//!
+//! It covers the products and their matrices (2.2)-(2.4), norm, conjugate and
+//! inverse (2.5)-(2.7), the rate kinematics (2.8)-(2.9), rotation of vectors and
+//! rotation matrices (2.10)-(2.17), ZYX Euler angles (2.18)-(2.19), and, beyond
+//! the thesis, the exponential and logarithmic maps used to integrate body rates
+//! exactly and to measure attitude errors.
+//!
+//! # Where this module departs from the printed thesis
+//! With the Hamilton product and `q` the body-to-world attitude:
+//! - **(2.2)** is the quaternion (Hamilton) product, not a Kronecker product as the
+//!   text says. The printed components are those of the Hamilton product and are
+//!   used as printed ([`Quaternion::multiply`]). (2.3) and (2.4) are correct:
+//!   `p ⊗ q = Q(p) q = Q̄(q) p` ([`Quaternion::left_matrix`],
+//!   [`Quaternion::right_matrix`]).
+//! - **(2.8)/(2.9)** have the frames swapped. `q̇ = ½ q ⊗ [0, ω] = ½ Q(q) [0, ω]`
+//!   takes the rate `ω` in the **body** frame, and `q̇ = ½ [0, ω] ⊗ q = ½ Q̄(q) [0, ω]`
+//!   takes it in the **world** frame ([`Quaternion::derivative_from_body_rate`],
+//!   [`Quaternion::derivative_from_world_rate`]).
+//! - **(2.10)/(2.11)**: the text says the sandwich `q ⊗ [0, v] ⊗ q*` takes `v` from
+//!   the world to the body frame, and (2.11) writes `[0, v'] = q ⊗ [0, v] ⊗ q*` with
+//!   `v'` in body coordinates. For a body-to-world `q` it goes the other way:
+//!   `[0, v_world] = q ⊗ [0, v_body] ⊗ q*`, and `[0, v_body] = q* ⊗ [0, v_world] ⊗ q`
+//!   ([`Quaternion::rotate`], [`Quaternion::inverse_rotate`]). The `ω` on the left of
+//!   (2.10) is the rotated vector, not an angular rate, and `·` in (2.11) and (2.17)
+//!   is `⊗`.
+//! - **(2.12)-(2.13)** are right: `Q̄(q)ᵀ Q(q) = diag(1, R(q))` for a unit `q`, where
+//!   `R(q)` is the body-to-world matrix of [`Quaternion::rotation_matrix`].
+//! - **(2.14)** prints `R(q)ᵀ`, the **world-to-body** matrix
+//!   ([`Quaternion::world_to_body_matrix`]); it is the block of `Q(q)ᵀ Q̄(q)`, i.e.
+//!   of `q* ⊗ [0, v] ⊗ q`. (2.15)-(2.16) agree with it when read as
+//!   `v_body = R(q)ᵀ v_world` and `v_world = R(q) v_body`.
+//! - **(2.17)** holds for the body-to-world matrices, `R(q ⊗ p) = R(q) R(p)`; for the
+//!   printed (2.14) matrices the order reverses, `R(q ⊗ p)ᵀ = R(p)ᵀ R(q)ᵀ`.
+//! - **(2.18)** is used as printed: intrinsic ZYX, `R = R_z(yaw) R_y(pitch) R_x(roll)`,
+//!   i.e. `q = q_z(yaw) ⊗ q_y(pitch) ⊗ q_x(roll)` (the same as nalgebra's
+//!   `UnitQuaternion::from_euler_angles(roll, pitch, yaw)`).
+//! - **(2.19)** is computed by an equivalent formula that stays accurate near
+//!   `±90°` pitch, where the printed `asin` loses half the digits and leaves roll
+//!   and yaw undefined; see [`Quaternion::to_euler_zyx`].
+//!
+//! # Example
+//! ```
+//! use nalgebra::Vector3;
+//! use quadcart_core::Quaternion;
+//!
+//! // Yawed by 90°: the body x axis points along world y.
+//! let q = Quaternion::from_euler_zyx(0.0, 0.0, core::f64::consts::FRAC_PI_2);
+//! let v_world = q.rotate(&Vector3::x());
+//! assert!((v_world - Vector3::y()).norm() < 1e-15);
+//! assert!((q.inverse_rotate(&v_world) - Vector3::x()).norm() < 1e-15);
+//! assert!((q.rotation_matrix() * Vector3::x() - v_world).norm() < 1e-15);
+//! ```
+
+use core::f64::consts::{FRAC_PI_2, PI};
+use core::ops::{Add, Mul, Neg, Sub};
+
+use nalgebra::{Matrix3, Matrix4, Vector3, Vector4};
+
+use crate::CoreError;
+use crate::math::{atan2, cos, exp, ln, sin, sqrt, wrap_angle};
+
+/// [`Quaternion::to_euler_zyx`] treats the attitude as gimbal locked when
+/// `|cos b ∓ sin b| <= ratio · |cos b ± sin b|` (`b` half the pitch), i.e. when
+/// `tan(π/4 - |pitch|/2) <= ratio`, `|pitch|` within `2e-10` rad of `π/2`.
+const GIMBAL_LOCK_RATIO: f64 = 1e-10;
+
+/// Below this argument the series of `sin(x)/x` is used (its error is below `x⁶/5040`).
+const SINC_SERIES_BELOW: f64 = 1e-4;
+
+/// Below this ratio `s/c` the series of `atan(s/c)/s` is used (error below `(s/c)⁴/5`).
+const ATAN_SERIES_BELOW: f64 = 1e-6;
+
+/// A quaternion `w + x i + y j + z k`, scalar first, Hamilton product.
+///
+/// As an attitude it is a unit quaternion that maps body-frame vectors to the world
+/// frame, `v_world = q ⊗ [0, v_body] ⊗ q*`; `q` and `-q` are the same attitude.
+/// Methods that treat `self` as a rotation say so and assume `|q| = 1` (they do not
+/// normalise); the algebra (products, norm, inverse, `exp`, `log`) works for any
+/// quaternion.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Quaternion {
+    /// Scalar part (the thesis' `q0`).
+    pub w: f64,
+    /// Coefficient of `i` (the thesis' `q1`).
+    pub x: f64,
+    /// Coefficient of `j` (the thesis' `q2`).
+    pub y: f64,
+    /// Coefficient of `k` (the thesis' `q3`).
+    pub z: f64,
+}
+
+impl Default for Quaternion {
+    /// The identity rotation, [`Quaternion::IDENTITY`].
+    fn default() -> Self {
+        Self::IDENTITY
+    }
+}
+
+impl Quaternion {
+    /// The identity `[1, 0, 0, 0]`: no rotation, body axes aligned with the world's.
+    pub const IDENTITY: Self = Self::new(1.0, 0.0, 0.0, 0.0);
+
+    /// Builds `w + x i + y j + z k` (scalar first, as everywhere in this crate).
+    #[inline]
+    #[must_use]
+    pub const fn new(w: f64, x: f64, y: f64, z: f64) -> Self {
+        Self { w, x, y, z }
+    }
+
+    /// Builds a quaternion from a vector `[w, x, y, z]` (scalar first, (2.1)).
+    ///
+    /// Note that nalgebra's `Quaternion::coords` is ordered `[x, y, z, w]`; this is not.
+    #[inline]
+    #[must_use]
+    pub fn from_vector(v: &Vector4<f64>) -> Self {
+        Self::new(v[0], v[1], v[2], v[3])
+    }
+
+    /// The components as a vector `[w, x, y, z]` (scalar first, (2.1)).
+    #[inline]
+    #[must_use]
+    pub fn to_vector(&self) -> Vector4<f64> {
+        Vector4::new(self.w, self.x, self.y, self.z)
+    }
+
+    /// The pure quaternion `[0, v]` that embeds a 3-vector, as in (2.8)-(2.11).
+    #[inline]
+    #[must_use]
+    pub fn pure(v: &Vector3<f64>) -> Self {
+        Self::new(0.0, v.x, v.y, v.z)
+    }
+
+    /// The scalar part `w` (`q0`).
+    #[inline]
+    #[must_use]
+    pub fn scalar(&self) -> f64 {
+        self.w
+    }
+
+    /// The vector part `[x, y, z]` (`q1..q3`).
+    #[inline]
+    #[must_use]
+    pub fn vector(&self) -> Vector3<f64> {
+        Vector3::new(self.x, self.y, self.z)
+    }
+
+    /// The Hamilton product `self ⊗ rhs` of (2.2) (the thesis calls it a Kronecker
+    /// product; it is not). Not commutative. For attitudes, `q ⊗ p` applies `p` first
+    /// in the body frame of `q`: `R(q ⊗ p) = R(q) R(p)`. Also available as `*`.
+    ///
+    /// ```
+    /// use quadcart_core::Quaternion;
+    /// let (i, j, k) = (
+    ///     Quaternion::new(0.0, 1.0, 0.0, 0.0),
+    ///     Quaternion::new(0.0, 0.0, 1.0, 0.0),
+    ///     Quaternion::new(0.0, 0.0, 0.0, 1.0),
+    /// );
+    /// assert_eq!(i.multiply(&j), k);
+    /// assert_eq!(j * i, -k);
+    /// ```
+    #[inline]
+    #[must_use]
+    pub fn multiply(&self, rhs: &Self) -> Self {
+        let (p, q) = (self, rhs);
+        Self::new(
+            p.w * q.w - p.x * q.x - p.y * q.y - p.z * q.z,
+            p.w * q.x + p.x * q.w + p.y * q.z - p.z * q.y,
+            p.w * q.y - p.x * q.z + p.y * q.w + p.z * q.x,
+            p.w * q.z + p.x * q.y - p.y * q.x + p.z * q.w,
+        )
+    }
+
+    /// The left-multiplication matrix `Q(p)` of (2.3), with `p = self`:
+    /// `(p ⊗ q).to_vector() == Q(p) * q.to_vector()`.
+    #[must_use]
+    pub fn left_matrix(&self) -> Matrix4<f64> {
+        let Self { w, x, y, z } = *self;
+        #[rustfmt::skip]
+        let m = Matrix4::new(
+            w, -x, -y, -z,
+            x,  w, -z,  y,
+            y,  z,  w, -x,
+            z, -y,  x,  w,
+        );
+        m
+    }
+
+    /// The right-multiplication matrix `Q̄(q)` of (2.4), with `q = self`:
+    /// `(p ⊗ q).to_vector() == Q̄(q) * p.to_vector()`.
+    #[must_use]
+    pub fn right_matrix(&self) -> Matrix4<f64> {
+        let Self { w, x, y, z } = *self;
+        #[rustfmt::skip]
+        let m = Matrix4::new(
+            w, -x, -y, -z,
+            x,  w,  z, -y,
+            y, -z,  w,  x,
+            z,  y, -x,  w,
+        );
+        m
+    }
+
+    /// The conjugate `q* = [w, -x, -y, -z]` of (2.6). For a unit quaternion it is the
+    /// inverse rotation (world to body).
+    #[inline]
+    #[must_use]
+    pub fn conjugate(&self) -> Self {
+        Self::new(self.w, -self.x, -self.y, -self.z)
+    }
+
+    /// The Euclidean norm `|q|` of (2.5). Multiplicative: `|p ⊗ q| = |p| |q|`.
+    #[inline]
+    #[must_use]
+    pub fn norm(&self) -> f64 {
+        sqrt(self.norm_squared())
+    }
+
+    /// The squared norm `w² + x² + y² + z²`.
+    #[inline]
+    #[must_use]
+    pub fn norm_squared(&self) -> f64 {
+        self.dot(self)
+    }
+
+    /// The multiplicative inverse `q⁻¹ = q* / |q|²` of (2.7), so that
+    /// `q ⊗ q⁻¹ = q⁻¹ ⊗ q = 1`. For a unit quaternion prefer [`Quaternion::conjugate`].
+    ///
+    /// # Errors
+    /// [`CoreError::ZeroQuaternion`] if `|q|²` is zero (or underflows to zero).
+    ///
+    /// ```
+    /// use quadcart_core::{CoreError, Quaternion};
+    /// let q = Quaternion::new(0.0, 2.0, 0.0, 0.0);
+    /// assert_eq!(q.inverse()?, Quaternion::new(0.0, -0.5, 0.0, 0.0));
+    /// assert_eq!(Quaternion::new(0.0, 0.0, 0.0, 0.0).inverse(), Err(CoreError::ZeroQuaternion));
+    /// # Ok::<(), CoreError>(())
+    /// ```
+    pub fn inverse(&self) -> Result<Self, CoreError> {
+        let n2 = self.norm_squared();
+        if n2 <= 0.0 {
+            return Err(CoreError::ZeroQuaternion);
+        }
+        let c = self.conjugate();
+        Ok(Self::new(c.w / n2, c.x / n2, c.y / n2, c.z / n2))
+    }
+
+    /// `q / |q|`, the unit quaternion of the same rotation.
+    ///
+    /// # Errors
+    /// [`CoreError::ZeroQuaternion`] if `|q|` is zero (or underflows to zero).
+    pub fn normalize(&self) -> Result<Self, CoreError> {
+        let n = self.norm();
+        if n <= 0.0 {
+            return Err(CoreError::ZeroQuaternion);
+        }
+        Ok(Self::new(self.w / n, self.x / n, self.y / n, self.z / n))
+    }
+
+    /// Every component multiplied by `s`. Also available as `q * s` and `s * q`.
+    #[inline]
+    #[must_use]
+    pub fn scale(&self, s: f64) -> Self {
+        Self::new(self.w * s, self.x * s, self.y * s, self.z * s)
+    }
+
+    /// The component-wise sum `self + o`. Also available as `+`.
+    #[inline]
+    #[must_use]
+    pub fn add(&self, o: &Self) -> Self {
+        Self::new(self.w + o.w, self.x + o.x, self.y + o.y, self.z + o.z)
+    }
+
+    /// The 4-vector dot product `w₁w₂ + x₁x₂ + y₁y₂ + z₁z₂`. For unit quaternions it
+    /// is `±cos(θ/2)`, with `θ` the angle between the two rotations.
+    #[inline]
+    #[must_use]
+    pub fn dot(&self, o: &Self) -> f64 {
+        self.w * o.w + self.x * o.x + self.y * o.y + self.z * o.z
+    }
+
+    /// Rotates a body-frame vector into the world frame: `q ⊗ [0, v] ⊗ q*` of (2.10)
+    /// (see the module docs for the printed text's frames), i.e. `R(q) v`.
+    ///
+    /// Uses `v + w t + u × t` with `u = vec(q)`, `t = 2 u × v` (18 multiplications
+    /// instead of two full products). Assumes `|q| = 1`.
+    #[inline]
+    #[must_use]
+    pub fn rotate(&self, v: &Vector3<f64>) -> Vector3<f64> {
+        let u = self.vector();
+        let t = u.cross(v) * 2.0;
+        v + t * self.w + u.cross(&t)
+    }
+
+    /// Rotates a world-frame vector into the body frame: `q* ⊗ [0, v] ⊗ q`, i.e.
+    /// `R(q)ᵀ v`. Assumes `|q| = 1`.
+    #[inline]
+    #[must_use]
+    pub fn inverse_rotate(&self, v: &Vector3<f64>) -> Vector3<f64> {
+        self.conjugate().rotate(v)
+    }
+
+    /// The body-to-world rotation matrix `R(q)`, `v_world = R(q) v_body`, the
+    /// transpose of the matrix printed in (2.14). It is the lower-right block of
+    /// `Q̄(q)ᵀ Q(q)` of (2.12)-(2.13) and satisfies (2.17), `R(q ⊗ p) = R(q) R(p)`.
+    /// Assumes `|q| = 1` (otherwise the result is `|q|²` times a rotation).
+    #[must_use]
+    pub fn rotation_matrix(&self) -> Matrix3<f64> {
+        let Self { w, x, y, z } = *self;
+        let (ww, xx, yy, zz) = (w * w, x * x, y * y, z * z);
+        let (xy, xz, yz) = (x * y, x * z, y * z);
+        let (wx, wy, wz) = (w * x, w * y, w * z);
+        Matrix3::new(
+            ww + xx - yy - zz,
+            2.0 * (xy - wz),
+            2.0 * (xz + wy),
+            2.0 * (xy + wz),
+            ww - xx + yy - zz,
+            2.0 * (yz - wx),
+            2.0 * (xz - wy),
+            2.0 * (yz + wx),
+            ww - xx - yy + zz,
+        )
+    }
+
+    /// The world-to-body matrix `R(q)ᵀ`, `v_body = R(q)ᵀ v_world`: this is the matrix
+    /// printed in (2.14) and used in (2.15). Assumes `|q| = 1`.
+    #[must_use]
+    pub fn world_to_body_matrix(&self) -> Matrix3<f64> {
+        self.rotation_matrix().transpose()
+    }
+
+    /// The unit quaternion of a body-to-world rotation matrix (the inverse of
+    /// [`Quaternion::rotation_matrix`]), by Shepperd's method: the largest of
+    /// `|w|, |x|, |y|, |z|` is taken from the diagonal, the other three from the
+    /// off-diagonal sums and differences, so no branch divides by a small number.
+    ///
+    /// The result is canonicalised to `w >= 0` and normalised, so a matrix that is
+    /// slightly off orthonormal still gives a unit quaternion. `m` should be a proper
+    /// rotation (`mᵀ m = 1`, `det m = 1`); for other matrices the result is a unit
+    /// quaternion with no particular meaning.
+    #[must_use]
+    pub fn from_rotation_matrix(m: &Matrix3<f64>) -> Self {
+        let (m00, m11, m22) = (m[(0, 0)], m[(1, 1)], m[(2, 2)]);
+        let trace = m00 + m11 + m22;
+        // 4w² = 1 + tr, 4x² = 1 + 2 m00 - tr, ...; these four sum to 4, so the
+        // largest is at least 1 and its square root at least 1.
+        let q = if trace >= m00 && trace >= m11 && trace >= m22 {
+            let s = sqrt(1.0 + trace);
+            let f = 0.5 / s;
+            Self::new(
+                0.5 * s,
+                (m[(2, 1)] - m[(1, 2)]) * f,
+                (m[(0, 2)] - m[(2, 0)]) * f,
+                (m[(1, 0)] - m[(0, 1)]) * f,
+            )
+        } else if m00 >= m11 && m00 >= m22 {
+            let s = sqrt(1.0 + 2.0 * m00 - trace);
+            let f = 0.5 / s;
+            Self::new(
+                (m[(2, 1)] - m[(1, 2)]) * f,
+                0.5 * s,
+                (m[(1, 0)] + m[(0, 1)]) * f,
+                (m[(0, 2)] + m[(2, 0)]) * f,
+            )
+        } else if m11 >= m22 {
+            let s = sqrt(1.0 + 2.0 * m11 - trace);
+            let f = 0.5 / s;
+            Self::new(
+                (m[(0, 2)] - m[(2, 0)]) * f,
+                (m[(1, 0)] + m[(0, 1)]) * f,
+                0.5 * s,
+                (m[(2, 1)] + m[(1, 2)]) * f,
+            )
+        } else {
+            let s = sqrt(1.0 + 2.0 * m22 - trace);
+            let f = 0.5 / s;
+            Self::new(
+                (m[(1, 0)] - m[(0, 1)]) * f,
+                (m[(0, 2)] + m[(2, 0)]) * f,
+                (m[(2, 1)] + m[(1, 2)]) * f,
+                0.5 * s,
+            )
+        };
+        let q = if q.w < 0.0 { -q } else { q };
+        // The chosen component is at least 1/2, so the norm is not zero (NaN input
+        // propagates as NaN).
+        let n = q.norm();
+        Self::new(q.w / n, q.x / n, q.y / n, q.z / n)
+    }
+
+    /// The quaternion rate `q̇ = ½ q ⊗ [0, ω_body] = ½ Q(q) [0, ω_body]` for the
+    /// angular velocity in the **body** frame (printed as (2.8), labelled there as the
+    /// world-frame case; see the module docs).
+    #[inline]
+    #[must_use]
+    pub fn derivative_from_body_rate(&self, omega_body: &Vector3<f64>) -> Self {
+        self.multiply(&Self::pure(omega_body)).scale(0.5)
+    }
+
+    /// The quaternion rate `q̇ = ½ [0, ω_world] ⊗ q = ½ Q̄(q) [0, ω_world]` for the
+    /// angular velocity in the **world** frame (printed as (2.9), labelled there as
+    /// the body-frame case; see the module docs).
+    #[inline]
+    #[must_use]
+    pub fn derivative_from_world_rate(&self, omega_world: &Vector3<f64>) -> Self {
+        Self::pure(omega_world).multiply(self).scale(0.5)
+    }
+
+    /// The body-frame angular velocity `ω_body = 2 vec(q* ⊗ q̇)` from a quaternion rate,
+    /// the inverse of [`Quaternion::derivative_from_body_rate`]. Assumes `|q| = 1`;
+    /// the component of `q̇` along `q` (a change of norm) is ignored.
+    #[inline]
+    #[must_use]
+    pub fn body_rate_from_derivative(&self, q_dot: &Self) -> Vector3<f64> {
+        self.conjugate().multiply(q_dot).vector() * 2.0
+    }
+
+    /// The world-frame angular velocity `ω_world = 2 vec(q̇ ⊗ q*)` from a quaternion
+    /// rate, the inverse of [`Quaternion::derivative_from_world_rate`]. Assumes
+    /// `|q| = 1`. Equals `R(q) ω_body`.
+    #[inline]
+    #[must_use]
+    pub fn world_rate_from_derivative(&self, q_dot: &Self) -> Vector3<f64> {
+        q_dot.multiply(&self.conjugate()).vector() * 2.0
+    }
+
+    /// The attitude of ZYX (yaw-pitch-roll) Euler angles, (2.18):
+    /// `R = R_z(yaw) R_y(pitch) R_x(roll)`, i.e.
+    /// `q = q_z(yaw) ⊗ q_y(pitch) ⊗ q_x(roll)`: yaw about world z, then pitch about
+    /// the new y, then roll about the new x. Radians.
+    ///
+    /// ```
+    /// use quadcart_core::Quaternion;
+    /// let q = Quaternion::from_euler_zyx(0.1, -0.2, 3.0);
+    /// let rpy = q.to_euler_zyx();
+    /// assert!((rpy - nalgebra::Vector3::new(0.1, -0.2, 3.0)).norm() < 1e-14);
+    /// ```
+    #[must_use]
+    pub fn from_euler_zyx(roll: f64, pitch: f64, yaw: f64) -> Self {
+        let (sr, cr) = (sin(0.5 * roll), cos(0.5 * roll));
+        let (sp, cp) = (sin(0.5 * pitch), cos(0.5 * pitch));
+        let (sy, cy) = (sin(0.5 * yaw), cos(0.5 * yaw));
+        Self::new(
+            cr * cp * cy + sr * sp * sy,
+            sr * cp * cy - cr * sp * sy,
+            cr * sp * cy + sr * cp * sy,
+            cr * cp * sy - sr * sp * cy,
+        )
+    }
+
+    /// The ZYX Euler angles `[roll, pitch, yaw]` of the attitude, (2.19), with roll
+    /// and yaw in `(-π, π]` and pitch in `[-π/2, π/2]`. The inverse of
+    /// [`Quaternion::from_euler_zyx`]: `from_euler_zyx(to_euler_zyx(q)) == ±q` for
+    /// every unit `q`, to rounding. `q` need not be normalised (it must not be zero).
+    ///
+    /// Equivalent to (2.19), but computed from the half-angle identities (with
+    /// `a, b, c` half of roll, pitch, yaw)
+    /// `w + y = (cos b + sin b) cos(c - a)`, `z - x = (cos b + sin b) sin(c - a)`,
+    /// `w - y = (cos b - sin b) cos(c + a)`, `z + x = (cos b - sin b) sin(c + a)`:
+    /// pitch is `atan2(sin, cos)` rather than an `asin` (which near `±90°` loses
+    /// half the digits), and the combination of roll and yaw that the attitude
+    /// determines is computed from the components that do not vanish.
+    ///
+    /// **Gimbal lock**: within `2e-10` rad of pitch `±90°` only `yaw - roll`
+    /// (at `+90°`) or `yaw + roll` (at `-90°`) is defined. Then roll is set to 0,
+    /// pitch to exactly `±π/2`, and yaw to the angle that reproduces the rotation.
+    ///
+    /// ```
+    /// use quadcart_core::Quaternion;
+    /// use core::f64::consts::FRAC_PI_2;
+    /// let q = Quaternion::from_euler_zyx(0.3, FRAC_PI_2, 0.5);
+    /// let rpy = q.to_euler_zyx();
+    /// assert_eq!((rpy.x, rpy.y), (0.0, FRAC_PI_2));
+    /// assert!((rpy.z - 0.2).abs() < 1e-12); // yaw - roll is what is defined
+    /// assert!(q.angle_to(&Quaternion::from_euler_zyx(rpy.x, rpy.y, rpy.z)) < 1e-12);
+    /// ```
+    #[must_use]
+    pub fn to_euler_zyx(&self) -> Vector3<f64> {
+        let Self { w, x, y, z } = *self;
+        let (plus_cos, plus_sin) = (w + y, z - x);
+        let (minus_cos, minus_sin) = (w - y, z + x);
+        // |q| |cos b + sin b| and |q| |cos b - sin b|.
+        let r_plus = sqrt(plus_cos * plus_cos + plus_sin * plus_sin);
+        let r_minus = sqrt(minus_cos * minus_cos + minus_sin * minus_sin);
+        // c - a and c + a, each up to a multiple of π (the sign of q).
+        let half_diff = atan2(plus_sin, plus_cos);
+        let half_sum = atan2(minus_sin, minus_cos);
+        if r_minus <= GIMBAL_LOCK_RATIO * r_plus {
+            Vector3::new(0.0, FRAC_PI_2, wrap_angle(2.0 * half_diff))
+        } else if r_plus <= GIMBAL_LOCK_RATIO * r_minus {
+            Vector3::new(0.0, -FRAC_PI_2, wrap_angle(2.0 * half_sum))
+        } else {
+            // |q|² sin(pitch) = 2 (w y - x z), |q|² cos(pitch) = r_plus r_minus.
+            let pitch = atan2(2.0 * (w * y - x * z), r_plus * r_minus);
+            Vector3::new(
+                wrap_angle(half_sum - half_diff),
+                pitch,
+                wrap_angle(half_sum + half_diff),
+            )
+        }
+    }
+
+    /// The rotation by `angle` (right-handed, radians) about `axis`:
+    /// `[cos(angle/2), sin(angle/2) axis/|axis|]`. `axis` need not be a unit vector.
+    ///
+    /// # Errors
+    /// [`CoreError::ZeroQuaternion`] if `axis` is the zero vector.
+    pub fn from_axis_angle(axis: &Vector3<f64>, angle: f64) -> Result<Self, CoreError> {
+        let n = sqrt(axis.dot(axis));
+        if n <= 0.0 {
+            return Err(CoreError::ZeroQuaternion);
+        }
+        let s = sin(0.5 * angle) / n;
+        Ok(Self::new(
+            cos(0.5 * angle),
+            axis.x * s,
+            axis.y * s,
+            axis.z * s,
+        ))
+    }
+
+    /// The quaternion exponential, for any quaternion:
+    /// `exp([w, v]) = e^w [cos|v|, sin(|v|) v/|v|]` (a series is used for small `|v|`).
+    /// For a pure quaternion `[0, θ/2]` it is the rotation by the rotation vector `θ`
+    /// ([`Quaternion::from_rotation_vector`]).
+    #[must_use]
+    pub fn exp(&self) -> Self {
+        let v = self.vector();
+        let angle = sqrt(v.dot(&v));
+        let e = exp(self.w);
+        let s = e * sinc(angle);
+        Self::new(e * cos(angle), v.x * s, v.y * s, v.z * s)
+    }
+
+    /// The quaternion logarithm, principal branch:
+    /// `log q = [ln|q|, atan2(|v|, w) v/|v|]`, with the vector part of norm in `[0, π]`.
+    /// For a unit quaternion the result is pure, `[0, θ/2]` with `θ` the rotation
+    /// vector of `q` (not canonicalised: `log(-q) ≠ log(q)`), and
+    /// `exp(log q) = q`. `log(exp p) = p` when `|vec p| < π`.
+    ///
+    /// Edge cases: a negative real `q` (where the axis is undefined) gets its vector
+    /// part along x, `[ln|q|, π, 0, 0]`; the zero quaternion gives `[-∞, 0, 0, 0]`.
+    #[must_use]
+    pub fn log(&self) -> Self {
+        let v = self.vector();
+        let vn = sqrt(v.dot(&v));
+        let scalar = ln(self.norm());
+        let f = if self.w >= 0.0 {
+            atan2_over(vn, self.w)
+        } else if vn > 0.0 {
+            atan2(vn, self.w) / vn
+        } else {
+            return Self::new(scalar, PI, 0.0, 0.0);
+        };
+        Self::new(scalar, v.x * f, v.y * f, v.z * f)
+    }
+
+    /// The exponential map from a rotation vector `θ` (axis times angle, radians):
+    /// `[cos(|θ|/2), sin(|θ|/2) θ/|θ|]`, with a Taylor series near `θ = 0` so it is
+    /// exact to rounding for tiny angles. Always a unit quaternion.
+    ///
+    /// ```
+    /// use nalgebra::Vector3;
+    /// use quadcart_core::Quaternion;
+    /// let theta = Vector3::new(1e-9, -2e-9, 0.5e-9);
+    /// let q = Quaternion::from_rotation_vector(&theta);
+    /// assert!((q.to_rotation_vector() - theta).norm() < 1e-24);
+    /// ```
+    #[must_use]
+    pub fn from_rotation_vector(theta: &Vector3<f64>) -> Self {
+        let half = 0.5 * sqrt(theta.dot(theta));
+        // sin(|θ|/2) / |θ| = ½ sinc(|θ|/2).
+        let s = 0.5 * sinc(half);
+        Self::new(cos(half), theta.x * s, theta.y * s, theta.z * s)
+    }
+
+    /// The logarithmic map: the rotation vector (axis times angle) of the attitude,
+    /// with angle in `[0, π]` (`q` is first canonicalised to `w >= 0`, so `q` and `-q`
+    /// give the same vector). Accurate near 0 (series) and near `π` (uses `atan2`, not
+    /// `acos`). The inverse of [`Quaternion::from_rotation_vector`] for `|θ| < π`.
+    /// `q` need not be normalised; the zero quaternion gives the zero vector.
+    #[must_use]
+    pub fn to_rotation_vector(&self) -> Vector3<f64> {
+        let q = if self.w < 0.0 { -*self } else { *self };
+        let v = q.vector();
+        let vn = sqrt(v.dot(&v));
+        v * (2.0 * atan2_over(vn, q.w))
+    }
+
+    /// Propagates the attitude over `dt` at the constant body rate `ω_body`:
+    /// `q ⊗ from_rotation_vector(ω_body dt)`, the exact solution of
+    /// `q̇ = ½ q ⊗ [0, ω_body]` (i.e. `q ⊗ exp([0, ω_body dt / 2])`). Keeps `|q|` to
+    /// rounding; it does not renormalise.
+    ///
+    /// ```
+    /// use nalgebra::Vector3;
+    /// use quadcart_core::Quaternion;
+    /// // Half a turn a second about body z, for one second.
+    /// let omega = Vector3::new(0.0, 0.0, core::f64::consts::PI);
+    /// let q = Quaternion::IDENTITY.integrate_body_rate(&omega, 1.0);
+    /// assert!((q.rotate(&Vector3::x()) + Vector3::x()).norm() < 1e-15);
+    /// ```
+    #[must_use]
+    pub fn integrate_body_rate(&self, omega_body: &Vector3<f64>, dt: f64) -> Self {
+        self.multiply(&Self::from_rotation_vector(&(omega_body * dt)))
+    }
+
+    /// The angle in `[0, π]` of the rotation that takes `self` to `other`, i.e. of
+    /// `self* ⊗ other`. Invariant to the sign of either quaternion; computed with
+    /// `atan2`, so accurate for small angles. Assumes unit quaternions (else it is the
+    /// angle between `self/|self|` and `other/|other|`).
+    #[must_use]
+    pub fn angle_to(&self, other: &Self) -> f64 {
+        let d = self.conjugate().multiply(other);
+        let v = d.vector();
+        2.0 * atan2(sqrt(v.dot(&v)), d.w.abs())
+    }
+}
+
+/// `sin(x) / x`, with its Taylor series for small `|x|` (finite at 0).
+fn sinc(x: f64) -> f64 {
+    if x.abs() < SINC_SERIES_BELOW {
+        let x2 = x * x;
+        1.0 - x2 / 6.0 * (1.0 - x2 / 20.0)
+    } else {
+        sin(x) / x
+    }
+}
+
+/// `atan2(s, c) / s` for `s >= 0` and `c >= 0`, with the series of `atan(r)/r` when
+/// `s` is small against `c`; 0 when both are 0.
+fn atan2_over(s: f64, c: f64) -> f64 {
+    if s > ATAN_SERIES_BELOW * c {
+        atan2(s, c) / s
+    } else if c > 0.0 {
+        let r = s / c;
+        (1.0 - r * r / 3.0) / c
+    } else {
+        0.0
+    }
+}
+
+/// The cross-product (skew-symmetric) matrix of `v`: `skew(a) * b == a × b`.
+///
+/// ```
+/// use nalgebra::Vector3;
+/// use quadcart_core::quaternion::skew;
+/// let (a, b) = (Vector3::new(1.0, 2.0, 3.0), Vector3::new(-4.0, 0.5, 2.0));
+/// assert_eq!(skew(&a) * b, a.cross(&b));
+/// ```
+#[must_use]
+pub fn skew(v: &Vector3<f64>) -> Matrix3<f64> {
+    #[rustfmt::skip]
+    let m = Matrix3::new(
+        0.0, -v.z, v.y,
+        v.z, 0.0, -v.x,
+        -v.y, v.x, 0.0,
+    );
+    m
+}
+
+/// Implements a binary operator for the four owned/borrowed operand combinations
+/// by calling `$f(&Quaternion, &Quaternion) -> Quaternion`.
+macro_rules! binary_op {
+    ($trait:ident, $method:ident, $f:path, $doc:literal) => {
+        impl $trait<Quaternion> for Quaternion {
+            type Output = Quaternion;
+            #[doc = $doc]
+            #[inline]
+            fn $method(self, rhs: Quaternion) -> Quaternion {
+                $f(&self, &rhs)
+            }
+        }
+        impl $trait<&Quaternion> for Quaternion {
+            type Output = Quaternion;
+            #[doc = $doc]
+            #[inline]
+            fn $method(self, rhs: &Quaternion) -> Quaternion {
+                $f(&self, rhs)
+            }
+        }
+        impl $trait<Quaternion> for &Quaternion {
+            type Output = Quaternion;
+            #[doc = $doc]
+            #[inline]
+            fn $method(self, rhs: Quaternion) -> Quaternion {
+                $f(self, &rhs)
+            }
+        }
+        impl $trait<&Quaternion> for &Quaternion {
+            type Output = Quaternion;
+            #[doc = $doc]
+            #[inline]
+            fn $method(self, rhs: &Quaternion) -> Quaternion {
+                $f(self, rhs)
+            }
+        }
+    };
+}
+
+/// The component-wise difference `a - b`.
+#[inline]
+fn difference(a: &Quaternion, b: &Quaternion) -> Quaternion {
+    Quaternion::new(a.w - b.w, a.x - b.x, a.y - b.y, a.z - b.z)
+}
+
+binary_op!(
+    Mul,
+    mul,
+    Quaternion::multiply,
+    "The Hamilton product, [`Quaternion::multiply`]."
+);
+binary_op!(
+    Add,
+    add,
+    Quaternion::add,
+    "The component-wise sum, [`Quaternion::add`]."
+);
+binary_op!(Sub, sub, difference, "The component-wise difference.");
+
+impl Mul<f64> for Quaternion {
+    type Output = Quaternion;
+    /// Every component times `s`, [`Quaternion::scale`].
+    #[inline]
+    fn mul(self, s: f64) -> Quaternion {
+        self.scale(s)
+    }
+}
+
+impl Mul<Quaternion> for f64 {
+    type Output = Quaternion;
+    /// Every component times `self`, [`Quaternion::scale`].
+    #[inline]
+    fn mul(self, q: Quaternion) -> Quaternion {
+        q.scale(self)
+    }
+}
+
+impl Neg for Quaternion {
+    type Output = Quaternion;
+    /// Every component negated: the same rotation as `self`.
+    #[inline]
+    fn neg(self) -> Quaternion {
+        Quaternion::new(-self.w, -self.x, -self.y, -self.z)
+    }
+}
+
+impl Neg for &Quaternion {
+    type Output = Quaternion;
+    /// Every component negated: the same rotation as `self`.
+    #[inline]
+    fn neg(self) -> Quaternion {
+        -*self
+    }
+}
+
+impl From<nalgebra::UnitQuaternion<f64>> for Quaternion {
+    /// Converts from nalgebra, whose storage order is `[x, y, z, w]`; the rotation is
+    /// the same (nalgebra is also Hamilton, and `transform_vector` is `q v q*`).
+    fn from(q: nalgebra::UnitQuaternion<f64>) -> Self {
+        Self::new(q.w, q.i, q.j, q.k)
+    }
+}
+
+impl From<Quaternion> for nalgebra::Quaternion<f64> {
+    /// Converts to nalgebra's quaternion (not renormalised).
+    fn from(q: Quaternion) -> Self {
+        nalgebra::Quaternion::new(q.w, q.x, q.y, q.z)
+    }
+}

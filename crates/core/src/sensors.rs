@@ -1,0 +1,191 @@
+//! An IMU: gyroscope and accelerometer with white noise and bias random walks.
+//!
+//! The gyroscope measures the body rates plus a bias; the accelerometer measures
+//! the specific force (acceleration minus gravity) at its mounting point, which
+//! is fixed to the frame and therefore not the moving centre of mass:
+//! `f = a_O + ω̇ × r + ω × (ω × r) − Rᵀ g` in body axes. Noise is drawn from a
+//! seeded RNG passed in by the caller, so runs are reproducible. The thesis'
+//! flight controller samples at 222 Hz, the default rate.
+//!
+//! Noise densities follow the usual datasheet units: white noise in
+//! `unit/√Hz` (discrete standard deviation `density · √rate`) and bias random
+//! walks in `unit/√s` (a step of `density · √dt` per sample).
+
+use nalgebra::Vector3;
+use rand::Rng;
+use rand_distr::{Distribution, StandardNormal};
+
+use crate::cart::CartKinematics;
+use crate::dynamics::{Dynamics, State};
+use crate::error::{CoreError, Field};
+use crate::math;
+use crate::vehicle::{finite_vector, positive};
+
+/// The thesis' IMU and control rate, Hz.
+pub const THESIS_RATE_HZ: f64 = 222.0;
+
+/// IMU parameters.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ImuConfig {
+    /// Sample rate, Hz.
+    pub rate: f64,
+    /// Mounting point in the body frame, m.
+    pub position: Vector3<f64>,
+    /// Gyro white noise, rad/s/√Hz.
+    pub gyro_noise_density: f64,
+    /// Gyro bias random walk, rad/s/√s.
+    pub gyro_bias_random_walk: f64,
+    /// Accelerometer white noise, m/s²/√Hz.
+    pub accel_noise_density: f64,
+    /// Accelerometer bias random walk, m/s²/√s.
+    pub accel_bias_random_walk: f64,
+}
+
+impl Default for ImuConfig {
+    /// A MEMS IMU of the MPU-6000 class at 222 Hz, mounted 2 cm above the frame centre:
+    /// gyro 1.5e-4 rad/s/√Hz (σ ≈ 2.2e-3 rad/s per sample), accelerometer
+    /// 2e-3 m/s²/√Hz (σ ≈ 0.03 m/s²), slow bias walks.
+    fn default() -> Self {
+        Self {
+            rate: THESIS_RATE_HZ,
+            position: Vector3::new(0.0, 0.0, 0.02),
+            gyro_noise_density: 1.5e-4,
+            gyro_bias_random_walk: 2e-5,
+            accel_noise_density: 2e-3,
+            accel_bias_random_walk: 1e-4,
+        }
+    }
+}
+
+impl ImuConfig {
+    /// A noiseless IMU at `rate` Hz mounted at the frame centre.
+    #[must_use]
+    pub fn ideal(rate: f64) -> Self {
+        Self {
+            rate,
+            position: Vector3::zeros(),
+            gyro_noise_density: 0.0,
+            gyro_bias_random_walk: 0.0,
+            accel_noise_density: 0.0,
+            accel_bias_random_walk: 0.0,
+        }
+    }
+
+    /// Checks the numbers.
+    ///
+    /// # Errors
+    /// Non-positive rate, non-finite position, negative or non-finite densities.
+    pub fn validate(&self) -> Result<(), CoreError> {
+        positive(self.rate, Field::new("imu.rate"))?;
+        finite_vector(&self.position, Field::new("imu.position"))?;
+        for (value, name) in [
+            (self.gyro_noise_density, "imu.gyro_noise_density"),
+            (self.gyro_bias_random_walk, "imu.gyro_bias_random_walk"),
+            (self.accel_noise_density, "imu.accel_noise_density"),
+            (self.accel_bias_random_walk, "imu.accel_bias_random_walk"),
+        ] {
+            let field = Field::new(name);
+            if !value.is_finite() {
+                return Err(CoreError::NonFinite { field });
+            }
+            if value < 0.0 {
+                return Err(CoreError::Negative { field, value });
+            }
+        }
+        Ok(())
+    }
+
+    /// The sample period, s.
+    #[must_use]
+    pub fn period(&self) -> f64 {
+        1.0 / self.rate
+    }
+}
+
+/// One IMU sample.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ImuSample {
+    /// Sample time, s.
+    pub time: f64,
+    /// Measured body rates, rad/s.
+    pub gyro: Vector3<f64>,
+    /// Measured specific force, body axes, m/s².
+    pub accel: Vector3<f64>,
+}
+
+/// An IMU with its current biases.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Imu {
+    config: ImuConfig,
+    gyro_bias: Vector3<f64>,
+    accel_bias: Vector3<f64>,
+}
+
+impl Imu {
+    /// An IMU with zero initial biases.
+    ///
+    /// # Errors
+    /// As [`ImuConfig::validate`].
+    pub fn new(config: ImuConfig) -> Result<Self, CoreError> {
+        config.validate()?;
+        Ok(Self {
+            config,
+            gyro_bias: Vector3::zeros(),
+            accel_bias: Vector3::zeros(),
+        })
+    }
+
+    /// The configuration.
+    #[must_use]
+    pub fn config(&self) -> &ImuConfig {
+        &self.config
+    }
+
+    /// Current gyro and accelerometer biases.
+    #[must_use]
+    pub fn biases(&self) -> (Vector3<f64>, Vector3<f64>) {
+        (self.gyro_bias, self.accel_bias)
+    }
+
+    /// The noiseless measurement: true body rates and the specific force at the
+    /// mounting point, body axes.
+    #[must_use]
+    pub fn truth(
+        &self,
+        dynamics: &Dynamics,
+        state: &State,
+        cart: &CartKinematics,
+    ) -> (Vector3<f64>, Vector3<f64>) {
+        let acc = dynamics.accelerations(state, cart);
+        let r = self.config.position;
+        let w = state.omega;
+        let f = acc.specific_force + acc.omega_dot.cross(&r) + w.cross(&w.cross(&r));
+        (w, f)
+    }
+
+    /// Samples the IMU at `state`, advancing the bias random walks by one period.
+    pub fn sample<R: Rng + ?Sized>(
+        &mut self,
+        dynamics: &Dynamics,
+        state: &State,
+        cart: &CartKinematics,
+        rng: &mut R,
+    ) -> ImuSample {
+        let (w, f) = self.truth(dynamics, state, cart);
+        let c = self.config;
+        let sqrt_rate = math::sqrt(c.rate);
+        let sqrt_dt = math::sqrt(c.period());
+        self.gyro_bias += gaussian(rng) * (c.gyro_bias_random_walk * sqrt_dt);
+        self.accel_bias += gaussian(rng) * (c.accel_bias_random_walk * sqrt_dt);
+        ImuSample {
+            time: state.time,
+            gyro: w + self.gyro_bias + gaussian(rng) * (c.gyro_noise_density * sqrt_rate),
+            accel: f + self.accel_bias + gaussian(rng) * (c.accel_noise_density * sqrt_rate),
+        }
+    }
+}
+
+/// A vector of three independent standard normal draws.
+fn gaussian<R: Rng + ?Sized>(rng: &mut R) -> Vector3<f64> {
+    Vector3::from_fn(|_, _| StandardNormal.sample(rng))
+}

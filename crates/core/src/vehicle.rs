@@ -1,0 +1,327 @@
+//! Vehicle parameters, validated at construction (thesis 2.2.2).
+//!
+//! A [`Vehicle`] is a rigid [`Body`], four [`Rotor`]s and an optional [`Cart`]
+//! riding a ring fixed to the frame. All lengths are in the body frame, whose
+//! origin is the frame's geometric centre (not the centre of mass, which moves
+//! with the cart). [`Vehicle::new`] rejects anything unphysical with a
+//! [`CoreError`] naming the field, so every `Vehicle` that exists is valid.
+//!
+//! With `std`, vehicles load from TOML (see `docs/vehicle.md`) through
+//! [`VehicleConfig`], the serde mirror of the schema.
+
+use nalgebra::{Matrix3, Matrix4, SymmetricEigen, Vector3, Vector4};
+
+use crate::cart::{Cart, MassProperties, inertia_shift};
+use crate::error::{CoreError, Field};
+use crate::{ROTOR_COUNT, math};
+
+#[cfg(feature = "std")]
+mod config;
+#[cfg(feature = "std")]
+pub use config::{
+    BodyConfig, CartConfig, InertiaRowConfig, RotorConfig, VehicleConfig, VehicleFileError,
+};
+
+/// The rigid frame without the cart.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Body {
+    /// Mass without the cart, kg.
+    pub mass: f64,
+    /// Inertia about the body's own centre of mass, body axes, kg·m².
+    pub inertia: Matrix3<f64>,
+    /// The body's centre of mass in the body frame, m.
+    pub centre_of_mass: Vector3<f64>,
+}
+
+/// One motor-propeller pair (thesis (2.21)-(2.25)).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Rotor {
+    /// Hub position in the body frame, m.
+    pub position: Vector3<f64>,
+    /// Unit thrust direction `n_i` in the body frame (2.24); may be tilted.
+    pub axis: Vector3<f64>,
+    /// `+1` or `-1`: the reaction torque is `direction · max_torque · u²` along `+axis`.
+    pub direction: f64,
+    /// Thrust at full speed `A_F Ω_max²`, N.
+    pub max_thrust: f64,
+    /// Reaction torque at full speed `B_F Ω_max²`, N·m.
+    pub max_torque: f64,
+    /// Motor time constant `τ_i` of the first-order lag (2.22), s.
+    pub time_constant: f64,
+}
+
+impl Rotor {
+    /// Thrust magnitude at normalised speed `u`, `max_thrust · u²` (2.21), N.
+    #[must_use]
+    pub fn thrust(&self, u: f64) -> f64 {
+        self.max_thrust * u * u
+    }
+
+    /// Reaction torque along `+axis` at normalised speed `u`,
+    /// `direction · max_torque · u²` (2.25), N·m.
+    #[must_use]
+    pub fn reaction_torque(&self, u: f64) -> f64 {
+        self.direction * self.max_torque * u * u
+    }
+
+    /// The normalised speed that gives `thrust` newtons, `sqrt(T / max_thrust)`.
+    #[must_use]
+    pub fn speed_for_thrust(&self, thrust: f64) -> f64 {
+        math::sqrt(thrust.max(0.0) / self.max_thrust)
+    }
+}
+
+/// A validated vehicle: body, four rotors and an optional cart.
+///
+/// ```
+/// use quadcart_core::Vehicle;
+/// let v = Vehicle::prometheus();
+/// assert!((v.total_mass() - 1.65).abs() < 1e-12);
+/// assert_eq!(v.rotors().len(), 4);
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Vehicle {
+    body: Body,
+    rotors: [Rotor; ROTOR_COUNT],
+    cart: Option<Cart>,
+}
+
+/// Relative tolerance for symmetry and unit-norm checks.
+const TOLERANCE: f64 = 1e-6;
+
+impl Vehicle {
+    /// Validates and builds a vehicle.
+    ///
+    /// # Errors
+    /// A [`CoreError`] naming the first invalid field: non-finite numbers,
+    /// non-positive mass, thrust, torque or time constant, an inertia that is not
+    /// symmetric positive definite, a zero or non-unit rotor axis, a direction
+    /// other than ±1, an invalid cart, or rotors that cannot produce collective
+    /// thrust plus three independent torques.
+    pub fn new(
+        body: Body,
+        rotors: [Rotor; ROTOR_COUNT],
+        cart: Option<Cart>,
+    ) -> Result<Self, CoreError> {
+        positive(body.mass, Field::new("body.mass"))?;
+        validate_inertia(&body.inertia, Field::new("body.inertia"))?;
+        finite_vector(&body.centre_of_mass, Field::new("body.centre_of_mass"))?;
+        for (i, rotor) in rotors.iter().enumerate() {
+            validate_rotor(rotor, i)?;
+        }
+        if let Some(cart) = &cart {
+            cart.validate()?;
+        }
+        let vehicle = Self { body, rotors, cart };
+        vehicle.check_controllable()?;
+        Ok(vehicle)
+    }
+
+    /// The *Prometheus* preset: a 1.45 kg quad X with 0.25 m arms, 9 N rotors and a
+    /// 0.2 kg lidar cart on a 0.35 m ring in the body x-z plane.
+    ///
+    /// The values are plausible estimates for the thesis vehicle (a 450-class frame
+    /// with 10" propellers, a 2D lidar of about 0.2 kg), the same as
+    /// `examples/prometheus.toml`. Hover needs about 45 % of full thrust.
+    #[must_use]
+    pub fn prometheus() -> Self {
+        let arm = 0.177;
+        let rotor = |x: f64, y: f64, direction: f64| Rotor {
+            position: Vector3::new(x, y, 0.0),
+            axis: Vector3::z(),
+            direction,
+            max_thrust: 9.0,
+            max_torque: 0.14,
+            time_constant: 0.04,
+        };
+        Self {
+            body: Body {
+                mass: 1.45,
+                inertia: Matrix3::from_diagonal(&Vector3::new(0.021, 0.021, 0.037)),
+                centre_of_mass: Vector3::zeros(),
+            },
+            rotors: [
+                rotor(arm, arm, 1.0),
+                rotor(arm, -arm, -1.0),
+                rotor(-arm, -arm, 1.0),
+                rotor(-arm, arm, -1.0),
+            ],
+            cart: Some(Cart {
+                mass: 0.2,
+                inertia: Matrix3::from_diagonal(&Vector3::new(1.5e-4, 1.5e-4, 1.5e-4)),
+                ring_centre: Vector3::zeros(),
+                ring_axes: [Vector3::x(), Vector3::z()],
+                radius: 0.35,
+                inertia_table: None,
+            }),
+        }
+    }
+
+    /// The body without the cart.
+    #[must_use]
+    pub fn body(&self) -> &Body {
+        &self.body
+    }
+
+    /// The four rotors.
+    #[must_use]
+    pub fn rotors(&self) -> &[Rotor; ROTOR_COUNT] {
+        &self.rotors
+    }
+
+    /// The cart, if the vehicle has one.
+    #[must_use]
+    pub fn cart(&self) -> Option<&Cart> {
+        self.cart.as_ref()
+    }
+
+    /// Body plus cart mass, kg.
+    #[must_use]
+    pub fn total_mass(&self) -> f64 {
+        self.body.mass + self.cart.map_or(0.0, |c| c.mass)
+    }
+
+    /// Mass, combined centre of mass (2.32) and inertia about it with the cart at
+    /// angle `cart_angle` (rad). Without a cart the angle is ignored.
+    #[must_use]
+    pub fn mass_properties(&self, cart_angle: f64) -> MassProperties {
+        match &self.cart {
+            None => MassProperties {
+                mass: self.body.mass,
+                centre_of_mass: self.body.centre_of_mass,
+                inertia: self.body.inertia,
+            },
+            Some(cart) => cart.combined_with(&self.body, cart_angle),
+        }
+    }
+
+    /// Arm vectors `l_i(γ)` from the combined centre of mass to each rotor hub
+    /// (thesis 2.2.3), body frame, m.
+    #[must_use]
+    pub fn arm_vectors(&self, cart_angle: f64) -> [Vector3<f64>; ROTOR_COUNT] {
+        let c = self.mass_properties(cart_angle).centre_of_mass;
+        self.rotors.map(|r| r.position - c)
+    }
+
+    /// The effectiveness matrix at cart angle `γ`: column `i` maps rotor `i`'s
+    /// thrust (N) to `[force along body z, torque x, y, z about the combined centre of mass]`.
+    /// Tilted axes contribute their z component to the first row.
+    #[must_use]
+    pub fn effectiveness(&self, cart_angle: f64) -> Matrix4<f64> {
+        let arms = self.arm_vectors(cart_angle);
+        let mut b = Matrix4::zeros();
+        for (i, (rotor, arm)) in self.rotors.iter().zip(arms.iter()).enumerate() {
+            let torque = arm.cross(&rotor.axis)
+                + rotor.axis * (rotor.direction * rotor.max_torque / rotor.max_thrust);
+            b.set_column(i, &Vector4::new(rotor.axis.z, torque.x, torque.y, torque.z));
+        }
+        b
+    }
+
+    /// Rejects rotor layouts whose (scaled) effectiveness matrix is singular.
+    fn check_controllable(&self) -> Result<(), CoreError> {
+        let c = self.body.centre_of_mass;
+        let arm_scale = self
+            .rotors
+            .iter()
+            .map(|r| (r.position - c).norm())
+            .fold(0.0, f64::max)
+            .max(1e-3);
+        let mut direction = Vector3::zeros();
+        for r in &self.rotors {
+            direction += r.axis * r.max_thrust;
+        }
+        let Some(direction) = direction.try_normalize(1e-9) else {
+            return Err(CoreError::RotorsNotControllable);
+        };
+        let mut b = Matrix4::zeros();
+        for (i, r) in self.rotors.iter().enumerate() {
+            let torque = ((r.position - c).cross(&r.axis)
+                + r.axis * (r.direction * r.max_torque / r.max_thrust))
+                / arm_scale;
+            b.set_column(
+                i,
+                &Vector4::new(r.axis.dot(&direction), torque.x, torque.y, torque.z),
+            );
+        }
+        let sv = b.singular_values();
+        let (lo, hi) = (sv.min(), sv.max());
+        if sv.iter().any(|x| x.is_nan()) || hi <= 0.0 || lo / hi <= 1e-6 {
+            return Err(CoreError::RotorsNotControllable);
+        }
+        Ok(())
+    }
+}
+
+fn finite(x: f64, field: Field) -> Result<(), CoreError> {
+    if x.is_finite() {
+        Ok(())
+    } else {
+        Err(CoreError::NonFinite { field })
+    }
+}
+
+pub(crate) fn positive(x: f64, field: Field) -> Result<(), CoreError> {
+    finite(x, field)?;
+    if x > 0.0 {
+        Ok(())
+    } else {
+        Err(CoreError::NonPositive { field, value: x })
+    }
+}
+
+pub(crate) fn finite_vector(v: &Vector3<f64>, field: Field) -> Result<(), CoreError> {
+    if v.iter().all(|x| x.is_finite()) {
+        Ok(())
+    } else {
+        Err(CoreError::NonFinite { field })
+    }
+}
+
+/// Checks that `m` is a physical inertia: finite, symmetric, positive definite,
+/// and its principal moments obey the triangle inequality `I1 + I2 ≥ I3`.
+pub(crate) fn validate_inertia(m: &Matrix3<f64>, field: Field) -> Result<(), CoreError> {
+    if !m.iter().all(|x| x.is_finite()) {
+        return Err(CoreError::NonFinite { field });
+    }
+    let scale = m.abs().max();
+    if (m - m.transpose()).abs().max() > TOLERANCE * scale {
+        return Err(CoreError::InertiaNotSymmetric { field });
+    }
+    let eig = SymmetricEigen::new(*m).eigenvalues;
+    let (lo, sum) = (eig.min(), eig.sum());
+    let hi = eig.max();
+    if lo.is_nan() || lo <= 0.0 || hi > sum - hi + TOLERANCE * scale {
+        return Err(CoreError::InertiaNotPositiveDefinite { field });
+    }
+    Ok(())
+}
+
+fn validate_rotor(r: &Rotor, i: usize) -> Result<(), CoreError> {
+    finite_vector(&r.position, Field::indexed("rotor.position", i))?;
+    finite_vector(&r.axis, Field::indexed("rotor.axis", i))?;
+    let norm = r.axis.norm();
+    if norm == 0.0 {
+        return Err(CoreError::ZeroAxis { rotor: i });
+    }
+    if (norm - 1.0).abs() > TOLERANCE {
+        return Err(CoreError::NonUnitAxis { rotor: i, norm });
+    }
+    if r.direction != 1.0 && r.direction != -1.0 {
+        return Err(CoreError::InvalidDirection {
+            rotor: i,
+            value: r.direction,
+        });
+    }
+    positive(r.max_thrust, Field::indexed("rotor.max_thrust", i))?;
+    positive(r.max_torque, Field::indexed("rotor.max_torque", i))?;
+    positive(r.time_constant, Field::indexed("rotor.time_constant", i))?;
+    Ok(())
+}
+
+/// The inertia of a rigid body about a point offset by `d` from its centre of
+/// mass: `I + m (|d|² 1 - d dᵀ)` (parallel-axis theorem).
+#[must_use]
+pub fn parallel_axis(inertia: &Matrix3<f64>, mass: f64, d: &Vector3<f64>) -> Matrix3<f64> {
+    inertia + inertia_shift(mass, d)
+}

@@ -1,0 +1,290 @@
+//! The nonlinear model: equilibria, closed forms and conservation laws.
+
+use core::f64::consts::PI;
+
+use nalgebra::{Vector3, Vector4};
+use quadcart_core::cart::CartProfile;
+use quadcart_core::dynamics::{CartCoupling, Dynamics, Input, State};
+use quadcart_core::{CoreError, GRAVITY, Quaternion, integrate};
+
+use crate::common::{fly, off, prometheus};
+
+const CART_ANGLES: [f64; 6] = [0.0, 0.7, PI / 2.0, 2.5, PI, 4.0];
+
+#[test]
+fn hover_command_keeps_the_vehicle_still_for_ten_seconds_at_every_cart_angle() {
+    let dynamics = Dynamics::new(prometheus());
+    for angle in CART_ANGLES {
+        let mut state = State::hover(&dynamics, angle).unwrap();
+        let input = Input::new(state.motor, CartProfile::Fixed { angle });
+        fly(&dynamics, &mut state, &input, 1e-3, 10_000);
+        assert!(
+            state.position.norm() < 1e-9,
+            "γ = {angle}: drifted {:e} m",
+            state.position.norm()
+        );
+        assert!(
+            state.omega.norm() < 1e-9,
+            "γ = {angle}: spins {:e} rad/s",
+            state.omega.norm()
+        );
+    }
+}
+
+#[test]
+fn hover_commands_equal_the_closed_form_for_a_quad_x_with_shifted_centre_of_mass() {
+    // For a quad X with hubs at (±a, ±a) and the centre of mass at (cx, cy), the
+    // thrusts T_i = M g / 4 · (1 + (x_i cx + y_i cy) / a²) balance force and all torques.
+    let vehicle = prometheus();
+    let dynamics = Dynamics::new(vehicle);
+    let a = 0.177;
+    for angle in CART_ANGLES {
+        let c = vehicle.mass_properties(angle).centre_of_mass;
+        let u = dynamics.hover_command(angle).unwrap();
+        let mg = vehicle.total_mass() * GRAVITY;
+        for (i, rotor) in vehicle.rotors().iter().enumerate() {
+            let p = rotor.position;
+            let thrust = mg / 4.0 * (1.0 + (p.x * c.x + p.y * c.y) / (a * a));
+            let expected = (thrust / rotor.max_thrust).sqrt();
+            assert!(
+                (u[i] - expected).abs() < 1e-12,
+                "γ = {angle}, rotor {i}: {} vs {expected}",
+                u[i]
+            );
+        }
+        if angle.cos().abs() > 0.1 {
+            assert!(
+                (u[0] - u[2]).abs() > 1e-3,
+                "the cart makes the commands asymmetric"
+            );
+        }
+    }
+}
+
+#[test]
+fn free_fall_follows_the_parabola_with_rotors_off() {
+    let dynamics = Dynamics::new(prometheus());
+    let mut state = State::at_rest(off(), 0.3);
+    state.velocity = Vector3::new(1.0, -2.0, 3.0);
+    let input = Input::new(off(), CartProfile::Fixed { angle: 0.3 });
+    fly(&dynamics, &mut state, &input, 1e-2, 200);
+    let t = 2.0;
+    let expected = Vector3::new(t, -2.0 * t, 3.0 * t - 0.5 * GRAVITY * t * t);
+    assert!((state.position - expected).norm() < 1e-10);
+    assert!((state.velocity - Vector3::new(1.0, -2.0, 3.0 - GRAVITY * t)).norm() < 1e-10);
+}
+
+#[test]
+fn motors_follow_the_first_order_lag() {
+    let dynamics = Dynamics::new(prometheus());
+    let mut state = State::at_rest(Vector4::repeat(0.2), 0.0);
+    let command = Vector4::new(0.9, 0.5, 0.3, 0.1);
+    fly(&dynamics, &mut state, &Input::held(command), 1e-3, 100);
+    let tau = prometheus().rotors()[0].time_constant;
+    // RK4 applied to u' = (c - u)/τ multiplies the error by the degree-4 Taylor
+    // polynomial of exp(-h) per step, h = dt/τ; it converges to the exponential.
+    let h = 1e-3 / tau;
+    let factor: f64 = 1.0 - h + h * h / 2.0 - h.powi(3) / 6.0 + h.powi(4) / 24.0;
+    for i in 0..4 {
+        let discrete = command[i] + (0.2 - command[i]) * factor.powi(100);
+        let exact = command[i] + (0.2 - command[i]) * (-0.1 / tau).exp();
+        assert!((state.motor[i] - discrete).abs() < 1e-14);
+        assert!((state.motor[i] - exact).abs() < 1e-8);
+    }
+}
+
+fn tumbling_state() -> State {
+    let mut state = State::at_rest(off(), 0.9);
+    state.attitude = Quaternion::from_euler_zyx(0.3, -0.4, 1.1);
+    state.omega = Vector3::new(2.0, -3.0, 4.0);
+    state
+}
+
+#[test]
+fn torque_free_tumbling_conserves_angular_momentum_and_kinetic_energy() {
+    let mut dynamics = Dynamics::new(prometheus());
+    dynamics.gravity = 0.0;
+    let profile = CartProfile::Fixed { angle: 0.9 };
+    let kin = profile.at(0.0);
+    let mut state = tumbling_state();
+    let h0 = dynamics.angular_momentum(&state, &kin);
+    let e0 = dynamics.kinetic_energy(&state, &kin);
+    fly(
+        &dynamics,
+        &mut state,
+        &Input::new(off(), profile),
+        1e-4,
+        20_000,
+    );
+    let h1 = dynamics.angular_momentum(&state, &kin);
+    let e1 = dynamics.kinetic_energy(&state, &kin);
+    assert!(
+        (h1 - h0).norm() / h0.norm() < 1e-10,
+        "H drift {:e}",
+        (h1 - h0).norm() / h0.norm()
+    );
+    assert!(
+        (e1 - e0).abs() / e0 < 1e-10,
+        "E drift {:e}",
+        (e1 - e0).abs() / e0
+    );
+    assert!(
+        (state.omega - Vector3::new(2.0, -3.0, 4.0)).norm() > 0.1,
+        "the body precesses"
+    );
+}
+
+#[test]
+fn moving_cart_with_rotors_off_conserves_momentum_with_full_coupling() {
+    let mut dynamics = Dynamics::new(prometheus());
+    dynamics.gravity = 0.0;
+    let profile = CartProfile::Sweep {
+        from: -1.0,
+        to: 2.5,
+        rate: 3.0,
+    };
+    let mut state = tumbling_state();
+    state.omega *= 0.1;
+    state.time = 0.37;
+    let k0 = profile.at(state.time);
+    state.cart_angle = k0.angle;
+    let h0 = dynamics.angular_momentum(&state, &k0);
+    let c0 = dynamics.centre_of_mass_world(&state);
+    let v0 = dynamics.centre_of_mass_velocity(&state, &k0);
+    fly(
+        &dynamics,
+        &mut state,
+        &Input::new(off(), profile),
+        1e-4,
+        30_000,
+    );
+    let k1 = profile.at(state.time);
+    let h1 = dynamics.angular_momentum(&state, &k1);
+    let c1 = dynamics.centre_of_mass_world(&state);
+    let v1 = dynamics.centre_of_mass_velocity(&state, &k1);
+    assert!((h1 - h0).norm() < 1e-10, "H drift {:e}", (h1 - h0).norm());
+    assert!(
+        (c1 - (c0 + v0 * 3.0)).norm() < 1e-10,
+        "CoM drift {:e}",
+        (c1 - c0 - v0 * 3.0).norm()
+    );
+    assert!((v1 - v0).norm() < 1e-10);
+}
+
+#[test]
+fn quasi_static_coupling_lets_a_moving_cart_drag_the_centre_of_mass() {
+    // The thesis' model only shifts the centre of mass: with the rotors off and no
+    // gravity the body stays put while the cart moves, so the combined centre of
+    // mass travels with the cart (by about m_cart/M · r), which Full coupling forbids.
+    let mut full = Dynamics::new(prometheus());
+    full.gravity = 0.0;
+    let quasi = full.with_coupling(CartCoupling::QuasiStatic);
+    let profile = CartProfile::Sweep {
+        from: 0.0,
+        to: PI,
+        rate: 2.0,
+    };
+    let start = State::at_rest(off(), 0.0);
+    let c0 = full.centre_of_mass_world(&start);
+    let moved = |d: &Dynamics| {
+        let mut s = start;
+        // The sweep reaches `to` after π · half-range / peak rate seconds.
+        let steps = (PI * (PI / 2.0) / 2.0 / 1e-3).round() as usize;
+        fly(d, &mut s, &Input::new(off(), profile), 1e-3, steps);
+        (d.centre_of_mass_world(&s) - c0).norm()
+    };
+    let cart = prometheus();
+    let expected = 2.0 * cart.cart().unwrap().radius * 0.2 / cart.total_mass();
+    let quasi_shift = moved(&quasi);
+    assert!(
+        (quasi_shift - expected).abs() < 1e-3 * expected,
+        "{quasi_shift} vs {expected}"
+    );
+    assert!(moved(&full) < 1e-10);
+}
+
+#[test]
+fn saturated_commands_are_clamped_and_reported() {
+    let dynamics = Dynamics::new(prometheus());
+    let mut state = State::at_rest(Vector4::repeat(0.5), 0.0);
+    let report = integrate::step(
+        &dynamics,
+        &mut state,
+        &Input::held(Vector4::new(1.5, 0.5, -0.2, 0.5)),
+        1e-3,
+    )
+    .unwrap();
+    assert_eq!(report.saturated, [true, false, true, false]);
+    assert!(report.any_saturated());
+    let mut clamped = State::at_rest(Vector4::repeat(0.5), 0.0);
+    integrate::step(
+        &dynamics,
+        &mut clamped,
+        &Input::held(Vector4::new(1.0, 0.5, 0.0, 0.5)),
+        1e-3,
+    )
+    .unwrap();
+    assert_eq!(state, clamped);
+}
+
+#[test]
+fn bad_steps_are_errors_and_leave_the_state_untouched() {
+    let dynamics = Dynamics::new(prometheus());
+    let start = State::hover(&dynamics, 0.0).unwrap();
+    let u = start.motor;
+    let mut state = start;
+    for dt in [0.0, -1e-3, f64::NAN, f64::INFINITY] {
+        let err = integrate::step(&dynamics, &mut state, &Input::held(u), dt).unwrap_err();
+        assert!(matches!(err, CoreError::InvalidTimeStep { .. }));
+    }
+    let mut bad = u;
+    bad[2] = f64::NAN;
+    let err = integrate::step(&dynamics, &mut state, &Input::held(bad), 1e-3).unwrap_err();
+    assert_eq!(err, CoreError::NonFiniteCommand { rotor: 2 });
+    assert!(err.to_string().contains("u_in[2]"));
+    let sweep = CartProfile::Sweep {
+        from: 1.0,
+        to: 1.0,
+        rate: 1.0,
+    };
+    assert!(matches!(
+        integrate::step(&dynamics, &mut state, &Input::new(u, sweep), 1e-3),
+        Err(CoreError::InvalidCartProfile { .. })
+    ));
+    let mut blown = start;
+    blown.omega = Vector3::new(f64::MAX, 0.0, 0.0);
+    assert_eq!(
+        integrate::step(&dynamics, &mut blown, &Input::held(u), 1e-3),
+        Err(CoreError::StateNotFinite)
+    );
+    assert_eq!(blown.omega.x, f64::MAX);
+    assert_eq!(state, start);
+}
+
+#[test]
+fn rk4_converges_at_fourth_order() {
+    let dynamics = Dynamics::new(prometheus());
+    let profile = CartProfile::ConstantRate {
+        initial_angle: 0.2,
+        rate: PI / 2.0,
+    };
+    let run = |dt: f64| {
+        let mut s = tumbling_state();
+        s.motor = Vector4::repeat(0.6);
+        s.cart_angle = 0.2;
+        let steps = (0.5 / dt).round() as usize;
+        fly(
+            &dynamics,
+            &mut s,
+            &Input::new(Vector4::new(0.7, 0.6, 0.65, 0.55), profile),
+            dt,
+            steps,
+        );
+        s
+    };
+    let (a, b, fine) = (run(4e-3), run(2e-3), run(2.5e-4));
+    let ea = (a.position - fine.position).norm();
+    let eb = (b.position - fine.position).norm();
+    let order = (ea / eb).log2();
+    assert!(order > 3.7 && order < 4.3, "observed order {order}");
+}

@@ -1,0 +1,9 @@
+//! Integration tests of quadcart-core: one binary, a module per concept.
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic, missing_docs)]
+
+mod common;
+mod dynamics;
+mod quaternion;
+mod reference;
+mod sensors;
+mod vehicle;
