@@ -13,9 +13,16 @@ use quadcart_core::{CoreError, Vehicle, integrate};
 fn main() -> Result<(), CoreError> {
     let vehicle = Vehicle::prometheus();
     let dt = 1e-3;
-    println!("Prometheus: {:.2} kg with cart, 4 rotors of {:.1} N", vehicle.total_mass(), vehicle.rotors()[0].max_thrust);
+    println!(
+        "Prometheus: {:.2} kg with cart, 4 rotors of {:.1} N",
+        vehicle.total_mass(),
+        vehicle.rotors()[0].max_thrust
+    );
     println!("\nHover commands u_in with the cart held at angle γ:");
-    println!("{:>8}  {:>28}  {:>22}", "γ (deg)", "u_in", "centre of mass (mm)");
+    println!(
+        "{:>8}  {:>28}  {:>22}",
+        "γ (deg)", "u_in", "centre of mass (mm)"
+    );
     let dynamics = Dynamics::new(vehicle);
     for deg in [0.0_f64, 45.0, 90.0, 180.0, 270.0] {
         let angle = deg.to_radians();
@@ -34,10 +41,20 @@ fn main() -> Result<(), CoreError> {
     for _ in 0..10_000 {
         integrate::step(&dynamics, &mut state, &input, dt)?;
     }
-    println!("  drift {:.3e} m, rate {:.3e} rad/s", state.position.norm(), state.omega.norm());
+    println!(
+        "  drift {:.3e} m, rate {:.3e} rad/s",
+        state.position.norm(),
+        state.omega.norm()
+    );
 
-    println!("\n2 s open loop, cart sweeping 0°..180° at up to 90°/s, commands tracking the hover command:");
-    let sweep = CartProfile::Sweep { from: 0.0, to: PI, rate: PI / 2.0 };
+    println!(
+        "\n2 s open loop, cart sweeping 0°..180° at up to 90°/s, commands tracking the hover command:"
+    );
+    let sweep = CartProfile::Sweep {
+        from: 0.0,
+        to: PI,
+        rate: PI / 2.0,
+    };
     for coupling in [CartCoupling::QuasiStatic, CartCoupling::Full] {
         let model = dynamics.with_coupling(coupling);
         let mut state = State::hover(&model, 0.0)?;
@@ -59,6 +76,8 @@ fn main() -> Result<(), CoreError> {
             pitch.to_degrees()
         );
     }
-    println!("\nThe moving cart pushes the body (Full coupling): a controller must close the loop.");
+    println!(
+        "\nThe moving cart pushes the body (Full coupling): a controller must close the loop."
+    );
     Ok(())
 }

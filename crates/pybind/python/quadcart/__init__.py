@@ -1,0 +1,36 @@
+"""quadcart: a quadrotor carrying a moving cart, from Python.
+
+The physics is quadcart-core's (Rust), exposed by the extension module
+``quadcart._core``. Conventions, for every function here: quaternions are
+Hamilton, scalar first ``[w, x, y, z]``, and map body to world; the world is
+z up with gravity ``[0, 0, -9.81]``; SI units; angles in radians. Arrays are
+float64 numpy arrays; every error is a :class:`QuadcartError`, a ``ValueError``.
+"""
+
+from ._core import (
+    Cart,
+    QuadcartError,
+    Rotor,
+    Vehicle,
+    __version__,
+    euler_to_quat,
+    hover_command,
+    quat_multiply,
+    quat_to_euler,
+    quat_to_rotation_matrix,
+    simulate_open_loop,
+)
+
+__all__ = [
+    "Cart",
+    "QuadcartError",
+    "Rotor",
+    "Vehicle",
+    "__version__",
+    "euler_to_quat",
+    "hover_command",
+    "quat_multiply",
+    "quat_to_euler",
+    "quat_to_rotation_matrix",
+    "simulate_open_loop",
+]

@@ -1,0 +1,215 @@
+"""Type stubs of the extension module ``quadcart._core`` (hand-written, checked by stubtest).
+
+Conventions: Hamilton quaternions, scalar first ``[w, x, y, z]``, body to world;
+world z up; SI units; radians.
+"""
+
+import os
+from collections.abc import Mapping
+from typing import Any, ClassVar, Literal, TypedDict, final
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+__all__ = [
+    "Cart",
+    "QuadcartError",
+    "Rotor",
+    "Vehicle",
+    "__version__",
+    "euler_to_quat",
+    "hover_command",
+    "quat_multiply",
+    "quat_to_euler",
+    "quat_to_rotation_matrix",
+    "simulate_open_loop",
+]
+
+__version__: str
+
+class QuadcartError(ValueError):
+    """Base class of every quadcart error; the message names the offending argument or field."""
+
+# ---- quaternion helpers --------------------------------------------------------
+
+def quat_multiply(p: ArrayLike, q: ArrayLike) -> NDArray[np.float64]:
+    """Hamilton product ``p ⊗ q`` row by row.
+
+    ``p`` and ``q`` have shape ``(4,)`` or ``(N, 4)``; a single quaternion is
+    broadcast against the rows of the other. Returns ``(N, 4)``, or ``(4,)``
+    when both are single.
+    """
+
+def quat_to_rotation_matrix(q: ArrayLike) -> NDArray[np.float64]:
+    """Body-to-world rotation matrices of ``q`` (``(4,)`` or ``(N, 4)``, normalised
+    first): ``(3, 3)`` or ``(N, 3, 3)``, with ``v_world = R @ v_body``."""
+
+def euler_to_quat(euler: ArrayLike) -> NDArray[np.float64]:
+    """Quaternions ``(4,)`` or ``(N, 4)`` from ZYX Euler angles ``[roll, pitch, yaw]``
+    (``(3,)`` or ``(N, 3)``, rad): ``q = q_z(yaw) ⊗ q_y(pitch) ⊗ q_x(roll)``."""
+
+def quat_to_euler(q: ArrayLike) -> NDArray[np.float64]:
+    """ZYX Euler angles ``[roll, pitch, yaw]`` (rad), ``(3,)`` or ``(N, 3)``, of
+    quaternions ``(4,)`` or ``(N, 4)`` (normalised first)."""
+
+# ---- vehicle ---------------------------------------------------------------------
+
+@final
+class Rotor:
+    """One rotor: thrust ``max_thrust u²`` and reaction torque
+    ``direction max_torque u²``, both along ``axis``; motor lag ``time_constant``."""
+
+    @property
+    def position(self) -> NDArray[np.float64]:
+        """Hub position in the body frame, m, ``(3,)``."""
+    @property
+    def axis(self) -> NDArray[np.float64]:
+        """Unit thrust direction in the body frame, ``(3,)``."""
+    @property
+    def direction(self) -> float:
+        """``1.0`` or ``-1.0``: sign of the reaction torque along ``axis``."""
+    @property
+    def max_thrust(self) -> float:
+        """Thrust at full speed, N."""
+    @property
+    def max_torque(self) -> float:
+        """Reaction torque at full speed, N m."""
+    @property
+    def time_constant(self) -> float:
+        """Motor time constant, s."""
+
+@final
+class Cart:
+    """The cart on its ring; at angle ``γ`` its centre of mass is
+    ``ring_centre + radius (cos γ a₁ + sin γ a₂)``, ``ring_axes = [a₁, a₂]``."""
+
+    @property
+    def mass(self) -> float:
+        """Cart mass, kg."""
+    @property
+    def inertia(self) -> NDArray[np.float64]:
+        """Inertia about the cart's own centre of mass at angle 0, kg m², ``(3, 3)``."""
+    @property
+    def ring_centre(self) -> NDArray[np.float64]:
+        """Centre of the ring in the body frame, m, ``(3,)``."""
+    @property
+    def ring_axes(self) -> NDArray[np.float64]:
+        """Orthonormal pair spanning the ring's plane, ``(2, 3)``."""
+    @property
+    def radius(self) -> float:
+        """Ring radius, m."""
+    def position(self, angle: float) -> NDArray[np.float64]:
+        """Cart centre of mass at ``angle`` (rad), body frame, m, ``(3,)``."""
+
+@final
+class Vehicle:
+    """A quadrotor with an optional cart on a ring, validated at construction; immutable."""
+
+    __hash__: ClassVar[None]  # type: ignore[assignment]
+
+    @staticmethod
+    def prometheus() -> Vehicle:
+        """The Prometheus preset (same values as ``examples/prometheus.toml``)."""
+    @staticmethod
+    def from_toml(path: str | os.PathLike[str]) -> Vehicle:
+        """Loads and validates a vehicle TOML file (schema: ``docs/vehicle.md``)."""
+    @staticmethod
+    def from_dict(d: Mapping[str, Any]) -> Vehicle:
+        """Validates a vehicle given as a dict in the TOML schema:
+        ``{"body": {...}, "rotor": [{...}, ...], "cart": {...}}``."""
+    def to_dict(self) -> dict[str, Any]:
+        """The vehicle as a dict in the TOML schema (arrays as nested lists)."""
+    @property
+    def mass(self) -> float:
+        """Total mass, body plus cart, kg."""
+    @property
+    def centre_of_mass(self) -> NDArray[np.float64]:
+        """Combined centre of mass with the cart at angle 0, body frame, m, ``(3,)``."""
+    @property
+    def inertia(self) -> NDArray[np.float64]:
+        """Inertia about the combined centre of mass with the cart at angle 0, kg m², ``(3, 3)``."""
+    @property
+    def body_mass(self) -> float:
+        """Mass of the body without the cart, kg."""
+    @property
+    def body_centre_of_mass(self) -> NDArray[np.float64]:
+        """The body's own centre of mass, body frame, m, ``(3,)``."""
+    @property
+    def body_inertia(self) -> NDArray[np.float64]:
+        """Inertia of the body alone about its own centre of mass, kg m², ``(3, 3)``."""
+    @property
+    def rotors(self) -> list[Rotor]:
+        """The four rotors, in order."""
+    @property
+    def cart(self) -> Cart | None:
+        """The cart, or ``None``."""
+    def mass_properties(
+        self, cart_angle: float = 0.0
+    ) -> tuple[float, NDArray[np.float64], NDArray[np.float64]]:
+        """``(mass, centre_of_mass, inertia)`` of the whole vehicle with the cart at ``cart_angle``."""
+    def __eq__(self, value: object, /) -> bool: ...
+
+# ---- simulation ------------------------------------------------------------------
+
+class _FixedCart(TypedDict):
+    profile: Literal["fixed"]
+    angle: float
+
+class _ConstantRateCart(TypedDict):
+    profile: Literal["constant_rate"]
+    initial_angle: float
+    rate: float
+
+_SweepCart = TypedDict(
+    "_SweepCart",
+    {"profile": Literal["sweep"], "from": float, "to": float, "rate": float},
+)
+
+class _InitialState(TypedDict, total=False):
+    position: ArrayLike
+    velocity: ArrayLike
+    attitude: ArrayLike
+    omega: ArrayLike
+    motor: ArrayLike
+
+class _OpenLoopResult(TypedDict):
+    t: NDArray[np.float64]
+    position: NDArray[np.float64]
+    com: NDArray[np.float64]
+    velocity: NDArray[np.float64]
+    attitude: NDArray[np.float64]
+    omega: NDArray[np.float64]
+    motor: NDArray[np.float64]
+    cart_angle: NDArray[np.float64]
+    saturated: NDArray[np.bool_]
+
+def hover_command(vehicle: Vehicle, *, cart_angle: float = 0.0) -> NDArray[np.float64]:
+    """Motor commands ``u_in`` ``(4,)`` in ``[0, 1]`` that hold ``vehicle`` still and
+    level with the cart fixed at ``cart_angle`` (rad)."""
+
+def simulate_open_loop(
+    vehicle: Vehicle,
+    u_in: ArrayLike,
+    duration: float,
+    *,
+    dt: float = 0.001,
+    initial_state: _InitialState | Mapping[str, ArrayLike] | None = None,
+    cart: _FixedCart | _ConstantRateCart | _SweepCart | None = None,
+    coupling: Literal["full", "quasi_static"] = "full",
+) -> _OpenLoopResult:
+    """Flies ``vehicle`` open loop for ``duration`` s in RK4 steps of ``dt`` s.
+
+    ``u_in`` is ``(4,)`` (held) or ``(steps, 4)`` (one row per step), with
+    ``steps = duration / dt`` a whole number. Returns ``N = steps + 1`` samples:
+    ``t (N,)``, ``position (N, 3)`` (body-frame origin, world), ``com (N, 3)``
+    (combined centre of mass, world), ``velocity (N, 3)``, ``attitude (N, 4)``,
+    ``omega (N, 3)`` (body rates), ``motor (N, 4)``, ``cart_angle (N,)``, and
+    ``saturated (steps, 4)`` (command of step k for rotor i was outside [0, 1]).
+
+    ``initial_state`` may set ``position``, ``velocity``, ``attitude`` (normalised),
+    ``omega`` and ``motor``; by default the vehicle starts at rest at the origin,
+    level, with the motors at the hover command. ``cart`` is ``None`` (held at 0)
+    or a profile dict. ``coupling="full"`` lets the cart's motion push the body
+    (momentum is conserved); ``"quasi_static"`` is the thesis' model, where the
+    cart only moves the centre of mass and changes the inertia.
+    """

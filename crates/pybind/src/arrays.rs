@@ -1,0 +1,168 @@
+//! Reading numpy arguments and building numpy results.
+//!
+//! Every reader names the argument it reads, so that a wrong shape or a
+//! non-finite value raises `QuadcartError` with a message such as
+//! `` `q`: expected shape (4,) or (N, 4), got (3, 3) ``. Anything numpy can turn
+//! into a float64 array is accepted: arrays of any numeric dtype, lists, tuples.
+
+use numpy::ndarray::{ArrayD, IxDyn};
+use numpy::{AllowTypeChange, IntoPyArray, PyArrayDyn, PyArrayLikeDyn};
+use pyo3::prelude::*;
+
+use crate::errors::invalid;
+
+/// A float64 numpy array of any shape, as returned to Python.
+pub(crate) type NdArray<'py> = Bound<'py, PyArrayDyn<f64>>;
+
+/// Rows of `W` numbers read from an argument of shape `(W,)` or `(N, W)`.
+pub(crate) struct Rows<const W: usize> {
+    /// The rows, in order.
+    pub rows: Vec<[f64; W]>,
+    /// Whether the argument was a single row of shape `(W,)`.
+    pub single: bool,
+}
+
+/// Formats a shape as Python prints a tuple: `()`, `(3,)`, `(3, 3)`.
+pub(crate) fn shape_text(shape: &[usize]) -> String {
+    match shape {
+        [n] => format!("({n},)"),
+        _ => {
+            let dims: Vec<String> = shape.iter().map(ToString::to_string).collect();
+            format!("({})", dims.join(", "))
+        }
+    }
+}
+
+/// Formats a number as Python's `repr` does: `1.0`, `nan`, `-inf`.
+pub(crate) fn float_text(value: f64) -> String {
+    if value.is_nan() {
+        "nan".to_owned()
+    } else {
+        format!("{value:?}")
+    }
+}
+
+/// Formats numbers as a Python list, for error messages.
+pub(crate) fn values_text(values: &[f64]) -> String {
+    let parts: Vec<String> = values.iter().map(|v| float_text(*v)).collect();
+    format!("[{}]", parts.join(", "))
+}
+
+/// Converts `obj` to a float64 array, or fails naming `name`.
+fn float_array<'py>(
+    name: &str,
+    obj: &Bound<'py, PyAny>,
+) -> PyResult<PyArrayLikeDyn<'py, f64, AllowTypeChange>> {
+    obj.extract::<PyArrayLikeDyn<'py, f64, AllowTypeChange>>()
+        .map_err(|err| invalid(format!("`{name}`: expected an array of numbers ({err})")))
+}
+
+/// Reads an argument of shape `(W,)` or `(N, W)` whose values are all finite.
+pub(crate) fn read_rows<const W: usize>(name: &str, obj: &Bound<'_, PyAny>) -> PyResult<Rows<W>> {
+    let array = float_array(name, obj)?;
+    let view = array.as_array();
+    let single = match view.shape() {
+        [w] if *w == W => true,
+        [_, w] if *w == W => false,
+        shape => {
+            return Err(invalid(format!(
+                "`{name}`: expected shape ({W},) or (N, {W}), got {}",
+                shape_text(shape)
+            )));
+        }
+    };
+    // `iter` walks the logical (row-major) order whatever the strides are.
+    let flat: Vec<f64> = view.iter().copied().collect();
+    let mut rows = Vec::with_capacity(flat.len() / W);
+    for (index, chunk) in flat.chunks_exact(W).enumerate() {
+        if chunk.iter().any(|v| !v.is_finite()) {
+            let place = if single {
+                String::new()
+            } else {
+                format!(" (row {index})")
+            };
+            return Err(invalid(format!(
+                "`{name}`: values must be finite, got {}{place}",
+                values_text(chunk)
+            )));
+        }
+        let mut row = [0.0; W];
+        row.copy_from_slice(chunk);
+        rows.push(row);
+    }
+    Ok(Rows { rows, single })
+}
+
+/// Reads an argument of shape exactly `(W,)` whose values are all finite.
+pub(crate) fn read_vector<const W: usize>(
+    name: &str,
+    obj: &Bound<'_, PyAny>,
+) -> PyResult<[f64; W]> {
+    let array = float_array(name, obj)?;
+    let view = array.as_array();
+    if view.shape() != [W] {
+        return Err(invalid(format!(
+            "`{name}`: expected shape ({W},), got {}",
+            shape_text(view.shape())
+        )));
+    }
+    let mut out = [0.0; W];
+    for (slot, value) in out.iter_mut().zip(view.iter()) {
+        *slot = *value;
+    }
+    if out.iter().any(|v| !v.is_finite()) {
+        return Err(invalid(format!(
+            "`{name}`: values must be finite, got {}",
+            values_text(&out)
+        )));
+    }
+    Ok(out)
+}
+
+/// Reads a finite number.
+pub(crate) fn read_scalar(name: &str, obj: &Bound<'_, PyAny>) -> PyResult<f64> {
+    let value: f64 = obj
+        .extract()
+        .map_err(|err| invalid(format!("`{name}`: expected a number ({err})")))?;
+    check_finite(name, value)
+}
+
+/// Fails unless `value` is finite.
+pub(crate) fn check_finite(name: &str, value: f64) -> PyResult<f64> {
+    if value.is_finite() {
+        Ok(value)
+    } else {
+        Err(invalid(format!(
+            "`{name}`: must be finite, got {}",
+            float_text(value)
+        )))
+    }
+}
+
+/// A float64 array of the given shape holding `data` in row-major order.
+pub(crate) fn to_array<'py>(
+    py: Python<'py>,
+    shape: &[usize],
+    data: Vec<f64>,
+) -> PyResult<NdArray<'py>> {
+    let array = ArrayD::from_shape_vec(IxDyn(shape), data)
+        .map_err(|err| invalid(format!("internal error: result shape: {err}")))?;
+    Ok(array.into_pyarray(py))
+}
+
+/// The result of a row-wise function: `(N, *trailing)`, or `trailing` alone
+/// when the input was a single row.
+pub(crate) fn rows_to_array<'py>(
+    py: Python<'py>,
+    single: bool,
+    rows: usize,
+    trailing: &[usize],
+    data: Vec<f64>,
+) -> PyResult<NdArray<'py>> {
+    let mut shape = Vec::with_capacity(trailing.len() + 1);
+    if !single {
+        shape.push(rows);
+    }
+    shape.extend_from_slice(trailing);
+    to_array(py, &shape, data)
+}

@@ -1,0 +1,78 @@
+//! The one place where Rust errors become Python exceptions.
+//!
+//! Every exception of the module derives from [`QuadcartError`], itself a
+//! `ValueError`, and carries the Rust error's `Display` text as its message.
+//! Two tables below say everything: `exceptions!` declares each Python class
+//! with its base (and adds it to the module), `raises!` maps each Rust error
+//! type to its class. A crate that brings an error type, such as the planner's
+//! `PlanError`, adds one row to each:
+//!
+//! ```text
+//! exceptions! { ..., PlanError(QuadcartError) = "..." }
+//! raises! { ..., quadcart_planner::PlanError => PlanError }
+//! ```
+
+use pyo3::create_exception;
+use pyo3::exceptions::PyValueError;
+use pyo3::prelude::*;
+use quadcart_core::CoreError;
+use quadcart_core::vehicle::VehicleFileError;
+
+/// Declares the exception classes (`Name(Base) = "doc"`) and [`register`],
+/// which adds them all to the module.
+macro_rules! exceptions {
+    ($($name:ident($base:ty) = $doc:literal),+ $(,)?) => {
+        $(create_exception!(quadcart, $name, $base, $doc);)+
+
+        /// Adds every exception class to the module.
+        pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+            let py = m.py();
+            $(m.add(stringify!($name), py.get_type::<$name>())?;)+
+            Ok(())
+        }
+    };
+}
+
+exceptions! {
+    QuadcartError(PyValueError) = "Base class of every quadcart error: invalid parameters, shapes, values or states. A subclass of ValueError.",
+}
+
+/// A Rust error that is raised in Python as one particular exception class.
+pub(crate) trait RaisePy {
+    /// The Python exception carrying this error's `Display` text.
+    fn into_py_err(self) -> PyErr;
+}
+
+/// One row per Rust error type: `ErrorType => ExceptionClass`.
+macro_rules! raises {
+    ($($error:ty => $exception:ty),+ $(,)?) => {$(
+        impl RaisePy for $error {
+            fn into_py_err(self) -> PyErr {
+                <$exception>::new_err(self.to_string())
+            }
+        }
+    )+};
+}
+
+raises! {
+    CoreError => QuadcartError,
+    VehicleFileError => QuadcartError,
+}
+
+/// `result.py()?` turns any mapped Rust error into its Python exception.
+pub(crate) trait ResultExt<T> {
+    /// Maps the error with [`RaisePy::into_py_err`].
+    fn py(self) -> PyResult<T>;
+}
+
+impl<T, E: RaisePy> ResultExt<T> for Result<T, E> {
+    fn py(self) -> PyResult<T> {
+        self.map_err(RaisePy::into_py_err)
+    }
+}
+
+/// A [`QuadcartError`] for a problem found in the bindings themselves (a
+/// wrong shape, an unknown key); `message` names the offending argument.
+pub(crate) fn invalid(message: impl Into<String>) -> PyErr {
+    QuadcartError::new_err(message.into())
+}

@@ -1,0 +1,36 @@
+//! # quadcart-pybind
+//!
+//! The Python extension module `quadcart._core`, re-exported by the pure-Python
+//! package `quadcart` (`python/quadcart/`) and built into a wheel by maturin
+//! (`pyproject.toml`). Hand-written stubs in `python/quadcart/_core.pyi` are
+//! checked against this module by `mypy.stubtest`.
+//!
+//! The conventions are `quadcart-core`'s: Hamilton quaternions, scalar first
+//! `[w, x, y, z]`, body to world, world z up, SI units, radians. Arrays cross
+//! the boundary as float64 numpy arrays; every error is a
+//! `quadcart.QuadcartError` (a `ValueError`) raised in `errors`, the one place
+//! that maps Rust errors to Python exceptions.
+//!
+//! - `quaternion`: vectorised quaternion helpers on `(N, 4)` arrays.
+//! - `vehicle`: `Vehicle`, `Rotor`, `Cart`.
+//! - `simulate`: `hover_command` and `simulate_open_loop` (the GIL is released
+//!   while integrating).
+
+use pyo3::prelude::*;
+
+mod arrays;
+mod errors;
+mod quaternion;
+mod simulate;
+mod vehicle;
+
+/// The extension module `quadcart._core`.
+#[pymodule]
+fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    errors::register(m)?;
+    quaternion::register(m)?;
+    vehicle::register(m)?;
+    simulate::register(m)?;
+    Ok(())
+}
