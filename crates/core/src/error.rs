@@ -146,6 +146,12 @@ pub enum CoreError {
     NoCart,
     /// The state became non-finite during integration.
     StateNotFinite,
+    /// The differential-flatness map has no unique answer for these flat outputs
+    /// (free fall, or the thrust direction along the heading).
+    FlatnessSingular {
+        /// Which singularity.
+        reason: &'static str,
+    },
 }
 
 impl fmt::Display for CoreError {
@@ -214,6 +220,7 @@ impl fmt::Display for CoreError {
             Self::InvalidCartProfile { reason } => write!(f, "`cart profile`: {reason}"),
             Self::NoCart => write!(f, "`cart`: the vehicle has no cart"),
             Self::StateNotFinite => write!(f, "the state became non-finite during integration"),
+            Self::FlatnessSingular { reason } => write!(f, "flatness map is singular: {reason}"),
         }
     }
 }

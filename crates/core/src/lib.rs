@@ -24,6 +24,7 @@
 //! - [`vehicle`]: validated vehicle parameters and the [`Vehicle::prometheus`] preset.
 //! - [`cart`]: the cart on its ring: combined centre of mass (2.32) and inertia.
 //! - [`dynamics`]: the nonlinear model (2.20)-(2.31) with the moving cart.
+//! - [`flatness`]: flat outputs to attitude, rates, thrust and torques.
 //! - [`integrate`]: fixed-step RK4 that keeps the attitude on the unit sphere.
 //! - [`sensors`]: an IMU model with noise from a seeded RNG.
 //! - [`math`]: float functions that work with and without `std`.
@@ -48,6 +49,7 @@
 pub mod cart;
 pub mod dynamics;
 pub mod error;
+pub mod flatness;
 pub mod integrate;
 pub mod math;
 pub mod quaternion;

@@ -3,6 +3,7 @@
 
 mod common;
 mod dynamics;
+mod flatness;
 mod quaternion;
 mod reference;
 mod sensors;
