@@ -1,0 +1,101 @@
+//! Corridor QP benchmarks (issue targets: sampled `n_c = 10` on every segment,
+//! at most 3 ms for 19 segments and 15 ms for 99, building included).
+//!
+//! Random unit steps, 1 s segments, degree 7, minimum snap, zero end
+//! derivatives, width 0.1 m. Each size is measured as a whole plan
+//! (`plan`: validation, building and solving), building alone
+//! (`CorridorQp::build`) and solving a prebuilt problem alone (`CorridorQp::solve`:
+//! updating the thread's cached Clarabel solver, iterations, assembling the
+//! trajectory), and once more without the cache (`solve_cold`: Clarabel's setup,
+//! AMD ordering and symbolic factorisation on every solve, as for a first plan).
+//!
+//! Run with `cargo bench -p quadcart-planner --bench corridor -- --warm-up-time 1 --measurement-time 5`.
+
+use std::hint::black_box;
+
+use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
+use nalgebra::Vector3;
+use quadcart_planner::corridor::{CorridorQp, QpSettings};
+use quadcart_planner::{CorridorMode, PlanRequest, plan};
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+/// `m` random unit steps, 1 s segments, a corridor of `width` on every segment.
+fn request(m: usize, mode: CorridorMode, width: f64) -> PlanRequest {
+    let mut rng = ChaCha8Rng::seed_from_u64(2024);
+    let mut waypoints = vec![Vector3::zeros()];
+    for _ in 0..m {
+        let step = loop {
+            let v = Vector3::new(
+                rng.random_range(-1.0..1.0),
+                rng.random_range(-1.0..1.0),
+                rng.random_range(-1.0..1.0),
+            );
+            if v.norm() > 0.1 && v.norm() <= 1.0 {
+                break v.normalize();
+            }
+        };
+        let last = waypoints[waypoints.len() - 1];
+        waypoints.push(last + step);
+    }
+    let mut request = PlanRequest::new(waypoints, vec![1.0; m]);
+    request.corridor = Some(vec![width; m]);
+    request.corridor_mode = mode;
+    request.corridor_samples = 10;
+    request
+}
+
+fn corridor(c: &mut Criterion) {
+    let cases = [
+        ("sampled", CorridorMode::Sampled, 19),
+        ("sampled", CorridorMode::Sampled, 99),
+        ("guaranteed", CorridorMode::Guaranteed, 19),
+    ];
+    for (name, mode, m) in cases {
+        let req = request(m, mode, 0.1);
+        let durations = vec![1.0; m];
+        let Ok(qp) = CorridorQp::build(&req, &durations) else {
+            eprintln!("corridor/{name}/{m}: the problem does not build");
+            continue;
+        };
+        // One instrumented solve: Clarabel's setup vs iterations.
+        if let Ok((trajectory, stats)) = qp.solve_with(&QpSettings::default()) {
+            let (p, a) = qp.nonzeros();
+            eprintln!(
+                "corridor/{name}/{m}: {} unknowns, {} rows, nnz(P) = {p}, nnz(A) = {a}; KKT nnz {:?}; {} iterations, \
+                 Clarabel setup {:.3} ms, iterations {:.3} ms; cost {:.6e}, dense-grid violation {:.2e} m",
+                qp.variables(),
+                qp.equalities() + qp.inequalities(),
+                stats.kkt_nonzeros,
+                stats.iterations,
+                stats.setup_seconds * 1e3,
+                stats.iterate_seconds * 1e3,
+                trajectory.cost(),
+                trajectory.max_corridor_violation(1000),
+            );
+        }
+        let mut group = c.benchmark_group(format!("corridor/{name}"));
+        group.bench_with_input(BenchmarkId::new("plan", m), &req, |b, req| {
+            b.iter(|| plan(black_box(req)));
+        });
+        group.bench_with_input(BenchmarkId::new("build", m), &req, |b, req| {
+            b.iter(|| CorridorQp::build(black_box(req), black_box(&durations)));
+        });
+        group.bench_with_input(BenchmarkId::new("solve", m), &qp, |b, qp| {
+            b.iter(|| black_box(qp).solve());
+        });
+        // Without the per-thread solver cache: Clarabel's setup (KKT assembly, AMD
+        // ordering, symbolic factorisation) on every solve.
+        let cold = QpSettings {
+            reuse_structure: false,
+            ..QpSettings::default()
+        };
+        group.bench_with_input(BenchmarkId::new("solve_cold", m), &qp, |b, qp| {
+            b.iter(|| black_box(qp).solve_with(&cold));
+        });
+        group.finish();
+    }
+}
+
+criterion_group!(benches, corridor);
+criterion_main!(benches);

@@ -1,0 +1,54 @@
+//! The banded unconstrained solve (`hermite::solve`): random unit steps, 1 s
+//! segments, degree 7, minimum snap, at rest at both ends, for 4 to 100 000
+//! segments. Targets (issue 3): ≤ 2 µs for 4 segments, ≤ 8 µs for 19, ≤ 40 µs
+//! for 99 and ≤ 1 µs per segment up to 100 000.
+#![allow(missing_docs, clippy::unwrap_used, clippy::expect_used)]
+
+use std::hint::black_box;
+use std::time::Duration;
+
+use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
+use nalgebra::Vector3;
+use quadcart_planner::{PlanRequest, hermite};
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+fn random_steps(m: usize) -> PlanRequest {
+    let mut rng = ChaCha8Rng::seed_from_u64(2024);
+    let mut p = Vector3::zeros();
+    let mut waypoints = vec![p];
+    for _ in 0..m {
+        p += Vector3::new(
+            rng.random_range(-1.0..1.0),
+            rng.random_range(-1.0..1.0),
+            rng.random_range(-1.0..1.0),
+        );
+        waypoints.push(p);
+    }
+    PlanRequest::new(waypoints, vec![1.0; m])
+}
+
+fn unconstrained(c: &mut Criterion) {
+    let mut group = c.benchmark_group("unconstrained");
+    for m in [4usize, 19, 99, 999, 10_000, 100_000] {
+        let request = random_steps(m);
+        let durations = request.durations.clone().unwrap();
+        group.throughput(Throughput::Elements(m as u64));
+        if m >= 10_000 {
+            group.sample_size(20);
+        } else {
+            group.sample_size(100);
+        }
+        group.bench_with_input(BenchmarkId::new("segments", m), &request, |b, request| {
+            b.iter(|| hermite::solve(black_box(request), black_box(&durations)).unwrap());
+        });
+    }
+    group.finish();
+}
+
+criterion_group! {
+    name = benches;
+    config = Criterion::default().warm_up_time(Duration::from_secs(1));
+    targets = unconstrained
+}
+criterion_main!(benches);

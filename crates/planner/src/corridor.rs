@@ -1,0 +1,1254 @@
+//! The corridor-constrained minimum-snap problem (thesis (4.23)-(4.28)) as one
+//! sparse QP over all three axes, solved by Clarabel.
+//!
+//! # Formulation
+//! The thesis writes the problem in the power coefficients of every segment, with
+//! equality constraints (4.13)-(4.22) for the waypoints and continuity. Here every
+//! equality is eliminated instead: segment `i` and axis `a` are parametrised by
+//! their Hermite data ([`polynomial::hermite_to_power`], `c = M z`): the
+//! derivatives `0..k−1` at both ends, which adjacent segments share, plus
+//! `n + 1 − 2k` "bubble" coefficients that vanish with their first `k − 1`
+//! derivatives at both ends. Positions at the waypoints and fixed end derivatives
+//! are then constants, continuity of derivatives `1..k−1` holds by construction,
+//! and the unknowns are only
+//! - the free derivatives `1..k−1` at every knot (all of them at interior knots,
+//!   those [`PlanRequest::start`] / [`PlanRequest::end`] leave `None` at the ends),
+//!   for the three axes, and
+//! - the bubble coefficients of every segment and axis.
+//!
+//! The solver works in the units of [`Scaling`] (positions `(p − origin)/L`, time
+//! `t/T₀`). Knot unknowns are derivatives with respect to scaled time; in segment
+//! `i` (scaled duration `T̃ᵢ`) the `τ`-derivative is `x⁽ʳ⁾ T̃ᵢʳ`. The cost of one
+//! segment and axis is `zᵀ Mᵀ H M z / T̃ᵢ^(2k−1)` ((4.9) with erratum 8,
+//! [`polynomial::hessian`]). Every unknown is further scaled by the square root
+//! of its Hessian diagonal (Jacobi scaling) so that segments of very different
+//! durations give a well-conditioned problem.
+//!
+//! # Corridors
+//! For a segment with finite width `δᵢ`, `uᵢ = (Wᵢ₊₁ − Wᵢ)/‖Wᵢ₊₁ − Wᵢ‖` (4.23) and
+//! the perpendicular offset is `d(τ) = (I − uᵢ uᵢᵀ)(p(τ) − Wᵢ)` ((4.24) with
+//! erratum 10), which couples the three axes, so a corridor makes the three axes
+//! one QP.
+//! - [`CorridorMode::Sampled`] (4.26)-(4.28): `−δᵢ ≤ d_a(τ_j) ≤ δᵢ` at
+//!   `τ_j = j/(n_c + 1)`, `j = 1..n_c`, for every axis `a`: `2 · 3 · n_c` rows per
+//!   segment (erratum 11). The trajectory may leave the corridor between samples.
+//! - [`CorridorMode::Guaranteed`]: every Bernstein control point of every
+//!   component `d_a` lies within `±δᵢ` ([`polynomial::power_to_bernstein`]). The
+//!   polynomial stays in the convex hull of its control points, so no point of
+//!   the segment leaves the corridor. Control points `0` and `n` are the segment
+//!   ends, where `d = 0`, and are skipped: `2 · 3 · (n − 1)` rows per segment.
+//!
+//! Components `a` with `(I − u uᵀ)_{a·} = 0` (a segment along a coordinate axis)
+//! are identically zero and are left out.
+//!
+//! # Sparsity
+//! `P` (upper triangle) and `A` are built column by column directly in
+//! compressed-column form. Unknowns are ordered knot by knot with each segment's
+//! bubbles between its two knots, so `P` is block-tridiagonal, and every corridor
+//! row touches the unknowns of one segment only: the KKT matrix Clarabel factors is
+//! banded and the work grows linearly with the number of segments. Two further
+//! steps cut the factorisation work about threefold ([`Formulation::Lifted`], the
+//! default; [`Formulation::Direct`] writes the rows as above, for comparison; on
+//! 19 sampled segments the factor has 9.6k instead of 22k nonzeros):
+//! - the offset lies in the plane perpendicular to `uᵢ`, so at each sample only its
+//!   two coordinates `ξ = [e₁ e₂]ᵀ (p − Wᵢ)` in an orthonormal basis of that plane
+//!   are needed. They become unknowns (scaled by `δᵢ`), defined by two equality
+//!   rows, and the `2 · 3` bounds `|(ξ₁ e₁ + ξ₂ e₂)_a| ≤ δᵢ` have two nonzeros
+//!   each, instead of `2 · 3` rows with up to 18 nonzeros;
+//! - with sampled corridors, the derivative unknowns at an interior knot `j` are
+//!   components in a frame `(nⱼ, uⱼ × nⱼ, uⱼ)`, `nⱼ ∥ uⱼ₋₁ × uⱼ`, and segment `i`
+//!   uses `e₁ = nᵢ₊₁`: each definition row then touches 9 or 12 knot unknowns
+//!   instead of 12 or 18. (End knots keep the world axes, so that end derivatives
+//!   can be fixed or freed per axis.)
+//!
+//! # Conditioning and solver settings
+//! The objective is normalised so that the unconstrained optimum (found by a
+//! banded Cholesky factorisation of `P`, cheap) is 10: the duals are then of order
+//! one and the interior-point method needs 9-12 iterations. With this scaling
+//! Clarabel's own equilibration, presolve and iterative refinement only cost time
+//! and are off ([`QpSettings`] has the defaults: gap and feasibility tolerances
+//! 1e-9, QDLDL). Without any inequality the QP is a single linear solve, which is
+//! then refined.
+//!
+//! # Warm structure
+//! Replanning repeats problems of the same shape. The last Clarabel solver of each
+//! thread is kept; a problem with exactly the same sparsity pattern only overwrites
+//! its numbers (`update_P`, `update_A`, …), which skips the KKT assembly, the AMD
+//! ordering and the symbolic factorisation. A cached solve that does not end
+//! `Solved` is repeated with a fresh solver before any error is reported.
+//!
+//! # Status
+//! Anything but `Solved` is an error: `PrimalInfeasible` / `AlmostPrimalInfeasible`
+//! become [`PlanError::Infeasible`] naming the corridor constraints, every other
+//! status [`PlanError::Inaccurate`]; no trajectory is returned.
+//!
+//! Without any finite corridor the same QP is the unconstrained problem (used by
+//! [`crate::Method::Qp`] to cross-check the banded solver).
+
+use std::cell::RefCell;
+use std::time::Instant;
+
+use clarabel::algebra::CscMatrix;
+use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, SolverStatus, SupportedConeT};
+use nalgebra::{DMatrix, Matrix3, Vector3};
+
+use crate::polynomial;
+use crate::request::CorridorMode;
+use crate::scaling::Scaling;
+use crate::{PlanError, PlanRequest, Trajectory};
+
+/// Solves the corridor-constrained problem for the given segment durations (s).
+///
+/// Segments with an infinite width (or a request without corridors) are only
+/// subject to the waypoint, continuity and end conditions.
+///
+/// # Errors
+/// [`PlanError::InvalidInput`] if `durations` does not match the request,
+/// [`PlanError::Infeasible`] if the corridors and the fixed end derivatives admit
+/// no trajectory, [`PlanError::Inaccurate`] if Clarabel stops short of `Solved` or
+/// its solution violates a corridor row by more than 1e-6 of the width, also after
+/// retrying with equilibration and with tolerances of 1e-12.
+pub fn solve(request: &PlanRequest, durations: &[f64]) -> Result<Trajectory, PlanError> {
+    CorridorQp::build(request, durations)?.solve()
+}
+
+/// Solver settings for [`CorridorQp::solve_with`]; the defaults are what [`solve`] uses.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct QpSettings {
+    /// Clarabel's absolute and relative duality-gap tolerance (scaled problem).
+    pub tol_gap: f64,
+    /// Clarabel's primal and dual feasibility tolerance (scaled problem).
+    pub tol_feas: f64,
+    /// Iteration limit.
+    pub max_iter: u32,
+    /// Ruiz equilibration of the problem data inside Clarabel.
+    pub equilibrate: bool,
+    /// Iterative refinement of every KKT solve.
+    pub iterative_refinement: bool,
+    /// Static regularisation of the KKT matrix.
+    pub static_regularization: bool,
+    /// Its size.
+    pub static_regularization_constant: f64,
+    /// Largest fraction of the step to the cone boundary per iteration.
+    pub max_step_fraction: f64,
+    /// Keep the last solver of this thread and, for a problem with the same sparsity
+    /// pattern, only update its numbers: skips Clarabel's setup (KKT assembly, AMD
+    /// ordering, symbolic factorisation, equilibration). A cached solve that does not
+    /// end `Solved` is repeated from scratch before any error is reported.
+    pub reuse_structure: bool,
+}
+
+impl Default for QpSettings {
+    fn default() -> Self {
+        Self {
+            tol_gap: 1e-9,
+            tol_feas: 1e-9,
+            max_iter: 200,
+            equilibrate: false,
+            iterative_refinement: false,
+            static_regularization: true,
+            static_regularization_constant: 1e-8,
+            max_step_fraction: 0.99,
+            reuse_structure: true,
+        }
+    }
+}
+
+impl QpSettings {
+    fn clarabel(&self, constrained: bool) -> DefaultSettings<f64> {
+        DefaultSettings {
+            verbose: false,
+            max_iter: self.max_iter,
+            tol_gap_abs: self.tol_gap,
+            tol_gap_rel: self.tol_gap,
+            tol_feas: self.tol_feas,
+            equilibrate_enable: self.equilibrate,
+            // Without inequalities there is a single KKT solve: refine it to full accuracy.
+            iterative_refinement_enable: self.iterative_refinement || !constrained,
+            static_regularization_enable: self.static_regularization,
+            static_regularization_constant: self.static_regularization_constant,
+            max_step_fraction: self.max_step_fraction,
+            presolve_enable: false,
+            input_sparse_dropzeros: false,
+            direct_solve_method: "qdldl".to_string(),
+            max_threads: 1,
+            ..DefaultSettings::default()
+        }
+    }
+}
+
+/// The solver of the last problem solved on this thread, with what identifies its structure.
+struct CachedSolver {
+    settings: QpSettings,
+    p_colptr: Vec<usize>,
+    p_rowval: Vec<usize>,
+    a_colptr: Vec<usize>,
+    a_rowval: Vec<usize>,
+    equalities: usize,
+    solver: DefaultSolver<f64>,
+}
+
+thread_local! {
+    static CACHE: RefCell<Option<CachedSolver>> = const { RefCell::new(None) };
+}
+
+/// Where the time of one solve went.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct SolveStats {
+    /// Clarabel's setup (copying, equilibration, KKT ordering and symbolic factorisation), s.
+    pub setup_seconds: f64,
+    /// Clarabel's interior-point iterations, s.
+    pub iterate_seconds: f64,
+    /// Interior-point iterations taken.
+    pub iterations: u32,
+    /// Nonzeros of the KKT matrix and of its `LDLᵀ` factor.
+    pub kkt_nonzeros: (usize, usize),
+}
+
+/// How the corridor rows are written.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Formulation {
+    /// Each of the `2 · 3` rows per sample (or control point) is written directly in
+    /// the trajectory unknowns of its segment: up to 18 nonzeros each.
+    Direct,
+    /// Per sample, the offset's two coordinates `ξ = [e₁ e₂]ᵀ (p − Wᵢ)` in an
+    /// orthonormal basis of the plane perpendicular to `uᵢ` are extra unknowns defined
+    /// by two equality rows; the `2 · 3` bounds `|(ξ₁ e₁ + ξ₂ e₂)_a| ≤ δᵢ` then have
+    /// two nonzeros each. Half the nonzeros in the KKT factor, about twice as fast.
+    #[default]
+    Lifted,
+}
+
+/// Where an unknown enters a segment: the local Hermite index and the factor from
+/// the unknown to the `τ`-datum (time power times Jacobi scale).
+#[derive(Debug, Clone, Copy)]
+struct Entry {
+    segment: usize,
+    local: usize,
+    factor: f64,
+}
+
+/// One unknown: a component of a knot derivative or of a bubble coefficient along
+/// a direction of one of the [`CorridorQp`]'s frames.
+#[derive(Debug, Clone, Copy)]
+struct Unknown {
+    frame: usize,
+    component: usize,
+    /// One entry for bubbles and end knots, two for interior knots (segment `j − 1` first).
+    entries: [Option<Entry>; 2],
+}
+
+/// One constrained segment: its rows and their geometry.
+#[derive(Debug, Clone)]
+struct CorridorRows {
+    /// Scaled width `δᵢ / L`; the lifted unknowns are `ξ / δ̃ᵢ`.
+    delta: f64,
+    /// First equality row (lifted formulation).
+    first_eq: usize,
+    /// First inequality row, counted from the first inequality.
+    first_ineq: usize,
+    /// `I − u uᵀ`.
+    projection: Matrix3<f64>,
+    /// An orthonormal basis `e₁, e₂` of the plane perpendicular to `u`.
+    basis: [Vector3<f64>; 2],
+    /// Components `a` of `d` that are not identically zero.
+    axes: Vec<usize>,
+}
+
+/// Dot products of frame directions below this are structural zeros (the
+/// directions are unit vectors built to be orthogonal).
+const DOT_EPS: f64 = 1e-13;
+
+/// The assembled QP of one request, ready for Clarabel: `min ½ yᵀ P y + qᵀ y`
+/// subject to `A y + s = b`, `s` in `{0}ᵉ × ℝ₊ⁱ`.
+///
+/// [`CorridorQp::build`] and [`CorridorQp::solve`] are separate so that the cost
+/// of building the problem can be measured apart from the solve.
+#[derive(Debug, Clone)]
+pub struct CorridorQp {
+    waypoints: Vec<Vector3<f64>>,
+    corridor: Option<Vec<f64>>,
+    durations: Vec<f64>,
+    scaling: Scaling,
+    degree: usize,
+    k: usize,
+    /// Scaled durations `T̃ᵢ`.
+    scaled: Vec<f64>,
+    /// `Mᵀ H M` of one segment on `[0, 1]`.
+    q_matrix: DMatrix<f64>,
+    /// `M`, Hermite data to power coefficients.
+    m_matrix: DMatrix<f64>,
+    /// Directions of the unknowns: column `c` of frame `f` (frame 0 is the identity).
+    frames: Vec<Matrix3<f64>>,
+    /// Fixed Hermite data `(m, n + 1)` in scaled world coordinates (`τ` units).
+    fixed: Vec<Vector3<f64>>,
+    unknowns: Vec<Unknown>,
+    p: CscMatrix<f64>,
+    q: Vec<f64>,
+    a: CscMatrix<f64>,
+    b: Vec<f64>,
+    /// The first `equalities` rows of `A` are equalities (the lifted offsets), the rest `≤`.
+    equalities: usize,
+    /// Per row of `A`: its segment, metres per unit of the row, and the segment's width (m).
+    row_meta: Vec<(usize, f64, f64)>,
+    /// The scaled cost of the problem without corridors.
+    unconstrained_cost: f64,
+    /// Constraint description for error messages.
+    description: String,
+}
+
+impl CorridorQp {
+    /// Builds the QP for `request` with segment `durations` (s).
+    ///
+    /// # Errors
+    /// [`PlanError::InvalidInput`] if the request is malformed or `durations`
+    /// does not have one positive duration per segment.
+    pub fn build(request: &PlanRequest, durations: &[f64]) -> Result<Self, PlanError> {
+        Self::build_with(request, durations, Formulation::default())
+    }
+
+    /// [`CorridorQp::build`] with a chosen [`Formulation`].
+    ///
+    /// # Errors
+    /// As [`CorridorQp::build`].
+    #[allow(clippy::too_many_lines, clippy::needless_range_loop)]
+    pub fn build_with(
+        request: &PlanRequest,
+        durations: &[f64],
+        formulation: Formulation,
+    ) -> Result<Self, PlanError> {
+        request.validate()?;
+        let m = request.segment_count();
+        if durations.len() != m || !durations.iter().all(|t| t.is_finite() && *t > 0.0) {
+            return Err(PlanError::invalid(
+                "durations",
+                format!("need {m} finite, positive segment durations, got {durations:?}"),
+            ));
+        }
+        let n = request.degree;
+        let k = request.derivative;
+        let n1 = n + 1;
+        let lifted = formulation == Formulation::Lifted;
+        let scaling = Scaling::new(&request.waypoints, durations);
+        let scaled: Vec<f64> = durations.iter().map(|t| scaling.duration(*t)).collect();
+        let m_matrix = polynomial::hermite_to_power(n, k);
+        let q_matrix = m_matrix.transpose() * polynomial::hessian(n, k) * &m_matrix;
+        let bubbles = n1 - 2 * k;
+        let weight: Vec<f64> = scaled.iter().map(|t| t.powi(-(2 * k as i32 - 1))).collect();
+
+        // Segment directions and which segments carry a corridor.
+        let direction: Vec<Option<Vector3<f64>>> = (0..m)
+            .map(|i| (request.waypoints[i + 1] - request.waypoints[i]).try_normalize(0.0))
+            .collect();
+        let widths: Vec<f64> = match &request.corridor {
+            Some(w) => w.clone(),
+            None => vec![f64::INFINITY; m],
+        };
+        let constrained: Vec<usize> = (0..m)
+            .filter(|i| widths[*i].is_finite() && direction[*i].is_some())
+            .collect();
+        let mut is_constrained = vec![false; m];
+        for i in &constrained {
+            is_constrained[*i] = true;
+        }
+
+        // Frames. Lifted: an interior knot j starting a constrained segment gets
+        // (nⱼ, uⱼ × nⱼ, uⱼ) with nⱼ ⊥ uⱼ₋₁, uⱼ, and segment i's offset basis starts
+        // with nᵢ₊₁, so that each offset row touches few knot unknowns.
+        // (Only for sampled corridors: the Bernstein rows of guaranteed ones touch one
+        // knot each already, and the rotated frames would only make P denser.)
+        let use_frames = lifted && request.corridor_mode == CorridorMode::Sampled;
+        let mut frames = vec![Matrix3::identity()];
+        let mut knot_frame = vec![0usize; m + 1];
+        let mut normal: Vec<Option<Vector3<f64>>> = vec![None; m + 1];
+        if use_frames {
+            for j in 1..m {
+                let Some(u) = direction[j].filter(|_| is_constrained[j]) else {
+                    continue;
+                };
+                let cross = direction[j - 1].map(|prev| prev.cross(&u));
+                let nj = match cross {
+                    Some(c) if c.norm() > 1e-6 => c / c.norm(),
+                    _ => perpendicular_basis(&u)[0],
+                };
+                frames.push(Matrix3::from_columns(&[nj, u.cross(&nj), u]));
+                knot_frame[j] = frames.len() - 1;
+                normal[j] = Some(nj);
+            }
+        }
+        let mut basis: Vec<[Vector3<f64>; 2]> = vec![[Vector3::zeros(); 2]; m];
+        let mut bubble_frame = vec![0usize; m];
+        for &i in &constrained {
+            let Some(u) = direction[i] else { continue };
+            let candidate = normal[i + 1]
+                .map(|nn| nn - u * nn.dot(&u))
+                .filter(|v| v.norm() > 0.1);
+            basis[i] = match candidate {
+                Some(v) => {
+                    let e1 = v / v.norm();
+                    [e1, u.cross(&e1)]
+                }
+                None => perpendicular_basis(&u),
+            };
+            if use_frames && bubbles > 0 {
+                frames.push(Matrix3::from_columns(&[basis[i][0], basis[i][1], u]));
+                bubble_frame[i] = frames.len() - 1;
+            }
+        }
+
+        // Fixed data and the unknowns: knot j (three components), then the bubbles of segment j.
+        let mut fixed = vec![Vector3::zeros(); m * n1];
+        let mut unknowns: Vec<Unknown> = Vec::new();
+        for j in 0..=m {
+            let position = scaling.position(&request.waypoints[j]);
+            if j > 0 {
+                fixed[(j - 1) * n1 + k] = position;
+            }
+            if j < m {
+                fixed[j * n1] = position;
+            }
+            for component in 0..3 {
+                for r in 1..k {
+                    let given = match j {
+                        0 => request.start.get(r, component),
+                        _ if j == m => request.end.get(r, component),
+                        _ => None,
+                    };
+                    let mut entries = [None, None];
+                    for (side, (i, local)) in
+                        [(j.wrapping_sub(1), k + r), (j, r)].into_iter().enumerate()
+                    {
+                        if i >= m {
+                            continue;
+                        }
+                        let power = scaled[i].powi(r as i32);
+                        match given {
+                            // End knots use the identity frame, so the component is the axis.
+                            Some(value) => {
+                                fixed[i * n1 + local][component] =
+                                    scaling.derivative(value, r) * power
+                            }
+                            None => {
+                                entries[side] = Some(Entry {
+                                    segment: i,
+                                    local,
+                                    factor: power,
+                                });
+                            }
+                        }
+                    }
+                    if given.is_none() {
+                        unknowns.push(Unknown {
+                            frame: knot_frame[j],
+                            component,
+                            entries,
+                        });
+                    }
+                }
+            }
+            if j < m {
+                for component in 0..3 {
+                    for q in 0..bubbles {
+                        unknowns.push(Unknown {
+                            frame: bubble_frame[j],
+                            component,
+                            entries: [
+                                Some(Entry {
+                                    segment: j,
+                                    local: 2 * k + q,
+                                    factor: 1.0,
+                                }),
+                                None,
+                            ],
+                        });
+                    }
+                }
+            }
+        }
+        let nx = unknowns.len();
+        // Jacobi scaling: unit Hessian diagonal (directions are unit vectors).
+        for unknown in &mut unknowns {
+            let diagonal: f64 = unknown
+                .entries
+                .iter()
+                .flatten()
+                .map(|e| q_matrix[(e.local, e.local)] * e.factor * e.factor * weight[e.segment])
+                .sum();
+            if diagonal > 0.0 && diagonal.is_finite() {
+                let scale = 1.0 / diagonal.sqrt();
+                for e in unknown.entries.iter_mut().flatten() {
+                    e.factor *= scale;
+                }
+            }
+        }
+        let dir = |v: &Unknown| frames[v.frame].column(v.component).into_owned();
+        let dot = |a: &Unknown, b: &Unknown| {
+            if a.frame == b.frame {
+                if a.component == b.component { 1.0 } else { 0.0 }
+            } else {
+                let d = frames[a.frame]
+                    .column(a.component)
+                    .dot(&frames[b.frame].column(b.component));
+                if d.abs() < DOT_EPS { 0.0 } else { d }
+            }
+        };
+        // The unknowns of each segment: (unknown, local, factor).
+        let mut segment_unknowns: Vec<Vec<(usize, usize, f64)>> = vec![Vec::new(); m];
+        for (v, unknown) in unknowns.iter().enumerate() {
+            for e in unknown.entries.iter().flatten() {
+                segment_unknowns[e.segment].push((v, e.local, e.factor));
+            }
+        }
+
+        // P (upper triangle) and q, column by column.
+        let mut colptr = Vec::with_capacity(nx + 1);
+        let mut rowval = Vec::with_capacity(nx * 16);
+        let mut nzval = Vec::with_capacity(nx * 16);
+        let mut q = vec![0.0; nx];
+        let mut column: Vec<(usize, f64)> = Vec::with_capacity(8 * n1);
+        colptr.push(0);
+        for (v, unknown) in unknowns.iter().enumerate() {
+            column.clear();
+            let direction_v = dir(unknown);
+            for e in unknown.entries.iter().flatten() {
+                let w = weight[e.segment] * e.factor;
+                for &(other, local, factor) in &segment_unknowns[e.segment] {
+                    if other <= v {
+                        let d = dot(unknown, &unknowns[other]);
+                        if d != 0.0 {
+                            column.push((other, q_matrix[(e.local, local)] * w * factor * d));
+                        }
+                    }
+                }
+                let base = e.segment * n1;
+                for local in 0..n1 {
+                    let z0 = fixed[base + local].dot(&direction_v);
+                    if z0 != 0.0 {
+                        q[v] += q_matrix[(e.local, local)] * w * z0;
+                    }
+                }
+            }
+            column.sort_unstable_by_key(|(row, _)| *row);
+            let mut last = usize::MAX;
+            for &(row, value) in &column {
+                if row == last {
+                    if let Some(x) = nzval.last_mut() {
+                        *x += value;
+                    }
+                } else {
+                    rowval.push(row);
+                    nzval.push(value);
+                    last = row;
+                }
+            }
+            colptr.push(rowval.len());
+        }
+        let mut p = CscMatrix::new(nx, nx, colptr, rowval, nzval);
+
+        // The cost with every unknown zero, and the unconstrained optimum
+        // `const − qᵀ P⁻¹ q` from a banded factorisation of P.
+        let mut constant_cost = 0.0;
+        for i in 0..m {
+            for axis in 0..3 {
+                let z = nalgebra::DVector::from_fn(n1, |l, _| fixed[i * n1 + l][axis]);
+                constant_cost += z.dot(&(&q_matrix * &z)) * weight[i];
+            }
+        }
+        let unconstrained_cost = match banded_solve(&p, &q) {
+            Some(x) => constant_cost + q.iter().zip(&x).map(|(a, b)| a * b).sum::<f64>(),
+            None => constant_cost,
+        };
+        // Normalise the objective so that its optimum is of order ten: the dual variables
+        // are then of order one and the interior-point iterations start well centred.
+        // (Without corridors Clarabel only solves one linear system; leave it as it is.)
+        if !constrained.is_empty() {
+            let cost_scale = COST_TARGET
+                / unconstrained_cost
+                    .max(constant_cost * 1e-4)
+                    .max(f64::MIN_POSITIVE);
+            p.nzval.iter_mut().for_each(|x| *x *= cost_scale);
+            q.iter_mut().for_each(|x| *x *= cost_scale);
+        }
+
+        // Corridor rows: the evaluation functionals E (rows × (n + 1)) on z.
+        let functionals = match request.corridor_mode {
+            CorridorMode::Sampled => {
+                let nc = request.corridor_samples;
+                let powers = DMatrix::from_fn(nc, n1, |j, l| {
+                    ((j + 1) as f64 / (nc + 1) as f64).powi(l as i32)
+                });
+                powers * &m_matrix
+            }
+            CorridorMode::Guaranteed => {
+                let control = polynomial::power_to_bernstein(n) * &m_matrix;
+                control.rows(1, n.saturating_sub(1)).into_owned()
+            }
+        };
+        let functionals = drop_round_off(functionals);
+        let ne = functionals.nrows();
+        let mut rows: Vec<Option<CorridorRows>> = vec![None; m];
+        let mut b_eq = Vec::new();
+        let mut b_ineq = Vec::new();
+        // Per row: (segment, metres per unit of the row, corridor width in metres).
+        let mut eq_meta: Vec<(usize, f64, f64)> = Vec::new();
+        let mut ineq_meta: Vec<(usize, f64, f64)> = Vec::new();
+        let mut lifted_count = 0;
+        for &i in &constrained {
+            let Some(u) = direction[i] else { continue };
+            let projection = Matrix3::identity() - u * u.transpose();
+            let mut e = basis[i];
+            for v in &mut e {
+                for a in 0..3 {
+                    if v[a].abs() < DOT_EPS {
+                        v[a] = 0.0;
+                    }
+                }
+            }
+            let axes: Vec<usize> = (0..3)
+                .filter(|a| {
+                    if lifted {
+                        e.iter().any(|v| v[*a] != 0.0)
+                    } else {
+                        projection.row(*a).iter().any(|x| *x != 0.0)
+                    }
+                })
+                .collect();
+            let delta = widths[i] / scaling.length;
+            let origin = scaling.position(&request.waypoints[i]);
+            let first_eq = b_eq.len();
+            let first_ineq = b_ineq.len();
+            for row in 0..ne {
+                // The fixed part of p(τ_row) − W̃ᵢ.
+                let value: Vector3<f64> = (0..n1).fold(Vector3::zeros(), |acc, l| {
+                    acc + fixed[i * n1 + l] * functionals[(row, l)]
+                }) - origin;
+                if lifted {
+                    // G y − δ̃ ξ' = −e_cᵀ (fixed part): ξ' = e_cᵀ (p − W̃ᵢ) / δ̃; |(ξ'₁ e₁ + ξ'₂ e₂)_a| ≤ 1.
+                    for v in &e {
+                        b_eq.push(-v.dot(&value));
+                        eq_meta.push((i, scaling.length, widths[i]));
+                    }
+                    for _ in &axes {
+                        b_ineq.push(1.0);
+                        b_ineq.push(1.0);
+                        ineq_meta.push((i, widths[i], widths[i]));
+                        ineq_meta.push((i, widths[i], widths[i]));
+                    }
+                } else {
+                    // d_a = G y + (I − u uᵀ)_a (fixed part).
+                    for &a in &axes {
+                        let offset = projection.row(a).dot(&value.transpose());
+                        b_ineq.push(delta - offset);
+                        b_ineq.push(delta + offset);
+                        ineq_meta.push((i, scaling.length, widths[i]));
+                        ineq_meta.push((i, scaling.length, widths[i]));
+                    }
+                }
+            }
+            rows[i] = Some(CorridorRows {
+                delta,
+                first_eq,
+                first_ineq,
+                projection,
+                basis: e,
+                axes,
+            });
+            if lifted {
+                lifted_count += 2 * ne;
+            }
+        }
+        let n_eq = b_eq.len();
+        let mut b = b_eq;
+        b.extend_from_slice(&b_ineq);
+        let mut row_meta = eq_meta;
+        row_meta.extend_from_slice(&ineq_meta);
+        let nrows = b.len();
+        let nvar = nx + lifted_count;
+
+        // A, column by column: rows of segment j − 1, then of segment j, then the lifted offsets.
+        let per_entry = if lifted { 2 * ne } else { 6 * ne };
+        let capacity = 2 * nx * per_entry + lifted_count * 7;
+        let mut colptr = Vec::with_capacity(nvar + 1);
+        let mut rowval = Vec::with_capacity(capacity);
+        let mut nzval = Vec::with_capacity(capacity);
+        colptr.push(0);
+        for unknown in &unknowns {
+            let direction_v = dir(unknown);
+            for e in unknown.entries.iter().flatten() {
+                let Some(seg) = &rows[e.segment] else {
+                    continue;
+                };
+                // Coefficients of this unknown in the offset coordinates (lifted) or in the
+                // offset components (direct).
+                let mut weights = [(0usize, 0.0f64); 3];
+                let mut count = 0;
+                if lifted {
+                    for (c, v) in seg.basis.iter().enumerate() {
+                        let d = v.dot(&direction_v);
+                        if d.abs() >= DOT_EPS {
+                            weights[count] = (c, d);
+                            count += 1;
+                        }
+                    }
+                } else {
+                    for (ia, &a) in seg.axes.iter().enumerate() {
+                        let d = seg.projection.row(a).dot(&direction_v.transpose());
+                        if d != 0.0 {
+                            weights[count] = (ia, d);
+                            count += 1;
+                        }
+                    }
+                }
+                let weights = &weights[..count];
+                let na = seg.axes.len();
+                for row in 0..ne {
+                    let g = functionals[(row, e.local)] * e.factor;
+                    if g == 0.0 {
+                        continue;
+                    }
+                    for &(c, d) in weights {
+                        if lifted {
+                            rowval.push(seg.first_eq + 2 * row + c);
+                            nzval.push(g * d);
+                        } else {
+                            let r = n_eq + seg.first_ineq + 2 * (row * na + c);
+                            rowval.push(r);
+                            nzval.push(g * d);
+                            rowval.push(r + 1);
+                            nzval.push(-g * d);
+                        }
+                    }
+                }
+            }
+            colptr.push(rowval.len());
+        }
+        if lifted {
+            // ξ' columns: −δ̃ in their definition row, d/δ̃ = ξ'₁ e₁ + ξ'₂ e₂ in the bounds.
+            for seg in rows.iter().flatten() {
+                let na = seg.axes.len();
+                for row in 0..ne {
+                    for (c, v) in seg.basis.iter().enumerate() {
+                        rowval.push(seg.first_eq + 2 * row + c);
+                        nzval.push(-seg.delta);
+                        for (ia, &a) in seg.axes.iter().enumerate() {
+                            if v[a] != 0.0 {
+                                let r = n_eq + seg.first_ineq + 2 * (row * na + ia);
+                                rowval.push(r);
+                                nzval.push(v[a]);
+                                rowval.push(r + 1);
+                                nzval.push(-v[a]);
+                            }
+                        }
+                        colptr.push(rowval.len());
+                    }
+                }
+            }
+        }
+        let a = CscMatrix::new(nrows, nvar, colptr, rowval, nzval);
+        p.n = nvar;
+        p.m = nvar;
+        let p_end = p.colptr.last().copied().unwrap_or(0);
+        p.colptr.resize(nvar + 1, p_end);
+        q.resize(nvar, 0.0);
+
+        let description = describe(request, &constrained);
+        Ok(Self {
+            waypoints: request.waypoints.clone(),
+            corridor: request.corridor.clone(),
+            durations: durations.to_vec(),
+            scaling,
+            degree: n,
+            k,
+            scaled,
+            q_matrix,
+            m_matrix,
+            frames,
+            fixed,
+            unknowns,
+            p,
+            q,
+            a,
+            b,
+            equalities: n_eq,
+            row_meta,
+            unconstrained_cost,
+            description,
+        })
+    }
+
+    /// Number of unknowns of the QP (trajectory unknowns plus lifted offsets).
+    #[must_use]
+    pub fn variables(&self) -> usize {
+        self.q.len()
+    }
+
+    /// Number of unknowns that parametrise the trajectory: free knot derivatives and bubbles.
+    #[must_use]
+    pub fn trajectory_unknowns(&self) -> usize {
+        self.unknowns.len()
+    }
+
+    /// Number of inequality rows of the QP.
+    #[must_use]
+    pub fn inequalities(&self) -> usize {
+        self.b.len() - self.equalities
+    }
+
+    /// Number of equality rows of the QP (the lifted offsets' definitions).
+    #[must_use]
+    pub fn equalities(&self) -> usize {
+        self.equalities
+    }
+
+    /// The cost of the same problem without corridors, SI units (from the banded
+    /// factorisation used to normalise the objective).
+    #[must_use]
+    pub fn unconstrained_cost(&self) -> f64 {
+        self.scaling.cost(self.unconstrained_cost, self.k)
+    }
+
+    /// Nonzeros of the upper triangle of `P` and of `A`.
+    #[must_use]
+    pub fn nonzeros(&self) -> (usize, usize) {
+        (self.p.nzval.len(), self.a.nzval.len())
+    }
+
+    /// Solves the QP with the default [`QpSettings`] and assembles the trajectory.
+    ///
+    /// # Errors
+    /// As [`solve`].
+    pub fn solve(&self) -> Result<Trajectory, PlanError> {
+        self.solve_with(&QpSettings::default())
+            .map(|(trajectory, _)| trajectory)
+    }
+
+    /// Solves the QP with the given settings; also returns where the time went.
+    ///
+    /// # Errors
+    /// As [`solve`].
+    pub fn solve_with(&self, settings: &QpSettings) -> Result<(Trajectory, SolveStats), PlanError> {
+        let (y, stats) = self.solve_scaled(settings)?;
+        Ok((self.trajectory(&y)?, stats))
+    }
+
+    /// Runs Clarabel and checks its status; returns the scaled unknowns.
+    fn solve_scaled(&self, settings: &QpSettings) -> Result<(Vec<f64>, SolveStats), PlanError> {
+        if self.variables() == 0 {
+            // Everything is fixed: nothing to solve (and nothing to violate but the data).
+            return if self.b.iter().all(|x| *x >= 0.0) {
+                Ok((Vec::new(), SolveStats::default()))
+            } else {
+                Err(PlanError::Infeasible {
+                    constraint: self.description.clone(),
+                })
+            };
+        }
+        // Fast first; then, only if that fails or its solution does not verify (Clarabel's
+        // tolerances are relative to the size of the iterates, which on badly scaled
+        // problems can hide a real violation), with equilibration, then also with much
+        // tighter tolerances. A returned solution always satisfies every corridor row.
+        let equilibrated = QpSettings {
+            equilibrate: true,
+            reuse_structure: false,
+            ..*settings
+        };
+        let tight = QpSettings {
+            tol_gap: settings.tol_gap.min(1e-12),
+            tol_feas: settings.tol_feas.min(1e-12),
+            iterative_refinement: true,
+            max_iter: settings.max_iter.max(400),
+            ..equilibrated
+        };
+        let mut last_error = None;
+        for (attempt, current) in [*settings, equilibrated, tight].iter().enumerate() {
+            if attempt == 1 && settings.equilibrate {
+                continue;
+            }
+            match self.solve_once(current) {
+                Ok((y, stats)) => match self.violation_error(&y) {
+                    None => return Ok((y, stats)),
+                    Some(error) => last_error = Some(error),
+                },
+                Err(error) => last_error = Some(error),
+            }
+        }
+        Err(last_error.unwrap_or_else(|| PlanError::Inaccurate {
+            status: "unknown".into(),
+            detail: "no solve was attempted".into(),
+        }))
+    }
+
+    /// One solve with this thread's cached solver or a fresh one.
+    fn solve_once(&self, settings: &QpSettings) -> Result<(Vec<f64>, SolveStats), PlanError> {
+        if settings.reuse_structure
+            && let Some(result) = self.solve_cached(settings)
+        {
+            return result;
+        }
+        let start = Instant::now();
+        let mut solver = self.new_solver(settings)?;
+        let setup_seconds = start.elapsed().as_secs_f64();
+        let result = self.run(&mut solver, setup_seconds);
+        if settings.reuse_structure {
+            CACHE.with(|cache| {
+                if let Ok(mut slot) = cache.try_borrow_mut() {
+                    *slot = Some(CachedSolver {
+                        settings: *settings,
+                        p_colptr: self.p.colptr.clone(),
+                        p_rowval: self.p.rowval.clone(),
+                        a_colptr: self.a.colptr.clone(),
+                        a_rowval: self.a.rowval.clone(),
+                        equalities: self.equalities,
+                        solver,
+                    });
+                }
+            });
+        }
+        result
+    }
+
+    /// A fresh Clarabel solver for this problem.
+    fn new_solver(&self, settings: &QpSettings) -> Result<DefaultSolver<f64>, PlanError> {
+        let mut cones = Vec::new();
+        if self.equalities > 0 {
+            cones.push(SupportedConeT::ZeroConeT(self.equalities));
+        }
+        if self.inequalities() > 0 {
+            cones.push(SupportedConeT::NonnegativeConeT(self.inequalities()));
+        }
+        DefaultSolver::new(
+            &self.p,
+            &self.q,
+            &self.a,
+            &self.b,
+            &cones,
+            settings.clarabel(!self.b.is_empty()),
+        )
+        .map_err(|e| PlanError::Inaccurate {
+            status: "setup failed".into(),
+            detail: format!("Clarabel rejected the problem data: {e}"),
+        })
+    }
+
+    /// Solves with this thread's cached solver if it has this problem's structure;
+    /// `None` if there is none or its solve did not end `Solved`.
+    fn solve_cached(
+        &self,
+        settings: &QpSettings,
+    ) -> Option<Result<(Vec<f64>, SolveStats), PlanError>> {
+        CACHE.with(|cache| {
+            let mut slot = cache.try_borrow_mut().ok()?;
+            let cached = slot.as_mut()?;
+            let same = cached.settings == *settings
+                && cached.equalities == self.equalities
+                && cached.p_colptr == self.p.colptr
+                && cached.p_rowval == self.p.rowval
+                && cached.a_colptr == self.a.colptr
+                && cached.a_rowval == self.a.rowval;
+            if !same {
+                return None;
+            }
+            let start = Instant::now();
+            let solver = &mut cached.solver;
+            let updated = solver.update_P(&self.p.nzval).is_ok()
+                && solver.update_q(&self.q).is_ok()
+                && solver.update_A(&self.a.nzval).is_ok()
+                && solver.update_b(&self.b).is_ok();
+            if !updated {
+                *slot = None;
+                return None;
+            }
+            let setup_seconds = start.elapsed().as_secs_f64();
+            let result = self.run(solver, setup_seconds);
+            if result.is_err() {
+                // Possibly the equilibration of an earlier problem: start afresh.
+                *slot = None;
+                return None;
+            }
+            Some(result)
+        })
+    }
+
+    /// Runs the iterations and checks the status.
+    fn run(
+        &self,
+        solver: &mut DefaultSolver<f64>,
+        setup_seconds: f64,
+    ) -> Result<(Vec<f64>, SolveStats), PlanError> {
+        let start = Instant::now();
+        solver.solve();
+        let stats = SolveStats {
+            setup_seconds,
+            iterate_seconds: start.elapsed().as_secs_f64(),
+            iterations: solver.solution.iterations,
+            kkt_nonzeros: (solver.info.linsolver.nnzA, solver.info.linsolver.nnzL),
+        };
+        let status = solver.solution.status;
+        match status {
+            SolverStatus::Solved => {
+                let y = solver.solution.x.clone();
+                if y.len() == self.variables() && y.iter().all(|x| x.is_finite()) {
+                    Ok((y, stats))
+                } else {
+                    Err(PlanError::Inaccurate {
+                        status: format!("{status:?}"),
+                        detail: "Clarabel reported success but returned a non-finite solution"
+                            .into(),
+                    })
+                }
+            }
+            SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => {
+                Err(PlanError::Infeasible {
+                    constraint: self.description.clone(),
+                })
+            }
+            other => Err(PlanError::Inaccurate {
+                status: format!("{other:?}"),
+                detail: inaccurate_detail(other, &stats),
+            }),
+        }
+    }
+
+    /// [`PlanError::Inaccurate`] if `y` violates a corridor row by more than
+    /// [`VIOLATION_TOLERANCE`] of its width.
+    fn violation_error(&self, y: &[f64]) -> Option<PlanError> {
+        let ((excess, metres, fraction), segment) = self.worst_violation(y);
+        (excess > 0.0).then(|| PlanError::Inaccurate {
+            status: "Solved".into(),
+            detail: format!(
+                "Clarabel reported success, but the corridor of segment {segment} is violated by \
+                 {metres:.3e} m ({fraction:.1e} of its width), also with equilibration and tolerances of 1e-12: \
+                 the problem is too badly scaled (segment lengths, durations or widths spanning \
+                 too many orders of magnitude)"
+            ),
+        })
+    }
+
+    /// The worst violation of a corridor row by `y` beyond [`VIOLATION_TOLERANCE`] of the
+    /// width: `((excess, metres, fraction of the width), segment)`, `excess > 0` if any.
+    fn worst_violation(&self, y: &[f64]) -> ((f64, f64, f64), usize) {
+        let mut residual: Vec<f64> = self.b.iter().map(|b| -b).collect();
+        for (column, value) in y.iter().enumerate() {
+            for idx in self.a.colptr[column]..self.a.colptr[column + 1] {
+                residual[self.a.rowval[idx]] += self.a.nzval[idx] * value;
+            }
+        }
+        let mut worst = ((0.0, 0.0, 0.0), 0);
+        for (row, (r, &(segment, metres, width))) in residual.iter().zip(&self.row_meta).enumerate()
+        {
+            let violation = if row < self.equalities {
+                r.abs()
+            } else {
+                r.max(0.0)
+            } * metres;
+            let excess = violation - VIOLATION_TOLERANCE * width;
+            if excess > worst.0.0 {
+                worst = ((excess, violation, violation / width), segment);
+            }
+        }
+        worst
+    }
+
+    /// Coefficients and cost from the scaled unknowns `y`.
+    #[allow(clippy::needless_range_loop)]
+    fn trajectory(&self, y: &[f64]) -> Result<Trajectory, PlanError> {
+        let m = self.durations.len();
+        let n1 = self.degree + 1;
+        // Hermite data in scaled world coordinates: fixed part plus the unknowns.
+        let mut data = self.fixed.clone();
+        for (unknown, value) in self.unknowns.iter().zip(y) {
+            let direction = self.frames[unknown.frame].column(unknown.component);
+            for e in unknown.entries.iter().flatten() {
+                data[e.segment * n1 + e.local] += direction * (value * e.factor);
+            }
+        }
+        let mut coefficients = Vec::with_capacity(m * 3 * n1);
+        let mut scaled_cost = 0.0;
+        let mut z = nalgebra::DVector::zeros(n1);
+        let mut work = nalgebra::DVector::zeros(n1);
+        for i in 0..m {
+            let weight = self.scaled[i].powi(-(2 * self.k as i32 - 1));
+            for axis in 0..3 {
+                for l in 0..n1 {
+                    z[l] = data[i * n1 + l][axis];
+                }
+                work.gemv(1.0, &self.q_matrix, &z, 0.0);
+                scaled_cost += z.dot(&work) * weight;
+                work.gemv(1.0, &self.m_matrix, &z, 0.0);
+                coefficients.extend(self.scaling.to_seconds(
+                    work.as_slice(),
+                    self.durations[i],
+                    axis,
+                ));
+            }
+        }
+        Trajectory::new(
+            self.waypoints.clone(),
+            self.durations.clone(),
+            self.degree,
+            self.k,
+            coefficients,
+            self.scaling.cost(scaled_cost.max(0.0), self.k),
+            self.corridor.clone(),
+        )
+    }
+}
+
+/// A returned plan satisfies every corridor row to this fraction of the width.
+const VIOLATION_TOLERANCE: f64 = 1e-6;
+
+/// The optimum of the normalised objective `½ yᵀ P y + qᵀ y` is brought to about this.
+const COST_TARGET: f64 = 10.0;
+
+/// Solves `P x = −q` for the symmetric positive definite `P` given by its upper
+/// triangle, by a Cholesky factorisation in band storage (`P` is block-tridiagonal in
+/// the knot-by-knot ordering). `None` if `P` is not numerically positive definite.
+fn banded_solve(p: &CscMatrix<f64>, q: &[f64]) -> Option<Vec<f64>> {
+    let n = p.n;
+    if n == 0 {
+        return Some(Vec::new());
+    }
+    // Half bandwidth.
+    let mut b = 0;
+    for j in 0..n {
+        if let Some(first) = p.rowval.get(p.colptr[j]) {
+            b = b.max(j.saturating_sub(*first));
+        }
+    }
+    let w = b + 1;
+    // band[j * w + d] = P[j − d, j] (column j, d above the diagonal); then the Cholesky
+    // factor Rᵀ R with the same layout.
+    let mut band = vec![0.0; n * w];
+    for j in 0..n {
+        for idx in p.colptr[j]..p.colptr[j + 1] {
+            let i = p.rowval[idx];
+            if i <= j {
+                band[j * w + (j - i)] += p.nzval[idx];
+            }
+        }
+    }
+    let scale = (0..n).map(|j| band[j * w]).fold(0.0, f64::max);
+    for j in 0..n {
+        let lo = j.saturating_sub(b);
+        for i in lo..=j {
+            // R[i, j] = (P[i, j] − Σ_{k<i} R[k, i] R[k, j]) / R[i, i]
+            let mut sum = band[j * w + (j - i)];
+            let klo = lo.max(i.saturating_sub(b));
+            // Σ_{k = klo..i} R[k, i] R[k, j], both stored contiguously (k descending).
+            let column_i = &band[i * w + 1..=i * w + (i - klo)];
+            let column_j = &band[j * w + (j - i) + 1..=j * w + (j - klo)];
+            sum -= column_i
+                .iter()
+                .zip(column_j)
+                .map(|(a, b)| a * b)
+                .sum::<f64>();
+            if i == j {
+                if sum.is_nan() || sum <= 1e-13 * scale {
+                    return None;
+                }
+                band[j * w] = sum.sqrt();
+            } else {
+                band[j * w + (j - i)] = sum / band[i * w];
+            }
+        }
+    }
+    // Rᵀ y = −q, then R x = y.
+    let mut x: Vec<f64> = q.iter().map(|v| -v).collect();
+    for j in 0..n {
+        let lo = j.saturating_sub(b);
+        let mut sum = x[j];
+        for k in lo..j {
+            sum -= band[j * w + (j - k)] * x[k];
+        }
+        x[j] = sum / band[j * w];
+    }
+    for j in (0..n).rev() {
+        let hi = (j + b).min(n - 1);
+        let mut sum = x[j];
+        for k in (j + 1)..=hi {
+            sum -= band[k * w + (k - j)] * x[k];
+        }
+        x[j] = sum / band[j * w];
+    }
+    x.iter().all(|v| v.is_finite()).then_some(x)
+}
+
+/// An orthonormal basis of the plane perpendicular to the unit vector `u`; the first
+/// vector has an exact zero in the component where `|u|` is smallest.
+fn perpendicular_basis(u: &Vector3<f64>) -> [Vector3<f64>; 2] {
+    let smallest = (0..3).fold(
+        0,
+        |best, a| if u[a].abs() < u[best].abs() { a } else { best },
+    );
+    let mut axis = Vector3::zeros();
+    axis[smallest] = 1.0;
+    let mut first = u.cross(&axis);
+    first /= first.norm();
+    first[smallest] = 0.0;
+    let second = u.cross(&first);
+    let second = second / second.norm();
+    [first, second]
+}
+
+/// Zeroes entries that are round-off of structural zeros (relative to the row).
+fn drop_round_off(mut e: DMatrix<f64>) -> DMatrix<f64> {
+    for mut row in e.row_iter_mut() {
+        let scale = row.amax();
+        for x in row.iter_mut() {
+            if x.abs() <= 1e-13 * scale {
+                *x = 0.0;
+            }
+        }
+    }
+    e
+}
+
+/// "corridor constraints (sampled, n_c = 10 per segment, on segments 1-2) together with the fixed end derivatives".
+fn describe(request: &PlanRequest, constrained: &[usize]) -> String {
+    let mode = match request.corridor_mode {
+        CorridorMode::Sampled => format!("sampled, n_c = {} per segment", request.corridor_samples),
+        CorridorMode::Guaranteed => {
+            "guaranteed, all Bernstein control points of the offset".to_string()
+        }
+    };
+    let mut ranges: Vec<String> = Vec::new();
+    let mut iter = constrained.iter().copied().peekable();
+    while let Some(first) = iter.next() {
+        let mut last = first;
+        while iter.peek() == Some(&(last + 1)) {
+            last += 1;
+            iter.next();
+        }
+        ranges.push(if first == last {
+            first.to_string()
+        } else {
+            format!("{first}-{last}")
+        });
+    }
+    if ranges.is_empty() {
+        return "the waypoint, continuity and end conditions".to_string();
+    }
+    format!(
+        "corridor constraints ({mode}, on segments {} (0-based indices into `corridor`)) together with the fixed end derivatives",
+        ranges.join(", ")
+    )
+}
+
+/// What a status other than `Solved` or primal infeasibility means for the plan.
+fn inaccurate_detail(status: SolverStatus, stats: &SolveStats) -> String {
+    let what = match status {
+        SolverStatus::AlmostSolved => "the solution only reached Clarabel's reduced accuracy",
+        SolverStatus::MaxIterations => "the iteration limit was reached before convergence",
+        SolverStatus::MaxTime => "the time limit was reached before convergence",
+        SolverStatus::DualInfeasible | SolverStatus::AlmostDualInfeasible => {
+            "the QP looked unbounded, which a nonnegative cost cannot be: numerical trouble"
+        }
+        SolverStatus::NumericalError => "the KKT factorisation failed",
+        SolverStatus::InsufficientProgress => "the interior-point iterations stalled",
+        _ => "the solver did not finish",
+    };
+    format!(
+        "{what} after {} iterations; no trajectory is returned",
+        stats.iterations
+    )
+}

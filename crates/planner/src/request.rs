@@ -1,0 +1,326 @@
+//! What to plan: waypoints, durations, the cost, end conditions, corridors and yaw
+//! (thesis (4.2), (4.23)-(4.28)).
+//!
+//! [`PlanRequest::validate`] checks everything before any solver runs, so the
+//! solvers can assume well-formed input. Positions are in metres, durations in
+//! seconds, yaw in radians.
+
+use nalgebra::Vector3;
+
+use crate::error::PlanError;
+
+/// How corridor constraints are imposed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum CorridorMode {
+    /// The thesis (4.26): `n_c` equally spaced interior samples per segment, `2 · 3 · n_c`
+    /// inequalities; the trajectory may leave the corridor between samples.
+    #[default]
+    Sampled,
+    /// A continuous-time certificate: every Bernstein control point of the
+    /// perpendicular offset lies within the width, so by the convex-hull property no
+    /// point of the segment leaves the corridor.
+    Guaranteed,
+}
+
+impl CorridorMode {
+    /// Parses `"sampled"` or `"guaranteed"`.
+    ///
+    /// # Errors
+    /// [`PlanError::InvalidInput`] for any other name.
+    pub fn parse(name: &str) -> Result<Self, PlanError> {
+        match name {
+            "sampled" => Ok(Self::Sampled),
+            "guaranteed" => Ok(Self::Guaranteed),
+            other => Err(PlanError::invalid(
+                "corridor_mode",
+                format!("must be \"sampled\" or \"guaranteed\", got \"{other}\""),
+            )),
+        }
+    }
+}
+
+/// Conditions on derivatives `1..k-1` at one end of the trajectory.
+///
+/// Row `r` holds derivative `r + 1` for the three axes; `None` leaves that
+/// component free (natural boundary condition).
+#[derive(Debug, Clone, PartialEq)]
+pub struct EndConditions {
+    /// `rows[r][axis]`: the value of derivative `r + 1`, or `None` for free.
+    pub rows: Vec<[Option<f64>; 3]>,
+}
+
+impl EndConditions {
+    /// All derivatives `1..k-1` fixed at zero (at rest), the default.
+    #[must_use]
+    pub fn rest(derivative: usize) -> Self {
+        Self {
+            rows: vec![[Some(0.0); 3]; derivative.saturating_sub(1)],
+        }
+    }
+
+    /// All derivatives `1..k-1` free.
+    #[must_use]
+    pub fn free(derivative: usize) -> Self {
+        Self {
+            rows: vec![[None; 3]; derivative.saturating_sub(1)],
+        }
+    }
+
+    /// Derivative `order` (1-based) of `axis`, `None` when free.
+    #[must_use]
+    pub fn get(&self, order: usize, axis: usize) -> Option<f64> {
+        self.rows
+            .get(order.wrapping_sub(1))
+            .and_then(|row| row[axis])
+    }
+}
+
+/// A complete planning problem.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PlanRequest {
+    /// `m + 1` waypoints, m.
+    pub waypoints: Vec<Vector3<f64>>,
+    /// `m` segment durations, s; `None` allocates them from `max_speed` and `max_acceleration`.
+    pub durations: Option<Vec<f64>>,
+    /// The derivative whose squared norm is minimised, `k` (4: snap).
+    pub derivative: usize,
+    /// Polynomial degree `n` (7), at least `2k - 1`.
+    pub degree: usize,
+    /// Derivatives `1..k-1` at the first waypoint.
+    pub start: EndConditions,
+    /// Derivatives `1..k-1` at the last waypoint.
+    pub end: EndConditions,
+    /// Per-segment corridor widths `δ_i` (m) on the ∞-norm of the perpendicular
+    /// offset from the segment line; `f64::INFINITY` leaves a segment free.
+    pub corridor: Option<Vec<f64>>,
+    /// Interior samples per constrained segment in [`CorridorMode::Sampled`], `n_c`.
+    pub corridor_samples: usize,
+    /// Sampled (the thesis) or guaranteed corridors.
+    pub corridor_mode: CorridorMode,
+    /// `m + 1` yaw angles (rad), planned minimising `∫ ψ̈²` (`k_ψ = 2`) after unwrapping.
+    pub yaw: Option<Vec<f64>>,
+    /// Speed limit for time allocation, m/s.
+    pub max_speed: Option<f64>,
+    /// Acceleration limit for time allocation, m/s².
+    pub max_acceleration: Option<f64>,
+    /// With allocated durations: refine them by minimising `cost + time_penalty · Σ T_i`
+    /// (Richter, Bry & Roy); `None` keeps the allocation.
+    pub time_penalty: Option<f64>,
+}
+
+/// Highest supported minimised derivative.
+pub const MAX_DERIVATIVE: usize = 6;
+/// Highest supported polynomial degree.
+pub const MAX_DEGREE: usize = 15;
+
+impl PlanRequest {
+    /// A minimum-snap, degree-7 request through `waypoints` with the given
+    /// durations, starting and ending at rest, without corridors or yaw.
+    #[must_use]
+    pub fn new(waypoints: Vec<Vector3<f64>>, durations: Vec<f64>) -> Self {
+        Self {
+            waypoints,
+            durations: Some(durations),
+            ..Self::default()
+        }
+    }
+
+    /// Number of segments `m`.
+    #[must_use]
+    pub fn segment_count(&self) -> usize {
+        self.waypoints.len().saturating_sub(1)
+    }
+
+    /// Checks every input, before any solver runs.
+    ///
+    /// # Errors
+    /// [`PlanError::InvalidInput`] naming the field.
+    pub fn validate(&self) -> Result<(), PlanError> {
+        let k = self.derivative;
+        if !(1..=MAX_DERIVATIVE).contains(&k) {
+            return Err(PlanError::invalid(
+                "derivative",
+                format!("must be between 1 and {MAX_DERIVATIVE}, got {k}"),
+            ));
+        }
+        if self.degree < 2 * k - 1 || self.degree > MAX_DEGREE {
+            return Err(PlanError::invalid(
+                "degree",
+                format!(
+                    "must be between 2·derivative − 1 = {} and {MAX_DEGREE}, got {}",
+                    2 * k - 1,
+                    self.degree
+                ),
+            ));
+        }
+        if self.waypoints.len() < 2 {
+            return Err(PlanError::invalid(
+                "waypoints",
+                format!("need at least 2 waypoints, got {}", self.waypoints.len()),
+            ));
+        }
+        for (i, w) in self.waypoints.iter().enumerate() {
+            if !w.iter().all(|x| x.is_finite()) {
+                return Err(PlanError::invalid(
+                    format!("waypoints[{i}]"),
+                    "must be finite",
+                ));
+            }
+        }
+        let m = self.segment_count();
+        match &self.durations {
+            Some(d) => {
+                if d.len() != m {
+                    return Err(PlanError::invalid(
+                        "durations",
+                        format!("need one per segment ({m}), got {}", d.len()),
+                    ));
+                }
+                for (i, t) in d.iter().enumerate() {
+                    if !(t.is_finite() && *t > 0.0) {
+                        return Err(PlanError::invalid(
+                            format!("durations[{i}]"),
+                            format!("must be finite and positive, got {t}"),
+                        ));
+                    }
+                }
+                let (lo, hi) = d
+                    .iter()
+                    .fold((f64::MAX, 0.0_f64), |(a, b), t| (a.min(*t), b.max(*t)));
+                if hi / lo > 1e6 {
+                    return Err(PlanError::invalid(
+                        "durations",
+                        format!(
+                            "the longest segment is {:.1e} times the shortest; at most 1e6 is solvable",
+                            hi / lo
+                        ),
+                    ));
+                }
+            }
+            None => {
+                for (name, value) in [
+                    ("max_speed", self.max_speed),
+                    ("max_acceleration", self.max_acceleration),
+                ] {
+                    match value {
+                        None => {
+                            return Err(PlanError::invalid(
+                                name,
+                                "needed to allocate segment durations when `durations` is not given",
+                            ));
+                        }
+                        Some(v) if !(v.is_finite() && v > 0.0) => {
+                            return Err(PlanError::invalid(
+                                name,
+                                format!("must be finite and positive, got {v}"),
+                            ));
+                        }
+                        Some(_) => {}
+                    }
+                }
+                for i in 0..m {
+                    if (self.waypoints[i + 1] - self.waypoints[i]).norm() == 0.0 {
+                        return Err(PlanError::invalid(
+                            format!("waypoints[{}]", i + 1),
+                            format!(
+                                "duplicates waypoints[{i}]; a zero-length segment needs an explicit duration"
+                            ),
+                        ));
+                    }
+                }
+            }
+        }
+        if let Some(p) = self.time_penalty
+            && !(p.is_finite() && p > 0.0)
+        {
+            return Err(PlanError::invalid(
+                "time_penalty",
+                format!("must be finite and positive, got {p}"),
+            ));
+        }
+        for (name, ends) in [("start", &self.start), ("end", &self.end)] {
+            if ends.rows.len() != k - 1 {
+                return Err(PlanError::invalid(
+                    name,
+                    format!(
+                        "need derivatives 1..{} ({} rows), got {} rows",
+                        k - 1,
+                        k - 1,
+                        ends.rows.len()
+                    ),
+                ));
+            }
+            if ends.rows.iter().flatten().flatten().any(|x| !x.is_finite()) {
+                return Err(PlanError::invalid(
+                    name,
+                    "fixed derivatives must be finite (use None / NaN for free)",
+                ));
+            }
+        }
+        if let Some(widths) = &self.corridor {
+            if widths.len() != m {
+                return Err(PlanError::invalid(
+                    "corridor",
+                    format!("need one width per segment ({m}), got {}", widths.len()),
+                ));
+            }
+            for (i, w) in widths.iter().enumerate() {
+                if w.is_nan() || *w <= 0.0 {
+                    return Err(PlanError::invalid(
+                        format!("corridor[{i}]"),
+                        format!("must be positive (inf for no corridor), got {w}"),
+                    ));
+                }
+                if w.is_finite() && (self.waypoints[i + 1] - self.waypoints[i]).norm() == 0.0 {
+                    return Err(PlanError::invalid(
+                        format!("corridor[{i}]"),
+                        "a corridor needs a segment of non-zero length to define its direction",
+                    ));
+                }
+            }
+            if self.corridor_mode == CorridorMode::Sampled && self.corridor_samples == 0 {
+                return Err(PlanError::invalid("corridor_samples", "must be at least 1"));
+            }
+        }
+        if let Some(yaw) = &self.yaw {
+            if yaw.len() != m + 1 {
+                return Err(PlanError::invalid(
+                    "yaw",
+                    format!("need one angle per waypoint ({}), got {}", m + 1, yaw.len()),
+                ));
+            }
+            if let Some(i) = yaw.iter().position(|y| !y.is_finite()) {
+                return Err(PlanError::invalid(format!("yaw[{i}]"), "must be finite"));
+            }
+        }
+        Ok(())
+    }
+
+    /// Whether any segment has a finite corridor width.
+    #[must_use]
+    pub fn has_corridor(&self) -> bool {
+        self.corridor
+            .as_ref()
+            .is_some_and(|w| w.iter().any(|x| x.is_finite()))
+    }
+}
+
+impl Default for PlanRequest {
+    fn default() -> Self {
+        Self {
+            waypoints: Vec::new(),
+            durations: None,
+            derivative: 4,
+            degree: 7,
+            start: EndConditions::rest(4),
+            end: EndConditions::rest(4),
+            corridor: None,
+            corridor_samples: 10,
+            corridor_mode: CorridorMode::Sampled,
+            yaw: None,
+            max_speed: None,
+            max_acceleration: None,
+            time_penalty: None,
+        }
+    }
+}

@@ -1,0 +1,8 @@
+//! Integration tests of quadcart-planner: one binary, a module per concept.
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic, missing_docs)]
+mod corridor;
+mod feasibility;
+mod properties;
+mod timing;
+mod unconstrained;
+mod yaw;
