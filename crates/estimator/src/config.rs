@@ -1,0 +1,348 @@
+//! Filter settings: motor model, cart awareness, noise, gating, numerics.
+//!
+//! The thesis found `Q` and `P₀` "by trial and error" and took `R` from the
+//! measured noise of a vehicle at rest (3.4). The defaults here are the
+//! result of tuning on the simulated *Prometheus* with the default MEMS IMU of
+//! `quadcart_core::sensors` (σ ≈ 2.2e-3 rad/s gyro, 0.03 m/s² accelerometer at
+//! 222 Hz) so that the filter is consistent (the truth within 3σ in at least
+//! 95 % of cases, see `docs/estimator.md`): `R` is the sensor noise plus the
+//! model mismatch (gyroscopic term, unmodelled cart reaction), `Q` small
+//! random walks that keep the filter able to follow slow changes.
+//!
+//! Every density is per square root of a second, so the discrete process
+//! noise of a step is `density² · dt` whatever the rate.
+
+use nalgebra::Vector3;
+
+use crate::error::EstimatorError;
+
+/// How the motor state and the rotor thrust relate (thesis (3.2) and (3.7)).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum MotorModel {
+    /// The motor state is the normalised speed `u` with the first-order lag
+    /// `u̇ = (u_in − u)/τ` of the simulator and of the thesis' (2.22); the
+    /// thrust is `u²`. Discretised exactly for a held command. The default:
+    /// it is the model the vehicle actually follows (no bias, see
+    /// `docs/estimator.md`).
+    #[default]
+    Exact,
+    /// The thesis' simplification (3.7): the lag acts on the squared command,
+    /// `ẇ = (u_in² − w)/τ`, and the thrust is `w`. Linear in the state, but it
+    /// keeps only the static relation, so the identified `τ` is biased.
+    Squared,
+}
+
+impl MotorModel {
+    /// `"exact"` or `"squared"`.
+    #[must_use]
+    pub fn name(&self) -> &'static str {
+        match self {
+            Self::Exact => "exact",
+            Self::Squared => "squared",
+        }
+    }
+
+    /// The model called `name` (`"exact"` or `"squared"`).
+    #[must_use]
+    pub fn from_name(name: &str) -> Option<Self> {
+        match name {
+            "exact" => Some(Self::Exact),
+            "squared" => Some(Self::Squared),
+            _ => None,
+        }
+    }
+}
+
+/// The lever-arm terms of the specific force at an accelerometer that sits at
+/// `d = r_imu − c` from the centre of mass: `f_z = β_m Σ n_z f + [ω̇ × d]_z +
+/// [ω × (ω × d)]_z`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum LeverArm {
+    /// The thesis' `β_m Σ f` only.
+    None,
+    /// Adds the centripetal term `[ω × (ω × d)]_z = ω_z (ω·d) − |ω|² d_z`, a
+    /// function of the well-measured rates whose mean (`−(ω_x² + ω_y²) d_z`)
+    /// would otherwise bias `max_thrust_over_mass`. The default.
+    #[default]
+    Centripetal,
+    /// Adds also the tangential term `[ω̇ × d]_z` with the model's `ω̇`: exact,
+    /// but it makes the accelerometer a measurement of every torque
+    /// parameter times the offset, which from guesses far off destabilises
+    /// the start (see `docs/estimator.md`). Zero-mean in a flight around
+    /// hover, so leaving it out only adds noise (in the default `accel_std`).
+    Full,
+}
+
+/// Process noise `Q`: white-noise densities driving each state, per √s.
+///
+/// The parameters are random walks (thesis (3.12)-(3.13) with noise): their
+/// densities are in the filter's coordinates, so for the positive parameters a
+/// density `σ` is a relative drift of `σ √t` (`σ = 1e-3` allows 0.1 % over a
+/// second). The offsets' density is in metres and mapped to the logistic
+/// coordinate through its slope at the current estimate.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ProcessNoise {
+    /// Unmodelled angular acceleration (gyroscopic term, cart reaction,
+    /// products of inertia), rad/s/√s. Default `0.05`.
+    pub omega: f64,
+    /// Motor states, normalised speed (or its square for
+    /// [`MotorModel::Squared`]) per √s. Default `0.01`.
+    pub motor: f64,
+    /// `ln max_thrust_over_mass`, 1/√s. Default `1e-4`.
+    pub max_thrust_over_mass: f64,
+    /// `ln max_thrust_over_ixx`, `ln max_thrust_over_iyy` and
+    /// `ln max_thrust_over_izz`, 1/√s. Default `1e-4`.
+    pub max_thrust_over_inertia: f64,
+    /// `ln max_torque_over_izz`, 1/√s. Default `1e-4`.
+    pub max_torque_over_izz: f64,
+    /// `cog_offset_x` and `cog_offset_y`, m/√s. Default `1e-5`.
+    pub cog_offset: f64,
+    /// `ln motor_time_constant`, 1/√s. Default `1e-4`.
+    pub motor_time_constant: f64,
+}
+
+impl Default for ProcessNoise {
+    fn default() -> Self {
+        Self {
+            omega: 0.05,
+            motor: 0.01,
+            max_thrust_over_mass: 1e-4,
+            max_thrust_over_inertia: 1e-4,
+            max_torque_over_izz: 1e-4,
+            cog_offset: 1e-5,
+            motor_time_constant: 1e-4,
+        }
+    }
+}
+
+/// Measurement noise `R` (diagonal).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MeasurementNoise {
+    /// Standard deviation of one gyro sample per axis, rad/s. Default `3e-3`
+    /// (the default IMU's 2.2e-3 rad/s plus model mismatch).
+    pub gyro_std: f64,
+    /// Standard deviation of one body-z accelerometer sample, m/s². Default
+    /// `0.3`: the default IMU's 0.03 m/s² plus the tangential lever-arm term
+    /// `[ω̇ × d]_z` left out by [`LeverArm::Centripetal`] (about 0.2 m/s² rms
+    /// under doublets with the centre of mass 4 cm from the IMU). A tighter
+    /// value trusts the accelerometer's view of the torque parameters too
+    /// much early on and can lock the filter into a wrong optimum.
+    pub accel_std: f64,
+}
+
+impl Default for MeasurementNoise {
+    fn default() -> Self {
+        Self {
+            gyro_std: 3e-3,
+            accel_std: 0.3,
+        }
+    }
+}
+
+/// Initial standard deviations `P₀` (diagonal) around the initial state.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct InitialStd {
+    /// Body rates, rad/s. Default `0.1`.
+    pub omega: f64,
+    /// Motor states, normalised. Default `0.05`.
+    pub motor: f64,
+    /// `ln max_thrust_over_mass` (relative). Default `0.7` (a factor of two is
+    /// one standard deviation).
+    pub max_thrust_over_mass: f64,
+    /// `ln max_thrust_over_ixx`, `ln max_thrust_over_iyy`,
+    /// `ln max_thrust_over_izz` (relative). Default `0.7`.
+    pub max_thrust_over_inertia: f64,
+    /// `ln max_torque_over_izz` (relative). Default `0.7`.
+    pub max_torque_over_izz: f64,
+    /// `cog_offset_x`, `cog_offset_y`, m, mapped to the logistic coordinate
+    /// through its slope at the initial guess. Default `0.03`.
+    pub cog_offset: f64,
+    /// `ln motor_time_constant` (relative). Default `0.7`.
+    pub motor_time_constant: f64,
+}
+
+impl Default for InitialStd {
+    fn default() -> Self {
+        Self {
+            omega: 0.1,
+            motor: 0.05,
+            max_thrust_over_mass: 0.7,
+            max_thrust_over_inertia: 0.7,
+            max_torque_over_izz: 0.7,
+            cog_offset: 0.03,
+            motor_time_constant: 0.7,
+        }
+    }
+}
+
+/// Innovation gating on the normalised innovation squared
+/// `NIS = νᵀ S⁻¹ ν` (χ² with 4 degrees of freedom for a consistent filter).
+///
+/// An update whose NIS exceeds `nis_threshold` is skipped (the prediction is
+/// kept) and counted as an outlier. After `max_consecutive_rejections`
+/// rejections in a row the gate opens and stays open until an update passes
+/// it again: a filter started far from the truth, or a real change of the
+/// vehicle, would otherwise lock itself out for good.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Gating {
+    /// NIS above which an update is rejected. Default `30` (a consistent filter
+    /// exceeds it with probability 5e-6); `f64::INFINITY` disables gating.
+    pub nis_threshold: f64,
+    /// Rejections in a row after which updates are accepted again. Default `5`
+    /// (23 ms at 222 Hz): an outlier is a sample or two, a longer run means
+    /// the model (or the vehicle) is off and the filter must follow.
+    pub max_consecutive_rejections: u32,
+}
+
+impl Default for Gating {
+    fn default() -> Self {
+        Self {
+            nis_threshold: 30.0,
+            max_consecutive_rejections: 5,
+        }
+    }
+}
+
+/// Everything that configures a [`crate::ParameterEkf`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct EkfConfig {
+    /// Motor model, [`MotorModel::Exact`] by default.
+    pub motor_model: MotorModel,
+    /// Cart-aware mode: the cart angle is an input, the parameters refer to
+    /// the vehicle with its cart at angle 0, and the known change of centre of
+    /// mass and inertia with the angle (from the vehicle description) is
+    /// applied. Off by default: the parameters are those of the vehicle as it
+    /// flies. Without a cart both modes are the same.
+    pub cart_aware: bool,
+    /// Process noise `Q`.
+    pub process_noise: ProcessNoise,
+    /// Measurement noise `R`.
+    pub measurement_noise: MeasurementNoise,
+    /// Initial standard deviations `P₀`.
+    pub initial_std: InitialStd,
+    /// Innovation gating.
+    pub gating: Gating,
+    /// Lower bound on every diagonal element of the covariance, in the
+    /// state's units squared (rad²/s², normalised speed², ln² and logistic
+    /// units²). Keeps the filter from collapsing into overconfidence after a
+    /// long run. Default `1e-12`.
+    pub covariance_floor: f64,
+    /// Model the gyroscopic term `−I⁻¹ (ω × I ω)`, which the thesis
+    /// neglects (3.1). With the parameters it reads
+    /// `−C B (ω × B⁻¹ C⁻¹ ω)`, `B = diag(β_x, β_y, β_z)`, so it needs no
+    /// further parameter (with untilted rotors `β_z` is the frozen guess). On
+    /// the *Prometheus*, whose cart makes `I_yy` twice `I_xx`, neglecting it
+    /// biases `max_torque_over_izz` by about 4 % (see `docs/estimator.md`).
+    /// Default `true`.
+    pub gyroscopic: bool,
+    /// Where the accelerometer sits in the body frame, m. Default the
+    /// frame's origin.
+    pub imu_position: Vector3<f64>,
+    /// Which lever-arm terms of an accelerometer away from the centre of mass
+    /// the predicted specific force includes. Default [`LeverArm::Centripetal`].
+    pub lever_arm: LeverArm,
+    /// Every this many updates the whole covariance is checked by a Cholesky
+    /// factorisation (about 0.2 µs). Every update already checks, in
+    /// `O(n²)`, that the covariance is finite with positive variances and
+    /// correlations within ±1, and factorises the innovation covariance `S`;
+    /// and in exact arithmetic the Joseph update of a positive definite `P⁻`
+    /// with `R > 0` is positive definite, so the periodic factorisation only
+    /// guards against rounding. `1` checks every update, `0` never.
+    /// Default `16`.
+    pub full_check_interval: u32,
+}
+
+impl Default for EkfConfig {
+    fn default() -> Self {
+        Self {
+            motor_model: MotorModel::Exact,
+            cart_aware: false,
+            process_noise: ProcessNoise::default(),
+            measurement_noise: MeasurementNoise::default(),
+            initial_std: InitialStd::default(),
+            gating: Gating::default(),
+            covariance_floor: 1e-12,
+            gyroscopic: true,
+            imu_position: Vector3::zeros(),
+            lever_arm: LeverArm::Centripetal,
+            full_check_interval: 16,
+        }
+    }
+}
+
+fn non_negative(value: f64, argument: &'static str) -> Result<(), EstimatorError> {
+    if !value.is_finite() {
+        return Err(EstimatorError::NonFinite { argument });
+    }
+    if value < 0.0 {
+        return Err(EstimatorError::Negative { argument, value });
+    }
+    Ok(())
+}
+
+fn positive(value: f64, argument: &'static str) -> Result<(), EstimatorError> {
+    if !value.is_finite() {
+        return Err(EstimatorError::NonFinite { argument });
+    }
+    if value <= 0.0 {
+        return Err(EstimatorError::NonPositive { argument, value });
+    }
+    Ok(())
+}
+
+impl EkfConfig {
+    /// Checks every number.
+    ///
+    /// # Errors
+    /// [`EstimatorError::NonFinite`], [`EstimatorError::Negative`] or
+    /// [`EstimatorError::NonPositive`] naming the field: process noise must be
+    /// finite and non-negative, measurement noise and initial standard
+    /// deviations finite and positive, the NIS threshold positive (infinity
+    /// allowed), the floor finite and non-negative, the IMU position finite.
+    pub fn validate(&self) -> Result<(), EstimatorError> {
+        let q = &self.process_noise;
+        non_negative(q.omega, "process_noise.omega")?;
+        non_negative(q.motor, "process_noise.motor")?;
+        non_negative(q.max_thrust_over_mass, "process_noise.max_thrust_over_mass")?;
+        non_negative(
+            q.max_thrust_over_inertia,
+            "process_noise.max_thrust_over_inertia",
+        )?;
+        non_negative(q.max_torque_over_izz, "process_noise.max_torque_over_izz")?;
+        non_negative(q.cog_offset, "process_noise.cog_offset")?;
+        non_negative(q.motor_time_constant, "process_noise.motor_time_constant")?;
+        let r = &self.measurement_noise;
+        positive(r.gyro_std, "measurement_noise.gyro_std")?;
+        positive(r.accel_std, "measurement_noise.accel_std")?;
+        let p = &self.initial_std;
+        positive(p.omega, "initial_std.omega")?;
+        positive(p.motor, "initial_std.motor")?;
+        positive(p.max_thrust_over_mass, "initial_std.max_thrust_over_mass")?;
+        positive(
+            p.max_thrust_over_inertia,
+            "initial_std.max_thrust_over_inertia",
+        )?;
+        positive(p.max_torque_over_izz, "initial_std.max_torque_over_izz")?;
+        positive(p.cog_offset, "initial_std.cog_offset")?;
+        positive(p.motor_time_constant, "initial_std.motor_time_constant")?;
+        let threshold = self.gating.nis_threshold;
+        if threshold.is_nan() {
+            return Err(EstimatorError::NonFinite {
+                argument: "gating.nis_threshold",
+            });
+        }
+        if threshold <= 0.0 {
+            return Err(EstimatorError::NonPositive {
+                argument: "gating.nis_threshold",
+                value: threshold,
+            });
+        }
+        non_negative(self.covariance_floor, "covariance_floor")?;
+        if !self.imu_position.iter().all(|x| x.is_finite()) {
+            return Err(EstimatorError::NonFinite {
+                argument: "imu_position",
+            });
+        }
+        Ok(())
+    }
+}

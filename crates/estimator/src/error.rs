@@ -1,0 +1,139 @@
+//! The one error type of `quadcart-estimator`.
+//!
+//! A small `Copy` enum, so it works without an allocator. Every variant that
+//! rejects an input names the argument or configuration field as the public
+//! API spells it, and its `Display` text is the message users see (from Python
+//! it becomes `quadcart.EstimatorError`). A call that returns an error leaves
+//! the filter exactly as it was before the call.
+
+use core::fmt;
+
+/// Why the covariance was declared diverged, see [`EstimatorError::Diverged`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[non_exhaustive]
+pub enum Divergence {
+    /// The state or the covariance holds a NaN or an infinity.
+    NonFinite,
+    /// A diagonal element of the covariance is not positive.
+    NonPositiveVariance,
+    /// A correlation coefficient has magnitude above one (a 2×2 minor is negative).
+    Correlation,
+    /// The Cholesky factorisation of the innovation covariance `S` failed.
+    InnovationCovariance,
+    /// The Cholesky factorisation of the state covariance `P` failed.
+    Covariance,
+}
+
+impl fmt::Display for Divergence {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(match self {
+            Self::NonFinite => "the state or covariance is not finite",
+            Self::NonPositiveVariance => "a variance is not positive",
+            Self::Correlation => "a correlation exceeds one in magnitude",
+            Self::InnovationCovariance => "the innovation covariance is not positive definite",
+            Self::Covariance => "the covariance is not positive definite",
+        })
+    }
+}
+
+/// Everything that can go wrong in `quadcart-estimator`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[non_exhaustive]
+pub enum EstimatorError {
+    /// An input or setting that must be finite holds a NaN or an infinity.
+    NonFinite {
+        /// The argument or field, e.g. `gyro` or `process_noise.omega`.
+        argument: &'static str,
+    },
+    /// A time step is not finite and positive.
+    InvalidTimeStep {
+        /// The rejected step, s.
+        dt: f64,
+    },
+    /// A setting that must be strictly positive is not.
+    NonPositive {
+        /// The field, e.g. `measurement_noise.gyro_std`.
+        argument: &'static str,
+        /// The rejected value.
+        value: f64,
+    },
+    /// A setting that must not be negative is.
+    Negative {
+        /// The field, e.g. `process_noise.motor`.
+        argument: &'static str,
+        /// The rejected value.
+        value: f64,
+    },
+    /// A centre-of-mass offset at or beyond the bound of the logistic, the
+    /// largest horizontal arm length.
+    OffsetOutOfRange {
+        /// The field, e.g. `cog_offset_x`.
+        argument: &'static str,
+        /// The rejected value, m.
+        value: f64,
+        /// The bound, m.
+        bound: f64,
+    },
+    /// Cart-aware mode on a vehicle with a cart needs the cart angle.
+    MissingCartAngle,
+    /// Recorded arrays of different lengths (the `identify` helper).
+    LengthMismatch {
+        /// The argument whose length differs from `t`.
+        argument: &'static str,
+        /// The length of `t`.
+        expected: usize,
+        /// Its length.
+        got: usize,
+    },
+    /// Fewer samples than an operation needs (the `identify` helper needs one).
+    NoSamples,
+    /// The filter's covariance lost positive definiteness or became non-finite.
+    /// The update that caused it was undone: the filter holds its previous state.
+    Diverged {
+        /// What the check found.
+        reason: Divergence,
+    },
+}
+
+impl fmt::Display for EstimatorError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match *self {
+            Self::NonFinite { argument } => write!(f, "`{argument}`: must be finite"),
+            Self::InvalidTimeStep { dt } => {
+                write!(f, "`dt`: must be finite and positive, got {dt}")
+            }
+            Self::NonPositive { argument, value } => {
+                write!(f, "`{argument}`: must be positive, got {value}")
+            }
+            Self::Negative { argument, value } => {
+                write!(f, "`{argument}`: must not be negative, got {value}")
+            }
+            Self::OffsetOutOfRange {
+                argument,
+                value,
+                bound,
+            } => write!(
+                f,
+                "`{argument}`: must lie strictly within ±{bound} m (the largest arm length), got {value}"
+            ),
+            Self::MissingCartAngle => write!(
+                f,
+                "`cart_angle`: required in cart-aware mode for a vehicle with a cart"
+            ),
+            Self::LengthMismatch {
+                argument,
+                expected,
+                got,
+            } => write!(
+                f,
+                "`{argument}`: expected {expected} samples (the length of `t`), got {got}"
+            ),
+            Self::NoSamples => write!(f, "`t`: needs at least one sample"),
+            Self::Diverged { reason } => {
+                write!(f, "the filter diverged ({reason}); the update was undone")
+            }
+        }
+    }
+}
+
+impl core::error::Error for EstimatorError {}

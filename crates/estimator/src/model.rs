@@ -1,0 +1,596 @@
+//! The identification model (thesis (3.6)-(3.13)) and its analytic Jacobians.
+//!
+//! ## Rotation (3.6), for a general rotor geometry
+//! With rotor hubs `p_i`, unit axes `n_i`, reaction directions `d_i = ±1` and
+//! per-rotor normalised thrust `f_i ∈ [0, 1]`, the body torque about the
+//! centre of mass `c` is `A_F Σ f_i (p_i − c) × n_i + B_F Σ d_i f_i n_i`. With a
+//! diagonal inertia and `β_x = A_F/I_xx`, `β_y = A_F/I_yy`, `β_z = A_F/I_zz`,
+//! `β_ψ = B_F/I_zz`:
+//!
+//! ```text
+//! ω̇ = C(γ) [ B T + G R ] + g(ω),   B = diag(β_x, β_y, β_z),   G = β_ψ diag(β_x/β_z, β_y/β_z, 1)
+//! T = Σ f_i (p_i − c) × n_i,   R = Σ d_i f_i n_i,   c = [Δl_x, Δl_y, 0] + c₀(γ)
+//! g(ω) = −C B (ω × B⁻¹ C⁻¹ ω)
+//! ```
+//!
+//! `C(γ)` and `c₀(γ)` carry what the vehicle description knows about the cart
+//! ([`CartCorrection`]); `C = 1` and `c₀ = [0, 0, c_z]` without it. `g` is the
+//! gyroscopic term `−I⁻¹ ω × I ω` of (3.1) written in the parameters
+//! (`I⁻¹ = C B / A_F`, `A_F` cancels); the thesis neglects it, here it is an
+//! option ([`EkfConfig::gyroscopic`], on by default). For rotors along `e_z`
+//! the torque rows do not depend on `β_z` (`R_x = R_y = 0`, `T_z = 0`): `β_z`
+//! is then unobservable and frozen (its Jacobian columns are zero, although
+//! the gyroscopic term uses its value).
+//!
+//! ## Motors (3.7), (3.11) and the rate prediction (3.10)
+//! Over a step `Δt` the command `u_in` is held (saturated into `[0, 1]`), and
+//! with `e = exp(−Δt/τ)` the first-order lag has the exact solution
+//! `x_k = s + (x_{k−1} − s) e`, where the state `x` and target `s` are `u` and
+//! `u_in` ([`MotorModel::Exact`], `f = u²`) or `w` and `u_in²`
+//! ([`MotorModel::Squared`], the thesis' (3.7), `f = w`). The rate prediction
+//! integrates `ω̇` over the step with the exact integral of `f`, not with the
+//! old motor state (Euler with `u_{k−1}`, as (3.10), lags the thrust by about
+//! half a step, which a filter absorbs into `τ`):
+//!
+//! ```text
+//! ω_k = ω_{k−1} + C [ B T(J) + G R(J) ] + Δt g(ω_{k−1}),   J_i = ∫ f_i dt over the step
+//! Exact:   J = s² Δt + 2 s δ τ (1 − e) + δ² (τ/2)(1 − e²),   δ = u_{k−1} − s
+//! Squared: J = s Δt + δ τ (1 − e),                            δ = w_{k−1} − s
+//! ```
+//!
+//! The parameters are random walks (3.12), (3.13). The filter takes `C` and
+//! `c₀` as the mean of their values at the two ends of the step.
+//!
+//! ## Measurements
+//! The gyro measures `ω_k`; the accelerometer's body z measures the specific
+//! force `β_m Σ n_{i,z} f_i` (the thesis' `e^{β_1} Σ u_i` with the square of
+//! erratum 6), plus the lever-arm terms of an accelerometer at `r` away from
+//! the centre of mass, `d = r − c` ([`LeverArm`]): the centripetal
+//! `[ω × (ω × d)]_z` by default, and optionally the tangential `[ω̇ × d]_z`
+//! with the model's `ω̇` (with the *Prometheus* cart forward, `c` is 42 mm
+//! ahead of the frame centre and a pitch acceleration of 10 rad/s² adds
+//! 0.4 m/s²).
+//!
+//! ## Jacobians
+//! All derivatives are analytic and in the filter's coordinates
+//! (`∂/∂ln β = β ∂/∂β`, `∂c/∂ξ = (L/2)(1 − tanh²(ξ/2))`), including the `τ`
+//! column of the motor rows and of the rate rows that the printed `A_est`
+//! misses (erratum 6); `docs/estimator.md` has the derivation and the
+//! tests check them against central differences.
+
+use nalgebra::{Matrix3, RowSVector, SMatrix, Vector3, Vector4};
+use quadcart_core::quaternion::skew;
+use quadcart_core::{ROTOR_COUNT, Vehicle, math};
+
+use crate::config::{EkfConfig, LeverArm, MotorModel};
+use crate::parameters::{PARAMETER_COUNT, STATE_DIM, StateVector, index};
+
+/// Rotor axes with a horizontal component above this are "tilted".
+const TILT_TOLERANCE: f64 = 1e-9;
+
+/// What the vehicle description says about the cart at one angle.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CartCorrection {
+    /// `c₀(γ)`: the centre of mass without the identified offset, body frame, m.
+    /// Cart-aware: `[0, 0, c_z(0)] + c(γ) − c(0)`; otherwise `[0, 0, c_z(0)]`.
+    pub centre: Vector3<f64>,
+    /// `C(γ) = I(γ)⁻¹ diag(I(0))`: the known change of the inverse inertia
+    /// relative to the diagonal inertia at angle 0 (with its products of
+    /// inertia); the identity when not cart-aware.
+    pub inertia: Matrix3<f64>,
+    /// `C(γ)⁻¹ = diag(I(0))⁻¹ I(γ)`, for the gyroscopic term.
+    pub inertia_inverse: Matrix3<f64>,
+}
+
+/// The Jacobian of one prediction step, by blocks (the rest of `F` is the
+/// identity or zero, see [`Transition::dense`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Transition {
+    /// `∂ω_k/∂ω_{k−1}`: the identity plus the gyroscopic term's Jacobian.
+    pub omega_omega: Matrix3<f64>,
+    /// `∂ω_k/∂x_{k−1}` for the motor states.
+    pub omega_motor: SMatrix<f64, 3, ROTOR_COUNT>,
+    /// `∂ω_k/∂θ` for the 8 parameter coordinates.
+    pub omega_parameters: SMatrix<f64, 3, PARAMETER_COUNT>,
+    /// `∂x_k/∂x_{k−1}` for each motor: `e^{−Δt/τ}`.
+    pub motor_motor: Vector4<f64>,
+    /// `∂x_k/∂ln τ` for each motor: `δ e Δt/τ`.
+    pub motor_time_constant: Vector4<f64>,
+}
+
+impl Transition {
+    /// The full 15 × 15 state-transition Jacobian `F`.
+    #[must_use]
+    pub fn dense(&self) -> SMatrix<f64, STATE_DIM, STATE_DIM> {
+        let mut f = SMatrix::<f64, STATE_DIM, STATE_DIM>::identity();
+        f.fixed_view_mut::<3, 3>(index::OMEGA, index::OMEGA)
+            .copy_from(&self.omega_omega);
+        f.fixed_view_mut::<3, 4>(index::OMEGA, index::MOTOR)
+            .copy_from(&self.omega_motor);
+        f.fixed_view_mut::<3, 8>(index::OMEGA, index::PARAMETERS)
+            .copy_from(&self.omega_parameters);
+        for i in 0..ROTOR_COUNT {
+            f[(index::MOTOR + i, index::MOTOR + i)] = self.motor_motor[i];
+            f[(index::MOTOR + i, index::LN_TIME_CONSTANT)] = self.motor_time_constant[i];
+        }
+        f
+    }
+}
+
+/// The predicted measurement and its Jacobian.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Measurement {
+    /// `[ω_x, ω_y, ω_z, specific force z]` predicted from the state.
+    pub predicted: Vector4<f64>,
+    /// The accelerometer row of `H`; the gyro rows are `[I₃ 0]`.
+    pub accel_row: RowSVector<f64, STATE_DIM>,
+}
+
+impl Measurement {
+    /// The full 4 × 15 measurement Jacobian `H`.
+    #[must_use]
+    pub fn dense(&self) -> SMatrix<f64, 4, STATE_DIM> {
+        let mut h = SMatrix::<f64, 4, STATE_DIM>::zeros();
+        for i in 0..3 {
+            h[(i, index::OMEGA + i)] = 1.0;
+        }
+        h.set_row(3, &self.accel_row);
+        h
+    }
+}
+
+/// The parameters decoded from the state, with what their derivatives need.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Decoded {
+    beta_m: f64,
+    /// `[β_x, β_y, β_z]`.
+    beta: Vector3<f64>,
+    /// The diagonal of `G`.
+    g: Vector3<f64>,
+    /// `[Δl_x, Δl_y, 0]`.
+    offset: Vector3<f64>,
+    /// The centre of mass `c` (set by [`Decoded::at`]).
+    centre: Vector3<f64>,
+    /// `∂c_x/∂ξ_x`, `∂c_y/∂ξ_y`.
+    slope: [f64; 2],
+    /// `τ`.
+    tau: f64,
+}
+
+impl Decoded {
+    /// The same parameters with the centre of mass of the cart correction `corr`.
+    fn at(&self, corr: &CartCorrection) -> Self {
+        Self {
+            centre: corr.centre + self.offset,
+            ..*self
+        }
+    }
+}
+
+/// Per-rotor weighted sums `Σ T_i w_i`, `Σ R_i w_i`, `Σ n_i w_i`.
+struct Sums {
+    t: Vector3<f64>,
+    r: Vector3<f64>,
+    n: Vector3<f64>,
+}
+
+/// The identification model of one vehicle.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Model {
+    vehicle: Vehicle,
+    positions: [Vector3<f64>; ROTOR_COUNT],
+    axes: [Vector3<f64>; ROTOR_COUNT],
+    directions: [f64; ROTOR_COUNT],
+    arm_length: f64,
+    tilted: bool,
+    motor_model: MotorModel,
+    cart_aware: bool,
+    gyroscopic: bool,
+    lever_arm: LeverArm,
+    imu_position: Vector3<f64>,
+    reference_centre: Vector3<f64>,
+    reference_diagonal: Vector3<f64>,
+    fixed: CartCorrection,
+}
+
+impl Model {
+    /// The model of `vehicle`'s rotor geometry with the options of `config`:
+    /// motor model, cart awareness (ignored without a cart), gyroscopic term,
+    /// and the IMU position for the accelerometer's lever-arm terms.
+    #[must_use]
+    pub fn new(vehicle: &Vehicle, config: &EkfConfig) -> Self {
+        let motor_model = config.motor_model;
+        let cart_aware = config.cart_aware;
+        let imu_position = config.imu_position;
+        let rotors = vehicle.rotors();
+        let positions = rotors.map(|r| r.position);
+        let axes = rotors.map(|r| r.axis);
+        let directions = rotors.map(|r| r.direction);
+        let arm_length = positions
+            .iter()
+            .map(|p| math::sqrt(p.x * p.x + p.y * p.y))
+            .fold(0.0, f64::max);
+        let tilted = axes
+            .iter()
+            .any(|n| n.x.abs() > TILT_TOLERANCE || n.y.abs() > TILT_TOLERANCE);
+        let reference = vehicle.mass_properties(0.0);
+        let fixed = CartCorrection {
+            centre: Vector3::new(0.0, 0.0, reference.centre_of_mass.z),
+            inertia: Matrix3::identity(),
+            inertia_inverse: Matrix3::identity(),
+        };
+        Self {
+            vehicle: *vehicle,
+            positions,
+            axes,
+            directions,
+            arm_length,
+            tilted,
+            motor_model,
+            cart_aware: cart_aware && vehicle.cart().is_some(),
+            gyroscopic: config.gyroscopic,
+            lever_arm: config.lever_arm,
+            imu_position,
+            reference_centre: reference.centre_of_mass,
+            reference_diagonal: reference.inertia.diagonal(),
+            fixed,
+        }
+    }
+
+    /// `L`, the largest horizontal distance of a rotor hub from the frame
+    /// origin, m: the bound of the offset logistic.
+    #[must_use]
+    pub fn arm_length(&self) -> f64 {
+        self.arm_length
+    }
+
+    /// Whether any rotor axis has a horizontal component, which makes
+    /// `max_thrust_over_izz` observable.
+    #[must_use]
+    pub fn tilted(&self) -> bool {
+        self.tilted
+    }
+
+    /// The motor model.
+    #[must_use]
+    pub fn motor_model(&self) -> MotorModel {
+        self.motor_model
+    }
+
+    /// Whether the gyroscopic term `−I⁻¹ ω × I ω` is modelled.
+    #[must_use]
+    pub fn gyroscopic(&self) -> bool {
+        self.gyroscopic
+    }
+
+    /// Whether the cart's known effect is applied (cart-aware mode on a vehicle
+    /// with a cart).
+    #[must_use]
+    pub fn cart_aware(&self) -> bool {
+        self.cart_aware
+    }
+
+    /// The vehicle description.
+    #[must_use]
+    pub fn vehicle(&self) -> &Vehicle {
+        &self.vehicle
+    }
+
+    /// The cart correction at angle `cart_angle` (rad); the fixed one when not
+    /// cart-aware.
+    #[must_use]
+    pub fn correction(&self, cart_angle: f64) -> CartCorrection {
+        if !self.cart_aware {
+            return self.fixed;
+        }
+        let mp = self.vehicle.mass_properties(cart_angle);
+        let shift = mp.centre_of_mass - self.reference_centre;
+        let d0 = Matrix3::from_diagonal(&self.reference_diagonal);
+        let d0_inv = Matrix3::from_diagonal(&self.reference_diagonal.map(|v| 1.0 / v));
+        let (inertia, inertia_inverse) = match mp.inertia.try_inverse() {
+            Some(inv) => (inv * d0, d0_inv * mp.inertia),
+            None => (Matrix3::identity(), Matrix3::identity()),
+        };
+        CartCorrection {
+            centre: self.fixed.centre + shift,
+            inertia,
+            inertia_inverse,
+        }
+    }
+
+    /// The command target of the motor lag: `u_in` or `u_in²`, saturated.
+    fn target(&self, u_in: f64) -> f64 {
+        let u = u_in.clamp(0.0, 1.0);
+        match self.motor_model {
+            MotorModel::Exact => u,
+            MotorModel::Squared => u * u,
+        }
+    }
+
+    /// Normalised thrust `f` of a motor state and `df/dx`.
+    fn thrust(&self, x: f64) -> (f64, f64) {
+        match self.motor_model {
+            MotorModel::Exact => (x * x, 2.0 * x),
+            MotorModel::Squared => (x, 1.0),
+        }
+    }
+
+    /// Decodes the parameters of `x` (the transcendental functions), once for a
+    /// prediction and the update that follows it (a prediction does not change
+    /// them).
+    pub(crate) fn decode(&self, x: &StateVector) -> Decoded {
+        let beta_m = math::exp(x[index::LN_THRUST_OVER_MASS]);
+        let bx = math::exp(x[index::LN_THRUST_OVER_IXX]);
+        let by = math::exp(x[index::LN_THRUST_OVER_IYY]);
+        let bpsi = math::exp(x[index::LN_TORQUE_OVER_IZZ]);
+        let bz = math::exp(x[index::LN_THRUST_OVER_IZZ]);
+        let tx = math::tanh(0.5 * x[index::OFFSET_X]);
+        let ty = math::tanh(0.5 * x[index::OFFSET_Y]);
+        let l = self.arm_length;
+        Decoded {
+            beta_m,
+            beta: Vector3::new(bx, by, bz),
+            g: Vector3::new(bpsi * bx / bz, bpsi * by / bz, bpsi),
+            offset: Vector3::new(l * tx, l * ty, 0.0),
+            centre: Vector3::new(l * tx, l * ty, 0.0),
+            slope: [0.5 * l * (1.0 - tx * tx), 0.5 * l * (1.0 - ty * ty)],
+            tau: math::exp(x[index::LN_TIME_CONSTANT]),
+        }
+    }
+
+    /// `v_i = B (p_i − c) × n_i + G d_i n_i` for each rotor.
+    fn rotor_vectors(&self, d: &Decoded) -> [Vector3<f64>; ROTOR_COUNT] {
+        core::array::from_fn(|i| {
+            let n = self.axes[i];
+            let t = (self.positions[i] - d.centre).cross(&n);
+            d.beta.component_mul(&t) + d.g.component_mul(&n) * self.directions[i]
+        })
+    }
+
+    fn sums(&self, d: &Decoded, w: &Vector4<f64>) -> Sums {
+        let mut s = Sums {
+            t: Vector3::zeros(),
+            r: Vector3::zeros(),
+            n: Vector3::zeros(),
+        };
+        for i in 0..ROTOR_COUNT {
+            let n = self.axes[i];
+            s.t += (self.positions[i] - d.centre).cross(&n) * w[i];
+            s.r += n * (self.directions[i] * w[i]);
+            s.n += n * w[i];
+        }
+        s
+    }
+
+    /// `C (B T + G R)` for weighted sums.
+    fn rate(d: &Decoded, s: &Sums, corr: &CartCorrection) -> Vector3<f64> {
+        corr.inertia * (d.beta.component_mul(&s.t) + d.g.component_mul(&s.r))
+    }
+
+    /// `∂[C (B T + G R)]/∂θ`; the `ln β_m` and `ln τ` columns are zero.
+    fn rate_parameters(
+        &self,
+        d: &Decoded,
+        s: &Sums,
+        corr: &CartCorrection,
+    ) -> SMatrix<f64, 3, PARAMETER_COUNT> {
+        let c = &corr.inertia;
+        let (b, g) = (&d.beta, &d.g);
+        let mut j = SMatrix::<f64, 3, PARAMETER_COUNT>::zeros();
+        j.set_column(1, &(c.column(0) * (b.x * s.t.x + g.x * s.r.x)));
+        j.set_column(2, &(c.column(1) * (b.y * s.t.y + g.y * s.r.y)));
+        j.set_column(3, &(c * g.component_mul(&s.r)));
+        // ∂c/∂ξ_x = slope_x e_x, and ∂T/∂c = −(· × Σ n w).
+        let ex_n = Vector3::x().cross(&s.n);
+        let ey_n = Vector3::y().cross(&s.n);
+        j.set_column(4, &(c * b.component_mul(&ex_n) * (-d.slope[0])));
+        j.set_column(5, &(c * b.component_mul(&ey_n) * (-d.slope[1])));
+        if self.tilted {
+            let dz = Vector3::new(-g.x * s.r.x, -g.y * s.r.y, b.z * s.t.z);
+            j.set_column(7, &(c * dz));
+        }
+        j
+    }
+
+    /// The gyroscopic acceleration `−I⁻¹ (ω × I ω)` in the parameters,
+    /// `g = −C B (ω × B⁻¹ C⁻¹ ω)` (with `I⁻¹ = C B / A_F`; `A_F` cancels), and
+    /// its Jacobians in `ω` and in `ln β_x`, `ln β_y`, `ln β_z` (columns 1, 2, 7
+    /// of the parameter block; the others are zero). `None` when not modelled.
+    #[allow(clippy::type_complexity)]
+    fn gyro(
+        &self,
+        d: &Decoded,
+        w: &Vector3<f64>,
+        corr: &CartCorrection,
+    ) -> Option<(Vector3<f64>, Matrix3<f64>, SMatrix<f64, 3, PARAMETER_COUNT>)> {
+        if !self.gyroscopic {
+            return None;
+        }
+        let b = &d.beta;
+        let b_inv = b.map(|v| 1.0 / v);
+        let v = (corr.inertia_inverse * w).component_mul(&b_inv);
+        let h = w.cross(&v);
+        let cb = corr.inertia * Matrix3::from_diagonal(b);
+        let g = -(cb * h);
+        let j_omega =
+            cb * (skew(&v) - skew(w) * Matrix3::from_diagonal(&b_inv) * corr.inertia_inverse);
+        let mut j_par = SMatrix::<f64, 3, PARAMETER_COUNT>::zeros();
+        for (a, col) in [(0, 1), (1, 2), (2, 7)] {
+            let e = Vector3::ith(a, 1.0);
+            let c = -(corr.inertia.column(a) * (b[a] * h[a])) + cb * w.cross(&e) * v[a];
+            j_par.set_column(col, &c);
+        }
+        if !self.tilted {
+            j_par.set_column(7, &Vector3::zeros());
+        }
+        Some((g, j_omega, j_par))
+    }
+
+    /// One prediction step (3.10)-(3.13): the state after `dt` seconds with the
+    /// commands `u_in` held, and the Jacobian of the step.
+    #[must_use]
+    pub fn transition(
+        &self,
+        x: &StateVector,
+        u_in: &Vector4<f64>,
+        dt: f64,
+        corr: &CartCorrection,
+    ) -> (StateVector, Transition) {
+        self.transition_decoded(x, &self.decode(x), u_in, dt, corr)
+    }
+
+    /// [`Self::transition`] with the parameters of `x` already decoded.
+    pub(crate) fn transition_decoded(
+        &self,
+        x: &StateVector,
+        decoded: &Decoded,
+        u_in: &Vector4<f64>,
+        dt: f64,
+        corr: &CartCorrection,
+    ) -> (StateVector, Transition) {
+        let tau = decoded.tau;
+        let e = math::exp(-dt / tau);
+        let one_e = 1.0 - e;
+        let one_e2 = 1.0 - e * e;
+        let mut next = *x;
+        let mut integral = Vector4::zeros();
+        let mut d_integral = Vector4::zeros();
+        let mut tau_integral = Vector4::zeros();
+        let mut motor_tau = Vector4::zeros();
+        for i in 0..ROTOR_COUNT {
+            let s = self.target(u_in[i]);
+            let delta = x[index::MOTOR + i] - s;
+            next[index::MOTOR + i] = s + delta * e;
+            motor_tau[i] = delta * e * dt / tau;
+            let a = tau * one_e - e * dt;
+            match self.motor_model {
+                MotorModel::Exact => {
+                    integral[i] = s * s * dt
+                        + 2.0 * s * delta * tau * one_e
+                        + delta * delta * 0.5 * tau * one_e2;
+                    d_integral[i] = 2.0 * s * tau * one_e + delta * tau * one_e2;
+                    tau_integral[i] =
+                        2.0 * s * delta * a + delta * delta * (0.5 * tau * one_e2 - e * e * dt);
+                }
+                MotorModel::Squared => {
+                    integral[i] = s * dt + delta * tau * one_e;
+                    d_integral[i] = tau * one_e;
+                    tau_integral[i] = delta * a;
+                }
+            }
+        }
+        let d = decoded.at(corr);
+        let v = self.rotor_vectors(&d);
+        let sums = self.sums(&d, &integral);
+        let w = Vector3::new(x[index::OMEGA], x[index::OMEGA + 1], x[index::OMEGA + 2]);
+        let gyro = self.gyro(&d, &w, corr);
+        let mut dw = Self::rate(&d, &sums, corr);
+        if let Some((g, _, _)) = &gyro {
+            dw += g * dt;
+        }
+        for k in 0..3 {
+            next[index::OMEGA + k] += dw[k];
+        }
+        let mut omega_motor = SMatrix::<f64, 3, ROTOR_COUNT>::zeros();
+        let mut tau_column = Vector3::zeros();
+        for i in 0..ROTOR_COUNT {
+            let m = corr.inertia * v[i];
+            omega_motor.set_column(i, &(m * d_integral[i]));
+            tau_column += m * tau_integral[i];
+        }
+        let mut omega_parameters = self.rate_parameters(&d, &sums, corr);
+        omega_parameters.set_column(index::LN_TIME_CONSTANT - index::PARAMETERS, &tau_column);
+        let mut omega_omega = Matrix3::identity();
+        if let Some((_, j_omega, j_par)) = &gyro {
+            omega_omega += j_omega * dt;
+            omega_parameters += j_par * dt;
+        }
+        (
+            next,
+            Transition {
+                omega_omega,
+                omega_motor,
+                omega_parameters,
+                motor_motor: Vector4::repeat(e),
+                motor_time_constant: motor_tau,
+            },
+        )
+    }
+
+    /// The predicted measurement `[ω, specific force z]` and its Jacobian.
+    #[must_use]
+    pub fn measurement(&self, x: &StateVector, corr: &CartCorrection) -> Measurement {
+        self.measurement_decoded(x, &self.decode(x), corr)
+    }
+
+    /// [`Self::measurement`] with the parameters of `x` already decoded.
+    pub(crate) fn measurement_decoded(
+        &self,
+        x: &StateVector,
+        decoded: &Decoded,
+        corr: &CartCorrection,
+    ) -> Measurement {
+        let d = decoded.at(corr);
+        let mut f = Vector4::zeros();
+        let mut df = Vector4::zeros();
+        for i in 0..ROTOR_COUNT {
+            (f[i], df[i]) = self.thrust(x[index::MOTOR + i]);
+        }
+        let mut row = RowSVector::<f64, STATE_DIM>::zeros();
+        let mut thrust_z = 0.0;
+        for i in 0..ROTOR_COUNT {
+            let nz = self.axes[i].z;
+            thrust_z += nz * f[i];
+            row[index::MOTOR + i] = d.beta_m * nz * df[i];
+        }
+        let mut accel = d.beta_m * thrust_z;
+        row[index::LN_THRUST_OVER_MASS] = accel;
+        let w = Vector3::new(x[index::OMEGA], x[index::OMEGA + 1], x[index::OMEGA + 2]);
+        if self.lever_arm != LeverArm::None {
+            let lever = self.imu_position - d.centre;
+            // Centripetal: [ω × (ω × d)]_z = ω_z (ω·d) − |ω|² d_z.
+            let wd = w.dot(&lever);
+            accel += w.z * wd - w.norm_squared() * lever.z;
+            let d_omega = lever * w.z + Vector3::z() * wd - w * (2.0 * lever.z);
+            for k in 0..3 {
+                row[index::OMEGA + k] += d_omega[k];
+            }
+            // ∂d/∂ξ = −slope e_x (e_y): ∂/∂d of the centripetal term is ω_z ω − |ω|² e_z.
+            row[index::OFFSET_X] -= d.slope[0] * w.z * w.x;
+            row[index::OFFSET_Y] -= d.slope[1] * w.z * w.y;
+            if self.lever_arm == LeverArm::Full {
+                // Tangential: [ω̇ × d]_z with the model's ω̇ at the sample.
+                let v = self.rotor_vectors(&d);
+                let sums = self.sums(&d, &f);
+                let mut wdot = Self::rate(&d, &sums, corr);
+                let mut jp = self.rate_parameters(&d, &sums, corr);
+                if let Some((g, j_omega, j_par)) = self.gyro(&d, &w, corr) {
+                    wdot += g;
+                    jp += j_par;
+                    for k in 0..3 {
+                        row[index::OMEGA + k] += cross_z(&j_omega.column(k).into_owned(), &lever);
+                    }
+                }
+                accel += cross_z(&wdot, &lever);
+                for i in 0..ROTOR_COUNT {
+                    let m = corr.inertia * v[i];
+                    row[index::MOTOR + i] += cross_z(&m, &lever) * df[i];
+                }
+                for k in 0..PARAMETER_COUNT {
+                    row[index::PARAMETERS + k] += cross_z(&jp.column(k).into_owned(), &lever);
+                }
+                row[index::OFFSET_X] += d.slope[0] * wdot.y;
+                row[index::OFFSET_Y] -= d.slope[1] * wdot.x;
+            }
+        }
+        Measurement {
+            predicted: Vector4::new(w.x, w.y, w.z, accel),
+            accel_row: row,
+        }
+    }
+}
+
+/// The z component of `a × b`.
+fn cross_z(a: &Vector3<f64>, b: &Vector3<f64>) -> f64 {
+    a.x * b.y - a.y * b.x
+}
