@@ -28,3 +28,9 @@ def prometheus() -> quadcart.Vehicle:
 def repo_root() -> Path:
     """The root of the repository (``examples/``, ``docs/``)."""
     return REPO_ROOT
+
+
+@pytest.fixture(scope="session")
+def shared() -> Path:
+    """``../shared`` beside the repository (the specification and reference data)."""
+    return REPO_ROOT.parent / "shared"

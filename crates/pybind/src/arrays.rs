@@ -59,6 +59,29 @@ fn float_array<'py>(
 
 /// Reads an argument of shape `(W,)` or `(N, W)` whose values are all finite.
 pub(crate) fn read_rows<const W: usize>(name: &str, obj: &Bound<'_, PyAny>) -> PyResult<Rows<W>> {
+    let rows = read_rows_any::<W>(name, obj)?;
+    for (index, row) in rows.rows.iter().enumerate() {
+        if row.iter().any(|v| !v.is_finite()) {
+            let place = if rows.single {
+                String::new()
+            } else {
+                format!(" (row {index})")
+            };
+            return Err(invalid(format!(
+                "`{name}`: values must be finite, got {}{place}",
+                values_text(row)
+            )));
+        }
+    }
+    Ok(rows)
+}
+
+/// Reads an argument of shape `(W,)` or `(N, W)`, NaN and infinities included
+/// (for callees that report non-finite values themselves).
+pub(crate) fn read_rows_any<const W: usize>(
+    name: &str,
+    obj: &Bound<'_, PyAny>,
+) -> PyResult<Rows<W>> {
     let array = float_array(name, obj)?;
     let view = array.as_array();
     let single = match view.shape() {
@@ -73,23 +96,10 @@ pub(crate) fn read_rows<const W: usize>(name: &str, obj: &Bound<'_, PyAny>) -> P
     };
     // `iter` walks the logical (row-major) order whatever the strides are.
     let flat: Vec<f64> = view.iter().copied().collect();
-    let mut rows = Vec::with_capacity(flat.len() / W);
-    for (index, chunk) in flat.chunks_exact(W).enumerate() {
-        if chunk.iter().any(|v| !v.is_finite()) {
-            let place = if single {
-                String::new()
-            } else {
-                format!(" (row {index})")
-            };
-            return Err(invalid(format!(
-                "`{name}`: values must be finite, got {}{place}",
-                values_text(chunk)
-            )));
-        }
-        let mut row = [0.0; W];
-        row.copy_from_slice(chunk);
-        rows.push(row);
-    }
+    let rows = flat
+        .chunks_exact(W)
+        .map(|chunk| core::array::from_fn(|i| chunk[i]))
+        .collect();
     Ok(Rows { rows, single })
 }
 

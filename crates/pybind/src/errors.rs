@@ -35,6 +35,8 @@ macro_rules! exceptions {
 
 exceptions! {
     QuadcartError(PyValueError) = "Base class of every quadcart error: invalid parameters, shapes, values or states. A subclass of ValueError.",
+    EstimatorError(QuadcartError) = "The estimator rejected an input or setting, or its covariance diverged. A subclass of QuadcartError.",
+    PlanError(QuadcartError) = "A trajectory could not be planned: invalid request, infeasible corridors or an inaccurate solve. A subclass of QuadcartError.",
 }
 
 /// A Rust error that is raised in Python as one particular exception class.
@@ -57,6 +59,9 @@ macro_rules! raises {
 raises! {
     CoreError => QuadcartError,
     VehicleFileError => QuadcartError,
+    quadcart_planner::PlanError => PlanError,
+    quadcart_estimator::EstimatorError => EstimatorError,
+    quadcart_estimator::IdentifyError => EstimatorError,
 }
 
 /// `result.py()?` turns any mapped Rust error into its Python exception.
@@ -75,4 +80,16 @@ impl<T, E: RaisePy> ResultExt<T> for Result<T, E> {
 /// wrong shape, an unknown key); `message` names the offending argument.
 pub(crate) fn invalid(message: impl Into<String>) -> PyErr {
     QuadcartError::new_err(message.into())
+}
+
+/// Re-raises a plain [`QuadcartError`] (an argument the bindings rejected) as
+/// the subclass `T` of the function that raised it, message unchanged, so that
+/// every error of `plan` is a `PlanError` and every error of the estimator an
+/// `EstimatorError`.
+pub(crate) fn narrow<T: pyo3::PyTypeInfo>(py: Python<'_>, err: PyErr) -> PyErr {
+    if err.get_type(py).is(py.get_type::<QuadcartError>()) {
+        PyErr::from_type(py.get_type::<T>(), err.value(py).to_string())
+    } else {
+        err
+    }
 }

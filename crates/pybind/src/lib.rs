@@ -13,6 +13,8 @@
 //!
 //! - `quaternion`: vectorised quaternion helpers on `(N, 4)` arrays.
 //! - `vehicle`: `Vehicle`, `Rotor`, `Cart`.
+//! - `estimator`: `ParameterEkf` and `identify` (the GIL is released while identifying).
+//! - `planner`: `plan` and `Trajectory` (the GIL is released while solving).
 //! - `simulate`: `hover_command` and `simulate_open_loop` (the GIL is released
 //!   while integrating).
 
@@ -20,6 +22,8 @@ use pyo3::prelude::*;
 
 mod arrays;
 mod errors;
+mod estimator;
+mod planner;
 mod quaternion;
 mod simulate;
 mod vehicle;
@@ -32,5 +36,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     quaternion::register(m)?;
     vehicle::register(m)?;
     simulate::register(m)?;
+    planner::register(m)?;
+    estimator::register(m)?;
     Ok(())
 }

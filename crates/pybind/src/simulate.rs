@@ -22,7 +22,7 @@ const MAX_STEPS: usize = 10_000_000;
 /// The motor commands `u_in` (one per rotor, in `[0, 1]`) that hold the vehicle
 /// still and level with the cart fixed at `cart_angle` (rad).
 #[pyfunction]
-#[pyo3(signature = (vehicle, *, cart_angle = 0.0))]
+#[pyo3(signature = (vehicle, cart_angle = 0.0))]
 pub fn hover_command<'py>(
     py: Python<'py>,
     vehicle: &Bound<'py, PyVehicle>,
@@ -67,7 +67,7 @@ fn step_count(duration: f64, dt: f64) -> PyResult<usize> {
 }
 
 /// Fails if `dict` has a key outside `allowed`.
-fn check_keys(name: &str, dict: &Bound<'_, PyDict>, allowed: &[&str]) -> PyResult<()> {
+pub(crate) fn check_keys(name: &str, dict: &Bound<'_, PyDict>, allowed: &[&str]) -> PyResult<()> {
     for key in dict.keys() {
         let text: String = key
             .extract()
@@ -100,7 +100,7 @@ fn required_number(name: &str, dict: &Bound<'_, PyDict>, key: &str) -> PyResult<
 
 /// The cart profile from `None` (held at 0) or a dict such as
 /// `{"profile": "sweep", "from": a, "to": b, "rate": r}`.
-fn cart_profile(cart: Option<&Bound<'_, PyAny>>) -> PyResult<CartProfile> {
+pub(crate) fn cart_profile(cart: Option<&Bound<'_, PyAny>>) -> PyResult<CartProfile> {
     let Some(cart) = cart.filter(|c| !c.is_none()) else {
         return Ok(CartProfile::Fixed { angle: 0.0 });
     };
@@ -299,7 +299,7 @@ fn cart_coupling(name: &str) -> PyResult<CartCoupling> {
 /// Flies `vehicle` open loop for `duration` seconds in steps of `dt` and returns
 /// every sample as numpy arrays.
 #[pyfunction]
-#[pyo3(signature = (vehicle, u_in, duration, *, dt = 0.001, initial_state = None, cart = None, coupling = "full"))]
+#[pyo3(signature = (vehicle, u_in, duration, dt = 0.001, initial_state = None, cart = None, *, coupling = "full"))]
 #[allow(clippy::too_many_arguments)]
 pub fn simulate_open_loop<'py>(
     py: Python<'py>,

@@ -8,13 +8,20 @@ float64 numpy arrays; every error is a :class:`QuadcartError`, a ``ValueError``.
 """
 
 from ._core import (
+    PARAMETER_NAMES,
     Cart,
+    EstimatorError,
+    ParameterEkf,
+    PlanError,
     QuadcartError,
     Rotor,
+    Trajectory,
     Vehicle,
     __version__,
     euler_to_quat,
     hover_command,
+    identify,
+    plan,
     quat_multiply,
     quat_to_euler,
     quat_to_rotation_matrix,
@@ -22,13 +29,20 @@ from ._core import (
 )
 
 __all__ = [
+    "PARAMETER_NAMES",
     "Cart",
+    "EstimatorError",
+    "ParameterEkf",
+    "PlanError",
     "QuadcartError",
     "Rotor",
+    "Trajectory",
     "Vehicle",
     "__version__",
     "euler_to_quat",
     "hover_command",
+    "identify",
+    "plan",
     "quat_multiply",
     "quat_to_euler",
     "quat_to_rotation_matrix",

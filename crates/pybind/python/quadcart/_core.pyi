@@ -12,13 +12,20 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 __all__ = [
+    "PARAMETER_NAMES",
     "Cart",
+    "EstimatorError",
+    "PlanError",
     "QuadcartError",
+    "ParameterEkf",
     "Rotor",
+    "Trajectory",
     "Vehicle",
     "__version__",
     "euler_to_quat",
     "hover_command",
+    "identify",
+    "plan",
     "quat_multiply",
     "quat_to_euler",
     "quat_to_rotation_matrix",
@@ -29,6 +36,12 @@ __version__: str
 
 class QuadcartError(ValueError):
     """Base class of every quadcart error; the message names the offending argument or field."""
+
+class EstimatorError(QuadcartError):
+    """The estimator rejected an input or setting, or its covariance diverged."""
+
+class PlanError(QuadcartError):
+    """A trajectory could not be planned: invalid request, infeasible corridors or an inaccurate solve."""
 
 # ---- quaternion helpers --------------------------------------------------------
 
@@ -183,7 +196,7 @@ class _OpenLoopResult(TypedDict):
     cart_angle: NDArray[np.float64]
     saturated: NDArray[np.bool_]
 
-def hover_command(vehicle: Vehicle, *, cart_angle: float = 0.0) -> NDArray[np.float64]:
+def hover_command(vehicle: Vehicle, cart_angle: float = 0.0) -> NDArray[np.float64]:
     """Motor commands ``u_in`` ``(4,)`` in ``[0, 1]`` that hold ``vehicle`` still and
     level with the cart fixed at ``cart_angle`` (rad)."""
 
@@ -191,10 +204,10 @@ def simulate_open_loop(
     vehicle: Vehicle,
     u_in: ArrayLike,
     duration: float,
-    *,
     dt: float = 0.001,
     initial_state: _InitialState | Mapping[str, ArrayLike] | None = None,
     cart: _FixedCart | _ConstantRateCart | _SweepCart | None = None,
+    *,
     coupling: Literal["full", "quasi_static"] = "full",
 ) -> _OpenLoopResult:
     """Flies ``vehicle`` open loop for ``duration`` s in RK4 steps of ``dt`` s.
@@ -213,3 +226,204 @@ def simulate_open_loop(
     (momentum is conserved); ``"quasi_static"`` is the thesis' model, where the
     cart only moves the centre of mass and changes the inertia.
     """
+
+# ---- planner ---------------------------------------------------------------------
+
+class _Violation(TypedDict):
+    limit: str
+    time: float
+    value: float
+    excess: float
+    relative: float
+    message: str
+
+class _Feasibility(TypedDict):
+    feasible: bool
+    worst_violation: float
+    worst: _Violation | None
+    min_rotor_thrust: tuple[float, float, int]
+    max_rotor_thrust: tuple[float, float, int]
+    max_body_rate: tuple[float, float]
+    rotor_thrust_min: NDArray[np.float64]
+    rotor_thrust_max: NDArray[np.float64]
+    violating_samples: int
+    samples: int
+
+@final
+class Trajectory:
+    """A planned trajectory: per segment and axis a polynomial in local seconds."""
+
+    def sample(self, t: ArrayLike, derivative: int = 0) -> NDArray[np.float64]:
+        """Derivative ``derivative`` (0..degree) of the position at times ``t`` (s):
+        ``(N, 3)`` for an array of times, ``(3,)`` for a number."""
+    def sample_yaw(self, t: ArrayLike, derivative: int = 0) -> NDArray[np.float64]:
+        """Derivative ``derivative`` of yaw (rad/sʳ) at times ``t``: ``(N,)``; zeros without yaw."""
+    @property
+    def duration(self) -> float:
+        """Total duration, s."""
+    @property
+    def durations(self) -> NDArray[np.float64]:
+        """Segment durations ``(m,)``, s."""
+    @property
+    def start_times(self) -> NDArray[np.float64]:
+        """Segment start times ``(m + 1,)``, s."""
+    @property
+    def waypoints(self) -> NDArray[np.float64]:
+        """Waypoints ``(m + 1, 3)``, m."""
+    @property
+    def cost(self) -> float:
+        """``Σ_axes ∫ ‖dᵏp/dtᵏ‖² dt`` (no ½)."""
+    @property
+    def degree(self) -> int:
+        """Polynomial degree ``n``."""
+    @property
+    def derivative(self) -> int:
+        """The minimised derivative ``k``."""
+    @property
+    def coefficients(self) -> NDArray[np.float64]:
+        """``(m, 3, n + 1)``: ascending powers of local time in seconds."""
+    @property
+    def yaw_coefficients(self) -> NDArray[np.float64] | None:
+        """``(m, d + 1)`` yaw coefficients (ascending, local seconds), or ``None``."""
+    @property
+    def corridor(self) -> NDArray[np.float64] | None:
+        """Corridor widths ``(m,)`` (m, ``inf`` = none), or ``None``."""
+    def max_corridor_violation(self, samples_per_segment: int = 1000) -> float:
+        """How far the trajectory leaves its corridors on a dense grid, m (0 inside)."""
+    def check_feasibility(
+        self,
+        vehicle: Vehicle,
+        cart: _FixedCart | _ConstantRateCart | _SweepCart | None = None,
+        *,
+        max_body_rate: float = 6.0,
+        samples_per_segment: int = 100,
+    ) -> _Feasibility:
+        """Per-rotor thrust within ``[0, max_thrust]`` and ``|ω| <= max_body_rate``
+        along the trajectory (as the path of the centre of mass), with the worst
+        violation and when it happens."""
+
+def plan(
+    waypoints: ArrayLike,
+    durations: ArrayLike | None = None,
+    *,
+    derivative: int = 4,
+    degree: int = 7,
+    start: ArrayLike | None = None,
+    end: ArrayLike | None = None,
+    corridor: float | ArrayLike | None = None,
+    corridor_samples: int = 10,
+    corridor_mode: Literal["sampled", "guaranteed"] = "sampled",
+    yaw: ArrayLike | None = None,
+    max_speed: float | None = None,
+    max_acceleration: float | None = None,
+    time_penalty: float | None = None,
+) -> Trajectory:
+    """Minimum-snap trajectory through ``waypoints`` ``(m + 1, 3)`` (thesis chapter 4).
+
+    ``durations`` ``(m,)`` s, or ``None`` to allocate them from ``max_speed`` and
+    ``max_acceleration`` (refined against ``time_penalty`` when given).
+    ``start``/``end``: ``None`` (at rest) or ``(k - 1, 3)`` derivatives 1..k-1,
+    NaN meaning free. ``corridor``: a width (m) for every segment or ``(m,)`` with
+    ``inf`` for none. ``yaw``: ``(m + 1,)`` rad. Raises :class:`PlanError`.
+    """
+
+# ---- estimator -------------------------------------------------------------------
+
+PARAMETER_NAMES: list[str]
+
+class _ProcessNoise(TypedDict, total=False):
+    omega: float
+    motor: float
+    max_thrust_over_mass: float
+    max_thrust_over_inertia: float
+    max_torque_over_izz: float
+    cog_offset: float
+    motor_time_constant: float
+
+class _MeasurementNoise(TypedDict, total=False):
+    gyro_std: float
+    accel_std: float
+
+class _InitialParameters(TypedDict, total=False):
+    max_thrust_over_mass: float
+    max_thrust_over_ixx: float
+    max_thrust_over_iyy: float
+    max_torque_over_izz: float
+    cog_offset_x: float
+    cog_offset_y: float
+    motor_time_constant: float
+    max_thrust_over_izz: float
+
+class _Identification(TypedDict):
+    names: list[str]
+    parameters: NDArray[np.float64]
+    std: NDArray[np.float64]
+    omega: NDArray[np.float64]
+    nis: NDArray[np.float64]
+    final: dict[str, tuple[float, float]]
+    rejected: int
+
+@final
+class ParameterEkf:
+    """The online parameter-identification EKF (thesis 3.3): body rates, motor
+    states, thrust and torque over mass and inertia, centre-of-mass offsets and
+    the motor time constant, from gyro and body-z accelerometer samples."""
+
+    def __new__(
+        cls,
+        vehicle: Vehicle,
+        *,
+        motor_model: Literal["exact", "squared"] = "exact",
+        cart_aware: bool = False,
+        process_noise: _ProcessNoise | None = None,
+        measurement_noise: _MeasurementNoise | None = None,
+        initial_std: _ProcessNoise | None = None,
+        initial: _InitialParameters | None = None,
+    ) -> ParameterEkf: ...
+    def update(
+        self,
+        gyro: ArrayLike,
+        accel_z: float,
+        u_in: ArrayLike,
+        dt: float,
+        cart_angle: float | None = None,
+    ) -> bool:
+        """Predict over the ``dt`` s that ended with ``u_in`` (4,) held, then correct
+        with ``gyro`` (3,) rad/s and ``accel_z`` m/s²; False if the gate skipped it."""
+    def estimate(self) -> dict[str, tuple[float, float]]:
+        """``{name: (value, std)}`` in physical units."""
+    @property
+    def omega(self) -> NDArray[np.float64]:
+        """Estimated body rates (3,), rad/s."""
+    @property
+    def covariance(self) -> NDArray[np.float64]:
+        """State covariance (15, 15) in the filter's coordinates."""
+    @property
+    def nis(self) -> float | None:
+        """Normalised innovation squared of the last update."""
+    @property
+    def innovation(self) -> NDArray[np.float64] | None:
+        """Innovation (4,) of the last update."""
+    @property
+    def parameter_names(self) -> list[str]:
+        """Names of the estimated parameters."""
+
+def identify(
+    t: ArrayLike,
+    gyro: ArrayLike,
+    accel: ArrayLike,
+    u_in: ArrayLike,
+    vehicle: Vehicle,
+    *,
+    cart_angle: ArrayLike | None = None,
+    motor_model: Literal["exact", "squared"] = "exact",
+    cart_aware: bool = False,
+    process_noise: _ProcessNoise | None = None,
+    measurement_noise: _MeasurementNoise | None = None,
+    initial_std: _ProcessNoise | None = None,
+    initial: _InitialParameters | None = None,
+) -> _Identification:
+    """Runs :class:`ParameterEkf` over a recording: ``t`` (N,) s, ``gyro`` (N, 3)
+    rad/s, ``accel`` (N, 3) or (N,) body z m/s², ``u_in`` (N, 4) where row k was
+    held over ``(t[k-1], t[k]]``. Returns per-sample ``parameters`` and ``std``
+    (N, P) in the order of ``names``, ``omega`` (N, 3), ``nis`` (N,), and ``final``."""

@@ -1,0 +1,353 @@
+//! `ParameterEkf` and `identify`: quadcart-estimator's online identification.
+//!
+//! Settings are dictionaries keyed like the Rust structs' fields
+//! (`process_noise={"omega": 0.05}`); unknown keys are errors. The GIL is
+//! released while `identify` runs. Errors are `quadcart.EstimatorError`.
+
+use nalgebra::{Vector3, Vector4};
+use pyo3::prelude::*;
+use pyo3::types::{PyDict, PyList};
+use quadcart_estimator::{
+    EkfConfig, Estimates, GateDecision, InitialStd, MeasurementNoise, MotorModel, PARAMETER_NAMES,
+    ParameterEkf, Parameters, ProcessNoise, Recording,
+};
+
+use crate::arrays::{NdArray, read_rows_any, read_scalar, shape_text, to_array};
+use crate::errors::{EstimatorError as PyEstimatorError, ResultExt, invalid, narrow};
+use crate::simulate::check_keys;
+use crate::vehicle::PyVehicle;
+
+/// Overwrites the fields of a settings struct named in `dict`.
+macro_rules! settings {
+    ($name:literal, $dict:expr, $target:expr, [$($field:ident),+ $(,)?]) => {{
+        if let Some(dict) = $dict {
+            let dict = dict
+                .cast::<PyDict>()
+                .map_err(|_| invalid(concat!("`", $name, "`: expected a dict")))?;
+            check_keys($name, dict, &[$(stringify!($field)),+])?;
+            $(
+                if let Some(value) = dict.get_item(stringify!($field))? {
+                    $target.$field = read_scalar(concat!($name, ".", stringify!($field)), &value)?;
+                }
+            )+
+        }
+    }};
+}
+
+/// The filter settings from the Python keywords.
+fn config(
+    motor_model: &str,
+    cart_aware: bool,
+    process_noise: Option<&Bound<'_, PyAny>>,
+    measurement_noise: Option<&Bound<'_, PyAny>>,
+    initial_std: Option<&Bound<'_, PyAny>>,
+) -> PyResult<EkfConfig> {
+    let mut c = EkfConfig {
+        motor_model: MotorModel::from_name(motor_model).ok_or_else(|| {
+            invalid(format!(
+                "`motor_model`: must be \"exact\" or \"squared\", got \"{motor_model}\""
+            ))
+        })?,
+        cart_aware,
+        ..EkfConfig::default()
+    };
+    let mut pn = ProcessNoise::default();
+    settings!(
+        "process_noise",
+        process_noise,
+        pn,
+        [
+            omega,
+            motor,
+            max_thrust_over_mass,
+            max_thrust_over_inertia,
+            max_torque_over_izz,
+            cog_offset,
+            motor_time_constant,
+        ]
+    );
+    let mut mn = MeasurementNoise::default();
+    settings!(
+        "measurement_noise",
+        measurement_noise,
+        mn,
+        [gyro_std, accel_std]
+    );
+    let mut st = InitialStd::default();
+    settings!(
+        "initial_std",
+        initial_std,
+        st,
+        [
+            omega,
+            motor,
+            max_thrust_over_mass,
+            max_thrust_over_inertia,
+            max_torque_over_izz,
+            cog_offset,
+            motor_time_constant,
+        ]
+    );
+    c.process_noise = pn;
+    c.measurement_noise = mn;
+    c.initial_std = st;
+    c.validate().py()?;
+    Ok(c)
+}
+
+/// Initial guesses: the vehicle's, with the parameters named in `initial` replaced.
+fn initial_parameters(
+    vehicle: &quadcart_core::Vehicle,
+    initial: Option<&Bound<'_, PyAny>>,
+) -> PyResult<Option<Parameters>> {
+    let Some(initial) = initial else {
+        return Ok(None);
+    };
+    let mut p = Parameters::from_vehicle(vehicle, 0.0);
+    settings!(
+        "initial",
+        Some(initial),
+        p,
+        [
+            max_thrust_over_mass,
+            max_thrust_over_ixx,
+            max_thrust_over_iyy,
+            max_torque_over_izz,
+            cog_offset_x,
+            cog_offset_y,
+            motor_time_constant,
+            max_thrust_over_izz,
+        ]
+    );
+    Ok(Some(p))
+}
+
+/// `{name: (value, std)}` for every estimated parameter.
+fn estimates_dict<'py>(py: Python<'py>, estimates: &Estimates) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    for (name, e) in estimates.iter() {
+        d.set_item(name, (e.value, e.std))?;
+    }
+    Ok(d)
+}
+
+/// The online parameter-identification EKF (thesis 3.3).
+#[pyclass(module = "quadcart", name = "ParameterEkf")]
+pub struct PyParameterEkf {
+    inner: ParameterEkf,
+}
+
+#[pymethods]
+impl PyParameterEkf {
+    #[new]
+    #[pyo3(signature = (
+        vehicle,
+        *,
+        motor_model = "exact",
+        cart_aware = false,
+        process_noise = None,
+        measurement_noise = None,
+        initial_std = None,
+        initial = None,
+    ))]
+    #[allow(clippy::too_many_arguments)]
+    fn new(
+        vehicle: &Bound<'_, PyVehicle>,
+        motor_model: &str,
+        cart_aware: bool,
+        process_noise: Option<&Bound<'_, PyAny>>,
+        measurement_noise: Option<&Bound<'_, PyAny>>,
+        initial_std: Option<&Bound<'_, PyAny>>,
+        initial: Option<&Bound<'_, PyAny>>,
+    ) -> PyResult<Self> {
+        let v = vehicle.get().inner();
+        let build = || -> PyResult<Self> {
+            let c = config(
+                motor_model,
+                cart_aware,
+                process_noise,
+                measurement_noise,
+                initial_std,
+            )?;
+            let inner = match initial_parameters(v, initial)? {
+                Some(p) => ParameterEkf::with_initial(v, c, &p),
+                None => ParameterEkf::new(v, c),
+            }
+            .py()?;
+            Ok(Self { inner })
+        };
+        build().map_err(|e| narrow::<PyEstimatorError>(vehicle.py(), e))
+    }
+
+    /// One step: predict over the `dt` s that just ended with the commands `u_in`
+    /// (4,) held, then correct with the gyro (3,) rad/s and the body-z specific
+    /// force `accel_z` (m/s²) sampled at its end. Returns whether the update was
+    /// accepted (False when the innovation gate skipped it).
+    #[pyo3(signature = (gyro, accel_z, u_in, dt, cart_angle = None))]
+    fn update(
+        &mut self,
+        gyro: &Bound<'_, PyAny>,
+        accel_z: f64,
+        u_in: &Bound<'_, PyAny>,
+        dt: f64,
+        cart_angle: Option<f64>,
+    ) -> PyResult<bool> {
+        let narrowed = |e| narrow::<PyEstimatorError>(gyro.py(), e);
+        let g = Vector3::from(single_row::<3>("gyro", gyro).map_err(narrowed)?);
+        let u = Vector4::from(single_row::<4>("u_in", u_in).map_err(narrowed)?);
+        let report = self.inner.update(&g, accel_z, &u, dt, cart_angle).py()?;
+        Ok(report.decision != GateDecision::Rejected)
+    }
+
+    /// `{name: (value, std)}` in physical units.
+    fn estimate<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        estimates_dict(py, &self.inner.estimate())
+    }
+
+    /// Estimated body rates (3,), rad/s.
+    #[getter]
+    fn omega<'py>(&self, py: Python<'py>) -> PyResult<NdArray<'py>> {
+        to_array(py, &[3], self.inner.omega().iter().copied().collect())
+    }
+
+    /// State covariance (15, 15) in the filter's coordinates.
+    #[getter]
+    fn covariance<'py>(&self, py: Python<'py>) -> PyResult<NdArray<'py>> {
+        let p = self.inner.covariance();
+        let n = p.nrows();
+        to_array(py, &[n, n], (0..n * n).map(|k| p[(k / n, k % n)]).collect())
+    }
+
+    /// Normalised innovation squared of the last update, or None.
+    #[getter]
+    fn nis(&self) -> Option<f64> {
+        self.inner.nis()
+    }
+
+    /// Innovation (4,) of the last update (gyro x, y, z, accel z), or None.
+    #[getter]
+    fn innovation<'py>(&self, py: Python<'py>) -> PyResult<Option<NdArray<'py>>> {
+        self.inner
+            .innovation()
+            .map(|v| to_array(py, &[4], v.iter().copied().collect()))
+            .transpose()
+    }
+
+    /// Names of the estimated parameters, in the order of `identify`'s columns.
+    #[getter]
+    fn parameter_names(&self) -> Vec<&'static str> {
+        self.inner.parameter_names().to_vec()
+    }
+}
+
+/// Runs the filter over a recorded flight.
+#[pyfunction]
+#[pyo3(signature = (
+    t,
+    gyro,
+    accel,
+    u_in,
+    vehicle,
+    *,
+    cart_angle = None,
+    motor_model = "exact",
+    cart_aware = false,
+    process_noise = None,
+    measurement_noise = None,
+    initial_std = None,
+    initial = None,
+))]
+#[allow(clippy::too_many_arguments)]
+pub fn identify<'py>(
+    py: Python<'py>,
+    t: &Bound<'py, PyAny>,
+    gyro: &Bound<'py, PyAny>,
+    accel: &Bound<'py, PyAny>,
+    u_in: &Bound<'py, PyAny>,
+    vehicle: &Bound<'py, PyVehicle>,
+    cart_angle: Option<&Bound<'py, PyAny>>,
+    motor_model: &str,
+    cart_aware: bool,
+    process_noise: Option<&Bound<'py, PyAny>>,
+    measurement_noise: Option<&Bound<'py, PyAny>>,
+    initial_std: Option<&Bound<'py, PyAny>>,
+    initial: Option<&Bound<'py, PyAny>>,
+) -> PyResult<Bound<'py, PyDict>> {
+    let run = || -> PyResult<Bound<'py, PyDict>> {
+        let v = *vehicle.get().inner();
+        let c = config(
+            motor_model,
+            cart_aware,
+            process_noise,
+            measurement_noise,
+            initial_std,
+        )?;
+        let guesses = initial_parameters(&v, initial)?;
+        let times = column("t", t)?;
+        let gyro = read_rows_any::<3>("gyro", gyro)?.rows;
+        let accel_z = match read_rows_any::<3>("accel", accel) {
+            Ok(rows) if !rows.single => rows.rows.iter().map(|r| r[2]).collect(),
+            _ => column("accel", accel)?,
+        };
+        let u = read_rows_any::<4>("u_in", u_in)?.rows;
+        let angles = cart_angle.map(|a| column("cart_angle", a)).transpose()?;
+        let result = py
+            .detach(|| {
+                let recording = Recording {
+                    t: &times,
+                    gyro: &gyro,
+                    accel_z: &accel_z,
+                    u_in: &u,
+                    cart_angle: angles.as_deref(),
+                };
+                quadcart_estimator::identify(&recording, &v, &c, guesses.as_ref())
+            })
+            .py()?;
+        let n = result.len();
+        let p = result.names.len();
+        let d = PyDict::new(py);
+        d.set_item("names", PyList::new(py, &result.names)?)?;
+        d.set_item("parameters", to_array(py, &[n, p], result.parameters)?)?;
+        d.set_item("std", to_array(py, &[n, p], result.std)?)?;
+        let omega: Vec<f64> = result.omega.iter().flatten().copied().collect();
+        d.set_item("omega", to_array(py, &[n, 3], omega)?)?;
+        d.set_item("nis", to_array(py, &[n], result.nis)?)?;
+        d.set_item("final", estimates_dict(py, &result.final_estimate)?)?;
+        d.set_item("rejected", result.counts.rejected)?;
+        Ok(d)
+    };
+    run().map_err(|e| narrow::<PyEstimatorError>(py, e))
+}
+
+/// One row of `W` numbers, non-finite values included: the filter rejects them
+/// with its own `EstimatorError`, leaving itself untouched.
+fn single_row<const W: usize>(name: &str, obj: &Bound<'_, PyAny>) -> PyResult<[f64; W]> {
+    let rows = read_rows_any::<W>(name, obj)?;
+    match rows.rows.as_slice() {
+        [row] if rows.single => Ok(*row),
+        _ => Err(invalid(format!("`{name}`: expected shape ({W},)"))),
+    }
+}
+
+/// A 1-D array of numbers (NaN allowed here; the filter rejects it with the sample index).
+fn column(name: &str, obj: &Bound<'_, PyAny>) -> PyResult<Vec<f64>> {
+    let array = obj
+        .extract::<numpy::PyArrayLikeDyn<'_, f64, numpy::AllowTypeChange>>()
+        .map_err(|err| invalid(format!("`{name}`: expected an array of numbers ({err})")))?;
+    let view = array.as_array();
+    if view.ndim() != 1 {
+        return Err(invalid(format!(
+            "`{name}`: expected shape (N,), got {}",
+            shape_text(view.shape())
+        )));
+    }
+    Ok(view.iter().copied().collect())
+}
+
+/// Adds `ParameterEkf`, `identify` and `PARAMETER_NAMES` to the module.
+pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<PyParameterEkf>()?;
+    m.add_function(wrap_pyfunction!(identify, m)?)?;
+    m.add("PARAMETER_NAMES", PARAMETER_NAMES.to_vec())?;
+    Ok(())
+}

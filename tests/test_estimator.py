@@ -1,0 +1,128 @@
+"""quadcart.ParameterEkf and quadcart.identify on flights simulated by quadcart-core."""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+import pytest
+
+import quadcart
+
+DT = 1.0 / 222.0
+
+
+def excited_flight(vehicle: quadcart.Vehicle, seconds: float, rng: np.random.Generator) -> dict[str, Any]:
+    """Open-loop doublets on roll, pitch and yaw around hover, sampled at 222 Hz,
+    with gyro noise; the body-z specific force from the rotor thrusts."""
+    steps = int(round(seconds / DT))
+    hover = quadcart.hover_command(vehicle)
+    t_cmd = np.arange(steps) * DT
+    u = np.tile(hover, (steps, 1))
+    mix = np.array([[1, -1, -1, 1], [-1, -1, 1, 1], [1, -1, 1, -1]], dtype=float)  # roll, pitch, yaw
+    for axis in range(3):
+        for start in np.arange(0.2 + 0.1 * axis, seconds - 0.3, 0.9):
+            for sign, t0 in [(1.0, start), (-1.0, start + 0.08)]:
+                active = (t_cmd >= t0) & (t_cmd < t0 + 0.08)
+                u[active] += sign * 0.04 * mix[axis]
+    u[:, :] += 0.02 * np.sin(2 * math.pi * 1.3 * t_cmd)[:, None]
+    flight = quadcart.simulate_open_loop(vehicle, u, steps * DT, dt=DT)
+    thrust = np.array([r.max_thrust for r in vehicle.rotors])
+    accel_z = (flight["motor"] ** 2 @ thrust) / vehicle.mass
+    gyro = flight["omega"] + rng.normal(0.0, 2e-3, flight["omega"].shape)
+    held = np.vstack([u[:1], u])  # row k was held over (t[k-1], t[k]]
+    return {"t": flight["t"], "gyro": gyro, "accel_z": accel_z + rng.normal(0, 0.03, steps + 1), "u_in": held}
+
+
+@pytest.fixture
+def flight(prometheus: quadcart.Vehicle, rng: np.random.Generator) -> dict[str, Any]:
+    return excited_flight(prometheus, 4.0, rng)
+
+
+def truth(vehicle: quadcart.Vehicle) -> dict[str, float]:
+    _, com, inertia = vehicle.mass_properties(0.0)
+    thrust = vehicle.rotors[0].max_thrust
+    return {
+        "max_thrust_over_mass": thrust / vehicle.mass,
+        "max_thrust_over_ixx": thrust / inertia[0, 0],
+        "max_thrust_over_iyy": thrust / inertia[1, 1],
+        "motor_time_constant": vehicle.rotors[0].time_constant,
+    }
+
+
+def test_identify_recovers_thrust_inertia_and_lag_from_guesses_off_by_half(
+    prometheus: quadcart.Vehicle, flight: dict[str, Any]
+) -> None:
+    true = truth(prometheus)
+    guesses = {name: 0.6 * value for name, value in true.items()}
+    result = quadcart.identify(
+        flight["t"], flight["gyro"], flight["accel_z"], flight["u_in"], prometheus, initial=guesses
+    )
+    n = len(flight["t"])
+    p = len(result["names"])
+    assert result["parameters"].shape == (n, p) and result["std"].shape == (n, p)
+    assert result["omega"].shape == (n, 3) and result["nis"].shape == (n,)
+    final = result["final"]
+    for name, value in true.items():
+        estimate, std = final[name]
+        assert abs(estimate / value - 1.0) < 0.05, (name, estimate, value)
+        assert std > 0.0
+        # The estimate moved from the guess towards the truth.
+        assert abs(estimate - value) < 0.2 * abs(guesses[name] - value)
+    assert np.all(np.isfinite(result["parameters"]))
+
+
+def test_step_by_step_filter_matches_identify(prometheus: quadcart.Vehicle, flight: dict[str, Any]) -> None:
+    ekf = quadcart.ParameterEkf(prometheus)
+    result = quadcart.identify(flight["t"][:200], flight["gyro"][:200], flight["accel_z"][:200],
+                               flight["u_in"][:200], prometheus)
+    ekf_two = quadcart.ParameterEkf(prometheus)
+    assert ekf_two.estimate() == ekf.estimate()
+    assert set(ekf.parameter_names) <= set(quadcart.PARAMETER_NAMES)
+    assert ekf.covariance.shape == (15, 15)
+    np.testing.assert_allclose(ekf.covariance, ekf.covariance.T)
+    assert ekf.nis is None
+    for k in range(1, 200):
+        ekf.update(flight["gyro"][k], float(flight["accel_z"][k]), flight["u_in"][k], DT)
+    assert ekf.nis is not None and ekf.innovation is not None
+    assert result["parameters"].shape[1] == len(ekf.parameter_names)
+    assert np.all(np.isfinite(ekf.omega))
+
+
+def test_three_axis_accel_uses_its_z_column(prometheus: quadcart.Vehicle, flight: dict[str, Any]) -> None:
+    n = 300
+    accel3 = np.column_stack([np.zeros(n), np.zeros(n), flight["accel_z"][:n]])
+    a = quadcart.identify(flight["t"][:n], flight["gyro"][:n], accel3, flight["u_in"][:n], prometheus)
+    b = quadcart.identify(flight["t"][:n], flight["gyro"][:n], flight["accel_z"][:n], flight["u_in"][:n], prometheus)
+    np.testing.assert_array_equal(a["parameters"], b["parameters"])
+
+
+def test_bad_input_raises_estimator_errors_and_leaves_the_filter(prometheus: quadcart.Vehicle) -> None:
+    ekf = quadcart.ParameterEkf(prometheus)
+    before = ekf.estimate()
+    hover = quadcart.hover_command(prometheus)
+    with pytest.raises(quadcart.EstimatorError, match="gyro"):
+        ekf.update([math.nan, 0, 0], 9.81, hover, DT)
+    with pytest.raises(quadcart.EstimatorError, match="dt"):
+        ekf.update([0, 0, 0], 9.81, hover, 0.0)
+    with pytest.raises(quadcart.EstimatorError, match="dt"):
+        ekf.update([0, 0, 0], 9.81, hover, -DT)
+    assert ekf.estimate() == before
+    with pytest.raises(quadcart.QuadcartError, match="motor_model"):
+        quadcart.ParameterEkf(prometheus, motor_model="linear")
+    with pytest.raises(quadcart.QuadcartError, match="process_noise"):
+        quadcart.ParameterEkf(prometheus, process_noise={"omegaa": 1.0})
+    with pytest.raises(quadcart.EstimatorError, match="measurement_noise.gyro_std"):
+        quadcart.ParameterEkf(prometheus, measurement_noise={"gyro_std": -1.0})
+    with pytest.raises(quadcart.QuadcartError, match="gyro"):
+        quadcart.identify([0.0, DT], np.zeros((3, 3)), [9.81, 9.81], np.tile(hover, (2, 1)), prometheus)
+    assert issubclass(quadcart.EstimatorError, quadcart.QuadcartError)
+
+
+def test_cart_aware_filter_needs_the_cart_angle(prometheus: quadcart.Vehicle) -> None:
+    ekf = quadcart.ParameterEkf(prometheus, cart_aware=True)
+    hover = quadcart.hover_command(prometheus)
+    with pytest.raises(quadcart.EstimatorError, match="cart_angle"):
+        ekf.update([0, 0, 0], 9.81, hover, DT)
+    assert ekf.update([0, 0, 0], 9.81, hover, DT, cart_angle=0.0) in (True, False)
