@@ -272,6 +272,24 @@ struct EndFix<const B: usize, const A: usize> {
     values: SMatrix<f64, B, A>,
 }
 
+/// Writes the fixed end derivatives back into the first and last knots: the
+/// sweeps solve for them too, only to within rounding.
+fn restore_fixed_ends<const B: usize, const A: usize>(
+    knots: &mut [SMatrix<f64, B, A>],
+    start: &EndFix<B, A>,
+    end: &EndFix<B, A>,
+) {
+    let m = knots.len() - 1;
+    for c in 0..B {
+        if start.fixed[c] {
+            knots[0].row_mut(c).copy_from(&start.values.row(c));
+        }
+        if end.fixed[c] {
+            knots[m].row_mut(c).copy_from(&end.values.row(c));
+        }
+    }
+}
+
 /// Where the coefficients of a batch of axes go, and how to convert them.
 struct Output<'a, const A: usize> {
     /// The whole coefficient buffer.
@@ -566,14 +584,7 @@ fn cholesky_sweep<const B: usize, const A: usize>(
         let next = z_store[j + 1];
         z_store[j] = factors[j].backward(&(z_store[j] - x_store[j] * next));
     }
-    for c in 0..B {
-        if start.fixed[c] {
-            z_store[0].row_mut(c).copy_from(&start.values.row(c));
-        }
-        if end.fixed[c] {
-            z_store[m].row_mut(c).copy_from(&end.values.row(c));
-        }
-    }
+    restore_fixed_ends(&mut z_store, start, end);
     Some(z_store)
 }
 
@@ -742,14 +753,7 @@ fn qr_sweep<const B: usize, const A: usize>(
         let rhs = -(e.g + e.s * knots[i + 1]);
         knots[i] = upper_solve(&e.r, &rhs);
     }
-    for c in 0..B {
-        if start.fixed[c] {
-            knots[0].row_mut(c).copy_from(&start.values.row(c));
-        }
-        if end.fixed[c] {
-            knots[m].row_mut(c).copy_from(&end.values.row(c));
-        }
-    }
+    restore_fixed_ends(&mut knots, start, end);
     Ok(knots)
 }
 
