@@ -11,34 +11,20 @@
 //!
 //! Run with `cargo bench -p quadcart-planner --bench corridor -- --warm-up-time 1 --measurement-time 5`.
 
+// Each bench uses one of the shared problem generators.
+#[allow(dead_code)]
+#[path = "../tests/problems.rs"]
+mod problems;
+
 use std::hint::black_box;
 
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
-use nalgebra::Vector3;
 use quadcart_planner::corridor::{CorridorQp, QpSettings};
 use quadcart_planner::{CorridorMode, PlanRequest, plan};
-use rand::{RngExt, SeedableRng};
-use rand_chacha::ChaCha8Rng;
 
 /// `m` random unit steps, 1 s segments, a corridor of `width` on every segment.
 fn request(m: usize, mode: CorridorMode, width: f64) -> PlanRequest {
-    let mut rng = ChaCha8Rng::seed_from_u64(2024);
-    let mut waypoints = vec![Vector3::zeros()];
-    for _ in 0..m {
-        let step = loop {
-            let v = Vector3::new(
-                rng.random_range(-1.0..1.0),
-                rng.random_range(-1.0..1.0),
-                rng.random_range(-1.0..1.0),
-            );
-            if v.norm() > 0.1 && v.norm() <= 1.0 {
-                break v.normalize();
-            }
-        };
-        let last = waypoints[waypoints.len() - 1];
-        waypoints.push(last + step);
-    }
-    let mut request = PlanRequest::new(waypoints, vec![1.0; m]);
+    let mut request = problems::unit_steps(m, 2024);
     request.corridor = Some(vec![width; m]);
     request.corridor_mode = mode;
     request.corridor_samples = 10;

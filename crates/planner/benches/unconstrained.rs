@@ -4,34 +4,21 @@
 //! for 99 and ≤ 1 µs per segment up to 100 000.
 #![allow(missing_docs, clippy::unwrap_used, clippy::expect_used)]
 
+// Each bench uses one of the shared problem generators.
+#[allow(dead_code)]
+#[path = "../tests/problems.rs"]
+mod problems;
+
 use std::hint::black_box;
 use std::time::Duration;
 
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
-use nalgebra::Vector3;
-use quadcart_planner::{PlanRequest, hermite};
-use rand::{RngExt, SeedableRng};
-use rand_chacha::ChaCha8Rng;
-
-fn random_steps(m: usize) -> PlanRequest {
-    let mut rng = ChaCha8Rng::seed_from_u64(2024);
-    let mut p = Vector3::zeros();
-    let mut waypoints = vec![p];
-    for _ in 0..m {
-        p += Vector3::new(
-            rng.random_range(-1.0..1.0),
-            rng.random_range(-1.0..1.0),
-            rng.random_range(-1.0..1.0),
-        );
-        waypoints.push(p);
-    }
-    PlanRequest::new(waypoints, vec![1.0; m])
-}
+use quadcart_planner::hermite;
 
 fn unconstrained(c: &mut Criterion) {
     let mut group = c.benchmark_group("unconstrained");
     for m in [4usize, 19, 99, 999, 10_000, 100_000] {
-        let request = random_steps(m);
+        let request = problems::random_walk(m, 2024);
         let durations = request.durations.clone().unwrap();
         group.throughput(Throughput::Elements(m as u64));
         if m >= 10_000 {

@@ -12,6 +12,8 @@ use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde_json::Value;
 
+use crate::problems::unit_steps;
+
 fn reference_case(name: &str) -> Value {
     let path = concat!(
         env!("CARGO_MANIFEST_DIR"),
@@ -78,27 +80,6 @@ fn worst_sample_excess(trajectory: &Trajectory, widths: &[f64], nc: usize) -> f6
         }
     }
     worst
-}
-
-/// `m` random unit steps from the origin, 1 s segments.
-fn unit_steps(m: usize, seed: u64) -> PlanRequest {
-    let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    let mut waypoints = vec![Vector3::zeros()];
-    for _ in 0..m {
-        let step = loop {
-            let v = Vector3::new(
-                rng.random_range(-1.0..1.0),
-                rng.random_range(-1.0..1.0),
-                rng.random_range(-1.0..1.0),
-            );
-            if v.norm() > 0.1 && v.norm() <= 1.0 {
-                break v.normalize();
-            }
-        };
-        let last = waypoints[waypoints.len() - 1];
-        waypoints.push(last + step);
-    }
-    PlanRequest::new(waypoints, vec![1.0; m])
 }
 
 fn with_corridor(

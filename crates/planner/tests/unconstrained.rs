@@ -13,6 +13,8 @@ use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde_json::Value;
 
+use crate::problems::random_walk;
+
 /// A case of `shared/reference/planner_cases.json`.
 pub(crate) fn reference_case(name: &str) -> Value {
     let path = concat!(
@@ -56,22 +58,6 @@ pub(crate) fn reference_coefficients(case: &Value, segment: usize, axis: usize) 
         .iter()
         .map(|row| row[axis].as_f64().unwrap())
         .collect()
-}
-
-/// Random unit steps, 1 s segments (the bench problem).
-pub(crate) fn random_walk(m: usize, seed: u64) -> PlanRequest {
-    let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    let mut p = Vector3::zeros();
-    let mut waypoints = vec![p];
-    for _ in 0..m {
-        p += Vector3::new(
-            rng.random_range(-1.0..1.0),
-            rng.random_range(-1.0..1.0),
-            rng.random_range(-1.0..1.0),
-        );
-        waypoints.push(p);
-    }
-    PlanRequest::new(waypoints, vec![1.0; m])
 }
 
 /// The cost of a trajectory recomputed from its coefficients with (4.9).
