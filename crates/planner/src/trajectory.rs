@@ -243,6 +243,26 @@ impl Trajectory {
         }
     }
 
+    /// How far `point` (m) lies outside the corridor of `segment`: the
+    /// ∞-norm of its offset from the segment's line minus the width, m; 0
+    /// inside, without a corridor on that segment, or for a segment that does
+    /// not exist.
+    #[must_use]
+    pub fn corridor_violation(&self, segment: usize, point: &Vector3<f64>) -> f64 {
+        let Some(width) = self.corridor.as_ref().and_then(|w| w.get(segment)) else {
+            return 0.0;
+        };
+        if !width.is_finite() {
+            return 0.0;
+        }
+        let (a, b) = (self.waypoints[segment], self.waypoints[segment + 1]);
+        let Some(u) = (b - a).try_normalize(0.0) else {
+            return 0.0;
+        };
+        let d = (point - a) - u * (point - a).dot(&u);
+        (d.amax() - width).max(0.0)
+    }
+
     /// The largest amount by which the trajectory leaves its corridors on a dense
     /// grid of `samples_per_segment` points per constrained segment (ends
     /// included), m; 0 inside or without corridors.
@@ -257,19 +277,14 @@ impl Trajectory {
             if !width.is_finite() {
                 continue;
             }
-            let (a, b) = (self.waypoints[i], self.waypoints[i + 1]);
-            let Some(u) = (b - a).try_normalize(0.0) else {
-                continue;
-            };
             for j in 0..n {
                 let s = self.durations[i] * j as f64 / (n - 1) as f64;
                 let p = Vector3::from_fn(|axis, _| {
                     polynomial::evaluate(self.segment_coefficients(i, axis), s, 0)
                 });
-                let d = (p - a) - u * (p - a).dot(&u);
-                worst = worst.max(d.amax() - width);
+                worst = worst.max(self.corridor_violation(i, &p));
             }
         }
-        worst.max(0.0)
+        worst
     }
 }
