@@ -1,0 +1,492 @@
+//! The controller: geometric tracking of the centre of mass on SE(3), with
+//! attitude and rate modes, model inversion about the moving centre of mass,
+//! priority-saturating allocation and the motor-lag lead.
+//!
+//! # Tracking (after Lee, Leok & McClamroch 2010; Mellinger & Kumar 2011)
+//! With the modelled centre of mass `p_c`, `v_c` ([`crate::model`]) and the
+//! reference's flat outputs (`p_r`, derivatives up to snap, yaw up to `ψ̈`):
+//!
+//! ```text
+//! e_p = p_c − p_r,   e_v = v_c − v_r
+//! a_fb = sat(−kᵥ (e_v − v_sp(e_p)), max_acceleration)    v_sp = −(kₓ/kᵥ) e_p for small errors
+//! a_I  ← sat(a_I + kₓ ω_i e_p Δt, integral_limit)         (conditional, below)
+//! a    = a_r + a_fb − a_I
+//! f    = tilt(a + g e₃, max_tilt)                         (horizontal cut, vertical kept)
+//! ```
+//!
+//! For small errors `a_fb = −kₓ e_p − kᵥ e_v`, Lee's law; for errors beyond
+//! `d = (max_acceleration/2)(kᵥ/kₓ)²` (about 0.3 m with the defaults) the
+//! velocity setpoint follows the square-root braking curve of
+//! [`crate::shaping`], so a vehicle far from its reference (after a fall)
+//! closes at up to 4 m/s and stops without the overshoot of a saturated PD
+//! law. The integral only integrates while the error is in the linear region,
+//! the error is not already closing (`e_p · e_v ≥ 0`), and the previous step
+//! neither saturated the allocation nor cut the tilt: conditional integration,
+//! so it learns a steady bias (a thrust model 50 % off) without winding up
+//! during recoveries.
+//!
+//! The desired attitude, body rates and angular acceleration are the exact
+//! flatness map ([`flat_attitude`]) of the flat outputs with `f − g e₃` as the
+//! acceleration and the reference's jerk, snap and yaw derivatives: the body x
+//! axis in the heading's vertical plane, so the yaw is the ZYX yaw of the
+//! project, and attitude and feed-forward belong to the same convention. The
+//! collective is `T = M f · R e₃` (not negative), the projection of Lee's law,
+//! and the angular acceleration follows [`crate::attitude`].
+//!
+//! # Torque and allocation
+//! `τ = I(γ) (α − α₀)` about the current combined centre of mass
+//! ([`crate::model`]), then `[T, τ]` goes through the priority-saturating
+//! [`crate::allocation::Allocator`] at the modelled cart angle, rebuilt each
+//! step, and the thrusts become speeds `u = √(T_i / max_thrust_i)`, with the
+//! lead of [`crate::lag`] when enabled.
+//!
+//! # Attitude and rate modes
+//! [`Controller::attitude`] flies a given attitude and collective with the same
+//! attitude law and zero feed-forward; [`Controller::rate`] flies given body
+//! rates and collective with `α = −k_Ω (Ω − Ω_d)`. Both compensate the drift.
+
+use nalgebra::{Vector3, Vector4};
+use quadcart_core::cart::CartKinematics;
+use quadcart_core::dynamics::Dynamics;
+use quadcart_core::flatness::{FlatOutput, flat_attitude};
+use quadcart_core::{Quaternion, Vehicle, math};
+use quadcart_estimator::Parameters;
+
+use crate::adapt::adapted_vehicle;
+use crate::allocation::Allocator;
+use crate::attitude::{AttitudeTarget, angular_acceleration, rate_acceleration};
+use crate::command::Command;
+use crate::config::ControllerConfig;
+use crate::error::{ControlError, finite, finite_all, time_step};
+use crate::lag;
+use crate::model::{self, ModelPoint, modelled_cart};
+use crate::observation::Observation;
+use crate::setpoint::{AttitudeSetpoint, RateSetpoint};
+use crate::shaping::approach_speed;
+
+/// The smallest vertical specific thrust the tracking law commands, as a
+/// fraction of `g`: a reference asking for free fall (or more) keeps the thrust
+/// direction defined and the collective near zero.
+const MIN_VERTICAL: f64 = 1e-3;
+
+/// The flight controller of one vehicle.
+///
+/// ```
+/// use quadcart_control::{Controller, ControllerConfig, Observation};
+/// use quadcart_core::cart::CartKinematics;
+/// use quadcart_core::dynamics::{Dynamics, State};
+/// use quadcart_core::flatness::FlatOutput;
+/// use quadcart_core::Vehicle;
+///
+/// let vehicle = Vehicle::prometheus();
+/// let dynamics = Dynamics::new(vehicle);
+/// let mut controller = Controller::new(&vehicle, ControllerConfig::default())?;
+///
+/// // Hovering with the cart held at 0.5 rad: the controller holds the hover.
+/// let cart = CartKinematics { angle: 0.5, ..CartKinematics::default() };
+/// let state = State::hover(&dynamics, cart.angle)?;
+/// let com = dynamics.centre_of_mass_world(&state);
+/// let command = controller.track(
+///     &Observation::from(&state),
+///     &FlatOutput::hover(com, 0.0),
+///     &cart,
+///     1.0 / 222.0,
+/// )?;
+/// assert!((command.u_in - dynamics.hover_command(cart.angle)?).norm() < 1e-9);
+/// assert!(!command.saturated);
+/// # Ok::<(), Box<dyn std::error::Error>>(())
+/// ```
+#[derive(Debug, Clone, PartialEq)]
+pub struct Controller {
+    config: ControllerConfig,
+    /// The description given to [`Controller::new`] or [`Controller::set_model`]:
+    /// the geometry and thrust scale [`Controller::adapt`] starts from.
+    nominal: Vehicle,
+    /// The model in use (its vehicle is [`Controller::model`]).
+    dynamics: Dynamics,
+    /// The integral's acceleration `a_I`, world frame, m/s².
+    integral: Vector3<f64>,
+    /// Whether the last step saturated or hit a bound (freezes the integral).
+    limited: bool,
+    /// The last desired rotor speeds, for the lag lead.
+    previous_speeds: Option<Vector4<f64>>,
+}
+
+impl Controller {
+    /// A controller for `vehicle` (its model, until [`Self::adapt`] or
+    /// [`Self::set_model`]) with `config`.
+    ///
+    /// # Errors
+    /// As [`ControllerConfig::validate`]; `ControlError::Core` if the
+    /// vehicle's effectiveness matrix at cart angle 0 cannot be inverted.
+    pub fn new(vehicle: &Vehicle, config: ControllerConfig) -> Result<Self, ControlError> {
+        config.validate()?;
+        Allocator::new(vehicle, 0.0)?;
+        Ok(Self {
+            config,
+            nominal: *vehicle,
+            dynamics: model::dynamics(vehicle, config.gravity),
+            integral: Vector3::zeros(),
+            limited: false,
+            previous_speeds: None,
+        })
+    }
+
+    /// Tracks the flat outputs `reference` (the combined centre of mass and
+    /// yaw with their derivatives) from the observation `obs`, with the cart
+    /// at `cart` and `dt` seconds since the previous call (module docs).
+    ///
+    /// # Errors
+    /// [`ControlError::InvalidTimeStep`] for a bad `dt`,
+    /// [`ControlError::NonFinite`] naming the first non-finite field of the
+    /// observation (`observation.*`), the reference (`reference.*`) or the
+    /// cart (`cart.*`), [`ControlError::ZeroQuaternion`] for a zero attitude.
+    /// On error the controller is unchanged.
+    pub fn track(
+        &mut self,
+        obs: &Observation,
+        reference: &FlatOutput,
+        cart: &CartKinematics,
+        dt: f64,
+    ) -> Result<Command, ControlError> {
+        time_step(dt)?;
+        let q = obs.validate()?;
+        validate_reference(reference)?;
+        validate_cart(cart)?;
+        let point = self.evaluate(obs, &q, cart)?;
+        let gains = &self.config.gains;
+        let g = self.config.gravity;
+
+        let e_p = point.com_position - reference.position;
+        let e_v = point.com_velocity - reference.velocity;
+        let (kx, kv) = (gains.position.stiffness(), gains.position.damping_gain());
+        let (approach, shaped) = approach_velocity(&e_p, kx / kv, 0.5 * gains.max_acceleration);
+        let (feedback, _) = clamp_norm(-(e_v - approach) * kv, gains.max_acceleration);
+        // Conditional integration: not while the last step was limited, not on
+        // large errors (the braking curve's region), not while the error closes.
+        let closing = e_p.dot(&e_v) < 0.0;
+        let integral = if self.limited || shaped || closing {
+            self.integral
+        } else {
+            clamp_norm(
+                self.integral + e_p * (kx * gains.position_integral * dt),
+                gains.integral_limit,
+            )
+            .0
+        };
+        let acceleration = reference.acceleration + feedback - integral;
+        let (thrust_vector, tilt_limited) =
+            tilt_limit(acceleration + Vector3::z() * g, gains.max_tilt, g);
+
+        // A tilt-limited command no longer follows the reference, so its jerk
+        // and snap would feed forward rates of a manoeuvre not being flown.
+        let (jerk, snap) = if tilt_limited {
+            (Vector3::zeros(), Vector3::zeros())
+        } else {
+            (reference.jerk, reference.snap)
+        };
+        let flat = FlatOutput {
+            acceleration: thrust_vector - Vector3::z() * g,
+            jerk,
+            snap,
+            ..*reference
+        };
+        let desired = flat_attitude(g, &flat)?;
+        let collective = point.mass * thrust_vector.dot(&q.rotate(&Vector3::z())).max(0.0);
+        let target = AttitudeTarget {
+            attitude: desired.attitude,
+            omega: desired.omega,
+            omega_dot: desired.omega_dot,
+        };
+        let limits = point.limits(collective);
+        let alpha = angular_acceleration(gains, &q, &obs.omega, &target, &limits);
+        let (mut command, speeds) = self.output(&point, collective, &alpha, dt)?;
+        command.attitude_error = q.angle_to(&desired.attitude);
+        command.position_error = e_p;
+
+        self.integral = integral;
+        self.limited = command.saturated || tilt_limited;
+        self.previous_speeds = Some(speeds);
+        Ok(command)
+    }
+
+    /// Flies the attitude and collective thrust of `setpoint` (zero
+    /// feed-forward) from `obs`, with the cart at `cart` and `dt` seconds since
+    /// the previous call. The position loop's integral is left as it is.
+    ///
+    /// # Errors
+    /// As [`Self::track`], with `setpoint.*` for the setpoint (its thrust must
+    /// not be negative).
+    ///
+    /// ```
+    /// use quadcart_control::{AttitudeSetpoint, Controller, ControllerConfig, Observation};
+    /// use quadcart_core::cart::CartKinematics;
+    /// use quadcart_core::dynamics::{Dynamics, State};
+    /// use quadcart_core::{GRAVITY, Quaternion, Vehicle};
+    ///
+    /// let vehicle = Vehicle::prometheus();
+    /// let mut controller = Controller::new(&vehicle, ControllerConfig::default())?;
+    /// // Rolled 90°: the full roll authority at hover (2.2 N·m) back towards
+    /// // level, the collective kept, nothing saturated.
+    /// let mut state = State::hover(&Dynamics::new(vehicle), 0.0)?;
+    /// state.attitude = Quaternion::from_euler_zyx(1.5708, 0.0, 0.0);
+    /// let setpoint = AttitudeSetpoint::level(0.0, vehicle.total_mass() * GRAVITY);
+    /// let command = controller.attitude(
+    ///     &Observation::from(&state), &setpoint, &CartKinematics::default(), 1.0 / 222.0)?;
+    /// assert!((command.wrench[1] + 2.178).abs() < 1e-3 && !command.saturated);
+    /// assert!((command.wrench[0] - vehicle.total_mass() * GRAVITY).abs() < 1e-9);
+    /// assert!((command.attitude_error - 1.5708).abs() < 1e-12);
+    /// # Ok::<(), Box<dyn std::error::Error>>(())
+    /// ```
+    pub fn attitude(
+        &mut self,
+        obs: &Observation,
+        setpoint: &AttitudeSetpoint,
+        cart: &CartKinematics,
+        dt: f64,
+    ) -> Result<Command, ControlError> {
+        time_step(dt)?;
+        let q = obs.validate()?;
+        let q_d = setpoint.validate()?;
+        validate_cart(cart)?;
+        let point = self.evaluate(obs, &q, cart)?;
+        let target = AttitudeTarget {
+            attitude: q_d,
+            omega: Vector3::zeros(),
+            omega_dot: Vector3::zeros(),
+        };
+        let alpha = angular_acceleration(
+            &self.config.gains,
+            &q,
+            &obs.omega,
+            &target,
+            &point.limits(setpoint.thrust),
+        );
+        let (mut command, speeds) = self.output(&point, setpoint.thrust, &alpha, dt)?;
+        command.attitude_error = q.angle_to(&q_d);
+        self.previous_speeds = Some(speeds);
+        Ok(command)
+    }
+
+    /// Flies the body rates and collective thrust of `setpoint` from `obs`,
+    /// with the cart at `cart` and `dt` seconds since the previous call. The
+    /// position loop's integral is left as it is.
+    ///
+    /// # Errors
+    /// As [`Self::attitude`].
+    pub fn rate(
+        &mut self,
+        obs: &Observation,
+        setpoint: &RateSetpoint,
+        cart: &CartKinematics,
+        dt: f64,
+    ) -> Result<Command, ControlError> {
+        time_step(dt)?;
+        let q = obs.validate()?;
+        setpoint.validate()?;
+        validate_cart(cart)?;
+        let point = self.evaluate(obs, &q, cart)?;
+        let alpha = rate_acceleration(
+            &self.config.gains,
+            &obs.omega,
+            &setpoint.omega,
+            &point.limits(setpoint.thrust).acceleration,
+        );
+        let (command, speeds) = self.output(&point, setpoint.thrust, &alpha, dt)?;
+        self.previous_speeds = Some(speeds);
+        Ok(command)
+    }
+
+    /// Adaptive mode: replaces the model's parameters by `estimate` (from
+    /// `quadcart-estimator`, cart at angle 0), keeping the geometry and the
+    /// mean rotor thrust of the description given to [`Self::new`] or
+    /// [`Self::set_model`] (see [`crate::adapt`]). Each call
+    /// starts from that description, so estimates do not compound.
+    ///
+    /// # Errors
+    /// [`ControlError::NonFinite`] or [`ControlError::NonPositive`] naming the
+    /// parameter (`estimate.max_thrust_over_mass`, …),
+    /// [`ControlError::NonPhysicalEstimate`] if the parameters describe no
+    /// valid vehicle. On error the model is unchanged.
+    ///
+    /// ```
+    /// use quadcart_control::{Controller, ControllerConfig};
+    /// use quadcart_core::Vehicle;
+    /// use quadcart_estimator::Parameters;
+    ///
+    /// let vehicle = Vehicle::prometheus();
+    /// let mut controller = Controller::new(&vehicle, ControllerConfig::default())?;
+    /// let heavier = Parameters {
+    ///     max_thrust_over_mass: 0.9 * Parameters::from_vehicle(&vehicle, 0.0).max_thrust_over_mass,
+    ///     ..Parameters::from_vehicle(&vehicle, 0.0)
+    /// };
+    /// controller.adapt(&heavier)?;
+    /// assert!((controller.model().total_mass() - vehicle.total_mass() / 0.9).abs() < 1e-12);
+    /// let bad = Parameters { motor_time_constant: -0.04, ..heavier };
+    /// assert_eq!(
+    ///     controller.adapt(&bad).unwrap_err().to_string(),
+    ///     "`estimate.motor_time_constant`: must be positive, got -0.04"
+    /// );
+    /// # Ok::<(), quadcart_control::ControlError>(())
+    /// ```
+    pub fn adapt(&mut self, estimate: &Parameters) -> Result<(), ControlError> {
+        let vehicle = adapted_vehicle(&self.nominal, estimate)?;
+        Allocator::new(&vehicle, 0.0)?;
+        self.dynamics.vehicle = vehicle;
+        Ok(())
+    }
+
+    /// The controller's current model of the vehicle.
+    #[must_use]
+    pub fn model(&self) -> &Vehicle {
+        &self.dynamics.vehicle
+    }
+
+    /// Replaces the model (and the description [`Self::adapt`] starts from)
+    /// by `vehicle`. The integral and the lag memory are kept.
+    ///
+    /// # Errors
+    /// `ControlError::Core` if the vehicle's effectiveness matrix at cart
+    /// angle 0 cannot be inverted; the model is then unchanged.
+    pub fn set_model(&mut self, vehicle: &Vehicle) -> Result<(), ControlError> {
+        Allocator::new(vehicle, 0.0)?;
+        self.nominal = *vehicle;
+        self.dynamics.vehicle = *vehicle;
+        Ok(())
+    }
+
+    /// The configuration.
+    #[must_use]
+    pub fn config(&self) -> &ControllerConfig {
+        &self.config
+    }
+
+    /// The position loop's integral acceleration `a_I`, world frame, m/s²
+    /// (subtracted from the commanded acceleration).
+    #[must_use]
+    pub fn integral(&self) -> &Vector3<f64> {
+        &self.integral
+    }
+
+    /// Clears the integral and the lag lead's memory (the next step has no lead).
+    pub fn reset(&mut self) {
+        self.integral = Vector3::zeros();
+        self.limited = false;
+        self.previous_speeds = None;
+    }
+
+    /// The model at the observed state, with the modelled cart.
+    fn evaluate(
+        &self,
+        obs: &Observation,
+        q: &Quaternion,
+        cart: &CartKinematics,
+    ) -> Result<ModelPoint, ControlError> {
+        model::evaluate(
+            &self.dynamics,
+            &obs.position,
+            &obs.velocity,
+            q,
+            &obs.omega,
+            &modelled_cart(cart, self.config.cart_aware),
+        )
+    }
+
+    /// Torque, allocation and motor commands for `collective` (N) and the
+    /// angular acceleration `alpha`; returns the command (attitude and
+    /// position errors zero) and the desired speeds for the lead's memory.
+    fn output(
+        &self,
+        point: &ModelPoint,
+        collective: f64,
+        alpha: &Vector3<f64>,
+        dt: f64,
+    ) -> Result<(Command, Vector4<f64>), ControlError> {
+        let torque = point.torque_for(alpha);
+        let wrench_desired = Vector4::new(collective, torque.x, torque.y, torque.z);
+        let allocation = point.allocator.allocate(&wrench_desired)?;
+        let rotors = self.dynamics.vehicle.rotors();
+        let speeds = Vector4::from_fn(|i, _| {
+            rotors[i]
+                .speed_for_thrust(allocation.thrusts[i])
+                .clamp(0.0, 1.0)
+        });
+        let u_in = match (self.config.motor_lag_compensation, &self.previous_speeds) {
+            (true, Some(previous)) => {
+                let tau = Vector4::from_fn(|i, _| rotors[i].time_constant);
+                lag::lead(&speeds, previous, &tau, dt)
+            }
+            _ => speeds,
+        };
+        Ok((
+            Command {
+                u_in,
+                thrusts: allocation.thrusts,
+                wrench_desired,
+                wrench: allocation.wrench,
+                saturated: allocation.saturated,
+                attitude_error: 0.0,
+                position_error: Vector3::zeros(),
+            },
+            speeds,
+        ))
+    }
+}
+
+/// Checks the reference's numbers, naming `reference.*`.
+fn validate_reference(r: &FlatOutput) -> Result<(), ControlError> {
+    finite_all(r.position.iter(), "reference.position")?;
+    finite_all(r.velocity.iter(), "reference.velocity")?;
+    finite_all(r.acceleration.iter(), "reference.acceleration")?;
+    finite_all(r.jerk.iter(), "reference.jerk")?;
+    finite_all(r.snap.iter(), "reference.snap")?;
+    finite(r.yaw, "reference.yaw")?;
+    finite(r.yaw_rate, "reference.yaw_rate")?;
+    finite(r.yaw_acceleration, "reference.yaw_acceleration")
+}
+
+/// Checks the cart kinematics, naming `cart.*`.
+fn validate_cart(c: &CartKinematics) -> Result<(), ControlError> {
+    finite(c.angle, "cart.angle")?;
+    finite(c.rate, "cart.rate")?;
+    finite(c.acceleration, "cart.acceleration")
+}
+
+/// `v` scaled down to norm `bound` if longer, and whether it was.
+fn clamp_norm(v: Vector3<f64>, bound: f64) -> (Vector3<f64>, bool) {
+    let n = v.norm();
+    if n > bound {
+        (v * (bound / n), true)
+    } else {
+        (v, false)
+    }
+}
+
+/// The velocity, relative to the reference, at which the position error `e`
+/// should close ([`crate::shaping`], linear gain `kp`, braking at
+/// `deceleration`), and whether the braking curve gave it.
+fn approach_velocity(e: &Vector3<f64>, kp: f64, deceleration: f64) -> (Vector3<f64>, bool) {
+    let distance = e.norm();
+    let (speed, shaped) = approach_speed(distance, kp, deceleration);
+    if distance > 0.0 {
+        (-e * (speed / distance), shaped)
+    } else {
+        (Vector3::zeros(), false)
+    }
+}
+
+/// The specific thrust `f` with its vertical part at least `MIN_VERTICAL g`
+/// and its tilt from `e₃` at most `max_tilt` (the horizontal part is cut, the
+/// vertical part kept), and whether anything was changed.
+fn tilt_limit(f: Vector3<f64>, max_tilt: f64, g: f64) -> (Vector3<f64>, bool) {
+    let vertical = f.z.max(MIN_VERTICAL * g);
+    let horizontal = math::sqrt(f.x * f.x + f.y * f.y);
+    let bound = vertical * math::tan(max_tilt);
+    let limited = vertical != f.z || horizontal > bound;
+    let scale = if horizontal > bound {
+        bound / horizontal
+    } else {
+        1.0
+    };
+    (Vector3::new(f.x * scale, f.y * scale, vertical), limited)
+}

@@ -1,0 +1,162 @@
+//! The one error type of `quadcart-control`.
+//!
+//! A small `Copy` enum, so it works without an allocator. Every variant that
+//! rejects an input names the argument or configuration field as the public
+//! API spells it (`gains.position.damping`, `observation.attitude`,
+//! `estimate.max_thrust_over_mass`, `dt`) and carries the rejected value; its
+//! `Display` text is the message users see. A call that returns an error
+//! leaves the controller exactly as it was before the call.
+
+use core::fmt;
+
+use quadcart_core::CoreError;
+
+/// Everything that can go wrong in `quadcart-control`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[non_exhaustive]
+pub enum ControlError {
+    /// A number that must be finite is NaN or infinite.
+    NonFinite {
+        /// The field, e.g. `observation.velocity` or `gains.max_tilt`.
+        field: &'static str,
+    },
+    /// A number that must be strictly positive is not.
+    NonPositive {
+        /// The field.
+        field: &'static str,
+        /// The rejected value.
+        value: f64,
+    },
+    /// A number that must not be negative is.
+    Negative {
+        /// The field.
+        field: &'static str,
+        /// The rejected value.
+        value: f64,
+    },
+    /// A number that must lie below a bound does not.
+    TooLarge {
+        /// The field.
+        field: &'static str,
+        /// The rejected value.
+        value: f64,
+        /// The (exclusive) upper bound.
+        bound: f64,
+    },
+    /// The time since the previous call is not finite and positive.
+    InvalidTimeStep {
+        /// The rejected step, s.
+        dt: f64,
+    },
+    /// A quaternion of zero norm where an attitude is expected.
+    ZeroQuaternion {
+        /// The field, e.g. `observation.attitude`.
+        field: &'static str,
+    },
+    /// The estimated parameters describe no physical vehicle (for example a
+    /// moment of inertia smaller than what the cart alone contributes, or
+    /// principal moments that violate the triangle inequality); the core error
+    /// names the offending vehicle field.
+    NonPhysicalEstimate {
+        /// Why the rebuilt vehicle was rejected.
+        reason: CoreError,
+    },
+    /// An error from `quadcart-core`: an invalid vehicle, a rotor layout
+    /// whose effectiveness matrix cannot be inverted, a flatness singularity.
+    Core(CoreError),
+}
+
+impl fmt::Display for ControlError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match *self {
+            Self::NonFinite { field } => write!(f, "`{field}`: must be finite"),
+            Self::NonPositive { field, value } => {
+                write!(f, "`{field}`: must be positive, got {value}")
+            }
+            Self::Negative { field, value } => {
+                write!(f, "`{field}`: must not be negative, got {value}")
+            }
+            Self::TooLarge {
+                field,
+                value,
+                bound,
+            } => write!(f, "`{field}`: must be less than {bound}, got {value}"),
+            Self::InvalidTimeStep { dt } => {
+                write!(f, "`dt`: must be finite and positive, got {dt}")
+            }
+            Self::ZeroQuaternion { field } => {
+                write!(f, "`{field}`: quaternion must not be zero")
+            }
+            Self::NonPhysicalEstimate { reason } => write!(
+                f,
+                "`estimate`: the parameters give no physical vehicle: {reason}"
+            ),
+            Self::Core(error) => fmt::Display::fmt(&error, f),
+        }
+    }
+}
+
+impl core::error::Error for ControlError {
+    fn source(&self) -> Option<&(dyn core::error::Error + 'static)> {
+        match self {
+            Self::NonPhysicalEstimate { reason } | Self::Core(reason) => Some(reason),
+            _ => None,
+        }
+    }
+}
+
+impl From<CoreError> for ControlError {
+    fn from(error: CoreError) -> Self {
+        Self::Core(error)
+    }
+}
+
+/// `Ok` if `x` is finite.
+pub(crate) fn finite(x: f64, field: &'static str) -> Result<(), ControlError> {
+    if x.is_finite() {
+        Ok(())
+    } else {
+        Err(ControlError::NonFinite { field })
+    }
+}
+
+/// `Ok` if every component of `v` is finite.
+pub(crate) fn finite_all<'a>(
+    v: impl IntoIterator<Item = &'a f64>,
+    field: &'static str,
+) -> Result<(), ControlError> {
+    if v.into_iter().all(|x| x.is_finite()) {
+        Ok(())
+    } else {
+        Err(ControlError::NonFinite { field })
+    }
+}
+
+/// `Ok` if `x` is finite and strictly positive.
+pub(crate) fn positive(x: f64, field: &'static str) -> Result<(), ControlError> {
+    finite(x, field)?;
+    if x > 0.0 {
+        Ok(())
+    } else {
+        Err(ControlError::NonPositive { field, value: x })
+    }
+}
+
+/// `Ok` if `x` is finite and not negative.
+pub(crate) fn non_negative(x: f64, field: &'static str) -> Result<(), ControlError> {
+    finite(x, field)?;
+    if x >= 0.0 {
+        Ok(())
+    } else {
+        Err(ControlError::Negative { field, value: x })
+    }
+}
+
+/// `Ok` if `dt` is finite and strictly positive.
+pub(crate) fn time_step(dt: f64) -> Result<(), ControlError> {
+    if dt.is_finite() && dt > 0.0 {
+        Ok(())
+    } else {
+        Err(ControlError::InvalidTimeStep { dt })
+    }
+}

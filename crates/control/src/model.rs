@@ -1,0 +1,190 @@
+//! The controller's model of the vehicle at one instant: where the centre of
+//! mass is and how fast it moves, the inertia about it, the drift the rotors
+//! must cancel, and the allocation.
+//!
+//! # Centre of mass
+//! The observation is of the body-frame origin `O`; the loops act on the
+//! combined centre of mass `c(γ)` (body frame), which moves as the cart runs:
+//!
+//! ```text
+//! p_c = p + R c,    v_c = v + R (Ω × c + ċ),    ċ = (m_cart / M) ṙ_cart
+//! ```
+//!
+//! with `ṙ_cart` the cart's velocity relative to the body
+//! ([`Dynamics::centre_of_mass_velocity`]). Only about the centre of mass is
+//! Newton's law `M p̈_c = R F − M g e₃` free of the cart's internal push.
+//!
+//! # Drift
+//! [`Dynamics::accelerations`] is affine in the rotor thrusts; with every motor
+//! at 0 it gives the angular acceleration the vehicle has without rotors, the
+//! drift `α₀ = −I⁻¹ (Ω × I Ω + τ_cart)` (gyroscopic term and, with the full
+//! cart coupling, the reaction of the cart's Coriolis and tangential forces and
+//! of its spin). The torque that gives the demanded `α` about the combined
+//! centre of mass is then, exactly for the model,
+//!
+//! ```text
+//! τ = I(γ) (α − α₀)
+//! ```
+//!
+//! # Authority
+//! The attitude feedback is bounded by what the rotors can give about each
+//! body axis alone ([`Allocator::torque_authority`] divided by the inertia's
+//! diagonal): roll and pitch at the hover collective `M g`, yaw at the
+//! demanded collective. On the *Prometheus* hovering with the cart at 0 that
+//! is about 100 rad/s² in roll, 50 in pitch and only 3.3 in yaw, because the
+//! rotors' reaction torque is small.
+//!
+//! # Cart awareness
+//! Cart-aware, all of this is evaluated at the cart's measured angle, rate and
+//! acceleration. Cart-unaware, at angle 0 with the cart standing still, for
+//! the centre of mass, its velocity, the inertia, the drift and the
+//! effectiveness matrix alike: the baseline that ignores the cart.
+
+use nalgebra::{Matrix3, Matrix4, Vector3, Vector4};
+use quadcart_core::cart::CartKinematics;
+use quadcart_core::dynamics::{CartCoupling, Dynamics, State};
+use quadcart_core::{Quaternion, Vehicle};
+
+use crate::allocation::Allocator;
+use crate::attitude::Limits;
+use crate::error::ControlError;
+
+/// The share of the yaw authority the yaw feedback may ask for: the rest is
+/// left for the roll and pitch feedback, which share the rotors' room, so that
+/// a yaw correction alone does not saturate the allocation.
+pub(crate) const YAW_SHARE: f64 = 0.8;
+
+/// The model evaluated at one instant.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct ModelPoint {
+    /// Total mass, kg.
+    pub mass: f64,
+    /// Centre of mass in the world, m.
+    pub com_position: Vector3<f64>,
+    /// Its world velocity, m/s.
+    pub com_velocity: Vector3<f64>,
+    /// Inertia about the centre of mass, body axes, kg·m².
+    pub inertia: Matrix3<f64>,
+    /// Angular acceleration without rotors, rad/s².
+    pub drift: Vector3<f64>,
+    /// Roll and pitch: the angular acceleration each axis alone can get at
+    /// the hover collective `M g` (both signs), rad/s², infinite for an axis
+    /// the hover leaves no room on (the allocation alone then limits it).
+    pub tilt_authority: [f64; 2],
+    /// The allocation at the modelled cart angle.
+    pub allocator: Allocator,
+}
+
+impl ModelPoint {
+    /// What bounds the attitude feedback at the collective `collective` (N):
+    /// roll and pitch [`Self::tilt_authority`] (the allocation may raise the
+    /// collective for them, so the hover value stands for what they can get),
+    /// yaw [`YAW_SHARE`] of what the rotors can give about z alone at this
+    /// collective (the allocation never changes the collective for yaw; zero
+    /// without thrust); and the drift, which the yaw channel is left to at
+    /// large tilt errors.
+    pub fn limits(&self, collective: f64) -> Limits {
+        let yaw = self.allocator.torque_authority(collective).z / self.inertia[(2, 2)];
+        Limits {
+            acceleration: Vector3::new(
+                self.tilt_authority[0],
+                self.tilt_authority[1],
+                YAW_SHARE * yaw,
+            ),
+            drift: self.drift,
+        }
+    }
+
+    /// The torque about the centre of mass that gives angular acceleration `alpha`.
+    pub fn torque_for(&self, alpha: &Vector3<f64>) -> Vector3<f64> {
+        self.inertia * (alpha - self.drift)
+    }
+}
+
+/// The cart kinematics the model uses: the measured ones cart-aware, the cart
+/// at rest at angle 0 otherwise.
+pub(crate) fn modelled_cart(cart: &CartKinematics, cart_aware: bool) -> CartKinematics {
+    if cart_aware {
+        *cart
+    } else {
+        CartKinematics::default()
+    }
+}
+
+/// Evaluates `dynamics` (the model, full cart coupling) at the observed body
+/// origin `position`, `velocity`, unit attitude `q` and rates `omega` with the
+/// cart at `cart` (already the modelled kinematics).
+pub(crate) fn evaluate(
+    dynamics: &Dynamics,
+    position: &Vector3<f64>,
+    velocity: &Vector3<f64>,
+    q: &Quaternion,
+    omega: &Vector3<f64>,
+    cart: &CartKinematics,
+) -> Result<ModelPoint, ControlError> {
+    let vehicle = &dynamics.vehicle;
+    let mp = vehicle.mass_properties(cart.angle);
+    let state = State {
+        time: 0.0,
+        position: *position,
+        velocity: *velocity,
+        attitude: *q,
+        omega: *omega,
+        motor: Vector4::zeros(),
+        cart_angle: cart.angle,
+    };
+    let drift = dynamics.accelerations(&state, cart).omega_dot;
+    // ċ = (m_cart / M) ṙ_cart, as Dynamics::centre_of_mass_velocity, with the
+    // mass properties already at hand.
+    let com_drift = vehicle.cart().map_or(Vector3::zeros(), |c| {
+        c.relative_motion(cart).0 * (c.mass / mp.mass)
+    });
+    let com_velocity = velocity + q.rotate(&(omega.cross(&mp.centre_of_mass) + com_drift));
+    let max_thrust = Vector4::from_fn(|i, _| vehicle.rotors()[i].max_thrust);
+    debug_assert!(
+        (effectiveness_about(vehicle, &mp.centre_of_mass) - vehicle.effectiveness(cart.angle))
+            .abs()
+            .max()
+            < 1e-12
+    );
+    let allocator = Allocator::from_effectiveness(
+        &effectiveness_about(vehicle, &mp.centre_of_mass),
+        &max_thrust,
+    )?;
+    let torque = allocator.torque_authority(mp.mass * dynamics.gravity);
+    let tilt_authority = [0, 1].map(|i| {
+        let alpha = torque[i] / mp.inertia[(i, i)];
+        if alpha > 0.0 { alpha } else { f64::INFINITY }
+    });
+    Ok(ModelPoint {
+        mass: mp.mass,
+        com_position: position + q.rotate(&mp.centre_of_mass),
+        com_velocity,
+        inertia: mp.inertia,
+        drift,
+        tilt_authority,
+        allocator,
+    })
+}
+
+/// The effectiveness matrix of `vehicle` about the point `com` (body frame):
+/// [`Vehicle::effectiveness`] with the centre of mass already computed
+/// (`evaluate` checks they agree in debug builds).
+fn effectiveness_about(vehicle: &Vehicle, com: &Vector3<f64>) -> Matrix4<f64> {
+    let mut b = Matrix4::zeros();
+    for (i, r) in vehicle.rotors().iter().enumerate() {
+        let torque = (r.position - com).cross(&r.axis)
+            + r.axis * (r.direction * r.max_torque / r.max_thrust);
+        b.set_column(i, &Vector4::new(r.axis.z, torque.x, torque.y, torque.z));
+    }
+    b
+}
+
+/// The model's dynamics: `vehicle` with the full cart coupling and `gravity`.
+pub(crate) fn dynamics(vehicle: &Vehicle, gravity: f64) -> Dynamics {
+    Dynamics {
+        vehicle: *vehicle,
+        coupling: CartCoupling::Full,
+        gravity,
+    }
+}

@@ -1,0 +1,57 @@
+//! What the controller measures: the state of the body-frame origin.
+//!
+//! The observation is of the **body-frame origin** (the frame's geometric
+//! centre), as `quadcart_core`'s [`State`] and as a flight controller's
+//! navigation filter report it, not of the centre of mass, which moves with the
+//! cart: the controller finds the centre of mass from its model.
+
+use nalgebra::Vector3;
+use quadcart_core::Quaternion;
+use quadcart_core::dynamics::State;
+
+use crate::error::{ControlError, finite_all};
+
+/// The measured state at one instant, world frame, SI units.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Observation {
+    /// Position of the body-frame origin, m.
+    pub position: Vector3<f64>,
+    /// Velocity of the body-frame origin, m/s.
+    pub velocity: Vector3<f64>,
+    /// Attitude, body to world (normalised by the controller; must not be zero).
+    pub attitude: Quaternion,
+    /// Body rates, body axes, rad/s.
+    pub omega: Vector3<f64>,
+}
+
+impl From<&State> for Observation {
+    /// The true state as an observation (perfect sensing).
+    fn from(state: &State) -> Self {
+        Self {
+            position: state.position,
+            velocity: state.velocity,
+            attitude: state.attitude,
+            omega: state.omega,
+        }
+    }
+}
+
+impl Observation {
+    /// Checks that every component is finite and returns the unit attitude.
+    ///
+    /// # Errors
+    /// [`ControlError::NonFinite`] naming the first non-finite field
+    /// (`observation.position`, …), [`ControlError::ZeroQuaternion`] for a
+    /// zero attitude.
+    pub fn validate(&self) -> Result<Quaternion, ControlError> {
+        finite_all(self.position.iter(), "observation.position")?;
+        finite_all(self.velocity.iter(), "observation.velocity")?;
+        finite_all(self.attitude.to_vector().iter(), "observation.attitude")?;
+        finite_all(self.omega.iter(), "observation.omega")?;
+        self.attitude
+            .normalize()
+            .map_err(|_| ControlError::ZeroQuaternion {
+                field: "observation.attitude",
+            })
+    }
+}

@@ -1,0 +1,456 @@
+//! Bad gains, time steps, observations, references and setpoints are typed
+//! errors that name the field; an error leaves the controller as it was; no
+//! finite input, however extreme, gives a panic, a NaN or a command outside
+//! `[0, 1]`.
+
+use nalgebra::{Vector3, Vector4};
+use quadcart_control::{
+    AttitudeSetpoint, ControlError, Controller, ControllerConfig, Gains, Observation, RateSetpoint,
+    SecondOrder,
+};
+use quadcart_core::cart::CartKinematics;
+use quadcart_core::dynamics::{Dynamics, State};
+use quadcart_core::flatness::FlatOutput;
+use quadcart_core::{Quaternion, Vehicle};
+
+use crate::allocation::Rng;
+
+fn rejected(edit: impl FnOnce(&mut ControllerConfig)) -> String {
+    let mut config = ControllerConfig::default();
+    edit(&mut config);
+    let err = Controller::new(&Vehicle::prometheus(), config).unwrap_err();
+    assert_eq!(config.validate(), Err(err));
+    err.to_string()
+}
+
+#[test]
+fn bad_gains_name_the_field_and_value() {
+    let nan = f64::NAN;
+    let cases: Vec<(String, &str)> = vec![
+        (
+            rejected(|c| c.gains.position.damping = -1.0),
+            "`gains.position.damping`: must be positive, got -1",
+        ),
+        (
+            rejected(|c| c.gains.position.natural_frequency = nan),
+            "`gains.position.natural_frequency`: must be finite",
+        ),
+        (
+            rejected(|c| c.gains.position.natural_frequency = 0.0),
+            "`gains.position.natural_frequency`: must be positive, got 0",
+        ),
+        (
+            rejected(|c| c.gains.attitude.damping = nan),
+            "`gains.attitude.damping`: must be finite",
+        ),
+        (
+            rejected(|c| c.gains.attitude.natural_frequency = -14.0),
+            "`gains.attitude.natural_frequency`: must be positive, got -14",
+        ),
+        (
+            rejected(|c| c.gains.yaw = SecondOrder::new(4.0, 0.0)),
+            "`gains.yaw.damping`: must be positive, got 0",
+        ),
+        (
+            rejected(|c| c.gains.yaw.natural_frequency = f64::INFINITY),
+            "`gains.yaw.natural_frequency`: must be finite",
+        ),
+        (
+            rejected(|c| c.gains.position_integral = -0.5),
+            "`gains.position_integral`: must not be negative, got -0.5",
+        ),
+        (
+            rejected(|c| c.gains.position_integral = 10.0),
+            "`gains.position_integral`: must be less than 10, got 10",
+        ),
+        (
+            rejected(|c| c.gains.integral_limit = nan),
+            "`gains.integral_limit`: must be finite",
+        ),
+        (
+            rejected(|c| c.gains.max_acceleration = 0.0),
+            "`gains.max_acceleration`: must be positive, got 0",
+        ),
+        (
+            rejected(|c| c.gains.max_tilt = -0.1),
+            "`gains.max_tilt`: must be positive, got -0.1",
+        ),
+        (
+            rejected(|c| c.gains.max_tilt = 1.6),
+            "`gains.max_tilt`: must be less than 1.5707963267948966, got 1.6",
+        ),
+        (
+            rejected(|c| c.gravity = 0.0),
+            "`gravity`: must be positive, got 0",
+        ),
+        (rejected(|c| c.gravity = nan), "`gravity`: must be finite"),
+    ];
+    for (got, expected) in cases {
+        assert_eq!(got, expected);
+    }
+    // The integral is allowed off, and the defaults are valid.
+    let off = Gains {
+        position_integral: 0.0,
+        integral_limit: 0.0,
+        ..Gains::default()
+    };
+    assert!(off.validate().is_ok() && Gains::default().validate().is_ok());
+}
+
+fn setup() -> (Controller, Observation, FlatOutput, CartKinematics) {
+    let vehicle = Vehicle::prometheus();
+    let dynamics = Dynamics::new(vehicle);
+    let state = State::hover(&dynamics, 0.3).unwrap();
+    let c = Controller::new(&vehicle, ControllerConfig::default()).unwrap();
+    let reference = FlatOutput::hover(dynamics.centre_of_mass_world(&state) + Vector3::x(), 0.2);
+    let cart = CartKinematics {
+        angle: 0.3,
+        rate: 1.0,
+        acceleration: -0.5,
+    };
+    (c, Observation::from(&state), reference, cart)
+}
+
+#[test]
+fn bad_steps_observations_references_and_setpoints_are_errors_that_change_nothing() {
+    let (mut c, obs, reference, cart) = setup();
+    // Give the controller some memory (integral, lag lead) first.
+    for _ in 0..10 {
+        c.track(&obs, &reference, &cart, 1.0 / 222.0).unwrap();
+    }
+    let before = c.clone();
+    let nan = f64::NAN;
+    let dt = 1.0 / 222.0;
+    let level = AttitudeSetpoint::level(0.0, 16.0);
+    let still = RateSetpoint {
+        omega: Vector3::zeros(),
+        thrust: 16.0,
+    };
+
+    for bad in [0.0, -0.01, nan, f64::INFINITY] {
+        let expected = ControlError::InvalidTimeStep { dt: bad };
+        assert_eq!(
+            c.track(&obs, &reference, &cart, bad)
+                .unwrap_err()
+                .to_string(),
+            expected.to_string()
+        );
+        assert!(matches!(
+            c.attitude(&obs, &level, &cart, bad),
+            Err(ControlError::InvalidTimeStep { .. })
+        ));
+        assert!(matches!(
+            c.rate(&obs, &still, &cart, bad),
+            Err(ControlError::InvalidTimeStep { .. })
+        ));
+    }
+    assert_eq!(
+        c.track(&obs, &reference, &cart, 0.0)
+            .unwrap_err()
+            .to_string(),
+        "`dt`: must be finite and positive, got 0"
+    );
+
+    let observations = [
+        (
+            Observation {
+                position: Vector3::new(0.0, nan, 0.0),
+                ..obs
+            },
+            "`observation.position`: must be finite",
+        ),
+        (
+            Observation {
+                velocity: Vector3::new(f64::INFINITY, 0.0, 0.0),
+                ..obs
+            },
+            "`observation.velocity`: must be finite",
+        ),
+        (
+            Observation {
+                attitude: Quaternion::new(nan, 0.0, 0.0, 0.0),
+                ..obs
+            },
+            "`observation.attitude`: must be finite",
+        ),
+        (
+            Observation {
+                attitude: Quaternion::new(0.0, 0.0, 0.0, 0.0),
+                ..obs
+            },
+            "`observation.attitude`: quaternion must not be zero",
+        ),
+        (
+            Observation {
+                omega: Vector3::new(0.0, 0.0, nan),
+                ..obs
+            },
+            "`observation.omega`: must be finite",
+        ),
+    ];
+    for (o, message) in observations {
+        assert_eq!(
+            c.track(&o, &reference, &cart, dt).unwrap_err().to_string(),
+            message
+        );
+        assert_eq!(
+            c.attitude(&o, &level, &cart, dt).unwrap_err().to_string(),
+            message
+        );
+        assert_eq!(
+            c.rate(&o, &still, &cart, dt).unwrap_err().to_string(),
+            message
+        );
+    }
+
+    let v = Vector3::new(nan, 0.0, 0.0);
+    let references = [
+        (
+            FlatOutput {
+                position: v,
+                ..reference
+            },
+            "position",
+        ),
+        (
+            FlatOutput {
+                velocity: v,
+                ..reference
+            },
+            "velocity",
+        ),
+        (
+            FlatOutput {
+                acceleration: v,
+                ..reference
+            },
+            "acceleration",
+        ),
+        (
+            FlatOutput {
+                jerk: v,
+                ..reference
+            },
+            "jerk",
+        ),
+        (
+            FlatOutput {
+                snap: v,
+                ..reference
+            },
+            "snap",
+        ),
+        (
+            FlatOutput {
+                yaw: nan,
+                ..reference
+            },
+            "yaw",
+        ),
+        (
+            FlatOutput {
+                yaw_rate: nan,
+                ..reference
+            },
+            "yaw_rate",
+        ),
+        (
+            FlatOutput {
+                yaw_acceleration: nan,
+                ..reference
+            },
+            "yaw_acceleration",
+        ),
+    ];
+    for (r, field) in references {
+        let err = c.track(&obs, &r, &cart, dt).unwrap_err();
+        assert!(matches!(err, ControlError::NonFinite { .. }));
+        assert_eq!(
+            err.to_string(),
+            format!("`reference.{field}`: must be finite")
+        );
+    }
+
+    for (k, field) in [
+        (
+            CartKinematics { angle: nan, ..cart },
+            "`cart.angle`: must be finite",
+        ),
+        (
+            CartKinematics { rate: nan, ..cart },
+            "`cart.rate`: must be finite",
+        ),
+        (
+            CartKinematics {
+                acceleration: f64::NEG_INFINITY,
+                ..cart
+            },
+            "`cart.acceleration`: must be finite",
+        ),
+    ] {
+        assert_eq!(
+            c.track(&obs, &reference, &k, dt).unwrap_err().to_string(),
+            field
+        );
+        assert_eq!(c.rate(&obs, &still, &k, dt).unwrap_err().to_string(), field);
+    }
+
+    let setpoints = [
+        (
+            AttitudeSetpoint {
+                attitude: Quaternion::new(1.0, nan, 0.0, 0.0),
+                thrust: 16.0,
+            },
+            "`setpoint.attitude`: must be finite",
+        ),
+        (
+            AttitudeSetpoint {
+                attitude: Quaternion::new(0.0, 0.0, 0.0, 0.0),
+                thrust: 16.0,
+            },
+            "`setpoint.attitude`: quaternion must not be zero",
+        ),
+        (
+            AttitudeSetpoint {
+                thrust: -1.0,
+                ..level
+            },
+            "`setpoint.thrust`: must not be negative, got -1",
+        ),
+        (
+            AttitudeSetpoint {
+                thrust: nan,
+                ..level
+            },
+            "`setpoint.thrust`: must be finite",
+        ),
+    ];
+    for (s, message) in setpoints {
+        assert_eq!(
+            c.attitude(&obs, &s, &cart, dt).unwrap_err().to_string(),
+            message
+        );
+    }
+    assert_eq!(
+        c.rate(
+            &obs,
+            &RateSetpoint {
+                omega: v,
+                thrust: 1.0
+            },
+            &cart,
+            dt
+        )
+        .unwrap_err()
+        .to_string(),
+        "`setpoint.omega`: must be finite"
+    );
+    assert_eq!(
+        c.rate(
+            &obs,
+            &RateSetpoint {
+                omega: Vector3::zeros(),
+                thrust: -2.0
+            },
+            &cart,
+            dt
+        )
+        .unwrap_err()
+        .to_string(),
+        "`setpoint.thrust`: must not be negative, got -2"
+    );
+    assert_eq!(c, before, "an error changed the controller");
+
+    // A non-unit attitude is normalised, not rejected.
+    let scaled = Observation {
+        attitude: obs.attitude * 3.0,
+        ..obs
+    };
+    let mut d = before.clone();
+    let mut e = before.clone();
+    let u = d.track(&scaled, &reference, &cart, dt).unwrap().u_in;
+    assert!((u - e.track(&obs, &reference, &cart, dt).unwrap().u_in).norm() < 1e-12);
+    // `reset` clears the memory.
+    d.reset();
+    assert_eq!(*d.integral(), Vector3::zeros());
+}
+
+#[test]
+fn no_finite_input_gives_a_nan_or_a_command_outside_the_unit_interval() {
+    let (mut c, _, _, _) = setup();
+    let mut rng = Rng::new(7);
+    let vector = |rng: &mut Rng, scale: f64| {
+        let s = scale * 10f64.powf(rng.uniform(-3.0, 0.0));
+        Vector3::new(rng.uniform(-s, s), rng.uniform(-s, s), rng.uniform(-s, s))
+    };
+    for k in 0..20_000 {
+        let attitude = Quaternion::new(
+            rng.uniform(-1.0, 1.0),
+            rng.uniform(-1.0, 1.0),
+            rng.uniform(-1.0, 1.0),
+            rng.uniform(-1.0, 1.0),
+        );
+        let obs = Observation {
+            position: vector(&mut rng, 1e6),
+            velocity: vector(&mut rng, 1e3),
+            attitude,
+            omega: vector(&mut rng, 1e2),
+        };
+        let reference = FlatOutput {
+            position: vector(&mut rng, 1e6),
+            velocity: vector(&mut rng, 1e2),
+            acceleration: vector(&mut rng, 1e2),
+            jerk: vector(&mut rng, 1e3),
+            snap: vector(&mut rng, 1e4),
+            yaw: rng.uniform(-1e3, 1e3),
+            yaw_rate: rng.uniform(-1e2, 1e2),
+            yaw_acceleration: rng.uniform(-1e3, 1e3),
+        };
+        let cart = CartKinematics {
+            angle: rng.uniform(-1e3, 1e3),
+            rate: rng.uniform(-20.0, 20.0),
+            acceleration: rng.uniform(-1e3, 1e3),
+        };
+        let dt = 10f64.powf(rng.uniform(-6.0, 1.0));
+        let command = match k % 3 {
+            0 => c.track(&obs, &reference, &cart, dt),
+            1 => c.attitude(
+                &obs,
+                &AttitudeSetpoint {
+                    attitude,
+                    thrust: rng.uniform(0.0, 1e3),
+                },
+                &cart,
+                dt,
+            ),
+            _ => c.rate(
+                &obs,
+                &RateSetpoint {
+                    omega: vector(&mut rng, 1e2),
+                    thrust: rng.uniform(0.0, 1e3),
+                },
+                &cart,
+                dt,
+            ),
+        };
+        let command = match command {
+            Ok(command) => command,
+            // A zero quaternion drawn at random is the only error possible.
+            Err(ControlError::ZeroQuaternion { .. }) => continue,
+            Err(e) => panic!("{e}"),
+        };
+        assert!(
+            command.u_in.iter().all(|u| (0.0..=1.0).contains(u)),
+            "{command:?}"
+        );
+        let finite = |v: &Vector4<f64>| v.iter().all(|x| x.is_finite());
+        assert!(
+            finite(&command.thrusts) && finite(&command.wrench) && finite(&command.wrench_desired)
+        );
+        assert!(
+            command.attitude_error.is_finite()
+                && command.position_error.iter().all(|x| x.is_finite())
+        );
+        assert!(c.integral().iter().all(|x| x.is_finite()));
+    }
+}
