@@ -295,6 +295,31 @@ impl ParameterEkf {
         Ok(())
     }
 
+    /// Starts the filter on its first sample, as the thesis initialises it:
+    /// the body rates from the gyro, the motors steady at `settled_u_in` (the
+    /// command they have settled at, saturated into `[0, 1]`), then a
+    /// measurement update without prediction. Every later sample goes to
+    /// [`Self::update`].
+    ///
+    /// # Errors
+    /// As [`Self::set_rates_and_motors`] and [`Self::correct`].
+    pub fn start(
+        &mut self,
+        gyro: &Vector3<f64>,
+        accel_z: f64,
+        settled_u_in: &Vector4<f64>,
+        cart_angle: Option<f64>,
+    ) -> Result<UpdateReport, EstimatorError> {
+        finite4(settled_u_in, "u_in")?;
+        let u = settled_u_in.map(|u| u.clamp(0.0, 1.0));
+        let motor = match self.config.motor_model {
+            MotorModel::Exact => u,
+            MotorModel::Squared => u.component_mul(&u),
+        };
+        self.set_rates_and_motors(gyro, &motor)?;
+        self.correct(gyro, accel_z, cart_angle)
+    }
+
     /// The configuration.
     #[must_use]
     pub fn config(&self) -> &EkfConfig {

@@ -11,7 +11,7 @@ use core::fmt;
 use nalgebra::{Vector3, Vector4};
 use quadcart_core::Vehicle;
 
-use crate::config::{EkfConfig, MotorModel};
+use crate::config::EkfConfig;
 use crate::ekf::{Counts, ParameterEkf};
 use crate::error::EstimatorError;
 use crate::parameters::{Estimates, Parameters};
@@ -176,14 +176,6 @@ pub fn identify(
             error,
         }
     };
-    let u0 = Vector4::from(u_in[0]).map(|u| u.clamp(0.0, 1.0));
-    let motor0 = match config.motor_model {
-        MotorModel::Exact => u0,
-        MotorModel::Squared => u0.component_mul(&u0),
-    };
-    ekf.set_rates_and_motors(&Vector3::from(gyro[0]), &motor0)
-        .map_err(at(0))?;
-
     let names: Vec<&'static str> = ekf.parameter_names().to_vec();
     let p = names.len();
     let mut out = Identification {
@@ -199,7 +191,7 @@ pub fn identify(
         let angle = cart_angle.map(|a| a[k]);
         let g = Vector3::from(gyro[k]);
         let report = if k == 0 {
-            ekf.correct(&g, accel_z[k], angle)
+            ekf.start(&g, accel_z[k], &Vector4::from(u_in[0]), angle)
         } else {
             ekf.update(
                 &g,
