@@ -1,0 +1,94 @@
+//! The error type of quadcart-sim, [`SimError`].
+
+use std::path::PathBuf;
+
+use quadcart_core::CoreError;
+
+/// Everything that can go wrong setting up or running a simulation.
+#[derive(Debug, thiserror::Error)]
+pub enum SimError {
+    /// The scenario text is not valid TOML for the schema.
+    #[error("{origin}: {message}")]
+    Parse {
+        /// The file name or `<default>`.
+        origin: String,
+        /// The parser's message (with line and column).
+        message: String,
+    },
+    /// A scenario field has an invalid value.
+    #[error("`{field}`: {reason}")]
+    Scenario {
+        /// Dotted path, e.g. `controller.gains.position.damping`.
+        field: String,
+        /// What is wrong, with the value.
+        reason: String,
+    },
+    /// A file could not be read or written.
+    #[error("{path}: {source}")]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// The OS error.
+        source: std::io::Error,
+    },
+    /// The planner could not plan the mission.
+    #[error("planning the trajectory: {0}")]
+    Plan(#[from] quadcart_planner::PlanError),
+    /// The physics failed (a non-finite state).
+    #[error("physics at t = {time:.3} s: {error}")]
+    Physics {
+        /// Simulated time, s.
+        time: f64,
+        /// The cause.
+        error: CoreError,
+    },
+    /// The controller failed.
+    #[error("controller at t = {time:.3} s: {error}")]
+    Control {
+        /// Simulated time, s.
+        time: f64,
+        /// The cause.
+        error: quadcart_control::ControlError,
+    },
+    /// The estimator failed.
+    #[error("estimator at t = {time:.3} s: {error}")]
+    Estimator {
+        /// Simulated time, s.
+        time: f64,
+        /// The cause.
+        error: quadcart_estimator::EstimatorError,
+    },
+    /// An observer (a log, a progress display) failed; the run stops.
+    #[error("{0}")]
+    Observer(String),
+}
+
+impl SimError {
+    /// A [`SimError::Scenario`] for `field`.
+    pub fn scenario(field: impl Into<String>, reason: impl Into<String>) -> Self {
+        Self::Scenario {
+            field: field.into(),
+            reason: reason.into(),
+        }
+    }
+
+    /// A [`SimError::Scenario`] from a core validation error inside section
+    /// `section`: core's field (`body.mass`) is prefixed (`vehicle.body.mass`).
+    #[must_use]
+    pub fn scenario_core(section: &str, error: &CoreError) -> Self {
+        let text = error.to_string();
+        match text.strip_prefix('`').and_then(|t| t.split_once("`: ")) {
+            Some((field, reason)) => Self::scenario(format!("{section}.{field}"), reason),
+            None => Self::scenario(section, text),
+        }
+    }
+
+    /// The scenario field this error is about, if any.
+    #[must_use]
+    pub fn field(&self) -> Option<&str> {
+        match self {
+            Self::Scenario { field, .. } => Some(field),
+            _ => None,
+        }
+    }
+}

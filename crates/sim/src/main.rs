@@ -1,0 +1,433 @@
+//! `quadcart`: simulate a mission from a scenario file (or the embedded
+//! default), write its MCAP log, plan only, inspect a log, or identify the
+//! vehicle from one. Exit codes: 0 success, 1 runtime failure, 2 usage or
+//! input error, each failure with a one-line message on stderr.
+
+use std::io::{IsTerminal, Write};
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+
+use clap::{Parser, Subcommand};
+use indicatif::{ProgressBar, ProgressStyle};
+use quadcart_planner::Trajectory;
+use quadcart_planner::feasibility::FeasibilityLimits;
+use quadcart_sim::flight::Sample;
+use quadcart_sim::recorder::Recorder;
+use quadcart_sim::scenario::DEFAULT_SCENARIO;
+use quadcart_sim::{Observer, Scenario, SimError, Simulation, Summary, log, replay};
+
+/// Simulate, plan and analyse missions of a multirotor carrying a moving cart.
+#[derive(Debug, Parser)]
+#[command(name = "quadcart", version, about, long_about = None)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Fly a scenario in closed loop and write its MCAP log.
+    Simulate {
+        /// Scenario TOML file; the embedded default mission when absent.
+        scenario: Option<PathBuf>,
+        /// The MCAP log to write.
+        #[arg(long, default_value = "flight.mcap")]
+        out: PathBuf,
+        /// Override the scenario's seed.
+        #[arg(long)]
+        seed: Option<u64>,
+        /// Override the simulated duration, s.
+        #[arg(long)]
+        duration: Option<f64>,
+        /// Print the summary as JSON on stdout (and nothing else).
+        #[arg(long)]
+        json: bool,
+    },
+    /// Print the default scenario (or write it to a file).
+    Scenario {
+        /// Write it here instead of stdout.
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
+    /// Plan a scenario's trajectory only: duration, cost, feasibility, corridors.
+    Plan {
+        /// Scenario TOML file.
+        scenario: PathBuf,
+        /// Write samples (t, position, velocity, acceleration, yaw) as CSV.
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
+    /// Topics, message counts, duration and the stored summary of a log.
+    Inspect {
+        /// An MCAP log written by `quadcart simulate`.
+        file: PathBuf,
+    },
+    /// Run the estimator again over a log's IMU and command topics.
+    Identify {
+        /// An MCAP log written by `quadcart simulate`.
+        file: PathBuf,
+        /// Print the parameters as JSON on stdout.
+        #[arg(long)]
+        json: bool,
+    },
+}
+
+/// A failure and its exit code.
+struct Failure {
+    code: u8,
+    message: String,
+}
+
+impl Failure {
+    /// Bad input (a scenario, an argument, a file that is not a log): exit 2.
+    fn input(message: impl Into<String>) -> Self {
+        Self {
+            code: 2,
+            message: message.into(),
+        }
+    }
+
+    /// A failure while running: exit 1.
+    fn runtime(message: impl Into<String>) -> Self {
+        Self {
+            code: 1,
+            message: message.into(),
+        }
+    }
+}
+
+impl From<SimError> for Failure {
+    fn from(e: SimError) -> Self {
+        match e {
+            SimError::Parse { .. } | SimError::Scenario { .. } | SimError::Plan(_) => {
+                Self::input(e.to_string())
+            }
+            SimError::Io { .. } => Self::input(e.to_string()),
+            _ => Self::runtime(e.to_string()),
+        }
+    }
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Simulate {
+            scenario,
+            out,
+            seed,
+            duration,
+            json,
+        } => simulate(scenario.as_deref(), &out, seed, duration, json),
+        Command::Scenario { out } => print_scenario(out.as_deref()),
+        Command::Plan { scenario, out } => plan(&scenario, out.as_deref()),
+        Command::Inspect { file } => inspect(&file),
+        Command::Identify { file, json } => identify(&file, json),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(failure) => {
+            let line = failure.message.replace('\n', " ");
+            eprintln!("error: {line}");
+            ExitCode::from(failure.code)
+        }
+    }
+}
+
+/// The scenario of `path` (or the default) resolved and planned; scenario
+/// errors carry the file and the line of the field.
+fn load(
+    path: Option<&Path>,
+    seed: Option<u64>,
+    duration: Option<f64>,
+) -> Result<Simulation, Failure> {
+    let (text, origin) = match path {
+        Some(p) => (
+            std::fs::read_to_string(p)
+                .map_err(|e| Failure::input(format!("{}: {e}", p.display())))?,
+            p.display().to_string(),
+        ),
+        None => (DEFAULT_SCENARIO.to_owned(), "<default scenario>".to_owned()),
+    };
+    let mut scenario = Scenario::from_toml_str(&text, &origin)?;
+    if let Some(seed) = seed {
+        scenario.seed = seed;
+    }
+    if let Some(d) = duration {
+        scenario.duration = Some(d);
+    }
+    let base = path.and_then(Path::parent);
+    Simulation::with_base_dir(&scenario, base).map_err(|e| {
+        let line = e
+            .field()
+            .and_then(|f| quadcart_sim::locate::line_of(&text, f));
+        match line {
+            Some(line) => Failure::input(format!("{origin}: {e} at line {line}")),
+            None => Failure::input(format!("{origin}: {e}")),
+        }
+    })
+}
+
+/// What the command watches a run with: the log, a progress bar when stderr
+/// is a terminal, and Ctrl-C.
+struct Watch {
+    recorder: Recorder,
+    progress: Option<ProgressBar>,
+    interrupted: Arc<AtomicBool>,
+}
+
+impl Observer for Watch {
+    fn start(
+        &mut self,
+        scenario: &Scenario,
+        trajectory: &Trajectory,
+        duration: f64,
+    ) -> Result<(), SimError> {
+        if let Some(bar) = &self.progress {
+            bar.set_length((duration * 10.0).ceil() as u64);
+        }
+        self.recorder.start(scenario, trajectory, duration)
+    }
+
+    fn sample(&mut self, sample: &Sample) -> Result<(), SimError> {
+        if let Some(bar) = &self.progress {
+            bar.set_position((sample.state.time * 10.0) as u64);
+        }
+        self.recorder.sample(sample)
+    }
+
+    fn finish(&mut self, summary: &Summary) -> Result<(), SimError> {
+        if let Some(bar) = &self.progress {
+            bar.finish_and_clear();
+        }
+        self.recorder.finish(summary)
+    }
+
+    fn interrupted(&self) -> bool {
+        self.interrupted.load(Ordering::Relaxed)
+    }
+}
+
+fn progress_bar() -> Option<ProgressBar> {
+    if !std::io::stderr().is_terminal() {
+        return None;
+    }
+    let bar = ProgressBar::new(0);
+    let style = ProgressStyle::with_template(
+        "{spinner} simulating [{bar:40}] {msg} {elapsed_precise} (eta {eta})",
+    )
+    .map(|s| s.progress_chars("=> "))
+    .unwrap_or_else(|_| ProgressStyle::default_bar());
+    bar.set_style(style);
+    Some(bar)
+}
+
+fn simulate(
+    path: Option<&Path>,
+    out: &Path,
+    seed: Option<u64>,
+    duration: Option<f64>,
+    json: bool,
+) -> Result<(), Failure> {
+    if let Some(d) = duration.filter(|d| !(d.is_finite() && *d > 0.0)) {
+        return Err(Failure::input(format!(
+            "--duration: must be positive, got {d}"
+        )));
+    }
+    let sim = load(path, seed, duration)?;
+    let names = sim.parameter_names();
+    let recorder = Recorder::create(out, sim.vehicle(), &sim.scenario().logging, &names)
+        .map_err(|e| Failure::input(e.to_string()))?;
+    let interrupted = Arc::new(AtomicBool::new(false));
+    let flag = Arc::clone(&interrupted);
+    // A second Ctrl-C while finishing the log is ignored; failing to install
+    // the handler only loses the clean finish on Ctrl-C.
+    let _ = ctrlc::set_handler(move || flag.store(true, Ordering::Relaxed));
+    let mut watch = Watch {
+        recorder,
+        progress: progress_bar(),
+        interrupted: Arc::clone(&interrupted),
+    };
+    let result = sim.run_observed(&mut watch);
+    // Whatever happened, finish the log so everything written stays readable.
+    let closed = watch.recorder.close();
+    let (_, summary) = result?;
+    closed?;
+    let bytes = std::fs::metadata(out).map(|m| m.len()).unwrap_or(0);
+    if json {
+        let text = serde_json::to_string_pretty(&summary)
+            .map_err(|e| Failure::runtime(format!("writing the summary: {e}")))?;
+        println!("{text}");
+    } else {
+        print!("{}", summary_table(&sim, &summary, out, bytes));
+    }
+    if interrupted.load(Ordering::Relaxed) {
+        eprintln!(
+            "interrupted at t = {:.2} s; {} is complete up to there",
+            summary.sim_s,
+            out.display()
+        );
+    }
+    Ok(())
+}
+
+/// The readable summary of a run.
+fn summary_table(sim: &Simulation, s: &Summary, out: &Path, bytes: u64) -> String {
+    let mut t = String::new();
+    let scenario = sim.scenario();
+    let row = |t: &mut String, k: &str, v: String| t.push_str(&format!("  {k:<28} {v}\n"));
+    t.push_str(&format!("{} (seed {})\n", scenario.name, scenario.seed));
+    row(&mut t, "simulated", format!("{:.2} s", s.sim_s));
+    row(
+        &mut t,
+        "wall clock",
+        format!("{:.3} s ({:.0}× real time)", s.wall_s, s.real_time_factor),
+    );
+    row(
+        &mut t,
+        "tracking RMSE",
+        format!("{:.4} m", s.tracking_rmse_m),
+    );
+    row(&mut t, "tracking max", format!("{:.4} m", s.tracking_max_m));
+    row(
+        &mut t,
+        "attitude error max",
+        format!("{:.2}°", s.attitude_error_max_deg),
+    );
+    row(
+        &mut t,
+        "corridor violation max",
+        format!("{:.4} m", s.corridor_violation_max_m),
+    );
+    row(&mut t, "saturation", format!("{:.3} s", s.saturation_s));
+    if !s.parameters.is_empty() {
+        t.push_str(&format!(
+            "\n  {:<22} {:>12} {:>11} {:>12} {:>8}\n",
+            "parameter", "estimate", "std", "truth", "error"
+        ));
+        for (name, p) in &s.parameters {
+            t.push_str(&format!(
+                "  {name:<22} {:>12.5} {:>11.2e} {:>12.5} {:>7.2}%\n",
+                p.estimate, p.std, p.truth, p.error_pct
+            ));
+        }
+    }
+    t.push_str(&format!(
+        "\nlog: {} ({:.2} MB); open it in Foxglove (layout: docs/foxglove-layout.json)\n",
+        out.display(),
+        bytes as f64 / 1e6
+    ));
+    t
+}
+
+fn print_scenario(out: Option<&Path>) -> Result<(), Failure> {
+    match out {
+        Some(path) => std::fs::write(path, DEFAULT_SCENARIO)
+            .map_err(|e| Failure::runtime(format!("{}: {e}", path.display()))),
+        None => {
+            print!("{DEFAULT_SCENARIO}");
+            Ok(())
+        }
+    }
+}
+
+fn plan(path: &Path, out: Option<&Path>) -> Result<(), Failure> {
+    let sim = load(Some(path), None, None)?;
+    let traj = sim.trajectory();
+    let report = traj
+        .check_feasibility(
+            sim.vehicle(),
+            &sim.scenario().cart.profile()?,
+            &FeasibilityLimits::default(),
+        )
+        .map_err(|e| Failure::input(e.to_string()))?;
+    let violation = traj.max_corridor_violation(1000);
+    println!(
+        "{}: {} waypoints, {} segments",
+        path.display(),
+        traj.waypoints().len(),
+        traj.segment_count()
+    );
+    println!("  duration              {:.3} s", traj.duration());
+    println!("  cost                  {:.6e}", traj.cost());
+    println!("  corridor violation    {violation:.2e} m (dense grid, 1000 points per segment)");
+    println!(
+        "  feasible              {} (rotor thrust {:.2}..{:.2} N, peak body rate {:.2} rad/s at {:.2} s)",
+        if report.feasible { "yes" } else { "NO" },
+        report.min_rotor_thrust.0,
+        report.max_rotor_thrust.0,
+        report.max_body_rate.0,
+        report.max_body_rate.1
+    );
+    if let Some(worst) = &report.worst {
+        println!("  worst violation       {worst}");
+    }
+    if let Some(out) = out {
+        write_samples(traj, out)?;
+        println!("  samples               {}", out.display());
+    }
+    Ok(())
+}
+
+/// Trajectory samples at 100 Hz as CSV.
+fn write_samples(traj: &Trajectory, out: &Path) -> Result<(), Failure> {
+    let io = |e: std::io::Error| Failure::runtime(format!("{}: {e}", out.display()));
+    let file = std::fs::File::create(out).map_err(io)?;
+    let mut w = std::io::BufWriter::new(file);
+    writeln!(w, "t,x,y,z,vx,vy,vz,ax,ay,az,yaw").map_err(io)?;
+    let n = (traj.duration() * 100.0).ceil() as usize;
+    for k in 0..=n {
+        let t = (k as f64 / 100.0).min(traj.duration());
+        let eval = |order| {
+            traj.evaluate(t, order)
+                .map_err(|e| Failure::runtime(e.to_string()))
+        };
+        let (p, v, a) = (eval(0)?, eval(1)?, eval(2)?);
+        let yaw = if traj.yaw_track().is_some() {
+            traj.yaw(t, 0)
+                .map_err(|e| Failure::runtime(e.to_string()))?
+        } else {
+            0.0
+        };
+        writeln!(
+            w,
+            "{t},{},{},{},{},{},{},{},{},{},{yaw}",
+            p.x, p.y, p.z, v.x, v.y, v.z, a.x, a.y, a.z
+        )
+        .map_err(io)?;
+    }
+    w.flush().map_err(io)
+}
+
+fn inspect(file: &Path) -> Result<(), Failure> {
+    let info = log::inspect(file).map_err(|e| Failure::input(e.to_string()))?;
+    print!("{info}");
+    Ok(())
+}
+
+fn identify(file: &Path, json: bool) -> Result<(), Failure> {
+    let result = replay::identify_log(file).map_err(|e| match e {
+        replay::ReplayError::Log(_) | replay::ReplayError::Missing(_) => {
+            Failure::input(e.to_string())
+        }
+        _ => Failure::runtime(e.to_string()),
+    })?;
+    if json {
+        let text = serde_json::to_string_pretty(&result.parameters)
+            .map_err(|e| Failure::runtime(e.to_string()))?;
+        println!("{text}");
+        return Ok(());
+    }
+    println!(
+        "{}: {} IMU samples over {:.2} s",
+        file.display(),
+        result.samples,
+        result.duration_s
+    );
+    println!("  {:<22} {:>12} {:>11}", "parameter", "estimate", "std");
+    for (name, p) in &result.parameters {
+        println!("  {name:<22} {:>12.5} {:>11.2e}", p.estimate, p.std);
+    }
+    Ok(())
+}

@@ -1,0 +1,602 @@
+//! The closed loop: plan, fly, sense, estimate, control.
+//!
+//! Every subsystem runs on its own clock and sees only what it would see
+//! onboard. The physics ([`quadcart_core::integrate::step`], RK4) integrates
+//! from event to event: its own grid (1 kHz) and every IMU and controller tick
+//! (222 Hz), so the commands are held exactly between controller ticks (zero
+//! order hold) whatever the rates. At an IMU tick the IMU samples the true
+//! state with noise and the estimator updates with the gyro, the body-z
+//! accelerometer, the command held over the interval that just ended and the
+//! cart encoder's angle. At a controller tick the controller reads the
+//! navigation solution (position, velocity and attitude of the body frame,
+//! taken as exact, as from motion capture), the latest gyro sample for the
+//! body rates, the cart encoder (angle) with the cart's commanded rate and
+//! acceleration, and the reference from the trajectory; in adaptive mode it
+//! first takes every parameter the estimator knows well enough. Event times
+//! are integer tick counts over the rate, so a run is deterministic: the same
+//! scenario and seed give bit-identical flights.
+
+use std::path::Path;
+use std::time::Instant;
+
+use nalgebra::{Vector3, Vector4};
+use quadcart_control::{Command, Controller, Observation};
+use quadcart_core::cart::CartProfile;
+use quadcart_core::dynamics::{Dynamics, Input, State};
+use quadcart_core::flatness::FlatOutput;
+use quadcart_core::integrate;
+use quadcart_core::sensors::{Imu, ImuConfig, ImuSample};
+use quadcart_core::vehicle::Vehicle;
+use quadcart_estimator::{EkfConfig, PARAMETER_COUNT, ParameterEkf, Parameters};
+use quadcart_planner::Trajectory;
+use rand_chacha::ChaCha8Rng;
+use rand_chacha::rand_core::SeedableRng;
+
+use crate::error::SimError;
+use crate::flight::{Flight, Sample};
+use crate::observer::{NoObserver, Observer};
+use crate::scenario::{ControlMode, Scenario};
+use crate::summary::{ParameterSummary, Summary};
+
+/// Events closer than this are simultaneous, s.
+const SIMULTANEOUS: f64 = 1e-12;
+
+/// A scenario made ready to run: the vehicle resolved, the trajectory planned,
+/// every setting checked.
+#[derive(Debug, Clone)]
+pub struct Simulation {
+    scenario: Scenario,
+    truth: Vehicle,
+    dynamics: Dynamics,
+    trajectory: Trajectory,
+    profile: CartProfile,
+    imu: ImuConfig,
+    estimator: Option<(EkfConfig, Parameters)>,
+    model: Vehicle,
+    duration: f64,
+}
+
+impl Simulation {
+    /// Resolves and plans `scenario`; a relative vehicle path is resolved
+    /// against the working directory.
+    ///
+    /// # Errors
+    /// [`SimError::Scenario`] naming the first invalid field, or
+    /// [`SimError::Plan`] when the trajectory cannot be planned.
+    pub fn new(scenario: &Scenario) -> Result<Self, SimError> {
+        Self::with_base_dir(scenario, None)
+    }
+
+    /// As [`Simulation::new`], resolving a relative vehicle path against `base`
+    /// (the scenario file's directory).
+    ///
+    /// # Errors
+    /// As [`Simulation::new`].
+    pub fn with_base_dir(scenario: &Scenario, base: Option<&Path>) -> Result<Self, SimError> {
+        scenario.validate()?;
+        let request = scenario.trajectory.request()?;
+        let truth = scenario.vehicle.resolve(base)?;
+        let trajectory = quadcart_planner::plan(&request)?;
+        Self::assemble(scenario, truth, trajectory)
+    }
+
+    /// Flies a trajectory planned elsewhere instead of the scenario's
+    /// (whose `trajectory` section is then ignored).
+    ///
+    /// # Errors
+    /// As [`Simulation::new`].
+    pub fn with_trajectory(
+        scenario: &Scenario,
+        trajectory: Trajectory,
+        base: Option<&Path>,
+    ) -> Result<Self, SimError> {
+        scenario.validate()?;
+        let truth = scenario.vehicle.resolve(base)?;
+        Self::assemble(scenario, truth, trajectory)
+    }
+
+    fn assemble(
+        scenario: &Scenario,
+        truth: Vehicle,
+        trajectory: Trajectory,
+    ) -> Result<Self, SimError> {
+        let profile = scenario.cart.profile()?;
+        let imu = scenario.imu.config(scenario.rates.imu)?;
+        let model = scenario.controller.model_error.apply(&truth)?;
+        // Checks the gains and the model once, with the field names.
+        Controller::new(&model, scenario.controller.config())
+            .map_err(|e| SimError::scenario("controller", e.to_string()))?;
+        let estimator = if scenario.estimator.enabled {
+            let config = scenario.estimator.config()?;
+            let initial = scenario
+                .estimator
+                .initial(&Parameters::from_vehicle(&model, 0.0))?;
+            ParameterEkf::with_initial(&model, config, &initial)
+                .map_err(|e| SimError::scenario("estimator", e.to_string()))?;
+            Some((config, initial))
+        } else {
+            None
+        };
+        if scenario.controller.mode == ControlMode::Adaptive {
+            match &estimator {
+                None => {
+                    return Err(SimError::scenario(
+                        "controller.mode",
+                        "\"adaptive\" needs the estimator (estimator.enabled = true)",
+                    ));
+                }
+                Some((config, _)) if truth.cart().is_some() && !config.cart_aware => {
+                    return Err(SimError::scenario(
+                        "controller.mode",
+                        "\"adaptive\" needs estimator.cart_aware = true on a vehicle with a cart \
+                         (the controller takes the parameters of the cart at angle 0)",
+                    ));
+                }
+                Some(_) => {}
+            }
+        }
+        let duration = scenario
+            .duration
+            .unwrap_or(trajectory.duration() + scenario.settle);
+        let dynamics = Dynamics::new(truth).with_coupling(scenario.physics.coupling.into());
+        Ok(Self {
+            scenario: scenario.clone(),
+            truth,
+            dynamics,
+            trajectory,
+            profile,
+            imu,
+            estimator,
+            model,
+            duration,
+        })
+    }
+
+    /// The scenario.
+    #[must_use]
+    pub fn scenario(&self) -> &Scenario {
+        &self.scenario
+    }
+
+    /// The simulated vehicle (the truth).
+    #[must_use]
+    pub fn vehicle(&self) -> &Vehicle {
+        &self.truth
+    }
+
+    /// The controller's initial model of the vehicle.
+    #[must_use]
+    pub fn model(&self) -> &Vehicle {
+        &self.model
+    }
+
+    /// The planned trajectory.
+    #[must_use]
+    pub fn trajectory(&self) -> &Trajectory {
+        &self.trajectory
+    }
+
+    /// The estimator's configuration and initial guesses, `None` when it is off.
+    #[must_use]
+    pub fn estimator_setup(&self) -> Option<(EkfConfig, Parameters)> {
+        self.estimator
+    }
+
+    /// The cart's profile.
+    #[must_use]
+    pub fn cart_profile(&self) -> &CartProfile {
+        &self.profile
+    }
+
+    /// Names of the parameters the estimator reports (empty when it is off).
+    #[must_use]
+    pub fn parameter_names(&self) -> Vec<&'static str> {
+        self.estimator
+            .as_ref()
+            .and_then(|(config, initial)| {
+                ParameterEkf::with_initial(&self.model, *config, initial).ok()
+            })
+            .map_or_else(Vec::new, |e| e.parameter_names().to_vec())
+    }
+
+    /// The simulated duration, s.
+    #[must_use]
+    pub fn duration(&self) -> f64 {
+        self.duration
+    }
+
+    /// The reference of the centre of mass at `t` (s): the trajectory, then
+    /// hovering at its end.
+    ///
+    /// # Errors
+    /// [`SimError::Plan`] if the trajectory cannot be evaluated.
+    pub fn reference(&self, t: f64) -> Result<FlatOutput, SimError> {
+        let traj = &self.trajectory;
+        let end = traj.duration();
+        let yaw = |order: usize, at: f64| -> Result<f64, SimError> {
+            if traj.yaw_track().is_some() {
+                Ok(traj.yaw(at, order)?)
+            } else {
+                Ok(0.0)
+            }
+        };
+        if t >= end {
+            return Ok(FlatOutput::hover(traj.evaluate(end, 0)?, yaw(0, end)?));
+        }
+        let t = t.max(0.0);
+        Ok(FlatOutput {
+            position: traj.evaluate(t, 0)?,
+            velocity: traj.evaluate(t, 1)?,
+            acceleration: traj.evaluate(t, 2)?,
+            jerk: traj.evaluate(t, 3)?,
+            snap: traj.evaluate(t, 4)?,
+            yaw: yaw(0, t)?,
+            yaw_rate: yaw(1, t)?,
+            yaw_acceleration: yaw(2, t)?,
+        })
+    }
+
+    /// The initial state: hovering with the centre of mass at the reference's
+    /// start, at its yaw, the cart where its profile starts and the motors at
+    /// the hover command.
+    ///
+    /// # Errors
+    /// [`SimError::Physics`] if the vehicle cannot hover there.
+    pub fn initial_state(&self) -> Result<State, SimError> {
+        let reference = self.reference(0.0)?;
+        let cart_angle = self.profile.angle(0.0);
+        let physics = |error| SimError::Physics { time: 0.0, error };
+        let attitude = quadcart_core::flatness::flat_attitude(self.dynamics.gravity, &reference)
+            .map_err(physics)?
+            .attitude;
+        let mut state = State::hover(&self.dynamics, cart_angle).map_err(physics)?;
+        state.attitude = attitude;
+        let com = self.truth.mass_properties(cart_angle).centre_of_mass;
+        state.position = reference.position - attitude.rotate(&com);
+        Ok(state)
+    }
+
+    /// Runs without observing.
+    ///
+    /// # Errors
+    /// As [`Simulation::run_observed`].
+    pub fn run(&self) -> Result<(Flight, Summary), SimError> {
+        self.run_observed(&mut NoObserver)
+    }
+
+    /// Runs the closed loop, telling `observer` about every controller step.
+    ///
+    /// # Errors
+    /// [`SimError::Physics`], [`SimError::Control`], [`SimError::Estimator`]
+    /// when a subsystem fails, or the observer's error.
+    pub fn run_observed(&self, observer: &mut dyn Observer) -> Result<(Flight, Summary), SimError> {
+        self.run_from(self.initial_state()?, observer)
+    }
+
+    /// Runs the closed loop from `initial` instead of [`Simulation::initial_state`]
+    /// (its time is taken as 0 and its cart angle from the profile).
+    ///
+    /// # Errors
+    /// As [`Simulation::run_observed`]; [`SimError::Physics`] for a non-finite
+    /// initial state.
+    pub fn run_from(
+        &self,
+        initial: State,
+        observer: &mut dyn Observer,
+    ) -> Result<(Flight, Summary), SimError> {
+        if !initial.is_finite() {
+            return Err(SimError::scenario(
+                "initial_state",
+                "every component must be finite",
+            ));
+        }
+        let started = Instant::now();
+        observer.start(&self.scenario, &self.trajectory, self.duration)?;
+        let mut run = Run::new(self, initial)?;
+        let rates = self.scenario.rates;
+        let mut next = [0_u64; 3]; // physics, imu, control tick counts
+        let rate = [rates.physics, rates.imu, rates.control];
+        let tick_time = |i: usize, k: u64| k as f64 / rate[i];
+        let mut now = 0.0_f64;
+        loop {
+            // Handle every event due now, in the onboard order: sense, then control.
+            let mut due = [false; 3];
+            for i in 0..3 {
+                if tick_time(i, next[i]) <= now + SIMULTANEOUS {
+                    due[i] = true;
+                    next[i] += 1;
+                }
+            }
+            if due[1] {
+                run.sense(self, now)?;
+            }
+            if due[2] {
+                let sample = run.control(self, now, 1.0 / rates.control)?;
+                observer.sample(&sample)?;
+                run.flight.samples.push(sample);
+                if observer.interrupted() {
+                    break;
+                }
+            }
+            let target = (0..3)
+                .map(|i| tick_time(i, next[i]))
+                .fold(f64::INFINITY, f64::min)
+                .min(self.duration);
+            if target <= now + SIMULTANEOUS {
+                break;
+            }
+            run.advance(self, target)?;
+            now = target;
+        }
+        let summary = run.summary(self, started.elapsed().as_secs_f64());
+        observer.finish(&summary)?;
+        Ok((run.flight, summary))
+    }
+}
+
+/// Runs `scenario` without observing: plan, then fly.
+///
+/// # Errors
+/// As [`Simulation::new`] and [`Simulation::run`].
+pub fn simulate(scenario: &Scenario) -> Result<(Flight, Summary), SimError> {
+    Simulation::new(scenario)?.run()
+}
+
+/// The mutable state of one run.
+struct Run {
+    state: State,
+    imu: Imu,
+    rng: ChaCha8Rng,
+    last_imu: ImuSample,
+    last_imu_time: Option<f64>,
+    ekf: Option<ParameterEkf>,
+    nis: Option<f64>,
+    controller: Controller,
+    base_parameters: Parameters,
+    u_in: Vector4<f64>,
+    last_control_time: Option<f64>,
+    flight: Flight,
+    saturated_s: f64,
+}
+
+impl Run {
+    fn new(sim: &Simulation, initial: State) -> Result<Self, SimError> {
+        let state = State {
+            time: 0.0,
+            cart_angle: sim.profile.angle(0.0),
+            ..initial
+        };
+        let imu = Imu::new(sim.imu).map_err(|error| SimError::Physics { time: 0.0, error })?;
+        let ekf = match &sim.estimator {
+            Some((config, initial)) => Some(
+                ParameterEkf::with_initial(&sim.model, *config, initial)
+                    .map_err(|error| SimError::Estimator { time: 0.0, error })?,
+            ),
+            None => None,
+        };
+        let controller = Controller::new(&sim.model, sim.scenario.controller.config())
+            .map_err(|error| SimError::Control { time: 0.0, error })?;
+        let parameter_names = ekf
+            .as_ref()
+            .map_or_else(Vec::new, |e| e.parameter_names().to_vec());
+        let expected = (sim.duration * sim.scenario.rates.control).ceil() as usize + 2;
+        Ok(Self {
+            u_in: state.motor,
+            state,
+            imu,
+            rng: ChaCha8Rng::seed_from_u64(sim.scenario.seed),
+            last_imu: ImuSample {
+                time: 0.0,
+                gyro: state.omega,
+                accel: Vector3::zeros(),
+            },
+            last_imu_time: None,
+            ekf,
+            nis: None,
+            controller,
+            base_parameters: Parameters::from_vehicle(&sim.model, 0.0),
+            last_control_time: None,
+            flight: Flight {
+                samples: Vec::with_capacity(expected),
+                parameter_names,
+                rejected_adaptations: 0,
+            },
+            saturated_s: 0.0,
+        })
+    }
+
+    /// Integrates the physics to `target` (s) with the held commands.
+    fn advance(&mut self, sim: &Simulation, target: f64) -> Result<(), SimError> {
+        let dt = target - self.state.time;
+        let input = Input::new(self.u_in, sim.profile);
+        integrate::step(&sim.dynamics, &mut self.state, &input, dt).map_err(|error| {
+            SimError::Physics {
+                time: self.state.time,
+                error,
+            }
+        })?;
+        self.state.time = target;
+        Ok(())
+    }
+
+    /// An IMU tick: sample, then update the estimator.
+    fn sense(&mut self, sim: &Simulation, now: f64) -> Result<(), SimError> {
+        let kin = sim.profile.at(now);
+        self.last_imu = self
+            .imu
+            .sample(&sim.dynamics, &self.state, &kin, &mut self.rng);
+        self.last_imu.time = now;
+        if let Some(ekf) = &mut self.ekf {
+            let (gyro, accel_z) = (&self.last_imu.gyro, self.last_imu.accel.z);
+            let report = match self.last_imu_time {
+                // The first sample: the motors have settled at their state.
+                None => ekf.start(gyro, accel_z, &self.state.motor, Some(kin.angle)),
+                Some(previous) => {
+                    ekf.update(gyro, accel_z, &self.u_in, now - previous, Some(kin.angle))
+                }
+            }
+            .map_err(|error| SimError::Estimator { time: now, error })?;
+            self.nis = Some(report.nis);
+        }
+        self.last_imu_time = Some(now);
+        Ok(())
+    }
+
+    /// A controller tick: adapt, command, record.
+    fn control(&mut self, sim: &Simulation, now: f64, period: f64) -> Result<Sample, SimError> {
+        let control_error = |error| SimError::Control { time: now, error };
+        let kin = sim.profile.at(now);
+        if let (ControlMode::Adaptive, Some(ekf)) = (sim.scenario.controller.mode, &self.ekf) {
+            let adopted = adopt(
+                &self.base_parameters,
+                ekf,
+                sim.scenario.controller.adapt_std,
+            );
+            // A combination the estimator has not settled yet can describe no
+            // physical vehicle; the controller then keeps its last model.
+            if self.controller.adapt(&adopted).is_err() {
+                self.flight.rejected_adaptations += 1;
+            }
+        }
+        let reference = sim.reference(now)?;
+        let observation = Observation {
+            omega: self.last_imu.gyro,
+            ..Observation::from(&self.state)
+        };
+        let dt = self.last_control_time.map_or(period, |t| now - t);
+        let command = self
+            .controller
+            .track(&observation, &reference, &kin, dt)
+            .map_err(control_error)?;
+        self.last_control_time = Some(now);
+        self.u_in = command.u_in;
+        if command.saturated {
+            self.saturated_s += period;
+        }
+        Ok(self.record(sim, now, kin, reference, command))
+    }
+
+    fn record(
+        &self,
+        sim: &Simulation,
+        now: f64,
+        kin: quadcart_core::cart::CartKinematics,
+        reference: FlatOutput,
+        command: Command,
+    ) -> Sample {
+        let mut state = self.state;
+        state.time = now;
+        state.cart_angle = kin.angle;
+        let centre_of_mass = sim.dynamics.centre_of_mass_world(&state);
+        let (estimate, estimate_std) = self
+            .ekf
+            .as_ref()
+            .map_or(([0.0; PARAMETER_COUNT], [0.0; PARAMETER_COUNT]), |e| {
+                e.estimate_arrays()
+            });
+        Sample {
+            state,
+            centre_of_mass,
+            cart: kin,
+            reference,
+            imu: self.last_imu,
+            command,
+            estimate,
+            estimate_std,
+            nis: self.nis,
+            tracking_error: (centre_of_mass - reference.position).norm(),
+            corridor_violation: sim.corridor_violation(now, &centre_of_mass),
+        }
+    }
+
+    fn summary(&self, sim: &Simulation, wall_s: f64) -> Summary {
+        let samples = &self.flight.samples;
+        let n = samples.len().max(1) as f64;
+        let sum_sq: f64 = samples.iter().map(|s| s.tracking_error.powi(2)).sum();
+        let max = |f: &dyn Fn(&Sample) -> f64| samples.iter().map(f).fold(0.0_f64, f64::max);
+        let sim_s = samples.last().map_or(0.0, |s| s.state.time);
+        let mut parameters = std::collections::BTreeMap::new();
+        if let Some(ekf) = &self.ekf {
+            let truth_angle = if ekf.model().cart_aware() {
+                0.0
+            } else {
+                self.state.cart_angle
+            };
+            let truth = Parameters::from_vehicle(&sim.truth, truth_angle);
+            let arm = ekf.model().arm_length();
+            for (name, est) in ekf.estimate().iter() {
+                let true_value = truth.get(name).unwrap_or(f64::NAN);
+                let scale = if true_value.abs() > 1e-9 {
+                    true_value.abs()
+                } else {
+                    arm
+                };
+                parameters.insert(
+                    name.to_owned(),
+                    ParameterSummary {
+                        estimate: est.value,
+                        std: est.std,
+                        truth: true_value,
+                        error_pct: 100.0 * (est.value - true_value) / scale,
+                    },
+                );
+            }
+        }
+        Summary {
+            tracking_rmse_m: (sum_sq / n).sqrt(),
+            tracking_max_m: max(&|s| s.tracking_error),
+            attitude_error_max_deg: max(&|s| s.command.attitude_error).to_degrees(),
+            corridor_violation_max_m: max(&|s| s.corridor_violation),
+            saturation_s: self.saturated_s,
+            parameters,
+            wall_s,
+            sim_s,
+            real_time_factor: if wall_s > 0.0 {
+                sim_s / wall_s
+            } else {
+                f64::INFINITY
+            },
+        }
+    }
+}
+
+impl Simulation {
+    /// How far `point` is outside the corridor of the segment the trajectory
+    /// is on at `t`, m (0 inside, without a corridor, or after the end).
+    fn corridor_violation(&self, t: f64, point: &Vector3<f64>) -> f64 {
+        if t > self.trajectory.duration() {
+            return 0.0;
+        }
+        self.trajectory.locate(t).map_or(0.0, |(segment, _)| {
+            self.trajectory.corridor_violation(segment, point)
+        })
+    }
+}
+
+/// The parameters the controller adopts: every estimate whose standard
+/// deviation is below `threshold` relative to its value (for the offsets:
+/// relative to the rotor arm length), else the model's own value.
+fn adopt(model: &Parameters, ekf: &ParameterEkf, threshold: f64) -> Parameters {
+    let estimates = ekf.estimate();
+    let arm = ekf.model().arm_length();
+    let pick = |model_value: f64, name: &str, offset: bool| {
+        estimates.get(name).map_or(model_value, |e| {
+            let scale = if offset { arm } else { e.value.abs() };
+            if e.std < threshold * scale {
+                e.value
+            } else {
+                model_value
+            }
+        })
+    };
+    Parameters {
+        max_thrust_over_mass: pick(model.max_thrust_over_mass, "max_thrust_over_mass", false),
+        max_thrust_over_ixx: pick(model.max_thrust_over_ixx, "max_thrust_over_ixx", false),
+        max_thrust_over_iyy: pick(model.max_thrust_over_iyy, "max_thrust_over_iyy", false),
+        max_torque_over_izz: pick(model.max_torque_over_izz, "max_torque_over_izz", false),
+        cog_offset_x: pick(model.cog_offset_x, "cog_offset_x", true),
+        cog_offset_y: pick(model.cog_offset_y, "cog_offset_y", true),
+        motor_time_constant: pick(model.motor_time_constant, "motor_time_constant", false),
+        max_thrust_over_izz: pick(model.max_thrust_over_izz, "max_thrust_over_izz", false),
+    }
+}

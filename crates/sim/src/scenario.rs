@@ -1,0 +1,989 @@
+//! What to simulate: the scenario, one serde schema shared by the TOML file,
+//! the Python dict and the Rust API (documented field by field in
+//! `docs/scenario.md`).
+//!
+//! Every section has defaults, so `Scenario::default()` (the embedded
+//! `scenarios/default.toml`) and a file that only lists waypoints both work.
+//! Unknown fields are rejected: a typo never silently falls back to a default.
+//! [`Scenario::validate`] checks every number before anything runs and names
+//! the field (`controller.gains.position.damping`), so a bad scenario never
+//! gives a partial run.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use nalgebra::Vector3;
+use quadcart_core::cart::{CartProfile, InertiaTable};
+use quadcart_core::dynamics::CartCoupling;
+use quadcart_core::sensors::ImuConfig;
+use quadcart_core::vehicle::{Body, Rotor, Vehicle, VehicleConfig};
+use quadcart_estimator::{EkfConfig, MotorModel, PARAMETER_NAMES, Parameters};
+use quadcart_planner::{CorridorMode, PlanRequest};
+use serde::{Deserialize, Serialize};
+
+use crate::error::SimError;
+
+/// The embedded default scenario: the *Prometheus* exploring a cave-like space.
+pub const DEFAULT_SCENARIO: &str = include_str!("../scenarios/default.toml");
+
+/// A complete closed-loop simulation: vehicle, mission, sensors, estimator,
+/// controller, rates, seed and duration.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Scenario {
+    /// A short name, shown in summaries and logs.
+    #[serde(default = "default_name")]
+    pub name: String,
+    /// Seed of the random number generator (IMU noise); the same seed gives
+    /// bit-identical flights.
+    #[serde(default)]
+    pub seed: u64,
+    /// Simulated time, s; by default the trajectory's duration plus
+    /// [`Scenario::settle`].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub duration: Option<f64>,
+    /// Hover time after the trajectory ends when `duration` is not given, s.
+    #[serde(default = "default_settle")]
+    pub settle: f64,
+    /// The vehicle that flies (the truth).
+    #[serde(default)]
+    pub vehicle: VehicleSpec,
+    /// The mission: waypoints and how to plan through them.
+    pub trajectory: TrajectorySpec,
+    /// How the cart moves on its ring.
+    #[serde(default)]
+    pub cart: CartSpec,
+    /// The IMU.
+    #[serde(default)]
+    pub imu: ImuSpec,
+    /// The parameter-identification EKF.
+    #[serde(default)]
+    pub estimator: EstimatorSpec,
+    /// The tracking controller.
+    #[serde(default)]
+    pub controller: ControllerSpec,
+    /// Subsystem rates.
+    #[serde(default)]
+    pub rates: Rates,
+    /// The physics model.
+    #[serde(default)]
+    pub physics: PhysicsSpec,
+    /// What the MCAP log records (used by the `quadcart` command).
+    #[serde(default)]
+    pub logging: LoggingSpec,
+}
+
+fn default_name() -> String {
+    "scenario".to_owned()
+}
+
+fn default_settle() -> f64 {
+    2.0
+}
+
+/// Which vehicle: a preset, a vehicle TOML file, or an inline description
+/// (the tables of the vehicle file, `docs/vehicle.md`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+pub struct VehicleSpec {
+    /// `"prometheus"` (the default when nothing else is given).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub preset: Option<String>,
+    /// A vehicle TOML file, relative to the scenario file's directory.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub path: Option<PathBuf>,
+    /// Inline: the frame without the cart.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub body: Option<quadcart_core::vehicle::BodyConfig>,
+    /// Inline: the four rotors.
+    #[serde(default, rename = "rotor", skip_serializing_if = "Option::is_none")]
+    pub rotors: Option<Vec<quadcart_core::vehicle::RotorConfig>>,
+    /// Inline: the cart and its ring.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub cart: Option<quadcart_core::vehicle::CartConfig>,
+}
+
+impl VehicleSpec {
+    /// The vehicle this section describes; `base` resolves a relative `path`.
+    ///
+    /// # Errors
+    /// [`SimError::Scenario`] when more than one kind is given, the preset is
+    /// unknown, the file cannot be read, or the description is invalid.
+    pub fn resolve(&self, base: Option<&Path>) -> Result<Vehicle, SimError> {
+        let inline = self.body.is_some() || self.rotors.is_some() || self.cart.is_some();
+        let kinds = usize::from(self.preset.is_some())
+            + usize::from(self.path.is_some())
+            + usize::from(inline);
+        if kinds > 1 {
+            return Err(SimError::scenario(
+                "vehicle",
+                "give one of `preset`, `path` or the inline tables `body`/`rotor`/`cart`",
+            ));
+        }
+        if let Some(path) = &self.path {
+            let full = match base {
+                Some(dir) if path.is_relative() => dir.join(path),
+                _ => path.clone(),
+            };
+            return Vehicle::from_toml_file(&full)
+                .map_err(|e| SimError::scenario("vehicle.path", e.to_string()));
+        }
+        if inline {
+            let (Some(body), Some(rotors)) = (&self.body, &self.rotors) else {
+                return Err(SimError::scenario(
+                    "vehicle",
+                    "an inline vehicle needs `body` and four `rotor` tables",
+                ));
+            };
+            let config = VehicleConfig {
+                body: body.clone(),
+                rotors: rotors.clone(),
+                cart: self.cart.clone(),
+            };
+            return Vehicle::try_from(&config).map_err(|e| SimError::scenario_core("vehicle", &e));
+        }
+        match self.preset.as_deref().unwrap_or("prometheus") {
+            "prometheus" => Ok(Vehicle::prometheus()),
+            other => Err(SimError::scenario(
+                "vehicle.preset",
+                format!("unknown preset \"{other}\", expected \"prometheus\""),
+            )),
+        }
+    }
+}
+
+/// How the yaw is planned.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum YawSpec {
+    /// `"follow"`: face the direction of travel of each segment; `"zero"`:
+    /// hold yaw 0.
+    Mode(YawMode),
+    /// One yaw per waypoint, rad.
+    Angles(Vec<f64>),
+}
+
+/// Named yaw policies.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum YawMode {
+    /// Face the direction of travel (the heading of each segment's chord).
+    Follow,
+    /// Hold yaw 0.
+    Zero,
+}
+
+/// A corridor on one segment.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CorridorSpec {
+    /// Segment index (0 is from waypoint 0 to waypoint 1).
+    pub segment: usize,
+    /// Half-width on the ∞-norm of the offset from the segment line, m.
+    pub width: f64,
+}
+
+/// The mission: waypoints and the planner's settings (`quadcart-planner`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TrajectorySpec {
+    /// Waypoints of the combined centre of mass, world frame (z up), m.
+    pub waypoints: Vec<[f64; 3]>,
+    /// Segment durations, s; allocated from the speed limits when absent.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub durations: Option<Vec<f64>>,
+    /// Yaw: `"follow"` (default), `"zero"`, or one angle per waypoint (rad).
+    #[serde(default = "default_yaw")]
+    pub yaw: YawSpec,
+    /// Corridors on chosen segments.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub corridors: Vec<CorridorSpec>,
+    /// `"sampled"` (the thesis, default) or `"guaranteed"`.
+    #[serde(default = "default_corridor_mode")]
+    pub corridor_mode: String,
+    /// Interior samples per constrained segment (sampled mode).
+    #[serde(default = "default_corridor_samples")]
+    pub corridor_samples: usize,
+    /// Speed limit for time allocation, m/s.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub max_speed: Option<f64>,
+    /// Acceleration limit for time allocation, m/s².
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub max_acceleration: Option<f64>,
+    /// The minimised derivative (4: snap).
+    #[serde(default = "default_derivative")]
+    pub derivative: usize,
+    /// Polynomial degree.
+    #[serde(default = "default_degree")]
+    pub degree: usize,
+}
+
+fn default_yaw() -> YawSpec {
+    YawSpec::Mode(YawMode::Follow)
+}
+
+fn default_corridor_mode() -> String {
+    "sampled".to_owned()
+}
+
+fn default_corridor_samples() -> usize {
+    10
+}
+
+fn default_derivative() -> usize {
+    4
+}
+
+fn default_degree() -> usize {
+    7
+}
+
+impl TrajectorySpec {
+    /// The planner request: waypoints, durations or limits, corridors and the
+    /// yaw of every waypoint.
+    ///
+    /// # Errors
+    /// [`SimError::Scenario`] for non-finite waypoints, a corridor on a
+    /// segment that does not exist, a wrong number of yaw angles or an unknown
+    /// corridor mode.
+    pub fn request(&self) -> Result<PlanRequest, SimError> {
+        let waypoints: Vec<Vector3<f64>> =
+            self.waypoints.iter().map(|w| Vector3::from(*w)).collect();
+        for (i, w) in waypoints.iter().enumerate() {
+            if !w.iter().all(|x| x.is_finite()) {
+                return Err(SimError::scenario(
+                    format!("trajectory.waypoints[{i}]"),
+                    format!("must be finite, got [{}, {}, {}]", w.x, w.y, w.z),
+                ));
+            }
+        }
+        if waypoints.len() < 2 {
+            return Err(SimError::scenario(
+                "trajectory.waypoints",
+                format!("needs at least 2 waypoints, got {}", waypoints.len()),
+            ));
+        }
+        let segments = waypoints.len() - 1;
+        let corridor = if self.corridors.is_empty() {
+            None
+        } else {
+            let mut widths = vec![f64::INFINITY; segments];
+            for (i, c) in self.corridors.iter().enumerate() {
+                if c.segment >= segments {
+                    return Err(SimError::scenario(
+                        format!("trajectory.corridors[{i}].segment"),
+                        format!(
+                            "there are {segments} segments (0 to {}), got {}",
+                            segments - 1,
+                            c.segment
+                        ),
+                    ));
+                }
+                if !(c.width.is_finite() && c.width > 0.0) {
+                    return Err(SimError::scenario(
+                        format!("trajectory.corridors[{i}].width"),
+                        format!("must be positive, got {}", c.width),
+                    ));
+                }
+                widths[c.segment] = c.width;
+            }
+            Some(widths)
+        };
+        let yaw = match &self.yaw {
+            YawSpec::Mode(YawMode::Zero) => vec![0.0; waypoints.len()],
+            YawSpec::Mode(YawMode::Follow) => follow_yaw(&waypoints),
+            YawSpec::Angles(angles) => {
+                if angles.len() != waypoints.len() {
+                    return Err(SimError::scenario(
+                        "trajectory.yaw",
+                        format!(
+                            "needs one angle per waypoint ({}), got {}",
+                            waypoints.len(),
+                            angles.len()
+                        ),
+                    ));
+                }
+                angles.clone()
+            }
+        };
+        let corridor_mode = CorridorMode::parse(&self.corridor_mode)
+            .map_err(|e| SimError::scenario("trajectory.corridor_mode", e.to_string()))?;
+        let mut request = PlanRequest {
+            waypoints,
+            durations: self.durations.clone(),
+            derivative: self.derivative,
+            degree: self.degree,
+            corridor,
+            corridor_samples: self.corridor_samples,
+            corridor_mode,
+            yaw: Some(yaw),
+            max_speed: self.max_speed,
+            max_acceleration: self.max_acceleration,
+            ..PlanRequest::default()
+        };
+        request.start = quadcart_planner::EndConditions::rest(self.derivative);
+        request.end = quadcart_planner::EndConditions::rest(self.derivative);
+        request
+            .validate()
+            .map_err(|e| SimError::scenario("trajectory", e.to_string()))?;
+        Ok(request)
+    }
+}
+
+/// The heading of each segment's chord at its first waypoint; the last
+/// waypoint keeps the last segment's heading. A vertical segment keeps the
+/// heading before it.
+fn follow_yaw(waypoints: &[Vector3<f64>]) -> Vec<f64> {
+    let mut yaw = Vec::with_capacity(waypoints.len());
+    let mut last = 0.0;
+    for pair in waypoints.windows(2) {
+        let d = pair[1] - pair[0];
+        if d.xy().norm() > 1e-6 {
+            last = d.y.atan2(d.x);
+        }
+        yaw.push(last);
+    }
+    yaw.push(last);
+    yaw
+}
+
+/// How the cart moves (the schema of [`CartProfile`]).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "profile", rename_all = "snake_case", deny_unknown_fields)]
+pub enum CartSpec {
+    /// Held at `angle` (rad).
+    Fixed {
+        /// rad
+        angle: f64,
+    },
+    /// `γ = initial_angle + rate t`.
+    ConstantRate {
+        /// rad
+        initial_angle: f64,
+        /// rad/s
+        rate: f64,
+    },
+    /// Back and forth between `from` and `to` with peak rate `rate` (rad/s).
+    Sweep {
+        /// rad
+        from: f64,
+        /// rad
+        to: f64,
+        /// rad/s
+        rate: f64,
+    },
+}
+
+impl Default for CartSpec {
+    fn default() -> Self {
+        Self::Fixed { angle: 0.0 }
+    }
+}
+
+impl CartSpec {
+    /// The profile.
+    ///
+    /// # Errors
+    /// [`SimError::Scenario`] naming `cart` for non-finite numbers, a sweep
+    /// with equal ends or a non-positive sweep rate.
+    pub fn profile(&self) -> Result<CartProfile, SimError> {
+        let profile = match *self {
+            Self::Fixed { angle } => CartProfile::Fixed { angle },
+            Self::ConstantRate {
+                initial_angle,
+                rate,
+            } => CartProfile::ConstantRate {
+                initial_angle,
+                rate,
+            },
+            Self::Sweep { from, to, rate } => CartProfile::Sweep { from, to, rate },
+        };
+        profile.validate().map_err(|e| match e {
+            quadcart_core::CoreError::InvalidCartProfile { reason } => {
+                SimError::scenario("cart", reason)
+            }
+            other => SimError::scenario_core("cart", &other),
+        })?;
+        Ok(profile)
+    }
+}
+
+/// IMU noise and mounting (`quadcart_core::sensors::ImuConfig`; its rate is
+/// [`Rates::imu`]).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ImuSpec {
+    /// Gyro white-noise density, rad/s/√Hz.
+    pub gyro_noise_density: f64,
+    /// Accelerometer white-noise density, m/s²/√Hz.
+    pub accel_noise_density: f64,
+    /// Gyro bias random walk, rad/s/√s.
+    pub gyro_bias_random_walk: f64,
+    /// Accelerometer bias random walk, m/s²/√s.
+    pub accel_bias_random_walk: f64,
+    /// Mounting point in the body frame, m.
+    pub position: [f64; 3],
+}
+
+impl Default for ImuSpec {
+    fn default() -> Self {
+        let c = ImuConfig::default();
+        Self {
+            gyro_noise_density: c.gyro_noise_density,
+            accel_noise_density: c.accel_noise_density,
+            gyro_bias_random_walk: c.gyro_bias_random_walk,
+            accel_bias_random_walk: c.accel_bias_random_walk,
+            position: c.position.into(),
+        }
+    }
+}
+
+impl ImuSpec {
+    /// The IMU configuration at `rate` (Hz).
+    ///
+    /// # Errors
+    /// [`SimError::Scenario`] naming `imu` for negative or non-finite values.
+    pub fn config(&self, rate: f64) -> Result<ImuConfig, SimError> {
+        let config = ImuConfig {
+            rate,
+            gyro_noise_density: self.gyro_noise_density,
+            accel_noise_density: self.accel_noise_density,
+            gyro_bias_random_walk: self.gyro_bias_random_walk,
+            accel_bias_random_walk: self.accel_bias_random_walk,
+            position: Vector3::from(self.position),
+        };
+        config
+            .validate()
+            .map_err(|e| SimError::scenario_core("imu", &e))?;
+        Ok(config)
+    }
+}
+
+/// The parameter-identification EKF.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct EstimatorSpec {
+    /// Run the estimator (on every IMU sample).
+    pub enabled: bool,
+    /// Apply the cart's known effect (the parameters then refer to the cart at angle 0).
+    pub cart_aware: bool,
+    /// `"exact"` (default) or `"squared"` (the thesis' motor model).
+    pub motor_model: String,
+    /// Initial guesses as factors on the controller model's parameters, by
+    /// name (`max_thrust_over_mass = 0.7`); absent names start at factor 1.
+    pub initial_scale: BTreeMap<String, f64>,
+}
+
+impl Default for EstimatorSpec {
+    fn default() -> Self {
+        Self {
+            enabled: true,
+            cart_aware: true,
+            motor_model: "exact".to_owned(),
+            initial_scale: BTreeMap::new(),
+        }
+    }
+}
+
+impl EstimatorSpec {
+    /// The EKF configuration.
+    ///
+    /// # Errors
+    /// [`SimError::Scenario`] for an unknown motor model.
+    pub fn config(&self) -> Result<EkfConfig, SimError> {
+        let motor_model = match self.motor_model.as_str() {
+            "exact" => MotorModel::Exact,
+            "squared" => MotorModel::Squared,
+            other => {
+                return Err(SimError::scenario(
+                    "estimator.motor_model",
+                    format!("must be \"exact\" or \"squared\", got \"{other}\""),
+                ));
+            }
+        };
+        Ok(EkfConfig {
+            motor_model,
+            cart_aware: self.cart_aware,
+            ..EkfConfig::default()
+        })
+    }
+
+    /// The initial guess: `base` with the factors of `initial_scale` applied.
+    ///
+    /// # Errors
+    /// [`SimError::Scenario`] for an unknown name or a factor that is not
+    /// positive and finite.
+    pub fn initial(&self, base: &Parameters) -> Result<Parameters, SimError> {
+        let mut p = *base;
+        for (name, factor) in &self.initial_scale {
+            let field = format!("estimator.initial_scale.{name}");
+            if !(factor.is_finite() && *factor > 0.0) {
+                return Err(SimError::scenario(
+                    field,
+                    format!("must be positive, got {factor}"),
+                ));
+            }
+            let slot = match name.as_str() {
+                "max_thrust_over_mass" => &mut p.max_thrust_over_mass,
+                "max_thrust_over_ixx" => &mut p.max_thrust_over_ixx,
+                "max_thrust_over_iyy" => &mut p.max_thrust_over_iyy,
+                "max_torque_over_izz" => &mut p.max_torque_over_izz,
+                "cog_offset_x" => &mut p.cog_offset_x,
+                "cog_offset_y" => &mut p.cog_offset_y,
+                "motor_time_constant" => &mut p.motor_time_constant,
+                "max_thrust_over_izz" => &mut p.max_thrust_over_izz,
+                other => {
+                    return Err(SimError::scenario(
+                        field,
+                        format!(
+                            "unknown parameter \"{other}\", expected one of {}",
+                            PARAMETER_NAMES.join(", ")
+                        ),
+                    ));
+                }
+            };
+            *slot *= factor;
+        }
+        Ok(p)
+    }
+}
+
+/// How the controller's model uses the estimates.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum ControlMode {
+    /// The controller keeps its model (the nominal vehicle with `model_error`).
+    Nominal,
+    /// Adaptive: every parameter the estimator knows to better than
+    /// [`ControllerSpec::adapt_std`] (relative) replaces the model's value.
+    #[default]
+    Adaptive,
+}
+
+/// The controller's gains in physical terms (`quadcart_control::Gains`).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SecondOrderSpec {
+    /// Natural frequency, rad/s.
+    pub natural_frequency: f64,
+    /// Damping ratio.
+    pub damping: f64,
+}
+
+/// Gains; absent entries keep `quadcart_control::Gains::default()`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
+#[serde(deny_unknown_fields, default)]
+pub struct GainsSpec {
+    /// Position loop.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub position: Option<SecondOrderSpec>,
+    /// Integral gain on the position error (see `docs/control.md`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub position_integral: Option<f64>,
+    /// Bound on the integral's acceleration, m/s².
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub integral_limit: Option<f64>,
+    /// Bound on the feedback acceleration, m/s².
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub max_acceleration: Option<f64>,
+    /// Bound on the commanded tilt, rad.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub max_tilt: Option<f64>,
+    /// Roll and pitch attitude loop.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub attitude: Option<SecondOrderSpec>,
+    /// Yaw loop.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub yaw: Option<SecondOrderSpec>,
+}
+
+impl GainsSpec {
+    /// The gains: the defaults with the given entries replaced.
+    #[must_use]
+    pub fn gains(&self) -> quadcart_control::Gains {
+        let mut g = quadcart_control::Gains::default();
+        let loop_of = |s: &SecondOrderSpec| quadcart_control::SecondOrder {
+            natural_frequency: s.natural_frequency,
+            damping: s.damping,
+        };
+        if let Some(s) = &self.position {
+            g.position = loop_of(s);
+        }
+        if let Some(s) = &self.attitude {
+            g.attitude = loop_of(s);
+        }
+        if let Some(s) = &self.yaw {
+            g.yaw = loop_of(s);
+        }
+        if let Some(x) = self.position_integral {
+            g.position_integral = x;
+        }
+        if let Some(x) = self.integral_limit {
+            g.integral_limit = x;
+        }
+        if let Some(x) = self.max_acceleration {
+            g.max_acceleration = x;
+        }
+        if let Some(x) = self.max_tilt {
+            g.max_tilt = x;
+        }
+        g
+    }
+}
+
+/// Errors in the controller's model of the vehicle: factors on the true
+/// values (1 = exact) and an offset of the centre of mass.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ModelErrorSpec {
+    /// Factor on the body's and the cart's mass.
+    pub mass: f64,
+    /// Factor on the body's and the cart's inertia.
+    pub inertia: f64,
+    /// Factor on every rotor's `max_thrust`.
+    pub max_thrust: f64,
+    /// Factor on every rotor's `max_torque`.
+    pub max_torque: f64,
+    /// Factor on every rotor's `time_constant`.
+    pub time_constant: f64,
+    /// Offset added to the body's centre of mass, m.
+    pub centre_of_mass: [f64; 3],
+}
+
+impl Default for ModelErrorSpec {
+    fn default() -> Self {
+        Self {
+            mass: 1.0,
+            inertia: 1.0,
+            max_thrust: 1.0,
+            max_torque: 1.0,
+            time_constant: 1.0,
+            centre_of_mass: [0.0; 3],
+        }
+    }
+}
+
+impl ModelErrorSpec {
+    /// `truth` as the controller believes it to be.
+    ///
+    /// # Errors
+    /// [`SimError::Scenario`] naming `controller.model_error.<field>` for a
+    /// factor that is not positive and finite, or when the perturbed vehicle is
+    /// invalid.
+    pub fn apply(&self, truth: &Vehicle) -> Result<Vehicle, SimError> {
+        let factors = [
+            ("mass", self.mass),
+            ("inertia", self.inertia),
+            ("max_thrust", self.max_thrust),
+            ("max_torque", self.max_torque),
+            ("time_constant", self.time_constant),
+        ];
+        for (name, f) in factors {
+            if !(f.is_finite() && f > 0.0) {
+                return Err(SimError::scenario(
+                    format!("controller.model_error.{name}"),
+                    format!("must be a positive factor, got {f}"),
+                ));
+            }
+        }
+        let body = truth.body();
+        let body = Body {
+            mass: body.mass * self.mass,
+            inertia: body.inertia * self.inertia,
+            centre_of_mass: body.centre_of_mass + Vector3::from(self.centre_of_mass),
+        };
+        let rotors = truth.rotors().map(|r| Rotor {
+            max_thrust: r.max_thrust * self.max_thrust,
+            max_torque: r.max_torque * self.max_torque,
+            time_constant: r.time_constant * self.time_constant,
+            ..r
+        });
+        let cart = truth.cart().map(|c| quadcart_core::cart::Cart {
+            mass: c.mass * self.mass,
+            inertia: c.inertia * self.inertia,
+            inertia_table: None,
+            ..*c
+        });
+        let cart = match (cart, truth.cart().and_then(|c| c.inertia_table.as_ref())) {
+            (Some(mut c), Some(table)) => {
+                let rows: Vec<_> = table.rows().map(|(a, i)| (a, i * self.inertia)).collect();
+                c.inertia_table = Some(
+                    InertiaTable::new(&rows)
+                        .map_err(|e| SimError::scenario_core("controller.model_error", &e))?,
+                );
+                Some(c)
+            }
+            (cart, _) => cart,
+        };
+        Vehicle::new(body, rotors, cart)
+            .map_err(|e| SimError::scenario_core("controller.model_error", &e))
+    }
+}
+
+/// The tracking controller (`quadcart-control`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ControllerSpec {
+    /// `"adaptive"` (default) or `"nominal"`.
+    pub mode: ControlMode,
+    /// Allocate about the current centre of mass with the cart's effect
+    /// (default); `false` is the cart-unaware baseline.
+    pub cart_aware: bool,
+    /// Lead on the rotor speeds against the motor lag.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub motor_lag_compensation: Option<bool>,
+    /// Relative standard deviation below which an estimate replaces the
+    /// model's value in adaptive mode.
+    pub adapt_std: f64,
+    /// Gains in physical terms.
+    pub gains: GainsSpec,
+    /// Errors of the controller's model.
+    pub model_error: ModelErrorSpec,
+}
+
+impl Default for ControllerSpec {
+    fn default() -> Self {
+        Self {
+            mode: ControlMode::default(),
+            cart_aware: true,
+            motor_lag_compensation: None,
+            adapt_std: 0.02,
+            gains: GainsSpec::default(),
+            model_error: ModelErrorSpec::default(),
+        }
+    }
+}
+
+impl ControllerSpec {
+    /// The controller configuration.
+    #[must_use]
+    pub fn config(&self) -> quadcart_control::ControllerConfig {
+        let mut config = quadcart_control::ControllerConfig {
+            gains: self.gains.gains(),
+            cart_aware: self.cart_aware,
+            ..quadcart_control::ControllerConfig::default()
+        };
+        if let Some(lag) = self.motor_lag_compensation {
+            config.motor_lag_compensation = lag;
+        }
+        config
+    }
+}
+
+/// Subsystem rates, Hz. The physics integrates to every event (its own grid
+/// and every sensor and controller tick), so any combination is exact.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Rates {
+    /// RK4 steps of the physics.
+    pub physics: f64,
+    /// IMU samples (the estimator updates on each).
+    pub imu: f64,
+    /// Controller steps.
+    pub control: f64,
+}
+
+impl Default for Rates {
+    fn default() -> Self {
+        Self {
+            physics: 1000.0,
+            imu: 222.0,
+            control: 222.0,
+        }
+    }
+}
+
+/// The physics model.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
+#[serde(deny_unknown_fields, default)]
+pub struct PhysicsSpec {
+    /// `"full"` (default: the cart's motion pushes the body) or
+    /// `"quasi_static"` (the thesis).
+    pub coupling: CouplingSpec,
+}
+
+/// Cart coupling in the physics.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum CouplingSpec {
+    /// [`CartCoupling::Full`].
+    #[default]
+    Full,
+    /// [`CartCoupling::QuasiStatic`].
+    QuasiStatic,
+}
+
+impl From<CouplingSpec> for CartCoupling {
+    fn from(c: CouplingSpec) -> Self {
+        match c {
+            CouplingSpec::Full => Self::Full,
+            CouplingSpec::QuasiStatic => Self::QuasiStatic,
+        }
+    }
+}
+
+/// What the MCAP log records: a rate per topic group (Hz, 0 disables).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct LoggingSpec {
+    /// `/state`, `/tf`, `/pose/true`, `/pose/reference`, `/metrics`.
+    pub state: f64,
+    /// `/imu`.
+    pub imu: f64,
+    /// `/command`.
+    pub command: f64,
+    /// `/estimator`.
+    pub estimator: f64,
+}
+
+impl Default for LoggingSpec {
+    fn default() -> Self {
+        Self {
+            state: 50.0,
+            imu: 222.0,
+            command: 222.0,
+            estimator: 22.2,
+        }
+    }
+}
+
+impl Default for Scenario {
+    /// The embedded default scenario ([`DEFAULT_SCENARIO`]).
+    fn default() -> Self {
+        // The embedded file is checked by the tests; fall back to a minimal
+        // hover if it were ever unparsable so `default()` cannot panic.
+        Self::from_toml_str(DEFAULT_SCENARIO, "<default>").unwrap_or_else(|_| Self::hover(1.0))
+    }
+}
+
+impl Scenario {
+    /// Parses a scenario from TOML text; `origin` (a path or `<default>`)
+    /// names the source in errors.
+    ///
+    /// # Errors
+    /// [`SimError::Scenario`] with the field and line of the first problem.
+    pub fn from_toml_str(text: &str, origin: &str) -> Result<Self, SimError> {
+        let scenario: Self = toml::from_str(text).map_err(|e| SimError::Parse {
+            origin: origin.to_owned(),
+            message: e.to_string(),
+        })?;
+        Ok(scenario)
+    }
+
+    /// Reads and parses a scenario file; a relative vehicle `path` is then
+    /// resolved against the file's directory by [`Scenario::build`] callers
+    /// through [`Scenario::base_dir`].
+    ///
+    /// # Errors
+    /// [`SimError::Io`] when the file cannot be read, otherwise as
+    /// [`Scenario::from_toml_str`].
+    pub fn from_toml_file(path: &Path) -> Result<Self, SimError> {
+        let text = std::fs::read_to_string(path).map_err(|source| SimError::Io {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        Self::from_toml_str(&text, &path.display().to_string())
+    }
+
+    /// The scenario as TOML text.
+    ///
+    /// # Errors
+    /// [`SimError::Scenario`] if a value cannot be written as TOML.
+    pub fn to_toml_string(&self) -> Result<String, SimError> {
+        toml::to_string_pretty(self).map_err(|e| SimError::scenario("scenario", e.to_string()))
+    }
+
+    /// A hover at 1 m for `duration` seconds: the smallest valid scenario.
+    #[must_use]
+    pub fn hover(duration: f64) -> Self {
+        Self {
+            name: "hover".to_owned(),
+            seed: 0,
+            duration: Some(duration),
+            settle: default_settle(),
+            vehicle: VehicleSpec::default(),
+            trajectory: TrajectorySpec {
+                waypoints: vec![[0.0, 0.0, 1.0], [0.0, 0.0, 1.0 + 1e-3]],
+                durations: Some(vec![duration.max(1e-3)]),
+                yaw: YawSpec::Mode(YawMode::Zero),
+                corridors: Vec::new(),
+                corridor_mode: default_corridor_mode(),
+                corridor_samples: default_corridor_samples(),
+                max_speed: None,
+                max_acceleration: None,
+                derivative: default_derivative(),
+                degree: default_degree(),
+            },
+            cart: CartSpec::default(),
+            imu: ImuSpec::default(),
+            estimator: EstimatorSpec::default(),
+            controller: ControllerSpec::default(),
+            rates: Rates::default(),
+            physics: PhysicsSpec::default(),
+            logging: LoggingSpec::default(),
+        }
+    }
+
+    /// Checks the numbers that are not checked where they are used.
+    ///
+    /// # Errors
+    /// [`SimError::Scenario`] naming the field.
+    pub fn validate(&self) -> Result<(), SimError> {
+        if let Some(d) = self.duration.filter(|d| !(d.is_finite() && *d > 0.0)) {
+            return Err(SimError::scenario(
+                "duration",
+                format!("must be positive, got {d}"),
+            ));
+        }
+        if !(self.settle.is_finite() && self.settle >= 0.0) {
+            return Err(SimError::scenario(
+                "settle",
+                format!("must be zero or positive, got {}", self.settle),
+            ));
+        }
+        let rates = [
+            ("rates.physics", self.rates.physics),
+            ("rates.imu", self.rates.imu),
+            ("rates.control", self.rates.control),
+        ];
+        for (name, r) in rates {
+            if !(r.is_finite() && r > 0.0) {
+                return Err(SimError::scenario(
+                    name,
+                    format!("must be positive, got {r}"),
+                ));
+            }
+            if r > MAX_RATE {
+                return Err(SimError::scenario(
+                    name,
+                    format!("must be at most {MAX_RATE} Hz, got {r}"),
+                ));
+            }
+        }
+        let logs = [
+            ("logging.state", self.logging.state),
+            ("logging.imu", self.logging.imu),
+            ("logging.command", self.logging.command),
+            ("logging.estimator", self.logging.estimator),
+        ];
+        for (name, r) in logs {
+            if !(r.is_finite() && r >= 0.0) {
+                return Err(SimError::scenario(
+                    name,
+                    format!("must be zero (off) or positive, got {r}"),
+                ));
+            }
+        }
+        let a = self.controller.adapt_std;
+        if !(a.is_finite() && a > 0.0) {
+            return Err(SimError::scenario(
+                "controller.adapt_std",
+                format!("must be positive, got {a}"),
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// Highest accepted rate of any subsystem, Hz.
+pub const MAX_RATE: f64 = 100_000.0;

@@ -1,0 +1,338 @@
+//! The `quadcart` command: the default mission, its log, determinism, a
+//! killed run, Ctrl-C, bad scenario files and `identify` on a log.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output, Stdio};
+use std::time::{Duration, Instant};
+
+use quadcart_sim::log::{self, Topic};
+
+fn bin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_quadcart"))
+}
+
+/// A fresh directory for one test's files.
+fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("quadcart-cli-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+fn run(args: &[&str]) -> Output {
+    bin().args(args).stdin(Stdio::null()).output().unwrap()
+}
+
+fn text(bytes: &[u8]) -> String {
+    String::from_utf8_lossy(bytes).into_owned()
+}
+
+fn simulate(out: &Path, extra: &[&str]) -> Output {
+    let mut args = vec!["simulate", "--out", out.to_str().unwrap()];
+    args.extend_from_slice(extra);
+    let output = run(&args);
+    assert!(output.status.success(), "{}", text(&output.stderr));
+    output
+}
+
+#[test]
+fn the_default_mission_writes_every_topic_at_its_rate() {
+    let dir = scratch("default");
+    let out = dir.join("flight.mcap");
+    let output = simulate(&out, &["--duration", "4"]);
+    let stdout = text(&output.stdout);
+    assert!(
+        stdout.contains("tracking RMSE") && stdout.contains("real time"),
+        "{stdout}"
+    );
+    let info = log::inspect(&out).unwrap();
+    assert!(info.damage.is_none());
+    for topic in Topic::ALL {
+        let t = info
+            .topic(topic.name())
+            .unwrap_or_else(|| panic!("{topic} missing"));
+        assert_eq!(t.schema_name, topic.schema_name());
+        assert_eq!(t.message_encoding, "json");
+        assert_eq!(t.schema_encoding, "jsonschema");
+    }
+    // 4 s at the default rates, both ends included: 50 Hz state, 222 Hz IMU
+    // and commands, 22.2 Hz estimator; the scenes and the path once.
+    let count = |name: &str| info.topic(name).unwrap().message_count;
+    assert_eq!(count("/state"), 201);
+    assert_eq!(count("/tf"), 201);
+    assert_eq!(count("/imu"), 4 * 222 + 1);
+    assert_eq!(count("/command"), 4 * 222 + 1);
+    assert_eq!(count("/estimator"), 89);
+    assert_eq!(count("/plan/scene"), 1);
+    assert!(info.metadata("scenario").is_some() && info.metadata("summary").is_some());
+    assert!((info.duration_s() - 4.0).abs() < 1e-9);
+}
+
+#[test]
+fn json_summary_is_all_of_stdout() {
+    let dir = scratch("json");
+    let out = dir.join("f.mcap");
+    let output = simulate(&out, &["--duration", "2", "--json"]);
+    let v: serde_json::Value = serde_json::from_slice(&output.stdout).unwrap();
+    for key in [
+        "tracking_rmse_m",
+        "tracking_max_m",
+        "attitude_error_max_deg",
+        "corridor_violation_max_m",
+        "saturation_s",
+        "parameters",
+        "wall_s",
+        "sim_s",
+        "real_time_factor",
+    ] {
+        assert!(v.get(key).is_some(), "{key} missing in {v}");
+    }
+    assert_eq!(v["sim_s"], 2.0);
+    let p = &v["parameters"]["max_thrust_over_mass"];
+    for key in ["estimate", "std", "truth", "error_pct"] {
+        assert!(p[key].is_number(), "{p}");
+    }
+}
+
+#[test]
+fn the_same_seed_writes_the_same_bytes() {
+    let dir = scratch("seed");
+    let (a, b, c) = (dir.join("a.mcap"), dir.join("b.mcap"), dir.join("c.mcap"));
+    simulate(&a, &["--duration", "2", "--seed", "7"]);
+    simulate(&b, &["--duration", "2", "--seed", "7"]);
+    simulate(&c, &["--duration", "2", "--seed", "8"]);
+    let (a, b, c) = (
+        std::fs::read(a).unwrap(),
+        std::fs::read(b).unwrap(),
+        std::fs::read(c).unwrap(),
+    );
+    assert!(a == b, "same seed, different files");
+    assert!(a != c, "another seed, same file");
+}
+
+/// Every `/imu` message from t = 0 on at 222 Hz, without a gap; returns the
+/// last time.
+fn contiguous_imu(path: &Path) -> (f64, Option<String>) {
+    let (messages, damage) = log::read_messages(path).unwrap();
+    let times: Vec<f64> = messages
+        .iter()
+        .filter(|m| m.topic == "/imu")
+        .map(log::LogMessage::time_s)
+        .collect();
+    for (k, t) in times.iter().enumerate() {
+        assert!(
+            (t - k as f64 / 222.0).abs() < 1e-6,
+            "gap at sample {k}: {t}"
+        );
+    }
+    (times.last().copied().unwrap_or(-1.0), damage)
+}
+
+#[test]
+fn a_killed_run_keeps_everything_up_to_its_last_flush() {
+    let dir = scratch("killed");
+    let out = dir.join("killed.mcap");
+    let mut child = bin()
+        .args([
+            "simulate",
+            "--duration",
+            "3600",
+            "--out",
+            out.to_str().unwrap(),
+        ])
+        .stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    // Wait until a few simulated seconds are on disk, then kill it hard.
+    let started = Instant::now();
+    while std::fs::metadata(&out).map_or(0, |m| m.len()) < 150_000 {
+        assert!(started.elapsed() < Duration::from_secs(120), "no progress");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    child.kill().unwrap();
+    child.wait().unwrap();
+    let (last, damage) = contiguous_imu(&out);
+    assert!(damage.is_some(), "a killed run has no summary section");
+    assert!(last >= 1.0, "only {last} s readable");
+    // Flushes happen on whole simulated seconds: the readable part ends just
+    // before one.
+    let next_second = (last + 1e-6).ceil();
+    assert!(next_second - last < 1.0 / 222.0 + 1e-6, "ends at {last}");
+}
+
+#[test]
+fn ctrl_c_finishes_the_log() {
+    let dir = scratch("sigint");
+    let out = dir.join("int.mcap");
+    let child = bin()
+        .args([
+            "simulate",
+            "--duration",
+            "3600",
+            "--out",
+            out.to_str().unwrap(),
+        ])
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let started = Instant::now();
+    while std::fs::metadata(&out).map_or(0, |m| m.len()) < 100_000 {
+        assert!(started.elapsed() < Duration::from_secs(120), "no progress");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let status = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(status.success());
+    let output = child.wait_with_output().unwrap();
+    assert!(output.status.success(), "{}", text(&output.stderr));
+    assert!(text(&output.stderr).contains("interrupted"));
+    let info = log::inspect(&out).unwrap();
+    assert!(info.damage.is_none(), "{:?}", info.damage);
+    assert!(info.metadata("summary").is_some());
+    let (last, damage) = contiguous_imu(&out);
+    assert!(damage.is_none() && last > 0.5);
+}
+
+fn bad_file(name: &str, body: &str) -> Output {
+    let dir = scratch(name);
+    let path = dir.join("bad.toml");
+    std::fs::write(&path, body).unwrap();
+    run(&[
+        "simulate",
+        path.to_str().unwrap(),
+        "--out",
+        dir.join("x.mcap").to_str().unwrap(),
+    ])
+}
+
+#[test]
+fn bad_scenario_files_exit_2_naming_the_field() {
+    let waypoints = "[trajectory]\nwaypoints = [[0, 0, 1], [1, 0, 1]]\ndurations = [2.0]\n";
+    let mass = std::fs::read_to_string(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples/prometheus.toml"),
+    )
+    .unwrap()
+    .replace("[body]", "[vehicle.body]")
+    .replace("[[rotor]]", "[[vehicle.rotor]]")
+    .replace("[cart]", "[vehicle.cart]")
+    .replace("mass = 1.45", "mass = -1.45");
+    let cases = [
+        (
+            "unknown",
+            format!("{waypoints}colour = \"red\"\n"),
+            "colour",
+            None,
+        ),
+        (
+            "type",
+            format!("{waypoints}seed = \"one\"\n"),
+            "seed",
+            Some(4),
+        ),
+        (
+            "mass",
+            format!("{waypoints}{mass}"),
+            "`vehicle.body.mass`: must be positive",
+            None,
+        ),
+        (
+            "nan",
+            waypoints.replace("[1, 0, 1]", "[1, nan, 1]"),
+            "`trajectory.waypoints[1]`: must be finite",
+            Some(2),
+        ),
+    ];
+    for (name, body, needle, line) in cases {
+        let output = bad_file(name, &body);
+        let stderr = text(&output.stderr);
+        assert_eq!(output.status.code(), Some(2), "{name}: {stderr}");
+        assert!(stderr.contains(needle), "{name}: {stderr}");
+        assert!(stderr.contains("bad.toml"), "{name}: {stderr}");
+        assert_eq!(stderr.lines().count(), 1, "{name}: {stderr}");
+        if let Some(line) = line {
+            assert!(stderr.contains(&format!("line {line}")), "{name}: {stderr}");
+        }
+        assert!(output.stdout.is_empty());
+    }
+    let mass_line = body_line(&format!("{waypoints}{mass}"), "mass = -1.45");
+    let output = bad_file("mass-line", &format!("{waypoints}{mass}"));
+    assert!(
+        text(&output.stderr).contains(&format!("at line {mass_line}")),
+        "{}",
+        text(&output.stderr)
+    );
+    // Usage errors are exit code 2 too.
+    assert_eq!(
+        run(&["simulate", "--duration", "-1"]).status.code(),
+        Some(2)
+    );
+    assert_eq!(run(&["fly"]).status.code(), Some(2));
+}
+
+fn body_line(text: &str, needle: &str) -> usize {
+    text.lines().position(|l| l.starts_with(needle)).unwrap() + 1
+}
+
+#[test]
+fn identify_recovers_what_the_summary_reported() {
+    let dir = scratch("identify");
+    let out = dir.join("f.mcap");
+    let output = simulate(&out, &["--duration", "8", "--json"]);
+    let summary: serde_json::Value = serde_json::from_slice(&output.stdout).unwrap();
+    let output = run(&["identify", out.to_str().unwrap(), "--json"]);
+    assert!(output.status.success(), "{}", text(&output.stderr));
+    let replayed: serde_json::Value = serde_json::from_slice(&output.stdout).unwrap();
+    let reported = summary["parameters"].as_object().unwrap();
+    assert!(!reported.is_empty());
+    for (name, p) in reported {
+        let (a, sa) = (p["estimate"].as_f64().unwrap(), p["std"].as_f64().unwrap());
+        let b = replayed[name]["estimate"].as_f64().unwrap();
+        println!("{name}: flight {a} ± {sa}, replay {b}");
+        assert!(
+            (a - b).abs() <= 0.1 * sa + 1e-9 * a.abs(),
+            "{name}: {a} vs {b} (σ {sa})"
+        );
+    }
+}
+
+#[test]
+fn scenario_and_plan_and_inspect() {
+    let dir = scratch("plan");
+    let path = dir.join("default.toml");
+    let output = run(&["scenario", "--out", path.to_str().unwrap()]);
+    assert!(output.status.success());
+    let printed = run(&["scenario"]);
+    assert_eq!(std::fs::read(&path).unwrap(), printed.stdout);
+    let csv = dir.join("samples.csv");
+    let output = run(&[
+        "plan",
+        path.to_str().unwrap(),
+        "--out",
+        csv.to_str().unwrap(),
+    ]);
+    let stdout = text(&output.stdout);
+    assert!(output.status.success(), "{}", text(&output.stderr));
+    for needle in ["duration", "cost", "feasible", "corridor violation"] {
+        assert!(stdout.contains(needle), "{stdout}");
+    }
+    let rows = std::fs::read_to_string(&csv).unwrap();
+    assert!(rows.starts_with("t,x,y,z,"));
+    assert!(rows.lines().count() > 100);
+    let out = dir.join("f.mcap");
+    simulate(&out, &["--duration", "1"]);
+    let output = run(&["inspect", out.to_str().unwrap()]);
+    let stdout = text(&output.stdout);
+    assert!(output.status.success());
+    assert!(
+        stdout.contains("/imu") && stdout.contains("quadcart.Imu"),
+        "{stdout}"
+    );
+    let output = run(&["inspect", csv.to_str().unwrap()]);
+    assert_eq!(output.status.code(), Some(2));
+}
