@@ -37,6 +37,8 @@ exceptions! {
     QuadcartError(PyValueError) = "Base class of every quadcart error: invalid parameters, shapes, values or states. A subclass of ValueError.",
     EstimatorError(QuadcartError) = "The estimator rejected an input or setting, or its covariance diverged. A subclass of QuadcartError.",
     PlanError(QuadcartError) = "A trajectory could not be planned: invalid request, infeasible corridors or an inaccurate solve. A subclass of QuadcartError.",
+    ControlError(QuadcartError) = "The controller rejected its gains, model or inputs. A subclass of QuadcartError.",
+    SimError(QuadcartError) = "A scenario is invalid or a simulation failed; the message names the field. A subclass of QuadcartError.",
 }
 
 /// A Rust error that is raised in Python as one particular exception class.
@@ -62,6 +64,8 @@ raises! {
     quadcart_planner::PlanError => PlanError,
     quadcart_estimator::EstimatorError => EstimatorError,
     quadcart_estimator::IdentifyError => EstimatorError,
+    quadcart_control::ControlError => ControlError,
+    quadcart_sim::SimError => SimError,
 }
 
 /// `result.py()?` turns any mapped Rust error into its Python exception.

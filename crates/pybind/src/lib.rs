@@ -17,14 +17,23 @@
 //! - `planner`: `plan` and `Trajectory` (the GIL is released while solving).
 //! - `simulate`: `hover_command` and `simulate_open_loop` (the GIL is released
 //!   while integrating).
+//! - `control`: `Controller`, one tracking step per call.
+//! - `sim`: `Scenario`, `simulate` and `FlightResult`, the closed loop (the GIL
+//!   is released while flying).
+//! - `logs`: `read_log`, an MCAP flight log as numpy arrays.
+//! - `dicts`: dicts in a serde schema (vehicle, scenario) to and from Rust.
 
 use pyo3::prelude::*;
 
 mod arrays;
+mod control;
+mod dicts;
 mod errors;
 mod estimator;
+mod logs;
 mod planner;
 mod quaternion;
+mod sim;
 mod simulate;
 mod vehicle;
 
@@ -38,5 +47,8 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     simulate::register(m)?;
     planner::register(m)?;
     estimator::register(m)?;
+    control::register(m)?;
+    sim::register(m)?;
+    logs::register(m)?;
     Ok(())
 }

@@ -154,6 +154,12 @@ pub struct PyTrajectory {
     inner: Trajectory,
 }
 
+impl From<Trajectory> for PyTrajectory {
+    fn from(inner: Trajectory) -> Self {
+        Self { inner }
+    }
+}
+
 impl PyTrajectory {
     /// Times from a number or a 1-D array, and whether it was a number.
     fn times(t: &Bound<'_, PyAny>) -> PyResult<(Vec<f64>, bool)> {

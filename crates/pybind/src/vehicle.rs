@@ -8,13 +8,13 @@ use std::path::PathBuf;
 
 use nalgebra::{Matrix3, Vector3};
 use pyo3::prelude::*;
-use pyo3::types::{PyDict, PyList, PyTuple};
 use quadcart_core::Vehicle;
 use quadcart_core::cart::Cart;
 use quadcart_core::vehicle::{Rotor, VehicleConfig};
 
 use crate::arrays::{NdArray, check_finite, to_array};
-use crate::errors::{ResultExt, invalid};
+use crate::dicts::{from_dict, to_dict};
+use crate::errors::ResultExt;
 
 fn vector<'py>(py: Python<'py>, v: &Vector3<f64>) -> PyResult<NdArray<'py>> {
     to_array(py, &[3], v.iter().copied().collect())
@@ -25,31 +25,6 @@ fn matrix<'py>(py: Python<'py>, m: &Matrix3<f64>) -> PyResult<NdArray<'py>> {
         .flat_map(|i| (0..3).map(move |j| m[(i, j)]))
         .collect();
     to_array(py, &[3, 3], rows)
-}
-
-/// A copy of `obj` with numpy arrays and scalars turned into Python lists and
-/// numbers (through their `tolist`), so that serde sees plain sequences.
-fn plain<'py>(obj: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyAny>> {
-    let py = obj.py();
-    if let Ok(dict) = obj.cast::<PyDict>() {
-        let out = PyDict::new(py);
-        for (key, value) in dict.iter() {
-            out.set_item(key, plain(&value)?)?;
-        }
-        return Ok(out.into_any());
-    }
-    if obj.is_instance_of::<PyList>() || obj.is_instance_of::<PyTuple>() {
-        let items = obj
-            .try_iter()?
-            .map(|item| plain(&item?))
-            .collect::<PyResult<Vec<_>>>()?;
-        return Ok(PyList::new(py, items)?.into_any());
-    }
-    let numpy_like = obj.hasattr("tolist")? && obj.hasattr("dtype")?;
-    if numpy_like {
-        return obj.call_method0("tolist");
-    }
-    Ok(obj.clone())
 }
 
 /// A quadrotor with an optional cart on a ring, validated at construction.
@@ -86,23 +61,7 @@ impl PyVehicle {
     /// `{"body": {...}, "rotor": [{...}, ...], "cart": {...}}`.
     #[staticmethod]
     fn from_dict(d: &Bound<'_, PyAny>) -> PyResult<Self> {
-        if !d.is_instance_of::<PyDict>() {
-            return Err(invalid(format!(
-                "`d`: expected a dict, got {}",
-                d.get_type().name()?
-            )));
-        }
-        let plain = plain(d)?;
-        let mut de = pythonize::Depythonizer::from_object(&plain);
-        let config: VehicleConfig = serde_path_to_error::deserialize(&mut de).map_err(|err| {
-            let path = err.path().to_string();
-            let inner = err.into_inner();
-            if path == "." {
-                invalid(format!("vehicle dict: {inner}"))
-            } else {
-                invalid(format!("vehicle dict: `{path}`: {inner}"))
-            }
-        })?;
+        let config: VehicleConfig = from_dict("d", "vehicle", d)?;
         let inner = Vehicle::try_from(&config).py()?;
         Ok(Self { inner })
     }
@@ -110,9 +69,7 @@ impl PyVehicle {
     /// The vehicle as a dict in the TOML schema (arrays as lists); `from_dict`
     /// accepts it back.
     fn to_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        let dict = pythonize::pythonize(py, &VehicleConfig::from(&self.inner))
-            .map_err(|err| invalid(format!("internal error: {err}")))?;
-        plain(&dict)
+        to_dict(py, &VehicleConfig::from(&self.inner))
     }
 
     /// Total mass, body plus cart, kg.

@@ -14,11 +14,16 @@ from numpy.typing import ArrayLike, NDArray
 __all__ = [
     "PARAMETER_NAMES",
     "Cart",
+    "ControlError",
+    "Controller",
     "EstimatorError",
+    "FlightResult",
     "PlanError",
     "QuadcartError",
     "ParameterEkf",
     "Rotor",
+    "Scenario",
+    "SimError",
     "Trajectory",
     "Vehicle",
     "__version__",
@@ -29,6 +34,8 @@ __all__ = [
     "quat_multiply",
     "quat_to_euler",
     "quat_to_rotation_matrix",
+    "read_log",
+    "simulate",
     "simulate_open_loop",
 ]
 
@@ -42,6 +49,12 @@ class EstimatorError(QuadcartError):
 
 class PlanError(QuadcartError):
     """A trajectory could not be planned: invalid request, infeasible corridors or an inaccurate solve."""
+
+class ControlError(QuadcartError):
+    """The controller rejected its gains, model or inputs."""
+
+class SimError(QuadcartError):
+    """A scenario is invalid or a simulation failed; the message names the field."""
 
 # ---- quaternion helpers --------------------------------------------------------
 
@@ -427,3 +440,194 @@ def identify(
     rad/s, ``accel`` (N, 3) or (N,) body z m/s², ``u_in`` (N, 4) where row k was
     held over ``(t[k-1], t[k]]``. Returns per-sample ``parameters`` and ``std``
     (N, P) in the order of ``names``, ``omega`` (N, 3), ``nis`` (N,), and ``final``."""
+
+# ---- closed loop: controller, scenario, simulate --------------------------------
+
+class _ControllerState(TypedDict, total=False):
+    position: ArrayLike
+    velocity: ArrayLike
+    attitude: ArrayLike
+    omega: ArrayLike
+
+class _Reference(TypedDict, total=False):
+    position: ArrayLike
+    velocity: ArrayLike
+    acceleration: ArrayLike
+    jerk: ArrayLike
+    snap: ArrayLike
+    yaw: float
+    yaw_rate: float
+    yaw_acceleration: float
+
+class _LastCommand(TypedDict):
+    thrusts: NDArray[np.float64]
+    wrench_desired: NDArray[np.float64]
+    wrench: NDArray[np.float64]
+    saturated: bool
+    attitude_error: float
+    position_error: NDArray[np.float64]
+
+class Controller:
+    """The SE(3) geometric tracking controller with cart-aware, priority-saturating
+    allocation (``docs/control.md``), stepped at ``rate`` Hz."""
+
+    def __new__(
+        cls,
+        vehicle: Vehicle,
+        *,
+        gains: Mapping[str, Any] | None = None,
+        cart_aware: bool = True,
+        rate: float = 222.0,
+        motor_lag_compensation: bool | None = None,
+    ) -> Controller:
+        """``gains`` in the scenario file's ``controller.gains`` schema; missing
+        entries keep the defaults."""
+    def command(
+        self,
+        state: _ControllerState,
+        reference: _Reference,
+        cart_angle: float = 0.0,
+        *,
+        cart_rate: float = 0.0,
+        cart_acceleration: float = 0.0,
+    ) -> NDArray[np.float64]:
+        """One step: motor commands ``u_in`` ``(4,)`` in ``[0, 1]``. ``state``: the
+        body-frame origin's ``position``, ``velocity``, ``attitude`` ``[w, x, y, z]``
+        and body rates ``omega``; ``reference``: the centre of mass's flat outputs
+        (absent entries 0)."""
+    @property
+    def last(self) -> _LastCommand | None:
+        """What the last step decided, ``None`` before the first."""
+    def reset(self) -> None:
+        """Forgets the integrator and the lag-compensation memory."""
+
+@final
+class Scenario:
+    """A simulation scenario in the schema of ``docs/scenario.md``."""
+
+    @staticmethod
+    def default() -> Scenario:
+        """The embedded default mission (``quadcart scenario``)."""
+    @staticmethod
+    def from_toml(path: str | os.PathLike[str]) -> Scenario:
+        """Reads a scenario TOML file."""
+    @staticmethod
+    def from_toml_str(text: str) -> Scenario:
+        """Parses scenario TOML text."""
+    @staticmethod
+    def from_dict(d: Mapping[str, Any]) -> Scenario:
+        """A scenario from a dict in the file's schema."""
+    def to_dict(self) -> dict[str, Any]:
+        """The scenario as a dict in the file's schema."""
+    def to_toml(self) -> str:
+        """The scenario as TOML text."""
+
+class _ParameterSummary(TypedDict):
+    estimate: float
+    std: float
+    truth: float
+    error_pct: float
+
+class _Summary(TypedDict):
+    tracking_rmse_m: float
+    tracking_max_m: float
+    attitude_error_max_deg: float
+    corridor_violation_max_m: float
+    saturation_s: float
+    parameters: dict[str, _ParameterSummary]
+    wall_s: float
+    sim_s: float
+    real_time_factor: float
+
+@final
+class FlightResult:
+    """The recorded flight of :func:`simulate`, one row per controller step."""
+
+    @property
+    def t(self) -> NDArray[np.float64]:
+        """Times ``(N,)``, s."""
+    @property
+    def position(self) -> NDArray[np.float64]:
+        """Body-frame origin ``(N, 3)``, world, m."""
+    @property
+    def centre_of_mass(self) -> NDArray[np.float64]:
+        """Combined centre of mass ``(N, 3)``, world, m."""
+    @property
+    def velocity(self) -> NDArray[np.float64]:
+        """Body-frame origin velocity ``(N, 3)``, m/s."""
+    @property
+    def attitude(self) -> NDArray[np.float64]:
+        """Attitude ``(N, 4)`` ``[w, x, y, z]``, body to world."""
+    @property
+    def omega(self) -> NDArray[np.float64]:
+        """Body rates ``(N, 3)``, rad/s."""
+    @property
+    def motor(self) -> NDArray[np.float64]:
+        """Motor states ``(N, 4)``."""
+    @property
+    def u_in(self) -> NDArray[np.float64]:
+        """Motor commands ``(N, 4)`` in ``[0, 1]``."""
+    @property
+    def saturated(self) -> NDArray[np.float64]:
+        """1.0 where the allocation saturated, ``(N,)``."""
+    @property
+    def thrusts(self) -> NDArray[np.float64]:
+        """Allocated rotor thrusts ``(N, 4)``, N."""
+    @property
+    def cart_angle(self) -> NDArray[np.float64]:
+        """Cart angle ``(N,)``, rad."""
+    @property
+    def reference_position(self) -> NDArray[np.float64]:
+        """Reference of the centre of mass ``(N, 3)``, m."""
+    @property
+    def reference_yaw(self) -> NDArray[np.float64]:
+        """Reference yaw ``(N,)``, rad."""
+    @property
+    def tracking_error(self) -> NDArray[np.float64]:
+        """Distance of the centre of mass from the reference ``(N,)``, m."""
+    @property
+    def attitude_error(self) -> NDArray[np.float64]:
+        """Desired-to-actual attitude angle ``(N,)``, rad."""
+    @property
+    def imu_gyro(self) -> NDArray[np.float64]:
+        """Gyro samples ``(N, 3)``, rad/s."""
+    @property
+    def imu_accel(self) -> NDArray[np.float64]:
+        """Accelerometer samples ``(N, 3)``, m/s²."""
+    @property
+    def estimate(self) -> NDArray[np.float64]:
+        """Parameter estimates ``(N, P)`` in the order of ``parameter_names``."""
+    @property
+    def estimate_std(self) -> NDArray[np.float64]:
+        """Their standard deviations ``(N, P)``."""
+    @property
+    def nis(self) -> NDArray[np.float64]:
+        """Normalised innovation squared ``(N,)`` (NaN before the first update)."""
+    @property
+    def parameter_names(self) -> list[str]:
+        """Names of the estimated parameters."""
+    @property
+    def summary(self) -> _Summary:
+        """Tracking, attitude, corridor, saturation, parameters and speed."""
+    @property
+    def scenario(self) -> dict[str, Any]:
+        """The scenario that was flown, as a dict."""
+    @property
+    def trajectory(self) -> Trajectory:
+        """The planned trajectory that was flown."""
+    def __len__(self) -> int: ...
+
+def simulate(
+    scenario: Mapping[str, Any] | Scenario,
+    *,
+    log: str | os.PathLike[str] | None = None,
+) -> FlightResult:
+    """Flies ``scenario`` in closed loop (plan, physics, IMU, estimator,
+    controller); with ``log``, also writes the MCAP flight log. The GIL is
+    released during the run."""
+
+def read_log(path: str | os.PathLike[str]) -> dict[str, dict[str, NDArray[np.float64]]]:
+    """Every topic of a quadcart MCAP log as arrays: ``{topic: {"t": (N,), field:
+    (N,) or (N, k)}}``; vectors ``(N, 3)``, quaternions ``(N, 4)`` ``[w, x, y, z]``,
+    nested fields with dotted keys. A truncated log gives its intact prefix and a
+    ``UserWarning``."""
