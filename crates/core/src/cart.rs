@@ -177,34 +177,50 @@ impl Cart {
     /// given cart kinematics, m/s and m/s².
     #[must_use]
     pub fn relative_motion(&self, k: &CartKinematics) -> (Vector3<f64>, Vector3<f64>) {
-        let tangent = self.position_tangent(k.angle);
-        let centripetal = self.ring_centre - self.position(k.angle);
-        (
-            tangent * k.rate,
-            centripetal * (k.rate * k.rate) + tangent * k.acceleration,
-        )
+        self.relative_motion_at(&self.pose(k.angle), k)
     }
 
     /// The cart's own inertia about its centre of mass at angle `γ`, body axes:
     /// `R_n(γ) I₀ R_n(γ)ᵀ`.
     #[must_use]
     pub fn own_inertia(&self, angle: f64) -> Matrix3<f64> {
-        let r = ring_rotation(&self.normal(), angle);
-        r * self.inertia * r.transpose()
+        self.pose(angle).own_inertia
+    }
+
+    /// Everything about the cart at angle `γ` at once, with one sine and one
+    /// cosine (the simulator's inner loop asks for all of it at every stage).
+    #[must_use]
+    pub fn pose(&self, angle: f64) -> CartPose {
+        let (s, c) = (math::sin(angle), math::cos(angle));
+        let [a1, a2] = self.ring_axes;
+        let k = skew(&self.normal());
+        let r = Matrix3::identity() + k * s + k * k * (1.0 - c);
+        CartPose {
+            angle,
+            position: self.ring_centre + (a1 * c + a2 * s) * self.radius,
+            tangent: (a2 * c - a1 * s) * self.radius,
+            own_inertia: r * self.inertia * r.transpose(),
+        }
     }
 
     /// The combined mass properties of `body` and this cart at angle `γ`.
     #[must_use]
     pub fn combined_with(&self, body: &Body, angle: f64) -> MassProperties {
+        self.combined_at(body, &self.pose(angle))
+    }
+
+    /// The combined mass properties of `body` and this cart at `pose`.
+    #[must_use]
+    pub fn combined_at(&self, body: &Body, pose: &CartPose) -> MassProperties {
         let mass = body.mass + self.mass;
-        let p = self.position(angle);
+        let p = pose.position;
         let com = (body.centre_of_mass * body.mass + p * self.mass) / mass;
         let inertia = match &self.inertia_table {
-            Some(table) => table.at(angle),
+            Some(table) => table.at(pose.angle),
             None => {
                 body.inertia
                     + inertia_shift(body.mass, &(body.centre_of_mass - com))
-                    + self.own_inertia(angle)
+                    + pose.own_inertia
                     + inertia_shift(self.mass, &(p - com))
             }
         };
@@ -214,18 +230,40 @@ impl Cart {
             inertia,
         }
     }
+
+    /// The cart's velocity and acceleration relative to the body at `pose`
+    /// moving as `k`, m/s and m/s² (as [`Self::relative_motion`]).
+    #[must_use]
+    pub fn relative_motion_at(
+        &self,
+        pose: &CartPose,
+        k: &CartKinematics,
+    ) -> (Vector3<f64>, Vector3<f64>) {
+        let centripetal = self.ring_centre - pose.position;
+        (
+            pose.tangent * k.rate,
+            centripetal * (k.rate * k.rate) + pose.tangent * k.acceleration,
+        )
+    }
+}
+
+/// The cart at one angle: where it is, where it moves, how it is turned.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CartPose {
+    /// `γ`, rad.
+    pub angle: f64,
+    /// Centre of mass, body frame, m.
+    pub position: Vector3<f64>,
+    /// `∂position/∂γ`, m/rad.
+    pub tangent: Vector3<f64>,
+    /// Own inertia about its centre of mass, body axes, kg·m².
+    pub own_inertia: Matrix3<f64>,
 }
 
 /// The parallel-axis term `m (|d|² 1 - d dᵀ)`, kg·m².
 #[must_use]
 pub fn inertia_shift(mass: f64, d: &Vector3<f64>) -> Matrix3<f64> {
     (Matrix3::identity() * d.norm_squared() - d * d.transpose()) * mass
-}
-
-/// Rotation by `angle` about the unit axis `n` (Rodrigues).
-fn ring_rotation(n: &Vector3<f64>, angle: f64) -> Matrix3<f64> {
-    let k = skew(n);
-    Matrix3::identity() + k * math::sin(angle) + k * k * (1.0 - math::cos(angle))
 }
 
 /// Cart angle, rate and acceleration at one instant.

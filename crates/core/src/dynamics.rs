@@ -29,7 +29,7 @@
 
 use nalgebra::{Matrix3, SVector, Vector3, Vector4};
 
-use crate::cart::{CartKinematics, CartProfile, inertia_shift};
+use crate::cart::{CartKinematics, CartPose, CartProfile, MassProperties, inertia_shift};
 use crate::error::CoreError;
 use crate::quaternion::Quaternion;
 use crate::vehicle::Vehicle;
@@ -221,12 +221,37 @@ impl Dynamics {
         }))
     }
 
+    /// What the model needs of the cart at one instant (its pose, the mass
+    /// properties and the inverse inertia), computed once and shared by every
+    /// evaluation at that instant (RK4's two midpoint stages).
+    #[must_use]
+    pub fn frame(&self, cart: &CartKinematics) -> CartFrame {
+        let pose = self.vehicle.cart().map(|c| c.pose(cart.angle));
+        let mass_properties = match (self.vehicle.cart(), &pose) {
+            (Some(c), Some(pose)) => c.combined_at(self.vehicle.body(), pose),
+            _ => self.vehicle.mass_properties(cart.angle),
+        };
+        CartFrame {
+            kinematics: *cart,
+            pose,
+            inverse_inertia: inverse_spd(&mass_properties.inertia),
+            mass_properties,
+        }
+    }
+
     /// Linear and angular accelerations at `state` with the cart moving as `cart`.
     #[must_use]
     pub fn accelerations(&self, state: &State, cart: &CartKinematics) -> Accelerations {
+        self.accelerations_in(state, &self.frame(cart))
+    }
+
+    /// [`Self::accelerations`] with the cart's [`CartFrame`] already computed.
+    #[must_use]
+    pub fn accelerations_in(&self, state: &State, frame: &CartFrame) -> Accelerations {
         let q = state.attitude.normalize().unwrap_or(Quaternion::IDENTITY);
         let w = state.omega;
-        let mp = self.vehicle.mass_properties(cart.angle);
+        let cart = &frame.kinematics;
+        let mp = &frame.mass_properties;
         let (mass, com, inertia) = (mp.mass, mp.centre_of_mass, mp.inertia);
 
         let mut force = Vector3::zeros();
@@ -238,22 +263,24 @@ impl Dynamics {
         }
 
         let mut lin_extra = Vector3::zeros();
-        if let (Some(c), CartCoupling::Full) = (self.vehicle.cart(), self.coupling) {
-            let (rel_v, rel_a) = c.relative_motion(cart);
+        if let (Some(c), Some(pose), CartCoupling::Full) =
+            (self.vehicle.cart(), &frame.pose, self.coupling)
+        {
+            let (rel_v, rel_a) = c.relative_motion_at(pose, cart);
             let coriolis = (w.cross(&rel_v) * 2.0 + rel_a) * c.mass;
             lin_extra = coriolis;
             let n = c.normal();
-            let own = c.own_inertia(cart.angle);
+            let own = pose.own_inertia;
             let spin = n * cart.rate;
             let k = crate::quaternion::skew(&n);
             let own_dot = (k * own - own * k) * cart.rate;
-            torque -= (c.position(cart.angle) - com).cross(&coriolis)
+            torque -= (pose.position - com).cross(&coriolis)
                 + own_dot * (w + spin)
                 + own * (n * cart.acceleration)
                 + w.cross(&(own * spin));
         }
         torque -= w.cross(&(inertia * w));
-        let omega_dot = solve_spd(&inertia, &torque);
+        let omega_dot = frame.inverse_inertia * torque;
         let specific_force =
             (force - w.cross(&w.cross(&com)) * mass - lin_extra) / mass + com.cross(&omega_dot);
         let acceleration = q.rotate(&specific_force) - Vector3::z() * self.gravity;
@@ -269,9 +296,9 @@ impl Dynamics {
         &self,
         state: &State,
         u_in: &Vector4<f64>,
-        cart: &CartKinematics,
+        frame: &CartFrame,
     ) -> SVector<f64, STATE_DIM> {
-        let acc = self.accelerations(state, cart);
+        let acc = self.accelerations_in(state, frame);
         let q_dot = state.attitude.derivative_from_body_rate(&state.omega);
         let rotors = self.vehicle.rotors();
         let mut d = SVector::<f64, STATE_DIM>::zeros();
@@ -345,10 +372,24 @@ impl Dynamics {
     }
 }
 
-/// Solves `A x = b` for a symmetric positive definite 3×3 `A` (Cholesky; LU as fallback).
-fn solve_spd(a: &Matrix3<f64>, b: &Vector3<f64>) -> Vector3<f64> {
+/// The cart at one instant as the model sees it ([`Dynamics::frame`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CartFrame {
+    /// The cart's angle, rate and acceleration.
+    pub kinematics: CartKinematics,
+    /// Its pose (`None` without a cart).
+    pub pose: Option<CartPose>,
+    /// The whole vehicle's mass properties at that angle.
+    pub mass_properties: MassProperties,
+    /// The inverse of their inertia, 1/(kg·m²).
+    pub inverse_inertia: Matrix3<f64>,
+}
+
+/// The inverse of a symmetric positive definite 3×3 `A` (Cholesky; LU as
+/// fallback; zero if singular, which a validated vehicle never is).
+fn inverse_spd(a: &Matrix3<f64>) -> Matrix3<f64> {
     match a.cholesky() {
-        Some(ch) => ch.solve(b),
-        None => a.lu().solve(b).unwrap_or_else(Vector3::zeros),
+        Some(ch) => ch.inverse(),
+        None => a.try_inverse().unwrap_or_else(Matrix3::zeros),
     }
 }

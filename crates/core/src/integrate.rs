@@ -9,8 +9,8 @@
 use nalgebra::{SVector, Vector3, Vector4};
 
 use crate::ROTOR_COUNT;
-use crate::cart::CartProfile;
-use crate::dynamics::{Dynamics, Input, STATE_DIM, State};
+
+use crate::dynamics::{CartFrame, Dynamics, Input, STATE_DIM, State};
 use crate::error::CoreError;
 use crate::quaternion::Quaternion;
 
@@ -79,16 +79,18 @@ pub fn step(
     let (u_in, report) = saturate(&input.u_in)?;
     let t0 = state.time;
     let x0 = pack(state);
-    let eval = |t: f64, x: &SVector<f64, STATE_DIM>| {
-        let s = unpack(x, t, &input.cart);
-        dynamics.derivative(&s, &u_in, &input.cart.at(t))
+    // The cart's frame at the three instants RK4 visits (the midpoint twice).
+    let [f0, fh, f1] = [t0, t0 + 0.5 * dt, t0 + dt].map(|t| dynamics.frame(&input.cart.at(t)));
+    let eval = |t: f64, frame: &CartFrame, x: &SVector<f64, STATE_DIM>| {
+        let s = unpack(x, t, frame.kinematics.angle);
+        dynamics.derivative(&s, &u_in, frame)
     };
-    let k1 = eval(t0, &x0);
-    let k2 = eval(t0 + 0.5 * dt, &(x0 + k1 * (0.5 * dt)));
-    let k3 = eval(t0 + 0.5 * dt, &(x0 + k2 * (0.5 * dt)));
-    let k4 = eval(t0 + dt, &(x0 + k3 * dt));
+    let k1 = eval(t0, &f0, &x0);
+    let k2 = eval(t0 + 0.5 * dt, &fh, &(x0 + k1 * (0.5 * dt)));
+    let k3 = eval(t0 + 0.5 * dt, &fh, &(x0 + k2 * (0.5 * dt)));
+    let k4 = eval(t0 + dt, &f1, &(x0 + k3 * dt));
     let x1 = x0 + (k1 + k2 * 2.0 + k3 * 2.0 + k4) * (dt / 6.0);
-    let mut next = unpack(&x1, t0 + dt, &input.cart);
+    let mut next = unpack(&x1, t0 + dt, f1.kinematics.angle);
     next.attitude = next
         .attitude
         .normalize()
@@ -110,7 +112,7 @@ fn pack(s: &State) -> SVector<f64, STATE_DIM> {
     x
 }
 
-fn unpack(x: &SVector<f64, STATE_DIM>, time: f64, cart: &CartProfile) -> State {
+fn unpack(x: &SVector<f64, STATE_DIM>, time: f64, cart_angle: f64) -> State {
     State {
         time,
         position: Vector3::new(x[0], x[1], x[2]),
@@ -118,6 +120,6 @@ fn unpack(x: &SVector<f64, STATE_DIM>, time: f64, cart: &CartProfile) -> State {
         attitude: Quaternion::new(x[6], x[7], x[8], x[9]),
         omega: Vector3::new(x[10], x[11], x[12]),
         motor: Vector4::new(x[13], x[14], x[15], x[16]),
-        cart_angle: cart.angle(time),
+        cart_angle,
     }
 }
