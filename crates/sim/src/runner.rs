@@ -351,6 +351,7 @@ struct Run {
     last_imu_time: Option<f64>,
     ekf: Option<ParameterEkf>,
     nis: Option<f64>,
+    next_adaptation: f64,
     controller: Controller,
     base_parameters: Parameters,
     u_in: Vector4<f64>,
@@ -393,6 +394,7 @@ impl Run {
             last_imu_time: None,
             ekf,
             nis: None,
+            next_adaptation: 0.0,
             controller,
             base_parameters: Parameters::from_vehicle(&sim.model, 0.0),
             last_control_time: None,
@@ -446,7 +448,11 @@ impl Run {
     fn control(&mut self, sim: &Simulation, now: f64, period: f64) -> Result<Sample, SimError> {
         let control_error = |error| SimError::Control { time: now, error };
         let kin = sim.profile.at(now);
-        if let (ControlMode::Adaptive, Some(ekf)) = (sim.scenario.controller.mode, &self.ekf) {
+        let adapt_due = now + SIMULTANEOUS >= self.next_adaptation;
+        if let (ControlMode::Adaptive, Some(ekf), true) =
+            (sim.scenario.controller.mode, &self.ekf, adapt_due)
+        {
+            self.next_adaptation = now + 1.0 / sim.scenario.controller.adapt_rate;
             let adopted = adopt(
                 &self.base_parameters,
                 ekf,
@@ -464,11 +470,12 @@ impl Run {
             ..Observation::from(&self.state)
         };
         let dt = self.last_control_time.map_or(period, |t| now - t);
-        let command = self
+        let mut command = self
             .controller
             .track(&observation, &reference, &kin, dt)
             .map_err(control_error)?;
         self.last_control_time = Some(now);
+        command.u_in = sim.excite(now, &command.u_in);
         self.u_in = command.u_in;
         if command.saturated {
             self.saturated_s += period;
@@ -561,6 +568,30 @@ impl Run {
 }
 
 impl Simulation {
+    /// The commands with the identification excitation added (doublets on
+    /// roll, pitch and yaw in turn, `estimator.excitation` of the rotor
+    /// speed), kept in `[0, 1]`; unchanged without excitation.
+    fn excite(&self, t: f64, u_in: &Vector4<f64>) -> Vector4<f64> {
+        let spec = &self.scenario.estimator;
+        if spec.excitation <= 0.0 || !spec.enabled {
+            return *u_in;
+        }
+        // Each axis gets a doublet (+, −) of two half-periods, then the next.
+        let half = (t / spec.excitation_period).floor() as u64;
+        let sign = if half % 2 == 0 { 1.0 } else { -1.0 };
+        let axis = (half / 2) % 3;
+        let rotors = self.truth.rotors();
+        Vector4::from_fn(|i, _| {
+            let r = &rotors[i];
+            let mix = match axis {
+                0 => r.position.y.signum(),
+                1 => -r.position.x.signum(),
+                _ => r.direction.signum(),
+            };
+            (u_in[i] + spec.excitation * sign * mix).clamp(0.0, 1.0)
+        })
+    }
+
     /// How far `point` is outside the corridor of the segment the trajectory
     /// is on at `t`, m (0 inside, without a corridor, or after the end).
     fn corridor_violation(&self, t: f64, point: &Vector3<f64>) -> f64 {

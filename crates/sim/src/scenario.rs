@@ -472,6 +472,14 @@ pub struct EstimatorSpec {
     /// Initial guesses as factors on the controller model's parameters, by
     /// name (`max_thrust_over_mass = 0.7`); absent names start at factor 1.
     pub initial_scale: BTreeMap<String, f64>,
+    /// Identification excitation: doublets on roll, pitch and yaw in turn
+    /// added to the motor commands, as a fraction of the rotor speed (0: none).
+    /// In closed loop the only other excitation is the controller's response
+    /// to gyro noise, which correlates the commands with the measurement noise
+    /// and biases the estimates.
+    pub excitation: f64,
+    /// Duration of each half of a doublet, s.
+    pub excitation_period: f64,
 }
 
 impl Default for EstimatorSpec {
@@ -481,6 +489,8 @@ impl Default for EstimatorSpec {
             cart_aware: true,
             motor_model: "exact".to_owned(),
             initial_scale: BTreeMap::new(),
+            excitation: 0.0,
+            excitation_period: 0.15,
         }
     }
 }
@@ -735,6 +745,9 @@ pub struct ControllerSpec {
     /// Relative standard deviation below which an estimate replaces the
     /// model's value in adaptive mode.
     pub adapt_std: f64,
+    /// How often the controller's model takes the estimates in adaptive
+    /// mode, Hz (the model changes slowly; rebuilding it costs a few µs).
+    pub adapt_rate: f64,
     /// Gains in physical terms.
     pub gains: GainsSpec,
     /// Errors of the controller's model.
@@ -748,6 +761,7 @@ impl Default for ControllerSpec {
             cart_aware: true,
             motor_lag_compensation: None,
             adapt_std: 0.02,
+            adapt_rate: 10.0,
             gains: GainsSpec::default(),
             model_error: ModelErrorSpec::default(),
         }
@@ -973,6 +987,26 @@ impl Scenario {
                     format!("must be zero (off) or positive, got {r}"),
                 ));
             }
+        }
+        let e = &self.estimator;
+        if !(e.excitation.is_finite() && (0.0..=0.2).contains(&e.excitation)) {
+            return Err(SimError::scenario(
+                "estimator.excitation",
+                format!("must be between 0 and 0.2, got {}", e.excitation),
+            ));
+        }
+        if !(e.excitation_period.is_finite() && e.excitation_period > 0.0) {
+            return Err(SimError::scenario(
+                "estimator.excitation_period",
+                format!("must be positive, got {}", e.excitation_period),
+            ));
+        }
+        let r = self.controller.adapt_rate;
+        if !(r.is_finite() && r > 0.0) {
+            return Err(SimError::scenario(
+                "controller.adapt_rate",
+                format!("must be positive, got {r}"),
+            ));
         }
         let a = self.controller.adapt_std;
         if !(a.is_finite() && a > 0.0) {
