@@ -578,7 +578,7 @@ impl Simulation {
         }
         // Each axis gets a doublet (+, −) of two half-periods, then the next.
         let half = (t / spec.excitation_period).floor() as u64;
-        let sign = if half % 2 == 0 { 1.0 } else { -1.0 };
+        let sign = if half.is_multiple_of(2) { 1.0 } else { -1.0 };
         let axis = (half / 2) % 3;
         let rotors = self.truth.rotors();
         Vector4::from_fn(|i, _| {
