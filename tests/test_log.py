@@ -183,3 +183,31 @@ def test_read_log_errors(tmp_path: Path) -> None:
     not_a_log.write_text("this is not an MCAP file\n" * 20)
     with pytest.raises(quadcart.QuadcartError, match="text.mcap"):
         quadcart.read_log(not_a_log)
+
+
+def test_the_foxglove_layout_names_what_the_log_has(
+    flown: tuple[quadcart.FlightResult, Path], repo_root: Path
+) -> None:
+    _, path = flown
+    messages, _, _ = read(path)
+    layout = json.loads((repo_root / "docs" / "foxglove-layout.json").read_text())
+    paths = [
+        p["value"]
+        for panel in layout["configById"].values()
+        for p in panel.get("paths", [])
+    ]
+    topics = [panel["topicPath"] for panel in layout["configById"].values() if "topicPath" in panel]
+    topics += list(layout["configById"]["3D!quadcart"]["topics"])
+    assert len(paths) >= 10
+    for value in paths:
+        topic, _, field = value.partition(".")
+        body = messages[topic][-1][1]
+        for key in field.split("."):
+            name, _, index = key.partition("[")
+            assert name in body, (value, sorted(body))
+            body = body[name]
+            if index:
+                body = body[int(index.rstrip("]"))]
+        assert isinstance(body, (int, float)), value
+    for topic in topics:
+        assert topic in messages, topic
