@@ -278,7 +278,16 @@ pub struct CartKinematics {
 }
 
 /// How the cart moves over time `t` (s, from the start of the flight).
+///
+/// With `std`, it reads and writes as a table tagged by `profile`
+/// (`{ profile = "sweep", from = 0.0, to = 3.1, rate = 1.0 }`), the schema of
+/// the scenario files' `[cart]` section.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(
+    feature = "std",
+    derive(serde::Serialize, serde::Deserialize),
+    serde(tag = "profile", rename_all = "snake_case", deny_unknown_fields)
+)]
 pub enum CartProfile {
     /// Held at `angle` (rad).
     Fixed {

@@ -338,7 +338,7 @@ fn plan(path: &Path, out: Option<&Path>) -> Result<(), Failure> {
     let report = traj
         .check_feasibility(
             sim.vehicle(),
-            &sim.scenario().cart.profile()?,
+            sim.cart_profile(),
             &FeasibilityLimits::default(),
         )
         .map_err(|e| Failure::input(e.to_string()))?;

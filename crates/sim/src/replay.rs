@@ -113,7 +113,7 @@ pub fn identify_log(path: &Path) -> Result<IdentifiedLog, ReplayError> {
         }
         u_in.push(commands[next].1);
     }
-    let profile = scenario.cart.profile()?;
+    let profile = *sim.cart_profile();
     let cart_angle: Vec<f64> = t.iter().map(|tk| profile.angle(*tk)).collect();
     let recording = Recording {
         t: &t,

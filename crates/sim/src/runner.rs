@@ -100,7 +100,7 @@ impl Simulation {
         truth: Vehicle,
         trajectory: Trajectory,
     ) -> Result<Self, SimError> {
-        let profile = scenario.cart.profile()?;
+        let profile = crate::scenario::cart_profile(&scenario.cart)?;
         let imu = scenario.imu.config(scenario.rates.imu)?;
         let model = scenario.controller.model_error.apply(&truth)?;
         // Checks the gains and the model once, with the field names.

@@ -52,7 +52,7 @@ pub struct Scenario {
     pub trajectory: TrajectorySpec,
     /// How the cart moves on its ring.
     #[serde(default)]
-    pub cart: CartSpec,
+    pub cart: CartProfile,
     /// The IMU.
     #[serde(default)]
     pub imu: ImuSpec,
@@ -347,65 +347,19 @@ fn follow_yaw(waypoints: &[Vector3<f64>]) -> Vec<f64> {
     yaw
 }
 
-/// How the cart moves (the schema of [`CartProfile`]).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(tag = "profile", rename_all = "snake_case", deny_unknown_fields)]
-pub enum CartSpec {
-    /// Held at `angle` (rad).
-    Fixed {
-        /// rad
-        angle: f64,
-    },
-    /// `γ = initial_angle + rate t`.
-    ConstantRate {
-        /// rad
-        initial_angle: f64,
-        /// rad/s
-        rate: f64,
-    },
-    /// Back and forth between `from` and `to` with peak rate `rate` (rad/s).
-    Sweep {
-        /// rad
-        from: f64,
-        /// rad
-        to: f64,
-        /// rad/s
-        rate: f64,
-    },
-}
-
-impl Default for CartSpec {
-    fn default() -> Self {
-        Self::Fixed { angle: 0.0 }
-    }
-}
-
-impl CartSpec {
-    /// The profile.
-    ///
-    /// # Errors
-    /// [`SimError::Scenario`] naming `cart` for non-finite numbers, a sweep
-    /// with equal ends or a non-positive sweep rate.
-    pub fn profile(&self) -> Result<CartProfile, SimError> {
-        let profile = match *self {
-            Self::Fixed { angle } => CartProfile::Fixed { angle },
-            Self::ConstantRate {
-                initial_angle,
-                rate,
-            } => CartProfile::ConstantRate {
-                initial_angle,
-                rate,
-            },
-            Self::Sweep { from, to, rate } => CartProfile::Sweep { from, to, rate },
-        };
-        profile.validate().map_err(|e| match e {
-            quadcart_core::CoreError::InvalidCartProfile { reason } => {
-                SimError::scenario("cart", reason)
-            }
-            other => SimError::scenario_core("cart", &other),
-        })?;
-        Ok(profile)
-    }
+/// Checks the cart's profile, naming the `cart` section.
+///
+/// # Errors
+/// [`SimError::Scenario`] for non-finite numbers, a sweep with equal ends or
+/// a non-positive sweep rate.
+pub fn cart_profile(profile: &CartProfile) -> Result<CartProfile, SimError> {
+    profile.validate().map_err(|e| match e {
+        quadcart_core::CoreError::InvalidCartProfile { reason } => {
+            SimError::scenario("cart", reason)
+        }
+        other => SimError::scenario_core("cart", &other),
+    })?;
+    Ok(*profile)
 }
 
 /// IMU noise and mounting (`quadcart_core::sensors::ImuConfig`; its rate is
@@ -928,7 +882,7 @@ impl Scenario {
                 derivative: default_derivative(),
                 degree: default_degree(),
             },
-            cart: CartSpec::default(),
+            cart: CartProfile::default(),
             imu: ImuSpec::default(),
             estimator: EstimatorSpec::default(),
             controller: ControllerSpec::default(),

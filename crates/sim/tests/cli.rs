@@ -128,11 +128,9 @@ fn contiguous_imu(path: &Path) -> (f64, Option<String>) {
     (times.last().copied().unwrap_or(-1.0), damage)
 }
 
-#[test]
-fn a_killed_run_keeps_everything_up_to_its_last_flush() {
-    let dir = scratch("killed");
-    let out = dir.join("killed.mcap");
-    let mut child = bin()
+/// Starts an hour-long run writing `out` and returns once `bytes` are on disk.
+fn long_run(out: &Path, bytes: u64) -> std::process::Child {
+    let child = bin()
         .args([
             "simulate",
             "--duration",
@@ -141,16 +139,23 @@ fn a_killed_run_keeps_everything_up_to_its_last_flush() {
             out.to_str().unwrap(),
         ])
         .stdin(Stdio::null())
-        .stdout(Stdio::null())
-        .stderr(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
         .spawn()
         .unwrap();
-    // Wait until a few simulated seconds are on disk, then kill it hard.
     let started = Instant::now();
-    while std::fs::metadata(&out).map_or(0, |m| m.len()) < 150_000 {
+    while std::fs::metadata(out).map_or(0, |m| m.len()) < bytes {
         assert!(started.elapsed() < Duration::from_secs(120), "no progress");
         std::thread::sleep(Duration::from_millis(20));
     }
+    child
+}
+
+#[test]
+fn a_killed_run_keeps_everything_up_to_its_last_flush() {
+    let dir = scratch("killed");
+    let out = dir.join("killed.mcap");
+    let mut child = long_run(&out, 150_000);
     child.kill().unwrap();
     child.wait().unwrap();
     let (last, damage) = contiguous_imu(&out);
@@ -166,24 +171,7 @@ fn a_killed_run_keeps_everything_up_to_its_last_flush() {
 fn ctrl_c_finishes_the_log() {
     let dir = scratch("sigint");
     let out = dir.join("int.mcap");
-    let child = bin()
-        .args([
-            "simulate",
-            "--duration",
-            "3600",
-            "--out",
-            out.to_str().unwrap(),
-        ])
-        .stdin(Stdio::null())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    let started = Instant::now();
-    while std::fs::metadata(&out).map_or(0, |m| m.len()) < 100_000 {
-        assert!(started.elapsed() < Duration::from_secs(120), "no progress");
-        std::thread::sleep(Duration::from_millis(20));
-    }
+    let child = long_run(&out, 100_000);
     let status = Command::new("kill")
         .args(["-INT", &child.id().to_string()])
         .status()

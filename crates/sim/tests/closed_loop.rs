@@ -181,7 +181,7 @@ fn hover_is_an_equilibrium_of_the_closed_loop() {
     scenario.imu.gyro_bias_random_walk = 0.0;
     scenario.imu.accel_bias_random_walk = 0.0;
     for angle in [0.0, 1.0, std::f64::consts::PI] {
-        scenario.cart = quadcart_sim::scenario::CartSpec::Fixed { angle };
+        scenario.cart = quadcart_core::cart::CartProfile::Fixed { angle };
         let (flight, summary) = Simulation::new(&scenario).unwrap().run().unwrap();
         // The reference rises by 1 mm over 3 s; a noiseless hover follows it to
         // the micrometre.

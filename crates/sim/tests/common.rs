@@ -2,9 +2,7 @@
 
 use quadcart_planner::{PlanRequest, Trajectory};
 use quadcart_sim::Scenario;
-use quadcart_sim::scenario::{
-    CartSpec, ControlMode, CorridorSpec, TrajectorySpec, YawMode, YawSpec,
-};
+use quadcart_sim::scenario::{ControlMode, CorridorSpec, TrajectorySpec, YawMode, YawSpec};
 
 /// Six waypoints through a room, with corridors on two segments.
 pub fn tracking_spec() -> TrajectorySpec {
@@ -65,7 +63,7 @@ pub fn tracking_scenario() -> Scenario {
     scenario.duration = None;
     scenario.settle = 1.0;
     scenario.trajectory = spec;
-    scenario.cart = CartSpec::ConstantRate {
+    scenario.cart = quadcart_core::cart::CartProfile::ConstantRate {
         initial_angle: 0.0,
         rate: std::f64::consts::FRAC_PI_2,
     };
