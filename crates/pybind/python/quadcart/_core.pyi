@@ -467,6 +467,7 @@ class _LastCommand(TypedDict):
     attitude_error: float
     position_error: NDArray[np.float64]
 
+@final
 class Controller:
     """The SE(3) geometric tracking controller with cart-aware, priority-saturating
     allocation (``docs/control.md``), stepped at ``rate`` Hz."""
