@@ -195,11 +195,21 @@ impl Cart {
         let [a1, a2] = self.ring_axes;
         let k = skew(&self.normal());
         let r = Matrix3::identity() + k * s + k * k * (1.0 - c);
+        // An isotropic inertia (a point mass, a sphere) is the same in any axes.
+        let i = &self.inertia;
+        let isotropic = i.m12 == 0.0
+            && i.m13 == 0.0
+            && i.m23 == 0.0
+            && i.m21 == 0.0
+            && i.m31 == 0.0
+            && i.m32 == 0.0
+            && i.m11 == i.m22
+            && i.m22 == i.m33;
         CartPose {
             angle,
             position: self.ring_centre + (a1 * c + a2 * s) * self.radius,
             tangent: (a2 * c - a1 * s) * self.radius,
-            own_inertia: r * self.inertia * r.transpose(),
+            own_inertia: if isotropic { *i } else { r * i * r.transpose() },
         }
     }
 

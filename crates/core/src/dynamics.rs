@@ -385,11 +385,8 @@ pub struct CartFrame {
     pub inverse_inertia: Matrix3<f64>,
 }
 
-/// The inverse of a symmetric positive definite 3×3 `A` (Cholesky; LU as
-/// fallback; zero if singular, which a validated vehicle never is).
+/// The inverse of a symmetric positive definite 3×3 `A` (closed form; zero
+/// if singular, which a validated vehicle's inertia never is).
 fn inverse_spd(a: &Matrix3<f64>) -> Matrix3<f64> {
-    match a.cholesky() {
-        Some(ch) => ch.inverse(),
-        None => a.try_inverse().unwrap_or_else(Matrix3::zeros),
-    }
+    a.try_inverse().unwrap_or_else(Matrix3::zeros)
 }

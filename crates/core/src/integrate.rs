@@ -72,6 +72,23 @@ pub fn step(
     input: &Input,
     dt: f64,
 ) -> Result<StepReport, CoreError> {
+    step_from(dynamics, state, input, dt, None).map(|(report, _)| report)
+}
+
+/// [`step`] for a simulator that steps on: `start` is the cart's frame at
+/// `state.time` when the caller has it (the end frame of the previous step,
+/// which this returns with the report), so that each instant's frame is
+/// computed once.
+///
+/// # Errors
+/// As [`step`].
+pub fn step_from(
+    dynamics: &Dynamics,
+    state: &mut State,
+    input: &Input,
+    dt: f64,
+    start: Option<&CartFrame>,
+) -> Result<(StepReport, CartFrame), CoreError> {
     if !(dt.is_finite() && dt > 0.0) {
         return Err(CoreError::InvalidTimeStep { dt });
     }
@@ -80,7 +97,11 @@ pub fn step(
     let t0 = state.time;
     let x0 = pack(state);
     // The cart's frame at the three instants RK4 visits (the midpoint twice).
-    let [f0, fh, f1] = [t0, t0 + 0.5 * dt, t0 + dt].map(|t| dynamics.frame(&input.cart.at(t)));
+    let f0 = start
+        .copied()
+        .unwrap_or_else(|| dynamics.frame(&input.cart.at(t0)));
+    let fh = dynamics.frame(&input.cart.at(t0 + 0.5 * dt));
+    let f1 = dynamics.frame(&input.cart.at(t0 + dt));
     let eval = |t: f64, frame: &CartFrame, x: &SVector<f64, STATE_DIM>| {
         let s = unpack(x, t, frame.kinematics.angle);
         dynamics.derivative(&s, &u_in, frame)
@@ -99,7 +120,7 @@ pub fn step(
         return Err(CoreError::StateNotFinite);
     }
     *state = next;
-    Ok(report)
+    Ok((report, f1))
 }
 
 fn pack(s: &State) -> SVector<f64, STATE_DIM> {

@@ -288,3 +288,28 @@ fn rk4_converges_at_fourth_order() {
     let order = (ea / eb).log2();
     assert!(order > 3.7 && order < 4.3, "observed order {order}");
 }
+
+#[test]
+fn stepping_on_with_the_end_frame_equals_stepping_afresh() {
+    let dynamics = Dynamics::new(prometheus());
+    let cart = CartProfile::Sweep {
+        from: 0.3,
+        to: 2.8,
+        rate: 2.0,
+    };
+    let input = Input::new(Vector4::new(0.7, 0.62, 0.68, 0.66), cart);
+    let mut fresh = State::hover(&dynamics, cart.angle(0.0)).unwrap();
+    fresh.omega = Vector3::new(0.4, -0.3, 0.2);
+    let mut chained = fresh;
+    let mut frame = None;
+    let dt = 1e-3;
+    for _ in 0..500 {
+        integrate::step(&dynamics, &mut fresh, &input, dt).unwrap();
+        let (_, end) =
+            integrate::step_from(&dynamics, &mut chained, &input, dt, frame.as_ref()).unwrap();
+        assert_eq!(end, dynamics.frame(&cart.at(chained.time)));
+        frame = Some(end);
+    }
+    // The same instants give the same frames: identical states.
+    assert_eq!(fresh, chained);
+}

@@ -22,7 +22,7 @@ use std::time::Instant;
 use nalgebra::{Vector3, Vector4};
 use quadcart_control::{Command, Controller, Observation};
 use quadcart_core::cart::CartProfile;
-use quadcart_core::dynamics::{Dynamics, Input, State};
+use quadcart_core::dynamics::{CartFrame, Dynamics, Input, State};
 use quadcart_core::flatness::FlatOutput;
 use quadcart_core::integrate;
 use quadcart_core::sensors::{Imu, ImuConfig, ImuSample};
@@ -351,6 +351,7 @@ struct Run {
     last_imu_time: Option<f64>,
     ekf: Option<ParameterEkf>,
     nis: Option<f64>,
+    frame: Option<CartFrame>,
     next_adaptation: f64,
     controller: Controller,
     base_parameters: Parameters,
@@ -394,6 +395,7 @@ impl Run {
             last_imu_time: None,
             ekf,
             nis: None,
+            frame: None,
             next_adaptation: 0.0,
             controller,
             base_parameters: Parameters::from_vehicle(&sim.model, 0.0),
@@ -411,12 +413,19 @@ impl Run {
     fn advance(&mut self, sim: &Simulation, target: f64) -> Result<(), SimError> {
         let dt = target - self.state.time;
         let input = Input::new(self.u_in, sim.profile);
-        integrate::step(&sim.dynamics, &mut self.state, &input, dt).map_err(|error| {
-            SimError::Physics {
-                time: self.state.time,
-                error,
-            }
+        let (_, end) = integrate::step_from(
+            &sim.dynamics,
+            &mut self.state,
+            &input,
+            dt,
+            self.frame.as_ref(),
+        )
+        .map_err(|error| SimError::Physics {
+            time: self.state.time,
+            error,
         })?;
+        // The next step starts where this one ended: its cart frame is this end.
+        self.frame = Some(end);
         self.state.time = target;
         Ok(())
     }
