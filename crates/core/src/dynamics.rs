@@ -231,11 +231,32 @@ impl Dynamics {
             (Some(c), Some(pose)) => c.combined_at(self.vehicle.body(), pose),
             _ => self.vehicle.mass_properties(cart.angle),
         };
+        let coupling = match (self.vehicle.cart(), &pose, self.coupling) {
+            (Some(c), Some(pose), CartCoupling::Full) => {
+                let (relative_velocity, relative_acceleration) = c.relative_motion_at(pose, cart);
+                let n = c.normal();
+                let own = pose.own_inertia;
+                let spin = n * cart.rate;
+                let k = crate::quaternion::skew(&n);
+                let own_dot = (k * own - own * k) * cart.rate;
+                Some(CouplingTerms {
+                    cart_mass: c.mass,
+                    relative_velocity,
+                    relative_acceleration,
+                    arm: pose.position - mass_properties.centre_of_mass,
+                    own_dot,
+                    spin_momentum: own * spin,
+                    fixed_torque: own_dot * spin + own * (n * cart.acceleration),
+                })
+            }
+            _ => None,
+        };
         CartFrame {
             kinematics: *cart,
             pose,
             inverse_inertia: inverse_spd(&mass_properties.inertia),
             mass_properties,
+            coupling,
         }
     }
 
@@ -250,7 +271,6 @@ impl Dynamics {
     pub fn accelerations_in(&self, state: &State, frame: &CartFrame) -> Accelerations {
         let q = state.attitude.normalize().unwrap_or(Quaternion::IDENTITY);
         let w = state.omega;
-        let cart = &frame.kinematics;
         let mp = &frame.mass_properties;
         let (mass, com, inertia) = (mp.mass, mp.centre_of_mass, mp.inertia);
 
@@ -263,21 +283,12 @@ impl Dynamics {
         }
 
         let mut lin_extra = Vector3::zeros();
-        if let (Some(c), Some(pose), CartCoupling::Full) =
-            (self.vehicle.cart(), &frame.pose, self.coupling)
-        {
-            let (rel_v, rel_a) = c.relative_motion_at(pose, cart);
-            let coriolis = (w.cross(&rel_v) * 2.0 + rel_a) * c.mass;
+        if let Some(t) = &frame.coupling {
+            let coriolis =
+                (w.cross(&t.relative_velocity) * 2.0 + t.relative_acceleration) * t.cart_mass;
             lin_extra = coriolis;
-            let n = c.normal();
-            let own = pose.own_inertia;
-            let spin = n * cart.rate;
-            let k = crate::quaternion::skew(&n);
-            let own_dot = (k * own - own * k) * cart.rate;
-            torque -= (pose.position - com).cross(&coriolis)
-                + own_dot * (w + spin)
-                + own * (n * cart.acceleration)
-                + w.cross(&(own * spin));
+            torque -=
+                t.arm.cross(&coriolis) + t.own_dot * w + t.fixed_torque + w.cross(&t.spin_momentum);
         }
         torque -= w.cross(&(inertia * w));
         let omega_dot = frame.inverse_inertia * torque;
@@ -383,6 +394,30 @@ pub struct CartFrame {
     pub mass_properties: MassProperties,
     /// The inverse of their inertia, 1/(kg·m²).
     pub inverse_inertia: Matrix3<f64>,
+    /// The state-independent parts of the cart's push on the body
+    /// ([`CartCoupling::Full`] with a cart; `None` otherwise).
+    pub coupling: Option<CouplingTerms>,
+}
+
+/// What the cart's motion relative to the body contributes at one instant
+/// (the `ṙ`, `r̈` and bracketed terms of the module docs), apart from the body
+/// rates.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CouplingTerms {
+    /// The cart's mass, kg.
+    pub cart_mass: f64,
+    /// `ṙ`, m/s, body frame.
+    pub relative_velocity: Vector3<f64>,
+    /// `r̈`, m/s², body frame.
+    pub relative_acceleration: Vector3<f64>,
+    /// `r − c`, from the combined centre of mass to the cart, m.
+    pub arm: Vector3<f64>,
+    /// `İ_cart`, kg·m²/s.
+    pub own_dot: Matrix3<f64>,
+    /// `I_cart γ̇ n`, kg·m²/s.
+    pub spin_momentum: Vector3<f64>,
+    /// `İ_cart γ̇ n + I_cart γ̈ n`, N·m.
+    pub fixed_torque: Vector3<f64>,
 }
 
 /// The inverse of a symmetric positive definite 3×3 `A` (closed form; zero

@@ -97,16 +97,21 @@ pub fn step_from(
     let t0 = state.time;
     let x0 = pack(state);
     // The cart's frame at the three instants RK4 visits (the midpoint twice).
-    let f0 = start
-        .copied()
-        .unwrap_or_else(|| dynamics.frame(&input.cart.at(t0)));
+    let fresh;
+    let f0 = match start {
+        Some(frame) => frame,
+        None => {
+            fresh = dynamics.frame(&input.cart.at(t0));
+            &fresh
+        }
+    };
     let fh = dynamics.frame(&input.cart.at(t0 + 0.5 * dt));
     let f1 = dynamics.frame(&input.cart.at(t0 + dt));
     let eval = |t: f64, frame: &CartFrame, x: &SVector<f64, STATE_DIM>| {
         let s = unpack(x, t, frame.kinematics.angle);
         dynamics.derivative(&s, &u_in, frame)
     };
-    let k1 = eval(t0, &f0, &x0);
+    let k1 = eval(t0, f0, &x0);
     let k2 = eval(t0 + 0.5 * dt, &fh, &(x0 + k1 * (0.5 * dt)));
     let k3 = eval(t0 + 0.5 * dt, &fh, &(x0 + k2 * (0.5 * dt)));
     let k4 = eval(t0 + dt, &f1, &(x0 + k3 * dt));
