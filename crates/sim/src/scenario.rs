@@ -838,9 +838,9 @@ impl Scenario {
         Ok(scenario)
     }
 
-    /// Reads and parses a scenario file; a relative vehicle `path` is then
-    /// resolved against the file's directory by [`Scenario::build`] callers
-    /// through [`Scenario::base_dir`].
+    /// Reads and parses a scenario file. A relative vehicle `path` in it is
+    /// relative to the file's directory: pass that directory to
+    /// [`crate::Simulation::with_base_dir`].
     ///
     /// # Errors
     /// [`SimError::Io`] when the file cannot be read, otherwise as
