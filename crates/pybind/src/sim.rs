@@ -109,11 +109,7 @@ fn simulate(
                             &sim.parameter_names(),
                         )?;
                         let result = sim.run_observed(&mut recorder);
-                        // Finish the file whatever happened, so it stays readable.
-                        let closed = recorder.close();
-                        let result = result?;
-                        closed?;
-                        result
+                        recorder.finish_after(result)?
                     }
                     None => sim.run()?,
                 };

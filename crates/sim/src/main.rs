@@ -101,10 +101,10 @@ impl Failure {
 impl From<SimError> for Failure {
     fn from(e: SimError) -> Self {
         match e {
-            SimError::Parse { .. } | SimError::Scenario { .. } | SimError::Plan(_) => {
-                Self::input(e.to_string())
-            }
-            SimError::Io { .. } => Self::input(e.to_string()),
+            SimError::Parse { .. }
+            | SimError::Scenario { .. }
+            | SimError::Plan(_)
+            | SimError::Io { .. } => Self::input(e.to_string()),
             _ => Self::runtime(e.to_string()),
         }
     }
@@ -250,10 +250,7 @@ fn simulate(
         interrupted: Arc::clone(&interrupted),
     };
     let result = sim.run_observed(&mut watch);
-    // Whatever happened, finish the log so everything written stays readable.
-    let closed = watch.recorder.close();
-    let (_, summary) = result?;
-    closed?;
+    let (_, summary) = watch.recorder.finish_after(result)?;
     let bytes = std::fs::metadata(out).map(|m| m.len()).unwrap_or(0);
     if json {
         let text = serde_json::to_string_pretty(&summary)

@@ -113,9 +113,21 @@ impl Recorder {
     }
 
     fn log(&mut self) -> Result<&mut FlightLog, SimError> {
-        self.log
-            .as_mut()
-            .ok_or_else(|| SimError::Observer("the flight log is already finished".to_owned()))
+        open(&mut self.log)
+    }
+
+    /// Finishes the file whatever `run` returned, so that everything written
+    /// stays readable, then passes `run` on (its error first, then the
+    /// file's).
+    ///
+    /// # Errors
+    /// The run's error, else [`SimError::Observer`] when the file cannot be
+    /// finished.
+    pub fn finish_after<T>(&mut self, run: Result<T, SimError>) -> Result<T, SimError> {
+        let closed = self.close();
+        let value = run?;
+        closed?;
+        Ok(value)
     }
 
     /// Finishes the file (indexes and statistics); also what Ctrl-C leads to.
@@ -128,6 +140,12 @@ impl Recorder {
         }
         Ok(())
     }
+}
+
+/// The log while it is open.
+fn open(log: &mut Option<FlightLog>) -> Result<&mut FlightLog, SimError> {
+    log.as_mut()
+        .ok_or_else(|| SimError::Observer("the flight log is already finished".to_owned()))
 }
 
 fn log_error(e: LogError) -> SimError {
@@ -165,15 +183,15 @@ impl Observer for Recorder {
             self.command.due(t),
             self.estimator.due(t),
         );
-        let cart_pose = self.vehicle.cart().map(|c| {
-            (
-                c.position(s.cart.angle),
-                Quaternion::from_rotation_vector(&(c.normal() * s.cart.angle)),
-            )
-        });
-        let names = self.parameter_names.clone();
-        let log = self.log()?;
+        let names = &self.parameter_names;
+        let log = open(&mut self.log)?;
         if state_due {
+            let cart_pose = self.vehicle.cart().map(|c| {
+                (
+                    c.position(s.cart.angle),
+                    Quaternion::from_rotation_vector(&(c.normal() * s.cart.angle)),
+                )
+            });
             log.write(
                 Topic::State,
                 t,
