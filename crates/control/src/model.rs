@@ -40,7 +40,7 @@
 //! the centre of mass, its velocity, the inertia, the drift and the
 //! effectiveness matrix alike: the baseline that ignores the cart.
 
-use nalgebra::{Matrix3, Matrix4, Vector3, Vector4};
+use nalgebra::{Matrix3, Vector3, Vector4};
 use quadcart_core::cart::CartKinematics;
 use quadcart_core::dynamics::{CartCoupling, Dynamics, State};
 use quadcart_core::{Quaternion, Vehicle};
@@ -123,7 +123,8 @@ pub(crate) fn evaluate(
     cart: &CartKinematics,
 ) -> Result<ModelPoint, ControlError> {
     let vehicle = &dynamics.vehicle;
-    let mp = vehicle.mass_properties(cart.angle);
+    let frame = dynamics.frame(cart);
+    let mp = frame.mass_properties;
     let state = State {
         time: 0.0,
         position: *position,
@@ -133,22 +134,17 @@ pub(crate) fn evaluate(
         motor: Vector4::zeros(),
         cart_angle: cart.angle,
     };
-    let drift = dynamics.accelerations(&state, cart).omega_dot;
+    let drift = dynamics.accelerations_in(&state, &frame).omega_dot;
     // ċ = (m_cart / M) ṙ_cart, as Dynamics::centre_of_mass_velocity, with the
-    // mass properties already at hand.
-    let com_drift = vehicle.cart().map_or(Vector3::zeros(), |c| {
-        c.relative_motion(cart).0 * (c.mass / mp.mass)
-    });
+    // cart's pose and the mass properties already at hand.
+    let com_drift = match (vehicle.cart(), &frame.pose) {
+        (Some(c), Some(pose)) => c.relative_motion_at(pose, cart).0 * (c.mass / mp.mass),
+        _ => Vector3::zeros(),
+    };
     let com_velocity = velocity + q.rotate(&(omega.cross(&mp.centre_of_mass) + com_drift));
     let max_thrust = Vector4::from_fn(|i, _| vehicle.rotors()[i].max_thrust);
-    debug_assert!(
-        (effectiveness_about(vehicle, &mp.centre_of_mass) - vehicle.effectiveness(cart.angle))
-            .abs()
-            .max()
-            < 1e-12
-    );
     let allocator = Allocator::from_effectiveness(
-        &effectiveness_about(vehicle, &mp.centre_of_mass),
+        &vehicle.effectiveness_about(&mp.centre_of_mass),
         &max_thrust,
     )?;
     let torque = allocator.torque_authority(mp.mass * dynamics.gravity);
@@ -165,19 +161,6 @@ pub(crate) fn evaluate(
         tilt_authority,
         allocator,
     })
-}
-
-/// The effectiveness matrix of `vehicle` about the point `com` (body frame):
-/// [`Vehicle::effectiveness`] with the centre of mass already computed
-/// (`evaluate` checks they agree in debug builds).
-fn effectiveness_about(vehicle: &Vehicle, com: &Vector3<f64>) -> Matrix4<f64> {
-    let mut b = Matrix4::zeros();
-    for (i, r) in vehicle.rotors().iter().enumerate() {
-        let torque = (r.position - com).cross(&r.axis)
-            + r.axis * (r.direction * r.max_torque / r.max_thrust);
-        b.set_column(i, &Vector4::new(r.axis.z, torque.x, torque.y, torque.z));
-    }
-    b
 }
 
 /// The model's dynamics: `vehicle` with the full cart coupling and `gravity`.

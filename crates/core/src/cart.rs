@@ -193,24 +193,34 @@ impl Cart {
     pub fn pose(&self, angle: f64) -> CartPose {
         let (s, c) = (math::sin(angle), math::cos(angle));
         let [a1, a2] = self.ring_axes;
-        let k = skew(&self.normal());
-        let r = Matrix3::identity() + k * s + k * k * (1.0 - c);
-        // An isotropic inertia (a point mass, a sphere) is the same in any axes.
+        let own_inertia = if self.has_isotropic_inertia() {
+            self.inertia
+        } else {
+            let k = skew(&self.normal());
+            let r = Matrix3::identity() + k * s + k * k * (1.0 - c);
+            r * self.inertia * r.transpose()
+        };
+        CartPose {
+            angle,
+            position: self.ring_centre + (a1 * c + a2 * s) * self.radius,
+            tangent: (a2 * c - a1 * s) * self.radius,
+            own_inertia,
+        }
+    }
+
+    /// Whether the cart's own inertia is the same in any axes (a point mass, a
+    /// sphere), so that turning on the ring leaves it unchanged.
+    #[must_use]
+    pub fn has_isotropic_inertia(&self) -> bool {
         let i = &self.inertia;
-        let isotropic = i.m12 == 0.0
+        i.m12 == 0.0
             && i.m13 == 0.0
             && i.m23 == 0.0
             && i.m21 == 0.0
             && i.m31 == 0.0
             && i.m32 == 0.0
             && i.m11 == i.m22
-            && i.m22 == i.m33;
-        CartPose {
-            angle,
-            position: self.ring_centre + (a1 * c + a2 * s) * self.radius,
-            tangent: (a2 * c - a1 * s) * self.radius,
-            own_inertia: if isotropic { *i } else { r * i * r.transpose() },
-        }
+            && i.m22 == i.m33
     }
 
     /// The combined mass properties of `body` and this cart at angle `γ`.

@@ -237,8 +237,13 @@ impl Dynamics {
                 let n = c.normal();
                 let own = pose.own_inertia;
                 let spin = n * cart.rate;
-                let k = crate::quaternion::skew(&n);
-                let own_dot = (k * own - own * k) * cart.rate;
+                // `İ = γ̇ [n]× I − I γ̇ [n]×`, zero for an isotropic cart.
+                let own_dot = if c.has_isotropic_inertia() {
+                    Matrix3::zeros()
+                } else {
+                    let k = crate::quaternion::skew(&n);
+                    (k * own - own * k) * cart.rate
+                };
                 Some(CouplingTerms {
                     cart_mass: c.mass,
                     relative_velocity,
@@ -274,13 +279,10 @@ impl Dynamics {
         let mp = &frame.mass_properties;
         let (mass, com, inertia) = (mp.mass, mp.centre_of_mass, mp.inertia);
 
-        let mut force = Vector3::zeros();
-        let mut torque = Vector3::zeros();
-        for (rotor, u) in self.vehicle.rotors().iter().zip(state.motor.iter()) {
-            let f = rotor.axis * rotor.thrust(*u);
-            force += f;
-            torque += (rotor.position - com).cross(&f) + rotor.axis * rotor.reaction_torque(*u);
-        }
+        let (a, b) = self.vehicle.rotor_wrench_matrices();
+        let u2 = state.motor.component_mul(&state.motor);
+        let force = a * u2;
+        let mut torque = b * u2 - com.cross(&force);
 
         let mut lin_extra = Vector3::zeros();
         if let Some(t) = &frame.coupling {

@@ -15,8 +15,7 @@ use nalgebra::Vector3;
 use rand::Rng;
 use rand_distr::{Distribution, StandardNormal};
 
-use crate::cart::CartKinematics;
-use crate::dynamics::{Dynamics, State};
+use crate::dynamics::{CartFrame, Dynamics, State};
 use crate::error::{CoreError, Field};
 use crate::math;
 use crate::vehicle::{finite_vector, positive};
@@ -148,30 +147,32 @@ impl Imu {
     }
 
     /// The noiseless measurement: true body rates and the specific force at the
-    /// mounting point, body axes.
+    /// mounting point, body axes, with the cart at `frame`
+    /// ([`Dynamics::frame`]; a simulator has it from its last step).
     #[must_use]
     pub fn truth(
         &self,
         dynamics: &Dynamics,
         state: &State,
-        cart: &CartKinematics,
+        frame: &CartFrame,
     ) -> (Vector3<f64>, Vector3<f64>) {
-        let acc = dynamics.accelerations(state, cart);
+        let acc = dynamics.accelerations_in(state, frame);
         let r = self.config.position;
         let w = state.omega;
         let f = acc.specific_force + acc.omega_dot.cross(&r) + w.cross(&w.cross(&r));
         (w, f)
     }
 
-    /// Samples the IMU at `state`, advancing the bias random walks by one period.
+    /// Samples the IMU at `state` with the cart at `frame`, advancing the bias
+    /// random walks by one period.
     pub fn sample<R: Rng + ?Sized>(
         &mut self,
         dynamics: &Dynamics,
         state: &State,
-        cart: &CartKinematics,
+        frame: &CartFrame,
         rng: &mut R,
     ) -> ImuSample {
-        let (w, f) = self.truth(dynamics, state, cart);
+        let (w, f) = self.truth(dynamics, state, frame);
         let c = self.config;
         let sqrt_rate = math::sqrt(c.rate);
         let sqrt_dt = math::sqrt(c.period());

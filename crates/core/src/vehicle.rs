@@ -9,7 +9,7 @@
 //! With `std`, vehicles load from TOML (see `docs/vehicle.md`) through
 //! [`VehicleConfig`], the serde mirror of the schema.
 
-use nalgebra::{Matrix3, Matrix4, SymmetricEigen, Vector3, Vector4};
+use nalgebra::{Matrix3, Matrix3x4, Matrix4, SymmetricEigen, Vector3, Vector4};
 
 use crate::cart::{Cart, MassProperties, inertia_shift};
 use crate::error::{CoreError, Field};
@@ -84,6 +84,8 @@ pub struct Vehicle {
     body: Body,
     rotors: [Rotor; ROTOR_COUNT],
     cart: Option<Cart>,
+    rotor_force: Matrix3x4<f64>,
+    rotor_torque: Matrix3x4<f64>,
 }
 
 /// Relative tolerance for symmetry and unit-norm checks.
@@ -112,7 +114,7 @@ impl Vehicle {
         if let Some(cart) = &cart {
             cart.validate()?;
         }
-        let vehicle = Self { body, rotors, cart };
+        let vehicle = Self::assemble(body, rotors, cart);
         vehicle.check_controllable()?;
         Ok(vehicle)
     }
@@ -134,19 +136,19 @@ impl Vehicle {
             max_torque: 0.14,
             time_constant: 0.04,
         };
-        Self {
-            body: Body {
+        Self::assemble(
+            Body {
                 mass: 1.45,
                 inertia: Matrix3::from_diagonal(&Vector3::new(0.021, 0.021, 0.037)),
                 centre_of_mass: Vector3::zeros(),
             },
-            rotors: [
+            [
                 rotor(arm, arm, 1.0),
                 rotor(arm, -arm, -1.0),
                 rotor(-arm, -arm, 1.0),
                 rotor(-arm, arm, -1.0),
             ],
-            cart: Some(Cart {
+            Some(Cart {
                 mass: 0.2,
                 inertia: Matrix3::from_diagonal(&Vector3::new(1.5e-4, 1.5e-4, 1.5e-4)),
                 ring_centre: Vector3::zeros(),
@@ -154,6 +156,27 @@ impl Vehicle {
                 radius: 0.35,
                 inertia_table: None,
             }),
+        )
+    }
+
+    /// The vehicle of already validated parts, with its rotor matrices.
+    fn assemble(body: Body, rotors: [Rotor; ROTOR_COUNT], cart: Option<Cart>) -> Self {
+        let mut rotor_force = Matrix3x4::zeros();
+        let mut rotor_torque = Matrix3x4::zeros();
+        for (i, r) in rotors.iter().enumerate() {
+            let force = r.axis * r.max_thrust;
+            rotor_force.set_column(i, &force);
+            rotor_torque.set_column(
+                i,
+                &(r.position.cross(&force) + r.axis * (r.direction * r.max_torque)),
+            );
+        }
+        Self {
+            body,
+            rotors,
+            cart,
+            rotor_force,
+            rotor_torque,
         }
     }
 
@@ -195,6 +218,14 @@ impl Vehicle {
         }
     }
 
+    /// The rotors' force and their torque about the body-frame origin (thrust
+    /// and reaction) per unit `u_i²`, body axes, N and N·m: `F = A u²` and
+    /// `τ_O = B u²` (2.25)-(2.26); about a centre of mass `c`, `τ_c = τ_O − c × F`.
+    #[must_use]
+    pub fn rotor_wrench_matrices(&self) -> (&Matrix3x4<f64>, &Matrix3x4<f64>) {
+        (&self.rotor_force, &self.rotor_torque)
+    }
+
     /// Arm vectors `l_i(γ)` from the combined centre of mass to each rotor hub
     /// (thesis 2.2.3), body frame, m.
     #[must_use]
@@ -208,10 +239,16 @@ impl Vehicle {
     /// Tilted axes contribute their z component to the first row.
     #[must_use]
     pub fn effectiveness(&self, cart_angle: f64) -> Matrix4<f64> {
-        let arms = self.arm_vectors(cart_angle);
+        self.effectiveness_about(&self.mass_properties(cart_angle).centre_of_mass)
+    }
+
+    /// [`Self::effectiveness`] about the point `com` (body frame, m), for a
+    /// caller that already has the centre of mass.
+    #[must_use]
+    pub fn effectiveness_about(&self, com: &Vector3<f64>) -> Matrix4<f64> {
         let mut b = Matrix4::zeros();
-        for (i, (rotor, arm)) in self.rotors.iter().zip(arms.iter()).enumerate() {
-            let torque = arm.cross(&rotor.axis)
+        for (i, rotor) in self.rotors.iter().enumerate() {
+            let torque = (rotor.position - com).cross(&rotor.axis)
                 + rotor.axis * (rotor.direction * rotor.max_torque / rotor.max_thrust);
             b.set_column(i, &Vector4::new(rotor.axis.z, torque.x, torque.y, torque.z));
         }

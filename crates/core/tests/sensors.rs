@@ -21,7 +21,7 @@ fn at_hover_the_accelerometer_reads_plus_g_along_body_z_anywhere_on_the_frame() 
             ..ImuConfig::ideal(222.0)
         })
         .unwrap();
-        let (gyro, accel) = imu.truth(&dynamics, &state, &kin);
+        let (gyro, accel) = imu.truth(&dynamics, &state, &dynamics.frame(&kin));
         assert!(gyro.norm() < 1e-15);
         assert!(
             (accel - Vector3::new(0.0, 0.0, GRAVITY)).norm() < 1e-12,
@@ -44,10 +44,11 @@ fn in_free_fall_an_offset_accelerometer_reads_only_the_centripetal_term() {
     // Without a cart, rotation about body z (a principal axis) is steady.
     let quad = prometheus();
     let no_cart = quadcart_core::Vehicle::new(*quad.body(), *quad.rotors(), None).unwrap();
+    let dynamics = Dynamics::new(no_cart);
     let (_, accel) = imu.truth(
-        &Dynamics::new(no_cart),
+        &dynamics,
         &state,
-        &CartProfile::default().at(0.0),
+        &dynamics.frame(&CartProfile::default().at(0.0)),
     );
     let w = state.omega;
     let expected = w.cross(&w.cross(&r));
@@ -61,7 +62,7 @@ fn in_free_fall_an_offset_accelerometer_reads_only_the_centripetal_term() {
 fn noise_has_the_configured_standard_deviation_and_is_reproducible() {
     let dynamics = Dynamics::new(prometheus());
     let state = State::hover(&dynamics, 0.0).unwrap();
-    let kin = CartProfile::default().at(0.0);
+    let frame = dynamics.frame(&CartProfile::default().at(0.0));
     let config = ImuConfig {
         gyro_bias_random_walk: 0.0,
         accel_bias_random_walk: 0.0,
@@ -71,13 +72,13 @@ fn noise_has_the_configured_standard_deviation_and_is_reproducible() {
         let mut imu = Imu::new(config).unwrap();
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         (0..20_000)
-            .map(|_| imu.sample(&dynamics, &state, &kin, &mut rng))
+            .map(|_| imu.sample(&dynamics, &state, &frame, &mut rng))
             .collect::<Vec<_>>()
     };
     let samples = sample_all(7);
     assert_eq!(samples, sample_all(7));
     assert_ne!(samples, sample_all(8));
-    let (truth_g, truth_a) = Imu::new(config).unwrap().truth(&dynamics, &state, &kin);
+    let (truth_g, truth_a) = Imu::new(config).unwrap().truth(&dynamics, &state, &frame);
     let n = samples.len() as f64;
     let std = |f: &dyn Fn(&quadcart_core::sensors::ImuSample) -> f64| {
         (samples.iter().map(|s| f(s).powi(2)).sum::<f64>() / n).sqrt()
@@ -102,7 +103,7 @@ fn noise_has_the_configured_standard_deviation_and_is_reproducible() {
 fn bias_random_walk_grows_with_the_square_root_of_time() {
     let dynamics = Dynamics::new(prometheus());
     let state = State::hover(&dynamics, 0.0).unwrap();
-    let kin = CartProfile::default().at(0.0);
+    let frame = dynamics.frame(&CartProfile::default().at(0.0));
     let config = ImuConfig {
         gyro_noise_density: 0.0,
         accel_noise_density: 0.0,
@@ -115,7 +116,7 @@ fn bias_random_walk_grows_with_the_square_root_of_time() {
         let mut imu = Imu::new(config).unwrap();
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         for _ in 0..steps {
-            imu.sample(&dynamics, &state, &kin, &mut rng);
+            imu.sample(&dynamics, &state, &frame, &mut rng);
         }
         total += imu.biases().0.norm_squared();
     }

@@ -183,9 +183,10 @@ impl Simulator {
         let spec = &self.spec;
         self.state.time = t;
         self.state.cart_angle = spec.cart.angle(t);
+        let frame = self.dynamics.frame(&spec.cart.at(t));
         let s = self
             .imu
-            .sample(&self.dynamics, &self.state, &spec.cart.at(t), &mut self.rng);
+            .sample(&self.dynamics, &self.state, &frame, &mut self.rng);
         let sample = Sample {
             t,
             gyro: s.gyro,

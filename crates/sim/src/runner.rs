@@ -2,9 +2,10 @@
 //!
 //! Every subsystem runs on its own clock and sees only what it would see
 //! onboard. The physics ([`quadcart_core::integrate::step`], RK4) integrates
-//! from event to event: its own grid (1 kHz) and every IMU and controller tick
-//! (222 Hz), so the commands are held exactly between controller ticks (zero
-//! order hold) whatever the rates. At an IMU tick the IMU samples the true
+//! from event to event (every IMU and controller tick, 222 Hz by default) in
+//! equal steps of at most `1/physics` (1 ms by default: five steps of 0.90 ms
+//! between 222 Hz ticks), so the commands are held exactly between controller
+//! ticks (zero order hold) whatever the rates. At an IMU tick the IMU samples the true
 //! state with noise and the estimator updates with the gyro, the body-z
 //! accelerometer, the command held over the interval that just ended and the
 //! cart encoder's angle. At a controller tick the controller reads the
@@ -294,23 +295,23 @@ impl Simulation {
         observer.start(&self.scenario, &self.trajectory, self.duration)?;
         let mut run = Run::new(self, initial)?;
         let rates = self.scenario.rates;
-        let mut next = [0_u64; 3]; // physics, imu, control tick counts
-        let rate = [rates.physics, rates.imu, rates.control];
+        let mut next = [0_u64; 2]; // imu, control tick counts
+        let rate = [rates.imu, rates.control];
         let tick_time = |i: usize, k: u64| k as f64 / rate[i];
         let mut now = 0.0_f64;
         loop {
             // Handle every event due now, in the onboard order: sense, then control.
-            let mut due = [false; 3];
-            for i in 0..3 {
+            let mut due = [false; 2];
+            for i in 0..2 {
                 if tick_time(i, next[i]) <= now + SIMULTANEOUS {
                     due[i] = true;
                     next[i] += 1;
                 }
             }
-            if due[1] {
+            if due[0] {
                 run.sense(self, now)?;
             }
-            if due[2] {
+            if due[1] {
                 let sample = run.control(self, now, 1.0 / rates.control)?;
                 observer.sample(&sample)?;
                 run.flight.samples.push(sample);
@@ -318,14 +319,24 @@ impl Simulation {
                     break;
                 }
             }
-            let target = (0..3)
-                .map(|i| tick_time(i, next[i]))
-                .fold(f64::INFINITY, f64::min)
+            let target = tick_time(0, next[0])
+                .min(tick_time(1, next[1]))
                 .min(self.duration);
             if target <= now + SIMULTANEOUS {
                 break;
             }
-            run.advance(self, target)?;
+            // Equal RK4 steps of at most 1/physics up to the next event.
+            let steps = ((target - now) * rates.physics * (1.0 - 1e-9))
+                .ceil()
+                .max(1.0) as u32;
+            for k in 1..=steps {
+                let t = if k == steps {
+                    target
+                } else {
+                    now + (target - now) * f64::from(k) / f64::from(steps)
+                };
+                run.advance(self, t)?;
+            }
             now = target;
         }
         let summary = run.summary(self, started.elapsed().as_secs_f64());
@@ -430,12 +441,22 @@ impl Run {
         Ok(())
     }
 
+    /// The cart's frame at `now`, the time the physics has reached: the end
+    /// frame of the last step (computed afresh before the first).
+    fn frame_now(&self, sim: &Simulation, now: f64) -> CartFrame {
+        match self.frame {
+            Some(frame) => frame,
+            None => sim.dynamics.frame(&sim.profile.at(now)),
+        }
+    }
+
     /// An IMU tick: sample, then update the estimator.
     fn sense(&mut self, sim: &Simulation, now: f64) -> Result<(), SimError> {
-        let kin = sim.profile.at(now);
+        let frame = self.frame_now(sim, now);
+        let kin = frame.kinematics;
         self.last_imu = self
             .imu
-            .sample(&sim.dynamics, &self.state, &kin, &mut self.rng);
+            .sample(&sim.dynamics, &self.state, &frame, &mut self.rng);
         self.last_imu.time = now;
         if let Some(ekf) = &mut self.ekf {
             let (gyro, accel_z) = (&self.last_imu.gyro, self.last_imu.accel.z);
@@ -456,7 +477,8 @@ impl Run {
     /// A controller tick: adapt, command, record.
     fn control(&mut self, sim: &Simulation, now: f64, period: f64) -> Result<Sample, SimError> {
         let control_error = |error| SimError::Control { time: now, error };
-        let kin = sim.profile.at(now);
+        let frame = self.frame_now(sim, now);
+        let kin = frame.kinematics;
         let adapt_due = now + SIMULTANEOUS >= self.next_adaptation;
         if let (ControlMode::Adaptive, Some(ekf), true) =
             (sim.scenario.controller.mode, &self.ekf, adapt_due)
@@ -489,21 +511,22 @@ impl Run {
         if command.saturated {
             self.saturated_s += period;
         }
-        Ok(self.record(sim, now, kin, reference, command))
+        Ok(self.record(sim, now, &frame, reference, command))
     }
 
     fn record(
         &self,
         sim: &Simulation,
         now: f64,
-        kin: quadcart_core::cart::CartKinematics,
+        frame: &CartFrame,
         reference: FlatOutput,
         command: Command,
     ) -> Sample {
         let mut state = self.state;
         state.time = now;
-        state.cart_angle = kin.angle;
-        let centre_of_mass = sim.dynamics.centre_of_mass_world(&state);
+        state.cart_angle = frame.kinematics.angle;
+        let centre_of_mass =
+            state.position + state.attitude.rotate(&frame.mass_properties.centre_of_mass);
         let (estimate, estimate_std) = self
             .ekf
             .as_ref()
@@ -513,7 +536,7 @@ impl Run {
         Sample {
             state,
             centre_of_mass,
-            cart: kin,
+            cart: frame.kinematics,
             reference,
             imu: self.last_imu,
             command,

@@ -738,12 +738,13 @@ impl ControllerSpec {
     }
 }
 
-/// Subsystem rates, Hz. The physics integrates to every event (its own grid
-/// and every sensor and controller tick), so any combination is exact.
+/// Subsystem rates, Hz. The physics integrates from one sensor or controller
+/// tick to the next in equal steps of at most `1/physics`, so any combination
+/// is exact.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct Rates {
-    /// RK4 steps of the physics.
+    /// The physics' least number of RK4 steps per second (its largest step is `1/physics`).
     pub physics: f64,
     /// IMU samples (the estimator updates on each).
     pub imu: f64,
