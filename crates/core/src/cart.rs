@@ -237,11 +237,12 @@ impl Cart {
         let com = (body.centre_of_mass * body.mass + p * self.mass) / mass;
         let inertia = match &self.inertia_table {
             Some(table) => table.at(pose.angle),
+            // Both parallel-axis shifts to the combined centre of mass in one:
+            // they sum to the reduced mass `m_b m_c / M` over `p − c_b`.
             None => {
                 body.inertia
-                    + inertia_shift(body.mass, &(body.centre_of_mass - com))
                     + pose.own_inertia
-                    + inertia_shift(self.mass, &(p - com))
+                    + inertia_shift(body.mass * self.mass / mass, &(p - body.centre_of_mass))
             }
         };
         MassProperties {

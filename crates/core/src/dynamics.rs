@@ -422,8 +422,20 @@ pub struct CouplingTerms {
     pub fixed_torque: Vector3<f64>,
 }
 
-/// The inverse of a symmetric positive definite 3×3 `A` (closed form; zero
-/// if singular, which a validated vehicle's inertia never is).
+/// The inverse of a symmetric positive definite 3×3 `A`: its six distinct
+/// cofactors over the determinant (zero if singular, which a validated
+/// vehicle's inertia never is).
 fn inverse_spd(a: &Matrix3<f64>) -> Matrix3<f64> {
-    a.try_inverse().unwrap_or_else(Matrix3::zeros)
+    let (a11, a12, a13, a22, a23, a33) = (a.m11, a.m12, a.m13, a.m22, a.m23, a.m33);
+    let c11 = a22 * a33 - a23 * a23;
+    let c12 = a13 * a23 - a12 * a33;
+    let c13 = a12 * a23 - a13 * a22;
+    let det = a11 * c11 + a12 * c12 + a13 * c13;
+    if !(det > 0.0 && det.is_finite()) {
+        return Matrix3::zeros();
+    }
+    let c22 = a11 * a33 - a13 * a13;
+    let c23 = a12 * a13 - a11 * a23;
+    let c33 = a11 * a22 - a12 * a12;
+    Matrix3::new(c11, c12, c13, c12, c22, c23, c13, c23, c33) / det
 }

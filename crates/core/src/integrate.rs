@@ -72,13 +72,16 @@ pub fn step(
     input: &Input,
     dt: f64,
 ) -> Result<StepReport, CoreError> {
-    step_from(dynamics, state, input, dt, None).map(|(report, _)| report)
+    let mut frame = dynamics.frame(&input.cart.at(state.time));
+    step_from(dynamics, state, input, dt, &mut frame)
 }
 
-/// [`step`] for a simulator that steps on: `start` is the cart's frame at
-/// `state.time` when the caller has it (the end frame of the previous step,
-/// which this returns with the report), so that each instant's frame is
-/// computed once.
+/// [`step`] for a simulator that steps on: `frame` is the cart's frame at
+/// `state.time` ([`Dynamics::frame`] of `input.cart` then, usually the end
+/// frame of the previous step), and becomes the frame at the end of this step,
+/// so that each instant's frame is computed once.
+///
+/// On error the state and the frame are left untouched.
 ///
 /// # Errors
 /// As [`step`].
@@ -87,8 +90,8 @@ pub fn step_from(
     state: &mut State,
     input: &Input,
     dt: f64,
-    start: Option<&CartFrame>,
-) -> Result<(StepReport, CartFrame), CoreError> {
+    frame: &mut CartFrame,
+) -> Result<StepReport, CoreError> {
     if !(dt.is_finite() && dt > 0.0) {
         return Err(CoreError::InvalidTimeStep { dt });
     }
@@ -97,14 +100,7 @@ pub fn step_from(
     let t0 = state.time;
     let x0 = pack(state);
     // The cart's frame at the three instants RK4 visits (the midpoint twice).
-    let fresh;
-    let f0 = match start {
-        Some(frame) => frame,
-        None => {
-            fresh = dynamics.frame(&input.cart.at(t0));
-            &fresh
-        }
-    };
+    let f0 = &*frame;
     let fh = dynamics.frame(&input.cart.at(t0 + 0.5 * dt));
     let f1 = dynamics.frame(&input.cart.at(t0 + dt));
     let eval = |t: f64, frame: &CartFrame, x: &SVector<f64, STATE_DIM>| {
@@ -125,7 +121,8 @@ pub fn step_from(
         return Err(CoreError::StateNotFinite);
     }
     *state = next;
-    Ok((report, f1))
+    *frame = f1;
+    Ok(report)
 }
 
 fn pack(s: &State) -> SVector<f64, STATE_DIM> {

@@ -301,14 +301,12 @@ fn stepping_on_with_the_end_frame_equals_stepping_afresh() {
     let mut fresh = State::hover(&dynamics, cart.angle(0.0)).unwrap();
     fresh.omega = Vector3::new(0.4, -0.3, 0.2);
     let mut chained = fresh;
-    let mut frame = None;
+    let mut frame = dynamics.frame(&cart.at(0.0));
     let dt = 1e-3;
     for _ in 0..500 {
         integrate::step(&dynamics, &mut fresh, &input, dt).unwrap();
-        let (_, end) =
-            integrate::step_from(&dynamics, &mut chained, &input, dt, frame.as_ref()).unwrap();
-        assert_eq!(end, dynamics.frame(&cart.at(chained.time)));
-        frame = Some(end);
+        integrate::step_from(&dynamics, &mut chained, &input, dt, &mut frame).unwrap();
+        assert_eq!(frame, dynamics.frame(&cart.at(chained.time)));
     }
     // The same instants give the same frames: identical states.
     assert_eq!(fresh, chained);

@@ -29,6 +29,35 @@ pub fn evaluate(coefficients: &[f64], x: f64, r: usize) -> f64 {
     acc
 }
 
+/// The derivatives `0, 1, …, out.len() − 1` of `Σ c_j x^j` at `x` at once
+/// (repeated synthetic division: pass `r` leaves the `r`-th Taylor coefficient
+/// at `x`, which times `r!` is the derivative); orders above the degree are 0.
+pub fn evaluate_derivatives(coefficients: &[f64], x: f64, out: &mut [f64]) {
+    let n = coefficients.len();
+    let mut b = [0.0; crate::request::MAX_DEGREE + 1];
+    if n > b.len() {
+        for (r, o) in out.iter_mut().enumerate() {
+            *o = evaluate(coefficients, x, r);
+        }
+        return;
+    }
+    b[..n].copy_from_slice(coefficients);
+    let mut factorial = 1.0;
+    for (r, o) in out.iter_mut().enumerate() {
+        if r >= n {
+            *o = 0.0;
+            continue;
+        }
+        for j in (r..n - 1).rev() {
+            b[j] += x * b[j + 1];
+        }
+        if r > 0 {
+            factorial *= r as f64;
+        }
+        *o = b[r] * factorial;
+    }
+}
+
 /// `H[i][j] = ∫₀¹ (dᵏ τⁱ/dτᵏ)(dᵏ τʲ/dτᵏ) dτ` for degree `n` (thesis (4.9) on
 /// `[0, 1]`, ascending order): the cost of one segment in nondimensional time is
 /// `cᵀ H c`, and in seconds `cᵀ H c / Tᵢ^(2k−1)` (erratum 8).

@@ -210,6 +210,37 @@ impl Trajectory {
         }))
     }
 
+    /// The position and its first `N − 1` derivatives at `t`, SI units, with one
+    /// segment lookup (orders above the degree are zero): what a controller
+    /// asks for at every tick.
+    ///
+    /// ```
+    /// # use quadcart_planner::{plan, PlanRequest};
+    /// # use nalgebra::Vector3;
+    /// let waypoints = [Vector3::zeros(), Vector3::new(1.0, 0.0, 0.0), Vector3::new(1.0, 1.0, 0.5)];
+    /// let trajectory = plan(&PlanRequest::new(waypoints.to_vec(), vec![1.0, 1.5]))?;
+    /// let [p, v, a, j, s] = trajectory.derivatives::<5>(0.7)?;
+    /// assert_eq!(p, trajectory.evaluate(0.7, 0)?);
+    /// assert!((s - trajectory.evaluate(0.7, 4)?).norm() < 1e-9);
+    /// # let _ = (v, a, j);
+    /// # Ok::<(), quadcart_planner::PlanError>(())
+    /// ```
+    ///
+    /// # Errors
+    /// [`PlanError::TimeOutOfRange`] outside `[0, duration]`.
+    pub fn derivatives<const N: usize>(&self, t: f64) -> Result<[Vector3<f64>; N], PlanError> {
+        let (i, s) = self.locate(t)?;
+        let mut out = [Vector3::zeros(); N];
+        let mut values = [0.0; N];
+        for axis in 0..3 {
+            polynomial::evaluate_derivatives(self.segment_coefficients(i, axis), s, &mut values);
+            for (o, v) in out.iter_mut().zip(values.iter()) {
+                o[axis] = *v;
+            }
+        }
+        Ok(out)
+    }
+
     /// [`Self::evaluate`] at many times.
     ///
     /// # Errors
@@ -241,6 +272,26 @@ impl Trajectory {
                 ))
             }
         }
+    }
+
+    /// Yaw and its first `N − 1` derivatives at `t`, rad/sʳ, with one segment
+    /// lookup (orders above the yaw track's degree are zero; all zero without
+    /// a yaw track).
+    ///
+    /// # Errors
+    /// [`PlanError::TimeOutOfRange`] outside `[0, duration]`.
+    pub fn yaw_derivatives<const N: usize>(&self, t: f64) -> Result<[f64; N], PlanError> {
+        let (i, s) = self.locate(t)?;
+        let mut out = [0.0; N];
+        if let Some(track) = &self.yaw {
+            let n1 = track.degree + 1;
+            polynomial::evaluate_derivatives(
+                &track.coefficients[i * n1..(i + 1) * n1],
+                s,
+                &mut out,
+            );
+        }
+        Ok(out)
     }
 
     /// How far `point` (m) lies outside the corridor of `segment`: the

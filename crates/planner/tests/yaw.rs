@@ -123,3 +123,52 @@ fn bad_yaw_input_is_an_error() {
         Err(PlanError::InvalidInput { .. })
     ));
 }
+
+#[test]
+fn all_derivatives_at_once_agree_with_one_at_a_time() {
+    // Degree 9 (above the default) so that the Taylor shift runs over ten
+    // coefficients; orders above the degree of the yaw track (3) are zero.
+    let waypoints = vec![
+        Vector3::zeros(),
+        Vector3::new(1.0, 0.5, 0.2),
+        Vector3::new(2.0, -0.5, 0.8),
+        Vector3::new(2.5, 1.0, 0.4),
+    ];
+    let request = PlanRequest {
+        degree: 9,
+        yaw: Some(vec![0.0, 1.0, 2.5, -1.0]),
+        ..PlanRequest::new(waypoints, vec![1.0, 0.7, 1.8])
+    };
+    let trajectory = plan(&request).unwrap();
+    for k in 0..=70 {
+        let t = trajectory.duration() * f64::from(k) / 70.0;
+        let all = trajectory.derivatives::<12>(t).unwrap();
+        for (order, value) in all.iter().enumerate() {
+            if order > 9 {
+                assert_eq!(*value, Vector3::zeros(), "order {order}");
+                continue;
+            }
+            let one = trajectory.evaluate(t, order).unwrap();
+            assert!(
+                (value - one).norm() <= 1e-10 * (1.0 + one.norm()),
+                "t = {t}, order {order}: {value:?} vs {one:?}"
+            );
+        }
+        let yaw = trajectory.yaw_derivatives::<5>(t).unwrap();
+        for (order, value) in yaw.iter().enumerate() {
+            let one = if order > 3 {
+                0.0
+            } else {
+                trajectory.yaw(t, order).unwrap()
+            };
+            assert!(
+                (value - one).abs() <= 1e-10 * (1.0 + one.abs()),
+                "t = {t}, yaw order {order}: {value} vs {one}"
+            );
+        }
+    }
+    assert!(matches!(
+        trajectory.derivatives::<5>(-1.0),
+        Err(PlanError::TimeOutOfRange { .. })
+    ));
+}

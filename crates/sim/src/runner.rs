@@ -214,26 +214,22 @@ impl Simulation {
     pub fn reference(&self, t: f64) -> Result<FlatOutput, SimError> {
         let traj = &self.trajectory;
         let end = traj.duration();
-        let yaw = |order: usize, at: f64| -> Result<f64, SimError> {
-            if traj.yaw_track().is_some() {
-                Ok(traj.yaw(at, order)?)
-            } else {
-                Ok(0.0)
-            }
-        };
         if t >= end {
-            return Ok(FlatOutput::hover(traj.evaluate(end, 0)?, yaw(0, end)?));
+            let [yaw] = traj.yaw_derivatives::<1>(end)?;
+            return Ok(FlatOutput::hover(traj.evaluate(end, 0)?, yaw));
         }
         let t = t.max(0.0);
+        let [position, velocity, acceleration, jerk, snap] = traj.derivatives::<5>(t)?;
+        let [yaw, yaw_rate, yaw_acceleration] = traj.yaw_derivatives::<3>(t)?;
         Ok(FlatOutput {
-            position: traj.evaluate(t, 0)?,
-            velocity: traj.evaluate(t, 1)?,
-            acceleration: traj.evaluate(t, 2)?,
-            jerk: traj.evaluate(t, 3)?,
-            snap: traj.evaluate(t, 4)?,
-            yaw: yaw(0, t)?,
-            yaw_rate: yaw(1, t)?,
-            yaw_acceleration: yaw(2, t)?,
+            position,
+            velocity,
+            acceleration,
+            jerk,
+            snap,
+            yaw,
+            yaw_rate,
+            yaw_acceleration,
         })
     }
 
@@ -362,7 +358,7 @@ struct Run {
     last_imu_time: Option<f64>,
     ekf: Option<ParameterEkf>,
     nis: Option<f64>,
-    frame: Option<CartFrame>,
+    frame: CartFrame,
     next_adaptation: f64,
     controller: Controller,
     base_parameters: Parameters,
@@ -406,7 +402,7 @@ impl Run {
             last_imu_time: None,
             ekf,
             nis: None,
-            frame: None,
+            frame: sim.dynamics.frame(&sim.profile.at(0.0)),
             next_adaptation: 0.0,
             controller,
             base_parameters: Parameters::from_vehicle(&sim.model, 0.0),
@@ -424,39 +420,23 @@ impl Run {
     fn advance(&mut self, sim: &Simulation, target: f64) -> Result<(), SimError> {
         let dt = target - self.state.time;
         let input = Input::new(self.u_in, sim.profile);
-        let (_, end) = integrate::step_from(
-            &sim.dynamics,
-            &mut self.state,
-            &input,
-            dt,
-            self.frame.as_ref(),
-        )
-        .map_err(|error| SimError::Physics {
-            time: self.state.time,
-            error,
-        })?;
-        // The next step starts where this one ended: its cart frame is this end.
-        self.frame = Some(end);
+        integrate::step_from(&sim.dynamics, &mut self.state, &input, dt, &mut self.frame).map_err(
+            |error| SimError::Physics {
+                time: self.state.time,
+                error,
+            },
+        )?;
         self.state.time = target;
         Ok(())
     }
 
-    /// The cart's frame at `now`, the time the physics has reached: the end
-    /// frame of the last step (computed afresh before the first).
-    fn frame_now(&self, sim: &Simulation, now: f64) -> CartFrame {
-        match self.frame {
-            Some(frame) => frame,
-            None => sim.dynamics.frame(&sim.profile.at(now)),
-        }
-    }
-
     /// An IMU tick: sample, then update the estimator.
     fn sense(&mut self, sim: &Simulation, now: f64) -> Result<(), SimError> {
-        let frame = self.frame_now(sim, now);
-        let kin = frame.kinematics;
+        // The frame at the end of the last step is the cart's frame now.
+        let kin = self.frame.kinematics;
         self.last_imu = self
             .imu
-            .sample(&sim.dynamics, &self.state, &frame, &mut self.rng);
+            .sample(&sim.dynamics, &self.state, &self.frame, &mut self.rng);
         self.last_imu.time = now;
         if let Some(ekf) = &mut self.ekf {
             let (gyro, accel_z) = (&self.last_imu.gyro, self.last_imu.accel.z);
@@ -477,8 +457,7 @@ impl Run {
     /// A controller tick: adapt, command, record.
     fn control(&mut self, sim: &Simulation, now: f64, period: f64) -> Result<Sample, SimError> {
         let control_error = |error| SimError::Control { time: now, error };
-        let frame = self.frame_now(sim, now);
-        let kin = frame.kinematics;
+        let kin = self.frame.kinematics;
         let adapt_due = now + SIMULTANEOUS >= self.next_adaptation;
         if let (ControlMode::Adaptive, Some(ekf), true) =
             (sim.scenario.controller.mode, &self.ekf, adapt_due)
@@ -511,17 +490,17 @@ impl Run {
         if command.saturated {
             self.saturated_s += period;
         }
-        Ok(self.record(sim, now, &frame, reference, command))
+        Ok(self.record(sim, now, reference, command))
     }
 
     fn record(
         &self,
         sim: &Simulation,
         now: f64,
-        frame: &CartFrame,
         reference: FlatOutput,
         command: Command,
     ) -> Sample {
+        let frame = &self.frame;
         let mut state = self.state;
         state.time = now;
         state.cart_angle = frame.kinematics.angle;
