@@ -274,7 +274,6 @@ impl Dynamics {
     /// [`Self::accelerations`] with the cart's [`CartFrame`] already computed.
     #[must_use]
     pub fn accelerations_in(&self, state: &State, frame: &CartFrame) -> Accelerations {
-        let q = state.attitude.normalize().unwrap_or(Quaternion::IDENTITY);
         let w = state.omega;
         let mp = &frame.mass_properties;
         let (mass, com, inertia) = (mp.mass, mp.centre_of_mass, mp.inertia);
@@ -296,7 +295,8 @@ impl Dynamics {
         let omega_dot = frame.inverse_inertia * torque;
         let specific_force =
             (force - w.cross(&w.cross(&com)) * mass - lin_extra) / mass + com.cross(&omega_dot);
-        let acceleration = q.rotate(&specific_force) - Vector3::z() * self.gravity;
+        let acceleration =
+            state.attitude.rotate_non_unit(&specific_force) - Vector3::z() * self.gravity;
         Accelerations {
             specific_force,
             acceleration,

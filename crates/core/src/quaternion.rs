@@ -261,7 +261,7 @@ impl Quaternion {
         if n <= 0.0 {
             return Err(CoreError::ZeroQuaternion);
         }
-        Ok(Self::new(self.w / n, self.x / n, self.y / n, self.z / n))
+        Ok(self.scale(1.0 / n))
     }
 
     /// Every component multiplied by `s`. Also available as `q * s` and `s * q`.
@@ -296,6 +296,31 @@ impl Quaternion {
     pub fn rotate(&self, v: &Vector3<f64>) -> Vector3<f64> {
         let u = self.vector();
         let t = u.cross(v) * 2.0;
+        v + t * self.w + u.cross(&t)
+    }
+
+    /// [`Self::rotate`] by `q / |q|` for a quaternion that is not exactly unit
+    /// (an RK4 stage): `t = 2 u × v / |q|²`, one division and no square root;
+    /// `v` itself for the zero quaternion.
+    ///
+    /// ```
+    /// use quadcart_core::Quaternion;
+    /// use nalgebra::Vector3;
+    /// let q = Quaternion::from_axis_angle(&Vector3::new(0.3, -1.0, 0.5), 0.8)?;
+    /// let v = Vector3::new(1.0, 2.0, -0.5);
+    /// let scaled = q.scale(1.7);
+    /// assert!((scaled.rotate_non_unit(&v) - q.rotate(&v)).norm() < 1e-14);
+    /// # Ok::<(), quadcart_core::CoreError>(())
+    /// ```
+    #[inline]
+    #[must_use]
+    pub fn rotate_non_unit(&self, v: &Vector3<f64>) -> Vector3<f64> {
+        let n2 = self.norm_squared();
+        if !(n2 > 0.0) {
+            return *v;
+        }
+        let u = self.vector();
+        let t = u.cross(v) * (2.0 / n2);
         v + t * self.w + u.cross(&t)
     }
 
