@@ -240,15 +240,15 @@ pub(crate) fn joseph(p: &Sym, inn: &Innovation, kt: &[[f64; N]; 4], out: &mut Sy
     // Row i of the result (stored as column i: the result is symmetric), from
     // the diagonal on; the lower part is the mirror image.
     for i in 0..N {
-        let row = &mut out[i];
-        row[i..].copy_from_slice(&p[i][i..]);
-        // One contiguous pass over the row per measurement: it vectorises.
-        for m in 0..4 {
-            let (k, h) = (kt[m][i], hp[m][i]);
-            let (e_m, kt_m) = (&e[m], &kt[m]);
-            for j in i..N {
-                row[j] -= k * e_m[j] + kt_m[j] * h;
+        let k_i = [kt[0][i], kt[1][i], kt[2][i], kt[3][i]];
+        let hp_i = [hp[0][i], hp[1][i], hp[2][i], hp[3][i]];
+        let (src, row) = (&p[i], &mut out[i]);
+        for j in i..N {
+            let mut v = src[j];
+            for m in 0..4 {
+                v -= k_i[m] * e[m][j] + kt[m][j] * hp_i[m];
             }
+            row[j] = v;
         }
     }
     for i in 0..N {
