@@ -316,7 +316,7 @@ impl Quaternion {
     #[must_use]
     pub fn rotate_non_unit(&self, v: &Vector3<f64>) -> Vector3<f64> {
         let n2 = self.norm_squared();
-        if !(n2 > 0.0) {
+        if n2.is_nan() || n2 <= 0.0 {
             return *v;
         }
         let u = self.vector();
