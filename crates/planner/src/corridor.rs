@@ -38,8 +38,14 @@
 //!   the segment leaves the corridor. Control points `0` and `n` are the segment
 //!   ends, where `d = 0`, and are skipped: `2 · 3 · (n − 1)` rows per segment.
 //!
-//! Components `a` with `(I − u uᵀ)_{a·} = 0` (a segment along a coordinate axis)
-//! are identically zero and are left out.
+//! Where one component implies the others' bounds, its rows are left out: `uᵀd = 0`
+//! gives `|d_a| ≤ Σ_{b≠a} |u_b| |d_b| / |u_a|`, so if the largest component of `u`
+//! has `|u_a| ≥ Σ_{b≠a} |u_b|`, `|d_b| ≤ δᵢ` for the other two already bounds `d_a`
+//! (`implied_axis`). The corridor's cross-section is then a parallelogram, not a
+//! hexagon, and a segment has `2 · 2` rows per sample or control point instead of
+//! `2 · 3` (the same feasible set; this includes a segment along a coordinate axis,
+//! where `d_a ≡ 0`). For uniformly random directions, about 65 % of the segments
+//! qualify.
 //!
 //! # Sparsity
 //! `P` (upper triangle) and `A` are built column by column directly in
@@ -47,28 +53,45 @@
 //! bubbles between its two knots, so `P` is block-tridiagonal, and every corridor
 //! row touches the unknowns of one segment only: the KKT matrix Clarabel factors is
 //! banded and the work grows linearly with the number of segments. Two further
-//! steps cut the factorisation work about threefold ([`Formulation::Lifted`], the
-//! default; [`Formulation::Direct`] writes the rows as above, for comparison; on
-//! 19 sampled segments the factor has 9.6k instead of 22k nonzeros):
+//! steps halve the nonzeros of the factor and cut the interior-point iterations
+//! ([`Formulation::Lifted`], the default; [`Formulation::Direct`] writes the rows as
+//! above, for comparison; on 19 sampled segments the factor has 8.4k instead of
+//! 17.5k nonzeros, and 9 instead of 15 iterations):
 //! - the offset lies in the plane perpendicular to `uᵢ`, so at each sample only its
 //!   two coordinates `ξ = [e₁ e₂]ᵀ (p − Wᵢ)` in an orthonormal basis of that plane
 //!   are needed. They become unknowns (scaled by `δᵢ`), defined by two equality
-//!   rows, and the `2 · 3` bounds `|(ξ₁ e₁ + ξ₂ e₂)_a| ≤ δᵢ` have two nonzeros
-//!   each, instead of `2 · 3` rows with up to 18 nonzeros;
+//!   rows, and the `2 · 3` (or `2 · 2`) bounds `|(ξ₁ e₁ + ξ₂ e₂)_a| ≤ δᵢ` have two
+//!   nonzeros each, instead of as many rows with up to 18 nonzeros;
 //! - with sampled corridors, the derivative unknowns at an interior knot `j` are
-//!   components in a frame `(nⱼ, uⱼ × nⱼ, uⱼ)`, `nⱼ ∥ uⱼ₋₁ × uⱼ`, and segment `i`
-//!   uses `e₁ = nᵢ₊₁`: each definition row then touches 9 or 12 knot unknowns
-//!   instead of 12 or 18. (End knots keep the world axes, so that end derivatives
-//!   can be fixed or freed per axis.)
+//!   components along the directions of a knot frame, and segment `i` uses
+//!   `e₁ = nᵢ₊₁`, `e₂ = uᵢ × nᵢ₊₁` with `nⱼ ∥ uⱼ₋₁ × uⱼ`. Between two constrained
+//!   segments the frame is the skew `(nⱼ, uⱼ, uⱼ₋₁)`: the offsets of segment `j − 1`
+//!   (`⊥ uⱼ₋₁`) depend only on the components along `nⱼ` and `uⱼ`, those of
+//!   segment `j` only on those along `nⱼ` and `uⱼ₋₁`, so each segment's rows touch
+//!   12 knot unknowns and each definition row 9. (With `|uⱼ₋₁ · uⱼ| > 0.9` the
+//!   skew frame would be ill-conditioned and, next to an unconstrained segment,
+//!   needless; the knot then has the orthonormal `(nⱼ, uⱼ × nⱼ, uⱼ)`, and a row
+//!   up to 12 unknowns. End knots keep the world axes, so that end derivatives can
+//!   be fixed or freed per axis.) Clarabel's iterates do not depend on this choice
+//!   of coordinates (up to its static regularisation), only the factor's fill does.
 //!
 //! # Conditioning and solver settings
 //! The objective is normalised so that the unconstrained optimum (found by a
 //! banded Cholesky factorisation of `P`, cheap) is 10: the duals are then of order
 //! one and the interior-point method needs 9-12 iterations. With this scaling
 //! Clarabel's own equilibration, presolve and iterative refinement only cost time
-//! and are off ([`QpSettings`] has the defaults: gap and feasibility tolerances
-//! 1e-9, QDLDL). Without any inequality the QP is a single linear solve, which is
-//! then refined.
+//! and are off. The QP's objective leaves out the cost of the trajectory with all
+//! unknowns zero, a constant that can be anything from about the optimum to
+//! thousands of times it, so Clarabel's *relative* gap (relative to that objective)
+//! would stop at an accuracy that depends on it; the rule is the *absolute* gap,
+//! 1e-6 in the normalised units (at most 1e-7 of the cost), and the relative one,
+//! 1e-12, is only a safety net for very expensive problems. Feasibility is to 1e-9;
+//! steps go up to 0.999 of the way to the cone boundary (Clarabel's default 0.99
+//! takes 4-6 % more iterations); QDLDL factors the KKT matrix (faer's sparse
+//! `LDLᵀ`, Clarabel's feature `faer-sparse`, is no faster: with about ten flops per
+//! nonzero of the factor it stays below faer's supernodal threshold and runs its
+//! simplicial code). Without any inequality the QP is a single linear solve, which
+//! is then refined.
 //!
 //! # Warm structure
 //! Replanning repeats problems of the same shape. The last Clarabel solver of each
@@ -115,8 +138,14 @@ pub fn solve(request: &PlanRequest, durations: &[f64]) -> Result<Trajectory, Pla
 /// Solver settings for [`CorridorQp::solve_with`]; the defaults are what [`solve`] uses.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct QpSettings {
-    /// Clarabel's absolute and relative duality-gap tolerance (scaled problem).
-    pub tol_gap: f64,
+    /// Clarabel's absolute duality-gap tolerance, in the units of the normalised
+    /// objective (the unconstrained optimum costs 10): the stopping rule that matters,
+    /// as it does not depend on the constant that the QP's objective leaves out.
+    pub tol_gap_abs: f64,
+    /// Clarabel's relative duality-gap tolerance, relative to the QP's objective
+    /// (which leaves out a constant): only a safety net for very expensive problems,
+    /// whose absolute gap cannot reach `tol_gap_abs` in floating point.
+    pub tol_gap_rel: f64,
     /// Clarabel's primal and dual feasibility tolerance (scaled problem).
     pub tol_feas: f64,
     /// Iteration limit.
@@ -141,14 +170,15 @@ pub struct QpSettings {
 impl Default for QpSettings {
     fn default() -> Self {
         Self {
-            tol_gap: 1e-9,
+            tol_gap_abs: 1e-6,
+            tol_gap_rel: 1e-12,
             tol_feas: 1e-9,
             max_iter: 200,
             equilibrate: false,
             iterative_refinement: false,
             static_regularization: true,
             static_regularization_constant: 1e-8,
-            max_step_fraction: 0.99,
+            max_step_fraction: 0.999,
             reuse_structure: true,
         }
     }
@@ -159,8 +189,8 @@ impl QpSettings {
         DefaultSettings {
             verbose: false,
             max_iter: self.max_iter,
-            tol_gap_abs: self.tol_gap,
-            tol_gap_rel: self.tol_gap,
+            tol_gap_abs: self.tol_gap_abs,
+            tol_gap_rel: self.tol_gap_rel,
             tol_feas: self.tol_feas,
             equilibrate_enable: self.equilibrate,
             // Without inequalities there is a single KKT solve: refine it to full accuracy.
@@ -208,13 +238,15 @@ pub struct SolveStats {
 /// How the corridor rows are written.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum Formulation {
-    /// Each of the `2 · 3` rows per sample (or control point) is written directly in
-    /// the trajectory unknowns of its segment: up to 18 nonzeros each.
+    /// Each of the `2 · 3` rows per sample (or control point; `2 · 2` where one offset
+    /// component is implied) is written directly in the trajectory unknowns of its
+    /// segment: up to 18 nonzeros each.
     Direct,
     /// Per sample, the offset's two coordinates `ξ = [e₁ e₂]ᵀ (p − Wᵢ)` in an
     /// orthonormal basis of the plane perpendicular to `uᵢ` are extra unknowns defined
-    /// by two equality rows; the `2 · 3` bounds `|(ξ₁ e₁ + ξ₂ e₂)_a| ≤ δᵢ` then have
-    /// two nonzeros each. Half the nonzeros in the KKT factor, about twice as fast.
+    /// by two equality rows; the `2 · 3` (or `2 · 2`) bounds `|(ξ₁ e₁ + ξ₂ e₂)_a| ≤ δᵢ`
+    /// then have two nonzeros each. Half the nonzeros in the KKT factor, fewer
+    /// iterations, several times as fast.
     #[default]
     Lifted,
 }
@@ -256,8 +288,13 @@ struct CorridorRows {
 }
 
 /// Dot products of frame directions below this are structural zeros (the
-/// directions are unit vectors built to be orthogonal).
+/// directions are unit vectors; those meant to be orthogonal are built so).
 const DOT_EPS: f64 = 1e-13;
+
+/// A knot frame `(nⱼ, uⱼ, uⱼ₋₁)` is used only while `|uⱼ₋₁ · uⱼ|` is at most this:
+/// the Gram matrix of its directions then has a condition number of at most
+/// `(1 + 0.9) / (1 − 0.9) = 19`.
+const SKEW_LIMIT: f64 = 0.9;
 
 /// The assembled QP of one request, ready for Clarabel: `min ½ yᵀ P y + qᵀ y`
 /// subject to `A y + s = b`, `s` in `{0}ᵉ × ℝ₊ⁱ`.
@@ -352,9 +389,14 @@ impl CorridorQp {
             is_constrained[*i] = true;
         }
 
-        // Frames. Lifted: an interior knot j starting a constrained segment gets
-        // (nⱼ, uⱼ × nⱼ, uⱼ) with nⱼ ⊥ uⱼ₋₁, uⱼ, and segment i's offset basis starts
-        // with nᵢ₊₁, so that each offset row touches few knot unknowns.
+        // Frames. Lifted: an interior knot j starting a constrained segment gets a frame
+        // of three unit vectors containing nⱼ ⊥ uⱼ₋₁, uⱼ, and segment i's offset basis
+        // starts with nᵢ₊₁, so that each offset row touches few knot unknowns. If the
+        // segment before is constrained too, the frame is the skew (nⱼ, uⱼ, uⱼ₋₁): the
+        // offsets of segment j − 1 (⊥ uⱼ₋₁) then depend only on the components along nⱼ
+        // and uⱼ, those of segment j (⊥ uⱼ) only on those along nⱼ and uⱼ₋₁. Otherwise,
+        // and when uⱼ₋₁ and uⱼ are too close to parallel for a skew frame, it is the
+        // orthonormal (nⱼ, uⱼ × nⱼ, uⱼ).
         // (Only for sampled corridors: the Bernstein rows of guaranteed ones touch one
         // knot each already, and the rotated frames would only make P denser.)
         let use_frames = lifted && request.corridor_mode == CorridorMode::Sampled;
@@ -371,7 +413,12 @@ impl CorridorQp {
                     Some(c) if c.norm() > 1e-6 => c / c.norm(),
                     _ => perpendicular_basis(&u)[0],
                 };
-                frames.push(Matrix3::from_columns(&[nj, u.cross(&nj), u]));
+                let skew_partner = direction[j - 1]
+                    .filter(|prev| is_constrained[j - 1] && prev.dot(&u).abs() <= SKEW_LIMIT);
+                frames.push(match skew_partner {
+                    Some(prev) => Matrix3::from_columns(&[nj, u, prev]),
+                    None => Matrix3::from_columns(&[nj, u.cross(&nj), u]),
+                });
                 knot_frame[j] = frames.len() - 1;
                 normal[j] = Some(nj);
             }
@@ -483,8 +530,8 @@ impl CorridorQp {
         }
         let dir = |v: &Unknown| frames[v.frame].column(v.component).into_owned();
         let dot = |a: &Unknown, b: &Unknown| {
-            if a.frame == b.frame {
-                if a.component == b.component { 1.0 } else { 0.0 }
+            if a.frame == b.frame && a.component == b.component {
+                1.0
             } else {
                 let d = frames[a.frame]
                     .column(a.component)
@@ -604,9 +651,12 @@ impl CorridorQp {
                     }
                 }
             }
+            let implied = implied_axis(&u);
             let axes: Vec<usize> = (0..3)
                 .filter(|a| {
-                    if lifted {
+                    if implied == Some(*a) {
+                        false
+                    } else if lifted {
                         e.iter().any(|v| v[*a] != 0.0)
                     } else {
                         projection.row(*a).iter().any(|x| *x != 0.0)
@@ -853,7 +903,8 @@ impl CorridorQp {
             ..*settings
         };
         let tight = QpSettings {
-            tol_gap: settings.tol_gap.min(1e-12),
+            tol_gap_abs: settings.tol_gap_abs.min(1e-12),
+            tol_gap_rel: settings.tol_gap_rel.min(1e-12),
             tol_feas: settings.tol_feas.min(1e-12),
             iterative_refinement: true,
             max_iter: settings.max_iter.max(400),
@@ -1188,6 +1239,16 @@ fn perpendicular_basis(u: &Vector3<f64>) -> [Vector3<f64>; 2] {
     let second = u.cross(&first);
     let second = second / second.norm();
     [first, second]
+}
+
+/// The component of the offset `d ⊥ u` whose bounds the other two imply, if any:
+/// `u_a d_a = −Σ_{b≠a} u_b d_b` gives `|d_a| ≤ δ Σ_{b≠a} |u_b| / |u_a| ≤ δ` once
+/// `|d_b| ≤ δ` for `b ≠ a`, whenever `|u_a| ≥ Σ_{b≠a} |u_b|` (only the largest
+/// `|u_a|` can qualify, and only one component is dropped). The cross-section of the
+/// corridor is then a parallelogram, bounded by four rows instead of six.
+fn implied_axis(u: &Vector3<f64>) -> Option<usize> {
+    let largest = u.iamax();
+    (2.0 * u[largest].abs() >= u.abs().sum()).then_some(largest)
 }
 
 /// Zeroes entries that are round-off of structural zeros (relative to the row).

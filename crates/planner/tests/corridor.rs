@@ -419,13 +419,25 @@ fn problem_size_and_sparsity_are_linear_in_the_segments() {
         let request = with_corridor(unit_steps(m, 71), 0.1, CorridorMode::Sampled, 10);
         for formulation in [Formulation::Direct, Formulation::Lifted] {
             let qp = CorridorQp::build_with(&request, &vec![1.0; m], formulation).unwrap();
-            // 9 free derivatives per interior knot, 2 · 3 · n_c bounds per segment (erratum 11).
+            // 9 free derivatives per interior knot, 2 · 3 · n_c bounds per segment (erratum 11),
+            // 2 · 2 · n_c where the bounds of two offset components imply the third's
+            // (`|u_a| ≥ Σ_{b≠a} |u_b|`: the corridor's cross-section is a parallelogram).
             assert_eq!(qp.trajectory_unknowns(), (m - 1) * 9);
-            assert_eq!(qp.inequalities(), m * 60);
+            let bounds: usize = request
+                .waypoints
+                .windows(2)
+                .map(|w| {
+                    let u = (w[1] - w[0]).normalize().abs();
+                    if 2.0 * u.max() >= u.sum() { 40 } else { 60 }
+                })
+                .sum();
+            assert_eq!(qp.inequalities(), bounds);
+            assert!(bounds < m * 60);
             let (p, a) = qp.nonzeros();
             // Each Hessian column: its own knot (the same component, orders up to its
-            // own) and the previous knot (one component, or all three when the two
-            // knots' unknowns are in different frames).
+            // own, or also the other non-orthogonal one of a skew frame) and the
+            // previous knot (one component, or all three when the two knots' unknowns
+            // are in different frames).
             let per_column = if formulation == Formulation::Direct {
                 6
             } else {
