@@ -113,50 +113,29 @@ def targets(sections: dict[str, Section]) -> tuple[str, list[str]]:
         if not ok:
             missed.append(f"{what}: {need}, measured {shown if shown is not None else fmt_factor(got)}")
 
+    def add_speedup(what: str, need: str, peer: float | None, ours: float | None, least: float) -> None:
+        """A row for `peer / ours ≥ least` (times per call), "not measured" without both."""
+        if ours and peer:
+            add(what, need, peer / ours, peer / ours >= least, None, least)
+        else:
+            add(what, need, None, None)
+
     plan = sections["planning"].values if "planning" in sections else {}
     for m, need in ((19, 100.0), (99, 1000.0)):
         ours = plan.get(f"time {m} quadcart")
         for name in ("rotorpy MinSnap", "minsnap-trajectories"):
             t = plan.get(f"time {m} {name}")
-            if ours and t:
-                add(
-                    f"planning, {m} segments, vs {name}",
-                    f"≥ {need:.0f}×",
-                    t / ours,
-                    t / ours >= need,
-                    None,
-                    need,
-                )
-            else:
-                add(f"planning, {m} segments, vs {name}", f"≥ {need:.0f}×", None, None)
+            add_speedup(f"planning, {m} segments, vs {name}", f"≥ {need:.0f}×", t, ours, need)
     for m in (4, 19, 99, 999):
         ours = plan.get(f"time {m} quadcart")
         t = plan.get(f"time {m} spline-trajectory")
-        if ours and t:
-            add(
-                f"planning, {m} segments, vs spline-trajectory",
-                "≤ 2× its time (ratio ≥ 0.5×)",
-                t / ours,
-                t / ours >= 0.5,
-                None,
-                0.5,
-            )
-        else:
-            add(f"planning, {m} segments, vs spline-trajectory", "≤ 2× its time (ratio ≥ 0.5×)", None, None)
+        add_speedup(
+            f"planning, {m} segments, vs spline-trajectory", "≤ 2× its time (ratio ≥ 0.5×)", t, ours, 0.5
+        )
     corr = sections["corridor"].values if "corridor" in sections else {}
     for m in (19, 99):
         ours, t = corr.get(f"time {m} quadcart"), corr.get(f"time {m} cvxpy + Clarabel")
-        if ours and t:
-            add(
-                f"corridor, {m} segments, vs cvxpy + Clarabel",
-                "≥ 10×",
-                t / ours,
-                t / ours >= 10.0,
-                None,
-                10.0,
-            )
-        else:
-            add(f"corridor, {m} segments, vs cvxpy + Clarabel", "≥ 10×", None, None)
+        add_speedup(f"corridor, {m} segments, vs cvxpy + Clarabel", "≥ 10×", t, ours, 10.0)
         rel = corr.get(f"cost {m} cvxpy + Clarabel")
         add(
             f"corridor, {m} segments, equal cost",
@@ -190,10 +169,7 @@ def targets(sections: dict[str, Section]) -> tuple[str, list[str]]:
     ekf = sections["ekf"].values if "ekf" in sections else {}
     ours = ekf.get("quadcart `ParameterEkf.update`")
     peer = ekf.get("filterpy `ExtendedKalmanFilter` (numpy)")
-    if ours and peer:
-        add("EKF step vs filterpy", "≥ 50×", peer / ours, peer / ours >= 50.0, None, 50.0)
-    else:
-        add("EKF step vs filterpy", "≥ 50×", None, None)
+    add_speedup("EKF step vs filterpy", "≥ 50×", peer, ours, 50.0)
     return table(["target", "required", "measured", "status"], rows), missed
 
 
