@@ -171,4 +171,32 @@ fn all_derivatives_at_once_agree_with_one_at_a_time() {
         trajectory.derivatives::<5>(-1.0),
         Err(PlanError::TimeOutOfRange { .. })
     ));
+    // Above the planner's highest degree (a trajectory assembled by hand) the
+    // derivatives come one order at a time, with the same values.
+    let degree = 18;
+    let coefficients: Vec<f64> = (0..3 * (degree + 1))
+        .map(|k| (0.37 * k as f64).sin())
+        .collect();
+    let long = quadcart_planner::Trajectory::new(
+        vec![Vector3::zeros(), Vector3::x()],
+        vec![1.3],
+        degree,
+        4,
+        coefficients,
+        0.0,
+        None,
+    )
+    .unwrap();
+    let all = long.derivatives::<21>(0.9).unwrap();
+    for (order, value) in all.iter().enumerate() {
+        let one = if order > degree {
+            Vector3::zeros()
+        } else {
+            long.evaluate(0.9, order).unwrap()
+        };
+        assert!(
+            (value - one).norm() <= 1e-12 * (1.0 + one.norm()),
+            "degree {degree}, order {order}: {value:?} vs {one:?}"
+        );
+    }
 }
