@@ -321,7 +321,8 @@ impl Simulation {
             if target <= now + SIMULTANEOUS {
                 break;
             }
-            // Equal RK4 steps of at most 1/physics up to the next event.
+            // Equal RK4 steps of at most 1/physics up to the next event (the
+            // 1e-9 keeps a gap of exactly k/physics, up to rounding, at k steps).
             let steps = ((target - now) * rates.physics * (1.0 - 1e-9))
                 .ceil()
                 .max(1.0) as u32;
