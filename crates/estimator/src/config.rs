@@ -75,42 +75,51 @@ pub enum LeverArm {
 
 /// Process noise `Q`: white-noise densities driving each state, per √s.
 ///
+/// The filter is a direct (output-error) method: the body rates and the motor
+/// states are predicted through the model from the commands, and the noise on
+/// them is kept small on purpose. Any "fictitious" process noise on a state
+/// the model predicts (the rates, the motors, or a random walk of the
+/// centre-of-mass offset, which acts as an integrated torque noise) lets the
+/// filter follow the gyro instead of the model, which turns it into an
+/// equation-error estimator; in closed loop the commands react to the gyro
+/// noise and such an estimator is biased (`docs/estimator.md`).
+///
 /// The parameters are random walks (thesis (3.12)-(3.13) with noise): their
 /// densities are in the filter's coordinates, so for the positive parameters a
 /// density `σ` is a relative drift of `σ √t` (`σ = 1e-3` allows 0.1 % over a
-/// second). The offsets' density is in metres and mapped to the logistic
-/// coordinate through its slope at the current estimate.
+/// second, the order of a battery's sag). The offsets' density is in metres
+/// and mapped to the logistic coordinate through its slope at the current
+/// estimate.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ProcessNoise {
-    /// Unmodelled angular acceleration (gyroscopic term, cart reaction,
-    /// products of inertia), rad/s/√s. Default `0.05`.
+    /// Unmodelled angular acceleration, rad/s/√s. Default `1e-4`.
     pub omega: f64,
     /// Motor states, normalised speed (or its square for
-    /// [`MotorModel::Squared`]) per √s. Default `0.01`.
+    /// [`MotorModel::Squared`]) per √s. Default `1e-5`.
     pub motor: f64,
-    /// `ln max_thrust_over_mass`, 1/√s. Default `1e-4`.
+    /// `ln max_thrust_over_mass`, 1/√s. Default `1e-3`.
     pub max_thrust_over_mass: f64,
     /// `ln max_thrust_over_ixx`, `ln max_thrust_over_iyy` and
-    /// `ln max_thrust_over_izz`, 1/√s. Default `1e-4`.
+    /// `ln max_thrust_over_izz`, 1/√s. Default `1e-3`.
     pub max_thrust_over_inertia: f64,
-    /// `ln max_torque_over_izz`, 1/√s. Default `1e-4`.
+    /// `ln max_torque_over_izz`, 1/√s. Default `1e-3`.
     pub max_torque_over_izz: f64,
-    /// `cog_offset_x` and `cog_offset_y`, m/√s. Default `1e-5`.
+    /// `cog_offset_x` and `cog_offset_y`, m/√s. Default `1e-7`.
     pub cog_offset: f64,
-    /// `ln motor_time_constant`, 1/√s. Default `1e-4`.
+    /// `ln motor_time_constant`, 1/√s. Default `1e-3`.
     pub motor_time_constant: f64,
 }
 
 impl Default for ProcessNoise {
     fn default() -> Self {
         Self {
-            omega: 0.05,
-            motor: 0.01,
-            max_thrust_over_mass: 1e-4,
-            max_thrust_over_inertia: 1e-4,
-            max_torque_over_izz: 1e-4,
-            cog_offset: 1e-5,
-            motor_time_constant: 1e-4,
+            omega: 1e-4,
+            motor: 1e-5,
+            max_thrust_over_mass: 1e-3,
+            max_thrust_over_inertia: 1e-3,
+            max_torque_over_izz: 1e-3,
+            cog_offset: 1e-7,
+            motor_time_constant: 1e-3,
         }
     }
 }
@@ -175,30 +184,95 @@ impl Default for InitialStd {
     }
 }
 
-/// Innovation gating on the normalised innovation squared
+/// Robust weighting of large innovations on the normalised innovation squared
 /// `NIS = νᵀ S⁻¹ ν` (χ² with 4 degrees of freedom for a consistent filter).
 ///
-/// An update whose NIS exceeds `nis_threshold` is skipped (the prediction is
-/// kept) and counted as an outlier. After `max_consecutive_rejections`
-/// rejections in a row the gate opens and stays open until an update passes
-/// it again: a filter started far from the truth, or a real change of the
-/// vehicle, would otherwise lock itself out for good.
+/// An update whose NIS exceeds `nis_threshold` is not rejected but applied
+/// with its innovation covariance inflated by `NIS / nis_threshold` (a Huber
+/// weight): the step in the state is bounded, the covariance shrinks only by
+/// the same fraction, and there is no lockout. A burst of outliers, a
+/// saturated stretch or a real change of the vehicle moves the estimates by a
+/// bounded amount per sample and never collapses the covariance.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Gating {
-    /// NIS above which an update is rejected. Default `30` (a consistent filter
-    /// exceeds it with probability 5e-6); `f64::INFINITY` disables gating.
+    /// NIS above which an update is downweighted. Default `30` (a consistent
+    /// filter exceeds it with probability 5e-6); `f64::INFINITY` applies every
+    /// update in full.
     pub nis_threshold: f64,
-    /// Rejections in a row after which updates are accepted again. Default `5`
-    /// (23 ms at 222 Hz): an outlier is a sample or two, a longer run means
-    /// the model (or the vehicle) is off and the filter must follow.
-    pub max_consecutive_rejections: u32,
 }
 
 impl Default for Gating {
     fn default() -> Self {
+        Self { nis_threshold: 30.0 }
+    }
+}
+
+/// The warm start: an equation-error least-squares fit over the first seconds
+/// of data gives the filter its starting point (see [`crate::warm_start`]).
+///
+/// Until it is done the filter only tracks the body rates; the parameters and
+/// their covariance stay at the guesses, so [`crate::ParameterEkf::estimate`]
+/// reports the guesses with their initial standard deviations.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct WarmStart {
+    /// Seconds of data the fit uses once the motors have settled. Default
+    /// `2`; `0` disables the warm start (the filter starts from the guesses).
+    pub duration: f64,
+    /// Motor settling before the data count, in time constants of the slowest
+    /// `τ` candidate: the unknown initial motor state has decayed by
+    /// `e^{−settle}` for it and by `e^{−settle · span}` for the guess. Default
+    /// `2` (a longer wait loses the excitation of a start transient, which on
+    /// a hovering flight may be all there is).
+    pub settle: f64,
+    /// The `τ` candidates span `[τ₀/span, τ₀·span]` around the guess `τ₀`.
+    /// Default `3`.
+    pub span: f64,
+    /// Factor on the fit's variances when the filter takes them: the
+    /// equation error is biased in closed loop. Default `9` (3σ of the fit is
+    /// 1σ of the filter).
+    pub inflation: f64,
+    /// Smallest relative standard deviation the filter starts a positive
+    /// parameter with. Default `0.05`.
+    pub relative_floor: f64,
+    /// Smallest standard deviation the filter starts an offset with, m.
+    /// Default `0.003`.
+    pub offset_floor: f64,
+}
+
+impl Default for WarmStart {
+    fn default() -> Self {
         Self {
-            nis_threshold: 30.0,
-            max_consecutive_rejections: 5,
+            duration: 2.0,
+            settle: 2.0,
+            span: 3.0,
+            inflation: 9.0,
+            relative_floor: 0.05,
+            offset_floor: 0.003,
+        }
+    }
+}
+
+/// Physical bounds on the estimates: after every update a positive parameter
+/// is kept within a factor `factor` of its guess and the motor time constant
+/// within `[min_time_constant, max_time_constant]`; each time a bound acts it
+/// is counted ([`crate::Counts::bounded`]). The offsets are bounded by the
+/// rotor disc already (their logistic coordinate).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Bounds {
+    /// Largest factor between an estimate and its guess. Default `10`.
+    pub factor: f64,
+    /// s. Default `1e-3`.
+    pub min_time_constant: f64,
+    /// s. Default `2`.
+    pub max_time_constant: f64,
+}
+
+impl Default for Bounds {
+    fn default() -> Self {
+        Self {
+            factor: 10.0,
+            min_time_constant: 1e-3,
+            max_time_constant: 2.0,
         }
     }
 }
@@ -220,8 +294,12 @@ pub struct EkfConfig {
     pub measurement_noise: MeasurementNoise,
     /// Initial standard deviations `P₀`.
     pub initial_std: InitialStd,
-    /// Innovation gating.
+    /// Robust weighting of large innovations.
     pub gating: Gating,
+    /// The warm start.
+    pub warm_start: WarmStart,
+    /// Physical bounds on the estimates.
+    pub bounds: Bounds,
     /// Lower bound on every diagonal element of the covariance, in the
     /// state's units squared (rad²/s², normalised speed², ln² and logistic
     /// units²). Keeps the filter from collapsing into overconfidence after a
@@ -261,6 +339,8 @@ impl Default for EkfConfig {
             measurement_noise: MeasurementNoise::default(),
             initial_std: InitialStd::default(),
             gating: Gating::default(),
+            warm_start: WarmStart::default(),
+            bounds: Bounds::default(),
             covariance_floor: 1e-12,
             gyroscopic: true,
             imu_position: Vector3::zeros(),
@@ -286,6 +366,20 @@ fn positive(value: f64, argument: &'static str) -> Result<(), EstimatorError> {
     }
     if value <= 0.0 {
         return Err(EstimatorError::NonPositive { argument, value });
+    }
+    Ok(())
+}
+
+fn above(value: f64, bound: f64, argument: &'static str) -> Result<(), EstimatorError> {
+    if !value.is_finite() {
+        return Err(EstimatorError::NonFinite { argument });
+    }
+    if value <= bound {
+        return Err(EstimatorError::NotAbove {
+            argument,
+            value,
+            bound,
+        });
     }
     Ok(())
 }
@@ -337,6 +431,17 @@ impl EkfConfig {
                 value: threshold,
             });
         }
+        let w = &self.warm_start;
+        non_negative(w.duration, "warm_start.duration")?;
+        non_negative(w.settle, "warm_start.settle")?;
+        above(w.span, 1.0, "warm_start.span")?;
+        positive(w.inflation, "warm_start.inflation")?;
+        positive(w.relative_floor, "warm_start.relative_floor")?;
+        positive(w.offset_floor, "warm_start.offset_floor")?;
+        let b = &self.bounds;
+        above(b.factor, 1.0, "bounds.factor")?;
+        positive(b.min_time_constant, "bounds.min_time_constant")?;
+        above(b.max_time_constant, b.min_time_constant, "bounds.max_time_constant")?;
         non_negative(self.covariance_floor, "covariance_floor")?;
         if !self.imu_position.iter().all(|x| x.is_finite()) {
             return Err(EstimatorError::NonFinite {

@@ -1,5 +1,5 @@
 //! The parameter-identification EKF (thesis 3.3), with the corrections of
-//! errata 6 and 7.
+//! errata 6 and 7, a warm start, robust weighting and physical bounds.
 //!
 //! Each step is a prediction (3.10)-(3.13) over the held command and a
 //! measurement update with the gyro and the body-z accelerometer:
@@ -14,21 +14,36 @@
 //! The printed update `P_k = (I − K H) P_{k−1}` uses the covariance before the
 //! prediction (erratum 7) and is not symmetric in floating point; the
 //! expanded Joseph form costs `O(n² m)` like the short form, stays correct to
-//! second order in gain errors, and is evaluated on the upper triangle and
-//! mirrored, so the covariance is exactly symmetric. A floor on the diagonal
-//! keeps variances from collapsing.
+//! second order in gain errors (it holds for any gain, which the warm-up and
+//! the robust weighting below use), and is evaluated on the upper triangle
+//! and mirrored, so the covariance is exactly symmetric. A floor on the
+//! diagonal keeps variances from collapsing.
 //!
-//! Innovation gating: an update whose normalised innovation squared exceeds
-//! the threshold is skipped and counted ([`Gating`]). Inputs are checked
-//! before anything changes, so an error leaves the filter untouched. After
-//! every update the covariance is checked (finite, positive variances,
-//! correlations within ±1, and a Cholesky factorisation every
+//! The filter runs in two phases ([`Phase`]):
+//! 1. **Warm-up**: while the [`crate::warm_start`] fit collects its data, only
+//!    the body rates are updated (the gain rows of the motors and parameters
+//!    are zero: a Schmidt "consider" filter), so neither the unknown initial
+//!    motor state nor a violent start can corrupt the parameters.
+//! 2. **Tracking**: the fit's result replaces the guesses (with its inflated
+//!    covariance) and the full filter runs.
+//!
+//! Robust weighting: an update whose normalised innovation squared exceeds
+//! the threshold is applied with its innovation covariance inflated by
+//! `NIS / threshold` ([`Gating`]): a bounded step, a covariance that shrinks
+//! only by that fraction, no rejection and no lockout. After every update the
+//! parameters are kept within physical [`Bounds`] (counted).
+//!
+//! Inputs are checked before anything changes, so an error leaves the filter
+//! untouched. After every update the covariance is checked (finite, positive
+//! variances, correlations within ±1, and a Cholesky factorisation every
 //! [`EkfConfig::full_check_interval`] updates); a step that fails is undone
 //! and reported as [`EstimatorError::Diverged`].
 //!
 //! [`Gating`]: crate::Gating
+//! [`Bounds`]: crate::Bounds
 
 use nalgebra::{SMatrix, Vector3, Vector4};
+use quadcart_core::cart::CartKinematics;
 use quadcart_core::{ROTOR_COUNT, Vehicle, math};
 
 use crate::config::{EkfConfig, MotorModel};
@@ -39,20 +54,23 @@ use crate::parameters::{
     Estimate, Estimates, PARAMETER_COUNT, PARAMETER_NAMES, Parameters, STATE_DIM, StateVector,
     index,
 };
+use crate::warm_start::{Fit, Solution};
 
 /// The filter covariance.
 pub type Covariance = SMatrix<f64, STATE_DIM, STATE_DIM>;
 
-/// What the gate decided for one measurement update.
+/// The standard deviation of the motor states when the warm start hands over
+/// (they come from the commands through the chosen `τ`), normalised speed.
+const MOTOR_STD_AFTER_WARM_START: f64 = 0.01;
+
+/// How one measurement update was weighted.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum GateDecision {
-    /// The NIS was within the threshold: the update was applied.
+    /// The NIS was within the threshold: the update was applied in full.
     Accepted,
-    /// The NIS exceeded the threshold: the update was skipped.
-    Rejected,
-    /// The NIS exceeded the threshold but the gate was open after a run of
-    /// rejections: the update was applied.
-    Reopened,
+    /// The NIS exceeded the threshold: the update was applied with its
+    /// innovation covariance inflated by `NIS / threshold`.
+    Downweighted,
 }
 
 /// The outcome of one measurement update.
@@ -62,7 +80,7 @@ pub struct UpdateReport {
     pub innovation: Vector4<f64>,
     /// Normalised innovation squared `νᵀ S⁻¹ ν` (χ² with 4 dof when consistent).
     pub nis: f64,
-    /// What the gate decided.
+    /// How the update was weighted.
     pub decision: GateDecision,
 }
 
@@ -71,18 +89,36 @@ pub struct UpdateReport {
 pub struct Counts {
     /// Prediction steps.
     pub predictions: u64,
-    /// Measurement updates attempted (accepted, rejected or reopened).
+    /// Measurement updates.
     pub updates: u64,
-    /// Updates applied with the NIS within the threshold.
+    /// Updates applied in full (NIS within the threshold).
     pub accepted: u64,
-    /// Updates skipped by the gate (outliers).
-    pub rejected: u64,
-    /// Updates applied above the threshold because the gate was open.
-    pub reopened: u64,
-    /// Current run of consecutive rejections.
-    pub consecutive_rejections: u32,
+    /// Updates downweighted because their NIS exceeded the threshold.
+    pub downweighted: u64,
+    /// Updates during the warm-up (body rates only).
+    pub warm_up: u64,
+    /// Updates after which a physical bound held a parameter.
+    pub bounded: u64,
     /// Steps undone because the covariance diverged.
     pub divergences: u64,
+}
+
+/// Where the filter is (see the module docs).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Phase {
+    /// The warm start collects data; the parameters are held at the guesses.
+    WarmUp,
+    /// The full filter runs.
+    Tracking,
+}
+
+/// What a prediction leaves for the measurement update that follows it (the
+/// warm start needs the step).
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Step {
+    u_in: Vector4<f64>,
+    dt: f64,
+    mid: CartCorrection,
 }
 
 /// The online parameter-identification EKF of thesis chapter 3.
@@ -90,7 +126,7 @@ pub struct Counts {
 /// ```
 /// use nalgebra::{Vector3, Vector4};
 /// use quadcart_core::Vehicle;
-/// use quadcart_estimator::{EkfConfig, ParameterEkf};
+/// use quadcart_estimator::{EkfConfig, ParameterEkf, Phase};
 ///
 /// let vehicle = Vehicle::prometheus();
 /// let mut ekf = ParameterEkf::new(&vehicle, EkfConfig::default())?;
@@ -98,6 +134,7 @@ pub struct Counts {
 /// let report = ekf.update(&Vector3::zeros(), 9.81, &u_hover, 1.0 / 222.0, None)?;
 /// assert!(report.nis.is_finite());
 /// assert_eq!(ekf.counts().updates, 1);
+/// assert_eq!(ekf.phase(), Phase::WarmUp);
 /// # Ok::<(), quadcart_estimator::EstimatorError>(())
 /// ```
 #[derive(Debug, Clone)]
@@ -115,28 +152,32 @@ pub struct ParameterEkf {
     q: StateVector,
     r: Vector4<f64>,
     fixed_correction: CartCorrection,
-    cached: Option<(u64, CartCorrection)>,
-    cart_angle: Option<f64>,
+    cached: Option<([u64; 3], CartCorrection)>,
+    cart: Option<CartKinematics>,
     previous_correction: Option<CartCorrection>,
-    frozen_thrust_over_izz: f64,
+    /// `[lower, upper]` of each parameter coordinate.
+    bounds: [[f64; 2]; PARAMETER_COUNT],
     last: Option<UpdateReport>,
     counts: Counts,
-    gate_open: bool,
+    /// The warm start while it runs.
+    warm: Option<Fit>,
+    /// The step of the last prediction, until its measurement update.
+    pending: Option<Step>,
 }
 
 /// Filters are equal when everything observable is: configuration, model,
-/// state, covariance, cart angle, gate and counts (not the scratch buffers).
+/// state, covariance, cart, warm start and counts (not the scratch buffers).
 impl PartialEq for ParameterEkf {
     fn eq(&self, other: &Self) -> bool {
         self.model == other.model
             && self.config == other.config
             && self.x == other.x
             && self.covariance() == other.covariance()
-            && self.cart_angle == other.cart_angle
-            && self.frozen_thrust_over_izz == other.frozen_thrust_over_izz
+            && self.cart == other.cart
             && self.last == other.last
             && self.counts == other.counts
-            && self.gate_open == other.gate_open
+            && self.warm == other.warm
+            && self.pending == other.pending
     }
 }
 
@@ -240,11 +281,7 @@ impl ParameterEkf {
         q[index::OFFSET_X] = sq(n.cog_offset);
         q[index::OFFSET_Y] = sq(n.cog_offset);
         q[index::LN_TIME_CONSTANT] = sq(n.motor_time_constant);
-        q[index::LN_THRUST_OVER_IZZ] = if model.tilted() {
-            sq(n.max_thrust_over_inertia)
-        } else {
-            0.0
-        };
+        q[index::LN_THRUST_OVER_IZZ] = sq(n.max_thrust_over_inertia);
         let m = &config.measurement_noise;
         let r = Vector4::new(
             sq(m.gyro_std),
@@ -252,7 +289,35 @@ impl ParameterEkf {
             sq(m.gyro_std),
             sq(m.accel_std),
         );
-        let fixed_correction = model.correction(0.0);
+        let b = &config.bounds;
+        let span = math::ln(b.factor);
+        let bounds = core::array::from_fn(|k| {
+            let t = theta[k];
+            if k == index::OFFSET_X - index::PARAMETERS || k == index::OFFSET_Y - index::PARAMETERS
+            {
+                [f64::NEG_INFINITY, f64::INFINITY]
+            } else if k == index::LN_TIME_CONSTANT - index::PARAMETERS {
+                [
+                    (t - span).max(math::ln(b.min_time_constant)),
+                    (t + span).min(math::ln(b.max_time_constant)),
+                ]
+            } else {
+                [t - span, t + span]
+            }
+        });
+        let warm = (config.warm_start.duration > 0.0).then(|| {
+            let prior: [f64; PARAMETER_COUNT] =
+                core::array::from_fn(|k| math::sqrt(p0[index::PARAMETERS + k]));
+            Fit::new(
+                &model,
+                config.warm_start,
+                theta,
+                prior,
+                Vector4::repeat(motor),
+                (m.gyro_std, m.accel_std),
+            )
+        });
+        let fixed_correction = model.correction(&CartKinematics::default());
         Ok(Self {
             model,
             config,
@@ -263,19 +328,20 @@ impl ParameterEkf {
             r,
             fixed_correction,
             cached: None,
-            cart_angle: None,
+            cart: None,
             previous_correction: None,
-            frozen_thrust_over_izz: initial.max_thrust_over_izz,
+            bounds,
             last: None,
             counts: Counts::default(),
-            gate_open: false,
+            warm,
+            pending: None,
         })
     }
 
     /// Sets the body rates (rad/s) and motor states (normalised speed, or its
     /// square for [`MotorModel::Squared`]), e.g. from the first gyro sample
     /// and the command the motors settled at, as the thesis initialises them.
-    /// The covariance is kept.
+    /// The covariance is kept; a running warm start restarts its motors there.
     ///
     /// # Errors
     /// [`EstimatorError::NonFinite`] naming `omega` or `motor`.
@@ -292,14 +358,17 @@ impl ParameterEkf {
         for i in 0..ROTOR_COUNT {
             self.x[index::MOTOR + i] = motor[i];
         }
+        if let Some(fit) = &mut self.warm {
+            fit.set_motors(motor);
+        }
         Ok(())
     }
 
     /// Starts the filter on its first sample, as the thesis initialises it:
-    /// the body rates from the gyro, the motors steady at `settled_u_in` (the
-    /// command they have settled at, saturated into `[0, 1]`), then a
-    /// measurement update without prediction. Every later sample goes to
-    /// [`Self::update`].
+    /// the body rates from the gyro, the motors steady at `settled_u_in` (a
+    /// guess: the command they have settled at, saturated into `[0, 1]`; the
+    /// warm start does not rely on it), then a measurement update without
+    /// prediction. Every later sample goes to [`Self::update`].
     ///
     /// # Errors
     /// As [`Self::set_rates_and_motors`] and [`Self::correct`].
@@ -308,7 +377,7 @@ impl ParameterEkf {
         gyro: &Vector3<f64>,
         accel_z: f64,
         settled_u_in: &Vector4<f64>,
-        cart_angle: Option<f64>,
+        cart: Option<CartKinematics>,
     ) -> Result<UpdateReport, EstimatorError> {
         finite4(settled_u_in, "u_in")?;
         let u = settled_u_in.map(|u| u.clamp(0.0, 1.0));
@@ -317,7 +386,7 @@ impl ParameterEkf {
             MotorModel::Squared => u.component_mul(&u),
         };
         self.set_rates_and_motors(gyro, &motor)?;
-        self.correct(gyro, accel_z, cart_angle)
+        self.correct(gyro, accel_z, cart)
     }
 
     /// The configuration.
@@ -390,21 +459,21 @@ impl ParameterEkf {
         &self.counts
     }
 
-    /// Whether `max_thrust_over_izz` is estimated (tilted rotors).
+    /// The phase the filter is in.
     #[must_use]
-    pub fn estimates_thrust_over_izz(&self) -> bool {
-        self.model.tilted()
+    pub fn phase(&self) -> Phase {
+        if self.warm.is_some() {
+            Phase::WarmUp
+        } else {
+            Phase::Tracking
+        }
     }
 
-    /// The names of the estimated parameters, in the order of [`Self::estimate`]'s
-    /// [`Estimates::iter`]: seven, or eight with tilted rotors.
+    /// The names of the estimated parameters, in the order of
+    /// [`Self::estimate`]'s [`Estimates::iter`]: all eight.
     #[must_use]
     pub fn parameter_names(&self) -> &'static [&'static str] {
-        if self.model.tilted() {
-            &PARAMETER_NAMES
-        } else {
-            &PARAMETER_NAMES[..PARAMETER_COUNT - 1]
-        }
+        &PARAMETER_NAMES
     }
 
     /// Each parameter in physical units with its standard deviation (delta
@@ -431,22 +500,17 @@ impl ParameterEkf {
             cog_offset_x: offset(index::OFFSET_X),
             cog_offset_y: offset(index::OFFSET_Y),
             motor_time_constant: positive(index::LN_TIME_CONSTANT),
-            max_thrust_over_izz: self
-                .model
-                .tilted()
-                .then(|| positive(index::LN_THRUST_OVER_IZZ)),
+            max_thrust_over_izz: positive(index::LN_THRUST_OVER_IZZ),
         }
     }
 
-    /// The estimated values (with the frozen guess of `max_thrust_over_izz`
-    /// for untilted rotors).
+    /// The estimated values.
     #[must_use]
     pub fn parameters(&self) -> Parameters {
-        self.estimate().values(self.frozen_thrust_over_izz)
+        self.estimate().values()
     }
 
-    /// Values and standard deviations in [`PARAMETER_NAMES`] order; the first
-    /// [`Self::parameter_names`]`.len()` entries are the estimated ones.
+    /// Values and standard deviations in [`PARAMETER_NAMES`] order.
     #[must_use]
     pub fn estimate_arrays(&self) -> ([f64; PARAMETER_COUNT], [f64; PARAMETER_COUNT]) {
         let e = self.estimate();
@@ -470,57 +534,66 @@ impl ParameterEkf {
             .map_err(|reason| EstimatorError::Diverged { reason })
     }
 
-    /// Resolves the cart angle argument: required in cart-aware mode on a
-    /// vehicle with a cart, checked for finiteness whenever given.
-    fn resolve_angle(&self, cart_angle: Option<f64>) -> Result<Option<f64>, EstimatorError> {
-        if let Some(a) = cart_angle
-            && !a.is_finite()
-        {
-            return Err(EstimatorError::NonFinite {
-                argument: "cart_angle",
-            });
+    /// Checks the cart argument: finite whenever given, required in
+    /// cart-aware mode on a vehicle with a cart.
+    fn resolve_cart(
+        &self,
+        cart: Option<CartKinematics>,
+    ) -> Result<Option<CartKinematics>, EstimatorError> {
+        if let Some(k) = &cart {
+            for (value, argument) in [
+                (k.angle, "cart_angle"),
+                (k.rate, "cart_rate"),
+                (k.acceleration, "cart_acceleration"),
+            ] {
+                if !value.is_finite() {
+                    return Err(EstimatorError::NonFinite { argument });
+                }
+            }
         }
         if self.model.cart_aware() {
-            cart_angle.map(Some).ok_or(EstimatorError::MissingCartAngle)
+            cart.map(Some).ok_or(EstimatorError::MissingCartAngle)
         } else {
             Ok(None)
         }
     }
 
-    fn correction(&mut self, angle: Option<f64>) -> CartCorrection {
-        let Some(a) = angle else {
+    fn correction(&mut self, cart: Option<CartKinematics>) -> CartCorrection {
+        let Some(k) = cart else {
             return self.fixed_correction;
         };
-        let key = a.to_bits();
-        if let Some((k, c)) = &self.cached
-            && *k == key
+        let key = [k.angle.to_bits(), k.rate.to_bits(), k.acceleration.to_bits()];
+        if let Some((cached, c)) = &self.cached
+            && *cached == key
         {
             return *c;
         }
-        let c = self.model.correction(a);
+        let c = self.model.correction(&k);
         self.cached = Some((key, c));
         c
     }
 
     /// The prediction step alone: advances the state by `dt` seconds with the
-    /// commands `u_in` held (saturated into `[0, 1]`). `cart_angle` is the
-    /// angle at the end of the step (rad; required in cart-aware mode on a
-    /// vehicle with a cart, ignored otherwise).
+    /// commands `u_in` held (saturated into `[0, 1]`). `cart` is the cart's
+    /// angle (rad), rate (rad/s) and acceleration (rad/s²) at the end of the
+    /// step (required in cart-aware mode on a vehicle with a cart, ignored
+    /// otherwise).
     ///
     /// # Errors
-    /// [`EstimatorError::NonFinite`] naming `u_in` or `cart_angle`,
-    /// [`EstimatorError::InvalidTimeStep`], [`EstimatorError::MissingCartAngle`],
-    /// [`EstimatorError::Diverged`] (the step is undone).
+    /// [`EstimatorError::NonFinite`] naming `u_in`, `cart_angle`, `cart_rate`
+    /// or `cart_acceleration`, [`EstimatorError::InvalidTimeStep`],
+    /// [`EstimatorError::MissingCartAngle`], [`EstimatorError::Diverged`] (the
+    /// step is undone).
     pub fn predict(
         &mut self,
         u_in: &Vector4<f64>,
         dt: f64,
-        cart_angle: Option<f64>,
+        cart: Option<CartKinematics>,
     ) -> Result<(), EstimatorError> {
         finite4(u_in, "u_in")?;
         check_dt(dt)?;
-        let angle = self.resolve_angle(cart_angle)?;
-        let (x, slot, _) = self.predicted(u_in, dt, angle);
+        let cart = self.resolve_cart(cart)?;
+        let (x, slot, _, step) = self.predicted(u_in, dt, cart);
         if let Err(reason) = check_cheap(&x, &self.p[slot]) {
             self.counts.divergences += 1;
             return Err(EstimatorError::Diverged { reason });
@@ -528,22 +601,23 @@ impl ParameterEkf {
         self.x = x;
         self.current = slot;
         self.counts.predictions += 1;
-        self.set_angle(angle);
+        self.set_cart(cart);
+        self.pending = Some(step);
         Ok(())
     }
 
     /// The measurement update alone, with the gyro (rad/s), the body-z
-    /// specific force (m/s²) and the cart angle (rad) at the sample time.
+    /// specific force (m/s²) and the cart's motion at the sample time.
     ///
     /// # Errors
-    /// [`EstimatorError::NonFinite`] naming `gyro`, `accel_z` or `cart_angle`,
+    /// [`EstimatorError::NonFinite`] naming `gyro`, `accel_z` or a cart field,
     /// [`EstimatorError::MissingCartAngle`], [`EstimatorError::Diverged`] (the
     /// update is undone).
     pub fn correct(
         &mut self,
         gyro: &Vector3<f64>,
         accel_z: f64,
-        cart_angle: Option<f64>,
+        cart: Option<CartKinematics>,
     ) -> Result<UpdateReport, EstimatorError> {
         finite3(gyro, "gyro")?;
         if !accel_z.is_finite() {
@@ -551,21 +625,23 @@ impl ParameterEkf {
                 argument: "accel_z",
             });
         }
-        let angle = self.resolve_angle(cart_angle)?;
+        let cart = self.resolve_cart(cart)?;
         let x = self.x;
         let decoded = self.model.decode(&x);
-        self.corrected(x, &decoded, self.current, gyro, accel_z, angle)
+        let step = self.pending;
+        self.corrected(x, &decoded, self.current, gyro, accel_z, cart, step)
     }
 
     /// One filter step: [`Self::predict`] over the `dt` seconds that just ended,
     /// during which the commands `u_in` were held, then [`Self::correct`] with
-    /// the samples taken at its end. `cart_angle` (rad) is the angle at the
-    /// sample time; it is required in cart-aware mode on a vehicle with a cart
-    /// and ignored (but checked) otherwise.
+    /// the samples taken at its end. `cart` is the cart's angle (rad), rate
+    /// (rad/s) and acceleration (rad/s²) at the sample time; it is required
+    /// in cart-aware mode on a vehicle with a cart and ignored (but checked)
+    /// otherwise.
     ///
     /// # Errors
-    /// [`EstimatorError::NonFinite`] naming `gyro`, `accel_z`, `u_in` or
-    /// `cart_angle`, [`EstimatorError::InvalidTimeStep`],
+    /// [`EstimatorError::NonFinite`] naming `gyro`, `accel_z`, `u_in` or a cart
+    /// field, [`EstimatorError::InvalidTimeStep`],
     /// [`EstimatorError::MissingCartAngle`]: all checked before anything
     /// changes. [`EstimatorError::Diverged`]: the whole step is undone.
     pub fn update(
@@ -574,7 +650,7 @@ impl ParameterEkf {
         accel_z: f64,
         u_in: &Vector4<f64>,
         dt: f64,
-        cart_angle: Option<f64>,
+        cart: Option<CartKinematics>,
     ) -> Result<UpdateReport, EstimatorError> {
         finite3(gyro, "gyro")?;
         if !accel_z.is_finite() {
@@ -584,44 +660,40 @@ impl ParameterEkf {
         }
         finite4(u_in, "u_in")?;
         check_dt(dt)?;
-        let angle = self.resolve_angle(cart_angle)?;
-        let (x, slot, decoded) = self.predicted(u_in, dt, angle);
-        let report = self.corrected(x, &decoded, slot, gyro, accel_z, angle)?;
+        let cart = self.resolve_cart(cart)?;
+        let (x, slot, decoded, step) = self.predicted(u_in, dt, cart);
+        let report = self.corrected(x, &decoded, slot, gyro, accel_z, cart, Some(step))?;
         self.counts.predictions += 1;
         Ok(report)
     }
 
-    fn set_angle(&mut self, angle: Option<f64>) {
-        if let Some(a) = angle {
-            self.cart_angle = Some(a);
-            self.previous_correction = Some(self.correction(angle));
+    fn set_cart(&mut self, cart: Option<CartKinematics>) {
+        if cart.is_some() {
+            self.cart = cart;
+            self.previous_correction = Some(self.correction(cart));
         }
     }
 
     /// `x⁻ = f(x)`, `P⁻ = F P Fᵀ + Q Δt` into a spare covariance slot, without
-    /// committing or checking: returns `x⁻`, the slot and the decoded
-    /// parameters. (In `update`, a non-finite or indefinite `P⁻` shows in the
-    /// innovation covariance or in the checks after the correction.)
+    /// committing or checking: returns `x⁻`, the slot, the decoded parameters
+    /// and the step. (In `update`, a non-finite or indefinite `P⁻` shows in
+    /// the innovation covariance or in the checks after the correction.)
     fn predicted(
         &mut self,
         u_in: &Vector4<f64>,
         dt: f64,
-        angle: Option<f64>,
-    ) -> (StateVector, usize, Decoded) {
-        // C and c₀ at the middle of the step: the mean of the corrections at its ends.
-        let end = self.correction(angle);
-        let corr = match (angle, self.previous_correction) {
-            (Some(_), Some(start)) => CartCorrection {
-                centre: (start.centre + end.centre) * 0.5,
-                inertia: (start.inertia + end.inertia) * 0.5,
-                inertia_inverse: (start.inertia_inverse + end.inertia_inverse) * 0.5,
-            },
+        cart: Option<CartKinematics>,
+    ) -> (StateVector, usize, Decoded, Step) {
+        // The cart terms at the middle of the step: the mean of their ends.
+        let end = self.correction(cart);
+        let mid = match (cart, self.previous_correction) {
+            (Some(_), Some(start)) => start.midpoint(&end),
             _ => end,
         };
         let decoded = self.model.decode(&self.x);
         let (x, jac) = self
             .model
-            .transition_decoded(&self.x, &decoded, u_in, dt, &corr);
+            .transition_decoded(&self.x, &decoded, u_in, dt, &mid);
         let slot = (self.current + 1) % 3;
         let (src, dst) = slots(&mut self.p, self.current, slot);
         linalg::propagate(&src.data.0, &jac, &mut dst.data.0);
@@ -633,11 +705,17 @@ impl ParameterEkf {
             };
             dst[(k, k)] += q * dt;
         }
-        (x, slot, decoded)
+        let step = Step {
+            u_in: *u_in,
+            dt,
+            mid,
+        };
+        (x, slot, decoded, step)
     }
 
     /// The measurement update of `x` with the covariance in slot `src`;
-    /// commits on success.
+    /// commits on success. `step` is the prediction that led to `x`, if any.
+    #[allow(clippy::too_many_arguments)]
     fn corrected(
         &mut self,
         x: StateVector,
@@ -645,15 +723,16 @@ impl ParameterEkf {
         src: usize,
         gyro: &Vector3<f64>,
         accel_z: f64,
-        angle: Option<f64>,
+        cart: Option<CartKinematics>,
+        step: Option<Step>,
     ) -> Result<UpdateReport, EstimatorError> {
-        let corr = self.correction(angle);
+        let corr = self.correction(cart);
         let meas = self.model.measurement_decoded(&x, decoded, &corr);
         let mut h = [0.0; STATE_DIM];
         for (k, v) in h.iter_mut().enumerate() {
             *v = meas.accel_row[k];
         }
-        let Some(inn) = linalg::innovation(&self.p[src].data.0, &h, &self.r) else {
+        let Some(mut inn) = linalg::innovation(&self.p[src].data.0, &h, &self.r) else {
             self.counts.divergences += 1;
             return Err(EstimatorError::Diverged {
                 reason: Divergence::InnovationCovariance,
@@ -665,43 +744,47 @@ impl ParameterEkf {
         let nis = linalg::forward4(&inn.l, &innovation).norm_squared();
         let nis = if nis.is_nan() { f64::INFINITY } else { nis };
 
-        let gating = self.config.gating;
-        let within = nis <= gating.nis_threshold;
-        let decision = if within {
-            GateDecision::Accepted
-        } else if self.gate_open
-            || self.counts.consecutive_rejections >= gating.max_consecutive_rejections
-        {
-            GateDecision::Reopened
+        // Robust weighting: inflate S (and so shrink the gain) by NIS/threshold.
+        let threshold = self.config.gating.nis_threshold;
+        let decision = if nis > threshold {
+            let inflation = if nis.is_finite() { nis / threshold } else { f64::MAX };
+            inn.s *= inflation;
+            inn.l *= math::sqrt(inflation);
+            GateDecision::Downweighted
         } else {
-            GateDecision::Rejected
+            GateDecision::Accepted
         };
 
-        let (x_new, slot) = if decision == GateDecision::Rejected {
-            (x, src)
-        } else {
-            let kt = linalg::gain(&inn);
-            let mut x_new = x;
-            for (j, v) in x_new.iter_mut().enumerate() {
-                *v += kt[0][j] * innovation[0]
-                    + kt[1][j] * innovation[1]
-                    + kt[2][j] * innovation[2]
-                    + kt[3][j] * innovation[3];
-            }
-            // A slot that is neither the committed covariance nor `src`.
-            let slot = (0..3)
-                .find(|s| *s != src && *s != self.current)
-                .unwrap_or((src + 1) % 3);
-            let (p, out) = slots(&mut self.p, src, slot);
-            linalg::joseph(&p.data.0, &inn, &kt, &mut out.data.0);
-            let floor = self.config.covariance_floor;
-            for i in 0..STATE_DIM {
-                if out[(i, i)] < floor {
-                    out[(i, i)] = floor;
+        let mut kt = linalg::gain(&inn);
+        let warming = self.warm.is_some();
+        if warming {
+            // Schmidt update: the motors and parameters are "considered", not updated.
+            for row in &mut kt {
+                for v in &mut row[index::MOTOR..] {
+                    *v = 0.0;
                 }
             }
-            (x_new, slot)
-        };
+        }
+        let mut x_new = x;
+        for (j, v) in x_new.iter_mut().enumerate() {
+            *v += kt[0][j] * innovation[0]
+                + kt[1][j] * innovation[1]
+                + kt[2][j] * innovation[2]
+                + kt[3][j] * innovation[3];
+        }
+        let bounded = self.bound(&mut x_new);
+        // A slot that is neither the committed covariance nor `src`.
+        let slot = (0..3)
+            .find(|s| *s != src && *s != self.current)
+            .unwrap_or((src + 1) % 3);
+        let (p, out) = slots(&mut self.p, src, slot);
+        linalg::joseph(&p.data.0, &inn, &kt, &mut out.data.0);
+        let floor = self.config.covariance_floor;
+        for i in 0..STATE_DIM {
+            if out[(i, i)] < floor {
+                out[(i, i)] = floor;
+            }
+        }
 
         let p_new = &self.p[slot];
         let interval = self.config.full_check_interval;
@@ -716,23 +799,19 @@ impl ParameterEkf {
         // Commit.
         self.x = x_new;
         self.current = slot;
-        self.set_angle(angle);
+        self.set_cart(cart);
+        self.pending = None;
         self.counts.updates += 1;
         match decision {
-            GateDecision::Accepted => {
-                self.counts.accepted += 1;
-                self.counts.consecutive_rejections = 0;
-                self.gate_open = false;
-            }
-            GateDecision::Rejected => {
-                self.counts.rejected += 1;
-                self.counts.consecutive_rejections += 1;
-            }
-            GateDecision::Reopened => {
-                self.counts.reopened += 1;
-                self.counts.consecutive_rejections = 0;
-                self.gate_open = true;
-            }
+            GateDecision::Accepted => self.counts.accepted += 1,
+            GateDecision::Downweighted => self.counts.downweighted += 1,
+        }
+        if bounded {
+            self.counts.bounded += 1;
+        }
+        if warming {
+            self.counts.warm_up += 1;
+            self.warm_up(gyro, accel_z, &x, decoded, meas.predicted.w, step);
         }
         let report = UpdateReport {
             innovation,
@@ -741,6 +820,95 @@ impl ParameterEkf {
         };
         self.last = Some(report);
         Ok(report)
+    }
+
+    /// Feeds the warm start with one sample (`x` the predicted state whose
+    /// accelerometer prediction is `predicted_accel`) and hands over to the
+    /// full filter once it is done.
+    fn warm_up(
+        &mut self,
+        gyro: &Vector3<f64>,
+        accel_z: f64,
+        x: &StateVector,
+        decoded: &Decoded,
+        predicted_accel: f64,
+        step: Option<Step>,
+    ) {
+        let Some(fit) = &mut self.warm else {
+            return;
+        };
+        match step {
+            None => fit.start(gyro),
+            Some(step) => {
+                // What the model adds to β_m Σ n_z f at the guesses (lever arm, cart).
+                let motor = Vector4::new(
+                    x[index::MOTOR],
+                    x[index::MOTOR + 1],
+                    x[index::MOTOR + 2],
+                    x[index::MOTOR + 3],
+                );
+                let extra = predicted_accel - decoded.beta_m() * self.model.thrust_z(&motor);
+                fit.push(
+                    &self.model,
+                    &step.u_in,
+                    step.dt,
+                    &step.mid,
+                    gyro,
+                    accel_z,
+                    extra,
+                );
+            }
+        }
+        if fit.done() {
+            let solution = fit.solve(&self.model);
+            self.warm = None;
+            if let Some(solution) = solution {
+                self.hand_over(&solution);
+            }
+        }
+    }
+
+    /// Starts the full filter from the warm start's `solution`: its parameters
+    /// and variances (within the bounds), its motor states, the body rates as
+    /// they are; no correlations.
+    fn hand_over(&mut self, solution: &Solution) {
+        #[cfg(feature = "std")]
+        if std::env::var("WSDEBUG").is_ok() {
+            let v: std::vec::Vec<std::string::String> = (0..PARAMETER_COUNT).map(|k| std::format!("{:.4}±{:.3}", math::exp(solution.theta[k]), solution.variance[k].sqrt())).collect();
+            std::eprintln!("hand over after {} updates: {}", self.counts.updates, v.join(" "));
+        }
+        let p = &mut self.p[self.current];
+        let omega = p.fixed_view::<3, 3>(index::OMEGA, index::OMEGA).into_owned();
+        p.fill(0.0);
+        p.fixed_view_mut::<3, 3>(index::OMEGA, index::OMEGA)
+            .copy_from(&omega);
+        for i in 0..ROTOR_COUNT {
+            self.x[index::MOTOR + i] = solution.motor[i];
+            p[(index::MOTOR + i, index::MOTOR + i)] = sq(MOTOR_STD_AFTER_WARM_START);
+        }
+        for k in 0..PARAMETER_COUNT {
+            self.x[index::PARAMETERS + k] = solution.theta[k];
+            p[(index::PARAMETERS + k, index::PARAMETERS + k)] = solution.variance[k];
+        }
+        let mut x = self.x;
+        self.bound(&mut x);
+        self.x = x;
+    }
+
+    /// Keeps every parameter coordinate within its bounds; whether one acted.
+    fn bound(&self, x: &mut StateVector) -> bool {
+        let mut acted = false;
+        for (k, [lo, hi]) in self.bounds.iter().enumerate() {
+            let v = &mut x[index::PARAMETERS + k];
+            if *v < *lo {
+                *v = *lo;
+                acted = true;
+            } else if *v > *hi {
+                *v = *hi;
+                acted = true;
+            }
+        }
+        acted
     }
 }
 

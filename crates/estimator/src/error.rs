@@ -74,6 +74,15 @@ pub enum EstimatorError {
         /// The bound, m.
         bound: f64,
     },
+    /// A setting that must be greater than a bound is not.
+    NotAbove {
+        /// The field, e.g. `warm_start.span`.
+        argument: &'static str,
+        /// The rejected value.
+        value: f64,
+        /// The bound it must exceed.
+        bound: f64,
+    },
     /// Cart-aware mode on a vehicle with a cart needs the cart angle.
     MissingCartAngle,
     /// Recorded arrays of different lengths (the `identify` helper).
@@ -116,6 +125,11 @@ impl fmt::Display for EstimatorError {
                 f,
                 "`{argument}`: must lie strictly within ±{bound} m (the largest arm length), got {value}"
             ),
+            Self::NotAbove {
+                argument,
+                value,
+                bound,
+            } => write!(f, "`{argument}`: must be greater than {bound}, got {value}"),
             Self::MissingCartAngle => write!(
                 f,
                 "`cart_angle`: required in cart-aware mode for a vehicle with a cart"

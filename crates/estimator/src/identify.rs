@@ -10,6 +10,7 @@ use core::fmt;
 
 use nalgebra::{Vector3, Vector4};
 use quadcart_core::Vehicle;
+use quadcart_core::cart::CartKinematics;
 
 use crate::config::EkfConfig;
 use crate::ekf::{Counts, ParameterEkf};
@@ -97,17 +98,60 @@ impl Identification {
     }
 }
 
+/// When the commands of a recording were applied.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum CommandTiming {
+    /// `u_in[k]` is the command held over `(t[k−1], t[k]]`, the interval
+    /// that ends at sample `k` (the convention of [`ParameterEkf::update`]);
+    /// `u_in[0]` is the command the motors are assumed to have settled at. The
+    /// default.
+    #[default]
+    Held,
+    /// `u_in[k]` was issued at `t[k]` and held until `t[k+1]`: what a
+    /// controller logs next to the sample it just read. Row `k − 1` is the
+    /// command of the interval ending at sample `k`; the last row is unused.
+    Issued,
+}
+
+impl CommandTiming {
+    /// `"held"` or `"issued"`.
+    #[must_use]
+    pub fn name(&self) -> &'static str {
+        match self {
+            Self::Held => "held",
+            Self::Issued => "issued",
+        }
+    }
+
+    /// The timing called `name` (`"held"` or `"issued"`).
+    #[must_use]
+    pub fn from_name(name: &str) -> Option<Self> {
+        match name {
+            "held" => Some(Self::Held),
+            "issued" => Some(Self::Issued),
+            _ => None,
+        }
+    }
+
+    /// The command held over the interval that ends at sample `k`.
+    fn held<'a>(&self, u_in: &'a [[f64; 4]], k: usize) -> &'a [f64; 4] {
+        match self {
+            Self::Held => &u_in[k],
+            Self::Issued => &u_in[k.saturating_sub(1)],
+        }
+    }
+}
+
 /// A recorded flight: samples at times `t` with what the filter needs.
 ///
 /// - `t`: sample times, s, strictly increasing.
 /// - `gyro`: body rates, rad/s; `accel_z`: body-z specific force, m/s².
-/// - `u_in[k]`: the motor commands held over `(t[k−1], t[k]]`, the interval
-///   that ends at sample `k` (the same convention as [`ParameterEkf::update`]);
-///   `u_in[0]` is the command the motors are assumed to have settled at when
-///   the recording starts. A log that stores with each sample the command
-///   computed from it must be shifted by one.
+/// - `u_in`: the motor commands, timed as `commands` says.
 /// - `cart_angle`: the cart angle at each sample, rad; required in cart-aware
-///   mode on a vehicle with a cart.
+///   mode on a vehicle with a cart. `cart_rate` (rad/s) and
+///   `cart_acceleration` (rad/s²) at each sample; when absent they are the
+///   derivatives of `cart_angle` by finite differences (central inside,
+///   one-sided at the ends), which is exact for a constant rate.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Recording<'a> {
     /// Sample times, s.
@@ -116,17 +160,62 @@ pub struct Recording<'a> {
     pub gyro: &'a [[f64; 3]],
     /// Body-z specific force samples, m/s².
     pub accel_z: &'a [f64],
-    /// Commands held over the interval ending at each sample.
+    /// Motor commands.
     pub u_in: &'a [[f64; 4]],
+    /// How `u_in` is timed.
+    pub commands: CommandTiming,
     /// Cart angle at each sample, rad.
     pub cart_angle: Option<&'a [f64]>,
+    /// Cart rate at each sample, rad/s.
+    pub cart_rate: Option<&'a [f64]>,
+    /// Cart acceleration at each sample, rad/s².
+    pub cart_acceleration: Option<&'a [f64]>,
+}
+
+impl<'a> Recording<'a> {
+    /// A recording without a cart, commands [`CommandTiming::Held`].
+    #[must_use]
+    pub fn new(
+        t: &'a [f64],
+        gyro: &'a [[f64; 3]],
+        accel_z: &'a [f64],
+        u_in: &'a [[f64; 4]],
+    ) -> Self {
+        Self {
+            t,
+            gyro,
+            accel_z,
+            u_in,
+            commands: CommandTiming::Held,
+            cart_angle: None,
+            cart_rate: None,
+            cart_acceleration: None,
+        }
+    }
+}
+
+/// The derivative of `y` sampled at `t` by finite differences: central
+/// inside, one-sided at the ends (zero for a single sample).
+fn derivative(t: &[f64], y: &[f64]) -> Vec<f64> {
+    let n = y.len();
+    (0..n)
+        .map(|k| {
+            let (a, b) = match (k, n) {
+                (_, 0 | 1) => return 0.0,
+                (0, _) => (0, 1),
+                (k, n) if k == n - 1 => (n - 2, n - 1),
+                (k, _) => (k - 1, k + 1),
+            };
+            (y[b] - y[a]) / (t[b] - t[a])
+        })
+        .collect()
 }
 
 /// Runs the filter over a recorded flight.
 ///
 /// `initial`: the guesses; `None` takes them from `vehicle`. The first sample
-/// initialises the body rates (from the gyro) and the motors (steady at
-/// `u_in[0]`) and is a measurement update without prediction.
+/// initialises the body rates (from the gyro) and the motors (steady at the
+/// first command) and is a measurement update without prediction.
 ///
 /// # Errors
 /// [`EstimatorError::LengthMismatch`] or [`EstimatorError::NoSamples`] for the
@@ -144,7 +233,10 @@ pub fn identify(
         gyro,
         accel_z,
         u_in,
+        commands,
         cart_angle,
+        cart_rate,
+        cart_acceleration,
     } = *recording;
     let n = t.len();
     if n == 0 {
@@ -155,6 +247,8 @@ pub fn identify(
         ("accel_z", accel_z.len()),
         ("u_in", u_in.len()),
         ("cart_angle", cart_angle.map_or(n, <[f64]>::len)),
+        ("cart_rate", cart_rate.map_or(n, <[f64]>::len)),
+        ("cart_acceleration", cart_acceleration.map_or(n, <[f64]>::len)),
     ];
     for (argument, got) in lengths {
         if got != n {
@@ -176,6 +270,16 @@ pub fn identify(
             error,
         }
     };
+    // The cart's rate and acceleration, differentiated where not given.
+    let (rate, acceleration) = match cart_angle {
+        Some(angle) => {
+            let rate = cart_rate.map_or_else(|| derivative(t, angle), <[f64]>::to_vec);
+            let acceleration =
+                cart_acceleration.map_or_else(|| derivative(t, &rate), <[f64]>::to_vec);
+            (rate, acceleration)
+        }
+        None => (Vec::new(), Vec::new()),
+    };
     let names: Vec<&'static str> = ekf.parameter_names().to_vec();
     let p = names.len();
     let mut out = Identification {
@@ -188,18 +292,17 @@ pub fn identify(
         counts: *ekf.counts(),
     };
     for k in 0..n {
-        let angle = cart_angle.map(|a| a[k]);
+        let cart = cart_angle.map(|a| CartKinematics {
+            angle: a[k],
+            rate: rate[k],
+            acceleration: acceleration[k],
+        });
         let g = Vector3::from(gyro[k]);
+        let u = Vector4::from(*commands.held(u_in, k));
         let report = if k == 0 {
-            ekf.start(&g, accel_z[k], &Vector4::from(u_in[0]), angle)
+            ekf.start(&g, accel_z[k], &u, cart)
         } else {
-            ekf.update(
-                &g,
-                accel_z[k],
-                &Vector4::from(u_in[k]),
-                t[k] - t[k - 1],
-                angle,
-            )
+            ekf.update(&g, accel_z[k], &u, t[k] - t[k - 1], cart)
         }
         .map_err(at(k))?;
         let (values, stds) = ekf.estimate_arrays();

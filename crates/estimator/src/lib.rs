@@ -85,14 +85,17 @@ mod identify;
 mod linalg;
 pub mod model;
 pub mod parameters;
+pub mod warm_start;
 
 pub use config::{
-    EkfConfig, Gating, InitialStd, LeverArm, MeasurementNoise, MotorModel, ProcessNoise,
+    Bounds, EkfConfig, Gating, InitialStd, LeverArm, MeasurementNoise, MotorModel, ProcessNoise,
+    WarmStart,
 };
-pub use ekf::{Counts, Covariance, GateDecision, ParameterEkf, UpdateReport};
+pub use ekf::{Counts, Covariance, GateDecision, ParameterEkf, Phase, UpdateReport};
+pub use quadcart_core::cart::CartKinematics;
 pub use error::{Divergence, EstimatorError};
 #[cfg(feature = "std")]
-pub use identify::{Identification, IdentifyError, Recording, identify};
+pub use identify::{CommandTiming, Identification, IdentifyError, Recording, identify};
 pub use parameters::{
     Estimate, Estimates, PARAMETER_COUNT, PARAMETER_NAMES, Parameters, STATE_DIM, StateVector,
 };

@@ -59,6 +59,8 @@
 //! tests check them against central differences.
 
 use nalgebra::{Matrix3, RowSVector, SMatrix, Vector3, Vector4};
+use quadcart_core::cart::CartKinematics;
+use quadcart_core::dynamics::Dynamics;
 use quadcart_core::quaternion::skew;
 use quadcart_core::{ROTOR_COUNT, Vehicle, math};
 
@@ -67,6 +69,23 @@ use crate::parameters::{PARAMETER_COUNT, STATE_DIM, StateVector, index};
 
 /// Rotor axes with a horizontal component above this are "tilted".
 const TILT_TOLERANCE: f64 = 1e-9;
+
+/// `(axis, column of the parameter block)` of `ln β_x`, `ln β_y`, `ln β_z`.
+const BETA_COLUMNS: [(usize, usize); 3] = [
+    (0, index::LN_THRUST_OVER_IXX - index::PARAMETERS),
+    (1, index::LN_THRUST_OVER_IYY - index::PARAMETERS),
+    (2, index::LN_THRUST_OVER_IZZ - index::PARAMETERS),
+];
+
+/// An angular acceleration with its Jacobians (see [`Model::drift`]).
+struct Drift {
+    /// rad/s².
+    value: Vector3<f64>,
+    /// `∂/∂ω`.
+    omega: Matrix3<f64>,
+    /// `∂/∂θ` for the 8 parameter coordinates.
+    parameters: SMatrix<f64, 3, PARAMETER_COUNT>,
+}
 
 /// What the vehicle description says about the cart at one angle.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -80,6 +99,42 @@ pub struct CartCorrection {
     pub inertia: Matrix3<f64>,
     /// `C(γ)⁻¹ = diag(I(0))⁻¹ I(γ)`, for the gyroscopic term.
     pub inertia_inverse: Matrix3<f64>,
+    /// `K`: the torque of the cart's motion relative to the body that is
+    /// linear in the body rates, `2 m_c [r − c]× [ṙ]× + [I_c γ̇ n]× − İ_c`,
+    /// N·m per rad/s (zero with the cart still or not cart-aware).
+    pub torque_rate: Matrix3<f64>,
+    /// `k₀`: the rest of that torque, `−m_c (r − c) × r̈ − İ_c γ̇ n − I_c γ̈ n`, N·m.
+    pub torque: Vector3<f64>,
+    /// `l`: the specific force the cart's motion adds along body z that is
+    /// linear in the body rates, `−(2 m_c / M) [ṙ_y, −ṙ_x, 0]`, m/s² per rad/s.
+    pub accel_rate: Vector3<f64>,
+    /// `l₀`: the rest of it, `−(m_c / M) r̈_z`, m/s².
+    pub accel: f64,
+}
+
+impl CartCorrection {
+    /// The mean of two corrections (the middle of a step, from its ends).
+    #[must_use]
+    pub fn midpoint(&self, other: &Self) -> Self {
+        Self {
+            centre: (self.centre + other.centre) * 0.5,
+            inertia: (self.inertia + other.inertia) * 0.5,
+            inertia_inverse: (self.inertia_inverse + other.inertia_inverse) * 0.5,
+            torque_rate: (self.torque_rate + other.torque_rate) * 0.5,
+            torque: (self.torque + other.torque) * 0.5,
+            accel_rate: (self.accel_rate + other.accel_rate) * 0.5,
+            accel: 0.5 * (self.accel + other.accel),
+        }
+    }
+
+    /// Whether the cart moves relative to the body (any momentum term is not zero).
+    #[must_use]
+    pub fn moving(&self) -> bool {
+        self.torque_rate != Matrix3::zeros()
+            || self.torque != Vector3::zeros()
+            || self.accel_rate != Vector3::zeros()
+            || self.accel != 0.0
+    }
 }
 
 /// The Jacobian of one prediction step, by blocks (the rest of `F` is the
@@ -140,24 +195,29 @@ impl Measurement {
 }
 
 /// The parameters decoded from the state, with what their derivatives need.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub(crate) struct Decoded {
-    beta_m: f64,
+    pub(crate) beta_m: f64,
     /// `[β_x, β_y, β_z]`.
-    beta: Vector3<f64>,
+    pub(crate) beta: Vector3<f64>,
     /// The diagonal of `G`.
-    g: Vector3<f64>,
+    pub(crate) g: Vector3<f64>,
     /// `[Δl_x, Δl_y, 0]`.
-    offset: Vector3<f64>,
+    pub(crate) offset: Vector3<f64>,
     /// The centre of mass `c` (set by [`Decoded::at`]).
-    centre: Vector3<f64>,
+    pub(crate) centre: Vector3<f64>,
     /// `∂c_x/∂ξ_x`, `∂c_y/∂ξ_y`.
-    slope: [f64; 2],
+    pub(crate) slope: [f64; 2],
     /// `τ`.
-    tau: f64,
+    pub(crate) tau: f64,
 }
 
 impl Decoded {
+    /// `β_m`, m/s².
+    pub(crate) fn beta_m(&self) -> f64 {
+        self.beta_m
+    }
+
     /// The same parameters with the centre of mass of the cart correction `corr`.
     fn at(&self, corr: &CartCorrection) -> Self {
         Self {
@@ -167,11 +227,30 @@ impl Decoded {
     }
 }
 
+/// The motors over one step ([`Model::motors`]).
+pub(crate) struct Motors {
+    /// `e = exp(−Δt/τ)`.
+    pub decay: f64,
+    /// The motor states at the end of the step.
+    pub next: Vector4<f64>,
+    /// `J_i = ∫ f_i dt` over the step, s.
+    pub integral: Vector4<f64>,
+    /// `∂J_i/∂x_i`.
+    pub d_integral: Vector4<f64>,
+    /// `∂J_i/∂ln τ`.
+    pub tau_integral: Vector4<f64>,
+    /// `∂x_i/∂ln τ` at the end of the step.
+    pub next_tau: Vector4<f64>,
+}
+
 /// Per-rotor weighted sums `Σ T_i w_i`, `Σ R_i w_i`, `Σ n_i w_i`.
-struct Sums {
-    t: Vector3<f64>,
-    r: Vector3<f64>,
-    n: Vector3<f64>,
+pub(crate) struct Sums {
+    /// `Σ w_i (p_i − c) × n_i`.
+    pub t: Vector3<f64>,
+    /// `Σ w_i d_i n_i`.
+    pub r: Vector3<f64>,
+    /// `Σ w_i n_i`.
+    pub n: Vector3<f64>,
 }
 
 /// The identification model of one vehicle.
@@ -191,6 +270,8 @@ pub struct Model {
     reference_centre: Vector3<f64>,
     reference_diagonal: Vector3<f64>,
     fixed: CartCorrection,
+    dynamics: Dynamics,
+    mass: f64,
 }
 
 impl Model {
@@ -218,6 +299,10 @@ impl Model {
             centre: Vector3::new(0.0, 0.0, reference.centre_of_mass.z),
             inertia: Matrix3::identity(),
             inertia_inverse: Matrix3::identity(),
+            torque_rate: Matrix3::zeros(),
+            torque: Vector3::zeros(),
+            accel_rate: Vector3::zeros(),
+            accel: 0.0,
         };
         Self {
             vehicle: *vehicle,
@@ -234,6 +319,8 @@ impl Model {
             reference_centre: reference.centre_of_mass,
             reference_diagonal: reference.inertia.diagonal(),
             fixed,
+            dynamics: Dynamics::new(*vehicle),
+            mass: vehicle.total_mass(),
         }
     }
 
@@ -276,14 +363,32 @@ impl Model {
         &self.vehicle
     }
 
-    /// The cart correction at angle `cart_angle` (rad); the fixed one when not
-    /// cart-aware.
+    /// The description's total mass `M`, kg (it scales the cart's momentum
+    /// terms).
     #[must_use]
-    pub fn correction(&self, cart_angle: f64) -> CartCorrection {
+    pub fn mass(&self) -> f64 {
+        self.mass
+    }
+
+    /// `Σ n_{z,i} f_i` for the motor states `motor`: the normalised thrust
+    /// along body z.
+    pub(crate) fn thrust_z(&self, motor: &Vector4<f64>) -> f64 {
+        (0..ROTOR_COUNT)
+            .map(|i| self.axes[i].z * self.thrust(motor[i]).0)
+            .sum()
+    }
+
+    /// The cart correction with the cart moving as `cart` (angle rad, rate
+    /// rad/s, acceleration rad/s²); the fixed one when not cart-aware. The
+    /// momentum terms are those of `quadcart_core`'s full cart coupling
+    /// ([`Dynamics::frame`]), about the description's centre of mass.
+    #[must_use]
+    pub fn correction(&self, cart: &CartKinematics) -> CartCorrection {
         if !self.cart_aware {
             return self.fixed;
         }
-        let mp = self.vehicle.mass_properties(cart_angle);
+        let frame = self.dynamics.frame(cart);
+        let mp = &frame.mass_properties;
         let shift = mp.centre_of_mass - self.reference_centre;
         let d0 = Matrix3::from_diagonal(&self.reference_diagonal);
         let d0_inv = Matrix3::from_diagonal(&self.reference_diagonal.map(|v| 1.0 / v));
@@ -291,11 +396,23 @@ impl Model {
             Some(inv) => (inv * d0, d0_inv * mp.inertia),
             None => (Matrix3::identity(), Matrix3::identity()),
         };
-        CartCorrection {
+        let mut correction = CartCorrection {
             centre: self.fixed.centre + shift,
             inertia,
             inertia_inverse,
+            ..self.fixed
+        };
+        if let Some(t) = &frame.coupling {
+            let m = t.cart_mass;
+            let v = t.relative_velocity;
+            correction.torque_rate =
+                skew(&t.arm) * skew(&v) * (2.0 * m) + skew(&t.spin_momentum) - t.own_dot;
+            correction.torque = -(t.arm.cross(&t.relative_acceleration) * m) - t.fixed_torque;
+            let ratio = m / mp.mass;
+            correction.accel_rate = Vector3::new(v.y, -v.x, 0.0) * (-2.0 * ratio);
+            correction.accel = -ratio * t.relative_acceleration.z;
         }
+        correction
     }
 
     /// The command target of the motor lag: `u_in` or `u_in²`, saturated.
@@ -347,7 +464,8 @@ impl Model {
         })
     }
 
-    fn sums(&self, d: &Decoded, w: &Vector4<f64>) -> Sums {
+    /// The weighted sums about the centre of mass `centre`.
+    pub(crate) fn sums(&self, centre: &Vector3<f64>, w: &Vector4<f64>) -> Sums {
         let mut s = Sums {
             t: Vector3::zeros(),
             r: Vector3::zeros(),
@@ -355,7 +473,7 @@ impl Model {
         };
         for i in 0..ROTOR_COUNT {
             let n = self.axes[i];
-            s.t += (self.positions[i] - d.centre).cross(&n) * w[i];
+            s.t += (self.positions[i] - centre).cross(&n) * w[i];
             s.r += n * (self.directions[i] * w[i]);
             s.n += n * w[i];
         }
@@ -392,38 +510,104 @@ impl Model {
         j
     }
 
-    /// The gyroscopic acceleration `−I⁻¹ (ω × I ω)` in the parameters,
-    /// `g = −C B (ω × B⁻¹ C⁻¹ ω)` (with `I⁻¹ = C B / A_F`; `A_F` cancels), and
-    /// its Jacobians in `ω` and in `ln β_x`, `ln β_y`, `ln β_z` (columns 1, 2, 7
-    /// of the parameter block; the others are zero). `None` when not modelled.
-    #[allow(clippy::type_complexity)]
-    fn gyro(
-        &self,
-        d: &Decoded,
-        w: &Vector3<f64>,
-        corr: &CartCorrection,
-    ) -> Option<(Vector3<f64>, Matrix3<f64>, SMatrix<f64, 3, PARAMETER_COUNT>)> {
-        if !self.gyroscopic {
+    /// The angular acceleration that does not come from the rotors: the
+    /// gyroscopic term and the cart's momentum exchange, with its Jacobians in
+    /// `ω` and in the parameters.
+    ///
+    /// - Gyroscopic `−I⁻¹ (ω × I ω) = −C B (ω × B⁻¹ C⁻¹ ω)` (with
+    ///   `I⁻¹ = C B / A_F`; `A_F` cancels), when [`EkfConfig::gyroscopic`].
+    /// - Cart `I⁻¹ (K ω + k₀) = C B (K ω + k₀) / (β_m M)`: the momentum terms
+    ///   `K`, `k₀` of the [`CartCorrection`] are in absolute units, so the
+    ///   inertia needs `A_F = β_m M` with the description's total mass `M`.
+    ///
+    /// Both depend on `ln β_x`, `ln β_y`, `ln β_z` (and the cart term on
+    /// `ln β_m`); `None` when neither applies.
+    fn drift(&self, d: &Decoded, w: &Vector3<f64>, corr: &CartCorrection) -> Option<Drift> {
+        let moving = corr.moving();
+        if !self.gyroscopic && !moving {
             return None;
         }
         let b = &d.beta;
-        let b_inv = b.map(|v| 1.0 / v);
-        let v = (corr.inertia_inverse * w).component_mul(&b_inv);
-        let h = w.cross(&v);
         let cb = corr.inertia * Matrix3::from_diagonal(b);
-        let g = -(cb * h);
-        let j_omega =
-            cb * (skew(&v) - skew(w) * Matrix3::from_diagonal(&b_inv) * corr.inertia_inverse);
-        let mut j_par = SMatrix::<f64, 3, PARAMETER_COUNT>::zeros();
-        for (a, col) in [(0, 1), (1, 2), (2, 7)] {
-            let e = Vector3::ith(a, 1.0);
-            let c = -(corr.inertia.column(a) * (b[a] * h[a])) + cb * w.cross(&e) * v[a];
-            j_par.set_column(col, &c);
+        let mut out = Drift {
+            value: Vector3::zeros(),
+            omega: Matrix3::zeros(),
+            parameters: SMatrix::zeros(),
+        };
+        if self.gyroscopic {
+            let b_inv = b.map(|v| 1.0 / v);
+            let v = (corr.inertia_inverse * w).component_mul(&b_inv);
+            let h = w.cross(&v);
+            out.value -= cb * h;
+            out.omega +=
+                cb * (skew(&v) - skew(w) * Matrix3::from_diagonal(&b_inv) * corr.inertia_inverse);
+            for (a, col) in BETA_COLUMNS {
+                let e = Vector3::ith(a, 1.0);
+                let c = -(corr.inertia.column(a) * (b[a] * h[a])) + cb * w.cross(&e) * v[a];
+                out.parameters.set_column(col, &c);
+            }
         }
-        if !self.tilted {
-            j_par.set_column(7, &Vector3::zeros());
+        if moving {
+            let scale = 1.0 / (d.beta_m * self.mass);
+            let v = corr.torque_rate * w + corr.torque;
+            let a = cb * v * scale;
+            out.value += a;
+            out.omega += cb * corr.torque_rate * scale;
+            for (k, col) in BETA_COLUMNS {
+                let c = corr.inertia.column(k) * (b[k] * v[k] * scale);
+                let mut column = out.parameters.column_mut(col);
+                column += c;
+            }
+            let mut column = out.parameters.column_mut(index::LN_THRUST_OVER_MASS - index::PARAMETERS);
+            column -= a;
         }
-        Some((g, j_omega, j_par))
+        Some(out)
+    }
+
+    /// The motor lag (3.7), (3.11) over one step of `dt` seconds with the
+    /// commands `u_in` held, exactly: the next motor states, the interval
+    /// integrals `J_i` of the normalised thrust and their derivatives.
+    pub(crate) fn motors(
+        &self,
+        motor: &Vector4<f64>,
+        u_in: &Vector4<f64>,
+        dt: f64,
+        tau: f64,
+    ) -> Motors {
+        let e = math::exp(-dt / tau);
+        let one_e = 1.0 - e;
+        let one_e2 = 1.0 - e * e;
+        let mut out = Motors {
+            decay: e,
+            next: Vector4::zeros(),
+            integral: Vector4::zeros(),
+            d_integral: Vector4::zeros(),
+            tau_integral: Vector4::zeros(),
+            next_tau: Vector4::zeros(),
+        };
+        for i in 0..ROTOR_COUNT {
+            let s = self.target(u_in[i]);
+            let delta = motor[i] - s;
+            out.next[i] = s + delta * e;
+            out.next_tau[i] = delta * e * dt / tau;
+            let a = tau * one_e - e * dt;
+            match self.motor_model {
+                MotorModel::Exact => {
+                    out.integral[i] = s * s * dt
+                        + 2.0 * s * delta * tau * one_e
+                        + delta * delta * 0.5 * tau * one_e2;
+                    out.d_integral[i] = 2.0 * s * tau * one_e + delta * tau * one_e2;
+                    out.tau_integral[i] =
+                        2.0 * s * delta * a + delta * delta * (0.5 * tau * one_e2 - e * e * dt);
+                }
+                MotorModel::Squared => {
+                    out.integral[i] = s * dt + delta * tau * one_e;
+                    out.d_integral[i] = tau * one_e;
+                    out.tau_integral[i] = delta * a;
+                }
+            }
+        }
+        out
     }
 
     /// One prediction step (3.10)-(3.13): the state after `dt` seconds with the
@@ -449,44 +633,28 @@ impl Model {
         corr: &CartCorrection,
     ) -> (StateVector, Transition) {
         let tau = decoded.tau;
-        let e = math::exp(-dt / tau);
-        let one_e = 1.0 - e;
-        let one_e2 = 1.0 - e * e;
+        let motor = Vector4::new(
+            x[index::MOTOR],
+            x[index::MOTOR + 1],
+            x[index::MOTOR + 2],
+            x[index::MOTOR + 3],
+        );
+        let m = self.motors(&motor, u_in, dt, tau);
+        let e = m.decay;
         let mut next = *x;
-        let mut integral = Vector4::zeros();
-        let mut d_integral = Vector4::zeros();
-        let mut tau_integral = Vector4::zeros();
-        let mut motor_tau = Vector4::zeros();
         for i in 0..ROTOR_COUNT {
-            let s = self.target(u_in[i]);
-            let delta = x[index::MOTOR + i] - s;
-            next[index::MOTOR + i] = s + delta * e;
-            motor_tau[i] = delta * e * dt / tau;
-            let a = tau * one_e - e * dt;
-            match self.motor_model {
-                MotorModel::Exact => {
-                    integral[i] = s * s * dt
-                        + 2.0 * s * delta * tau * one_e
-                        + delta * delta * 0.5 * tau * one_e2;
-                    d_integral[i] = 2.0 * s * tau * one_e + delta * tau * one_e2;
-                    tau_integral[i] =
-                        2.0 * s * delta * a + delta * delta * (0.5 * tau * one_e2 - e * e * dt);
-                }
-                MotorModel::Squared => {
-                    integral[i] = s * dt + delta * tau * one_e;
-                    d_integral[i] = tau * one_e;
-                    tau_integral[i] = delta * a;
-                }
-            }
+            next[index::MOTOR + i] = m.next[i];
         }
+        let (integral, d_integral, tau_integral, motor_tau) =
+            (m.integral, m.d_integral, m.tau_integral, m.next_tau);
         let d = decoded.at(corr);
         let v = self.rotor_vectors(&d);
-        let sums = self.sums(&d, &integral);
+        let sums = self.sums(&d.centre, &integral);
         let w = Vector3::new(x[index::OMEGA], x[index::OMEGA + 1], x[index::OMEGA + 2]);
-        let gyro = self.gyro(&d, &w, corr);
+        let drift = self.drift(&d, &w, corr);
         let mut dw = Self::rate(&d, &sums, corr);
-        if let Some((g, _, _)) = &gyro {
-            dw += g * dt;
+        if let Some(g) = &drift {
+            dw += g.value * dt;
         }
         for k in 0..3 {
             next[index::OMEGA + k] += dw[k];
@@ -501,9 +669,9 @@ impl Model {
         let mut omega_parameters = self.rate_parameters(&d, &sums, corr);
         omega_parameters.set_column(index::LN_TIME_CONSTANT - index::PARAMETERS, &tau_column);
         let mut omega_omega = Matrix3::identity();
-        if let Some((_, j_omega, j_par)) = &gyro {
-            omega_omega += j_omega * dt;
-            omega_parameters += j_par * dt;
+        if let Some(g) = &drift {
+            omega_omega += g.omega * dt;
+            omega_parameters += g.parameters * dt;
         }
         (
             next,
@@ -546,6 +714,11 @@ impl Model {
         let mut accel = d.beta_m * thrust_z;
         row[index::LN_THRUST_OVER_MASS] = accel;
         let w = Vector3::new(x[index::OMEGA], x[index::OMEGA + 1], x[index::OMEGA + 2]);
+        // The cart's motion relative to the body: −(m_c/M)(2 ω × ṙ + r̈)_z.
+        accel += corr.accel_rate.dot(&w) + corr.accel;
+        for k in 0..3 {
+            row[index::OMEGA + k] += corr.accel_rate[k];
+        }
         if self.lever_arm != LeverArm::None {
             let lever = self.imu_position - d.centre;
             // Centripetal: [ω × (ω × d)]_z = ω_z (ω·d) − |ω|² d_z.
@@ -561,14 +734,14 @@ impl Model {
             if self.lever_arm == LeverArm::Full {
                 // Tangential: [ω̇ × d]_z with the model's ω̇ at the sample.
                 let v = self.rotor_vectors(&d);
-                let sums = self.sums(&d, &f);
+                let sums = self.sums(&d.centre, &f);
                 let mut wdot = Self::rate(&d, &sums, corr);
                 let mut jp = self.rate_parameters(&d, &sums, corr);
-                if let Some((g, j_omega, j_par)) = self.gyro(&d, &w, corr) {
-                    wdot += g;
-                    jp += j_par;
+                if let Some(g) = self.drift(&d, &w, corr) {
+                    wdot += g.value;
+                    jp += g.parameters;
                     for k in 0..3 {
-                        row[index::OMEGA + k] += cross_z(&j_omega.column(k).into_owned(), &lever);
+                        row[index::OMEGA + k] += cross_z(&g.omega.column(k).into_owned(), &lever);
                     }
                 }
                 accel += cross_z(&wdot, &lever);

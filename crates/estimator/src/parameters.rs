@@ -19,8 +19,10 @@
 //! offsets through the zero-centred logistic `2 / (1 + e^{-ξ}) − 1 = tanh(ξ/2)`
 //! (erratum 5 of (3.15)) scaled by `L`, the largest horizontal arm length, so
 //! the estimate can never leave the rotor disc. The printed (3.8) lists
-//! `A_F/I_zz` as β4; it only enters the model when tilted rotors turn thrust
-//! into yaw torque, so it comes last here and stays frozen otherwise.
+//! `A_F/I_zz` as β4; with rotors along `e_z` it does not scale a rotor torque
+//! but it still sets the yaw row of the gyroscopic term and of the cart's
+//! momentum exchange (`I_zz⁻¹ = β_z / A_F`), and tilted rotors turn thrust
+//! into yaw torque, so it is estimated too and comes last.
 //!
 //! [`MotorModel::Exact`]: crate::MotorModel::Exact
 //! [`MotorModel::Squared`]: crate::MotorModel::Squared
@@ -65,8 +67,7 @@ pub mod index {
     pub const LN_THRUST_OVER_IZZ: usize = 14;
 }
 
-/// The parameter names in state order; the last, `max_thrust_over_izz`, is only
-/// estimated (and reported) for tilted rotors.
+/// The parameter names in state order.
 pub const PARAMETER_NAMES: [&str; PARAMETER_COUNT] = [
     "max_thrust_over_mass",
     "max_thrust_over_ixx",
@@ -100,7 +101,8 @@ pub struct Parameters {
     pub cog_offset_y: f64,
     /// Motor time constant `τ`, s.
     pub motor_time_constant: f64,
-    /// `A_F Ω_max² / I_zz`, 1/(m·s²); only observable with tilted rotors.
+    /// `A_F Ω_max² / I_zz`, 1/(m·s²): the yaw inertia, seen through the
+    /// gyroscopic term, the cart's momentum exchange and tilted rotors.
     pub max_thrust_over_izz: f64,
 }
 
@@ -235,15 +237,14 @@ pub struct Estimates {
     pub cog_offset_y: Estimate,
     /// Motor time constant, s.
     pub motor_time_constant: Estimate,
-    /// `A_F Ω_max² / I_zz`, 1/(m·s²): `Some` only for tilted rotors.
-    pub max_thrust_over_izz: Option<Estimate>,
+    /// `A_F Ω_max² / I_zz`, 1/(m·s²).
+    pub max_thrust_over_izz: Estimate,
 }
 
 impl Estimates {
-    /// The estimated values (the frozen guess for `max_thrust_over_izz` when it
-    /// is not estimated).
+    /// The estimated values.
     #[must_use]
-    pub fn values(&self, frozen_thrust_over_izz: f64) -> Parameters {
+    pub fn values(&self) -> Parameters {
         Parameters {
             max_thrust_over_mass: self.max_thrust_over_mass.value,
             max_thrust_over_ixx: self.max_thrust_over_ixx.value,
@@ -252,29 +253,24 @@ impl Estimates {
             cog_offset_x: self.cog_offset_x.value,
             cog_offset_y: self.cog_offset_y.value,
             motor_time_constant: self.motor_time_constant.value,
-            max_thrust_over_izz: self
-                .max_thrust_over_izz
-                .map_or(frozen_thrust_over_izz, |e| e.value),
+            max_thrust_over_izz: self.max_thrust_over_izz.value,
         }
     }
 
     /// The estimated parameters as `(name, estimate)` in [`PARAMETER_NAMES`]
-    /// order, without `max_thrust_over_izz` when it is not estimated.
+    /// order.
     pub fn iter(&self) -> impl Iterator<Item = (&'static str, Estimate)> + '_ {
         let all = [
-            Some(self.max_thrust_over_mass),
-            Some(self.max_thrust_over_ixx),
-            Some(self.max_thrust_over_iyy),
-            Some(self.max_torque_over_izz),
-            Some(self.cog_offset_x),
-            Some(self.cog_offset_y),
-            Some(self.motor_time_constant),
+            self.max_thrust_over_mass,
+            self.max_thrust_over_ixx,
+            self.max_thrust_over_iyy,
+            self.max_torque_over_izz,
+            self.cog_offset_x,
+            self.cog_offset_y,
+            self.motor_time_constant,
             self.max_thrust_over_izz,
         ];
-        PARAMETER_NAMES
-            .into_iter()
-            .zip(all)
-            .filter_map(|(n, e)| e.map(|e| (n, e)))
+        PARAMETER_NAMES.into_iter().zip(all)
     }
 
     /// The estimate of the parameter called `name`, if it is estimated.

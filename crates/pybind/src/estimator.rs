@@ -8,8 +8,9 @@ use nalgebra::{Vector3, Vector4};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 use quadcart_estimator::{
-    EkfConfig, Estimates, GateDecision, InitialStd, MeasurementNoise, MotorModel, PARAMETER_NAMES,
-    ParameterEkf, Parameters, ProcessNoise, Recording,
+    CartKinematics, CommandTiming, EkfConfig, Estimates, GateDecision, InitialStd,
+    MeasurementNoise, MotorModel, PARAMETER_NAMES, ParameterEkf, Parameters, Phase, ProcessNoise,
+    Recording, WarmStart,
 };
 
 use crate::arrays::{NdArray, read_rows_any, read_scalar, shape_text, to_array};
@@ -34,14 +35,28 @@ macro_rules! settings {
     }};
 }
 
-/// The filter settings from the Python keywords.
-fn config(
-    motor_model: &str,
+/// The filter settings the Python keywords give.
+struct Settings<'a, 'py> {
+    motor_model: &'a str,
     cart_aware: bool,
-    process_noise: Option<&Bound<'_, PyAny>>,
-    measurement_noise: Option<&Bound<'_, PyAny>>,
-    initial_std: Option<&Bound<'_, PyAny>>,
-) -> PyResult<EkfConfig> {
+    process_noise: Option<&'a Bound<'py, PyAny>>,
+    measurement_noise: Option<&'a Bound<'py, PyAny>>,
+    initial_std: Option<&'a Bound<'py, PyAny>>,
+    warm_start: Option<&'a Bound<'py, PyAny>>,
+    imu_position: Option<&'a Bound<'py, PyAny>>,
+}
+
+/// The filter settings from the Python keywords.
+fn config(settings: &Settings<'_, '_>) -> PyResult<EkfConfig> {
+    let Settings {
+        motor_model,
+        cart_aware,
+        process_noise,
+        measurement_noise,
+        initial_std,
+        warm_start,
+        imu_position,
+    } = *settings;
     let mut c = EkfConfig {
         motor_model: MotorModel::from_name(motor_model).ok_or_else(|| {
             invalid(format!(
@@ -51,6 +66,9 @@ fn config(
         cart_aware,
         ..EkfConfig::default()
     };
+    if let Some(position) = imu_position {
+        c.imu_position = Vector3::from(single_row::<3>("imu_position", position)?);
+    }
     let mut pn = ProcessNoise::default();
     settings!(
         "process_noise",
@@ -88,9 +106,24 @@ fn config(
             motor_time_constant,
         ]
     );
+    let mut ws = WarmStart::default();
+    settings!(
+        "warm_start",
+        warm_start,
+        ws,
+        [
+            duration,
+            settle,
+            span,
+            inflation,
+            relative_floor,
+            offset_floor,
+        ]
+    );
     c.process_noise = pn;
     c.measurement_noise = mn;
     c.initial_std = st;
+    c.warm_start = ws;
     c.validate().py()?;
     Ok(c)
 }
@@ -149,6 +182,8 @@ impl PyParameterEkf {
         measurement_noise = None,
         initial_std = None,
         initial = None,
+        warm_start = None,
+        imu_position = None,
     ))]
     #[allow(clippy::too_many_arguments)]
     fn new(
@@ -159,16 +194,20 @@ impl PyParameterEkf {
         measurement_noise: Option<&Bound<'_, PyAny>>,
         initial_std: Option<&Bound<'_, PyAny>>,
         initial: Option<&Bound<'_, PyAny>>,
+        warm_start: Option<&Bound<'_, PyAny>>,
+        imu_position: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<Self> {
         let v = vehicle.get().inner();
         let build = || -> PyResult<Self> {
-            let c = config(
+            let c = config(&Settings {
                 motor_model,
                 cart_aware,
                 process_noise,
                 measurement_noise,
                 initial_std,
-            )?;
+                warm_start,
+                imu_position,
+            })?;
             let inner = match initial_parameters(v, initial)? {
                 Some(p) => ParameterEkf::with_initial(v, c, &p),
                 None => ParameterEkf::new(v, c),
@@ -181,9 +220,12 @@ impl PyParameterEkf {
 
     /// One step: predict over the `dt` s that just ended with the commands `u_in`
     /// (4,) held, then correct with the gyro (3,) rad/s and the body-z specific
-    /// force `accel_z` (m/s²) sampled at its end. Returns whether the update was
-    /// accepted (False when the innovation gate skipped it).
-    #[pyo3(signature = (gyro, accel_z, u_in, dt, cart_angle = None))]
+    /// force `accel_z` (m/s²) sampled at its end, with the cart's angle (rad),
+    /// rate (rad/s) and acceleration (rad/s²) at that time. Returns whether
+    /// the update was applied in full (False when its innovation was so large
+    /// that it was downweighted).
+    #[pyo3(signature = (gyro, accel_z, u_in, dt, cart_angle = None, cart_rate = 0.0, cart_acceleration = 0.0))]
+    #[allow(clippy::too_many_arguments)]
     fn update(
         &mut self,
         gyro: &Bound<'_, PyAny>,
@@ -191,12 +233,29 @@ impl PyParameterEkf {
         u_in: &Bound<'_, PyAny>,
         dt: f64,
         cart_angle: Option<f64>,
+        cart_rate: f64,
+        cart_acceleration: f64,
     ) -> PyResult<bool> {
         let narrowed = |e| narrow::<PyEstimatorError>(gyro.py(), e);
         let g = Vector3::from(single_row::<3>("gyro", gyro).map_err(narrowed)?);
         let u = Vector4::from(single_row::<4>("u_in", u_in).map_err(narrowed)?);
-        let report = self.inner.update(&g, accel_z, &u, dt, cart_angle).py()?;
-        Ok(report.decision != GateDecision::Rejected)
+        let cart = cart_angle.map(|angle| CartKinematics {
+            angle,
+            rate: cart_rate,
+            acceleration: cart_acceleration,
+        });
+        let report = self.inner.update(&g, accel_z, &u, dt, cart).py()?;
+        Ok(report.decision == GateDecision::Accepted)
+    }
+
+    /// `"warm_up"` while the warm start collects its data (the parameters stay
+    /// at the guesses), then `"tracking"`.
+    #[getter]
+    fn phase(&self) -> &'static str {
+        match self.inner.phase() {
+            Phase::WarmUp => "warm_up",
+            Phase::Tracking => "tracking",
+        }
     }
 
     /// `{name: (value, std)}` in physical units.
@@ -249,13 +308,18 @@ impl PyParameterEkf {
     u_in,
     vehicle,
     *,
+    commands = "held",
     cart_angle = None,
+    cart_rate = None,
+    cart_acceleration = None,
     motor_model = "exact",
     cart_aware = false,
     process_noise = None,
     measurement_noise = None,
     initial_std = None,
     initial = None,
+    warm_start = None,
+    imu_position = None,
 ))]
 #[allow(clippy::too_many_arguments)]
 pub fn identify<'py>(
@@ -265,23 +329,35 @@ pub fn identify<'py>(
     accel: &Bound<'py, PyAny>,
     u_in: &Bound<'py, PyAny>,
     vehicle: &Bound<'py, PyVehicle>,
+    commands: &str,
     cart_angle: Option<&Bound<'py, PyAny>>,
+    cart_rate: Option<&Bound<'py, PyAny>>,
+    cart_acceleration: Option<&Bound<'py, PyAny>>,
     motor_model: &str,
     cart_aware: bool,
     process_noise: Option<&Bound<'py, PyAny>>,
     measurement_noise: Option<&Bound<'py, PyAny>>,
     initial_std: Option<&Bound<'py, PyAny>>,
     initial: Option<&Bound<'py, PyAny>>,
+    warm_start: Option<&Bound<'py, PyAny>>,
+    imu_position: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let run = || -> PyResult<Bound<'py, PyDict>> {
         let v = *vehicle.get().inner();
-        let c = config(
+        let c = config(&Settings {
             motor_model,
             cart_aware,
             process_noise,
             measurement_noise,
             initial_std,
-        )?;
+            warm_start,
+            imu_position,
+        })?;
+        let timing = CommandTiming::from_name(commands).ok_or_else(|| {
+            invalid(format!(
+                "`commands`: must be \"held\" or \"issued\", got \"{commands}\""
+            ))
+        })?;
         let guesses = initial_parameters(&v, initial)?;
         let times = column("t", t)?;
         let gyro = read_rows_any::<3>("gyro", gyro)?.rows;
@@ -291,14 +367,18 @@ pub fn identify<'py>(
         };
         let u = read_rows_any::<4>("u_in", u_in)?.rows;
         let angles = cart_angle.map(|a| column("cart_angle", a)).transpose()?;
+        let rates = cart_rate.map(|a| column("cart_rate", a)).transpose()?;
+        let accelerations = cart_acceleration
+            .map(|a| column("cart_acceleration", a))
+            .transpose()?;
         let result = py
             .detach(|| {
                 let recording = Recording {
-                    t: &times,
-                    gyro: &gyro,
-                    accel_z: &accel_z,
-                    u_in: &u,
+                    commands: timing,
                     cart_angle: angles.as_deref(),
+                    cart_rate: rates.as_deref(),
+                    cart_acceleration: accelerations.as_deref(),
+                    ..Recording::new(&times, &gyro, &accel_z, &u)
                 };
                 quadcart_estimator::identify(&recording, &v, &c, guesses.as_ref())
             })
@@ -313,7 +393,9 @@ pub fn identify<'py>(
         d.set_item("omega", to_array(py, &[n, 3], omega)?)?;
         d.set_item("nis", to_array(py, &[n], result.nis)?)?;
         d.set_item("final", estimates_dict(py, &result.final_estimate)?)?;
-        d.set_item("rejected", result.counts.rejected)?;
+        d.set_item("downweighted", result.counts.downweighted)?;
+        d.set_item("bounded", result.counts.bounded)?;
+        d.set_item("warm_up", result.counts.warm_up)?;
         Ok(d)
     };
     run().map_err(|e| narrow::<PyEstimatorError>(py, e))

@@ -114,13 +114,15 @@ pub fn identify_log(path: &Path) -> Result<IdentifiedLog, ReplayError> {
         u_in.push(commands[next].1);
     }
     let profile = *sim.cart_profile();
-    let cart_angle: Vec<f64> = t.iter().map(|tk| profile.angle(*tk)).collect();
+    let cart: Vec<_> = t.iter().map(|tk| profile.at(*tk)).collect();
+    let cart_angle: Vec<f64> = cart.iter().map(|k| k.angle).collect();
+    let cart_rate: Vec<f64> = cart.iter().map(|k| k.rate).collect();
+    let cart_acceleration: Vec<f64> = cart.iter().map(|k| k.acceleration).collect();
     let recording = Recording {
-        t: &t,
-        gyro: &gyro,
-        accel_z: &accel_z,
-        u_in: &u_in,
         cart_angle: Some(&cart_angle),
+        cart_rate: Some(&cart_rate),
+        cart_acceleration: Some(&cart_acceleration),
+        ..Recording::new(&t, &gyro, &accel_z, &u_in)
     };
     let result = identify(&recording, sim.model(), &config, Some(&initial))?;
     let parameters = result

@@ -108,7 +108,11 @@ impl Simulation {
         Controller::new(&model, scenario.controller.config())
             .map_err(|e| SimError::scenario("controller", e.to_string()))?;
         let estimator = if scenario.estimator.enabled {
-            let config = scenario.estimator.config()?;
+            // The filter knows where the IMU sits (its lever arm to the centre of mass).
+            let config = EkfConfig {
+                imu_position: imu.position,
+                ..scenario.estimator.config()?
+            };
             let initial = scenario
                 .estimator
                 .initial(&Parameters::from_vehicle(&model, 0.0))?;
@@ -443,10 +447,8 @@ impl Run {
             let (gyro, accel_z) = (&self.last_imu.gyro, self.last_imu.accel.z);
             let report = match self.last_imu_time {
                 // The first sample: the motors have settled at their state.
-                None => ekf.start(gyro, accel_z, &self.state.motor, Some(kin.angle)),
-                Some(previous) => {
-                    ekf.update(gyro, accel_z, &self.u_in, now - previous, Some(kin.angle))
-                }
+                None => ekf.start(gyro, accel_z, &self.state.motor, Some(kin)),
+                Some(previous) => ekf.update(gyro, accel_z, &self.u_in, now - previous, Some(kin)),
             }
             .map_err(|error| SimError::Estimator { time: now, error })?;
             self.nis = Some(report.nis);

@@ -1,0 +1,470 @@
+//! The warm start: an equation-error least-squares fit over the first seconds
+//! of a flight that gives the filter a starting point near the truth.
+//!
+//! The filter itself is a *direct* (output-error) method: with almost no
+//! process noise on the body rates it predicts them through the model, which
+//! is what makes it consistent in closed loop (see `docs/estimator.md`). Such
+//! a filter is only reliable from a start in the linear regime: from guesses
+//! a factor of two off, with the motor states unknown, its first updates can
+//! drive `τ` or a `β` to zero. The equation error, in contrast, is linear in
+//! the parameters for a fixed `τ` and needs no state: with the measured rates
+//! `g` and the motor integrals `J(τ)` of the commands,
+//!
+//! ```text
+//! C⁻¹ (g_k − g_{k−1}) = B T(J, c) + G R(J) + Δt (gyroscopic + cart terms)
+//! roll:   β_x [T₀ₓ + Δt vₓ/(β̂_m M)] − (β_x Δl_y) N_z + G_x R_x + k_x ω_y ω_z Δt
+//! pitch:  β_y [T₀ᵧ + Δt v_y/(β̂_m M)] + (β_y Δl_x) N_z + G_y R_y + k_y ω_x ω_z Δt
+//! yaw:    β_ψ R_z + β_z [T₀_z + Δt v_z/(β̂_m M)] + k_z ω_x ω_y Δt
+//! accel:  f_z − (lever-arm and cart terms at the guesses) = β_m Σ n_{z,i} f_i
+//! ```
+//!
+//! (`T₀`, `N`, `R` the rotor sums about the description's centre of mass
+//! `c₀(γ)`, `v = K ω + k₀` the cart's momentum torque, `k_a` free
+//! coefficients of the gyroscopic products with `ω` the mean of the two gyro
+//! samples). Each row is linear in its coefficients: ridge regression towards
+//! the guesses with the filter's initial standard deviations as the prior.
+//! `τ` enters through the motor integrals, so the fit runs for
+//! [`CANDIDATES`] values of `τ` at once, log-spaced over
+//! `[τ₀/span, τ₀·span]` around the guess, each with its own motor states
+//! driven by the commands. The profile likelihood `Σ_channels N ln(RSS/N)`
+//! picks `τ` (refined by a parabola in `ln τ`); a linear regression has one
+//! optimum, so there is no local optimum to fall into.
+//!
+//! The motor states are unknown at the start: every candidate starts them at
+//! the settled command and the data only count after
+//! [`WarmStart::settle`] time constants of the slowest candidate, when the
+//! initial error has decayed by `e^{−settle}`.
+//!
+//! The equation error is biased in closed loop (the commands react to the
+//! gyro noise) and the gyroscopic and cart terms are approximate here, so the
+//! result is only a start: the filter takes it with its standard deviations
+//! inflated ([`WarmStart::inflation`], with floors) and refines it.
+//!
+//! Fixed-size, allocation-free and `no_std` like the filter.
+
+use nalgebra::{Matrix3, SMatrix, SVector, Vector3, Vector4};
+use quadcart_core::math;
+
+use crate::config::WarmStart;
+use crate::model::{CartCorrection, Decoded, Model};
+use crate::parameters::{PARAMETER_COUNT, index};
+
+/// Number of `τ` candidates.
+pub const CANDIDATES: usize = 9;
+
+/// Normal equations `ΦᵀΦ θ = Φᵀy` of one channel with `N` coefficients.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Normal<const N: usize> {
+    gram: SMatrix<f64, N, N>,
+    rhs: SVector<f64, N>,
+    yy: f64,
+}
+
+impl<const N: usize> Normal<N> {
+    fn new() -> Self {
+        Self {
+            gram: SMatrix::zeros(),
+            rhs: SVector::zeros(),
+            yy: 0.0,
+        }
+    }
+
+    fn add(&mut self, phi: &SVector<f64, N>, y: f64) {
+        self.gram += phi * phi.transpose();
+        self.rhs += phi * y;
+        self.yy += y * y;
+    }
+
+    /// The residual sum of squares at `theta`.
+    fn rss(&self, theta: &SVector<f64, N>) -> f64 {
+        (self.yy - 2.0 * theta.dot(&self.rhs) + theta.dot(&(self.gram * theta))).max(0.0)
+    }
+
+    /// The ridge (Bayesian) solution with prior `mean` and prior standard
+    /// deviations `std`, the noise variance estimated from the residuals:
+    /// `(coefficients, their covariance, RSS)`.
+    fn solve(
+        &self,
+        count: f64,
+        mean: &SVector<f64, N>,
+        std: &SVector<f64, N>,
+        noise_floor: f64,
+    ) -> Option<(SVector<f64, N>, SMatrix<f64, N, N>, f64)> {
+        let prior = SMatrix::<f64, N, N>::from_diagonal(&std.map(|s| 1.0 / (s * s)));
+        let prior_mean = prior * mean;
+        let mut variance = noise_floor;
+        let mut out = None;
+        // Two passes: the noise variance from the residuals of the first.
+        for _ in 0..2 {
+            let a = self.gram / variance + prior;
+            let chol = a.cholesky()?;
+            let theta = chol.solve(&(self.rhs / variance + prior_mean));
+            let rss = self.rss(&theta);
+            out = Some((theta, chol.inverse(), rss));
+            variance = (rss / count.max(1.0)).max(noise_floor);
+        }
+        out
+    }
+}
+
+/// One `τ` candidate: its motor states and the normal equations of its fit.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Candidate {
+    tau: f64,
+    motor: Vector4<f64>,
+    roll: Normal<4>,
+    pitch: Normal<4>,
+    yaw: Normal<3>,
+    accel: Normal<1>,
+}
+
+/// The result of a warm start, in the filter's coordinates.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct Solution {
+    /// The parameter coordinates (the filter state's parameter block).
+    pub theta: [f64; PARAMETER_COUNT],
+    /// Their variances, inflated and floored.
+    pub variance: [f64; PARAMETER_COUNT],
+    /// The motor states of the chosen `τ`.
+    pub motor: Vector4<f64>,
+}
+
+/// The warm start in progress.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct Fit {
+    settings: WarmStart,
+    candidates: [Candidate; CANDIDATES],
+    /// Time since the start, s.
+    elapsed: f64,
+    /// Time the data start to count, s.
+    settled_at: f64,
+    /// Samples that counted.
+    count: f64,
+    previous_gyro: Option<Vector3<f64>>,
+    /// The guesses (prior means), decoded, and their coordinates.
+    guess: Decoded,
+    guess_theta: [f64; PARAMETER_COUNT],
+    /// Prior standard deviations in the filter's coordinates.
+    prior_std: [f64; PARAMETER_COUNT],
+    /// Variance floor of a gyro difference, (rad/s)².
+    gyro_floor: f64,
+    accel_floor: f64,
+}
+
+impl Fit {
+    /// A warm start around the guesses `theta` (filter coordinates) with
+    /// prior standard deviations `prior_std`, motors starting at `motor`.
+    pub(crate) fn new(
+        model: &Model,
+        settings: WarmStart,
+        theta: [f64; PARAMETER_COUNT],
+        prior_std: [f64; PARAMETER_COUNT],
+        motor: Vector4<f64>,
+        noise: (f64, f64),
+    ) -> Self {
+        let mut x = crate::parameters::StateVector::zeros();
+        for (k, t) in theta.iter().enumerate() {
+            x[index::PARAMETERS + k] = *t;
+        }
+        let guess = model.decode(&x);
+        let step = math::ln(settings.span) * 2.0 / (CANDIDATES - 1) as f64;
+        let centre = (CANDIDATES / 2) as f64;
+        let candidates = core::array::from_fn(|i| Candidate {
+            tau: guess.tau * math::exp((i as f64 - centre) * step),
+            motor,
+            roll: Normal::new(),
+            pitch: Normal::new(),
+            yaw: Normal::new(),
+            accel: Normal::new(),
+        });
+        let slowest = guess.tau * settings.span;
+        Self {
+            settings,
+            candidates,
+            elapsed: 0.0,
+            settled_at: settings.settle * slowest,
+            count: 0.0,
+            previous_gyro: None,
+            guess,
+            guess_theta: theta,
+            prior_std,
+            gyro_floor: 2.0 * noise.0 * noise.0,
+            accel_floor: noise.1 * noise.1,
+        }
+    }
+
+    /// Restarts every candidate's motors at `motor` (the filter's first sample).
+    pub(crate) fn set_motors(&mut self, motor: &Vector4<f64>) {
+        for c in &mut self.candidates {
+            c.motor = *motor;
+        }
+    }
+
+    /// Whether enough data have been seen.
+    pub(crate) fn done(&self) -> bool {
+        self.elapsed >= self.settled_at + self.settings.duration
+    }
+
+    /// The first sample: the gyro the next difference starts from.
+    pub(crate) fn start(&mut self, gyro: &Vector3<f64>) {
+        self.previous_gyro = Some(*gyro);
+    }
+
+    /// One step: the commands `u_in` held for `dt` seconds with the cart
+    /// correction `mid` at its middle, then the samples `gyro` and
+    /// `accel_extra`-corrected `accel_z` at its end (`accel_extra` is what the
+    /// model adds to `β_m Σ n_z f` at the guesses: lever arm and cart).
+    pub(crate) fn push(
+        &mut self,
+        model: &Model,
+        u_in: &Vector4<f64>,
+        dt: f64,
+        mid: &CartCorrection,
+        gyro: &Vector3<f64>,
+        accel_z: f64,
+        accel_extra: f64,
+    ) {
+        let previous = self.previous_gyro.replace(*gyro);
+        self.elapsed += dt;
+        let counts = self.elapsed > self.settled_at;
+        let Some(previous) = previous else {
+            return;
+        };
+        let w = (previous + gyro) * 0.5;
+        let y = mid.inertia_inverse * (gyro - previous);
+        let v = mid.torque_rate * w + mid.torque;
+        let cart = v * (dt / (self.guess.beta_m * model.mass()));
+        let centre = mid.centre;
+        for c in &mut self.candidates {
+            let m = model.motors(&c.motor, u_in, dt, c.tau);
+            c.motor = m.next;
+            if !counts {
+                continue;
+            }
+            let s = model.sums(&centre, &m.integral);
+            c.roll.add(
+                &Vector4::new(s.t.x + cart.x, -s.n.z, s.r.x, w.y * w.z * dt),
+                y.x,
+            );
+            c.pitch.add(
+                &Vector4::new(s.t.y + cart.y, s.n.z, s.r.y, w.x * w.z * dt),
+                y.y,
+            );
+            c.yaw.add(
+                &Vector3::new(s.r.z, s.t.z + cart.z, w.x * w.y * dt),
+                y.z,
+            );
+            let f = model.thrust_z(&c.motor);
+            c.accel
+                .add(&SVector::<f64, 1>::new(f), accel_z - accel_extra);
+        }
+        if counts {
+            self.count += 1.0;
+        }
+    }
+
+    /// Solves every candidate, picks `τ` and maps the result to the filter's
+    /// coordinates. `None` if no data counted or no fit succeeded.
+    pub(crate) fn solve(&self, model: &Model) -> Option<Solution> {
+        if self.count < 1.0 {
+            return None;
+        }
+        let fits: [Option<CandidateFit>; CANDIDATES] =
+            core::array::from_fn(|i| self.fit(&self.candidates[i]));
+        let mut best = None;
+        for (i, f) in fits.iter().enumerate() {
+            if let Some(f) = f
+                && best.is_none_or(|(_, b): (usize, f64)| f.cost < b)
+            {
+                best = Some((i, f.cost));
+            }
+        }
+        let (i, _) = best?;
+        let fit = fits[i]?;
+        // Parabola through the neighbours in ln τ (grid step h): the minimum at
+        // δ h, δ ∈ [−1/2, 1/2], and the curvature for σ(ln τ).
+        let h = math::ln(self.settings.span) * 2.0 / (CANDIDATES - 1) as f64;
+        let (mut delta, mut ln_tau_var) = (0.0, h * h);
+        let mut chosen = fit;
+        if i > 0
+            && i + 1 < CANDIDATES
+            && let (Some(lo), Some(hi)) = (fits[i - 1], fits[i + 1])
+        {
+            let curvature = lo.cost - 2.0 * fit.cost + hi.cost;
+            if curvature > 0.0 {
+                delta = (0.5 * (lo.cost - hi.cost) / curvature).clamp(-0.5, 0.5);
+                // cost ≈ −2 ln L: σ² = 2 / (d²cost/d(ln τ)²).
+                ln_tau_var = (2.0 * h * h / curvature).min(h * h);
+                let other = if delta < 0.0 { lo } else { hi };
+                chosen = fit.lerp(&other, delta.abs());
+            }
+        }
+        let ln_tau = math::ln(self.candidates[i].tau) + delta * h;
+        let motor = if delta == 0.0 {
+            self.candidates[i].motor
+        } else {
+            let j = if delta < 0.0 { i - 1 } else { i + 1 };
+            let a = delta.abs();
+            self.candidates[i].motor * (1.0 - a) + self.candidates[j].motor * a
+        };
+        Some(self.map(model, &chosen, ln_tau, ln_tau_var, motor))
+    }
+
+    fn fit(&self, c: &Candidate) -> Option<CandidateFit> {
+        let g = &self.guess;
+        let p = &self.prior_std;
+        let kx = g.beta.x / g.beta.y - g.beta.x / g.beta.z;
+        let ky = g.beta.y / g.beta.z - g.beta.y / g.beta.x;
+        let kz = g.beta.z / g.beta.x - g.beta.z / g.beta.y;
+        let offset_std = |k: usize| p[k] * g.slope[k - 4];
+        let n = self.count;
+        let roll = c.roll.solve(
+            n,
+            &Vector4::new(g.beta.x, g.beta.x * g.offset.y, g.g.x, kx),
+            &Vector4::new(
+                g.beta.x * p[1],
+                g.beta.x * offset_std(5),
+                g.g.x * p[3] + 1e-9,
+                1.0,
+            ),
+            self.gyro_floor,
+        )?;
+        let pitch = c.pitch.solve(
+            n,
+            &Vector4::new(g.beta.y, g.beta.y * g.offset.x, g.g.y, ky),
+            &Vector4::new(
+                g.beta.y * p[2],
+                g.beta.y * offset_std(4),
+                g.g.y * p[3] + 1e-9,
+                1.0,
+            ),
+            self.gyro_floor,
+        )?;
+        let yaw = c.yaw.solve(
+            n,
+            &Vector3::new(g.g.z, g.beta.z, kz),
+            &Vector3::new(g.g.z * p[3], g.beta.z * p[7], 1.0),
+            self.gyro_floor,
+        )?;
+        let accel = c.accel.solve(
+            n,
+            &SVector::<f64, 1>::new(g.beta_m),
+            &SVector::<f64, 1>::new(g.beta_m * p[0]),
+            self.accel_floor,
+        )?;
+        let cost = [roll.2, pitch.2, yaw.2, accel.2]
+            .iter()
+            .map(|rss| n * math::ln((rss / n).max(1e-300)))
+            .sum();
+        Some(CandidateFit {
+            roll: (roll.0, roll.1),
+            pitch: (pitch.0, pitch.1),
+            yaw: (yaw.0, Matrix3::from(yaw.1)),
+            accel: (accel.0[0], accel.1[(0, 0)]),
+            cost,
+        })
+    }
+
+    /// The fit in the filter's coordinates, inflated and floored; any
+    /// coefficient that came out non-positive or non-finite keeps the guess.
+    fn map(
+        &self,
+        model: &Model,
+        f: &CandidateFit,
+        ln_tau: f64,
+        ln_tau_var: f64,
+        motor: Vector4<f64>,
+    ) -> Solution {
+        let s = &self.settings;
+        let mut theta = self.guess_theta;
+        let prior = self.prior_std.map(|v| v * v);
+        let mut variance = prior;
+        let relative_floor = s.relative_floor * s.relative_floor;
+        // Inflated, but never beyond the prior (data that did not inform a
+        // parameter leave its prior as it was), and floored.
+        let mut positive = |k: usize, value: f64, var: f64| {
+            if value > 0.0 && value.is_finite() && var.is_finite() {
+                theta[k] = math::ln(value);
+                variance[k] = (s.inflation * var / (value * value))
+                    .min(prior[k])
+                    .max(relative_floor);
+            }
+        };
+        positive(0, f.accel.0, f.accel.1);
+        positive(1, f.roll.0[0], f.roll.1[(0, 0)]);
+        positive(2, f.pitch.0[0], f.pitch.1[(0, 0)]);
+        positive(3, f.yaw.0[0], f.yaw.1[(0, 0)]);
+        positive(7, f.yaw.0[1], f.yaw.1[(1, 1)]);
+        let tau = math::exp(ln_tau);
+        if tau.is_finite() {
+            theta[6] = ln_tau;
+            variance[6] = (s.inflation * ln_tau_var).min(prior[6]).max(relative_floor);
+        }
+        // Offsets: Δl = b / a from (a, b) = (β, β Δl), by the delta method.
+        let l = model.arm_length();
+        let offset_floor = s.offset_floor * s.offset_floor;
+        let mut offset = |k: usize, coef: &Vector4<f64>, cov: &nalgebra::Matrix4<f64>| {
+            let (a, b) = (coef[0], coef[1]);
+            let dl = b / a;
+            let bound = 0.9 * l;
+            if a > 0.0 && dl.is_finite() && dl.abs() < bound {
+                let j = Vector3::new(-b / (a * a), 1.0 / a, 0.0);
+                let sub = Matrix3::new(
+                    cov[(0, 0)],
+                    cov[(0, 1)],
+                    0.0,
+                    cov[(1, 0)],
+                    cov[(1, 1)],
+                    0.0,
+                    0.0,
+                    0.0,
+                    0.0,
+                );
+                let var = (s.inflation * j.dot(&(sub * j))).max(offset_floor);
+                let r = dl / l;
+                let xi = math::ln((1.0 + r) / (1.0 - r));
+                let slope = 0.5 * l * (1.0 - r * r);
+                theta[k] = xi;
+                variance[k] = (var / (slope * slope)).min(prior[k]);
+            }
+        };
+        // Roll carries Δl_y (state 5), pitch Δl_x (state 4).
+        offset(5, &f.roll.0, &f.roll.1);
+        offset(4, &f.pitch.0, &f.pitch.1);
+        Solution {
+            theta,
+            variance,
+            motor,
+        }
+    }
+}
+
+/// The solved fit of one candidate.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct CandidateFit {
+    roll: (Vector4<f64>, nalgebra::Matrix4<f64>),
+    pitch: (Vector4<f64>, nalgebra::Matrix4<f64>),
+    yaw: (Vector3<f64>, Matrix3<f64>),
+    accel: (f64, f64),
+    cost: f64,
+}
+
+impl CandidateFit {
+    /// The linear interpolation `(1 − a) self + a other` of every coefficient.
+    fn lerp(&self, other: &Self, a: f64) -> Self {
+        let b = 1.0 - a;
+        Self {
+            roll: (self.roll.0 * b + other.roll.0 * a, self.roll.1 * b + other.roll.1 * a),
+            pitch: (
+                self.pitch.0 * b + other.pitch.0 * a,
+                self.pitch.1 * b + other.pitch.1 * a,
+            ),
+            yaw: (self.yaw.0 * b + other.yaw.0 * a, self.yaw.1 * b + other.yaw.1 * a),
+            accel: (
+                self.accel.0 * b + other.accel.0 * a,
+                self.accel.1 * b + other.accel.1 * a,
+            ),
+            cost: self.cost * b + other.cost * a,
+        }
+    }
+}
