@@ -1,6 +1,9 @@
 //! One filter step, `update` = `predict` + `correct`, on the Prometheus, fed
 //! with samples from the model itself (with IMU-like noise) under a rate
-//! damper and doublets, so that the filter runs as in flight (no gating).
+//! damper and doublets, so that the filter runs as in flight (nothing
+//! downweighted). The filter is past its warm start (tracking) unless the
+//! bench's name says `warm_up`, which measures a step while the warm start's
+//! nine candidate fits collect data.
 #![allow(missing_docs, clippy::unwrap_used, clippy::expect_used)]
 
 use std::hint::black_box;
@@ -10,7 +13,7 @@ use nalgebra::{Vector3, Vector4};
 use quadcart_core::Vehicle;
 use quadcart_core::dynamics::Dynamics;
 use quadcart_estimator::model::Model;
-use quadcart_estimator::{EkfConfig, ParameterEkf, Parameters, StateVector};
+use quadcart_estimator::{CartKinematics, EkfConfig, ParameterEkf, Parameters, StateVector};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
@@ -40,7 +43,7 @@ impl Source {
         }
     }
 
-    fn next(&mut self) -> (Vector3<f64>, f64, Vector4<f64>, Option<f64>) {
+    fn next(&mut self) -> (Vector3<f64>, f64, Vector4<f64>, Option<CartKinematics>) {
         self.k += 1;
         let w = Vector3::new(self.x[0], self.x[1], self.x[2]);
         let phase = (self.k / 60) % 3;
@@ -59,16 +62,23 @@ impl Source {
                 -cmd.x + cmd.y + cmd.z,
                 cmd.x + cmd.y - cmd.z,
             );
-        let angle = self
-            .moving
-            .then(|| 0.5 * (self.k as f64 * DT).sin())
-            .or(Some(0.0));
-        let corr = self.model.correction(angle.unwrap_or(0.0));
+        // Moving: a sweep of ±0.5 rad at 1 rad/s (rate and acceleration too).
+        let t = self.k as f64 * DT;
+        let cart = if self.moving {
+            CartKinematics {
+                angle: 0.5 * (2.0 * t).sin(),
+                rate: (2.0 * t).cos(),
+                acceleration: -2.0 * (2.0 * t).sin(),
+            }
+        } else {
+            CartKinematics::default()
+        };
+        let corr = self.model.correction(&cart);
         self.x = self.model.transition(&self.x, &u, DT, &corr).0;
         let z = self.model.measurement(&self.x, &corr).predicted;
         let mut n = || -> f64 { StandardNormal.sample(&mut self.rng) };
         let gyro = Vector3::new(z.x + 2.2e-3 * n(), z.y + 2.2e-3 * n(), z.z + 2.2e-3 * n());
-        (gyro, z.w + 0.03 * n(), u, angle)
+        (gyro, z.w + 0.03 * n(), u, Some(cart))
     }
 }
 
@@ -82,8 +92,9 @@ fn bench(c: &mut Criterion) {
         ..truth
     };
     let mut group = c.benchmark_group("ekf");
-    for (name, config, moving) in [
-        ("update", EkfConfig::default(), false),
+    for (name, config, moving, warm) in [
+        ("update", EkfConfig::default(), false, false),
+        ("update_warm_up", EkfConfig::default(), false, true),
         (
             "update_cart_aware_moving",
             EkfConfig {
@@ -91,6 +102,7 @@ fn bench(c: &mut Criterion) {
                 ..EkfConfig::default()
             },
             true,
+            false,
         ),
         (
             "update_squared_motor_model",
@@ -99,21 +111,35 @@ fn bench(c: &mut Criterion) {
                 ..EkfConfig::default()
             },
             false,
+            false,
         ),
     ] {
         let mut source = Source::new(&vehicle, config, moving);
+        let config = if warm {
+            // A warm start that never ends: every step feeds the nine fits.
+            let mut c = config;
+            c.warm_start.duration = 1e9;
+            c
+        } else {
+            config
+        };
         let mut ekf = ParameterEkf::with_initial(&vehicle, config, &guess).unwrap();
+        // Past the warm start (or well into it).
+        for _ in 0..2000 {
+            let (gyro, accel, u, cart) = source.next();
+            ekf.update(&gyro, accel, &u, DT, cart).unwrap();
+        }
         group.bench_function(name, |b| {
             b.iter_batched(
                 || source.next(),
-                |(gyro, accel, u, angle)| {
+                |(gyro, accel, u, cart)| {
                     black_box(
                         ekf.update(
                             black_box(&gyro),
                             black_box(accel),
                             black_box(&u),
                             black_box(DT),
-                            angle,
+                            cart,
                         )
                         .unwrap(),
                     )
@@ -123,10 +149,11 @@ fn bench(c: &mut Criterion) {
         });
         let counts = ekf.counts();
         println!(
-            "{name}: {} updates, {} rejected, {} reopened, {} diverged; |ω| of the source {:.3} rad/s",
+            "{name}: {} updates ({} warming up), {} downweighted, {} bounded, {} diverged; |ω| of the source {:.3} rad/s",
             counts.updates,
-            counts.rejected,
-            counts.reopened,
+            counts.warm_up,
+            counts.downweighted,
+            counts.bounded,
             counts.divergences,
             Vector3::new(source.x[0], source.x[1], source.x[2]).norm()
         );

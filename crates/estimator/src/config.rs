@@ -58,18 +58,22 @@ impl MotorModel {
 /// [ω × (ω × d)]_z`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum LeverArm {
-    /// The thesis' `β_m Σ f` only.
+    /// The thesis' `β_m Σ f` only: right for an accelerometer at the centre of
+    /// mass (simulators that report the specific force there).
     None,
     /// Adds the centripetal term `[ω × (ω × d)]_z = ω_z (ω·d) − |ω|² d_z`, a
     /// function of the well-measured rates whose mean (`−(ω_x² + ω_y²) d_z`)
-    /// would otherwise bias `max_thrust_over_mass`. The default.
-    #[default]
+    /// would otherwise bias `max_thrust_over_mass`.
     Centripetal,
-    /// Adds also the tangential term `[ω̇ × d]_z` with the model's `ω̇`: exact,
-    /// but it makes the accelerometer a measurement of every torque
-    /// parameter times the offset, which from guesses far off destabilises
-    /// the start (see `docs/estimator.md`). Zero-mean in a flight around
-    /// hover, so leaving it out only adds noise (in the default `accel_std`).
+    /// Adds also the tangential term `[ω̇ × d]_z` with the model's `ω̇`: the
+    /// exact specific force at the accelerometer. The default: with the
+    /// centre of mass a few centimetres from the IMU, the tangential term of
+    /// a doublet reaches tenths of m/s², correlated with the excitation, and
+    /// left out it biases `max_thrust_over_mass` (`docs/estimator.md`). (It
+    /// makes the accelerometer see every torque parameter times the offset,
+    /// which from guesses far off once destabilised the start; the warm start
+    /// now hands the filter a start near the truth.)
+    #[default]
     Full,
 }
 
@@ -131,11 +135,8 @@ pub struct MeasurementNoise {
     /// (the default IMU's 2.2e-3 rad/s plus model mismatch).
     pub gyro_std: f64,
     /// Standard deviation of one body-z accelerometer sample, m/s². Default
-    /// `0.3`: the default IMU's 0.03 m/s² plus the tangential lever-arm term
-    /// `[ω̇ × d]_z` left out by [`LeverArm::Centripetal`] (about 0.2 m/s² rms
-    /// under doublets with the centre of mass 4 cm from the IMU). A tighter
-    /// value trusts the accelerometer's view of the torque parameters too
-    /// much early on and can lock the filter into a wrong optimum.
+    /// `0.1`: a MEMS accelerometer's 0.03–0.05 m/s² at 200 Hz plus margin for
+    /// vibration and unmodelled aerodynamics.
     pub accel_std: f64,
 }
 
@@ -143,7 +144,7 @@ impl Default for MeasurementNoise {
     fn default() -> Self {
         Self {
             gyro_std: 3e-3,
-            accel_std: 0.3,
+            accel_std: 0.1,
         }
     }
 }
@@ -188,11 +189,15 @@ impl Default for InitialStd {
 /// `NIS = νᵀ S⁻¹ ν` (χ² with 4 degrees of freedom for a consistent filter).
 ///
 /// An update whose NIS exceeds `nis_threshold` is not rejected but applied
-/// with its innovation covariance inflated by `NIS / nis_threshold` (a Huber
-/// weight): the step in the state is bounded, the covariance shrinks only by
-/// the same fraction, and there is no lockout. A burst of outliers, a
-/// saturated stretch or a real change of the vehicle moves the estimates by a
-/// bounded amount per sample and never collapses the covariance.
+/// with the motor and parameter rows of its gain scaled by
+/// `nis_threshold / NIS` (a Huber-type weight; the body rates, which the gyro
+/// measures directly, keep their full gain so the filter never loses track of
+/// them). The step of the parameters is then at most `√nis_threshold`
+/// standard deviations, their covariance shrinks by less than a full update
+/// would (the Joseph form gives the covariance of any gain), and there is no
+/// lockout: a burst of outliers, a saturated stretch or a real change of the
+/// vehicle moves the estimates by a bounded amount per sample and never
+/// collapses the covariance.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Gating {
     /// NIS above which an update is downweighted. Default `30` (a consistent
@@ -203,7 +208,9 @@ pub struct Gating {
 
 impl Default for Gating {
     fn default() -> Self {
-        Self { nis_threshold: 30.0 }
+        Self {
+            nis_threshold: 30.0,
+        }
     }
 }
 
@@ -317,7 +324,7 @@ pub struct EkfConfig {
     /// frame's origin.
     pub imu_position: Vector3<f64>,
     /// Which lever-arm terms of an accelerometer away from the centre of mass
-    /// the predicted specific force includes. Default [`LeverArm::Centripetal`].
+    /// the predicted specific force includes. Default [`LeverArm::Full`].
     pub lever_arm: LeverArm,
     /// Every this many updates the whole covariance is checked by a Cholesky
     /// factorisation (about 0.2 µs). Every update already checks, in
@@ -344,7 +351,7 @@ impl Default for EkfConfig {
             covariance_floor: 1e-12,
             gyroscopic: true,
             imu_position: Vector3::zeros(),
-            lever_arm: LeverArm::Centripetal,
+            lever_arm: LeverArm::Full,
             full_check_interval: 16,
         }
     }
@@ -441,7 +448,11 @@ impl EkfConfig {
         let b = &self.bounds;
         above(b.factor, 1.0, "bounds.factor")?;
         positive(b.min_time_constant, "bounds.min_time_constant")?;
-        above(b.max_time_constant, b.min_time_constant, "bounds.max_time_constant")?;
+        above(
+            b.max_time_constant,
+            b.min_time_constant,
+            "bounds.max_time_constant",
+        )?;
         non_negative(self.covariance_floor, "covariance_floor")?;
         if !self.imu_position.iter().all(|x| x.is_finite()) {
             return Err(EstimatorError::NonFinite {

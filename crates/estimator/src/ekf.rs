@@ -28,9 +28,10 @@
 //!    covariance) and the full filter runs.
 //!
 //! Robust weighting: an update whose normalised innovation squared exceeds
-//! the threshold is applied with its innovation covariance inflated by
-//! `NIS / threshold` ([`Gating`]): a bounded step, a covariance that shrinks
-//! only by that fraction, no rejection and no lockout. After every update the
+//! the threshold is applied with the motor and parameter rows of its gain
+//! scaled by `threshold / NIS` ([`Gating`]): a bounded step, a covariance that
+//! shrinks by less than a full update, no rejection and no lockout; the body
+//! rates keep their full gain. After every update the
 //! parameters are kept within physical [`Bounds`] (counted).
 //!
 //! Inputs are checked before anything changes, so an error leaves the filter
@@ -54,7 +55,7 @@ use crate::parameters::{
     Estimate, Estimates, PARAMETER_COUNT, PARAMETER_NAMES, Parameters, STATE_DIM, StateVector,
     index,
 };
-use crate::warm_start::{Fit, Solution};
+use crate::warm_start::{Fit, Solution, Step};
 
 /// The filter covariance.
 pub type Covariance = SMatrix<f64, STATE_DIM, STATE_DIM>;
@@ -112,15 +113,6 @@ pub enum Phase {
     Tracking,
 }
 
-/// What a prediction leaves for the measurement update that follows it (the
-/// warm start needs the step).
-#[derive(Debug, Clone, Copy, PartialEq)]
-struct Step {
-    u_in: Vector4<f64>,
-    dt: f64,
-    mid: CartCorrection,
-}
-
 /// The online parameter-identification EKF of thesis chapter 3.
 ///
 /// ```
@@ -161,7 +153,8 @@ pub struct ParameterEkf {
     counts: Counts,
     /// The warm start while it runs.
     warm: Option<Fit>,
-    /// The step of the last prediction, until its measurement update.
+    /// The step of the last prediction, until its measurement update (the
+    /// warm start needs it).
     pending: Option<Step>,
 }
 
@@ -562,7 +555,11 @@ impl ParameterEkf {
         let Some(k) = cart else {
             return self.fixed_correction;
         };
-        let key = [k.angle.to_bits(), k.rate.to_bits(), k.acceleration.to_bits()];
+        let key = [
+            k.angle.to_bits(),
+            k.rate.to_bits(),
+            k.acceleration.to_bits(),
+        ];
         if let Some((cached, c)) = &self.cached
             && *cached == key
         {
@@ -732,7 +729,7 @@ impl ParameterEkf {
         for (k, v) in h.iter_mut().enumerate() {
             *v = meas.accel_row[k];
         }
-        let Some(mut inn) = linalg::innovation(&self.p[src].data.0, &h, &self.r) else {
+        let Some(inn) = linalg::innovation(&self.p[src].data.0, &h, &self.r) else {
             self.counts.divergences += 1;
             return Err(EstimatorError::Diverged {
                 reason: Divergence::InnovationCovariance,
@@ -744,24 +741,24 @@ impl ParameterEkf {
         let nis = linalg::forward4(&inn.l, &innovation).norm_squared();
         let nis = if nis.is_nan() { f64::INFINITY } else { nis };
 
-        // Robust weighting: inflate S (and so shrink the gain) by NIS/threshold.
+        // Robust weighting: the motor and parameter rows of the gain shrink by
+        // threshold/NIS; the body rates, which the gyro measures directly,
+        // keep their full gain. The Joseph form gives the covariance of any gain.
         let threshold = self.config.gating.nis_threshold;
-        let decision = if nis > threshold {
-            let inflation = if nis.is_finite() { nis / threshold } else { f64::MAX };
-            inn.s *= inflation;
-            inn.l *= math::sqrt(inflation);
-            GateDecision::Downweighted
+        let (decision, weight) = if nis > threshold {
+            (GateDecision::Downweighted, threshold / nis)
         } else {
-            GateDecision::Accepted
+            (GateDecision::Accepted, 1.0)
         };
-
         let mut kt = linalg::gain(&inn);
         let warming = self.warm.is_some();
-        if warming {
-            // Schmidt update: the motors and parameters are "considered", not updated.
+        // Schmidt update while warming up: the motors and parameters are
+        // "considered", not updated.
+        let weight = if warming { 0.0 } else { weight };
+        if weight < 1.0 {
             for row in &mut kt {
                 for v in &mut row[index::MOTOR..] {
-                    *v = 0.0;
+                    *v *= weight;
                 }
             }
         }
@@ -848,15 +845,7 @@ impl ParameterEkf {
                     x[index::MOTOR + 3],
                 );
                 let extra = predicted_accel - decoded.beta_m() * self.model.thrust_z(&motor);
-                fit.push(
-                    &self.model,
-                    &step.u_in,
-                    step.dt,
-                    &step.mid,
-                    gyro,
-                    accel_z,
-                    extra,
-                );
+                fit.push(&self.model, &step, gyro, accel_z, extra);
             }
         }
         if fit.done() {
@@ -872,13 +861,10 @@ impl ParameterEkf {
     /// and variances (within the bounds), its motor states, the body rates as
     /// they are; no correlations.
     fn hand_over(&mut self, solution: &Solution) {
-        #[cfg(feature = "std")]
-        if std::env::var("WSDEBUG").is_ok() {
-            let v: std::vec::Vec<std::string::String> = (0..PARAMETER_COUNT).map(|k| std::format!("{:.4}±{:.3}", math::exp(solution.theta[k]), solution.variance[k].sqrt())).collect();
-            std::eprintln!("hand over after {} updates: {}", self.counts.updates, v.join(" "));
-        }
         let p = &mut self.p[self.current];
-        let omega = p.fixed_view::<3, 3>(index::OMEGA, index::OMEGA).into_owned();
+        let omega = p
+            .fixed_view::<3, 3>(index::OMEGA, index::OMEGA)
+            .into_owned();
         p.fill(0.0);
         p.fixed_view_mut::<3, 3>(index::OMEGA, index::OMEGA)
             .copy_from(&omega);

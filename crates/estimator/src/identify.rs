@@ -248,7 +248,10 @@ pub fn identify(
         ("u_in", u_in.len()),
         ("cart_angle", cart_angle.map_or(n, <[f64]>::len)),
         ("cart_rate", cart_rate.map_or(n, <[f64]>::len)),
-        ("cart_acceleration", cart_acceleration.map_or(n, <[f64]>::len)),
+        (
+            "cart_acceleration",
+            cart_acceleration.map_or(n, <[f64]>::len),
+        ),
     ];
     for (argument, got) in lengths {
         if got != n {

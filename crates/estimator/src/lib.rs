@@ -46,7 +46,7 @@
 //! ```
 //! use nalgebra::{Vector3, Vector4};
 //! use quadcart_core::Vehicle;
-//! use quadcart_estimator::{EkfConfig, ParameterEkf, Parameters};
+//! use quadcart_estimator::{CartKinematics, EkfConfig, ParameterEkf, Parameters};
 //!
 //! let vehicle = Vehicle::prometheus();
 //! let truth = Parameters { cog_offset_x: 0.0, ..Parameters::from_vehicle(&vehicle, 0.0) };
@@ -63,7 +63,8 @@
 //!     let roll = doublet - 0.02 * sim.omega().x;
 //!     let u = Vector4::new(hover + roll, hover - roll, hover - roll, hover + roll);
 //!     sim.predict(&u, dt, None)?;
-//!     let z = sim.model().measurement(sim.state(), &sim.model().correction(0.0)).predicted;
+//!     let still = sim.model().correction(&CartKinematics::default());
+//!     let z = sim.model().measurement(sim.state(), &still).predicted;
 //!     ekf.update(&Vector3::new(z.x, z.y, z.z), z.w, &u, dt, None)?;
 //! }
 //! assert!(sim.omega().norm() < 3.0); // a stable, excited flight
@@ -92,13 +93,13 @@ pub use config::{
     WarmStart,
 };
 pub use ekf::{Counts, Covariance, GateDecision, ParameterEkf, Phase, UpdateReport};
-pub use quadcart_core::cart::CartKinematics;
 pub use error::{Divergence, EstimatorError};
 #[cfg(feature = "std")]
 pub use identify::{CommandTiming, Identification, IdentifyError, Recording, identify};
 pub use parameters::{
     Estimate, Estimates, PARAMETER_COUNT, PARAMETER_NAMES, Parameters, STATE_DIM, StateVector,
 };
+pub use quadcart_core::cart::CartKinematics;
 
 /// The names of all parameters the filter can estimate, in state order
 /// ([`PARAMETER_NAMES`]); [`ParameterEkf::parameter_names`] gives those a given

@@ -558,7 +558,9 @@ impl Model {
                 let mut column = out.parameters.column_mut(col);
                 column += c;
             }
-            let mut column = out.parameters.column_mut(index::LN_THRUST_OVER_MASS - index::PARAMETERS);
+            let mut column = out
+                .parameters
+                .column_mut(index::LN_THRUST_OVER_MASS - index::PARAMETERS);
             column -= a;
         }
         Some(out)

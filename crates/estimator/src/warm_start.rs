@@ -52,6 +52,18 @@ use crate::parameters::{PARAMETER_COUNT, index};
 /// Number of `τ` candidates.
 pub const CANDIDATES: usize = 9;
 
+/// One prediction step: the commands held, its length and the cart
+/// correction at its middle.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct Step {
+    /// Motor commands held over the step.
+    pub u_in: Vector4<f64>,
+    /// s.
+    pub dt: f64,
+    /// The cart correction at the middle of the step.
+    pub mid: CartCorrection,
+}
+
 /// Normal equations `ΦᵀΦ θ = Φᵀy` of one channel with `N` coefficients.
 #[derive(Debug, Clone, Copy, PartialEq)]
 struct Normal<const N: usize> {
@@ -210,20 +222,18 @@ impl Fit {
         self.previous_gyro = Some(*gyro);
     }
 
-    /// One step: the commands `u_in` held for `dt` seconds with the cart
-    /// correction `mid` at its middle, then the samples `gyro` and
-    /// `accel_extra`-corrected `accel_z` at its end (`accel_extra` is what the
-    /// model adds to `β_m Σ n_z f` at the guesses: lever arm and cart).
+    /// One step `step`, then the samples `gyro` and `accel_extra`-corrected
+    /// `accel_z` at its end (`accel_extra` is what the model adds to
+    /// `β_m Σ n_z f` at the guesses: lever arm and cart).
     pub(crate) fn push(
         &mut self,
         model: &Model,
-        u_in: &Vector4<f64>,
-        dt: f64,
-        mid: &CartCorrection,
+        step: &Step,
         gyro: &Vector3<f64>,
         accel_z: f64,
         accel_extra: f64,
     ) {
+        let (u_in, dt, mid) = (&step.u_in, step.dt, &step.mid);
         let previous = self.previous_gyro.replace(*gyro);
         self.elapsed += dt;
         let counts = self.elapsed > self.settled_at;
@@ -250,10 +260,8 @@ impl Fit {
                 &Vector4::new(s.t.y + cart.y, s.n.z, s.r.y, w.x * w.z * dt),
                 y.y,
             );
-            c.yaw.add(
-                &Vector3::new(s.r.z, s.t.z + cart.z, w.x * w.y * dt),
-                y.z,
-            );
+            c.yaw
+                .add(&Vector3::new(s.r.z, s.t.z + cart.z, w.x * w.y * dt), y.z);
             let f = model.thrust_z(&c.motor);
             c.accel
                 .add(&SVector::<f64, 1>::new(f), accel_z - accel_extra);
@@ -454,12 +462,18 @@ impl CandidateFit {
     fn lerp(&self, other: &Self, a: f64) -> Self {
         let b = 1.0 - a;
         Self {
-            roll: (self.roll.0 * b + other.roll.0 * a, self.roll.1 * b + other.roll.1 * a),
+            roll: (
+                self.roll.0 * b + other.roll.0 * a,
+                self.roll.1 * b + other.roll.1 * a,
+            ),
             pitch: (
                 self.pitch.0 * b + other.pitch.0 * a,
                 self.pitch.1 * b + other.pitch.1 * a,
             ),
-            yaw: (self.yaw.0 * b + other.yaw.0 * a, self.yaw.1 * b + other.yaw.1 * a),
+            yaw: (
+                self.yaw.0 * b + other.yaw.0 * a,
+                self.yaw.1 * b + other.yaw.1 * a,
+            ),
             accel: (
                 self.accel.0 * b + other.accel.0 * a,
                 self.accel.1 * b + other.accel.1 * a,

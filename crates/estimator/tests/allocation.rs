@@ -11,7 +11,7 @@ use std::cell::Cell;
 
 use nalgebra::{Vector3, Vector4};
 use quadcart_core::Vehicle;
-use quadcart_estimator::{EkfConfig, MotorModel, ParameterEkf};
+use quadcart_estimator::{CartKinematics, EkfConfig, MotorModel, ParameterEkf};
 
 struct Counting;
 
@@ -95,16 +95,38 @@ fn predict_correct_and_update_do_not_allocate() {
                 let s = (f64::from(k) * 0.05).sin();
                 let u = Vector4::new(0.75 + 0.05 * s, 0.75 - 0.05 * s, 0.58, 0.58 + 0.02 * s);
                 let gyro = Vector3::new(0.2 * s, -0.1 * s, 0.05 * s);
-                let angle = Some(0.001 * f64::from(k));
-                ok &= ekf.update(&gyro, 9.8 + 0.1 * s, &u, dt, angle).is_ok();
+                let angle = Some(CartKinematics {
+                    angle: 0.001 * f64::from(k),
+                    rate: 0.2,
+                    acceleration: 0.01,
+                });
+                let r = ekf.update(&gyro, 9.8 + 0.1 * s, &u, dt, angle);
+                if r.is_err() {
+                    std::eprintln!("{k} update {r:?}");
+                }
+                ok &= r.is_ok();
                 ok &= ekf.predict(&u, dt, angle).is_ok();
-                ok &= ekf.correct(&gyro, 9.8, angle).is_ok();
+                let r = ekf.correct(&gyro, 9.8, angle);
+                if r.is_err() {
+                    std::eprintln!(
+                        "{k} correct {r:?} {:?} {:?} {:?}",
+                        ekf.covariance().diagonal().as_slice(),
+                        ekf.state().as_slice(),
+                        ekf.phase()
+                    );
+                    panic!();
+                }
+                ok &= r.is_ok();
                 // The error paths and the outputs.
                 ok &= ekf.update(&gyro, f64::NAN, &u, dt, angle).is_err();
                 ok &= ekf.predict(&u, 0.0, angle).is_err();
                 ok &= ekf.estimate().max_thrust_over_mass.value > 0.0;
                 ok &= ekf.nis().is_some();
-                ok &= ekf.check_covariance().is_ok();
+                let r = ekf.check_covariance();
+                if r.is_err() {
+                    std::eprintln!("{k} check {r:?}");
+                }
+                ok &= r.is_ok();
             }
             ok
         });

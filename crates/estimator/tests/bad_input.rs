@@ -3,9 +3,20 @@
 use nalgebra::{Vector3, Vector4};
 use quadcart_core::vehicle::VehicleFileError;
 use quadcart_core::{CoreError, Vehicle};
-use quadcart_estimator::{Divergence, EkfConfig, EstimatorError, Gating, ParameterEkf, Parameters};
+use quadcart_estimator::{
+    CartKinematics, Divergence, EkfConfig, EstimatorError, Gating, ParameterEkf, Parameters,
+};
 
 const DT: f64 = 1.0 / 222.0;
+
+/// The cart at `angle` (rad), moving at 0.2 rad/s.
+fn kin(angle: f64) -> Option<CartKinematics> {
+    Some(CartKinematics {
+        angle,
+        rate: 0.2,
+        acceleration: 0.0,
+    })
+}
 
 /// A filter that has already run a few steps.
 fn warm(config: EkfConfig) -> ParameterEkf {
@@ -14,7 +25,11 @@ fn warm(config: EkfConfig) -> ParameterEkf {
     let u = Vector4::new(0.75, 0.75, 0.58, 0.58);
     for k in 0..20 {
         let g = Vector3::new(0.01 * f64::from(k), 0.0, -0.01);
-        let angle = config.cart_aware.then_some(0.01 * f64::from(k));
+        let angle = if config.cart_aware {
+            kin(0.01 * f64::from(k))
+        } else {
+            None
+        };
         ekf.update(&g, 9.8, &u, DT, angle).unwrap();
     }
     ekf
@@ -33,7 +48,7 @@ fn nan_gyro_is_rejected_naming_the_argument_and_leaves_the_filter_untouched() {
         let mut ekf = warm(config);
         let before = ekf.clone();
         let u = Vector4::repeat(0.7);
-        let angle = Some(0.3);
+        let angle = kin(0.3);
         for gyro in [
             Vector3::new(f64::NAN, 0.0, 0.0),
             Vector3::new(0.0, f64::INFINITY, 0.0),
@@ -88,23 +103,49 @@ fn non_finite_commands_or_cart_angle_are_rejected_and_leave_the_filter_untouched
             let mut u = Vector4::repeat(0.7);
             u[i] = if i % 2 == 0 { f64::NAN } else { f64::INFINITY };
             let e = ekf
-                .update(&Vector3::zeros(), 9.8, &u, DT, Some(0.0))
+                .update(&Vector3::zeros(), 9.8, &u, DT, kin(0.0))
                 .unwrap_err();
             assert_eq!(e.to_string(), "`u_in`: must be finite");
-            assert_eq!(ekf.predict(&u, DT, Some(0.0)).unwrap_err(), e);
+            assert_eq!(ekf.predict(&u, DT, kin(0.0)).unwrap_err(), e);
         }
         let u = Vector4::repeat(0.7);
-        for angle in [f64::NAN, f64::INFINITY] {
-            let e = ekf
-                .update(&Vector3::zeros(), 9.8, &u, DT, Some(angle))
-                .unwrap_err();
-            assert_eq!(e.to_string(), "`cart_angle`: must be finite");
-            assert_eq!(ekf.predict(&u, DT, Some(angle)).unwrap_err(), e);
-            assert_eq!(
-                ekf.correct(&Vector3::zeros(), 9.8, Some(angle))
-                    .unwrap_err(),
-                e
-            );
+        for bad in [f64::NAN, f64::INFINITY] {
+            for (field, cart) in [
+                (
+                    "cart_angle",
+                    CartKinematics {
+                        angle: bad,
+                        rate: 0.0,
+                        acceleration: 0.0,
+                    },
+                ),
+                (
+                    "cart_rate",
+                    CartKinematics {
+                        angle: 0.0,
+                        rate: bad,
+                        acceleration: 0.0,
+                    },
+                ),
+                (
+                    "cart_acceleration",
+                    CartKinematics {
+                        angle: 0.0,
+                        rate: 0.0,
+                        acceleration: bad,
+                    },
+                ),
+            ] {
+                let e = ekf
+                    .update(&Vector3::zeros(), 9.8, &u, DT, Some(cart))
+                    .unwrap_err();
+                assert_eq!(e.to_string(), format!("`{field}`: must be finite"));
+                assert_eq!(ekf.predict(&u, DT, Some(cart)).unwrap_err(), e);
+                assert_eq!(
+                    ekf.correct(&Vector3::zeros(), 9.8, Some(cart)).unwrap_err(),
+                    e
+                );
+            }
         }
         assert_eq!(ekf, before);
     }
@@ -204,7 +245,6 @@ fn invalid_settings_and_guesses_are_rejected_naming_the_field() {
     let c = EkfConfig {
         gating: Gating {
             nis_threshold: f64::NAN,
-            ..Gating::default()
         },
         ..EkfConfig::default()
     };
@@ -216,6 +256,37 @@ fn invalid_settings_and_guesses_are_rejected_naming_the_field() {
     assert_eq!(
         ParameterEkf::new(&vehicle, c).unwrap_err().to_string(),
         "`imu_position`: must be finite"
+    );
+
+    let mut c = EkfConfig::default();
+    c.warm_start.span = 1.0;
+    assert_eq!(
+        ParameterEkf::new(&vehicle, c).unwrap_err().to_string(),
+        "`warm_start.span`: must be greater than 1, got 1"
+    );
+    let mut c = EkfConfig::default();
+    c.warm_start.duration = -1.0;
+    assert_eq!(
+        ParameterEkf::new(&vehicle, c).unwrap_err().to_string(),
+        "`warm_start.duration`: must not be negative, got -1"
+    );
+    let mut c = EkfConfig::default();
+    c.warm_start.inflation = f64::INFINITY;
+    assert_eq!(
+        ParameterEkf::new(&vehicle, c).unwrap_err().to_string(),
+        "`warm_start.inflation`: must be finite"
+    );
+    let mut c = EkfConfig::default();
+    c.bounds.max_time_constant = 1e-4;
+    assert_eq!(
+        ParameterEkf::new(&vehicle, c).unwrap_err().to_string(),
+        "`bounds.max_time_constant`: must be greater than 0.001, got 0.0001"
+    );
+    let mut c = EkfConfig::default();
+    c.bounds.factor = 0.5;
+    assert_eq!(
+        ParameterEkf::new(&vehicle, c).unwrap_err().to_string(),
+        "`bounds.factor`: must be greater than 1, got 0.5"
     );
 
     let truth = Parameters::from_vehicle(&vehicle, 0.0);
@@ -249,30 +320,39 @@ fn invalid_settings_and_guesses_are_rejected_naming_the_field() {
 }
 
 #[test]
-fn a_step_that_makes_the_state_non_finite_is_undone_and_reported_as_divergence() {
-    let config = EkfConfig {
+fn a_step_that_overflows_is_undone_and_reported_as_divergence() {
+    let mut config = EkfConfig {
         gating: Gating {
             nis_threshold: f64::INFINITY,
-            ..Gating::default()
         },
         ..EkfConfig::default()
     };
+    // Past the warm start, so that the parameters take the update too.
+    config.warm_start.duration = 0.0;
     let mut ekf = warm(config);
-    let before = ekf.clone();
-    // Finite but absurd: the update overflows.
-    let e = ekf
-        .update(
-            &Vector3::new(1e308, -1e308, 1e308),
-            1e308,
-            &Vector4::repeat(0.7),
-            DT,
-            None,
-        )
-        .unwrap_err();
+    // Finite but absurd: the rates jump to 1e308 rad/s, and the next
+    // prediction (the gyroscopic term, quadratic in them) overflows the
+    // covariance, which the innovation covariance's factorisation catches.
+    let absurd = Vector3::new(f64::MAX, -f64::MAX, f64::MAX);
+    let first = ekf.update(&absurd, f64::MAX, &Vector4::repeat(0.7), DT, None);
+    let e = match first {
+        Err(e) => e,
+        Ok(_) => ekf
+            .update(&absurd, f64::MAX, &Vector4::repeat(0.7), DT, None)
+            .unwrap_err(),
+    };
+    let before = {
+        let mut b = warm(config);
+        if first.is_ok() {
+            b.update(&absurd, f64::MAX, &Vector4::repeat(0.7), DT, None)
+                .unwrap();
+        }
+        b
+    };
     assert_eq!(
         e,
         EstimatorError::Diverged {
-            reason: Divergence::NonFinite
+            reason: Divergence::InnovationCovariance
         }
     );
     assert!(e.to_string().contains("diverged"), "{e}");
@@ -280,8 +360,41 @@ fn a_step_that_makes_the_state_non_finite_is_undone_and_reported_as_divergence()
     assert_eq!(ekf.covariance(), before.covariance());
     assert_eq!(ekf.counts().divergences, 1);
     assert_eq!(ekf.counts().updates, before.counts().updates);
-    // The filter still works.
+    // The filter holds the absurd rates of the first update; restarted from
+    // sane ones it works again.
+    ekf.set_rates_and_motors(&Vector3::zeros(), &Vector4::repeat(0.7))
+        .unwrap();
     ekf.update(&Vector3::zeros(), 9.8, &Vector4::repeat(0.7), DT, None)
         .unwrap();
+    assert!(ekf.check_covariance().is_ok());
+}
+
+#[test]
+fn the_bounds_keep_absurd_data_from_driving_the_estimates_beyond_physics() {
+    let vehicle = Vehicle::prometheus();
+    let mut config = EkfConfig::default();
+    config.warm_start.duration = 0.0;
+    config.bounds.factor = 3.0;
+    let mut ekf = ParameterEkf::new(&vehicle, config).unwrap();
+    let guess = ekf.estimate();
+    let u = ekf.motor();
+    // An accelerometer that reads 100 g and a gyro that spins up: no vehicle.
+    for k in 0..3000 {
+        let g = Vector3::new(0.0, 0.0, 0.01 * f64::from(k));
+        ekf.update(&g, 981.0, &u, DT, None).unwrap();
+    }
+    let e = ekf.estimate();
+    for ((name, a), (_, b)) in e.iter().zip(guess.iter()) {
+        if name.starts_with("cog_offset") {
+            continue;
+        }
+        let ratio = a.value / b.value;
+        assert!(
+            (1.0 / 3.0 - 1e-9..=3.0 + 1e-9).contains(&ratio),
+            "{name}: {ratio}"
+        );
+    }
+    assert!((e.max_thrust_over_mass.value / guess.max_thrust_over_mass.value - 3.0).abs() < 1e-9);
+    assert!(ekf.counts().bounded > 0);
     assert!(ekf.check_covariance().is_ok());
 }

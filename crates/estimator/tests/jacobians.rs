@@ -4,7 +4,9 @@ use nalgebra::{SMatrix, Vector3, Vector4};
 use quadcart_core::Vehicle;
 use quadcart_estimator::model::{CartCorrection, Model};
 use quadcart_estimator::parameters::index;
-use quadcart_estimator::{EkfConfig, LeverArm, MotorModel, Parameters, STATE_DIM, StateVector};
+use quadcart_estimator::{
+    CartKinematics, EkfConfig, LeverArm, MotorModel, Parameters, STATE_DIM, StateVector,
+};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
@@ -44,13 +46,9 @@ fn compare<const R: usize>(
     what: &str,
     analytic: &SMatrix<f64, R, STATE_DIM>,
     x: &StateVector,
-    skip: Option<usize>,
     f: impl Fn(&StateVector) -> SMatrix<f64, R, 1>,
 ) {
     for j in 0..STATE_DIM {
-        if skip == Some(j) {
-            continue;
-        }
         let mut plus = *x;
         let mut minus = *x;
         plus[j] += STEP;
@@ -92,19 +90,21 @@ fn check_config(vehicle: &Vehicle, config: &EkfConfig) {
         let x = random_state(&mut rng, &model, &truth, motor);
         let u_in = Vector4::from_fn(|_, _| rng.random_range(0.05..0.95));
         let dt = if trial % 2 == 0 { 1.0 / 222.0 } else { 0.03 };
-        let angle = rng.random_range(-3.0..3.0);
-        let corr: CartCorrection = model.correction(angle);
+        // The cart moving: its momentum terms enter both F and H.
+        let cart = CartKinematics {
+            angle: rng.random_range(-3.0..3.0),
+            rate: rng.random_range(-3.0..3.0),
+            acceleration: rng.random_range(-5.0..5.0),
+        };
+        let corr: CartCorrection = model.correction(&cart);
+        assert_eq!(corr.moving(), model.cart_aware());
         let what = format!(
             "F, {motor:?}, cart_aware {cart_aware}, gyroscopic {}, tilted {}, trial {trial}",
             model.gyroscopic(),
             model.tilted()
         );
         let (_, jac) = model.transition(&x, &u_in, dt, &corr);
-        // Untilted rotors: ln β_z is frozen (a known constant), its column is
-        // zero by design, so the finite difference (nonzero only through the
-        // gyroscopic term) is not compared.
-        let skip = (!model.tilted()).then_some(index::LN_THRUST_OVER_IZZ);
-        compare(&what, &jac.dense(), &x, skip, |y| {
+        compare(&what, &jac.dense(), &x, |y| {
             model.transition(y, &u_in, dt, &corr).0
         });
         let what = format!(
@@ -113,11 +113,9 @@ fn check_config(vehicle: &Vehicle, config: &EkfConfig) {
             model.tilted()
         );
         let h = model.measurement(&x, &corr).dense();
-        compare(&what, &h, &x, skip, |y| {
-            model.measurement(y, &corr).predicted
-        });
-        if !model.tilted() {
-            // Frozen: max_thrust_over_izz has no effect at all.
+        compare(&what, &h, &x, |y| model.measurement(y, &corr).predicted);
+        if !model.tilted() && !model.gyroscopic() && !cart_aware {
+            // Nothing else carries max_thrust_over_izz with rotors along e_z.
             assert!(
                 jac.dense()
                     .column(index::LN_THRUST_OVER_IZZ)
@@ -174,7 +172,12 @@ fn the_tau_columns_are_not_zero() {
         x[index::MOTOR + i] = 0.5;
     }
     let u_in = Vector4::new(0.8, 0.6, 0.8, 0.6);
-    let (_, jac) = model.transition(&x, &u_in, 1.0 / 222.0, &model.correction(0.0));
+    let (_, jac) = model.transition(
+        &x,
+        &u_in,
+        1.0 / 222.0,
+        &model.correction(&CartKinematics::default()),
+    );
     let f = jac.dense();
     for i in 0..4 {
         assert!(f[(index::MOTOR + i, index::LN_TIME_CONSTANT)].abs() > 1e-3);

@@ -8,4 +8,5 @@ mod identification;
 mod jacobians;
 mod long_run;
 mod models;
+mod rotorpy;
 mod sim;

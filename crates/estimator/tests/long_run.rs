@@ -49,7 +49,7 @@ fn a_million_steps_keep_the_covariance_symmetric_positive_definite() {
     let counts = ekf.counts();
     println!("{counts:?}");
     assert_eq!(counts.divergences, 0);
-    assert!(counts.rejected < 1000, "{counts:?}");
+    assert!(counts.downweighted < 1000, "{counts:?}");
     for (name, e) in ekf.estimate().iter() {
         let target = truth.get(name).unwrap();
         let (tol, _) = tolerance(name);

@@ -16,7 +16,7 @@ use quadcart_core::cart::CartProfile;
 use quadcart_core::dynamics::{Dynamics, Input, State};
 use quadcart_core::sensors::{Imu, ImuConfig};
 use quadcart_core::vehicle::{Body, Rotor};
-use quadcart_core::{GRAVITY, Vehicle, integrate, math};
+use quadcart_core::{GRAVITY, Quaternion, Vehicle, integrate, math};
 use quadcart_estimator::{EkfConfig, Identification, Parameters, Recording, identify};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -39,6 +39,10 @@ pub struct FlightSpec {
     pub imu: ImuConfig,
     /// Scale of the excitation (1 = the default doublets).
     pub excitation: f64,
+    /// A violent start: for this long (s) rotors 0 and 1 are commanded to
+    /// zero, and the recording claims the motors had settled at those
+    /// commands (their true initial state, hover, is unknown to the filter).
+    pub violent_start: f64,
 }
 
 impl FlightSpec {
@@ -50,6 +54,7 @@ impl FlightSpec {
             cart: CartProfile::Fixed { angle: 0.0 },
             imu: ImuConfig::default(),
             excitation: 1.0,
+            violent_start: 0.0,
         }
     }
 }
@@ -63,6 +68,8 @@ pub struct Flight {
     pub accel_z: Vec<f64>,
     pub u_in: Vec<[f64; 4]>,
     pub cart_angle: Vec<f64>,
+    pub cart_rate: Vec<f64>,
+    pub cart_acceleration: Vec<f64>,
     /// True body rates at each sample.
     pub omega: Vec<[f64; 3]>,
 }
@@ -70,11 +77,10 @@ pub struct Flight {
 impl Flight {
     pub fn recording(&self, with_cart: bool) -> Recording<'_> {
         Recording {
-            t: &self.t,
-            gyro: &self.gyro,
-            accel_z: &self.accel_z,
-            u_in: &self.u_in,
             cart_angle: with_cart.then_some(&self.cart_angle[..]),
+            cart_rate: with_cart.then_some(&self.cart_rate[..]),
+            cart_acceleration: with_cart.then_some(&self.cart_acceleration[..]),
+            ..Recording::new(&self.t, &self.gyro, &self.accel_z, &self.u_in)
         }
     }
 }
@@ -111,18 +117,20 @@ fn control(dynamics: &Dynamics, state: &State, t: f64, scale: f64) -> Vector4<f6
     let vehicle = &dynamics.vehicle;
     let mp = vehicle.mass_properties(state.cart_angle);
     let (setpoint, collective) = excitation(t, scale);
-    let rpy = state.attitude.to_euler_zyx();
-    let error = Vector3::new(
-        setpoint.x - rpy.x,
-        setpoint.y - rpy.y,
-        math::wrap_angle(setpoint.z - rpy.z),
-    );
+    // The attitude error as a rotation vector in the body frame (the Euler
+    // differences for small angles), so that the loop also recovers from a
+    // large upset.
+    let desired = Quaternion::from_euler_zyx(setpoint.x, setpoint.y, setpoint.z);
+    let q = desired.conjugate().multiply(&state.attitude);
+    let error = q.vector() * (if q.w < 0.0 { 2.0 } else { -2.0 });
     let kp = Vector3::new(60.0, 60.0, 16.0);
     let kd = Vector3::new(14.0, 14.0, 8.0);
     let alpha = kp.component_mul(&error) - kd.component_mul(&state.omega);
     let torque = mp.inertia * alpha + state.omega.cross(&(mp.inertia * state.omega));
-    let tilt = (math::cos(rpy.x) * math::cos(rpy.y)).max(0.5);
-    let accel_z = GRAVITY - 4.0 * state.position.z - 4.0 * state.velocity.z;
+    let up = state.attitude.rotate(&Vector3::z()).z;
+    let tilt = up.max(0.5);
+    let accel_z = (GRAVITY - 4.0 * state.position.z - 4.0 * state.velocity.z)
+        .clamp(0.7 * GRAVITY, 1.3 * GRAVITY);
     let force = mp.mass * accel_z / tilt * collective;
     let wrench = Vector4::new(force, torque.x, torque.y, torque.z);
     let thrusts = vehicle
@@ -143,6 +151,8 @@ pub struct Sample {
     /// The command held over the interval that ended at `t`.
     pub u_in: Vector4<f64>,
     pub cart_angle: f64,
+    pub cart_rate: f64,
+    pub cart_acceleration: f64,
     /// True body rates.
     pub omega: Vector3<f64>,
 }
@@ -193,9 +203,15 @@ impl Simulator {
             accel_z: s.accel.z,
             u_in: self.held,
             cart_angle: self.state.cart_angle,
+            cart_rate: spec.cart.rate(t),
+            cart_acceleration: spec.cart.acceleration(t),
             omega: self.state.omega,
         };
-        let u = control(&self.dynamics, &self.state, t, spec.excitation);
+        let mut u = control(&self.dynamics, &self.state, t, spec.excitation);
+        if t < spec.violent_start {
+            u[0] = 0.0;
+            u[1] = 0.0;
+        }
         let input = Input::new(u, spec.cart);
         let h = dt / self.substeps as f64;
         for _ in 0..self.substeps {
@@ -211,13 +227,20 @@ pub fn fly(vehicle: &Vehicle, spec: &FlightSpec) -> Flight {
     let mut sim = Simulator::new(vehicle, spec, SUBSTEPS);
     let n = (spec.duration * RATE).round() as usize + 1;
     let mut flight = Flight::default();
+    let violent = spec.violent_start > 0.0;
     for _ in 0..n {
         let s = sim.next_sample();
         flight.t.push(s.t);
         flight.gyro.push(s.gyro.into());
         flight.accel_z.push(s.accel_z);
         flight.u_in.push(s.u_in.into());
+        if violent && flight.u_in.len() == 1 {
+            flight.u_in[0][0] = 0.0;
+            flight.u_in[0][1] = 0.0;
+        }
         flight.cart_angle.push(s.cart_angle);
+        flight.cart_rate.push(s.cart_rate);
+        flight.cart_acceleration.push(s.cart_acceleration);
         flight.omega.push(s.omega.into());
     }
     flight
