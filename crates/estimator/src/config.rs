@@ -77,6 +77,29 @@ pub enum LeverArm {
     Full,
 }
 
+impl LeverArm {
+    /// `"none"`, `"centripetal"` or `"full"`.
+    #[must_use]
+    pub fn name(&self) -> &'static str {
+        match self {
+            Self::None => "none",
+            Self::Centripetal => "centripetal",
+            Self::Full => "full",
+        }
+    }
+
+    /// The option called `name` (`"none"`, `"centripetal"` or `"full"`).
+    #[must_use]
+    pub fn from_name(name: &str) -> Option<Self> {
+        match name {
+            "none" => Some(Self::None),
+            "centripetal" => Some(Self::Centripetal),
+            "full" => Some(Self::Full),
+            _ => None,
+        }
+    }
+}
+
 /// Process noise `Q`: white-noise densities driving each state, per √s.
 ///
 /// The filter is a direct (output-error) method: the body rates and the motor

@@ -8,7 +8,7 @@ use nalgebra::{Vector3, Vector4};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 use quadcart_estimator::{
-    CartKinematics, CommandTiming, EkfConfig, Estimates, GateDecision, InitialStd,
+    CartKinematics, CommandTiming, EkfConfig, Estimates, GateDecision, InitialStd, LeverArm,
     MeasurementNoise, MotorModel, PARAMETER_NAMES, ParameterEkf, Parameters, Phase, ProcessNoise,
     Recording, WarmStart,
 };
@@ -44,6 +44,7 @@ struct Settings<'a, 'py> {
     initial_std: Option<&'a Bound<'py, PyAny>>,
     warm_start: Option<&'a Bound<'py, PyAny>>,
     imu_position: Option<&'a Bound<'py, PyAny>>,
+    lever_arm: &'a str,
 }
 
 /// The filter settings from the Python keywords.
@@ -56,6 +57,7 @@ fn config(settings: &Settings<'_, '_>) -> PyResult<EkfConfig> {
         initial_std,
         warm_start,
         imu_position,
+        lever_arm,
     } = *settings;
     let mut c = EkfConfig {
         motor_model: MotorModel::from_name(motor_model).ok_or_else(|| {
@@ -66,6 +68,11 @@ fn config(settings: &Settings<'_, '_>) -> PyResult<EkfConfig> {
         cart_aware,
         ..EkfConfig::default()
     };
+    c.lever_arm = LeverArm::from_name(lever_arm).ok_or_else(|| {
+        invalid(format!(
+            "`lever_arm`: must be \"full\", \"centripetal\" or \"none\", got \"{lever_arm}\""
+        ))
+    })?;
     if let Some(position) = imu_position {
         c.imu_position = Vector3::from(single_row::<3>("imu_position", position)?);
     }
@@ -184,6 +191,7 @@ impl PyParameterEkf {
         initial = None,
         warm_start = None,
         imu_position = None,
+        lever_arm = "full",
     ))]
     #[allow(clippy::too_many_arguments)]
     fn new(
@@ -196,6 +204,7 @@ impl PyParameterEkf {
         initial: Option<&Bound<'_, PyAny>>,
         warm_start: Option<&Bound<'_, PyAny>>,
         imu_position: Option<&Bound<'_, PyAny>>,
+        lever_arm: &str,
     ) -> PyResult<Self> {
         let v = vehicle.get().inner();
         let build = || -> PyResult<Self> {
@@ -207,6 +216,7 @@ impl PyParameterEkf {
                 initial_std,
                 warm_start,
                 imu_position,
+                lever_arm,
             })?;
             let inner = match initial_parameters(v, initial)? {
                 Some(p) => ParameterEkf::with_initial(v, c, &p),
@@ -320,6 +330,7 @@ impl PyParameterEkf {
     initial = None,
     warm_start = None,
     imu_position = None,
+    lever_arm = "full",
 ))]
 #[allow(clippy::too_many_arguments)]
 pub fn identify<'py>(
@@ -341,6 +352,7 @@ pub fn identify<'py>(
     initial: Option<&Bound<'py, PyAny>>,
     warm_start: Option<&Bound<'py, PyAny>>,
     imu_position: Option<&Bound<'py, PyAny>>,
+    lever_arm: &str,
 ) -> PyResult<Bound<'py, PyDict>> {
     let run = || -> PyResult<Bound<'py, PyDict>> {
         let v = *vehicle.get().inner();
@@ -352,6 +364,7 @@ pub fn identify<'py>(
             initial_std,
             warm_start,
             imu_position,
+            lever_arm,
         })?;
         let timing = CommandTiming::from_name(commands).ok_or_else(|| {
             invalid(format!(

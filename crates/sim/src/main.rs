@@ -11,6 +11,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 
 use clap::{Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
+use quadcart_estimator::CommandTiming;
 use quadcart_planner::Trajectory;
 use quadcart_planner::feasibility::FeasibilityLimits;
 use quadcart_sim::flight::Sample;
@@ -68,10 +69,33 @@ enum Command {
     Identify {
         /// An MCAP log written by `quadcart simulate`.
         file: PathBuf,
+        /// What a /command timestamp means: `issued` (quadcart's logs) the
+        /// command was issued then and held until the next one; `held` it was
+        /// held over the interval ending at its stamp.
+        #[arg(long, value_enum, default_value_t = Commands::Issued)]
+        commands: Commands,
         /// Print the parameters as JSON on stdout.
         #[arg(long)]
         json: bool,
     },
+}
+
+/// The command timing of `quadcart identify --commands`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+enum Commands {
+    /// Issued at its stamp, held until the next.
+    Issued,
+    /// Held over the interval that ends at its stamp.
+    Held,
+}
+
+impl From<Commands> for CommandTiming {
+    fn from(c: Commands) -> Self {
+        match c {
+            Commands::Issued => Self::Issued,
+            Commands::Held => Self::Held,
+        }
+    }
 }
 
 /// A failure and its exit code.
@@ -123,7 +147,11 @@ fn main() -> ExitCode {
         Command::Scenario { out } => print_scenario(out.as_deref()),
         Command::Plan { scenario, out } => plan(&scenario, out.as_deref()),
         Command::Inspect { file } => inspect(&file),
-        Command::Identify { file, json } => identify(&file, json),
+        Command::Identify {
+            file,
+            commands,
+            json,
+        } => identify(&file, commands.into(), json),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -403,8 +431,8 @@ fn inspect(file: &Path) -> Result<(), Failure> {
     Ok(())
 }
 
-fn identify(file: &Path, json: bool) -> Result<(), Failure> {
-    let result = replay::identify_log(file).map_err(|e| match e {
+fn identify(file: &Path, commands: CommandTiming, json: bool) -> Result<(), Failure> {
+    let result = replay::identify_log(file, commands).map_err(|e| match e {
         replay::ReplayError::Log(_) | replay::ReplayError::Missing(_) => {
             Failure::input(e.to_string())
         }

@@ -11,7 +11,7 @@
 use std::collections::BTreeMap;
 use std::path::Path;
 
-use quadcart_estimator::{IdentifyError, Recording, identify};
+use quadcart_estimator::{CommandTiming, IdentifyError, Recording, identify};
 use serde::{Deserialize, Serialize};
 
 use crate::error::SimError;
@@ -60,10 +60,18 @@ pub struct IdentifiedLog {
 /// Runs the estimator of the log's scenario over its `/imu` and `/command`
 /// topics (a damaged log gives what its intact part holds).
 ///
+/// `commands` says what a `/command` timestamp means:
+/// [`CommandTiming::Issued`] (quadcart's own logs) the command was issued then
+/// and held until the next one, so a sample takes the last command stamped
+/// strictly before it; [`CommandTiming::Held`] the command was held over the
+/// interval that ends at its stamp, so a sample takes the first command
+/// stamped at or after it.
+///
 /// # Errors
 /// [`ReplayError`] when the log cannot be read, lacks the scenario, the IMU
 /// or the commands, or the estimator fails.
-pub fn identify_log(path: &Path) -> Result<IdentifiedLog, ReplayError> {
+pub fn identify_log(path: &Path, commands: CommandTiming) -> Result<IdentifiedLog, ReplayError> {
+    let timing = commands;
     let info = log::inspect(path)?;
     let toml = info
         .metadata(METADATA_SCENARIO)
@@ -106,10 +114,21 @@ pub fn identify_log(path: &Path) -> Result<IdentifiedLog, ReplayError> {
     u_in.push(settled.unwrap_or(commands[0].1));
     let mut next = 0;
     for &tk in &t[1..] {
-        // The last command strictly before the sample (the first one for
-        // the first sample).
-        while next + 1 < commands.len() && commands[next + 1].0 < tk - 1e-9 {
-            next += 1;
+        match timing {
+            // The last command strictly before the sample (the first one for
+            // the first sample).
+            CommandTiming::Issued => {
+                while next + 1 < commands.len() && commands[next + 1].0 < tk - 1e-9 {
+                    next += 1;
+                }
+            }
+            // The first command at or after the sample (the last one after
+            // the last command).
+            CommandTiming::Held => {
+                while next + 1 < commands.len() && commands[next].0 < tk - 1e-9 {
+                    next += 1;
+                }
+            }
         }
         u_in.push(commands[next].1);
     }

@@ -287,6 +287,40 @@ fn identify_recovers_what_the_summary_reported() {
             "{name}: {a} vs {b} (σ {sa})"
         );
     }
+    // `--commands issued` is the default (quadcart stamps a command when it
+    // issues it); `held` takes every command one control tick early, so the
+    // motors seem to answer late: a longer time constant.
+    let issued = run(&[
+        "identify",
+        out.to_str().unwrap(),
+        "--json",
+        "--commands",
+        "issued",
+    ]);
+    assert_eq!(issued.stdout, output.stdout);
+    let held = run(&[
+        "identify",
+        out.to_str().unwrap(),
+        "--json",
+        "--commands",
+        "held",
+    ]);
+    assert!(held.status.success(), "{}", text(&held.stderr));
+    let held: serde_json::Value = serde_json::from_slice(&held.stdout).unwrap();
+    let tau = |v: &serde_json::Value| v["motor_time_constant"]["estimate"].as_f64().unwrap();
+    assert!(
+        tau(&held) > tau(&replayed),
+        "{} vs {}",
+        tau(&held),
+        tau(&replayed)
+    );
+    let bad = run(&["identify", out.to_str().unwrap(), "--commands", "late"]);
+    assert_eq!(bad.status.code(), Some(2));
+    assert!(
+        text(&bad.stderr).contains("--commands"),
+        "{}",
+        text(&bad.stderr)
+    );
 }
 
 #[test]

@@ -5,6 +5,7 @@ mod cli;
 mod closed_loop;
 mod common;
 mod determinism;
+mod identification;
 mod log;
 mod robustness;
 mod scenario;

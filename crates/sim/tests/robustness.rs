@@ -49,9 +49,19 @@ fn stays_accurate_with_a_20_percent_wrong_model() {
     }
 }
 
+/// The mixed patterns with the mass properties right (factor 1): the
+/// estimator's cart-aware model takes the description's mass and inertia to
+/// know how the cart changes them and what its momentum does
+/// (`docs/estimator.md`); the rotors' thrust, torque and τ and the centre of
+/// mass stay 20 % (1 cm) off.
+const ROTORS_OFF: [[f64; 6]; 2] = [
+    [0.0, 0.0, -1.0, 1.0, 1.0, -1.0],
+    [0.0, 0.0, 1.0, -1.0, -1.0, 1.0],
+];
+
 #[test]
 fn adaptive_mode_improves_on_the_wrong_model() {
-    for p in &PATTERNS[2..] {
+    for p in &ROTORS_OFF {
         let nominal = fly(&with_error(p, ControlMode::Nominal));
         let adaptive = fly(&with_error(p, ControlMode::Adaptive));
         println!(

@@ -367,6 +367,14 @@ class _InitialParameters(TypedDict, total=False):
     motor_time_constant: float
     max_thrust_over_izz: float
 
+class _WarmStart(TypedDict, total=False):
+    duration: float
+    settle: float
+    span: float
+    inflation: float
+    relative_floor: float
+    offset_floor: float
+
 class _Identification(TypedDict):
     names: list[str]
     parameters: NDArray[np.float64]
@@ -374,13 +382,20 @@ class _Identification(TypedDict):
     omega: NDArray[np.float64]
     nis: NDArray[np.float64]
     final: dict[str, tuple[float, float]]
-    rejected: int
+    downweighted: int
+    bounded: int
+    warm_up: int
 
 @final
 class ParameterEkf:
     """The online parameter-identification EKF (thesis 3.3): body rates, motor
     states, thrust and torque over mass and inertia, centre-of-mass offsets and
-    the motor time constant, from gyro and body-z accelerometer samples."""
+    the motor time constant, from gyro and body-z accelerometer samples.
+
+    It starts with a warm start (an equation-error fit over the first seconds,
+    ``warm_start``): until :attr:`phase` is ``"tracking"`` the estimates are
+    the guesses. ``imu_position`` (3,) m is the accelerometer in the body
+    frame; ``lever_arm`` ``"none"`` for an accelerometer at the centre of mass."""
 
     def __new__(
         cls,
@@ -392,6 +407,9 @@ class ParameterEkf:
         measurement_noise: _MeasurementNoise | None = None,
         initial_std: _ProcessNoise | None = None,
         initial: _InitialParameters | None = None,
+        warm_start: _WarmStart | None = None,
+        imu_position: ArrayLike | None = None,
+        lever_arm: Literal["full", "centripetal", "none"] = "full",
     ) -> ParameterEkf: ...
     def update(
         self,
@@ -400,9 +418,16 @@ class ParameterEkf:
         u_in: ArrayLike,
         dt: float,
         cart_angle: float | None = None,
+        cart_rate: float = 0.0,
+        cart_acceleration: float = 0.0,
     ) -> bool:
         """Predict over the ``dt`` s that ended with ``u_in`` (4,) held, then correct
-        with ``gyro`` (3,) rad/s and ``accel_z`` m/s²; False if the gate skipped it."""
+        with ``gyro`` (3,) rad/s and ``accel_z`` m/s², the cart at ``cart_angle`` rad
+        moving at ``cart_rate`` rad/s and ``cart_acceleration`` rad/s²; False if the
+        update was downweighted (its innovation exceeded the threshold)."""
+    @property
+    def phase(self) -> Literal["warm_up", "tracking"]:
+        """``"warm_up"`` while the warm start collects data, then ``"tracking"``."""
     def estimate(self) -> dict[str, tuple[float, float]]:
         """``{name: (value, std)}`` in physical units."""
     @property
@@ -428,18 +453,28 @@ def identify(
     u_in: ArrayLike,
     vehicle: Vehicle,
     *,
+    commands: Literal["held", "issued"] = "held",
     cart_angle: ArrayLike | None = None,
+    cart_rate: ArrayLike | None = None,
+    cart_acceleration: ArrayLike | None = None,
     motor_model: Literal["exact", "squared"] = "exact",
     cart_aware: bool = False,
     process_noise: _ProcessNoise | None = None,
     measurement_noise: _MeasurementNoise | None = None,
     initial_std: _ProcessNoise | None = None,
     initial: _InitialParameters | None = None,
+    warm_start: _WarmStart | None = None,
+    imu_position: ArrayLike | None = None,
+    lever_arm: Literal["full", "centripetal", "none"] = "full",
 ) -> _Identification:
     """Runs :class:`ParameterEkf` over a recording: ``t`` (N,) s, ``gyro`` (N, 3)
-    rad/s, ``accel`` (N, 3) or (N,) body z m/s², ``u_in`` (N, 4) where row k was
-    held over ``(t[k-1], t[k]]``. Returns per-sample ``parameters`` and ``std``
-    (N, P) in the order of ``names``, ``omega`` (N, 3), ``nis`` (N,), and ``final``."""
+    rad/s, ``accel`` (N, 3) or (N,) body z m/s², ``u_in`` (N, 4): with
+    ``commands="held"`` row k was held over ``(t[k-1], t[k]]``, with
+    ``"issued"`` it was issued at ``t[k]`` and held until ``t[k+1]``. The cart's
+    ``cart_rate`` and ``cart_acceleration`` (N,) are the derivatives of
+    ``cart_angle`` when not given. Returns per-sample ``parameters`` and ``std``
+    (N, P) in the order of ``names``, ``omega`` (N, 3), ``nis`` (N,), ``final``,
+    and the counts ``downweighted``, ``bounded`` and ``warm_up``."""
 
 # ---- closed loop: controller, scenario, simulate --------------------------------
 

@@ -109,7 +109,7 @@ class Px4Identification(TypedDict):
     omega: NDArray[np.float64]
     nis: NDArray[np.float64]
     final: dict[str, tuple[float, float]]
-    rejected: int
+    downweighted: int
     t: NDArray[np.float64]
     window: tuple[float, float]
     source: str
@@ -625,6 +625,7 @@ def identify(
     motor_order: Sequence[int] | None = None,
     pwm_limits: tuple[float, float] | None = None,
     command_delay: float = 0.0,
+    commands: Literal["held", "issued"] = "held",
     cart_angle: float | None = None,
     motor_model: Literal["exact", "squared"] = "exact",
     cart_aware: bool = False,
@@ -650,6 +651,11 @@ def identify(
         The thresholds of ``"airborne"``.
     source, pwm_limits, command_delay
         As in :func:`load_ulog`.
+    commands
+        How :func:`quadcart.identify` reads the commands held onto the IMU
+        samples: ``"held"`` (default) row ``k``, the last command at or before
+        ``t[k]``, was held over ``(t[k-1], t[k]]``; ``"issued"`` it was issued at
+        ``t[k]`` and held until ``t[k+1]`` (one sample later).
     motor_order
         As in :func:`load_ulog`; by default matched to ``vehicle``: each rotor
         takes the PX4 rotor (``CA_ROTORn_PX``/``PY``) at the closest bearing,
@@ -666,7 +672,7 @@ def identify(
     Px4Identification
         :func:`quadcart.identify`'s result (``names``, per-sample
         ``parameters`` and ``std`` (N, P), ``omega`` (N, 3), ``nis`` (N,),
-        ``final`` ``{name: (value, std)}``, ``rejected``) and ``t`` (N,), the
+        ``final`` ``{name: (value, std)}``, ``downweighted``) and ``t`` (N,), the
         times of its rows, ``window``, the ``(t_start, t_end)`` used,
         ``source`` and ``motor_order``.
 
@@ -716,6 +722,7 @@ def identify(
         log["accel"][rows],
         log["u_in"][rows],
         vehicle,
+        commands=commands,
         cart_angle=angles,
         motor_model=motor_model,
         cart_aware=cart_aware,
@@ -731,7 +738,7 @@ def identify(
         "omega": result["omega"],
         "nis": result["nis"],
         "final": result["final"],
-        "rejected": result["rejected"],
+        "downweighted": result["downweighted"],
         "t": t[rows],
         "window": (t_start, t_end),
         "source": log["source"],
