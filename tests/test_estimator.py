@@ -15,7 +15,8 @@ DT = 1.0 / 222.0
 
 def excited_flight(vehicle: quadcart.Vehicle, seconds: float, rng: np.random.Generator) -> dict[str, Any]:
     """Open-loop doublets on roll, pitch and yaw around hover, sampled at 222 Hz,
-    with gyro noise; the body-z specific force from the rotor thrusts."""
+    with gyro noise; the body-z specific force from the rotor thrusts (at the
+    centre of mass: ``lever_arm="none"``)."""
     steps = int(round(seconds / DT))
     hover = quadcart.hover_command(vehicle)
     t_cmd = np.arange(steps) * DT
@@ -57,7 +58,8 @@ def test_identify_recovers_thrust_inertia_and_lag_from_guesses_off_by_half(
     true = truth(prometheus)
     guesses = {name: 0.6 * value for name, value in true.items()}
     result = quadcart.identify(
-        flight["t"], flight["gyro"], flight["accel_z"], flight["u_in"], prometheus, initial=guesses
+        flight["t"], flight["gyro"], flight["accel_z"], flight["u_in"], prometheus, initial=guesses,
+        lever_arm="none",
     )
     n = len(flight["t"])
     p = len(result["names"])
@@ -125,4 +127,45 @@ def test_cart_aware_filter_needs_the_cart_angle(prometheus: quadcart.Vehicle) ->
     hover = quadcart.hover_command(prometheus)
     with pytest.raises(quadcart.EstimatorError, match="cart_angle"):
         ekf.update([0, 0, 0], 9.81, hover, DT)
-    assert ekf.update([0, 0, 0], 9.81, hover, DT, cart_angle=0.0) in (True, False)
+    assert ekf.update([0, 0, 0], 9.81, hover, DT, cart_angle=0.0) is True
+    with pytest.raises(quadcart.EstimatorError, match="`cart_rate`: must be finite"):
+        ekf.update([0, 0, 0], 9.81, hover, DT, cart_angle=0.0, cart_rate=math.nan)
+    with pytest.raises(quadcart.EstimatorError, match="`cart_acceleration`: must be finite"):
+        ekf.update([0, 0, 0], 9.81, hover, DT, cart_angle=0.0, cart_acceleration=math.inf)
+    assert ekf.phase == "warm_up"
+
+
+def test_the_warm_start_hands_over_to_tracking(prometheus: quadcart.Vehicle, flight: dict[str, Any]) -> None:
+    ekf = quadcart.ParameterEkf(prometheus, lever_arm="none", warm_start={"duration": 0.5})
+    guesses = ekf.estimate()
+    phases = []
+    for k in range(1, len(flight["t"])):
+        ekf.update(flight["gyro"][k], float(flight["accel_z"][k]), flight["u_in"][k], DT)
+        phases.append(ekf.phase)
+    assert phases[0] == "warm_up" and phases[-1] == "tracking"
+    switch = phases.index("tracking")
+    assert 0.5 < switch * DT < 1.0, switch * DT
+    assert ekf.estimate() != guesses
+    with pytest.raises(quadcart.EstimatorError, match="`warm_start.span`: must be greater than 1"):
+        quadcart.ParameterEkf(prometheus, warm_start={"span": 0.5})
+    with pytest.raises(quadcart.QuadcartError, match="warm_start"):
+        quadcart.ParameterEkf(prometheus, warm_start={"lenght": 1.0})
+    with pytest.raises(quadcart.QuadcartError, match="`lever_arm`"):
+        quadcart.ParameterEkf(prometheus, lever_arm="tangential")
+    with pytest.raises(quadcart.QuadcartError, match="imu_position"):
+        quadcart.ParameterEkf(prometheus, imu_position=[0.0, 0.0])
+
+
+def test_issued_commands_are_the_held_ones_one_row_later(prometheus: quadcart.Vehicle, flight: dict[str, Any]) -> None:
+    held = flight["u_in"]
+    issued = np.vstack([held[1:], held[-1:]])  # row k issued at t[k]: held over (t[k], t[k+1]]
+    a = quadcart.identify(flight["t"], flight["gyro"], flight["accel_z"], held, prometheus, lever_arm="none")
+    b = quadcart.identify(flight["t"], flight["gyro"], flight["accel_z"], issued, prometheus,
+                          commands="issued", lever_arm="none")
+    # Row 0 differs: the held recording assumes the motors settled at u_in[0].
+    c = quadcart.identify(flight["t"], flight["gyro"], flight["accel_z"], np.vstack([issued[:1], held[1:]]),
+                          prometheus, lever_arm="none")
+    np.testing.assert_array_equal(b["parameters"], c["parameters"])
+    assert a["final"].keys() == b["final"].keys()
+    with pytest.raises(quadcart.QuadcartError, match='`commands`: must be "held" or "issued", got "late"'):
+        quadcart.identify(flight["t"], flight["gyro"], flight["accel_z"], held, prometheus, commands="late")
