@@ -1,13 +1,14 @@
 //! Filter settings: motor model, cart awareness, noise, gating, numerics.
 //!
 //! The thesis found `Q` and `P₀` "by trial and error" and took `R` from the
-//! measured noise of a vehicle at rest (3.4). The defaults here are the
-//! result of tuning on the simulated *Prometheus* with the default MEMS IMU of
-//! `quadcart_core::sensors` (σ ≈ 2.2e-3 rad/s gyro, 0.03 m/s² accelerometer at
-//! 222 Hz) so that the filter is consistent (the truth within 3σ in at least
-//! 95 % of cases, see `docs/estimator.md`): `R` is the sensor noise plus the
-//! model mismatch (gyroscopic term, unmodelled cart reaction), `Q` small
-//! random walks that keep the filter able to follow slow changes.
+//! measured noise of a vehicle at rest (3.4). Here `R` is a MEMS IMU's noise
+//! with some margin, and `Q` is kept small on the states the model predicts:
+//! the filter is a direct (output-error) method, consistent in closed loop,
+//! where fictitious process noise would make it a biased equation-error one
+//! ([`ProcessNoise`], `docs/estimator.md`). The warm start, the robust
+//! weighting and the bounds guard its start and its transients. The defaults
+//! hold the truth within 3σ on flights of an independent simulator and of
+//! quadcart's own closed loop (`docs/estimator.md`).
 //!
 //! Every density is per square root of a second, so the discrete process
 //! noise of a step is `density² · dt` whatever the rate.

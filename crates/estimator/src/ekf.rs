@@ -694,10 +694,13 @@ impl ParameterEkf {
         let slot = (self.current + 1) % 3;
         let (src, dst) = slots(&mut self.p, self.current, slot);
         linalg::propagate(&src.data.0, &jac, &mut dst.data.0);
-        let l = self.model.arm_length();
+        // The offsets' noise in metres, through the logistic's slope (decoded
+        // already; floored as `offset_slope` does).
+        let floor = 1e-9 * self.model.arm_length();
         for k in 0..STATE_DIM {
             let q = match k {
-                index::OFFSET_X | index::OFFSET_Y => self.q[k] / sq(offset_slope(l, self.x[k])),
+                index::OFFSET_X => self.q[k] / sq(decoded.slope[0].max(floor)),
+                index::OFFSET_Y => self.q[k] / sq(decoded.slope[1].max(floor)),
                 _ => self.q[k],
             };
             dst[(k, k)] += q * dt;

@@ -328,13 +328,17 @@ fn summary_table(sim: &Simulation, s: &Summary, out: &Path, bytes: u64) -> Strin
     row(&mut t, "saturation", format!("{:.3} s", s.saturation_s));
     if !s.parameters.is_empty() {
         t.push_str(&format!(
-            "\n  {:<22} {:>12} {:>11} {:>12} {:>8}\n",
-            "parameter", "estimate", "std", "truth", "error"
+            "\n  {:<22} {:>12} {:>11} {:>12} {:>8} {:>8}\n",
+            "parameter", "estimate", "std", "truth", "error", "error/σ"
         ));
         for (name, p) in &s.parameters {
             t.push_str(&format!(
-                "  {name:<22} {:>12.5} {:>11.2e} {:>12.5} {:>7.2}%\n",
-                p.estimate, p.std, p.truth, p.error_pct
+                "  {name:<22} {:>12.5} {:>11.2e} {:>12.5} {:>7.2}% {:>+8.1}\n",
+                p.estimate,
+                p.std,
+                p.truth,
+                p.error_pct,
+                (p.estimate - p.truth) / p.std
             ));
         }
     }
