@@ -326,27 +326,31 @@ impl Fit {
         let kz = g.beta.z / g.beta.x - g.beta.z / g.beta.y;
         let offset_std = |k: usize| p[k] * g.slope[k - 4];
         let n = self.count;
-        let roll = c.roll.solve(
-            n,
-            &Vector4::new(g.beta.x, g.beta.x * g.offset.y, g.g.x, kx),
-            &Vector4::new(
-                g.beta.x * p[1],
-                g.beta.x * offset_std(5),
-                g.g.x * p[3] + 1e-9,
-                1.0,
-            ),
-            self.gyro_floor,
+        // Roll and pitch have the same shape: (β, β Δl, G, k) of one axis.
+        let tilt =
+            |normal: &Normal<4>, beta: f64, offset: f64, g_axis: f64, k: f64, stds: [f64; 2]| {
+                normal.solve(
+                    n,
+                    &Vector4::new(beta, beta * offset, g_axis, k),
+                    &Vector4::new(beta * stds[0], beta * stds[1], g_axis * p[3] + 1e-9, 1.0),
+                    self.gyro_floor,
+                )
+            };
+        let roll = tilt(
+            &c.roll,
+            g.beta.x,
+            g.offset.y,
+            g.g.x,
+            kx,
+            [p[1], offset_std(5)],
         )?;
-        let pitch = c.pitch.solve(
-            n,
-            &Vector4::new(g.beta.y, g.beta.y * g.offset.x, g.g.y, ky),
-            &Vector4::new(
-                g.beta.y * p[2],
-                g.beta.y * offset_std(4),
-                g.g.y * p[3] + 1e-9,
-                1.0,
-            ),
-            self.gyro_floor,
+        let pitch = tilt(
+            &c.pitch,
+            g.beta.y,
+            g.offset.x,
+            g.g.y,
+            ky,
+            [p[2], offset_std(4)],
         )?;
         let yaw = c.yaw.solve(
             n,

@@ -33,6 +33,18 @@ fn held(angle: f64) -> CartKinematics {
     }
 }
 
+/// A cart-aware filter of `vehicle` with the default settings.
+fn cart_aware(vehicle: &Vehicle) -> ParameterEkf {
+    ParameterEkf::new(
+        vehicle,
+        EkfConfig {
+            cart_aware: true,
+            ..EkfConfig::default()
+        },
+    )
+    .unwrap()
+}
+
 /// The default configuration without the warm start: the filter updates its
 /// parameters from the first sample.
 fn no_warm_start() -> EkfConfig {
@@ -199,14 +211,7 @@ fn a_cart_at_angle_zero_gives_the_same_filter_in_both_modes() {
 #[test]
 fn the_cart_correction_moves_the_centre_of_mass_and_changes_the_inertia_as_the_model() {
     let vehicle = Vehicle::prometheus();
-    let ekf = ParameterEkf::new(
-        &vehicle,
-        EkfConfig {
-            cart_aware: true,
-            ..EkfConfig::default()
-        },
-    )
-    .unwrap();
+    let ekf = cart_aware(&vehicle);
     let m = ekf.model();
     for angle in [0.0, 0.7, 1.571, 3.0, -2.0] {
         let c = m.correction(&held(angle));
@@ -235,14 +240,7 @@ fn the_cart_correction_moves_the_centre_of_mass_and_changes_the_inertia_as_the_m
 #[test]
 fn the_cart_momentum_terms_are_the_full_coupling_less_the_quasi_static_model() {
     let vehicle = Vehicle::prometheus();
-    let ekf = ParameterEkf::new(
-        &vehicle,
-        EkfConfig {
-            cart_aware: true,
-            ..EkfConfig::default()
-        },
-    )
-    .unwrap();
+    let ekf = cart_aware(&vehicle);
     let full = Dynamics::new(vehicle);
     let quasi = full.with_coupling(CartCoupling::QuasiStatic);
     let mut rng = ChaCha8Rng::seed_from_u64(5);
