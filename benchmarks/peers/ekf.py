@@ -2,17 +2,19 @@
 filter written in numpy on filterpy's `ExtendedKalmanFilter`.
 
 The filterpy filter is `quadcart.ParameterEkf`'s default configuration
-(`docs/estimator.md`), written again here: state
+(`docs/estimator.md`) without the warm start and with the centripetal
+lever-arm term only, written again here: state
 `[ω, u (4), ln β_m, ln β_x, ln β_y, ln β_ψ, ξ_x, ξ_y, ln τ, ln β_z]`, the
 exact first-order motor lag with the exact thrust integral over the held
-command, the gyroscopic term, untilted rotors (`β_z` frozen), the
+command, the gyroscopic term (which carries `β_z`), untilted rotors, the
 accelerometer's centripetal lever-arm term with the IMU at the frame origin,
 not cart-aware, analytic Jacobians, process noise `Q Δt` with the offsets'
 density mapped through the logistic's slope, and filterpy's Joseph-form
 update followed by quadcart's covariance floor. Left out of the filterpy
-version, so that it does strictly less: innovation gating, the divergence
-checks and the periodic Cholesky factorisation of `P` (no update is gated on
-the data here; the check below asserts it).
+version, so that it does strictly less: the robust weighting, the bounds, the
+divergence checks and the periodic Cholesky factorisation of `P` (no update
+is downweighted and no bound acts on the data here; the check below asserts
+it).
 
 Both filters run over the same simulated flight (open-loop doublets of the
 *Prometheus* around hover at 222 Hz, gyro and accelerometer noise); their
@@ -166,7 +168,7 @@ class Model:
         f[0:3, 11] = beta * np.cross([1.0, 0.0, 0.0], n_sum) * (-d["slope"][0])
         f[0:3, 12] = beta * np.cross([0.0, 1.0, 0.0], n_sum) * (-d["slope"][1])
         f[0:3, 13] = tau_integral @ v
-        for a_idx, col in ((0, 8), (1, 9)):
+        for a_idx, col in ((0, 8), (1, 9), (2, 14)):
             ea = np.zeros(3)
             ea[a_idx] = 1.0
             c = -ea * (beta[a_idx] * h[a_idx]) + beta * np.cross(w, ea) * vv[a_idx]
@@ -210,13 +212,13 @@ def filterpy_filter(filterpy_ekf: Any, model: Model):
     p0[14] = 0.7**2
     ekf.P = np.diag(p0)
     q = np.zeros(15)
-    q[0:3] = 0.05**2
-    q[3:7] = 0.01**2
-    q[7:11] = 1e-4**2
-    q[[11, 12]] = 1e-5**2
-    q[13] = 1e-4**2
-    # q[14] = 0: ln β_z is frozen with untilted rotors.
-    ekf.R = np.diag([3e-3**2] * 3 + [0.3**2])
+    q[0:3] = 1e-4**2
+    q[3:7] = 1e-5**2
+    q[7:11] = 1e-3**2
+    q[[11, 12]] = 1e-7**2
+    q[13] = 1e-3**2
+    q[14] = 1e-3**2
+    ekf.R = np.diag([3e-3**2] * 3 + [0.1**2])
     cache: dict[str, Any] = {}
     diag = np.arange(15)
 
@@ -253,8 +255,8 @@ def filterpy_filter(filterpy_ekf: Any, model: Model):
 
 
 def estimates(x: np.ndarray, model: Model) -> np.ndarray:
-    """The seven estimated parameters in physical units, `quadcart.PARAMETER_NAMES` order."""
-    v = np.exp(x[7:14])
+    """The eight estimated parameters in physical units, `quadcart.PARAMETER_NAMES` order."""
+    v = np.exp(x[7:15])
     v[4] = model.arm * math.tanh(0.5 * x[11])
     v[5] = model.arm * math.tanh(0.5 * x[12])
     return v
@@ -272,8 +274,11 @@ def run(cfg: Config) -> Section:
     model = Model(vehicle)
     last: dict[str, Any] = {}
 
+    # The configuration the filterpy version writes again.
+    as_filterpy: dict[str, Any] = {"warm_start": {"duration": 0.0}, "lever_arm": "centripetal"}
+
     def ours() -> None:
-        ekf = quadcart.ParameterEkf(vehicle)
+        ekf = quadcart.ParameterEkf(vehicle, **as_filterpy)
         update = ekf.update
         accepted = True
         for k in range(steps):
@@ -285,7 +290,7 @@ def run(cfg: Config) -> Section:
 
     def ours_batch() -> None:
         # identify: the first sample is an update without prediction, then `steps` steps.
-        last["identify"] = quadcart.identify(t_all, data["gyro"], data["accel_z"], u_all, vehicle)
+        last["identify"] = quadcart.identify(t_all, data["gyro"], data["accel_z"], u_all, vehicle, **as_filterpy)
 
     cands = [
         Candidate("quadcart `ParameterEkf.update`", ours),
@@ -313,9 +318,9 @@ def run(cfg: Config) -> Section:
     if "quadcart" in last:
         ekf, accepted = last["quadcart"]
         if not accepted:
-            failures.append("EKF: quadcart gated an update; the filterpy version has no gate")
+            failures.append("EKF: quadcart downweighted an update; the filterpy version does not")
         final = ekf.estimate()
-        ref = np.array([final[name][0] for name in quadcart.PARAMETER_NAMES[:7]])
+        ref = np.array([final[name][0] for name in quadcart.PARAMETER_NAMES])
         ref_p = np.asarray(ekf.covariance)
     for c in cands:
         tm = timings[c.name]
@@ -333,7 +338,7 @@ def run(cfg: Config) -> Section:
                 diff += " ✗"
         elif c.name.startswith("quadcart `identify`") and "identify" in last and ref is not None:
             final = last["identify"]["final"]
-            est = np.array([final[name][0] for name in quadcart.PARAMETER_NAMES[:7]])
+            est = np.array([final[name][0] for name in quadcart.PARAMETER_NAMES])
             rel = float(np.max(np.abs(est - ref) / np.maximum(np.abs(ref), 1e-3)))
             diff = f"{rel:.1e} (not compared: starts with an update at t = 0)"
         if tm.ok:
@@ -358,12 +363,12 @@ def run(cfg: Config) -> Section:
         values=values,
     )
     section.notes.append(
-        f"The *Prometheus*, default filter configuration, {steps} steps of a 222 Hz open-loop flight with "
+        f"The *Prometheus*, the default filter configuration without the warm start and with the centripetal lever arm only, {steps} steps of a 222 Hz open-loop flight with "
         "doublets, each pass from a new filter, called step by step from Python (the data as "
         "prepared Python lists); `identify` runs the whole recording in Rust in one call. The "
         "filterpy version is the same model in numpy with analytic Jacobians and filterpy's "
-        "Joseph-form update, without gating or divergence checks; relative differences are "
-        "of the seven estimates after the last step (offsets relative to 1 mm) and of the covariance "
+        "Joseph-form update, without the robust weighting, bounds or divergence checks; relative differences are "
+        "of the eight estimates after the last step (offsets relative to 1 mm) and of the covariance "
         "(relative to its largest entry)."
     )
     return section
