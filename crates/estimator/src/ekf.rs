@@ -420,12 +420,7 @@ impl ParameterEkf {
     /// [`MotorModel::Squared`]).
     #[must_use]
     pub fn motor(&self) -> Vector4<f64> {
-        Vector4::new(
-            self.x[index::MOTOR],
-            self.x[index::MOTOR + 1],
-            self.x[index::MOTOR + 2],
-            self.x[index::MOTOR + 3],
-        )
+        self.x.fixed_rows::<4>(index::MOTOR).into_owned()
     }
 
     /// The last measurement update, if any.
@@ -695,12 +690,12 @@ impl ParameterEkf {
         let (src, dst) = slots(&mut self.p, self.current, slot);
         linalg::propagate(&src.data.0, &jac, &mut dst.data.0);
         // The offsets' noise in metres, through the logistic's slope (decoded
-        // already; floored as `offset_slope` does).
-        let floor = 1e-9 * self.model.arm_length();
+        // already).
+        let l = self.model.arm_length();
         for k in 0..STATE_DIM {
             let q = match k {
-                index::OFFSET_X => self.q[k] / sq(decoded.slope[0].max(floor)),
-                index::OFFSET_Y => self.q[k] / sq(decoded.slope[1].max(floor)),
+                index::OFFSET_X => self.q[k] / sq(floored_slope(l, decoded.slope[0])),
+                index::OFFSET_Y => self.q[k] / sq(floored_slope(l, decoded.slope[1])),
                 _ => self.q[k],
             };
             dst[(k, k)] += q * dt;
@@ -841,13 +836,8 @@ impl ParameterEkf {
             None => fit.start(gyro),
             Some(step) => {
                 // What the model adds to β_m Σ n_z f at the guesses (lever arm, cart).
-                let motor = Vector4::new(
-                    x[index::MOTOR],
-                    x[index::MOTOR + 1],
-                    x[index::MOTOR + 2],
-                    x[index::MOTOR + 3],
-                );
-                let extra = predicted_accel - decoded.beta_m() * self.model.thrust_z(&motor);
+                let motor = x.fixed_rows::<4>(index::MOTOR).into_owned();
+                let extra = predicted_accel - decoded.beta_m * self.model.thrust_z(&motor);
                 fit.push(&self.model, &step, gyro, accel_z, extra);
             }
         }
@@ -915,7 +905,12 @@ fn slots(p: &mut [Covariance; 3], src: usize, dst: usize) -> (&Covariance, &mut 
 /// `∂(L tanh(ξ/2))/∂ξ`, never below `1e-9 L` so variances stay finite.
 fn offset_slope(arm_length: f64, xi: f64) -> f64 {
     let t = math::tanh(0.5 * xi);
-    (0.5 * arm_length * (1.0 - t * t)).max(1e-9 * arm_length)
+    floored_slope(arm_length, 0.5 * arm_length * (1.0 - t * t))
+}
+
+/// A slope of the offset logistic, never below `1e-9 L`.
+fn floored_slope(arm_length: f64, slope: f64) -> f64 {
+    slope.max(1e-9 * arm_length)
 }
 
 /// Finite state; finite covariance with positive variances and correlations

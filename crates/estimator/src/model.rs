@@ -213,11 +213,6 @@ pub(crate) struct Decoded {
 }
 
 impl Decoded {
-    /// `β_m`, m/s².
-    pub(crate) fn beta_m(&self) -> f64 {
-        self.beta_m
-    }
-
     /// The same parameters with the centre of mass of the cart correction `corr`.
     fn at(&self, corr: &CartCorrection) -> Self {
         Self {
@@ -256,7 +251,6 @@ pub(crate) struct Sums {
 /// The identification model of one vehicle.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Model {
-    vehicle: Vehicle,
     positions: [Vector3<f64>; ROTOR_COUNT],
     axes: [Vector3<f64>; ROTOR_COUNT],
     directions: [f64; ROTOR_COUNT],
@@ -270,8 +264,8 @@ pub struct Model {
     reference_centre: Vector3<f64>,
     reference_diagonal: Vector3<f64>,
     fixed: CartCorrection,
+    /// The vehicle description, with `quadcart_core`'s model of its cart.
     dynamics: Dynamics,
-    mass: f64,
 }
 
 impl Model {
@@ -305,7 +299,6 @@ impl Model {
             accel: 0.0,
         };
         Self {
-            vehicle: *vehicle,
             positions,
             axes,
             directions,
@@ -320,7 +313,6 @@ impl Model {
             reference_diagonal: reference.inertia.diagonal(),
             fixed,
             dynamics: Dynamics::new(*vehicle),
-            mass: vehicle.total_mass(),
         }
     }
 
@@ -360,14 +352,14 @@ impl Model {
     /// The vehicle description.
     #[must_use]
     pub fn vehicle(&self) -> &Vehicle {
-        &self.vehicle
+        &self.dynamics.vehicle
     }
 
     /// The description's total mass `M`, kg (it scales the cart's momentum
     /// terms).
     #[must_use]
     pub fn mass(&self) -> f64 {
-        self.mass
+        self.dynamics.vehicle.total_mass()
     }
 
     /// `Σ n_{z,i} f_i` for the motor states `motor`: the normalised thrust
@@ -392,14 +384,12 @@ impl Model {
         let shift = mp.centre_of_mass - self.reference_centre;
         let d0 = Matrix3::from_diagonal(&self.reference_diagonal);
         let d0_inv = Matrix3::from_diagonal(&self.reference_diagonal.map(|v| 1.0 / v));
-        let (inertia, inertia_inverse) = match mp.inertia.try_inverse() {
-            Some(inv) => (inv * d0, d0_inv * mp.inertia),
-            None => (Matrix3::identity(), Matrix3::identity()),
-        };
+        // The frame carries the inverse inertia already (a validated vehicle's
+        // inertia is never singular).
         let mut correction = CartCorrection {
             centre: self.fixed.centre + shift,
-            inertia,
-            inertia_inverse,
+            inertia: frame.inverse_inertia * d0,
+            inertia_inverse: d0_inv * mp.inertia,
             ..self.fixed
         };
         if let Some(t) = &frame.coupling {
@@ -548,7 +538,7 @@ impl Model {
             }
         }
         if moving {
-            let scale = 1.0 / (d.beta_m * self.mass);
+            let scale = 1.0 / (d.beta_m * self.mass());
             let v = corr.torque_rate * w + corr.torque;
             let a = cb * v * scale;
             out.value += a;
@@ -635,12 +625,7 @@ impl Model {
         corr: &CartCorrection,
     ) -> (StateVector, Transition) {
         let tau = decoded.tau;
-        let motor = Vector4::new(
-            x[index::MOTOR],
-            x[index::MOTOR + 1],
-            x[index::MOTOR + 2],
-            x[index::MOTOR + 3],
-        );
+        let motor = x.fixed_rows::<4>(index::MOTOR).into_owned();
         let m = self.motors(&motor, u_in, dt, tau);
         let e = m.decay;
         let mut next = *x;

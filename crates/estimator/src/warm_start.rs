@@ -312,8 +312,11 @@ impl Fit {
             self.candidates[i].motor
         } else {
             let j = if delta < 0.0 { i - 1 } else { i + 1 };
-            let a = delta.abs();
-            self.candidates[i].motor * (1.0 - a) + self.candidates[j].motor * a
+            mix(
+                self.candidates[i].motor,
+                self.candidates[j].motor,
+                delta.abs(),
+            )
         };
         Some(self.map(model, &chosen, ln_tau, ln_tau_var, motor))
     }
@@ -464,25 +467,32 @@ struct CandidateFit {
 impl CandidateFit {
     /// The linear interpolation `(1 − a) self + a other` of every coefficient.
     fn lerp(&self, other: &Self, a: f64) -> Self {
-        let b = 1.0 - a;
         Self {
             roll: (
-                self.roll.0 * b + other.roll.0 * a,
-                self.roll.1 * b + other.roll.1 * a,
+                mix(self.roll.0, other.roll.0, a),
+                mix(self.roll.1, other.roll.1, a),
             ),
             pitch: (
-                self.pitch.0 * b + other.pitch.0 * a,
-                self.pitch.1 * b + other.pitch.1 * a,
+                mix(self.pitch.0, other.pitch.0, a),
+                mix(self.pitch.1, other.pitch.1, a),
             ),
             yaw: (
-                self.yaw.0 * b + other.yaw.0 * a,
-                self.yaw.1 * b + other.yaw.1 * a,
+                mix(self.yaw.0, other.yaw.0, a),
+                mix(self.yaw.1, other.yaw.1, a),
             ),
             accel: (
-                self.accel.0 * b + other.accel.0 * a,
-                self.accel.1 * b + other.accel.1 * a,
+                mix(self.accel.0, other.accel.0, a),
+                mix(self.accel.1, other.accel.1, a),
             ),
-            cost: self.cost * b + other.cost * a,
+            cost: mix(self.cost, other.cost, a),
         }
     }
+}
+
+/// `(1 − w) a + w b`.
+fn mix<T>(a: T, b: T, w: f64) -> T
+where
+    T: core::ops::Mul<f64, Output = T> + core::ops::Add<Output = T>,
+{
+    a * (1.0 - w) + b * w
 }
