@@ -16,6 +16,7 @@
 use nalgebra::Vector3;
 
 use crate::error::EstimatorError;
+use crate::parameters::{PARAMETER_COUNT, PARAMETER_NAMES};
 
 /// How the motor state and the rotor thrust relate (thesis (3.2) and (3.7)).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -331,6 +332,20 @@ pub struct EkfConfig {
     pub warm_start: WarmStart,
     /// Physical bounds on the estimates.
     pub bounds: Bounds,
+    /// The parameters the filter does not estimate, in [`PARAMETER_NAMES`]
+    /// order ([`EkfConfig::frozen_from_names`] builds it from names). A
+    /// frozen parameter is a Schmidt "consider" state: its rows of every
+    /// gain are zero and its process noise is zero, so it keeps its initial
+    /// guess and exactly its initial variance ([`InitialStd`], in the
+    /// filter's coordinates) for the whole run, and the Joseph form still
+    /// carries its cross-covariances, so its uncertainty widens the others'
+    /// instead of being taken as certainty. The warm start fits the others
+    /// with it held at the guess and leaves it there; no bound ever acts on
+    /// it; the covariance floor does not touch it. For parameters the data
+    /// cannot identify: from motor commands logged at 10 Hz (PX4) the motor
+    /// time constant and the torque parameters are not identifiable, the
+    /// hover balance `max_thrust_over_mass` is. Default: nothing frozen.
+    pub frozen: [bool; PARAMETER_COUNT],
     /// Lower bound on every diagonal element of the covariance, in the
     /// state's units squared (rad²/s², normalised speed², ln² and logistic
     /// units²). Keeps the filter from collapsing into overconfidence after a
@@ -339,7 +354,7 @@ pub struct EkfConfig {
     /// Model the gyroscopic term `−I⁻¹ (ω × I ω)`, which the thesis
     /// neglects (3.1). With the parameters it reads
     /// `−C B (ω × B⁻¹ C⁻¹ ω)`, `B = diag(β_x, β_y, β_z)`, so it needs no
-    /// further parameter (with untilted rotors `β_z` is the frozen guess). On
+    /// further parameter (with untilted rotors `β_z` stays at its guess). On
     /// the *Prometheus*, whose cart makes `I_yy` twice `I_xx`, neglecting it
     /// biases `max_torque_over_izz` by about 4 % (see `docs/estimator.md`).
     /// Default `true`.
@@ -372,6 +387,7 @@ impl Default for EkfConfig {
             gating: Gating::default(),
             warm_start: WarmStart::default(),
             bounds: Bounds::default(),
+            frozen: [false; PARAMETER_COUNT],
             covariance_floor: 1e-12,
             gyroscopic: true,
             imu_position: Vector3::zeros(),
@@ -416,6 +432,35 @@ fn above(value: f64, bound: f64, argument: &'static str) -> Result<(), Estimator
 }
 
 impl EkfConfig {
+    /// The [`EkfConfig::frozen`] mask that freezes the parameters called
+    /// `names` (each one of [`PARAMETER_NAMES`], in any order; a repeated name
+    /// is the same as one).
+    ///
+    /// ```
+    /// use quadcart_estimator::EkfConfig;
+    ///
+    /// let frozen = EkfConfig::frozen_from_names(&["motor_time_constant", "max_torque_over_izz"])?;
+    /// assert_eq!(frozen, [false, false, false, true, false, false, true, false]);
+    /// # Ok::<(), quadcart_estimator::EstimatorError>(())
+    /// ```
+    ///
+    /// # Errors
+    /// [`EstimatorError::UnknownParameter`] naming `frozen` and the position
+    /// of the first name that is not a parameter name.
+    pub fn frozen_from_names(names: &[&str]) -> Result<[bool; PARAMETER_COUNT], EstimatorError> {
+        let mut frozen = [false; PARAMETER_COUNT];
+        for (position, name) in names.iter().enumerate() {
+            let k = PARAMETER_NAMES.iter().position(|n| n == name).ok_or(
+                EstimatorError::UnknownParameter {
+                    argument: "frozen",
+                    position,
+                },
+            )?;
+            frozen[k] = true;
+        }
+        Ok(frozen)
+    }
+
     /// Checks every number.
     ///
     /// # Errors

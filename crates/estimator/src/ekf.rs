@@ -27,6 +27,13 @@
 //! 2. **Tracking**: the fit's result replaces the guesses (with its inflated
 //!    covariance) and the full filter runs.
 //!
+//! Frozen parameters ([`EkfConfig::frozen`]) are Schmidt consider states in
+//! both phases: their gain rows are zero in every update and their process
+//! noise is zero, so each keeps its guess and exactly its initial variance
+//! (`P⁺ᵢᵢ = P⁻ᵢᵢ − 0`), while their cross-covariances with the other states
+//! are propagated and updated as usual; the warm start, the bounds and the
+//! covariance floor leave them alone.
+//!
 //! Robust weighting: an update whose normalised innovation squared exceeds
 //! the threshold is applied with the motor and parameter rows of its gain
 //! scaled by `threshold / NIS` ([`Gating`]): a bounded step, a covariance that
@@ -275,6 +282,12 @@ impl ParameterEkf {
         q[index::OFFSET_Y] = sq(n.cog_offset);
         q[index::LN_TIME_CONSTANT] = sq(n.motor_time_constant);
         q[index::LN_THRUST_OVER_IZZ] = sq(n.max_thrust_over_inertia);
+        // A frozen parameter does not drift: its variance stays the prior's.
+        for (k, frozen) in config.frozen.iter().enumerate() {
+            if *frozen {
+                q[index::PARAMETERS + k] = 0.0;
+            }
+        }
         let m = &config.measurement_noise;
         let r = Vector4::new(
             sq(m.gyro_std),
@@ -284,9 +297,13 @@ impl ParameterEkf {
         );
         let b = &config.bounds;
         let span = math::ln(b.factor);
+        // A frozen parameter never moves, so no bound may act on it (a guess
+        // of τ outside the time-constant bounds stays as it is).
         let bounds = core::array::from_fn(|k| {
             let t = theta[k];
-            if k == index::OFFSET_X - index::PARAMETERS || k == index::OFFSET_Y - index::PARAMETERS
+            if config.frozen[k]
+                || k == index::OFFSET_X - index::PARAMETERS
+                || k == index::OFFSET_Y - index::PARAMETERS
             {
                 [f64::NEG_INFINITY, f64::INFINITY]
             } else if k == index::LN_TIME_CONSTANT - index::PARAMETERS {
@@ -306,6 +323,7 @@ impl ParameterEkf {
                 config.warm_start,
                 theta,
                 prior,
+                config.frozen,
                 Vector4::repeat(motor),
                 (m.gyro_std, m.accel_std),
             )
@@ -760,6 +778,16 @@ impl ParameterEkf {
                 }
             }
         }
+        // Frozen parameters are Schmidt "consider" states in every update: no
+        // gain, so the Joseph form leaves their variance exactly as it was
+        // and still updates their cross-covariances.
+        for (k, frozen) in self.config.frozen.iter().enumerate() {
+            if *frozen {
+                for row in &mut kt {
+                    row[index::PARAMETERS + k] = 0.0;
+                }
+            }
+        }
         let mut x_new = x;
         for (j, v) in x_new.iter_mut().enumerate() {
             *v += kt[0][j] * innovation[0]
@@ -774,9 +802,12 @@ impl ParameterEkf {
             .unwrap_or((src + 1) % 3);
         let (p, out) = slots(&mut self.p, src, slot);
         linalg::joseph(&p.data.0, &inn, &kt, &mut out.data.0);
+        // The floor spares the frozen parameters: their variance is the
+        // prior's, whatever its size.
         let floor = self.config.covariance_floor;
         for i in 0..STATE_DIM {
-            if out[(i, i)] < floor {
+            let frozen = i >= index::PARAMETERS && self.config.frozen[i - index::PARAMETERS];
+            if out[(i, i)] < floor && !frozen {
                 out[(i, i)] = floor;
             }
         }
@@ -852,12 +883,14 @@ impl ParameterEkf {
 
     /// Starts the full filter from the warm start's `solution`: its parameters
     /// and variances (within the bounds), its motor states, the body rates as
-    /// they are; no correlations.
+    /// they are; no correlations. Frozen parameters keep their guess and
+    /// their prior variance exactly.
     fn hand_over(&mut self, solution: &Solution) {
         let p = &mut self.p[self.current];
         let omega = p
             .fixed_view::<3, 3>(index::OMEGA, index::OMEGA)
             .into_owned();
+        let diagonal = p.diagonal();
         p.fill(0.0);
         p.fixed_view_mut::<3, 3>(index::OMEGA, index::OMEGA)
             .copy_from(&omega);
@@ -866,8 +899,13 @@ impl ParameterEkf {
             p[(index::MOTOR + i, index::MOTOR + i)] = sq(MOTOR_STD_AFTER_WARM_START);
         }
         for k in 0..PARAMETER_COUNT {
-            self.x[index::PARAMETERS + k] = solution.theta[k];
-            p[(index::PARAMETERS + k, index::PARAMETERS + k)] = solution.variance[k];
+            let i = index::PARAMETERS + k;
+            if self.config.frozen[k] {
+                p[(i, i)] = diagonal[i];
+            } else {
+                self.x[i] = solution.theta[k];
+                p[(i, i)] = solution.variance[k];
+            }
         }
         let mut x = self.x;
         self.bound(&mut x);

@@ -8,6 +8,8 @@
 
 use core::fmt;
 
+use crate::parameters::PARAMETER_NAMES;
+
 /// Why the covariance was declared diverged, see [`EstimatorError::Diverged`].
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 #[non_exhaustive]
@@ -83,6 +85,14 @@ pub enum EstimatorError {
         /// The bound it must exceed.
         bound: f64,
     },
+    /// A name that is not one of [`PARAMETER_NAMES`], in a list of
+    /// parameter names.
+    UnknownParameter {
+        /// The setting, e.g. `frozen`.
+        argument: &'static str,
+        /// The position of the name in the list.
+        position: usize,
+    },
     /// Cart-aware mode on a vehicle with a cart needs the cart angle.
     MissingCartAngle,
     /// Recorded arrays of different lengths (the `identify` helper).
@@ -130,6 +140,17 @@ impl fmt::Display for EstimatorError {
                 value,
                 bound,
             } => write!(f, "`{argument}`: must be greater than {bound}, got {value}"),
+            Self::UnknownParameter { argument, position } => {
+                write!(
+                    f,
+                    "`{argument}`: entry {position} is not a parameter name, expected one of "
+                )?;
+                for (k, name) in PARAMETER_NAMES.iter().enumerate() {
+                    let separator = if k == 0 { "" } else { ", " };
+                    write!(f, "{separator}\"{name}\"")?;
+                }
+                Ok(())
+            }
             Self::MissingCartAngle => write!(
                 f,
                 "`cart_angle`: required in cart-aware mode for a vehicle with a cart"

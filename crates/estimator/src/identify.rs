@@ -15,7 +15,7 @@ use quadcart_core::cart::CartKinematics;
 use crate::config::EkfConfig;
 use crate::ekf::{Counts, ParameterEkf};
 use crate::error::EstimatorError;
-use crate::parameters::{Estimates, Parameters};
+use crate::parameters::{Estimates, PARAMETER_COUNT, Parameters};
 
 /// A failure of [`identify`]: the error and the sample it happened at.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -64,6 +64,10 @@ pub struct Identification {
     pub omega: Vec<[f64; 3]>,
     /// NIS of each sample's update.
     pub nis: Vec<f64>,
+    /// Which parameters were frozen ([`EkfConfig::frozen`]), in
+    /// [`crate::PARAMETER_NAMES`] order: their columns are the guesses with
+    /// the initial standard deviations throughout.
+    pub frozen: [bool; PARAMETER_COUNT],
     /// The estimates after the last sample.
     pub final_estimate: Estimates,
     /// What the filter did.
@@ -291,6 +295,7 @@ pub fn identify(
         std: Vec::with_capacity(n * p),
         omega: Vec::with_capacity(n),
         nis: Vec::with_capacity(n),
+        frozen: config.frozen,
         final_estimate: ekf.estimate(),
         counts: *ekf.counts(),
     };

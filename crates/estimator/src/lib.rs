@@ -14,7 +14,9 @@
 //! | `max_thrust_over_izz` | `A_F Ω_max² / I_zz`, only with tilted rotors | 1/(m·s²) |
 //!
 //! together with the body rates and the motor states (the 15-state augmented
-//! state of (3.14)). The rotor geometry (hub positions, axes, reaction
+//! state of (3.14)). Parameters the data cannot identify can be frozen
+//! ([`EkfConfig::frozen`]): they keep their guesses and initial standard
+//! deviations as Schmidt consider states. The rotor geometry (hub positions, axes, reaction
 //! directions) and the initial guesses come from a [`quadcart_core::Vehicle`].
 //! In cart-aware mode the cart angle is an input and the known change of the
 //! centre of mass and of the inertia as the cart moves is applied, so the

@@ -19,8 +19,8 @@
 //! (`I⁻¹ = C B / A_F`, `A_F` cancels); the thesis neglects it, here it is an
 //! option ([`EkfConfig::gyroscopic`], on by default). For rotors along `e_z`
 //! the torque rows do not depend on `β_z` (`R_x = R_y = 0`, `T_z = 0`): `β_z`
-//! is then unobservable and frozen (its Jacobian columns are zero, although
-//! the gyroscopic term uses its value).
+//! is then unobservable and stays at its guess (its Jacobian columns are
+//! zero, although the gyroscopic term uses its value).
 //!
 //! ## Motors (3.7), (3.11) and the rate prediction (3.10)
 //! Over a step `Δt` the command `u_in` is held (saturated into `[0, 1]`), and

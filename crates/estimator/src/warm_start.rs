@@ -35,6 +35,13 @@
 //! [`WarmStart::settle`] time constants of the slowest candidate, when the
 //! initial error has decayed by `e^{−settle}`.
 //!
+//! Frozen parameters ([`crate::EkfConfig::frozen`]) are held at their
+//! guesses in the fit: their coefficients are constrained (a frozen `β` is
+//! fixed, a frozen offset ties `β Δl` to `β`, the gyroscopic and `G`
+//! coefficients are fixed once every parameter they are made of is frozen),
+//! a frozen `τ` collapses the candidates to the guess, and the solution
+//! leaves them at their guesses and prior variances.
+//!
 //! The equation error is biased in closed loop (the commands react to the
 //! gyro noise) and the gyroscopic and cart terms are approximate here, so the
 //! result is only a start: the filter takes it with its standard deviations
@@ -51,6 +58,16 @@ use crate::parameters::{PARAMETER_COUNT, index};
 
 /// Number of `τ` candidates.
 pub const CANDIDATES: usize = 9;
+
+/// Positions in the parameter block ([`crate::PARAMETER_NAMES`] order).
+const MASS: usize = index::LN_THRUST_OVER_MASS - index::PARAMETERS;
+const IXX: usize = index::LN_THRUST_OVER_IXX - index::PARAMETERS;
+const IYY: usize = index::LN_THRUST_OVER_IYY - index::PARAMETERS;
+const PSI: usize = index::LN_TORQUE_OVER_IZZ - index::PARAMETERS;
+const OFFSET_X: usize = index::OFFSET_X - index::PARAMETERS;
+const OFFSET_Y: usize = index::OFFSET_Y - index::PARAMETERS;
+const TAU: usize = index::LN_TIME_CONSTANT - index::PARAMETERS;
+const IZZ: usize = index::LN_THRUST_OVER_IZZ - index::PARAMETERS;
 
 /// One prediction step: the commands held, its length and the cart
 /// correction at its middle.
@@ -93,29 +110,82 @@ impl<const N: usize> Normal<N> {
     }
 
     /// The ridge (Bayesian) solution with prior `mean` and prior standard
-    /// deviations `std`, the noise variance estimated from the residuals:
-    /// `(coefficients, their covariance, RSS)`.
+    /// deviations `std` under `constraint`, the noise variance estimated
+    /// from the residuals: `(coefficients, their covariance, RSS)`.
+    ///
+    /// With `θ = b + M φ` the posterior's minimum over `φ` solves
+    /// `(Mᵀ A M) φ = Mᵀ (r − A b)`, `A = ΦᵀΦ/σ² + P⁻¹`, `r = Φᵀy/σ² + P⁻¹ μ`;
+    /// a zero column of `M` gets a unit pivot (its `φ` is zero), and the
+    /// covariance is `M (Mᵀ A M)⁻¹ Mᵀ`. Unconstrained (`M = I`, `b = 0`) this is
+    /// the plain ridge solution, bit for bit.
     fn solve(
         &self,
         count: f64,
         mean: &SVector<f64, N>,
         std: &SVector<f64, N>,
         noise_floor: f64,
+        constraint: &Constraint<N>,
     ) -> Option<(SVector<f64, N>, SMatrix<f64, N, N>, f64)> {
         let prior = SMatrix::<f64, N, N>::from_diagonal(&std.map(|s| 1.0 / (s * s)));
         let prior_mean = prior * mean;
+        let (b, m) = (&constraint.base, &constraint.map);
+        let pivot = SMatrix::<f64, N, N>::from_diagonal(&SVector::from_fn(|j, _| {
+            if m.column(j).iter().all(|v| *v == 0.0) {
+                1.0
+            } else {
+                0.0
+            }
+        }));
         let mut variance = noise_floor;
         let mut out = None;
         // Two passes: the noise variance from the residuals of the first.
         for _ in 0..2 {
             let a = self.gram / variance + prior;
-            let chol = a.cholesky()?;
-            let theta = chol.solve(&(self.rhs / variance + prior_mean));
+            let chol = (m.transpose() * a * m + pivot).cholesky()?;
+            let phi = chol.solve(&(m.transpose() * (self.rhs / variance + prior_mean - a * b)));
+            let theta = b + m * phi;
             let rss = self.rss(&theta);
-            out = Some((theta, chol.inverse(), rss));
+            out = Some((theta, m * chol.inverse() * m.transpose(), rss));
             variance = (rss / count.max(1.0)).max(noise_floor);
         }
         out
+    }
+}
+
+/// Linear equality constraints on the coefficients of one channel,
+/// `θ = base + map φ` with `φ` free: how frozen parameters enter the fit.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Constraint<const N: usize> {
+    base: SVector<f64, N>,
+    map: SMatrix<f64, N, N>,
+}
+
+impl<const N: usize> Constraint<N> {
+    /// Every coefficient free.
+    fn free() -> Self {
+        Self {
+            base: SVector::zeros(),
+            map: SMatrix::identity(),
+        }
+    }
+
+    /// Coefficient `i` fixed at `value` when `fixed`.
+    fn fix(mut self, fixed: bool, i: usize, value: f64) -> Self {
+        if fixed {
+            self.map.column_mut(i).fill(0.0);
+            self.base[i] = value;
+        }
+        self
+    }
+
+    /// Coefficient `i` tied to `factor` times coefficient `j` (itself free)
+    /// when `tied`.
+    fn tie(mut self, tied: bool, i: usize, j: usize, factor: f64) -> Self {
+        if tied {
+            self.map.column_mut(i).fill(0.0);
+            self.map[(i, j)] = factor;
+        }
+        self
     }
 }
 
@@ -158,6 +228,10 @@ pub(crate) struct Fit {
     guess_theta: [f64; PARAMETER_COUNT],
     /// Prior standard deviations in the filter's coordinates.
     prior_std: [f64; PARAMETER_COUNT],
+    /// The parameters held at their guesses.
+    frozen: [bool; PARAMETER_COUNT],
+    /// The candidates in use: all, or only the guess when `τ` is frozen.
+    active: usize,
     /// Variance floor of a gyro difference, (rad/s)².
     gyro_floor: f64,
     accel_floor: f64,
@@ -165,12 +239,14 @@ pub(crate) struct Fit {
 
 impl Fit {
     /// A warm start around the guesses `theta` (filter coordinates) with
-    /// prior standard deviations `prior_std`, motors starting at `motor`.
+    /// prior standard deviations `prior_std`, the parameters `frozen` held
+    /// at their guesses, motors starting at `motor`.
     pub(crate) fn new(
         model: &Model,
         settings: WarmStart,
         theta: [f64; PARAMETER_COUNT],
         prior_std: [f64; PARAMETER_COUNT],
+        frozen: [bool; PARAMETER_COUNT],
         motor: Vector4<f64>,
         noise: (f64, f64),
     ) -> Self {
@@ -179,7 +255,13 @@ impl Fit {
             x[index::PARAMETERS + k] = *t;
         }
         let guess = model.decode(&x);
-        let step = math::ln(settings.span) * 2.0 / (CANDIDATES - 1) as f64;
+        // A frozen τ: every candidate is the guess, and only the first runs.
+        let tau_frozen = frozen[TAU];
+        let step = if tau_frozen {
+            0.0
+        } else {
+            math::ln(settings.span) * 2.0 / (CANDIDATES - 1) as f64
+        };
         let centre = (CANDIDATES / 2) as f64;
         let candidates = core::array::from_fn(|i| Candidate {
             tau: guess.tau * math::exp((i as f64 - centre) * step),
@@ -189,7 +271,11 @@ impl Fit {
             yaw: Normal::new(),
             accel: Normal::new(),
         });
-        let slowest = guess.tau * settings.span;
+        let slowest = if tau_frozen {
+            guess.tau
+        } else {
+            guess.tau * settings.span
+        };
         Self {
             settings,
             candidates,
@@ -200,6 +286,8 @@ impl Fit {
             guess,
             guess_theta: theta,
             prior_std,
+            frozen,
+            active: if tau_frozen { 1 } else { CANDIDATES },
             gyro_floor: 2.0 * noise.0 * noise.0,
             accel_floor: noise.1 * noise.1,
         }
@@ -245,7 +333,7 @@ impl Fit {
         let v = mid.torque_rate * w + mid.torque;
         let cart = v * (dt / (self.guess.beta_m * model.mass()));
         let centre = mid.centre;
-        for c in &mut self.candidates {
+        for c in &mut self.candidates[..self.active] {
             let m = model.motors(&c.motor, u_in, dt, c.tau);
             c.motor = m.next;
             if !counts {
@@ -277,8 +365,11 @@ impl Fit {
         if self.count < 1.0 {
             return None;
         }
-        let fits: [Option<CandidateFit>; CANDIDATES] =
-            core::array::from_fn(|i| self.fit(&self.candidates[i]));
+        let fits: [Option<CandidateFit>; CANDIDATES] = core::array::from_fn(|i| {
+            (i < self.active)
+                .then(|| self.fit(&self.candidates[i]))
+                .flatten()
+        });
         let mut best = None;
         for (i, f) in fits.iter().enumerate() {
             if let Some(f) = f
@@ -329,30 +420,39 @@ impl Fit {
         let kz = g.beta.z / g.beta.x - g.beta.z / g.beta.y;
         let offset_std = |k: usize| p[k] * g.slope[k - 4];
         let n = self.count;
-        // Roll and pitch have the same shape: (β, β Δl, G, k) of one axis.
-        let tilt =
-            |normal: &Normal<4>, beta: f64, offset: f64, g_axis: f64, k: f64, stds: [f64; 2]| {
-                normal.solve(
-                    n,
-                    &Vector4::new(beta, beta * offset, g_axis, k),
-                    &Vector4::new(beta * stds[0], beta * stds[1], g_axis * p[3] + 1e-9, 1.0),
-                    self.gyro_floor,
-                )
-            };
+        let frozen = &self.frozen;
+        // The gyroscopic coefficients are fixed once the three inertias are.
+        let inertias = frozen[IXX] && frozen[IYY] && frozen[IZZ];
+        // Roll and pitch have the same shape: (β, β Δl, G, k) of one axis,
+        // `axis` the β of that axis and `offset` its Δl.
+        let tilt = |normal: &Normal<4>,
+                    [axis, offset]: [usize; 2],
+                    [beta, dl, g_axis, k]: [f64; 4],
+                    stds: [f64; 2]| {
+            let constraint = Constraint::free()
+                .tie(frozen[offset], 1, 0, dl)
+                .fix(frozen[axis], 0, beta)
+                .fix(frozen[axis] && frozen[offset], 1, beta * dl)
+                .fix(frozen[PSI] && frozen[axis] && frozen[IZZ], 2, g_axis)
+                .fix(inertias, 3, k);
+            normal.solve(
+                n,
+                &Vector4::new(beta, beta * dl, g_axis, k),
+                &Vector4::new(beta * stds[0], beta * stds[1], g_axis * p[3] + 1e-9, 1.0),
+                self.gyro_floor,
+                &constraint,
+            )
+        };
         let roll = tilt(
             &c.roll,
-            g.beta.x,
-            g.offset.y,
-            g.g.x,
-            kx,
+            [IXX, OFFSET_Y],
+            [g.beta.x, g.offset.y, g.g.x, kx],
             [p[1], offset_std(5)],
         )?;
         let pitch = tilt(
             &c.pitch,
-            g.beta.y,
-            g.offset.x,
-            g.g.y,
-            ky,
+            [IYY, OFFSET_X],
+            [g.beta.y, g.offset.x, g.g.y, ky],
             [p[2], offset_std(4)],
         )?;
         let yaw = c.yaw.solve(
@@ -360,12 +460,17 @@ impl Fit {
             &Vector3::new(g.g.z, g.beta.z, kz),
             &Vector3::new(g.g.z * p[3], g.beta.z * p[7], 1.0),
             self.gyro_floor,
+            &Constraint::free()
+                .fix(frozen[PSI], 0, g.g.z)
+                .fix(frozen[IZZ], 1, g.beta.z)
+                .fix(inertias, 2, kz),
         )?;
         let accel = c.accel.solve(
             n,
             &SVector::<f64, 1>::new(g.beta_m),
             &SVector::<f64, 1>::new(g.beta_m * p[0]),
             self.accel_floor,
+            &Constraint::free().fix(frozen[MASS], 0, g.beta_m),
         )?;
         let cost = [roll.2, pitch.2, yaw.2, accel.2]
             .iter()
@@ -381,7 +486,8 @@ impl Fit {
     }
 
     /// The fit in the filter's coordinates, inflated and floored; any
-    /// coefficient that came out non-positive or non-finite keeps the guess.
+    /// coefficient that came out non-positive or non-finite keeps the guess,
+    /// and so does every frozen parameter (with its prior variance).
     fn map(
         &self,
         model: &Model,
@@ -397,23 +503,26 @@ impl Fit {
         let relative_floor = s.relative_floor * s.relative_floor;
         // Inflated, but never beyond the prior (data that did not inform a
         // parameter leave its prior as it was), and floored.
+        let frozen = &self.frozen;
         let mut positive = |k: usize, value: f64, var: f64| {
-            if value > 0.0 && value.is_finite() && var.is_finite() {
+            if !frozen[k] && value > 0.0 && value.is_finite() && var.is_finite() {
                 theta[k] = math::ln(value);
                 variance[k] = (s.inflation * var / (value * value))
                     .min(prior[k])
                     .max(relative_floor);
             }
         };
-        positive(0, f.accel.0, f.accel.1);
-        positive(1, f.roll.0[0], f.roll.1[(0, 0)]);
-        positive(2, f.pitch.0[0], f.pitch.1[(0, 0)]);
-        positive(3, f.yaw.0[0], f.yaw.1[(0, 0)]);
-        positive(7, f.yaw.0[1], f.yaw.1[(1, 1)]);
+        positive(MASS, f.accel.0, f.accel.1);
+        positive(IXX, f.roll.0[0], f.roll.1[(0, 0)]);
+        positive(IYY, f.pitch.0[0], f.pitch.1[(0, 0)]);
+        positive(PSI, f.yaw.0[0], f.yaw.1[(0, 0)]);
+        positive(IZZ, f.yaw.0[1], f.yaw.1[(1, 1)]);
         let tau = math::exp(ln_tau);
-        if tau.is_finite() {
-            theta[6] = ln_tau;
-            variance[6] = (s.inflation * ln_tau_var).min(prior[6]).max(relative_floor);
+        if !frozen[TAU] && tau.is_finite() {
+            theta[TAU] = ln_tau;
+            variance[TAU] = (s.inflation * ln_tau_var)
+                .min(prior[TAU])
+                .max(relative_floor);
         }
         // Offsets: Δl = b / a from (a, b) = (β, β Δl), by the delta method.
         let l = model.arm_length();
@@ -422,7 +531,7 @@ impl Fit {
             let (a, b) = (coef[0], coef[1]);
             let dl = b / a;
             let bound = 0.9 * l;
-            if a > 0.0 && dl.is_finite() && dl.abs() < bound {
+            if !frozen[k] && a > 0.0 && dl.is_finite() && dl.abs() < bound {
                 let j = Vector3::new(-b / (a * a), 1.0 / a, 0.0);
                 let sub = Matrix3::new(
                     cov[(0, 0)],
@@ -443,9 +552,9 @@ impl Fit {
                 variance[k] = (var / (slope * slope)).min(prior[k]);
             }
         };
-        // Roll carries Δl_y (state 5), pitch Δl_x (state 4).
-        offset(5, &f.roll.0, &f.roll.1);
-        offset(4, &f.pitch.0, &f.pitch.1);
+        // Roll carries Δl_y, pitch Δl_x.
+        offset(OFFSET_Y, &f.roll.0, &f.roll.1);
+        offset(OFFSET_X, &f.pitch.0, &f.pitch.1);
         Solution {
             theta,
             variance,

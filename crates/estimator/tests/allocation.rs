@@ -87,6 +87,11 @@ fn predict_correct_and_update_do_not_allocate() {
             full_check_interval: 7,
             ..EkfConfig::default()
         },
+        // Frozen parameters, τ among them (one warm-start candidate).
+        EkfConfig {
+            frozen: [false, true, false, true, false, true, true, false],
+            ..EkfConfig::default()
+        },
     ] {
         let mut ekf = ParameterEkf::new(&vehicle, config).unwrap();
         let (ok, n) = counted(|| {

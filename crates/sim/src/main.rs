@@ -65,15 +65,23 @@ enum Command {
         /// An MCAP log written by `quadcart simulate`.
         file: PathBuf,
     },
-    /// Run the estimator again over a log's IMU and command topics.
+    /// Identify the vehicle from a log: an MCAP log of `quadcart simulate`
+    /// (the estimator run again over its IMU and command topics), or a PX4
+    /// flight log (`.ulg`): what the log supports, the estimates with σ,
+    /// what it cannot support and why, and PX4's own figures beside them.
     Identify {
-        /// An MCAP log written by `quadcart simulate`.
+        /// An MCAP log written by `quadcart simulate`, or a PX4 ULog (`.ulg`).
         file: PathBuf,
-        /// What a /command timestamp means: `issued` (quadcart's logs) the
-        /// command was issued then and held until the next one; `held` it was
-        /// held over the interval ending at its stamp.
-        #[arg(long, value_enum, default_value_t = Commands::Issued)]
-        commands: Commands,
+        /// What a command timestamp means: `issued` the command was issued
+        /// then and held until the next one (the default for quadcart's
+        /// logs); `held` it was held over the interval ending at its stamp
+        /// (the default for PX4 logs).
+        #[arg(long, value_enum)]
+        commands: Option<Commands>,
+        /// PX4 logs: the vehicle TOML whose parameters are the guesses (by
+        /// default a vehicle is built from the log's rotor geometry).
+        #[arg(long)]
+        vehicle: Option<PathBuf>,
         /// Print the parameters as JSON on stdout.
         #[arg(long)]
         json: bool,
@@ -150,8 +158,26 @@ fn main() -> ExitCode {
         Command::Identify {
             file,
             commands,
+            vehicle,
             json,
-        } => identify(&file, commands.into(), json),
+        } => {
+            if file
+                .extension()
+                .is_some_and(|e| e.eq_ignore_ascii_case("ulg"))
+            {
+                identify_px4(&file, commands.map(Into::into), vehicle.as_deref(), json)
+            } else if vehicle.is_some() {
+                Err(Failure::input(
+                    "`--vehicle` applies to PX4 logs (.ulg); an MCAP log carries its vehicle",
+                ))
+            } else {
+                identify(
+                    &file,
+                    commands.map_or(CommandTiming::Issued, Into::into),
+                    json,
+                )
+            }
+        }
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -427,6 +453,52 @@ fn write_samples(traj: &Trajectory, out: &Path) -> Result<(), Failure> {
         .map_err(io)?;
     }
     w.flush().map_err(io)
+}
+
+/// `quadcart identify flight.ulg`: the report of [`quadcart_px4::identify`].
+fn identify_px4(
+    file: &Path,
+    commands: Option<CommandTiming>,
+    vehicle: Option<&Path>,
+    json: bool,
+) -> Result<(), Failure> {
+    let vehicle = vehicle
+        .map(quadcart_core::Vehicle::from_toml_file)
+        .transpose()
+        .map_err(|e| Failure::input(e.to_string()))?;
+    let options = quadcart_px4::IdentifyOptions {
+        commands: commands.unwrap_or(CommandTiming::Held),
+        vehicle,
+        ..quadcart_px4::IdentifyOptions::default()
+    };
+    let result = quadcart_px4::identify(file, &options).map_err(|e| match e {
+        quadcart_px4::Px4Error::Identify(_) => Failure::runtime(e.to_string()),
+        _ => Failure::input(e.to_string()),
+    })?;
+    if json {
+        let parameters: serde_json::Map<String, serde_json::Value> = result
+            .estimates
+            .final_estimate
+            .iter()
+            .enumerate()
+            .map(|(i, (name, estimate))| {
+                let value = serde_json::json!({
+                    "estimate": estimate.value,
+                    "std": estimate.std,
+                    "identifiable": result.assessment.identifiable[i],
+                    "reason": result.assessment.reasons[i],
+                    "plausible": result.checks[i].plausible,
+                });
+                (name.to_owned(), value)
+            })
+            .collect();
+        let text = serde_json::to_string_pretty(&parameters)
+            .map_err(|e| Failure::runtime(e.to_string()))?;
+        println!("{text}");
+        return Ok(());
+    }
+    print!("{result}");
+    Ok(())
 }
 
 fn inspect(file: &Path) -> Result<(), Failure> {

@@ -7,5 +7,6 @@ mod common;
 mod determinism;
 mod identification;
 mod log;
+mod px4;
 mod robustness;
 mod scenario;
