@@ -343,27 +343,17 @@ fn outputs(log: &Ulog, pwm_limits: Option<(f64, f64)>) -> Result<Found, Px4Error
 }
 
 /// The standard mixer: per PX4 motor, `t + roll · R + pitch · P + yaw · Y`
-/// with `R = y_FLU / max|y|` (positive roll, right side down, raises the left
-/// rotors), `P = x / max|x|` (nose up raises the front ones) and `Y =
+/// with `(P, R)` the rotor's unit bearing `(x, y)/|r|` in FLU (positive roll,
+/// right side down, raises the left rotors; nose up raises the front ones;
+/// PX4's `quad_x` table has ±0.707 for both, `quad_+` ±1 for one) and `Y =
 /// −direction` (positive yaw, clockwise from above, needs the
-/// counter-clockwise rotors), clipped to `[0, 1]`, then the thrust model inverted.
+/// counter-clockwise rotors), clipped to `[0, 1]`, then the thrust model
+/// inverted.
 fn mix(geometry: &Geometry, torque: [f64; 3], thrust: f64, factor: f64) -> [f64; ROTOR_COUNT] {
-    let max_x = geometry
-        .rotors
-        .iter()
-        .map(|r| r.position.x.abs())
-        .fold(0.0, f64::max);
-    let max_y = geometry
-        .rotors
-        .iter()
-        .map(|r| r.position.y.abs())
-        .fold(0.0, f64::max);
     std::array::from_fn(|j| {
         let rotor = geometry.rotors[j];
-        let scale = |v: f64, max: f64| if max > 0.0 { v / max } else { 0.0 };
-        let t = thrust
-            + torque[0] * scale(rotor.position.y, max_y)
-            + torque[1] * scale(rotor.position.x, max_x)
+        let reach = rotor.position.x.hypot(rotor.position.y);
+        let t = thrust + (torque[0] * rotor.position.y + torque[1] * rotor.position.x) / reach
             - torque[2] * rotor.direction;
         thrust_to_signal(t, factor)
     })
@@ -384,9 +374,13 @@ fn controls(log: &Ulog, geometry: &Geometry, factor: f64) -> Found {
     ))
 }
 
-/// The setpoints on the thrust setpoint's clock, each torque the latest at
-/// or before it. The thrust is `−xyz[2]` (FRD: up is −z); the torques are
-/// FRD roll, pitch, yaw, the axes of `actuator_controls_0`.
+/// The setpoints on the thrust setpoint's clock. PX4's rate controller
+/// publishes both for one gyro sample, the torque a few µs after the thrust,
+/// with the same `timestamp_sample`: each thrust takes the torque of its own
+/// `timestamp_sample` (the latest at or before it when one is missing, or by
+/// `timestamp` in logs without that field). The thrust is `−xyz[2]` (FRD: up
+/// is −z); the torques are FRD roll, pitch, yaw, the axes of
+/// `actuator_controls_0`.
 fn setpoints(log: &Ulog, geometry: &Geometry, factor: f64) -> Found {
     let thrust = log.topic("vehicle_thrust_setpoint", 0)?;
     let torque = log.topic("vehicle_torque_setpoint", 0)?;
@@ -394,15 +388,21 @@ fn setpoints(log: &Ulog, geometry: &Geometry, factor: f64) -> Found {
     let tq: Vec<&[f64]> = (0..3)
         .map(|i| torque.array("xyz", i))
         .collect::<Option<_>>()?;
-    let torque_t = relative_us(torque, log.start_timestamp_us);
+    let stamps = |topic: &Topic| -> Vec<f64> {
+        topic.field("timestamp_sample").map_or_else(
+            || topic.timestamp.iter().map(|&t| t as f64).collect(),
+            <[f64]>::to_vec,
+        )
+    };
+    let (thrust_key, torque_key) = (stamps(thrust), stamps(torque));
+    let mut order: Vec<usize> = (0..torque_key.len()).collect();
+    order.sort_by(|&a, &b| torque_key[a].total_cmp(&torque_key[b]));
+    let sorted: Vec<f64> = order.iter().map(|&k| torque_key[k]).collect();
     let thrust_t = relative_us(thrust, log.start_timestamp_us);
-    let mut order: Vec<usize> = (0..torque_t.len()).collect();
-    order.sort_by_key(|&k| torque_t[k]);
-    let sorted_t: Vec<i64> = order.iter().map(|&k| torque_t[k]).collect();
     let mut t_out = Vec::with_capacity(thrust_t.len());
     let mut u = Vec::with_capacity(thrust_t.len());
     for (k, &t) in thrust_t.iter().enumerate() {
-        let n = sorted_t.partition_point(|&s| s <= t);
+        let n = sorted.partition_point(|&s| s <= thrust_key[k]);
         if n == 0 {
             continue;
         }

@@ -38,5 +38,5 @@ pub use identifiability::Assessment;
 pub use identify::{IdentifyOptions, Px4Identification, WindowChoice, identify};
 pub use load::{LoadOptions, PX4_QUAD_X, Px4Log};
 pub use ulog::{InfoValue, Topic, Ulog};
-pub use window::{WindowOptions, airborne_window};
+pub use window::{WindowOptions, airborne_rows, airborne_window};
 pub use writer::{FieldKind, TopicId, UlogWriter};

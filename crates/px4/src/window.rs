@@ -9,6 +9,8 @@
 //!    after touchdown, while a descent in flight dips below hover without
 //!    ending the window.
 
+use quadcart_core::ROTOR_COUNT;
+
 use crate::error::Px4Error;
 use crate::load::Px4Log;
 
@@ -36,6 +38,29 @@ impl Default for WindowOptions {
 /// [`Px4Error::Argument`] for a threshold out of range or a mean command
 /// that never reaches `min_command`.
 pub fn airborne_window(log: &Px4Log, options: WindowOptions) -> Result<(usize, usize), Px4Error> {
+    airborne_rows(&log.u_in, options, &log.path)
+}
+
+/// The airborne window `(first, last)` as indices of the motor commands
+/// `u_in` (one row per sample); `origin` names them in errors.
+///
+/// ```
+/// use quadcart_px4::window::{WindowOptions, airborne_rows};
+/// let mut u = vec![[0.1; 4]; 10];
+/// for row in &mut u[3..8] {
+///     *row = [0.5; 4];
+/// }
+/// assert_eq!(airborne_rows(&u, WindowOptions::default(), "<doc>")?, (3, 7));
+/// # Ok::<(), quadcart_px4::Px4Error>(())
+/// ```
+///
+/// # Errors
+/// As [`airborne_window`].
+pub fn airborne_rows(
+    u_in: &[[f64; ROTOR_COUNT]],
+    options: WindowOptions,
+    origin: &str,
+) -> Result<(usize, usize), Px4Error> {
     let WindowOptions {
         min_command,
         hover_fraction,
@@ -52,8 +77,7 @@ pub fn airborne_window(log: &Px4Log, options: WindowOptions) -> Result<(usize, u
             reason: format!("must be in (0, 1], got {hover_fraction}"),
         });
     }
-    let mean: Vec<f64> = log
-        .u_in
+    let mean: Vec<f64> = u_in
         .iter()
         .map(|u| u.iter().sum::<f64>() / u.len() as f64)
         .collect();
@@ -78,10 +102,7 @@ pub fn airborne_window(log: &Px4Log, options: WindowOptions) -> Result<(usize, u
     let Some((a, b)) = best else {
         return Err(Px4Error::Argument {
             argument: "min_command",
-            reason: format!(
-                "the mean motor command never reaches {min_command} in {}",
-                log.path
-            ),
+            reason: format!("the mean motor command never reaches {min_command} in {origin}"),
         });
     };
     let mut stretch = mean[a..b].to_vec();

@@ -27,15 +27,14 @@ const IMU_HZ: u64 = 200;
 const G: f64 = 9.81;
 const TOL: f64 = 1e-12;
 
-/// PX4's `quad_x` mixer (roll, pitch, yaw per motor, PX4 order), as the
-/// airframe reference lists it: Motor1 front right CCW, Motor2 rear left
-/// CCW, Motor3 front left CW, Motor4 rear right CW.
-const QUAD_X_MIXER: [[f64; 3]; 4] = [
-    [-1.0, 1.0, 1.0],
-    [1.0, -1.0, 1.0],
-    [1.0, 1.0, -1.0],
-    [-1.0, -1.0, -1.0],
-];
+/// PX4's `quad_x` mixer (roll, pitch, yaw per motor, PX4 order): Motor1
+/// front right CCW, Motor2 rear left CCW, Motor3 front left CW, Motor4 rear
+/// right CW; roll and pitch ±1/√2, the rotors' unit bearings (PX4 1.15's
+/// allocation of the real reference flight matches it to 4e-4).
+const QUAD_X_MIXER: [[f64; 3]; 4] = [[-H, H, 1.0], [H, -H, 1.0], [H, H, -1.0], [-H, -H, -1.0]];
+
+/// `1/√2`.
+const H: f64 = std::f64::consts::FRAC_1_SQRT_2;
 
 /// Commands as written: (µs from the log start, one value per PX4 motor).
 type Written = Vec<(i64, [f64; ROTOR_COUNT])>;
