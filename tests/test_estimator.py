@@ -169,3 +169,49 @@ def test_issued_commands_are_the_held_ones_one_row_later(prometheus: quadcart.Ve
     assert a["final"].keys() == b["final"].keys()
     with pytest.raises(quadcart.QuadcartError, match='`commands`: must be "held" or "issued", got "late"'):
         quadcart.identify(flight["t"], flight["gyro"], flight["accel_z"], held, prometheus, commands="late")
+
+
+def test_frozen_parameters_keep_their_guess_and_initial_std(
+    prometheus: quadcart.Vehicle, flight: dict[str, Any]
+) -> None:
+    true = truth(prometheus)
+    guesses = {"max_thrust_over_mass": 0.6 * true["max_thrust_over_mass"], "motor_time_constant": 0.05}
+    args = (flight["t"], flight["gyro"], flight["accel_z"], flight["u_in"], prometheus)
+    # Given in any order; reported in PARAMETER_NAMES order.
+    frozen = ("motor_time_constant", "max_torque_over_izz")
+    result = quadcart.identify(*args, initial=guesses, lever_arm="none", frozen=frozen)
+    assert result["frozen"] == ["max_torque_over_izz", "motor_time_constant"]
+    ekf = quadcart.ParameterEkf(prometheus, initial=guesses, lever_arm="none", frozen=list(frozen))
+    prior = ekf.estimate()
+    assert prior["motor_time_constant"] == pytest.approx((0.05, 0.7 * 0.05), rel=1e-12)
+    for name in frozen:
+        j = result["names"].index(name)
+        # Every sample, bit for bit: the guess with the initial standard deviation.
+        np.testing.assert_array_equal(result["parameters"][:, j], prior[name][0])
+        np.testing.assert_array_equal(result["std"][:, j], prior[name][1])
+    # The step-by-step filter holds them too, and the hover balance is still identified.
+    for k in range(1, len(flight["t"])):
+        ekf.update(flight["gyro"][k], float(flight["accel_z"][k]), flight["u_in"][k], DT)
+        if k % 100 == 0:
+            assert all(ekf.estimate()[name] == prior[name] for name in frozen)
+    assert ekf.phase == "tracking"
+    for final in (ekf.estimate(), result["final"]):
+        assert all(final[name] == prior[name] for name in frozen)
+        mass, _ = final["max_thrust_over_mass"]
+        assert abs(mass / true["max_thrust_over_mass"] - 1.0) < 0.05, mass
+    assert quadcart.identify(*args, lever_arm="none")["frozen"] == []
+    assert quadcart.identify(*args, lever_arm="none", frozen=[])["frozen"] == []
+
+
+def test_an_unknown_frozen_name_raises_an_estimator_error_naming_frozen(prometheus: quadcart.Vehicle) -> None:
+    hover = quadcart.hover_command(prometheus)
+    t, gyro, accel, u = [0.0, DT], np.zeros((2, 3)), [9.81, 9.81], np.tile(hover, (2, 1))
+    with pytest.raises(quadcart.EstimatorError, match="`frozen`: entry 1 is not a parameter name"):
+        quadcart.identify(t, gyro, accel, u, prometheus, frozen=["motor_time_constant", "tau"])
+    with pytest.raises(quadcart.EstimatorError, match="`frozen`: entry 0 is not a parameter name"):
+        quadcart.ParameterEkf(prometheus, frozen=("Motor_time_constant",))
+    # A lone string is not a list of names.
+    with pytest.raises(quadcart.EstimatorError, match="`frozen`: expected a list or tuple of parameter names"):
+        quadcart.ParameterEkf(prometheus, frozen="motor_time_constant")
+    with pytest.raises(quadcart.EstimatorError, match="`frozen`: expected a list or tuple"):
+        quadcart.ParameterEkf(prometheus, frozen=[1])

@@ -546,3 +546,78 @@ def test_the_module_imports_without_matplotlib_and_says_how_to_install_it() -> N
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert "pip install 'quadcart[plot]'" in out
+
+
+# ---- a PX4 log's identification ------------------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def px4_result(shared: Path) -> dict[str, Any]:
+    """quadcart.px4.identify on the real flight, no vehicle: only the hover balance is identifiable."""
+    path = shared / "reference" / "px4_real_quad.ulg"
+    if not path.is_file():
+        pytest.skip(f"reference log {path} not found")
+    import quadcart.px4
+
+    return dict(quadcart.px4.identify(path))
+
+
+def is_grey(artist_colour: Any) -> bool:
+    from matplotlib.colors import to_rgba
+
+    r, g, b, _ = to_rgba(artist_colour)
+    return r == g == b
+
+
+def test_identification_of_a_px4_log_greys_what_was_not_identifiable(px4_result: dict[str, Any]) -> None:
+    result = px4_result
+    fig = qp.identification(result)
+    names = result["names"]
+    assert [ax.get_label() for ax in fig.axes] == ["omega_x", "omega_y", "omega_z", *names]
+    for axis, name in enumerate("xyz"):
+        ax = axes(fig, f"omega_{name}")
+        np.testing.assert_array_equal(xy(line(ax, "measured")), (result["t"], result["gyro"][:, axis]))
+        np.testing.assert_array_equal(xy(line(ax, "estimated"))[1], result["omega"][:, axis])
+    assert not all(result["identifiable"].values()) and any(result["identifiable"].values())
+    for p, name in enumerate(names):
+        ax = axes(fig, name)
+        estimate = line(ax, "estimate")
+        np.testing.assert_array_equal(xy(estimate), (result["t"], result["parameters"][:, p]))
+        guess = xy(line(ax, "guess"))[1]
+        assert np.ptp(guess) == 0.0 and guess[0] == result["guess"][name]
+        (band,) = [c for c in ax.collections if isinstance(c, PolyCollection)]
+        top = outline(band)[:, 1].max()
+        assert top == pytest.approx(np.max(result["parameters"][:, p] + 3 * result["std"][:, p]), rel=1e-12)
+        notes = [text for text in ax.texts if text.get_gid() == "not identifiable"]
+        if result["identifiable"][name]:
+            assert notes == [] and not is_grey(estimate.get_color()), name
+            assert ax.get_facecolor()[:3] == (1.0, 1.0, 1.0)
+        else:
+            assert [text.get_text() for text in notes] == ["not identifiable"], name
+            assert is_grey(estimate.get_color()) and is_grey(band.get_facecolor()[0]), name
+            assert is_grey(ax.get_facecolor()) and ax.get_facecolor()[0] < 1.0
+            assert "not identifiable" in ax.get_title()
+            # Held at the guess (through the filter's coordinates: to the last bit or so).
+            np.testing.assert_allclose(xy(estimate)[1], result["guess"][name], rtol=1e-12, atol=1e-15)
+        px4_lines = [ln for ln in ax.get_lines() if ln.get_label() == "PX4 hover_thrust_estimate"]
+        if name == "max_thrust_over_mass":
+            (px4_line,) = px4_lines
+            assert xy(px4_line)[1][0] == result["px4"]["max_thrust_over_mass"]
+            lo, hi = ax.get_ylim()
+            assert lo <= min(result["px4"]["max_thrust_over_mass"], result["guess"][name])
+            assert hi >= result["final"][name][0]
+        else:
+            assert px4_lines == []
+
+
+def test_identification_of_a_px4_log_marks_what_was_frozen_on_request(px4_result: dict[str, Any]) -> None:
+    # As quadcart.px4.identify(..., frozen=["max_thrust_over_mass"]) reports it: supported, but held.
+    result = {**px4_result, "frozen": ["max_thrust_over_mass", *px4_result["frozen"]]}
+    fig = qp.identification(result, names=["max_thrust_over_mass", "motor_time_constant"])
+    ax = axes(fig, "max_thrust_over_mass")
+    assert [text.get_text() for text in ax.texts if text.get_gid() == "frozen"] == ["frozen"]
+    assert [text.get_gid() for text in axes(fig, "motor_time_constant").texts] == ["not identifiable"]
+    # Without PX4's figure (a log without hover_thrust_estimate) there is no line for it.
+    bare = {**px4_result, "px4": {**px4_result["px4"], "max_thrust_over_mass": None}}
+    fig = qp.identification(bare, names=["max_thrust_over_mass"])
+    assert [ln.get_label() for ln in axes(fig, "max_thrust_over_mass").get_lines()] == ["estimate", "guess"]

@@ -11,9 +11,15 @@
 //! exceptions! { ..., PlanError(QuadcartError) = "..." }
 //! raises! { ..., quadcart_planner::PlanError => PlanError }
 //! ```
+//!
+//! A row may name a function after `|` that raises some variants as other
+//! classes first: a PX4 log that cannot be opened is the `OSError` subclass
+//! Python raises for its `errno` (`FileNotFoundError` for a missing file),
+//! and a failure of the filter inside a PX4 identification an
+//! `EstimatorError`, as `quadcart.identify` raises it.
 
 use pyo3::create_exception;
-use pyo3::exceptions::PyValueError;
+use pyo3::exceptions::{PyOSError, PyValueError};
 use pyo3::prelude::*;
 use quadcart_core::CoreError;
 use quadcart_core::vehicle::VehicleFileError;
@@ -39,6 +45,7 @@ exceptions! {
     PlanError(QuadcartError) = "A trajectory could not be planned: invalid request, infeasible corridors or an inaccurate solve. A subclass of QuadcartError.",
     ControlError(QuadcartError) = "The controller rejected its gains, model or inputs. A subclass of QuadcartError.",
     SimError(QuadcartError) = "A scenario is invalid or a simulation failed; the message names the field. A subclass of QuadcartError.",
+    Px4Error(QuadcartError) = "A PX4 log (ULog) could not be read, lacks what was asked of it, or an argument is invalid; the message names the topic, parameter or argument. A subclass of QuadcartError.",
 }
 
 /// A Rust error that is raised in Python as one particular exception class.
@@ -47,12 +54,22 @@ pub(crate) trait RaisePy {
     fn into_py_err(self) -> PyErr;
 }
 
-/// One row per Rust error type: `ErrorType => ExceptionClass`.
+/// One row per Rust error type: `ErrorType => ExceptionClass`, or
+/// `ErrorType => ExceptionClass | special` where `special(error)` returns
+/// `Ok(exception)` for the variants raised as another class and gives the
+/// others back.
 macro_rules! raises {
-    ($($error:ty => $exception:ty),+ $(,)?) => {$(
+    ($($error:ty => $exception:ty $(| $special:path)?),+ $(,)?) => {$(
         impl RaisePy for $error {
             fn into_py_err(self) -> PyErr {
-                <$exception>::new_err(self.to_string())
+                let error = self;
+                $(
+                    let error = match $special(error) {
+                        Ok(raised) => return raised,
+                        Err(error) => error,
+                    };
+                )?
+                <$exception>::new_err(error.to_string())
             }
         }
     )+};
@@ -66,6 +83,31 @@ raises! {
     quadcart_estimator::IdentifyError => EstimatorError,
     quadcart_control::ControlError => ControlError,
     quadcart_sim::SimError => SimError,
+    quadcart_px4::Px4Error => Px4Error | px4_special,
+}
+
+/// A PX4 log that cannot be read raises `OSError(errno, strerror, filename)`,
+/// which Python turns into the subclass of its `errno`
+/// (`FileNotFoundError`, `PermissionError`, `IsADirectoryError`); the filter's
+/// failure is an `EstimatorError`.
+fn px4_special(error: quadcart_px4::Px4Error) -> Result<PyErr, quadcart_px4::Px4Error> {
+    match error {
+        quadcart_px4::Px4Error::Io { path, source } => {
+            let filename = path.display().to_string();
+            Ok(match source.raw_os_error() {
+                Some(code) => {
+                    // io::Error's text ends in " (os error N)"; strerror does not.
+                    let text = source.to_string();
+                    let suffix = format!(" (os error {code})");
+                    let strerror = text.strip_suffix(&suffix).unwrap_or(&text).to_owned();
+                    PyOSError::new_err((code, strerror, filename))
+                }
+                None => PyOSError::new_err(format!("{filename}: {source}")),
+            })
+        }
+        quadcart_px4::Px4Error::Identify(inner) => Ok(inner.into_py_err()),
+        other => Err(other),
+    }
 }
 
 /// `result.py()?` turns any mapped Rust error into its Python exception.

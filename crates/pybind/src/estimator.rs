@@ -1,12 +1,13 @@
 //! `ParameterEkf` and `identify`: quadcart-estimator's online identification.
 //!
 //! Settings are dictionaries keyed like the Rust structs' fields
-//! (`process_noise={"omega": 0.05}`); unknown keys are errors. The GIL is
-//! released while `identify` runs. Errors are `quadcart.EstimatorError`.
+//! (`process_noise={"omega": 0.05}`); unknown keys are errors. `frozen` is a
+//! list or tuple of parameter names. The GIL is released while `identify`
+//! runs. Errors are `quadcart.EstimatorError`.
 
 use nalgebra::{Vector3, Vector4};
 use pyo3::prelude::*;
-use pyo3::types::{PyDict, PyList};
+use pyo3::types::{PyDict, PyList, PyTuple};
 use quadcart_estimator::{
     CartKinematics, CommandTiming, EkfConfig, Estimates, GateDecision, InitialStd, LeverArm,
     MeasurementNoise, MotorModel, PARAMETER_NAMES, ParameterEkf, Parameters, Phase, ProcessNoise,
@@ -36,19 +37,20 @@ macro_rules! settings {
 }
 
 /// The filter settings the Python keywords give.
-struct Settings<'a, 'py> {
-    motor_model: &'a str,
-    cart_aware: bool,
-    process_noise: Option<&'a Bound<'py, PyAny>>,
-    measurement_noise: Option<&'a Bound<'py, PyAny>>,
-    initial_std: Option<&'a Bound<'py, PyAny>>,
-    warm_start: Option<&'a Bound<'py, PyAny>>,
-    imu_position: Option<&'a Bound<'py, PyAny>>,
-    lever_arm: &'a str,
+pub(crate) struct Settings<'a, 'py> {
+    pub(crate) motor_model: &'a str,
+    pub(crate) cart_aware: bool,
+    pub(crate) process_noise: Option<&'a Bound<'py, PyAny>>,
+    pub(crate) measurement_noise: Option<&'a Bound<'py, PyAny>>,
+    pub(crate) initial_std: Option<&'a Bound<'py, PyAny>>,
+    pub(crate) warm_start: Option<&'a Bound<'py, PyAny>>,
+    pub(crate) imu_position: Option<&'a Bound<'py, PyAny>>,
+    pub(crate) lever_arm: &'a str,
+    pub(crate) frozen: Option<&'a Bound<'py, PyAny>>,
 }
 
 /// The filter settings from the Python keywords.
-fn config(settings: &Settings<'_, '_>) -> PyResult<EkfConfig> {
+pub(crate) fn config(settings: &Settings<'_, '_>) -> PyResult<EkfConfig> {
     let Settings {
         motor_model,
         cart_aware,
@@ -58,6 +60,7 @@ fn config(settings: &Settings<'_, '_>) -> PyResult<EkfConfig> {
         warm_start,
         imu_position,
         lever_arm,
+        frozen,
     } = *settings;
     let mut c = EkfConfig {
         motor_model: MotorModel::from_name(motor_model).ok_or_else(|| {
@@ -75,6 +78,11 @@ fn config(settings: &Settings<'_, '_>) -> PyResult<EkfConfig> {
     })?;
     if let Some(position) = imu_position {
         c.imu_position = Vector3::from(single_row::<3>("imu_position", position)?);
+    }
+    if let Some(names) = frozen {
+        let names = names_of("frozen", names)?;
+        let names: Vec<&str> = names.iter().map(String::as_str).collect();
+        c.frozen = EkfConfig::frozen_from_names(&names).py()?;
     }
     let mut pn = ProcessNoise::default();
     settings!(
@@ -135,8 +143,38 @@ fn config(settings: &Settings<'_, '_>) -> PyResult<EkfConfig> {
     Ok(c)
 }
 
+/// The strings of a list or tuple (a lone string is not taken as a list of
+/// its characters).
+fn names_of(name: &str, obj: &Bound<'_, PyAny>) -> PyResult<Vec<String>> {
+    let expected = || {
+        invalid(format!(
+            "`{name}`: expected a list or tuple of parameter names"
+        ))
+    };
+    let items = if let Ok(list) = obj.cast::<PyList>() {
+        list.iter().collect::<Vec<_>>()
+    } else if let Ok(tuple) = obj.cast::<PyTuple>() {
+        tuple.iter().collect()
+    } else {
+        return Err(expected());
+    };
+    items
+        .iter()
+        .map(|item| item.extract::<String>().map_err(|_| expected()))
+        .collect()
+}
+
+/// The names of the parameters `frozen` marks, in `PARAMETER_NAMES` order.
+fn frozen_names(frozen: &[bool]) -> Vec<&'static str> {
+    PARAMETER_NAMES
+        .iter()
+        .zip(frozen)
+        .filter_map(|(name, f)| f.then_some(*name))
+        .collect()
+}
+
 /// Initial guesses: the vehicle's, with the parameters named in `initial` replaced.
-fn initial_parameters(
+pub(crate) fn initial_parameters(
     vehicle: &quadcart_core::Vehicle,
     initial: Option<&Bound<'_, PyAny>>,
 ) -> PyResult<Option<Parameters>> {
@@ -163,7 +201,10 @@ fn initial_parameters(
 }
 
 /// `{name: (value, std)}` for every estimated parameter.
-fn estimates_dict<'py>(py: Python<'py>, estimates: &Estimates) -> PyResult<Bound<'py, PyDict>> {
+pub(crate) fn estimates_dict<'py>(
+    py: Python<'py>,
+    estimates: &Estimates,
+) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
     for (name, e) in estimates.iter() {
         d.set_item(name, (e.value, e.std))?;
@@ -171,7 +212,9 @@ fn estimates_dict<'py>(py: Python<'py>, estimates: &Estimates) -> PyResult<Bound
     Ok(d)
 }
 
-/// The online parameter-identification EKF (thesis 3.3).
+/// The online parameter-identification EKF (thesis 3.3). `frozen`: names of
+/// parameters not estimated, held at their guesses with their initial
+/// standard deviations.
 #[pyclass(module = "quadcart", name = "ParameterEkf")]
 pub struct PyParameterEkf {
     inner: ParameterEkf,
@@ -192,6 +235,7 @@ impl PyParameterEkf {
         warm_start = None,
         imu_position = None,
         lever_arm = "full",
+        frozen = None,
     ))]
     #[allow(clippy::too_many_arguments)]
     fn new(
@@ -205,6 +249,7 @@ impl PyParameterEkf {
         warm_start: Option<&Bound<'_, PyAny>>,
         imu_position: Option<&Bound<'_, PyAny>>,
         lever_arm: &str,
+        frozen: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<Self> {
         let v = vehicle.get().inner();
         let build = || -> PyResult<Self> {
@@ -217,6 +262,7 @@ impl PyParameterEkf {
                 warm_start,
                 imu_position,
                 lever_arm,
+                frozen,
             })?;
             let inner = match initial_parameters(v, initial)? {
                 Some(p) => ParameterEkf::with_initial(v, c, &p),
@@ -309,7 +355,8 @@ impl PyParameterEkf {
     }
 }
 
-/// Runs the filter over a recorded flight.
+/// Runs the filter over a recorded flight; `frozen` names parameters held at
+/// their guesses, listed again in the result's `frozen`.
 #[pyfunction]
 #[pyo3(signature = (
     t,
@@ -331,6 +378,7 @@ impl PyParameterEkf {
     warm_start = None,
     imu_position = None,
     lever_arm = "full",
+    frozen = None,
 ))]
 #[allow(clippy::too_many_arguments)]
 pub fn identify<'py>(
@@ -353,6 +401,7 @@ pub fn identify<'py>(
     warm_start: Option<&Bound<'py, PyAny>>,
     imu_position: Option<&Bound<'py, PyAny>>,
     lever_arm: &str,
+    frozen: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let run = || -> PyResult<Bound<'py, PyDict>> {
         let v = *vehicle.get().inner();
@@ -365,6 +414,7 @@ pub fn identify<'py>(
             warm_start,
             imu_position,
             lever_arm,
+            frozen,
         })?;
         let timing = CommandTiming::from_name(commands).ok_or_else(|| {
             invalid(format!(
@@ -406,6 +456,7 @@ pub fn identify<'py>(
         d.set_item("omega", to_array(py, &[n, 3], omega)?)?;
         d.set_item("nis", to_array(py, &[n], result.nis)?)?;
         d.set_item("final", estimates_dict(py, &result.final_estimate)?)?;
+        d.set_item("frozen", PyList::new(py, frozen_names(&result.frozen))?)?;
         d.set_item("downweighted", result.counts.downweighted)?;
         d.set_item("bounded", result.counts.bounded)?;
         d.set_item("warm_up", result.counts.warm_up)?;
@@ -425,7 +476,7 @@ fn single_row<const W: usize>(name: &str, obj: &Bound<'_, PyAny>) -> PyResult<[f
 }
 
 /// A 1-D array of numbers (NaN allowed here; the filter rejects it with the sample index).
-fn column(name: &str, obj: &Bound<'_, PyAny>) -> PyResult<Vec<f64>> {
+pub(crate) fn column(name: &str, obj: &Bound<'_, PyAny>) -> PyResult<Vec<f64>> {
     let array = obj
         .extract::<numpy::PyArrayLikeDyn<'_, f64, numpy::AllowTypeChange>>()
         .map_err(|err| invalid(format!("`{name}`: expected an array of numbers ({err})")))?;

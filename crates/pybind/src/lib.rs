@@ -21,6 +21,10 @@
 //! - `sim`: `Scenario`, `simulate` and `FlightResult`, the closed loop (the GIL
 //!   is released while flying).
 //! - `logs`: `read_log`, an MCAP flight log as numpy arrays.
+//! - `px4`: PX4 flight logs (ULog) through `quadcart-px4`: read, find the
+//!   airborne window, identify with the report, write synthetic logs (the
+//!   GIL is released while reading, identifying and writing); wrapped by the
+//!   pure-Python `quadcart.px4`.
 //! - `dicts`: dicts in a serde schema (vehicle, scenario) to and from Rust.
 
 use pyo3::prelude::*;
@@ -32,6 +36,7 @@ mod errors;
 mod estimator;
 mod logs;
 mod planner;
+mod px4;
 mod quaternion;
 mod sim;
 mod simulate;
@@ -50,5 +55,6 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     control::register(m)?;
     sim::register(m)?;
     logs::register(m)?;
+    px4::register(m)?;
     Ok(())
 }

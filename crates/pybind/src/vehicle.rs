@@ -38,6 +38,11 @@ impl PyVehicle {
     pub(crate) fn inner(&self) -> &Vehicle {
         &self.inner
     }
+
+    /// A Python vehicle of a validated core vehicle (one a Rust function built).
+    pub(crate) fn from_inner(inner: Vehicle) -> Self {
+        Self { inner }
+    }
 }
 
 #[pymethods]

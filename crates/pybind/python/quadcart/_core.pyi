@@ -5,7 +5,7 @@ world z up; SI units; radians.
 """
 
 import os
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from typing import Any, ClassVar, Literal, TypedDict, final
 
 import numpy as np
@@ -19,6 +19,7 @@ __all__ = [
     "EstimatorError",
     "FlightResult",
     "PlanError",
+    "Px4Error",
     "QuadcartError",
     "ParameterEkf",
     "Rotor",
@@ -27,6 +28,10 @@ __all__ = [
     "Trajectory",
     "Vehicle",
     "__version__",
+    "_px4_airborne_window",
+    "_px4_identify",
+    "_px4_load_ulog",
+    "_px4_write_ulog",
     "euler_to_quat",
     "hover_command",
     "identify",
@@ -55,6 +60,10 @@ class ControlError(QuadcartError):
 
 class SimError(QuadcartError):
     """A scenario is invalid or a simulation failed; the message names the field."""
+
+class Px4Error(QuadcartError):
+    """A PX4 log (ULog) could not be read, lacks what was asked of it, or an
+    argument is invalid; the message names the topic, parameter or argument."""
 
 # ---- quaternion helpers --------------------------------------------------------
 
@@ -382,6 +391,7 @@ class _Identification(TypedDict):
     omega: NDArray[np.float64]
     nis: NDArray[np.float64]
     final: dict[str, tuple[float, float]]
+    frozen: list[str]
     downweighted: int
     bounded: int
     warm_up: int
@@ -395,7 +405,13 @@ class ParameterEkf:
     It starts with a warm start (an equation-error fit over the first seconds,
     ``warm_start``): until :attr:`phase` is ``"tracking"`` the estimates are
     the guesses. ``imu_position`` (3,) m is the accelerometer in the body
-    frame; ``lever_arm`` ``"none"`` for an accelerometer at the centre of mass."""
+    frame; ``lever_arm`` ``"none"`` for an accelerometer at the centre of mass.
+    ``frozen``: a list or tuple of names from :data:`PARAMETER_NAMES` that are
+    not estimated: each keeps its guess and exactly its initial standard
+    deviation for the whole run (a Schmidt consider state, whose uncertainty
+    still widens the others'), e.g. the motor time constant and the torque
+    parameters from commands logged at 10 Hz; an unknown name raises
+    :class:`EstimatorError` naming ``frozen``."""
 
     def __new__(
         cls,
@@ -410,6 +426,7 @@ class ParameterEkf:
         warm_start: _WarmStart | None = None,
         imu_position: ArrayLike | None = None,
         lever_arm: Literal["full", "centripetal", "none"] = "full",
+        frozen: list[str] | tuple[str, ...] | None = None,
     ) -> ParameterEkf: ...
     def update(
         self,
@@ -466,6 +483,7 @@ def identify(
     warm_start: _WarmStart | None = None,
     imu_position: ArrayLike | None = None,
     lever_arm: Literal["full", "centripetal", "none"] = "full",
+    frozen: list[str] | tuple[str, ...] | None = None,
 ) -> _Identification:
     """Runs :class:`ParameterEkf` over a recording: ``t`` (N,) s, ``gyro`` (N, 3)
     rad/s, ``accel`` (N, 3) or (N,) body z m/s², ``u_in`` (N, 4): with
@@ -474,7 +492,9 @@ def identify(
     ``cart_rate`` and ``cart_acceleration`` (N,) are the derivatives of
     ``cart_angle`` when not given. Returns per-sample ``parameters`` and ``std``
     (N, P) in the order of ``names``, ``omega`` (N, 3), ``nis`` (N,), ``final``,
-    and the counts ``downweighted``, ``bounded`` and ``warm_up``."""
+    ``frozen`` (the names of the parameters ``frozen`` held at their guesses, in
+    :data:`PARAMETER_NAMES` order; see :class:`ParameterEkf`), and the counts
+    ``downweighted``, ``bounded`` and ``warm_up``."""
 
 # ---- closed loop: controller, scenario, simulate --------------------------------
 
@@ -667,3 +687,62 @@ def read_log(path: str | os.PathLike[str]) -> dict[str, dict[str, NDArray[np.flo
     (N,) or (N, k)}}``; vectors ``(N, 3)``, quaternions ``(N, 4)`` ``[w, x, y, z]``,
     nested fields with dotted keys. A truncated log gives its intact prefix and a
     ``UserWarning``."""
+
+# ---- PX4 logs (wrapped and documented by quadcart.px4) --------------------------
+
+def _px4_load_ulog(
+    path: str | os.PathLike[str],
+    *,
+    source: str = "auto",
+    motor_order: Sequence[int] | None = None,
+    pwm_limits: tuple[float, float] | None = None,
+    command_delay: float = 0.0,
+    frame: str | None = None,
+) -> Any:
+    """``quadcart.px4.load_ulog``; ``motor_order=None`` is PX4's own order here."""
+
+def _px4_airborne_window(
+    t: ArrayLike, u_in: ArrayLike, path: str, *, min_command: float = 0.25, hover_fraction: float = 0.95
+) -> tuple[float, float]:
+    """``quadcart.px4.airborne_window`` over a loaded log's ``t`` (N,) and ``u_in`` (N, 4)."""
+
+def _px4_identify(
+    path: str | os.PathLike[str],
+    vehicle: Vehicle | None = None,
+    *,
+    window: tuple[float, float] | str | None,
+    min_command: float = 0.25,
+    hover_fraction: float = 0.95,
+    source: str = "auto",
+    motor_order: Sequence[int] | None = None,
+    pwm_limits: tuple[float, float] | None = None,
+    command_delay: float = 0.0,
+    commands: Literal["held", "issued"] = "held",
+    cart_angle: float | None = None,
+    mass: float | None = None,
+    time_constant: float | None = None,
+    frame: str | None = None,
+    estimate_all: bool = False,
+    motor_model: Literal["exact", "squared"] = "exact",
+    cart_aware: bool = False,
+    process_noise: _ProcessNoise | None = None,
+    measurement_noise: _MeasurementNoise | None = None,
+    initial_std: _ProcessNoise | None = None,
+    initial: _InitialParameters | None = None,
+    warm_start: _WarmStart | None = None,
+    imu_position: ArrayLike | None = None,
+    lever_arm: Literal["full", "centripetal", "none"] = "full",
+    frozen: list[str] | tuple[str, ...] | None = None,
+) -> tuple[Any, str]:
+    """``quadcart.px4.identify``'s dict and the report text; ``window`` is
+    required (``None`` is the whole log)."""
+
+def _px4_write_ulog(
+    path: str | os.PathLike[str],
+    topics: Sequence[tuple[str, int, Mapping[str, ArrayLike]]],
+    *,
+    parameters: Mapping[str, int | float] | None = None,
+    info: Mapping[str, str | int] | None = None,
+    start_timestamp_us: int = 0,
+) -> None:
+    """``quadcart.px4.write_ulog``."""

@@ -2,8 +2,9 @@
 
 - :func:`identification`: measured against estimated body rates (the thesis'
   Fig. 3.1) and the convergence of every identified parameter with its ±3σ
-  band and the truth (Fig. 3.2), from :func:`quadcart.identify` or a flight of
-  :func:`quadcart.simulate`.
+  band and the truth (Fig. 3.2), from :func:`quadcart.identify`, a flight of
+  :func:`quadcart.simulate`, or a PX4 log (:func:`quadcart.px4.identify`:
+  what was not identifiable greyed, the guesses, PX4's own figure).
 - :func:`trajectory`: setpoints and a planned trajectory in 3D and in the
   x-y, x-z and y-z projections, with its corridors, beside the trajectory
   planned without them (Fig. 4.1).
@@ -337,13 +338,40 @@ def _cube_limits(ax: _Axes3D, points: _Array) -> None:
 # ---- identification (Figs. 3.1, 3.2) ------------------------------------------------------
 
 
-def _number(value: object) -> float:
+def _number(value: object, name: str = "truth") -> float:
     """``value`` as a float; NaN (unknown) when it is none."""
     if isinstance(value, (int, float, np.floating, np.integer)) and not isinstance(value, bool):
         return float(value)
     if value is None:
         return math.nan
-    raise QuadcartError(f"`truth`: expected a number, got {value!r}")
+    raise QuadcartError(f"`{name}`: expected a number, got {value!r}")
+
+
+class _Px4Marks:
+    """What a :func:`quadcart.px4.identify` result adds to the parameter axes:
+    the guesses, which parameters were not identifiable or frozen, and PX4's
+    ``max_thrust_over_mass`` from its hover thrust estimate (NaN without)."""
+
+    def __init__(self, result: Mapping[str, Any] | IdentifiedFlight) -> None:
+        self.guess: dict[str, float] = {}
+        self.unsupported: set[str] = set()
+        self.frozen: set[str] = set()
+        self.hover_thrust = math.nan
+        if not isinstance(result, Mapping) or "identifiable" not in result:
+            return
+        self.guess = {str(n): _number(v, "result['guess']") for n, v in dict(result.get("guess") or {}).items()}
+        self.unsupported = {str(n) for n, ok in dict(result["identifiable"]).items() if not ok}
+        self.frozen = {str(n) for n in result.get("frozen") or []}
+        px4 = result.get("px4") or {}
+        self.hover_thrust = _number(px4.get("max_thrust_over_mass"), "result['px4']")
+
+    def note(self, name: str) -> str | None:
+        """``"not identifiable"``, ``"frozen"`` (held at the guess on request) or None."""
+        if name in self.unsupported:
+            return "not identifiable"
+        if name in self.frozen:
+            return "frozen"
+        return None
 
 
 def _vehicle_truth(vehicle: Vehicle) -> dict[str, float]:
@@ -369,12 +397,21 @@ def identification(
     σ is the filter's first-order standard deviation) and, where known, the
     truth (a horizontal line ``"truth"``).
 
+    A :func:`quadcart.px4.identify` result shows what the log supported: each
+    parameter's guess (horizontal line ``"guess"``); a parameter that was not
+    identifiable (or frozen on request) greyed, its estimate and band in grey
+    (held at the guess and its prior σ), the axes background grey and a text
+    ``"not identifiable"`` (or ``"frozen"``) with that gid across it; and on
+    ``max_thrust_over_mass`` PX4's own figure from its hover thrust estimate
+    (horizontal line ``"PX4 hover_thrust_estimate"``, ``result["px4"]``).
+
     Parameters
     ----------
     result
         Either the dict returned by :func:`quadcart.identify` (``names``,
         ``parameters`` and ``std`` (N, P), ``omega`` (N, 3)), or by
-        :func:`quadcart.px4.identify` (which adds ``t``), or a
+        :func:`quadcart.px4.identify` (which adds ``t``, ``gyro``,
+        ``identifiable``, ``frozen``, ``guess`` and ``px4``), or a
         :class:`quadcart.FlightResult`. A flight records no rate estimate: its
         rate axes show the gyro (``imu_gyro``) against the true body rates
         (``omega``, line ``"true"``), and its truths come from
@@ -476,19 +513,34 @@ def identification(
         if axis == 2:
             ax.set_xlabel("t (s)")
 
+    marks = _Px4Marks(result)
     for n, name in enumerate(drawn):
         column = all_names.index(name)
         ax = fig.add_subplot(right[n // 2, n % 2], label=name, sharex=first)
         value, sigma = estimate[:, column], std[:, column]
-        ax.fill_between(times, value - 3 * sigma, value + 3 * sigma, color="C0", alpha=0.2, linewidth=0, label="±3σ")
-        ax.plot(times, value, color="C0", linewidth=1.2, label="estimate")
+        note = marks.note(name)
+        colour = "0.55" if note else "C0"
+        band = (value - 3 * sigma, value + 3 * sigma)
+        ax.fill_between(times, *band, color=colour, alpha=0.2, linewidth=0, label="±3σ")
+        ax.plot(times, value, color=colour, linewidth=1.2, label="estimate")
         shown = value[np.isfinite(value)]
         true = known.get(name, math.nan)
         if math.isfinite(true):
             ax.axhline(true, color="C3", linestyle="--", linewidth=1.0, label="truth")
             shown = np.append(shown, true)
+        guess = marks.guess.get(name, math.nan)
+        if math.isfinite(guess):
+            ax.axhline(guess, color="0.3", linestyle=":", linewidth=1.0, label="guess")
+            shown = np.append(shown, guess)
+        if name == "max_thrust_over_mass" and math.isfinite(marks.hover_thrust):
+            ax.axhline(marks.hover_thrust, color="C2", linestyle="-.", linewidth=1.0, label="PX4 hover_thrust_estimate")
+            shown = np.append(shown, marks.hover_thrust)
         symbol, unit = PARAMETER_LABELS.get(name, ("", ""))
-        ax.set_title(name, fontsize=10)
+        ax.set_title(name if note is None else f"{name} ({note})", fontsize=10)
+        if note is not None:
+            ax.set_facecolor("0.93")
+            text = ax.text(0.5, 0.5, note, transform=ax.transAxes, ha="center", va="center", color="0.35", fontsize=12)
+            text.set_gid(note)
         ax.set_ylabel(f"{symbol} ({unit})" if unit else name)
         ax.grid(True, alpha=0.3)
         if shown.size:
