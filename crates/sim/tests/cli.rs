@@ -323,6 +323,67 @@ fn identify_recovers_what_the_summary_reported() {
     );
 }
 
+/// `../shared/reference/<name>` (or `$QUADCART_REFERENCE/<name>`).
+fn reference(name: &str) -> PathBuf {
+    std::env::var_os("QUADCART_REFERENCE")
+        .map_or_else(
+            || {
+                PathBuf::from(concat!(
+                    env!("CARGO_MANIFEST_DIR"),
+                    "/../../../shared/reference"
+                ))
+            },
+            PathBuf::from,
+        )
+        .join(name)
+}
+
+#[test]
+fn identify_reads_a_px4_log_and_says_what_it_cannot_identify() {
+    let log = reference("px4_real_quad.ulg");
+    let output = run(&["identify", log.to_str().unwrap()]);
+    assert!(output.status.success(), "{}", text(&output.stderr));
+    let report = text(&output.stdout);
+    for needle in [
+        "PX4 1.15.0-dev on CUBEPILOT_CUBEORANGE",
+        "airborne window",
+        "motor_time_constant",
+        "not identifiable: the motor commands are logged at 9.9 Hz",
+        "hover_thrust_estimate",
+    ] {
+        assert!(report.contains(needle), "{needle:?} not in\n{report}");
+    }
+    let json = run(&["identify", log.to_str().unwrap(), "--json"]);
+    assert!(json.status.success(), "{}", text(&json.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&json.stdout).unwrap();
+    assert_eq!(v["max_thrust_over_mass"]["identifiable"], true);
+    assert_eq!(v["motor_time_constant"]["identifiable"], false);
+    // Within 10 % of the per-rotor hover balance of this log (10.05 m/s²,
+    // `crates/px4/tests/reference.rs` computes it from the raw topics).
+    let beta = v["max_thrust_over_mass"]["estimate"].as_f64().unwrap();
+    assert!((beta / 10.05 - 1.0).abs() < 0.1, "{beta}");
+
+    let dir = scratch("identify-px4");
+    let bad = dir.join("not.ulg");
+    std::fs::write(&bad, "not a log").unwrap();
+    let output = run(&["identify", bad.to_str().unwrap()]);
+    assert_eq!(output.status.code(), Some(2));
+    assert!(
+        text(&output.stderr).contains("not a readable ULog file"),
+        "{}",
+        text(&output.stderr)
+    );
+    let output = run(&["identify", dir.join("missing.ulg").to_str().unwrap()]);
+    assert_eq!(output.status.code(), Some(2));
+    let output = run(&[
+        "identify",
+        log.to_str().unwrap(),
+        "--vehicle",
+        bad.to_str().unwrap(),
+    ]);
+    assert_eq!(output.status.code(), Some(2));
+}
+
 #[test]
 fn scenario_and_plan_and_inspect() {
     let dir = scratch("plan");
