@@ -455,7 +455,7 @@ fn write_samples(traj: &Trajectory, out: &Path) -> Result<(), Failure> {
     w.flush().map_err(io)
 }
 
-/// `quadcart identify flight.ulg`: the report of [`quadcart_px4::identify`].
+/// `quadcart identify flight.ulg`: the report of [`quadcart_px4::identify()`].
 fn identify_px4(
     file: &Path,
     commands: Option<CommandTiming>,
