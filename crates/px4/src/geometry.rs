@@ -186,6 +186,32 @@ impl Geometry {
             .fold(0.0, f64::max)
     }
 
+    /// The standard layout these rotors form in PX4's motor order (bearings
+    /// within 15° of it, the same spins), if any: the vehicle type the report
+    /// names.
+    #[must_use]
+    pub fn layout(&self) -> Option<Frame> {
+        if let GeometrySource::Standard { frame, .. } = self.source {
+            return Some(frame);
+        }
+        let tolerance = 15.0_f64.to_radians().cos();
+        [Frame::QuadX, Frame::QuadH, Frame::QuadPlus]
+            .into_iter()
+            .find(|frame| {
+                self.rotors.len() == 4
+                    && self
+                        .rotors
+                        .iter()
+                        .zip(frame.motors())
+                        .all(|(r, ([x, y], d))| {
+                            let reach = r.position.x.hypot(r.position.y);
+                            reach > 0.0
+                                && (r.position.x * x + r.position.y * y) / reach >= tolerance
+                                && r.direction == d
+                        })
+            })
+    }
+
     /// Whether any rotor's thrust axis is tilted from body z by more than 1°.
     #[must_use]
     pub fn has_tilted_rotors(&self) -> bool {

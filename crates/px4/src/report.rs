@@ -35,9 +35,13 @@ impl fmt::Display for Px4Identification {
             .ulog
             .parameter("SYS_AUTOSTART")
             .map_or_else(|| "absent".to_owned(), |v| format!("{v:.0}"));
+        let layout = log
+            .geometry
+            .layout()
+            .map_or("not a standard layout", |frame| frame.name());
         writeln!(
             f,
-            "  vehicle: {} rotors from {}, SYS_AUTOSTART {autostart}, arm {:.3} m",
+            "  vehicle: {layout}, {} rotors from {}, SYS_AUTOSTART {autostart}, arm {:.3} m",
             log.geometry.rotors.len(),
             log.geometry.source,
             log.geometry.arm_length()

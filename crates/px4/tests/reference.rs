@@ -144,7 +144,7 @@ fn the_report_says_what_was_found_and_why() {
     let text = result.to_string();
     for needle in [
         "PX4 1.15.0-dev",
-        "CA_ROTOR*",
+        "vehicle: quad X, 4 rotors from CA_ROTOR*",
         "actuator_motors",
         "airborne window",
         "not identifiable: the motor commands are logged at 9.9 Hz",

@@ -661,6 +661,18 @@ fn control_allocation_geometry_in_flu() {
     let a = g.rotors[3].axis;
     assert!(close(a.x, ax / n, TOL) && a.y == 0.0 && close(a.z, 1.0 / n, TOL));
     assert!(g.has_tilted_rotors());
+    // Uneven, but a quad X in PX4's order and spins: the report's vehicle type.
+    assert_eq!(g.layout(), Some(Frame::QuadX));
+    // The same bearings with every spin reversed are a quad H; two rotors
+    // swapped are no standard layout.
+    let mut reversed = g.clone();
+    for r in &mut reversed.rotors {
+        r.direction = -r.direction;
+    }
+    assert_eq!(reversed.layout(), Some(Frame::QuadH));
+    let mut swapped = g.clone();
+    swapped.rotors.swap(0, 2);
+    assert_eq!(swapped.layout(), None);
 }
 
 #[test]
@@ -692,6 +704,7 @@ fn standard_layouts_and_unsupported_frames() {
             }
         );
         assert!(!g.is_measured());
+        assert_eq!(g.layout(), Some(frame));
         for (j, r) in g.rotors.iter().enumerate() {
             assert!(
                 close(r.position.x, positions[j][0], TOL)
