@@ -237,3 +237,31 @@ def test_vehicle_is_immutable_and_unhashable(prometheus: quadcart.Vehicle) -> No
     inertia[0, 0] = 99.0  # a copy: the vehicle is unchanged
     assert prometheus.inertia[0, 0] != 99.0
     assert prometheus != "prometheus"
+
+
+def _self_referential() -> dict[str, Any]:
+    d: dict[str, Any] = quadcart.Vehicle.prometheus().to_dict()
+    d["body"]["loop"] = d
+    return d
+
+
+def _deep(levels: int) -> dict[str, Any]:
+    nested: Any = []
+    for _ in range(levels):
+        nested = [nested]
+    d: dict[str, Any] = quadcart.Vehicle.prometheus().to_dict()
+    d["body"]["inertia"] = nested
+    return d
+
+
+@pytest.mark.parametrize("make", [_self_referential, lambda: _deep(20_000)], ids=["self", "deep"])
+def test_containers_that_contain_themselves_or_nest_deeply_are_errors(make: Any) -> None:
+    # These used to overflow the native stack (SIGSEGV) in the dict conversion.
+    with pytest.raises(quadcart.QuadcartError, match="nested deeper than 32 levels at `body"):
+        quadcart.Vehicle.from_dict(make())
+    scenario = quadcart.Scenario.default().to_dict()
+    scenario["loop"] = scenario
+    with pytest.raises(quadcart.QuadcartError, match="`d`: nested deeper than 32 levels"):
+        quadcart.Scenario.from_dict(scenario)
+    with pytest.raises(quadcart.QuadcartError, match="`scenario`: nested deeper than 32 levels"):
+        quadcart.simulate(scenario)

@@ -8,22 +8,48 @@ use serde::de::DeserializeOwned;
 
 use crate::errors::invalid;
 
+/// How deep a dict argument may nest. The deepest schema (a scenario's
+/// controller gains) is 4 levels; a deeper argument, or one that contains
+/// itself, is refused before anything recurses further (Python's own
+/// recursion would otherwise overflow the native stack).
+pub(crate) const MAX_DEPTH: usize = 32;
+
 /// A copy of `obj` with numpy arrays and scalars turned into Python lists and
 /// numbers (through their `tolist`), so that serde sees plain sequences.
-fn plain<'py>(obj: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyAny>> {
+/// `path` names `obj` in the error for containers nested deeper than
+/// [`MAX_DEPTH`].
+fn plain<'py>(
+    obj: &Bound<'py, PyAny>,
+    arg: &str,
+    path: &mut Vec<String>,
+) -> PyResult<Bound<'py, PyAny>> {
     let py = obj.py();
+    let is_dict = obj.is_instance_of::<PyDict>();
+    let is_sequence = obj.is_instance_of::<PyList>() || obj.is_instance_of::<PyTuple>();
+    if (is_dict || is_sequence) && path.len() >= MAX_DEPTH {
+        return Err(invalid(format!(
+            "`{arg}`: nested deeper than {MAX_DEPTH} levels at `{}` (a dict or list that contains itself?)",
+            path.join(".")
+        )));
+    }
     if let Ok(dict) = obj.cast::<PyDict>() {
         let out = PyDict::new(py);
         for (key, value) in dict.iter() {
-            out.set_item(key, plain(&value)?)?;
+            path.push(key.str().map_or_else(|_| "?".to_owned(), |k| k.to_string()));
+            let item = plain(&value, arg, path);
+            path.pop();
+            out.set_item(key, item?)?;
         }
         return Ok(out.into_any());
     }
-    if obj.is_instance_of::<PyList>() || obj.is_instance_of::<PyTuple>() {
-        let items = obj
-            .try_iter()?
-            .map(|item| plain(&item?))
-            .collect::<PyResult<Vec<_>>>()?;
+    if is_sequence {
+        let mut items = Vec::new();
+        for (i, item) in obj.try_iter()?.enumerate() {
+            path.push(i.to_string());
+            let item = plain(&item?, arg, path);
+            path.pop();
+            items.push(item?);
+        }
         return Ok(PyList::new(py, items)?.into_any());
     }
     let numpy_like = obj.hasattr("tolist")? && obj.hasattr("dtype")?;
@@ -46,7 +72,7 @@ pub(crate) fn from_dict<T: DeserializeOwned>(
             d.get_type().name()?
         )));
     }
-    let plain = plain(d)?;
+    let plain = plain(d, arg, &mut Vec::new())?;
     let mut de = pythonize::Depythonizer::from_object(&plain);
     serde_path_to_error::deserialize(&mut de).map_err(|err| {
         let path = err.path().to_string();
@@ -66,5 +92,5 @@ pub(crate) fn to_dict<'py, T: Serialize>(
 ) -> PyResult<Bound<'py, PyAny>> {
     let obj =
         pythonize::pythonize(py, value).map_err(|err| invalid(format!("internal error: {err}")))?;
-    plain(&obj)
+    plain(&obj, "value", &mut Vec::new())
 }
