@@ -184,3 +184,12 @@ def test_controller_errors(prometheus: quadcart.Vehicle) -> None:
         controller.command(hover_state([0, float("nan"), 1]), {"position": [0, 0, 1]})
     with pytest.raises(quadcart.ControlError, match="missing key 'position'"):
         controller.command(hover_state([0, 0, 1]), {"yaw": 0.0})
+
+
+@pytest.mark.parametrize("duration", [3601.0, 1e6, 1e12, 1e300])
+def test_a_flight_longer_than_an_hour_is_an_error_before_anything_is_allocated(duration: float) -> None:
+    # 1e6 s used to abort the process reserving 160 GB; 1e300 wrapped and ran forever.
+    scenario = quadcart.Scenario.default().to_dict()
+    scenario["duration"] = duration
+    with pytest.raises(quadcart.SimError, match="`duration`.*more than the 3600 s"):
+        quadcart.simulate(scenario)

@@ -53,6 +53,6 @@ pub mod summary;
 pub use error::SimError;
 pub use flight::{Flight, Sample};
 pub use observer::{NoObserver, Observer};
-pub use runner::{Simulation, simulate};
+pub use runner::{MAX_DURATION, Simulation, simulate};
 pub use scenario::Scenario;
 pub use summary::{ParameterSummary, Summary};

@@ -1,7 +1,8 @@
 //! `quadcart`: simulate a mission from a scenario file (or the embedded
 //! default), write its MCAP log, plan only, inspect a log, or identify the
 //! vehicle from one. Exit codes: 0 success, 1 runtime failure, 2 usage or
-//! input error, each failure with a one-line message on stderr.
+//! input error, 130 a run interrupted by SIGINT, SIGTERM or SIGHUP (its log
+//! finished up to there), each failure with a one-line message on stderr.
 
 use std::io::{IsTerminal, Write};
 use std::path::{Path, PathBuf};
@@ -289,14 +290,23 @@ fn simulate(
             "--duration: must be positive, got {d}"
         )));
     }
+    if let Some(scenario) = path
+        && same_file(scenario, out)
+    {
+        return Err(Failure::input(format!(
+            "--out: {} is the scenario file; refusing to overwrite it with the log",
+            out.display()
+        )));
+    }
     let sim = load(path, seed, duration)?;
     let names = sim.parameter_names();
     let recorder = Recorder::create(out, sim.vehicle(), &sim.scenario().logging, &names)
         .map_err(|e| Failure::input(e.to_string()))?;
     let interrupted = Arc::new(AtomicBool::new(false));
     let flag = Arc::clone(&interrupted);
-    // A second Ctrl-C while finishing the log is ignored; failing to install
-    // the handler only loses the clean finish on Ctrl-C.
+    // Ctrl-C (SIGINT), SIGTERM and SIGHUP finish the log; a second one while
+    // finishing it is ignored; failing to install the handler only loses the
+    // clean finish.
     let _ = ctrlc::set_handler(move || flag.store(true, Ordering::Relaxed));
     let mut watch = Watch {
         recorder,
@@ -314,13 +324,26 @@ fn simulate(
         print!("{}", summary_table(&sim, &summary, out, bytes));
     }
     if interrupted.load(Ordering::Relaxed) {
-        eprintln!(
-            "interrupted at t = {:.2} s; {} is complete up to there",
-            summary.sim_s,
-            out.display()
-        );
+        // 128 + SIGINT, the shell's convention, so scripts see the run was cut short.
+        return Err(Failure {
+            code: 130,
+            message: format!(
+                "interrupted at t = {:.2} s; {} is complete up to there",
+                summary.sim_s,
+                out.display()
+            ),
+        });
     }
     Ok(())
+}
+
+/// Whether `a` and `b` name the same existing file (after resolving links
+/// and relative parts).
+fn same_file(a: &Path, b: &Path) -> bool {
+    match (std::fs::canonicalize(a), std::fs::canonicalize(b)) {
+        (Ok(a), Ok(b)) => a == b,
+        _ => false,
+    }
 }
 
 /// The readable summary of a run.

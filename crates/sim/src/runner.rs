@@ -42,6 +42,10 @@ use crate::summary::{ParameterSummary, Summary};
 /// Events closer than this are simultaneous, s.
 const SIMULTANEOUS: f64 = 1e-12;
 
+/// The longest flight a [`Simulation`] runs, s (one hour: about 800 000
+/// control steps at 222 Hz, whose samples the flight keeps, about 0.6 GB).
+pub const MAX_DURATION: f64 = 3600.0;
+
 /// A scenario made ready to run: the vehicle resolved, the trajectory planned,
 /// every setting checked.
 #[derive(Debug, Clone)]
@@ -143,6 +147,25 @@ impl Simulation {
         let duration = scenario
             .duration
             .unwrap_or(trajectory.duration() + scenario.settle);
+        if duration.is_nan() || duration > MAX_DURATION {
+            let field = if scenario.duration.is_some() {
+                "duration"
+            } else {
+                "trajectory"
+            };
+            let shown = if duration < 1e6 {
+                format!("{duration:.1}")
+            } else {
+                format!("{duration:.3e}")
+            };
+            return Err(SimError::scenario(
+                field,
+                format!(
+                    "the flight would last {shown} s, more than the {MAX_DURATION} s a \
+                     simulation may run (it keeps every control step's sample, about 0.7 kB each)"
+                ),
+            ));
+        }
         let dynamics = Dynamics::new(truth).with_coupling(scenario.physics.coupling.into());
         Ok(Self {
             scenario: scenario.clone(),
@@ -393,7 +416,10 @@ impl Run {
         let parameter_names = ekf
             .as_ref()
             .map_or_else(Vec::new, |e| e.parameter_names().to_vec());
-        let expected = (sim.duration * sim.scenario.rates.control).ceil() as usize + 2;
+        // Reserved up front for the flight's first minute at most; it grows after.
+        let expected = ((sim.duration.min(60.0) * sim.scenario.rates.control).ceil() as usize)
+            .min(1 << 16)
+            + 2;
         Ok(Self {
             u_in: state.motor,
             state,

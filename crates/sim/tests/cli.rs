@@ -168,23 +168,56 @@ fn a_killed_run_keeps_everything_up_to_its_last_flush() {
 }
 
 #[test]
-fn ctrl_c_finishes_the_log() {
-    let dir = scratch("sigint");
-    let out = dir.join("int.mcap");
-    let child = long_run(&out, 100_000);
-    let status = Command::new("kill")
-        .args(["-INT", &child.id().to_string()])
-        .status()
-        .unwrap();
-    assert!(status.success());
-    let output = child.wait_with_output().unwrap();
-    assert!(output.status.success(), "{}", text(&output.stderr));
-    assert!(text(&output.stderr).contains("interrupted"));
-    let info = log::inspect(&out).unwrap();
-    assert!(info.damage.is_none(), "{:?}", info.damage);
-    assert!(info.metadata("summary").is_some());
-    let (last, damage) = contiguous_imu(&out);
-    assert!(damage.is_none() && last > 0.5);
+fn ctrl_c_and_sigterm_finish_the_log_and_exit_130() {
+    for signal in ["-INT", "-TERM"] {
+        let dir = scratch(&format!("signal{signal}"));
+        let out = dir.join("int.mcap");
+        let child = long_run(&out, 100_000);
+        let status = Command::new("kill")
+            .args([signal, &child.id().to_string()])
+            .status()
+            .unwrap();
+        assert!(status.success());
+        let output = child.wait_with_output().unwrap();
+        assert_eq!(
+            output.status.code(),
+            Some(130),
+            "{signal}: {}",
+            text(&output.stderr)
+        );
+        let stderr = text(&output.stderr);
+        assert!(
+            stderr.contains("interrupted") && stderr.lines().count() == 1,
+            "{stderr}"
+        );
+        let info = log::inspect(&out).unwrap();
+        assert!(info.damage.is_none(), "{signal}: {:?}", info.damage);
+        assert!(info.metadata("summary").is_some());
+        let (last, damage) = contiguous_imu(&out);
+        assert!(damage.is_none() && last > 0.5);
+    }
+}
+
+#[test]
+fn the_log_never_overwrites_the_scenario() {
+    let dir = scratch("overwrite");
+    let scenario = dir.join("x.toml");
+    let output = run(&["scenario", "--out", scenario.to_str().unwrap()]);
+    assert!(output.status.success());
+    let before = std::fs::read(&scenario).unwrap();
+    // The same file, also through a relative part.
+    let same = dir.join(".").join("x.toml");
+    for out in [&scenario, &same] {
+        let output = run(&[
+            "simulate",
+            scenario.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        assert_eq!(output.status.code(), Some(2));
+        assert!(text(&output.stderr).contains("is the scenario file"));
+        assert_eq!(std::fs::read(&scenario).unwrap(), before);
+    }
 }
 
 fn bad_file(name: &str, body: &str) -> Output {
@@ -418,4 +451,21 @@ fn scenario_and_plan_and_inspect() {
     );
     let output = run(&["inspect", csv.to_str().unwrap()]);
     assert_eq!(output.status.code(), Some(2));
+}
+
+#[test]
+fn a_flight_longer_than_an_hour_exits_2_naming_the_bound() {
+    let dir = scratch("long");
+    for duration in ["3601", "1e12", "1e300"] {
+        let output = run(&[
+            "simulate",
+            "--duration",
+            duration,
+            "--out",
+            dir.join("x.mcap").to_str().unwrap(),
+        ]);
+        assert_eq!(output.status.code(), Some(2), "{duration}");
+        let stderr = text(&output.stderr);
+        assert!(stderr.contains("more than the 3600 s"), "{stderr}");
+    }
 }
