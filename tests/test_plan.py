@@ -152,3 +152,27 @@ def test_planning_from_several_threads_gives_identical_results() -> None:
     for th in threads:
         th.join()
     assert len(results) == 4 and all(r.cost == results[0].cost for r in results)
+
+
+def test_counts_are_bounded_and_never_clamped_or_overflowed(prometheus: quadcart.Vehicle) -> None:
+    # These ran unbounded (10**6 corridor samples took 5 GB, 10**11 samples ran
+    # forever), clamped 0 to 2, or raised Python's OverflowError naming nothing.
+    waypoints = np.array([[0.0, 0.0, 1.0], [2.0, 0.0, 1.0], [2.0, 2.0, 1.0]])
+    with pytest.raises(quadcart.PlanError, match="`corridor_samples`: must be between 1 and 1000"):
+        quadcart.plan(waypoints, [2.0, 2.0], corridor=[0.2, 0.2], corridor_samples=10**6)
+    with pytest.raises(quadcart.PlanError, match="`corridor_samples`: must not be negative"):
+        quadcart.plan(waypoints, [2.0, 2.0], corridor=[0.2, 0.2], corridor_samples=-1)
+    with pytest.raises(quadcart.PlanError, match="`derivative`: must not be negative"):
+        quadcart.plan(waypoints, [2.0, 2.0], derivative=-1)
+    traj = quadcart.plan(waypoints, [2.0, 2.0], corridor=[0.2, 0.2])
+    for n in (0, 1, 10**11):
+        with pytest.raises(quadcart.PlanError, match="`samples_per_segment`: must be between 2 and 100000"):
+            traj.max_corridor_violation(n)
+        with pytest.raises(quadcart.PlanError, match="`samples_per_segment`: must be between 2 and 100000"):
+            traj.check_feasibility(prometheus, samples_per_segment=n)
+    with pytest.raises(quadcart.PlanError, match="`samples_per_segment`: must not be negative"):
+        traj.max_corridor_violation(-5)
+    for method in (traj.sample, traj.sample_yaw):
+        with pytest.raises(quadcart.PlanError, match="`derivative`: must not be negative"):
+            method(1.0, derivative=-1)
+    assert traj.max_corridor_violation(2) >= 0.0

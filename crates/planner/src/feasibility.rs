@@ -68,6 +68,26 @@ const JUMP_TOLERANCE: f64 = 1e-6;
 /// shrinks by 0.618 each: 60 take it below 1e-12 of a sample interval).
 const REFINE_ITERATIONS: usize = 60;
 
+/// The most samples per segment a check may take: a sample every 10 µs of a
+/// 1 s segment, far beyond any feasibility or corridor question, while the
+/// work stays bounded (each sample costs a polynomial evaluation and, here,
+/// the flatness map).
+pub const MAX_SAMPLES_PER_SEGMENT: usize = 100_000;
+
+/// `samples_per_segment` within `2..=`[`MAX_SAMPLES_PER_SEGMENT`].
+///
+/// # Errors
+/// [`PlanError::InvalidInput`] naming `samples_per_segment`.
+pub fn check_samples_per_segment(samples_per_segment: usize) -> Result<(), PlanError> {
+    if (2..=MAX_SAMPLES_PER_SEGMENT).contains(&samples_per_segment) {
+        return Ok(());
+    }
+    Err(PlanError::invalid(
+        "samples_per_segment",
+        format!("must be between 2 and {MAX_SAMPLES_PER_SEGMENT}, got {samples_per_segment}"),
+    ))
+}
+
 /// The limits a trajectory is checked against (the rotor thrust limits come from
 /// the vehicle).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -100,12 +120,7 @@ impl FeasibilityLimits {
                 format!("must be finite and positive, got {}", self.max_body_rate),
             ));
         }
-        if self.samples_per_segment < 2 {
-            return Err(PlanError::invalid(
-                "samples_per_segment",
-                format!("must be at least 2, got {}", self.samples_per_segment),
-            ));
-        }
+        check_samples_per_segment(self.samples_per_segment)?;
         Ok(())
     }
 }

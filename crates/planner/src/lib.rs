@@ -41,7 +41,7 @@ pub mod trajectory;
 pub mod yaw;
 
 pub use error::PlanError;
-pub use request::{CorridorMode, EndConditions, PlanRequest};
+pub use request::{CorridorMode, EndConditions, MAX_CORRIDOR_SAMPLES, PlanRequest};
 pub use trajectory::{Trajectory, YawTrack};
 
 /// Which solver to use.

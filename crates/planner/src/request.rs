@@ -75,6 +75,12 @@ impl EndConditions {
     }
 }
 
+/// The most corridor samples per segment a sampled corridor may ask for.
+/// Each sample adds its bound rows to the QP (about six), so the solve grows
+/// with them; 1000 samples resolve a 1 s segment to 1 ms, far finer than any
+/// corridor needs (the default is 10), and a million would take gigabytes.
+pub const MAX_CORRIDOR_SAMPLES: usize = 1000;
+
 /// A complete planning problem.
 #[derive(Debug, Clone, PartialEq)]
 pub struct PlanRequest {
@@ -278,8 +284,16 @@ impl PlanRequest {
                     ));
                 }
             }
-            if self.corridor_mode == CorridorMode::Sampled && self.corridor_samples == 0 {
-                return Err(PlanError::invalid("corridor_samples", "must be at least 1"));
+            if self.corridor_mode == CorridorMode::Sampled
+                && !(1..=MAX_CORRIDOR_SAMPLES).contains(&self.corridor_samples)
+            {
+                return Err(PlanError::invalid(
+                    "corridor_samples",
+                    format!(
+                        "must be between 1 and {MAX_CORRIDOR_SAMPLES} per segment, got {}",
+                        self.corridor_samples
+                    ),
+                ));
             }
         }
         if let Some(yaw) = &self.yaw {

@@ -5,13 +5,13 @@
 use nalgebra::Vector3;
 use numpy::{AllowTypeChange, PyArrayLikeDyn};
 use pyo3::prelude::*;
-use quadcart_planner::{CorridorMode, EndConditions, PlanRequest, Trajectory};
+use quadcart_planner::{CorridorMode, EndConditions, PlanError, PlanRequest, Trajectory};
 
 use pyo3::types::PyDict;
-use quadcart_planner::feasibility::FeasibilityLimits;
+use quadcart_planner::feasibility::{FeasibilityLimits, check_samples_per_segment};
 
 use crate::arrays::{NdArray, float_text, read_rows, shape_text, to_array};
-use crate::errors::{PlanError as PyPlanError, ResultExt, invalid, narrow};
+use crate::errors::{PlanError as PyPlanError, RaisePy, ResultExt, invalid, narrow};
 use crate::simulate::cart_profile;
 use crate::vehicle::PyVehicle;
 
@@ -104,12 +104,12 @@ pub fn plan(
     py: Python<'_>,
     waypoints: &Bound<'_, PyAny>,
     durations: Option<&Bound<'_, PyAny>>,
-    derivative: usize,
+    derivative: i64,
     degree: usize,
     start: Option<&Bound<'_, PyAny>>,
     end: Option<&Bound<'_, PyAny>>,
     corridor: Option<&Bound<'_, PyAny>>,
-    corridor_samples: usize,
+    corridor_samples: i64,
     corridor_mode: &str,
     yaw: Option<&Bound<'_, PyAny>>,
     max_speed: Option<f64>,
@@ -125,6 +125,7 @@ pub fn plan(
         }
         let waypoints: Vec<Vector3<f64>> = points.rows.iter().map(|r| Vector3::from(*r)).collect();
         let m = waypoints.len().saturating_sub(1);
+        let derivative = count("derivative", derivative)?;
         let request = PlanRequest {
             durations: durations
                 .map(|d| vector("durations", d, None))
@@ -134,7 +135,7 @@ pub fn plan(
             start: end_conditions("start", start, derivative)?,
             end: end_conditions("end", end, derivative)?,
             corridor: corridor.map(|c| corridor_widths(c, m)).transpose()?,
-            corridor_samples,
+            corridor_samples: count("corridor_samples", corridor_samples)?,
             corridor_mode: CorridorMode::parse(corridor_mode).py()?,
             yaw: yaw.map(|y| vector("yaw", y, None)).transpose()?,
             max_speed,
@@ -179,9 +180,10 @@ impl PyTrajectory {
         &self,
         py: Python<'py>,
         t: &Bound<'py, PyAny>,
-        derivative: usize,
+        derivative: i64,
     ) -> PyResult<NdArray<'py>> {
         let (times, single) = Self::times(t).map_err(|e| narrow::<PyPlanError>(py, e))?;
+        let derivative = count("derivative", derivative)?;
         let points = py.detach(|| self.inner.sample(&times, derivative)).py()?;
         let data: Vec<f64> = points.iter().flat_map(|p| p.iter().copied()).collect();
         if single {
@@ -198,9 +200,10 @@ impl PyTrajectory {
         &self,
         py: Python<'py>,
         t: &Bound<'py, PyAny>,
-        derivative: usize,
+        derivative: i64,
     ) -> PyResult<NdArray<'py>> {
         let (times, _) = Self::times(t).map_err(|e| narrow::<PyPlanError>(py, e))?;
+        let derivative = count("derivative", derivative)?;
         let values = times
             .iter()
             .map(|t| self.inner.yaw(*t, derivative))
@@ -296,8 +299,10 @@ impl PyTrajectory {
     /// How far the trajectory leaves its corridors on a grid of
     /// `samples_per_segment` points per segment, m (0 when inside).
     #[pyo3(signature = (samples_per_segment = 1000))]
-    fn max_corridor_violation(&self, py: Python<'_>, samples_per_segment: usize) -> f64 {
-        py.detach(|| self.inner.max_corridor_violation(samples_per_segment))
+    fn max_corridor_violation(&self, py: Python<'_>, samples_per_segment: i64) -> PyResult<f64> {
+        let n = count("samples_per_segment", samples_per_segment)?;
+        check_samples_per_segment(n).py()?;
+        Ok(py.detach(|| self.inner.max_corridor_violation(n)))
     }
 
     /// Whether `vehicle` can fly this trajectory as the path of its centre of mass:
@@ -311,12 +316,12 @@ impl PyTrajectory {
         vehicle: &Bound<'py, PyVehicle>,
         cart: Option<&Bound<'py, PyAny>>,
         max_body_rate: f64,
-        samples_per_segment: usize,
+        samples_per_segment: i64,
     ) -> PyResult<Bound<'py, PyDict>> {
         let profile = cart_profile(cart)?;
         let limits = FeasibilityLimits {
             max_body_rate,
-            samples_per_segment,
+            samples_per_segment: count("samples_per_segment", samples_per_segment)?,
         };
         let v = *vehicle.get().inner();
         let report = py
@@ -367,4 +372,11 @@ pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(plan, m)?)?;
     m.add_class::<PyTrajectory>()?;
     Ok(())
+}
+
+/// A count argument: a negative value is a [`PlanError`] naming `argument`,
+/// not Python's `OverflowError` for an unsigned conversion.
+fn count(argument: &str, value: i64) -> PyResult<usize> {
+    usize::try_from(value)
+        .map_err(|_| PlanError::invalid(argument, format!("must not be negative, got {value}")).into_py_err())
 }

@@ -311,7 +311,10 @@ class Trajectory:
     def corridor(self) -> NDArray[np.float64] | None:
         """Corridor widths ``(m,)`` (m, ``inf`` = none), or ``None``."""
     def max_corridor_violation(self, samples_per_segment: int = 1000) -> float:
-        """How far the trajectory leaves its corridors on a dense grid, m (0 inside)."""
+        """How far the trajectory leaves its corridors on a dense grid, m (0 inside).
+
+        ``samples_per_segment`` in ``2..=100000`` (``docs/limits.md``), else a
+        ``PlanError``."""
     def check_feasibility(
         self,
         vehicle: Vehicle,
@@ -322,7 +325,7 @@ class Trajectory:
     ) -> _Feasibility:
         """Per-rotor thrust within ``[0, max_thrust]`` and ``|ω| <= max_body_rate``
         along the trajectory (as the path of the centre of mass), with the worst
-        violation and when it happens."""
+        violation and when it happens. ``samples_per_segment`` in ``2..=100000``."""
 
 def plan(
     waypoints: ArrayLike,
