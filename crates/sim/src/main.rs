@@ -2,7 +2,8 @@
 //! default), write its MCAP log, plan only, inspect a log, or identify the
 //! vehicle from one. Exit codes: 0 success, 1 runtime failure, 2 usage or
 //! input error, 130 a run interrupted by SIGINT, SIGTERM or SIGHUP (its log
-//! finished up to there), each failure with a one-line message on stderr.
+//! finished up to there), each failure with a one-line message on stderr
+//! that names the file (or the argument) and the cause.
 
 use std::io::{IsTerminal, Write};
 use std::path::{Path, PathBuf};
@@ -10,15 +11,19 @@ use std::process::ExitCode;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 
-use clap::{Parser, Subcommand};
+use clap::error::ErrorKind;
+use clap::{CommandFactory, Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
 use quadcart_estimator::CommandTiming;
 use quadcart_planner::Trajectory;
 use quadcart_planner::feasibility::FeasibilityLimits;
+use quadcart_px4::Px4Error;
 use quadcart_sim::flight::Sample;
+use quadcart_sim::log::LogError;
 use quadcart_sim::recorder::Recorder;
+use quadcart_sim::replay::{self, ReplayError};
 use quadcart_sim::scenario::DEFAULT_SCENARIO;
-use quadcart_sim::{Observer, Scenario, SimError, Simulation, Summary, log, replay};
+use quadcart_sim::{Observer, Scenario, SimError, Simulation, Summary, log};
 
 /// Simulate, plan and analyse missions of a multirotor carrying a moving cart.
 #[derive(Debug, Parser)]
@@ -38,10 +43,10 @@ enum Command {
         #[arg(long, default_value = "flight.mcap")]
         out: PathBuf,
         /// Override the scenario's seed.
-        #[arg(long)]
+        #[arg(long, allow_negative_numbers = true)]
         seed: Option<u64>,
         /// Override the simulated duration, s.
-        #[arg(long)]
+        #[arg(long, allow_negative_numbers = true)]
         duration: Option<f64>,
         /// Print the summary as JSON on stdout (and nothing else).
         #[arg(long)]
@@ -129,22 +134,59 @@ impl Failure {
             message: message.into(),
         }
     }
-}
 
-impl From<SimError> for Failure {
-    fn from(e: SimError) -> Self {
+    /// This failure with `suffix` after its message.
+    fn with_suffix(mut self, suffix: &str) -> Self {
+        self.message.push_str(suffix);
+        self
+    }
+
+    /// A scenario's error: bad input (exit 2) when it is about the scenario,
+    /// a runtime failure (exit 1) when the run failed; named after `origin`
+    /// (the scenario file) unless the error names its file itself.
+    fn scenario(e: SimError, origin: &str) -> Self {
         match e {
-            SimError::Parse { .. }
-            | SimError::Scenario { .. }
-            | SimError::Plan(_)
-            | SimError::Io { .. } => Self::input(e.to_string()),
-            _ => Self::runtime(e.to_string()),
+            SimError::Parse { .. } | SimError::Io { .. } => Self::input(e.to_string()),
+            SimError::Scenario { .. } | SimError::Plan(_) => Self::input(format!("{origin}: {e}")),
+            SimError::Physics { .. }
+            | SimError::Control { .. }
+            | SimError::Estimator { .. }
+            | SimError::Observer(_) => Self::runtime(format!("{origin}: {e}")),
         }
+    }
+
+    /// A command-line error of clap's on one line: its first paragraph
+    /// (the message and, for a value, the possible values), without the
+    /// usage and the tip that follow.
+    fn usage(e: &clap::Error) -> Self {
+        if e.kind() == ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand {
+            let names: Vec<String> = Cli::command()
+                .get_subcommands()
+                .map(|c| c.get_name().to_owned())
+                .collect();
+            return Self::input(format!(
+                "a command is required, one of: {} (see `quadcart --help`)",
+                names.join(", ")
+            ));
+        }
+        let text = e.to_string();
+        let head: Vec<&str> = text
+            .lines()
+            .take_while(|l| !l.trim().is_empty())
+            .map(str::trim)
+            .collect();
+        let line = head.join(" ");
+        Self::input(line.strip_prefix("error: ").unwrap_or(&line))
     }
 }
 
 fn main() -> ExitCode {
-    let cli = Cli::parse();
+    let cli = match Cli::try_parse() {
+        Ok(cli) => cli,
+        // `--help` and `--version`: printed as clap prints them, exit 0.
+        Err(e) if !e.use_stderr() => e.exit(),
+        Err(e) => return fail(&Failure::usage(&e)),
+    };
     let result = match cli.command {
         Command::Simulate {
             scenario,
@@ -182,12 +224,15 @@ fn main() -> ExitCode {
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
-        Err(failure) => {
-            let line = failure.message.replace('\n', " ");
-            eprintln!("error: {line}");
-            ExitCode::from(failure.code)
-        }
+        Err(failure) => fail(&failure),
     }
+}
+
+/// Reports `failure` on one line of stderr; its exit code.
+fn fail(failure: &Failure) -> ExitCode {
+    let line = failure.message.replace('\n', " ");
+    eprintln!("error: {line}");
+    ExitCode::from(failure.code)
 }
 
 /// The scenario of `path` (or the default) resolved and planned; scenario
@@ -205,7 +250,8 @@ fn load(
         ),
         None => (DEFAULT_SCENARIO.to_owned(), "<default scenario>".to_owned()),
     };
-    let mut scenario = Scenario::from_toml_str(&text, &origin)?;
+    let mut scenario =
+        Scenario::from_toml_str(&text, &origin).map_err(|e| Failure::scenario(e, &origin))?;
     if let Some(seed) = seed {
         scenario.seed = seed;
     }
@@ -301,7 +347,7 @@ fn simulate(
     let sim = load(path, seed, duration)?;
     let names = sim.parameter_names();
     let recorder = Recorder::create(out, sim.vehicle(), &sim.scenario().logging, &names)
-        .map_err(|e| Failure::input(e.to_string()))?;
+        .map_err(|e| Failure::input(format!("--out: {}", naming(out, e))))?;
     let interrupted = Arc::new(AtomicBool::new(false));
     let flag = Arc::clone(&interrupted);
     // Ctrl-C (SIGINT), SIGTERM and SIGHUP finish the log; a second one while
@@ -314,11 +360,24 @@ fn simulate(
         interrupted: Arc::clone(&interrupted),
     };
     let result = sim.run_observed(&mut watch);
-    let (_, summary) = watch.recorder.finish_after(result)?;
+    let finished = watch.recorder.finish_after(result);
+    let (_, summary) = finished.map_err(|e| {
+        let origin = path.map_or_else(
+            || "<default scenario>".to_owned(),
+            |p| p.display().to_string(),
+        );
+        match e {
+            SimError::Observer(_) => Failure::runtime(naming(out, e)),
+            e if watch.recorder.stats().is_some() => Failure::scenario(e, &origin)
+                .with_suffix(&format!("; {} holds the flight up to there", out.display())),
+            e => Failure::scenario(e, &origin),
+        }
+    })?;
     let bytes = std::fs::metadata(out).map(|m| m.len()).unwrap_or(0);
     if json {
-        let text = serde_json::to_string_pretty(&summary)
-            .map_err(|e| Failure::runtime(format!("writing the summary: {e}")))?;
+        let text = serde_json::to_string_pretty(&summary).map_err(|e| {
+            Failure::runtime(format!("{}: writing the summary: {e}", out.display()))
+        })?;
         println!("{text}");
     } else {
         print!("{}", summary_table(&sim, &summary, out, bytes));
@@ -335,6 +394,18 @@ fn simulate(
         });
     }
     Ok(())
+}
+
+/// The message of `e` naming `file`: as it is when it starts with the file's
+/// name (the log's own errors do), else after it.
+fn naming(file: &Path, e: impl std::fmt::Display) -> String {
+    let name = file.display().to_string();
+    let message = e.to_string();
+    if message.starts_with(&format!("{name}: ")) {
+        message
+    } else {
+        format!("{name}: {message}")
+    }
 }
 
 /// Whether `a` and `b` name the same existing file (after resolving links
@@ -401,8 +472,12 @@ fn summary_table(sim: &Simulation, s: &Summary, out: &Path, bytes: u64) -> Strin
 
 fn print_scenario(out: Option<&Path>) -> Result<(), Failure> {
     match out {
-        Some(path) => std::fs::write(path, DEFAULT_SCENARIO)
-            .map_err(|e| Failure::runtime(format!("{}: {e}", path.display()))),
+        Some(path) => {
+            let mut file = create(path)?;
+            file.write_all(DEFAULT_SCENARIO.as_bytes())
+                .and_then(|()| file.flush())
+                .map_err(|e| Failure::runtime(format!("{}: cannot write: {e}", path.display())))
+        }
         None => {
             print!("{DEFAULT_SCENARIO}");
             Ok(())
@@ -410,8 +485,20 @@ fn print_scenario(out: Option<&Path>) -> Result<(), Failure> {
     }
 }
 
+/// The file `--out` names, created: a path that cannot be created (a missing
+/// directory, a directory, no permission) is bad input.
+fn create(out: &Path) -> Result<std::fs::File, Failure> {
+    std::fs::File::create(out)
+        .map_err(|e| Failure::input(format!("--out: {}: cannot create: {e}", out.display())))
+}
+
 fn plan(path: &Path, out: Option<&Path>) -> Result<(), Failure> {
     let sim = load(Some(path), None, None)?;
+    // Created before anything is printed, so that a bad `--out` is all the
+    // command says.
+    let samples = out
+        .map(|out| create(out).map(|file| (out, file)))
+        .transpose()?;
     let traj = sim.trajectory();
     let report = traj
         .check_feasibility(
@@ -419,7 +506,7 @@ fn plan(path: &Path, out: Option<&Path>) -> Result<(), Failure> {
             sim.cart_profile(),
             &FeasibilityLimits::default(),
         )
-        .map_err(|e| Failure::input(e.to_string()))?;
+        .map_err(|e| Failure::input(format!("{}: {e}", path.display())))?;
     let violation = traj.max_corridor_violation(1000);
     println!(
         "{}: {} waypoints, {} segments",
@@ -441,17 +528,22 @@ fn plan(path: &Path, out: Option<&Path>) -> Result<(), Failure> {
     if let Some(worst) = &report.worst {
         println!("  worst violation       {worst}");
     }
-    if let Some(out) = out {
-        write_samples(traj, out)?;
+    if let Some((out, file)) = samples {
+        write_samples(traj, path, out, file)?;
         println!("  samples               {}", out.display());
     }
     Ok(())
 }
 
-/// Trajectory samples at 100 Hz as CSV.
-fn write_samples(traj: &Trajectory, out: &Path) -> Result<(), Failure> {
-    let io = |e: std::io::Error| Failure::runtime(format!("{}: {e}", out.display()));
-    let file = std::fs::File::create(out).map_err(io)?;
+/// Trajectory samples at 100 Hz as CSV into `file`, created at `out`;
+/// `scenario` names the trajectory's file in an error of the trajectory.
+fn write_samples(
+    traj: &Trajectory,
+    scenario: &Path,
+    out: &Path,
+    file: std::fs::File,
+) -> Result<(), Failure> {
+    let io = |e: std::io::Error| Failure::runtime(format!("{}: cannot write: {e}", out.display()));
     let mut w = std::io::BufWriter::new(file);
     writeln!(w, "t,x,y,z,vx,vy,vz,ax,ay,az,yaw").map_err(io)?;
     let n = (traj.duration() * 100.0).ceil() as usize;
@@ -459,12 +551,12 @@ fn write_samples(traj: &Trajectory, out: &Path) -> Result<(), Failure> {
         let t = (k as f64 / 100.0).min(traj.duration());
         let eval = |order| {
             traj.evaluate(t, order)
-                .map_err(|e| Failure::runtime(e.to_string()))
+                .map_err(|e| Failure::runtime(format!("{}: {e}", scenario.display())))
         };
         let (p, v, a) = (eval(0)?, eval(1)?, eval(2)?);
         let yaw = if traj.yaw_track().is_some() {
             traj.yaw(t, 0)
-                .map_err(|e| Failure::runtime(e.to_string()))?
+                .map_err(|e| Failure::runtime(format!("{}: {e}", scenario.display())))?
         } else {
             0.0
         };
@@ -488,15 +580,17 @@ fn identify_px4(
     let vehicle = vehicle
         .map(quadcart_core::Vehicle::from_toml_file)
         .transpose()
-        .map_err(|e| Failure::input(e.to_string()))?;
+        .map_err(|e| Failure::input(format!("--vehicle: {e}")))?;
     let options = quadcart_px4::IdentifyOptions {
         commands: commands.unwrap_or(CommandTiming::Held),
         vehicle,
         ..quadcart_px4::IdentifyOptions::default()
     };
     let result = quadcart_px4::identify(file, &options).map_err(|e| match e {
-        quadcart_px4::Px4Error::Identify(_) => Failure::runtime(e.to_string()),
-        _ => Failure::input(e.to_string()),
+        // These two name the file already.
+        Px4Error::Io { .. } | Px4Error::NotUlog { .. } => Failure::input(e.to_string()),
+        Px4Error::Identify(_) => Failure::runtime(format!("{}: {e}", file.display())),
+        _ => Failure::input(format!("{}: {e}", file.display())),
     })?;
     if json {
         let parameters: serde_json::Map<String, serde_json::Value> = result
@@ -516,7 +610,7 @@ fn identify_px4(
             })
             .collect();
         let text = serde_json::to_string_pretty(&parameters)
-            .map_err(|e| Failure::runtime(e.to_string()))?;
+            .map_err(|e| Failure::runtime(format!("{}: {e}", file.display())))?;
         println!("{text}");
         return Ok(());
     }
@@ -524,22 +618,43 @@ fn identify_px4(
     Ok(())
 }
 
+/// `quadcart inspect`: what the log holds; a damaged log (a killed run, a
+/// file cut short) is shown as far as it is readable and exits 2.
 fn inspect(file: &Path) -> Result<(), Failure> {
+    if std::fs::metadata(file).is_ok_and(|m| m.is_file() && m.len() == 0) {
+        return Err(Failure::input(format!(
+            "{}: the file is empty (0 bytes), not an MCAP log",
+            file.display()
+        )));
+    }
     let info = log::inspect(file).map_err(|e| Failure::input(e.to_string()))?;
     print!("{info}");
-    Ok(())
+    match &info.damage {
+        None => Ok(()),
+        Some(damage) => Err(Failure::input(format!(
+            "{}: not an intact log: {damage}",
+            file.display()
+        ))),
+    }
 }
 
 fn identify(file: &Path, commands: CommandTiming, json: bool) -> Result<(), Failure> {
     let result = replay::identify_log(file, commands).map_err(|e| match e {
-        replay::ReplayError::Log(_) | replay::ReplayError::Missing(_) => {
-            Failure::input(e.to_string())
-        }
-        _ => Failure::runtime(e.to_string()),
+        // Its origin is the log again.
+        ReplayError::Scenario(SimError::Parse { message, .. }) => Failure::input(format!(
+            "{}: the stored scenario: {message}",
+            file.display()
+        )),
+        ReplayError::Log(LogError::Decode { .. })
+        | ReplayError::Missing(_)
+        | ReplayError::Scenario(_) => Failure::input(naming(file, e)),
+        // The others name the file already.
+        ReplayError::Log(_) => Failure::input(e.to_string()),
+        ReplayError::Identify(_) => Failure::runtime(naming(file, e)),
     })?;
     if json {
         let text = serde_json::to_string_pretty(&result.parameters)
-            .map_err(|e| Failure::runtime(e.to_string()))?;
+            .map_err(|e| Failure::runtime(format!("{}: {e}", file.display())))?;
         println!("{text}");
         return Ok(());
     }

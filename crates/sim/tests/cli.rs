@@ -1,5 +1,6 @@
 //! The `quadcart` command: the default mission, its log, determinism, a
-//! killed run, Ctrl-C, bad scenario files and `identify` on a log.
+//! killed run, Ctrl-C, bad scenario files, `identify` on a log, and the exit
+//! codes and one-line messages of every failure.
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
@@ -406,6 +407,7 @@ fn identify_reads_a_px4_log_and_says_what_it_cannot_identify() {
         "{}",
         text(&output.stderr)
     );
+    one_line_naming(&output, "not.ulg");
     let output = run(&["identify", dir.join("missing.ulg").to_str().unwrap()]);
     assert_eq!(output.status.code(), Some(2));
     let output = run(&[
@@ -468,4 +470,174 @@ fn a_flight_longer_than_an_hour_exits_2_naming_the_bound() {
         let stderr = text(&output.stderr);
         assert!(stderr.contains("more than the 3600 s"), "{stderr}");
     }
+}
+
+/// The stderr of `output`: one line, `error: ` and a message naming `name`.
+fn one_line_naming(output: &Output, name: &str) -> String {
+    let stderr = text(&output.stderr);
+    assert_eq!(stderr.lines().count(), 1, "{stderr}");
+    assert!(stderr.starts_with("error: "), "{stderr}");
+    assert!(stderr.contains(name), "{name} not in {stderr}");
+    stderr
+}
+
+#[test]
+fn an_out_that_cannot_be_created_exits_2_naming_it() {
+    let dir = scratch("unwritable");
+    let scenario = dir.join("s.toml");
+    std::fs::write(&scenario, run(&["scenario"]).stdout).unwrap();
+    let missing = dir.join("no-such-dir").join("x.out");
+    // A directory where the file should go (what a read-only directory
+    // gives too, but not to root).
+    let directory = dir.join("a-directory");
+    std::fs::create_dir(&directory).unwrap();
+    for out in [&missing, &directory] {
+        let out = out.to_str().unwrap();
+        for args in [
+            vec!["simulate", "--duration", "1", "--out", out],
+            vec!["scenario", "--out", out],
+            vec!["plan", scenario.to_str().unwrap(), "--out", out],
+        ] {
+            let output = run(&args);
+            assert_eq!(output.status.code(), Some(2), "{args:?}");
+            let stderr = one_line_naming(&output, out);
+            assert!(
+                stderr.starts_with("error: --out: ") && stderr.contains("cannot create"),
+                "{stderr}"
+            );
+            assert!(
+                output.stdout.is_empty(),
+                "{args:?}: {}",
+                text(&output.stdout)
+            );
+        }
+    }
+    assert!(!missing.parent().unwrap().exists());
+}
+
+/// A log that stops being writable mid-run (the file-size limit of
+/// `ulimit -f`, with SIGXFSZ ignored so that a write fails with EFBIG).
+#[cfg(target_os = "linux")]
+#[test]
+fn a_log_that_fails_mid_run_exits_1_naming_it() {
+    let dir = scratch("efbig");
+    let out = dir.join("x.mcap");
+    let script = format!(
+        "trap '' XFSZ; ulimit -f 100; exec '{}' simulate --duration 20 --out '{}'",
+        env!("CARGO_BIN_EXE_quadcart"),
+        out.display()
+    );
+    let output = Command::new("sh")
+        .args(["-c", &script])
+        .stdin(Stdio::null())
+        .output()
+        .unwrap();
+    assert_eq!(output.status.code(), Some(1), "{}", text(&output.stderr));
+    let stderr = one_line_naming(&output, &format!("{}: ", out.display()));
+    assert!(stderr.contains("File too large"), "{stderr}");
+}
+
+#[test]
+fn identify_on_a_foreign_mcap_exits_2_naming_it() {
+    let dir = scratch("foreign");
+    let path = dir.join("foreign.mcap");
+    let mut writer = mcap::Writer::new(std::io::Cursor::new(Vec::new())).unwrap();
+    let channel = writer
+        .add_channel(0, "/chatter", "json", &Default::default())
+        .unwrap();
+    let header = mcap::records::MessageHeader {
+        channel_id: channel,
+        sequence: 0,
+        log_time: 0,
+        publish_time: 0,
+    };
+    writer.write_to_known_channel(&header, b"{}").unwrap();
+    writer.finish().unwrap();
+    std::fs::write(&path, writer.into_inner().into_inner()).unwrap();
+    // The file itself is a fine MCAP log.
+    assert!(run(&["inspect", path.to_str().unwrap()]).status.success());
+    let output = run(&["identify", path.to_str().unwrap()]);
+    assert_eq!(output.status.code(), Some(2));
+    let stderr = one_line_naming(&output, "foreign.mcap: ");
+    assert!(stderr.contains("no scenario metadata record"), "{stderr}");
+}
+
+#[test]
+fn inspect_of_an_empty_or_cut_log_exits_2_naming_it() {
+    let dir = scratch("inspect-damaged");
+    let empty = dir.join("empty.mcap");
+    std::fs::write(&empty, b"").unwrap();
+    let output = run(&["inspect", empty.to_str().unwrap()]);
+    assert_eq!(output.status.code(), Some(2));
+    let stderr = one_line_naming(&output, "empty.mcap: ");
+    assert!(stderr.contains("empty"), "{stderr}");
+    assert!(output.stdout.is_empty());
+
+    // The first half of a finished log: what is readable is shown, and the
+    // command fails.
+    let whole = dir.join("whole.mcap");
+    simulate(&whole, &["--duration", "2"]);
+    let bytes = std::fs::read(&whole).unwrap();
+    let cut = dir.join("cut.mcap");
+    std::fs::write(&cut, &bytes[..bytes.len() / 2]).unwrap();
+    let output = run(&["inspect", cut.to_str().unwrap()]);
+    assert_eq!(output.status.code(), Some(2));
+    let stderr = one_line_naming(&output, "cut.mcap: ");
+    assert!(stderr.contains("not an intact log"), "{stderr}");
+    assert!(text(&output.stdout).contains("intact:   no"));
+}
+
+#[test]
+fn usage_errors_are_one_line_and_exit_2() {
+    let cases: [(&[&str], &str); 5] = [
+        (&["fly"], "'fly'"),
+        (&["simulate", "--bogus"], "'--bogus'"),
+        (&["identify"], "<FILE>"),
+        (&[], "a command is required"),
+        (
+            &["identify", "f.mcap", "--commands", "late"],
+            "'late' for '--commands <COMMANDS>' [possible values: issued, held]",
+        ),
+    ];
+    for (args, needle) in cases {
+        let output = run(args);
+        assert_eq!(output.status.code(), Some(2), "{args:?}");
+        one_line_naming(&output, needle);
+        assert!(output.stdout.is_empty(), "{args:?}");
+    }
+    // Help and the version are clap's, on stdout, exit 0.
+    for (args, needle) in [
+        (&["--help"][..], "Usage: quadcart <COMMAND>"),
+        (&["simulate", "--help"], "--duration <DURATION>"),
+        (&["--version"], "quadcart "),
+    ] {
+        let output = run(args);
+        assert_eq!(output.status.code(), Some(0), "{args:?}");
+        assert!(text(&output.stdout).contains(needle), "{args:?}");
+        assert!(output.stderr.is_empty(), "{args:?}");
+    }
+}
+
+#[test]
+fn a_negative_duration_is_a_value_rejected_by_name() {
+    let dir = scratch("negative");
+    let out = dir.join("x.mcap");
+    for args in [
+        vec![
+            "simulate",
+            "--duration",
+            "-1",
+            "--out",
+            out.to_str().unwrap(),
+        ],
+        vec!["simulate", "--duration=-1", "--out", out.to_str().unwrap()],
+    ] {
+        let output = run(&args);
+        assert_eq!(output.status.code(), Some(2), "{args:?}");
+        assert_eq!(
+            text(&output.stderr),
+            "error: --duration: must be positive, got -1\n"
+        );
+    }
+    assert!(!out.exists());
 }

@@ -17,8 +17,9 @@ pub enum LogError {
         #[source]
         source: std::io::Error,
     },
-    /// The MCAP writer failed (usually an I/O error underneath).
-    #[error("{}: MCAP writer: {source}", path.display())]
+    /// The MCAP writer failed (usually an I/O error underneath, shown as
+    /// the operating system's error).
+    #[error("{}: MCAP writer: {}", path.display(), mcap_cause(source))]
     Mcap {
         /// The file.
         path: PathBuf,
@@ -76,4 +77,13 @@ pub enum LogError {
         #[source]
         source: serde_json::Error,
     },
+}
+
+/// The cause of an MCAP writer error: the operating system's error when it is
+/// one (the writer's own text, "I/O error from writing", hides it).
+fn mcap_cause(error: &mcap::McapError) -> String {
+    match error {
+        mcap::McapError::Io(io) => io.to_string(),
+        other => other.to_string(),
+    }
 }
