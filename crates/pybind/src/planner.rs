@@ -377,6 +377,7 @@ pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
 /// A count argument: a negative value is a [`PlanError`] naming `argument`,
 /// not Python's `OverflowError` for an unsigned conversion.
 fn count(argument: &str, value: i64) -> PyResult<usize> {
-    usize::try_from(value)
-        .map_err(|_| PlanError::invalid(argument, format!("must not be negative, got {value}")).into_py_err())
+    usize::try_from(value).map_err(|_| {
+        PlanError::invalid(argument, format!("must not be negative, got {value}")).into_py_err()
+    })
 }
