@@ -189,3 +189,36 @@ def test_product_shape_errors_name_the_argument() -> None:
         quadcart.quat_multiply([1, 0, 0, 0], [[1, 0, 0, 0], [np.nan, 0, 0, 0]])
     with pytest.raises(quadcart.QuadcartError, match="row counts differ: 2 and 3"):
         quadcart.quat_multiply(np.ones((2, 4)), np.ones((3, 4)))
+
+
+@pytest.mark.parametrize("scale", [1e300, -1e300, 1e-300, 5e-324])
+def test_rotation_matrices_of_extreme_scales_equal_the_unit_ones(scale: float) -> None:
+    unit = np.array([0.5, 0.5, 0.5, 0.5])
+    half = np.array([1.0, 1.0, 0.0, 0.0]) / math.sqrt(2.0)
+    for q in (unit, half):
+        expected = quadcart.quat_to_rotation_matrix(q)
+        scaled = q * scale if scale != 5e-324 else np.where(q != 0.0, scale, 0.0)
+        np.testing.assert_allclose(quadcart.quat_to_rotation_matrix(scaled), expected, atol=1e-15)
+        np.testing.assert_allclose(quadcart.quat_to_euler(scaled), quadcart.quat_to_euler(q), atol=1e-15)
+    # [1e300, 1e300, 0, 0] is a quarter turn about x, not the zero matrix.
+    np.testing.assert_allclose(
+        quadcart.quat_to_rotation_matrix([1e300, 1e300, 0.0, 0.0]),
+        [[1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]],
+        atol=1e-15,
+    )
+
+
+def test_products_of_scaled_quaternions_are_the_scaled_product() -> None:
+    p = np.array([0.5, -0.5, 0.5, 0.5])
+    q = np.array([0.0, 0.6, 0.0, 0.8])
+    pq = quadcart.quat_multiply(p, q)
+    for a, b in [(1e300, 1e-300), (1e200, 1e100), (1e154, 1e154), (-1e-200, 1e-100)]:
+        np.testing.assert_allclose(quadcart.quat_multiply(a * p, b * q), a * b * pq, rtol=1e-15, atol=0.0)
+
+
+def test_a_product_beyond_the_largest_float_is_an_error() -> None:
+    big = [1e300, 1e300, 0.0, 0.0]
+    with pytest.raises(quadcart.QuadcartError, match=r"`p` and `q`: the product overflows"):
+        quadcart.quat_multiply(big, big)
+    with pytest.raises(quadcart.QuadcartError, match=r"the product overflows.*\(row 1\)"):
+        quadcart.quat_multiply(big, [[1e-300, 0, 0, 0], [1e300, 0, 0, 0]])

@@ -265,3 +265,28 @@ def test_containers_that_contain_themselves_or_nest_deeply_are_errors(make: Any)
         quadcart.Scenario.from_dict(scenario)
     with pytest.raises(quadcart.QuadcartError, match="`scenario`: nested deeper than 32 levels"):
         quadcart.simulate(scenario)
+
+
+@pytest.mark.parametrize(
+    ("section", "key", "value", "field"),
+    [
+        ("cart", "radius", 1e300, "cart.radius"),
+        ("cart", "ring_centre", [0.0, 0.0, 1e200], "cart.ring_centre"),
+    ],
+)
+def test_from_dict_rejects_inputs_whose_derived_quantities_overflow(
+    prometheus: quadcart.Vehicle, section: str, key: str, value: Any, field: str
+) -> None:
+    d = prometheus.to_dict()
+    d[section][key] = value
+    with pytest.raises(quadcart.QuadcartError) as info:
+        quadcart.Vehicle.from_dict(d)
+    assert f"`{field}`: out of range" in str(info.value)
+
+
+def test_from_dict_rejects_a_rotor_torque_that_overflows(prometheus: quadcart.Vehicle) -> None:
+    d = prometheus.to_dict()
+    d["rotor"][2]["position"] = [1e250, 0.0, 0.0]
+    d["rotor"][2]["max_thrust"] = 1e100
+    with pytest.raises(quadcart.QuadcartError, match=r"`rotor\[2\].position`: out of range"):
+        quadcart.Vehicle.from_dict(d)

@@ -67,6 +67,14 @@ pub enum CoreError {
         /// The rejected value.
         value: f64,
     },
+    /// A finite input is so large (or so small) that a quantity derived from it
+    /// overflows, e.g. a cart radius of `1e300` and the combined inertia.
+    Overflow {
+        /// The input field that makes it overflow.
+        field: Field,
+        /// The derived quantity, e.g. `the combined inertia`.
+        quantity: &'static str,
+    },
     /// An inertia matrix is not symmetric.
     InertiaNotSymmetric {
         /// The field.
@@ -163,6 +171,9 @@ impl fmt::Display for CoreError {
             }
             Self::Negative { field, value } => {
                 write!(f, "`{field}`: must not be negative, got {value}")
+            }
+            Self::Overflow { field, quantity } => {
+                write!(f, "`{field}`: out of range: {quantity} overflows")
             }
             Self::InertiaNotSymmetric { field } => {
                 write!(f, "`{field}`: inertia matrix must be symmetric")

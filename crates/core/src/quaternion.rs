@@ -78,6 +78,14 @@ const SINC_SERIES_BELOW: f64 = 1e-4;
 /// Below this ratio `s/c` the series of `atan(s/c)/s` is used (error below `(s/c)⁴/5`).
 const ATAN_SERIES_BELOW: f64 = 1e-6;
 
+/// Above this `|q|²` (and below infinity) no square of a component has lost digits to
+/// underflow: a square rounded as a subnormal is off by at most `2⁻¹⁰⁷⁵`, which is
+/// below `2⁻¹⁰⁵ |q|²`. Outside `[SQUARES_EXACT_ABOVE, ∞)` the norm and everything
+/// divided by it are computed on a copy rescaled by a power of two (see
+/// [`Quaternion::well_scaled`]), which is exact, so they agree with the direct
+/// formula wherever that one does not over- or underflow.
+const SQUARES_EXACT_ABOVE: f64 = f64::MIN_POSITIVE / f64::EPSILON;
+
 /// A quaternion `w + x i + y j + z k`, scalar first, Hamilton product.
 ///
 /// As an attitude it is a unit quaternion that maps body-frame vectors to the world
@@ -166,16 +174,81 @@ impl Quaternion {
     /// assert_eq!(i.multiply(&j), k);
     /// assert_eq!(j * i, -k);
     /// ```
+    ///
+    /// Components as large as `1e300` do not overflow unless the product itself is
+    /// beyond `f64::MAX` (then those components are `±∞`): when the direct formula
+    /// overflows, both factors are rescaled by powers of two to a largest component
+    /// in `[1, 2)`, multiplied, and the product scaled back, all exactly.
+    ///
+    /// ```
+    /// use quadcart_core::Quaternion;
+    /// let p = Quaternion::new(1e300, 1e300, 0.0, 0.0);
+    /// let q = Quaternion::new(1e-300, 0.0, -1e-300, 0.0);
+    /// let r = Quaternion::new(1.0, 1.0, -1.0, -1.0);
+    /// assert_eq!(p.multiply(&q), r); // 1e300 · 1e-300 = 1 exactly in each term
+    /// assert_eq!(p.multiply(&p.conjugate()), Quaternion::new(f64::INFINITY, 0.0, 0.0, 0.0));
+    /// ```
     #[inline]
     #[must_use]
     pub fn multiply(&self, rhs: &Self) -> Self {
-        let (p, q) = (self, rhs);
-        Self::new(
-            p.w * q.w - p.x * q.x - p.y * q.y - p.z * q.z,
-            p.w * q.x + p.x * q.w + p.y * q.z - p.z * q.y,
-            p.w * q.y - p.x * q.z + p.y * q.w + p.z * q.x,
-            p.w * q.z + p.x * q.y - p.y * q.x + p.z * q.w,
-        )
+        let r = hamilton(self, rhs);
+        if r.is_finite() {
+            return r;
+        }
+        match (self.split_exponent(), rhs.split_exponent()) {
+            (Some((p, ep)), Some((q, eq))) => {
+                // Beyond these bounds the rescaled product, of components at most 4,
+                // overflows or underflows to zero anyway.
+                let e = (ep + eq).clamp(-2044, 2046);
+                hamilton(&p, &q).map(|c| times_pow2(c, e))
+            }
+            // A non-finite factor: the direct result is the IEEE answer.
+            _ => r,
+        }
+    }
+
+    /// Whether all four components are finite.
+    #[inline]
+    #[must_use]
+    pub fn is_finite(&self) -> bool {
+        self.w.is_finite() && self.x.is_finite() && self.y.is_finite() && self.z.is_finite()
+    }
+
+    /// Every component mapped by `f`.
+    #[inline]
+    fn map(&self, f: impl Fn(f64) -> f64) -> Self {
+        Self::new(f(self.w), f(self.x), f(self.y), f(self.z))
+    }
+
+    /// `(self · 2⁻ᵉ, e)` with `e` the binary exponent of the largest `|component|`,
+    /// so that the largest rescaled component is in `[1, 2)`; exact. `None` for the
+    /// zero quaternion and for non-finite components.
+    fn split_exponent(&self) -> Option<(Self, i32)> {
+        if !self.is_finite() {
+            return None;
+        }
+        let m = self
+            .w
+            .abs()
+            .max(self.x.abs())
+            .max(self.y.abs())
+            .max(self.z.abs());
+        if m == 0.0 {
+            return None;
+        }
+        let e = exponent(m);
+        Some((self.map(|c| times_pow2(c, -e)), e))
+    }
+
+    /// `self`, or, when `|q|²` would overflow or lose digits to underflow, `self`
+    /// rescaled exactly by a power of two so that its largest component is in
+    /// `[1, 2)`, with the binary exponent `e` it was divided by (`self = 2ᵉ q`).
+    fn well_scaled(&self) -> (Self, i32) {
+        let n2 = self.norm_squared();
+        if n2.is_finite() && n2 >= SQUARES_EXACT_ABOVE {
+            return (*self, 0);
+        }
+        self.split_exponent().unwrap_or((*self, 0))
     }
 
     /// The left-multiplication matrix `Q(p)` of (2.3), with `p = self`:
@@ -217,13 +290,19 @@ impl Quaternion {
     }
 
     /// The Euclidean norm `|q|` of (2.5). Multiplicative: `|p ⊗ q| = |p| |q|`.
+    ///
+    /// Does not overflow or underflow in the squares: `|[1e300, 1e300, 0, 0]|` is
+    /// `√2 · 1e300` and `|[1e-300, 0, 0, 0]|` is `1e-300`.
     #[inline]
     #[must_use]
     pub fn norm(&self) -> f64 {
-        sqrt(self.norm_squared())
+        let (q, e) = self.well_scaled();
+        times_pow2(sqrt(q.norm_squared()), e)
     }
 
-    /// The squared norm `w² + x² + y² + z²`.
+    /// The squared norm `w² + x² + y² + z²`, computed directly: it overflows for
+    /// components beyond about `1e154` and underflows below about `1e-154` (the
+    /// functions that divide by it rescale first).
     #[inline]
     #[must_use]
     pub fn norm_squared(&self) -> f64 {
@@ -234,7 +313,9 @@ impl Quaternion {
     /// `q ⊗ q⁻¹ = q⁻¹ ⊗ q = 1`. For a unit quaternion prefer [`Quaternion::conjugate`].
     ///
     /// # Errors
-    /// [`CoreError::ZeroQuaternion`] if `|q|²` is zero (or underflows to zero).
+    /// [`CoreError::ZeroQuaternion`] for the zero quaternion. `|q|²` does not
+    /// overflow or underflow (the quaternion is rescaled exactly first), so the inverse
+    /// of `1e300 q` is `1e-300 q⁻¹`; below `|q| ≈ 5.6e-309` it overflows to `±∞`.
     ///
     /// ```
     /// use quadcart_core::{CoreError, Quaternion};
@@ -244,24 +325,38 @@ impl Quaternion {
     /// # Ok::<(), CoreError>(())
     /// ```
     pub fn inverse(&self) -> Result<Self, CoreError> {
-        let n2 = self.norm_squared();
+        // self = 2ᵉ q, so self⁻¹ = 2⁻ᵉ q* / |q|².
+        let (q, e) = self.well_scaled();
+        let n2 = q.norm_squared();
         if n2 <= 0.0 {
             return Err(CoreError::ZeroQuaternion);
         }
-        let c = self.conjugate();
-        Ok(Self::new(c.w / n2, c.x / n2, c.y / n2, c.z / n2))
+        let c = q.conjugate();
+        Ok(Self::new(c.w / n2, c.x / n2, c.y / n2, c.z / n2).map(|c| times_pow2(c, -e)))
     }
 
-    /// `q / |q|`, the unit quaternion of the same rotation.
+    /// `q / |q|`, the unit quaternion of the same rotation. Any finite non-zero `q`
+    /// works, `[1e300, 1e300, 0, 0]` and `[1e-300, 0, 0, 0]` included: a quaternion
+    /// whose `|q|²` would overflow or underflow is first rescaled exactly by a power
+    /// of two.
     ///
     /// # Errors
-    /// [`CoreError::ZeroQuaternion`] if `|q|` is zero (or underflows to zero).
+    /// [`CoreError::ZeroQuaternion`] for the zero quaternion.
+    ///
+    /// ```
+    /// use quadcart_core::Quaternion;
+    /// let q = Quaternion::new(1e300, 1e300, 0.0, 0.0).normalize()?;
+    /// let h = core::f64::consts::FRAC_1_SQRT_2;
+    /// assert!((q.w - h).abs() < 1e-15 && (q.x - h).abs() < 1e-15);
+    /// # Ok::<(), quadcart_core::CoreError>(())
+    /// ```
     pub fn normalize(&self) -> Result<Self, CoreError> {
-        let n = self.norm();
+        let (q, _) = self.well_scaled();
+        let n = sqrt(q.norm_squared());
         if n <= 0.0 {
             return Err(CoreError::ZeroQuaternion);
         }
-        Ok(self.scale(1.0 / n))
+        Ok(q.scale(1.0 / n))
     }
 
     /// Every component multiplied by `s`. Also available as `q * s` and `s * q`.
@@ -301,7 +396,8 @@ impl Quaternion {
 
     /// [`Self::rotate`] by `q / |q|` for a quaternion that is not exactly unit
     /// (an RK4 stage): `t = 2 u × v / |q|²`, one division and no square root;
-    /// `v` itself for the zero quaternion.
+    /// `v` itself for the zero quaternion. A quaternion whose `|q|²` would overflow
+    /// or underflow is rescaled exactly by a power of two first.
     ///
     /// ```
     /// use quadcart_core::Quaternion;
@@ -315,13 +411,14 @@ impl Quaternion {
     #[inline]
     #[must_use]
     pub fn rotate_non_unit(&self, v: &Vector3<f64>) -> Vector3<f64> {
-        let n2 = self.norm_squared();
+        let (q, _) = self.well_scaled();
+        let n2 = q.norm_squared();
         if n2.is_nan() || n2 <= 0.0 {
             return *v;
         }
-        let u = self.vector();
+        let u = q.vector();
         let t = u.cross(v) * (2.0 / n2);
-        v + t * self.w + u.cross(&t)
+        v + t * q.w + u.cross(&t)
     }
 
     /// Rotates a world-frame vector into the body frame: `q* ⊗ [0, v] ⊗ q`, i.e.
@@ -335,7 +432,9 @@ impl Quaternion {
     /// The body-to-world rotation matrix `R(q)`, `v_world = R(q) v_body`, the
     /// transpose of the matrix printed in (2.14). It is the lower-right block of
     /// `Q̄(q)ᵀ Q(q)` of (2.12)-(2.13) and satisfies (2.17), `R(q ⊗ p) = R(q) R(p)`.
-    /// Assumes `|q| = 1` (otherwise the result is `|q|²` times a rotation).
+    /// Assumes `|q| = 1` (otherwise the result is `|q|²` times a rotation); for any
+    /// other quaternion call [`Quaternion::normalize`] first, which neither overflows
+    /// nor underflows.
     #[must_use]
     pub fn rotation_matrix(&self) -> Matrix3<f64> {
         let Self { w, x, y, z } = *self;
@@ -647,6 +746,47 @@ impl Quaternion {
         let d = self.conjugate().multiply(other);
         let v = d.vector();
         2.0 * atan2(sqrt(v.dot(&v)), d.w.abs())
+    }
+}
+
+/// The Hamilton product of (2.2), computed directly.
+#[inline]
+fn hamilton(p: &Quaternion, q: &Quaternion) -> Quaternion {
+    Quaternion::new(
+        p.w * q.w - p.x * q.x - p.y * q.y - p.z * q.z,
+        p.w * q.x + p.x * q.w + p.y * q.z - p.z * q.y,
+        p.w * q.y - p.x * q.z + p.y * q.w + p.z * q.x,
+        p.w * q.z + p.x * q.y - p.y * q.x + p.z * q.w,
+    )
+}
+
+/// `2ᵏ` for `k` in `[-1022, 1023]`, the range of normal floats (exact).
+#[inline]
+fn pow2(k: i32) -> f64 {
+    debug_assert!((-1022..=1023).contains(&k));
+    // The biased exponent `k + 1023` is in [1, 2046]; the mantissa is zero.
+    f64::from_bits(u64::from((k + 1023).unsigned_abs()) << 52)
+}
+
+/// `x · 2ᵏ` for `k` in `[-2044, 2046]`, in two steps of at most `2¹⁰²³` each, so
+/// exact unless the result itself overflows or underflows.
+#[inline]
+fn times_pow2(x: f64, k: i32) -> f64 {
+    let half = k / 2;
+    x * pow2(half) * pow2(k - half)
+}
+
+/// The binary exponent `e` of a finite non-zero `x`, `2ᵉ <= |x| < 2ᵉ⁺¹`, read from
+/// its bits (subnormals included), so it needs neither `std` nor `libm`.
+fn exponent(x: f64) -> i32 {
+    let bits = x.abs().to_bits();
+    // At most 0x7ff, and a highest set bit at most 51: both fit an i32.
+    let biased = i32::from(u16::try_from(bits >> 52).unwrap_or(0));
+    if biased == 0 {
+        let highest = 63 - i32::try_from(bits.leading_zeros()).unwrap_or(0);
+        highest - 1074
+    } else {
+        biased - 1023
     }
 }
 

@@ -98,8 +98,11 @@ impl Vehicle {
     /// A [`CoreError`] naming the first invalid field: non-finite numbers,
     /// non-positive mass, thrust, torque or time constant, an inertia that is not
     /// symmetric positive definite, a zero or non-unit rotor axis, a direction
-    /// other than ±1, an invalid cart, or rotors that cannot produce collective
-    /// thrust plus three independent torques.
+    /// other than ±1, an invalid cart, finite inputs so large that a derived
+    /// quantity (the rotor wrench matrices, the mass properties at the cart's
+    /// angles, the effectiveness) overflows ([`CoreError::Overflow`], naming the
+    /// input), or rotors that cannot produce collective thrust plus three
+    /// independent torques.
     pub fn new(
         body: Body,
         rotors: [Rotor; ROTOR_COUNT],
@@ -115,6 +118,7 @@ impl Vehicle {
             cart.validate()?;
         }
         let vehicle = Self::assemble(body, rotors, cart);
+        vehicle.check_finite()?;
         vehicle.check_controllable()?;
         Ok(vehicle)
     }
@@ -255,6 +259,75 @@ impl Vehicle {
         b
     }
 
+    /// Rejects finite inputs whose derived quantities overflow, naming the input
+    /// that makes them: the rotor wrench matrices, and the mass properties and
+    /// effectiveness with the cart at `0, π/2, π, 3π/2`. Each of their entries is
+    /// affine or quadratic in `cos γ` and `sin γ`, so its largest magnitude over
+    /// these four angles is at least about half its largest over all angles: a
+    /// vehicle that passes could overflow at another angle only within a factor
+    /// of about 2 of `f64::MAX`.
+    fn check_finite(&self) -> Result<(), CoreError> {
+        for (i, r) in self.rotors.iter().enumerate() {
+            let thrust = (r.max_thrust, Field::indexed("rotor.max_thrust", i));
+            let torque = (r.max_torque, Field::indexed("rotor.max_torque", i));
+            let position = (
+                max_abs(r.position.iter()),
+                Field::indexed("rotor.position", i),
+            );
+            if !all_finite(self.rotor_force.column(i).iter()) {
+                return Err(overflow(thrust.1, "the rotor force matrix"));
+            }
+            let moment = r.position.cross(&(r.axis * r.max_thrust));
+            let moment_blame = product_blame(position, thrust);
+            if !all_finite(moment.iter()) {
+                return Err(overflow(moment_blame, "the rotor torque matrix"));
+            }
+            if !all_finite(self.rotor_torque.column(i).iter()) {
+                let field = sum_blame((max_abs(moment.iter()), moment_blame), torque);
+                return Err(overflow(field, "the rotor torque matrix"));
+            }
+            if !(r.max_torque / r.max_thrust).is_finite() {
+                let field = product_blame(torque, (1.0 / r.max_thrust, thrust.1));
+                return Err(overflow(field, "the effectiveness matrix"));
+            }
+        }
+        for k in 0..4 {
+            let angle = f64::from(k) * core::f64::consts::FRAC_PI_2;
+            let mp = self.mass_properties(angle);
+            let finite_mp = mp.mass.is_finite()
+                && all_finite(mp.centre_of_mass.iter())
+                && all_finite(mp.inertia.iter());
+            if let (false, Some(cart)) = (finite_mp, &self.cart) {
+                return Err(overflow(
+                    blame_mass_properties(&self.body, cart, angle),
+                    "the combined mass properties",
+                ));
+            }
+            let com = (
+                max_abs(mp.centre_of_mass.iter()),
+                self.cart
+                    .as_ref()
+                    .map_or(Field::new("body.centre_of_mass"), |cart| {
+                        blame_lengths(&self.body, cart)
+                    }),
+            );
+            let b = self.effectiveness_about(&mp.centre_of_mass);
+            for (i, r) in self.rotors.iter().enumerate() {
+                if !all_finite(b.column(i).iter()) {
+                    let position = (
+                        max_abs(r.position.iter()),
+                        Field::indexed("rotor.position", i),
+                    );
+                    return Err(overflow(
+                        sum_blame(position, com),
+                        "the effectiveness matrix",
+                    ));
+                }
+            }
+        }
+        Ok(())
+    }
+
     /// Rejects rotor layouts whose (scaled) effectiveness matrix is singular.
     fn check_controllable(&self) -> Result<(), CoreError> {
         let c = self.body.centre_of_mass;
@@ -288,6 +361,136 @@ impl Vehicle {
         }
         Ok(())
     }
+}
+
+/// A value paired with the input field that dominates its size.
+type Blamed = (f64, Field);
+
+fn overflow(field: Field, quantity: &'static str) -> CoreError {
+    CoreError::Overflow { field, quantity }
+}
+
+fn all_finite<'a>(mut values: impl Iterator<Item = &'a f64>) -> bool {
+    values.all(|x| x.is_finite())
+}
+
+fn max_abs<'a>(values: impl Iterator<Item = &'a f64>) -> f64 {
+    values.fold(0.0, |m, x| m.max(x.abs()))
+}
+
+/// The culprit of an overflowing sum: the larger term.
+fn sum_blame(a: Blamed, b: Blamed) -> Field {
+    if a.0.abs() >= b.0.abs() { a.1 } else { b.1 }
+}
+
+/// The culprit of an overflowing product: the factor farther from 1 on a log
+/// scale (masses, lengths and inertias of a vehicle are all near 1 in SI units).
+fn product_blame(a: Blamed, b: Blamed) -> Field {
+    let log_size = |x: f64| x.abs().max(1.0 / x.abs());
+    if log_size(a.0) >= log_size(b.0) {
+        a.1
+    } else {
+        b.1
+    }
+}
+
+/// The longest of the lengths that place the cart relative to the body's centre of
+/// mass: the cart's radius, its ring centre and the body's centre of mass.
+fn blame_lengths(body: &Body, cart: &Cart) -> Field {
+    let centre = (
+        max_abs(cart.ring_centre.iter()),
+        Field::new("cart.ring_centre"),
+    );
+    let body_com = (
+        max_abs(body.centre_of_mass.iter()),
+        Field::new("body.centre_of_mass"),
+    );
+    let radius = (cart.radius, Field::new("cart.radius"));
+    sum_blame(
+        radius,
+        (centre.0.max(body_com.0), sum_blame(centre, body_com)),
+    )
+}
+
+/// The input that makes [`Cart::combined_at`] overflow at `angle`, found by
+/// retracing its steps (2.32) and the parallel-axis shift.
+fn blame_mass_properties(body: &Body, cart: &Cart, angle: f64) -> Field {
+    let body_mass = (body.mass, Field::new("body.mass"));
+    let cart_mass = (cart.mass, Field::new("cart.mass"));
+    let total = body.mass + cart.mass;
+    if !total.is_finite() {
+        return sum_blame(body_mass, cart_mass);
+    }
+    let pose = cart.pose(angle);
+    let radius = (cart.radius, Field::new("cart.radius"));
+    let centre = (
+        max_abs(cart.ring_centre.iter()),
+        Field::new("cart.ring_centre"),
+    );
+    if !all_finite(pose.position.iter()) {
+        return sum_blame(radius, centre);
+    }
+    let position = (max_abs(pose.position.iter()), sum_blame(radius, centre));
+    let body_com = (
+        max_abs(body.centre_of_mass.iter()),
+        Field::new("body.centre_of_mass"),
+    );
+    let body_moment = body.centre_of_mass * body.mass;
+    let cart_moment = pose.position * cart.mass;
+    if !all_finite(body_moment.iter()) {
+        return product_blame(body_com, body_mass);
+    }
+    if !all_finite(cart_moment.iter()) {
+        return product_blame(position, cart_mass);
+    }
+    if !all_finite((body_moment + cart_moment).iter()) {
+        return sum_blame(
+            (
+                max_abs(body_moment.iter()),
+                product_blame(body_com, body_mass),
+            ),
+            (
+                max_abs(cart_moment.iter()),
+                product_blame(position, cart_mass),
+            ),
+        );
+    }
+    let own = (max_abs(pose.own_inertia.iter()), Field::new("cart.inertia"));
+    if !own.0.is_finite() {
+        return own.1;
+    }
+    let d = pose.position - body.centre_of_mass;
+    if !all_finite(d.iter()) {
+        return sum_blame(position, body_com);
+    }
+    let arm = sum_blame(position, body_com);
+    let product = body.mass * cart.mass;
+    if !product.is_finite() {
+        return product_blame(body_mass, cart_mass);
+    }
+    let reduced = (
+        product / total,
+        sum_blame(
+            (1.0 / body.mass, body_mass.1),
+            (1.0 / cart.mass, cart_mass.1),
+        ),
+    );
+    let d2 = d.norm_squared();
+    if !d2.is_finite() {
+        return arm;
+    }
+    let shift = inertia_shift(reduced.0, &d);
+    let shift = (max_abs(shift.iter()), product_blame((d2, arm), reduced));
+    if !shift.0.is_finite() {
+        return shift.1;
+    }
+    let body_inertia = (max_abs(body.inertia.iter()), Field::new("body.inertia"));
+    let largest = if own.0 >= body_inertia.0 {
+        own
+    } else {
+        body_inertia
+    };
+    sum_blame(largest, shift)
 }
 
 fn finite(x: f64, field: Field) -> Result<(), CoreError> {

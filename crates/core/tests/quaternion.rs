@@ -755,3 +755,87 @@ proptest! {
         prop_assert!((r * skew(&a) * r.transpose() - skew(&q.rotate(&a))).norm() < 1e-12);
     }
 }
+
+// ------------------------------------------------- extreme magnitudes (#15) --
+
+/// Scales far outside `[1e-154, 1e154]`, where `|q|²` over- or underflows.
+const EXTREME_SCALES: [f64; 6] = [1e300, -1e300, 1e-300, 3.7e-305, 1.5e200, 1e-200];
+
+/// The largest absolute difference of two quaternions relative to the size `scale`.
+fn relative_difference(a: &Quaternion, b: &Quaternion, scale: f64) -> f64 {
+    (a.to_vector() - b.to_vector()).amax() / scale.abs()
+}
+
+proptest! {
+    #[test]
+    fn extreme_scales_give_the_unit_rotation_matrix(q in unit_quaternion(), v in vector3(10.0)) {
+        let r = q.rotation_matrix();
+        for s in EXTREME_SCALES {
+            let scaled = q.scale(s);
+            let n = scaled.norm();
+            prop_assert!((n / s.abs() - 1.0).abs() < 1e-15, "|{s} q| = {n}");
+            let unit = scaled.normalize().unwrap();
+            prop_assert!((unit.rotation_matrix() - r).amax() < 1e-15, "scale {s}");
+            let error = (scaled.rotate_non_unit(&v) - q.rotate(&v)).amax();
+            prop_assert!(error < 1e-14 * v.norm().max(1.0), "scale {s}: {error}");
+            let inverse = scaled.inverse().unwrap();
+            prop_assert!(
+                relative_difference(&inverse, &q.conjugate().scale(1.0 / s), 1.0 / s) < 1e-15,
+                "1/({s} q) = {inverse:?}"
+            );
+        }
+    }
+
+    #[test]
+    fn products_of_scaled_quaternions_are_the_scaled_product(
+        p in unit_quaternion(), q in unit_quaternion()
+    ) {
+        let pq = p.multiply(&q);
+        for (a, b) in [(1e300, 1e-300), (1e200, 1e100), (1e154, 1e154), (-1e-200, 1e-100), (1e300, 1.0)] {
+            let product = p.scale(a).multiply(&q.scale(b));
+            prop_assert!(product.is_finite(), "({a} p)(  {b} q) = {product:?}");
+            prop_assert!(
+                relative_difference(&product, &pq.scale(a * b), a * b) < 1e-15,
+                "({a} p) ({b} q) = {product:?}, expected {:?}", pq.scale(a * b)
+            );
+        }
+    }
+
+    #[test]
+    fn rescaling_by_powers_of_two_is_exact(p in any_quaternion(), q in any_quaternion()) {
+        // The direct formula does not overflow here, so the fallback must agree bit
+        // for bit after scaling by 2^±600 (which the direct formula could not take).
+        let (up, down) = (2f64.powi(600), 2f64.powi(-600));
+        prop_assert_eq!(p.scale(up).multiply(&q.scale(up)), p.multiply(&q).scale(up).scale(up));
+        prop_assert_eq!(p.scale(down).multiply(&q.scale(up)), p.multiply(&q));
+    }
+}
+
+#[test]
+fn products_overflow_only_where_the_true_product_does() {
+    let p = Quaternion::new(1e300, 1e300, 0.0, 0.0);
+    // |p ⊗ p| = 2e600: not representable, but its zero components stay zero (not NaN).
+    let pp = p.multiply(&p);
+    assert_eq!(pp, Quaternion::new(0.0, f64::INFINITY, 0.0, 0.0));
+    // w = k² (0.75 + 0.75 - 0.8): its first two terms sum to 2.16e308, beyond
+    // f64::MAX, yet w itself is 1.008e308; y and z, 1.55 k², truly overflow.
+    let k = 1.2e154;
+    let a = Quaternion::new(1.0, 1.0, 1.0, 0.0).scale(k);
+    let b = Quaternion::new(0.75, -0.75, 0.8, 0.0).scale(k);
+    let ab = a.multiply(&b);
+    assert!((ab.w / (0.7 * 1.44e308) - 1.0).abs() < 1e-15, "{ab:?}");
+    assert_eq!((ab.x, ab.y, ab.z), (0.0, f64::INFINITY, f64::INFINITY));
+    // A subnormal quaternion still normalises.
+    let tiny = Quaternion::new(0.0, 5e-324, 0.0, 0.0);
+    assert_eq!(
+        tiny.normalize().unwrap(),
+        Quaternion::new(0.0, 1.0, 0.0, 0.0)
+    );
+    assert_eq!(tiny.norm(), 5e-324);
+    // Non-finite components still propagate.
+    assert!(Quaternion::new(f64::NAN, 0.0, 0.0, 0.0).norm().is_nan());
+    assert_eq!(
+        Quaternion::new(f64::INFINITY, 0.0, 0.0, 0.0).norm(),
+        f64::INFINITY
+    );
+}

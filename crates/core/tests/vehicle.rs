@@ -316,3 +316,83 @@ fn cart_profiles_have_consistent_derivatives() {
     );
     assert!(CartProfile::Fixed { angle: f64::NAN }.validate().is_err());
 }
+
+#[test]
+fn finite_inputs_whose_derived_quantities_overflow_are_rejected_with_their_name() {
+    // The combined inertia grows with the radius squared: 1e300 overflows it.
+    assert_rejects(
+        |_, _, c| c.as_mut().unwrap().radius = 1e300,
+        "`cart.radius`: out of range: the combined mass properties overflows",
+    );
+    assert_rejects(
+        |_, _, c| c.as_mut().unwrap().radius = 1e160,
+        "`cart.radius`: out of range",
+    );
+    assert_rejects(
+        |_, _, c| c.as_mut().unwrap().ring_centre = Vector3::new(0.0, 0.0, 1e200),
+        "`cart.ring_centre`: out of range",
+    );
+    // A body of 1e300 kg whose centre of mass is 1e10 m out: its first moment overflows.
+    assert_rejects(
+        |b, _, _| {
+            b.mass = 1e300;
+            b.centre_of_mass = Vector3::new(1e10, 0.0, 0.0);
+        },
+        "`body.mass`: out of range: the combined mass properties overflows",
+    );
+    assert_rejects(
+        |_, _, c| {
+            let c = c.as_mut().unwrap();
+            c.mass = 1e300;
+            c.radius = 1e10;
+        },
+        "`cart.mass`: out of range",
+    );
+    // A hub 1e250 m out with 1e100 N of thrust: a torque of 1e350 N m.
+    assert_rejects(
+        |_, r, _| {
+            r[2].position = Vector3::new(1e250, 0.0, 0.0);
+            r[2].max_thrust = 1e100;
+        },
+        "`rotor[2].position`: out of range: the rotor torque matrix overflows",
+    );
+    assert_rejects(
+        |_, r, _| {
+            // Within the unit tolerance, but f64::MAX · (1 + 1e-7) is infinite.
+            r[1].axis = Vector3::new(0.0, 0.0, 1.0 + 1e-7);
+            r[1].max_thrust = f64::MAX;
+        },
+        "`rotor[1].max_thrust`: out of range: the rotor force matrix overflows",
+    );
+    assert_rejects(
+        |_, r, _| {
+            r[3].max_torque = 1e300;
+            r[3].max_thrust = 1e-10;
+        },
+        "`rotor[3].max_torque`: out of range: the effectiveness matrix overflows",
+    );
+    // Without a cart the rotor checks still apply.
+    let (body, mut rotors) = quad_parts();
+    rotors[0].position.y = -1e250;
+    rotors[0].max_thrust = 1e100;
+    let err = Vehicle::new(body, rotors, None).unwrap_err();
+    assert!(
+        err.to_string()
+            .contains("`rotor[0].position`: out of range"),
+        "{err}"
+    );
+}
+
+#[test]
+fn large_but_representable_vehicles_are_accepted_with_finite_mass_properties() {
+    // A 1e100 m ring: inertia about 1e199 kg m², far from overflowing.
+    let (body, rotors) = quad_parts();
+    let mut big = cart();
+    big.radius = 1e100;
+    let vehicle = Vehicle::new(body, rotors, Some(big)).unwrap();
+    for angle in [0.0, 0.3, 1.0, 2.0, PI, 4.0, 5.5] {
+        let mp = vehicle.mass_properties(angle);
+        assert!(mp.inertia.iter().all(|x| x.is_finite()));
+        assert!(vehicle.effectiveness(angle).iter().all(|x| x.is_finite()));
+    }
+}

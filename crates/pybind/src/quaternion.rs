@@ -40,7 +40,8 @@ fn unit_rows(name: &str, rows: &Rows<4>) -> PyResult<Vec<Quaternion>> {
 /// Hamilton product `p ⊗ q` row by row.
 ///
 /// `p` and `q` are `(4,)` or `(N, 4)`; a single quaternion is broadcast
-/// against the rows of the other argument.
+/// against the rows of the other argument. Large components do not overflow
+/// unless the product itself does (beyond `f64::MAX`), which is an error.
 #[pyfunction]
 pub fn quat_multiply<'py>(
     py: Python<'py>,
@@ -68,11 +69,22 @@ pub fn quat_multiply<'py>(
         for i in 0..n {
             let a = quaternion(&p.rows[if p.single { 0 } else { i }]);
             let b = quaternion(&q.rows[if q.single { 0 } else { i }]);
-            push_quaternion(&mut out, &a.multiply(&b));
+            let product = a.multiply(&b);
+            if !product.is_finite() {
+                let row = if single {
+                    String::new()
+                } else {
+                    format!(" (row {i})")
+                };
+                return Err(format!(
+                    "`p` and `q`: the product overflows: its norm |p| |q| exceeds the largest float{row}"
+                ));
+            }
+            push_quaternion(&mut out, &product);
         }
-        out
+        Ok(out)
     });
-    rows_to_array(py, single, n, &[4], data)
+    rows_to_array(py, single, n, &[4], data.map_err(invalid)?)
 }
 
 /// Body-to-world rotation matrices `R(q)`, `(N, 3, 3)`: `v_world = R v_body`.

@@ -72,12 +72,14 @@ def quat_multiply(p: ArrayLike, q: ArrayLike) -> NDArray[np.float64]:
 
     ``p`` and ``q`` have shape ``(4,)`` or ``(N, 4)``; a single quaternion is
     broadcast against the rows of the other. Returns ``(N, 4)``, or ``(4,)``
-    when both are single.
+    when both are single. Large components do not overflow unless the product
+    itself exceeds the largest float, which raises ``QuadcartError``.
     """
 
 def quat_to_rotation_matrix(q: ArrayLike) -> NDArray[np.float64]:
     """Body-to-world rotation matrices of ``q`` (``(4,)`` or ``(N, 4)``, normalised
-    first): ``(3, 3)`` or ``(N, 3, 3)``, with ``v_world = R @ v_body``."""
+    first, without overflow or underflow for any finite non-zero ``q``): ``(3, 3)``
+    or ``(N, 3, 3)``, with ``v_world = R @ v_body``."""
 
 def euler_to_quat(euler: ArrayLike) -> NDArray[np.float64]:
     """Quaternions ``(4,)`` or ``(N, 4)`` from ZYX Euler angles ``[roll, pitch, yaw]``
