@@ -211,3 +211,32 @@ def test_the_foxglove_layout_names_what_the_log_has(
         assert isinstance(body, (int, float)), value
     for topic in topics:
         assert topic in messages, topic
+
+
+def test_ctrl_c_stops_a_long_simulate_promptly_and_finishes_its_log(tmp_path: Path) -> None:
+    # The run releases the GIL; it used to ignore Ctrl-C until the end of the flight.
+    import _thread
+    import threading
+    import time
+
+    long = quadcart.Scenario.default().to_dict()
+    long["duration"] = 3600.0
+    path = tmp_path / "interrupted.mcap"
+    timer = threading.Timer(0.5, _thread.interrupt_main)
+    started = time.perf_counter()
+    timer.start()
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            quadcart.simulate(long, log=path)
+    finally:
+        timer.cancel()
+    assert time.perf_counter() - started < 5.0
+    with path.open("rb") as f:
+        summary = mcap_reader.make_reader(f).get_summary()
+    assert summary is not None and summary.statistics is not None
+    assert summary.statistics.message_count > 0
+    # Cut short: far less than the hour of flight was simulated (log times in ns).
+    assert summary.statistics.message_end_time < 600e9
+    with path.open("rb") as f:
+        names = {m.name for m in mcap_reader.make_reader(f).iter_metadata()}
+    assert "summary" in names

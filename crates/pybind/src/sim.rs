@@ -9,7 +9,7 @@ use std::path::PathBuf;
 
 use pyo3::prelude::*;
 use quadcart_sim::recorder::Recorder;
-use quadcart_sim::{Flight, Scenario, Simulation, Summary};
+use quadcart_sim::{Flight, Observer, Scenario, Simulation, Summary};
 
 use crate::arrays::{NdArray, to_array};
 use crate::dicts::{from_dict, to_dict};
@@ -97,25 +97,38 @@ fn simulate(
 ) -> PyResult<PyFlightResult> {
     let run = || -> PyResult<PyFlightResult> {
         let scenario = read_scenario(scenario)?;
-        let (sim, flight, summary) = py
+        let (sim, flight, summary, pending) = py
             .detach(|| -> Result<_, quadcart_sim::SimError> {
                 let sim = Simulation::new(&scenario)?;
-                let (flight, summary) = match &log {
-                    Some(path) => {
-                        let mut recorder = Recorder::create(
+                let mut recorder = log
+                    .as_ref()
+                    .map(|path| {
+                        Recorder::create(
                             path,
                             sim.vehicle(),
                             &sim.scenario().logging,
                             &sim.parameter_names(),
-                        )?;
-                        let result = sim.run_observed(&mut recorder);
-                        recorder.finish_after(result)?
-                    }
-                    None => sim.run()?,
+                        )
+                    })
+                    .transpose()?;
+                let mut watch = Interruptible {
+                    recorder: recorder.as_mut(),
+                    steps: 0,
+                    pending: None,
                 };
-                Ok((sim, flight, summary))
+                let result = sim.run_observed(&mut watch);
+                let pending = watch.pending.take();
+                let (flight, summary) = match &mut recorder {
+                    Some(recorder) => recorder.finish_after(result)?,
+                    None => result?,
+                };
+                Ok((sim, flight, summary, pending))
             })
             .py()?;
+        // Ctrl-C: the log is finished up to there; the interrupt is raised.
+        if let Some(err) = pending {
+            return Err(err);
+        }
         Ok(PyFlightResult {
             flight,
             summary,
@@ -124,6 +137,60 @@ fn simulate(
         })
     };
     run().map_err(|e| narrow::<crate::errors::SimError>(py, e))
+}
+
+/// The observer of a Python `simulate`: the log's recorder, if any, and a
+/// check for signals (Ctrl-C) every [`SIGNAL_CHECK_STEPS`] controller steps,
+/// which takes the GIL for a moment. A pending `KeyboardInterrupt` stops the
+/// run like the command's Ctrl-C: the flight so far is kept, the log
+/// finished, and the interrupt raised after.
+struct Interruptible<'a> {
+    recorder: Option<&'a mut Recorder>,
+    steps: u64,
+    pending: Option<PyErr>,
+}
+
+/// Controller steps between two signal checks (about 5 ms of wall clock at
+/// the default 222 Hz and 1000× real time).
+const SIGNAL_CHECK_STEPS: u64 = 1024;
+
+impl Observer for Interruptible<'_> {
+    fn start(
+        &mut self,
+        scenario: &Scenario,
+        trajectory: &quadcart_planner::Trajectory,
+        duration: f64,
+    ) -> Result<(), quadcart_sim::SimError> {
+        match &mut self.recorder {
+            Some(r) => r.start(scenario, trajectory, duration),
+            None => Ok(()),
+        }
+    }
+
+    fn sample(&mut self, sample: &quadcart_sim::Sample) -> Result<(), quadcart_sim::SimError> {
+        if let Some(r) = &mut self.recorder {
+            r.sample(sample)?;
+        }
+        self.steps += 1;
+        if self.steps.is_multiple_of(SIGNAL_CHECK_STEPS)
+            && self.pending.is_none()
+            && let Err(err) = Python::attach(|py| py.check_signals())
+        {
+            self.pending = Some(err);
+        }
+        Ok(())
+    }
+
+    fn finish(&mut self, summary: &Summary) -> Result<(), quadcart_sim::SimError> {
+        match &mut self.recorder {
+            Some(r) => r.finish(summary),
+            None => Ok(()),
+        }
+    }
+
+    fn interrupted(&self) -> bool {
+        self.pending.is_some()
+    }
 }
 
 /// The recorded flight of `simulate`: one row per controller step.
