@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 import pytest
@@ -169,7 +170,7 @@ def test_euler_at_gimbal_lock_reproduces_the_rotation(pitch: float) -> None:
         (quadcart.quat_to_rotation_matrix, "q", [1, 0, np.inf, 0], "`q`: values must be finite"),
         (quadcart.quat_to_rotation_matrix, "q", [[1, 0, 0, 0], [0, 0, 0, 0]], "`q[1]`: quaternion has zero norm"),
         (quadcart.quat_to_euler, "q", [0, 0, 0, 0], "`q`: quaternion has zero norm"),
-        (quadcart.quat_to_euler, "q", "wxyz", "`q`: expected an array of numbers"),
+        (quadcart.quat_to_euler, "q", "wxyz", "`q`: expected real numbers (floats or integers), got strings or bytes"),
         (quadcart.quat_to_euler, "q", [[1, 0, 0, 0], [1, 0]], "`q`: expected an array of numbers"),
     ],
 )
@@ -222,3 +223,26 @@ def test_a_product_beyond_the_largest_float_is_an_error() -> None:
         quadcart.quat_multiply(big, big)
     with pytest.raises(quadcart.QuadcartError, match=r"the product overflows.*\(row 1\)"):
         quadcart.quat_multiply(big, [[1e-300, 0, 0, 0], [1e300, 0, 0, 0]])
+
+
+@pytest.mark.parametrize(
+    "q, what",
+    [
+        (np.array(["1", "0", "0", "0"]), "strings or bytes"),
+        (["1", 0, 0, 0], "strings or bytes"),
+        ([b"1", 0, 0, 0], "strings or bytes"),
+        (np.array([1, 0, 0, 0], dtype=complex), "complex numbers"),
+        ([True, False, False, False], "booleans"),
+        (np.array([1, 0, 0, 0], dtype=bool), "booleans"),
+    ],
+)
+def test_strings_booleans_and_complex_numbers_are_refused_not_converted(q: Any, what: str) -> None:
+    # numpy converted all of these silently ("1" to 1.0, True to 1.0, 1+0j to 1.0).
+    with pytest.raises(quadcart.QuadcartError, match=f"`q`: expected real numbers .*got {what}"):
+        quadcart.quat_to_rotation_matrix(q)
+
+
+def test_integer_arrays_and_lists_are_real_numbers() -> None:
+    expected = np.eye(3)
+    for q in ([1, 0, 0, 0], np.array([1, 0, 0, 0], dtype=np.int8), np.array([1, 0, 0, 0], dtype=np.uint64), (1.0, 0, 0, 0)):
+        np.testing.assert_array_equal(quadcart.quat_to_rotation_matrix(q), expected)

@@ -2,12 +2,15 @@
 //!
 //! Every reader names the argument it reads, so that a wrong shape or a
 //! non-finite value raises `QuadcartError` with a message such as
-//! `` `q`: expected shape (4,) or (N, 4), got (3, 3) ``. Anything numpy can turn
-//! into a float64 array is accepted: arrays of any numeric dtype, lists, tuples.
+//! `` `q`: expected shape (4,) or (N, 4), got (3, 3) ``. Arrays of real
+//! numbers are accepted: float and integer arrays of any width, lists and
+//! tuples of numbers. Booleans, complex numbers, numeric strings and bytes are
+//! refused by name rather than converted.
 
 use numpy::ndarray::{ArrayD, IxDyn};
 use numpy::{AllowTypeChange, IntoPyArray, PyArrayDyn, PyArrayLikeDyn};
 use pyo3::prelude::*;
+use pyo3::types::{PyBool, PyFloat, PyInt};
 
 use crate::errors::invalid;
 
@@ -48,11 +51,51 @@ pub(crate) fn values_text(values: &[f64]) -> String {
     format!("[{}]", parts.join(", "))
 }
 
+/// numpy's dtype kind of `obj` (`'f'`, `'i'`, `'u'`, `'b'`, `'c'`, `'U'`, ...):
+/// its own for arrays and numpy scalars, `'b'` for Python's `bool`, and the
+/// kind numpy would give a list or tuple.
+fn dtype_kind(obj: &Bound<'_, PyAny>) -> PyResult<char> {
+    if obj.is_instance_of::<PyBool>() {
+        return Ok('b');
+    }
+    if obj.is_instance_of::<PyFloat>() || obj.is_instance_of::<PyInt>() {
+        return Ok('f');
+    }
+    let dtype = if obj.hasattr("dtype")? {
+        obj.getattr("dtype")?
+    } else {
+        let numpy = obj.py().import("numpy")?;
+        numpy.call_method1("asarray", (obj,))?.getattr("dtype")?
+    };
+    dtype.getattr("kind")?.extract()
+}
+
+/// Fails unless `obj` holds real numbers (floats or integers): numeric
+/// strings, bytes, booleans and complex numbers would otherwise be converted
+/// silently (`"1.5"` to 1.5, `True` to 1, `1+2j` to 1).
+pub(crate) fn check_real(name: &str, obj: &Bound<'_, PyAny>) -> PyResult<()> {
+    // A value numpy cannot even look at is reported by the conversion itself.
+    let Ok(kind) = dtype_kind(obj) else {
+        return Ok(());
+    };
+    let what = match kind {
+        'f' | 'i' | 'u' => return Ok(()),
+        'b' => "booleans",
+        'c' => "complex numbers",
+        'U' | 'S' => "strings or bytes",
+        _ => "objects that are not numbers",
+    };
+    Err(invalid(format!(
+        "`{name}`: expected real numbers (floats or integers), got {what}"
+    )))
+}
+
 /// Converts `obj` to a float64 array, or fails naming `name`.
 fn float_array<'py>(
     name: &str,
     obj: &Bound<'py, PyAny>,
 ) -> PyResult<PyArrayLikeDyn<'py, f64, AllowTypeChange>> {
+    check_real(name, obj)?;
     obj.extract::<PyArrayLikeDyn<'py, f64, AllowTypeChange>>()
         .map_err(|err| invalid(format!("`{name}`: expected an array of numbers ({err})")))
 }
@@ -131,6 +174,7 @@ pub(crate) fn read_vector<const W: usize>(
 
 /// Reads a finite number.
 pub(crate) fn read_scalar(name: &str, obj: &Bound<'_, PyAny>) -> PyResult<f64> {
+    check_real(name, obj)?;
     let value: f64 = obj
         .extract()
         .map_err(|err| invalid(format!("`{name}`: expected a number ({err})")))?;
