@@ -290,3 +290,18 @@ def test_from_dict_rejects_a_rotor_torque_that_overflows(prometheus: quadcart.Ve
     d["rotor"][2]["max_thrust"] = 1e100
     with pytest.raises(quadcart.QuadcartError, match=r"`rotor\[2\].position`: out of range"):
         quadcart.Vehicle.from_dict(d)
+
+
+def test_a_boolean_is_not_a_number_in_a_dict() -> None:
+    # `True` was read as 1 kg.
+    d = quadcart.Vehicle.prometheus().to_dict()
+    d["body"]["mass"] = True
+    with pytest.raises(quadcart.QuadcartError, match="vehicle dict: `body.mass`: expected a number, got a boolean"):
+        quadcart.Vehicle.from_dict(d)
+    d = quadcart.Vehicle.prometheus().to_dict()
+    d["rotor"][1]["position"][0] = np.bool_(False)
+    with pytest.raises(quadcart.QuadcartError, match="`rotor.1.position.0`: expected a number, got a boolean"):
+        quadcart.Vehicle.from_dict(d)
+    scenario = quadcart.Scenario.default().to_dict()
+    assert isinstance(scenario["estimator"]["cart_aware"], bool)
+    assert quadcart.Scenario.from_dict(scenario).to_dict() == scenario

@@ -2,7 +2,7 @@
 //! from Rust values, with errors naming the offending key path.
 
 use pyo3::prelude::*;
-use pyo3::types::{PyDict, PyList, PyTuple};
+use pyo3::types::{PyBool, PyDict, PyList, PyTuple};
 use serde::Serialize;
 use serde::de::DeserializeOwned;
 
@@ -61,7 +61,7 @@ fn plain<'py>(
 
 /// Reads the dict argument `arg` as a `T`; errors read
 /// `` {what} dict: `path.to.key`: reason ``.
-pub(crate) fn from_dict<T: DeserializeOwned>(
+pub(crate) fn from_dict<T: DeserializeOwned + Serialize>(
     arg: &str,
     what: &str,
     d: &Bound<'_, PyAny>,
@@ -74,7 +74,7 @@ pub(crate) fn from_dict<T: DeserializeOwned>(
     }
     let plain = plain(d, arg, &mut Vec::new())?;
     let mut de = pythonize::Depythonizer::from_object(&plain);
-    serde_path_to_error::deserialize(&mut de).map_err(|err| {
+    let value: T = serde_path_to_error::deserialize(&mut de).map_err(|err| {
         let path = err.path().to_string();
         let inner = err.into_inner();
         if path == "." {
@@ -82,7 +82,53 @@ pub(crate) fn from_dict<T: DeserializeOwned>(
         } else {
             invalid(format!("{what} dict: `{path}`: {inner}"))
         }
-    })
+    })?;
+    // The deserializer reads `True` as 1.0 for a number field: a boolean in
+    // the input must come back as a boolean, or it stood for a number.
+    let read = to_dict(d.py(), &value)?;
+    if let Some(path) = boolean_as_number(&plain, &read, &mut Vec::new())? {
+        return Err(invalid(format!(
+            "{what} dict: `{path}`: expected a number, got a boolean"
+        )));
+    }
+    Ok(value)
+}
+
+/// The dotted path of the first boolean of `given` whose counterpart in
+/// `read` (the same value read into the schema and written back) is not a
+/// boolean; `None` if there is none.
+fn boolean_as_number(
+    given: &Bound<'_, PyAny>,
+    read: &Bound<'_, PyAny>,
+    path: &mut Vec<String>,
+) -> PyResult<Option<String>> {
+    if given.is_instance_of::<PyBool>() {
+        return Ok((!read.is_instance_of::<PyBool>()).then(|| path.join(".")));
+    }
+    if let (Ok(given), Ok(read)) = (given.cast::<PyDict>(), read.cast::<PyDict>()) {
+        for (key, value) in given.iter() {
+            if let Some(other) = read.get_item(&key)? {
+                path.push(key.str()?.to_string());
+                let found = boolean_as_number(&value, &other, path)?;
+                path.pop();
+                if found.is_some() {
+                    return Ok(found);
+                }
+            }
+        }
+        return Ok(None);
+    }
+    if let (Ok(given), Ok(read)) = (given.cast::<PyList>(), read.cast::<PyList>()) {
+        for (i, (value, other)) in given.iter().zip(read.iter()).enumerate() {
+            path.push(i.to_string());
+            let found = boolean_as_number(&value, &other, path)?;
+            path.pop();
+            if found.is_some() {
+                return Ok(found);
+            }
+        }
+    }
+    Ok(None)
 }
 
 /// `value` as plain Python dicts, lists and numbers.
