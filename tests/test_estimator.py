@@ -215,3 +215,15 @@ def test_an_unknown_frozen_name_raises_an_estimator_error_naming_frozen(promethe
         quadcart.ParameterEkf(prometheus, frozen="motor_time_constant")
     with pytest.raises(quadcart.EstimatorError, match="`frozen`: expected a list or tuple"):
         quadcart.ParameterEkf(prometheus, frozen=[1])
+
+
+def test_cart_kinematics_without_cart_aware_are_an_error_not_ignored(
+    prometheus: quadcart.Vehicle, flight: dict[str, Any]
+) -> None:
+    n = 50
+    args = (flight["t"][:n], flight["gyro"][:n], flight["accel_z"][:n], flight["u_in"][:n], prometheus)
+    for keyword in ("cart_angle", "cart_rate", "cart_acceleration"):
+        with pytest.raises(quadcart.QuadcartError, match=f"`{keyword}`: given without cart_aware=True"):
+            quadcart.identify(*args, **{keyword: np.zeros(n)})
+    result = quadcart.identify(*args, cart_aware=True, cart_angle=np.zeros(n))
+    assert np.isfinite(result["parameters"]).all()

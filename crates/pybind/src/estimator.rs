@@ -429,6 +429,19 @@ pub fn identify<'py>(
             _ => column("accel", accel)?,
         };
         let u = read_rows_any::<4>("u_in", u_in)?.rows;
+        if !c.cart_aware {
+            let given = [
+                ("cart_angle", cart_angle.is_some()),
+                ("cart_rate", cart_rate.is_some()),
+                ("cart_acceleration", cart_acceleration.is_some()),
+            ];
+            if let Some((argument, _)) = given.iter().find(|(_, g)| *g) {
+                return Err(invalid(format!(
+                    "`{argument}`: given without cart_aware=True, where the filter would ignore \
+                     it (the vehicle is taken as rigid); pass cart_aware=True or leave it out"
+                )));
+            }
+        }
         let angles = cart_angle.map(|a| column("cart_angle", a)).transpose()?;
         let rates = cart_rate.map(|a| column("cart_rate", a)).transpose()?;
         let accelerations = cart_acceleration

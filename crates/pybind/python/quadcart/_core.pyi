@@ -495,7 +495,8 @@ def identify(
     ``commands="held"`` row k was held over ``(t[k-1], t[k]]``, with
     ``"issued"`` it was issued at ``t[k]`` and held until ``t[k+1]``. The cart's
     ``cart_rate`` and ``cart_acceleration`` (N,) are the derivatives of
-    ``cart_angle`` when not given. Returns per-sample ``parameters`` and ``std``
+    ``cart_angle`` when not given; all three need ``cart_aware=True`` (without
+    it the vehicle is taken as rigid and giving them is an error). Returns per-sample ``parameters`` and ``std``
     (N, P) in the order of ``names``, ``omega`` (N, 3), ``nis`` (N,), ``final``,
     ``frozen`` (the names of the parameters ``frozen`` held at their guesses, in
     :data:`PARAMETER_NAMES` order; see :class:`ParameterEkf`), and the counts
