@@ -285,6 +285,15 @@ impl TrajectorySpec {
                         format!("must be positive, got {}", c.width),
                     ));
                 }
+                if widths[c.segment].is_finite() {
+                    return Err(SimError::scenario(
+                        format!("trajectory.corridors[{i}].segment"),
+                        format!(
+                            "segment {} already has a corridor (one entry per segment)",
+                            c.segment
+                        ),
+                    ));
+                }
                 widths[c.segment] = c.width;
             }
             Some(widths)

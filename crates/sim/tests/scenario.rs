@@ -91,3 +91,16 @@ fn bad_values_are_named() {
     let e = error_of(&nan);
     assert_eq!(e.field(), Some("trajectory.waypoints[1]"), "{e}");
 }
+
+#[test]
+fn a_segment_with_two_corridors_is_an_error_naming_the_second() {
+    let text = "[trajectory]\nwaypoints = [[0, 0, 1], [1, 0, 1], [1, 1, 1]]\ndurations = [2.0, 2.0]\n\
+                corridors = [{ segment = 1, width = 0.2 }, { segment = 0, width = 0.3 }, \
+                { segment = 1, width = 0.1 }]\n";
+    let e = error_of(text).to_string();
+    assert!(
+        e.contains("trajectory.corridors[2].segment")
+            && e.contains("segment 1 already has a corridor"),
+        "{e}"
+    );
+}
