@@ -234,22 +234,25 @@ impl Commands {
 /// `1 / median(diff)` of sorted µs times, Hz; NaN with fewer than two distinct.
 #[must_use]
 pub fn median_rate_us(t_us: &[i64]) -> f64 {
-    let mut steps: Vec<i64> = t_us
+    let mut steps: Vec<f64> = t_us
         .windows(2)
         .map(|w| w[1] - w[0])
         .filter(|d| *d > 0)
+        .map(|d| d as f64)
         .collect();
-    if steps.is_empty() {
-        return f64::NAN;
+    median(&mut steps).map_or(f64::NAN, |step| 1e6 / step)
+}
+
+/// The median of `values` (sorted in place; the mean of the middle two for
+/// an even count), `None` when empty.
+pub(crate) fn median(values: &mut [f64]) -> Option<f64> {
+    values.sort_by(f64::total_cmp);
+    let n = values.len();
+    match n {
+        0 => None,
+        _ if n % 2 == 1 => Some(values[n / 2]),
+        _ => Some(0.5 * (values[n / 2 - 1] + values[n / 2])),
     }
-    steps.sort_unstable();
-    let mid = steps.len() / 2;
-    let median = if steps.len() % 2 == 1 {
-        steps[mid] as f64
-    } else {
-        0.5 * (steps[mid - 1] + steps[mid]) as f64
-    };
-    1e6 / median
 }
 
 type Found = Option<(Vec<i64>, Vec<[f64; ROTOR_COUNT]>, CommandSource)>;

@@ -14,7 +14,7 @@
 
 use quadcart_core::{GRAVITY, ROTOR_COUNT};
 
-use crate::commands::{relative_us, thrust_to_signal};
+use crate::commands::{median, relative_us, thrust_to_signal};
 use crate::load::Px4Log;
 use crate::outputs::MOTOR1_FUNCTION;
 
@@ -75,22 +75,13 @@ fn hover_thrust(log: &Px4Log, t0: i64, t1: i64) -> Option<HoverThrust> {
         .map(|k| h[k])
         .filter(|v| v.is_finite() && *v > 0.0 && *v < 1.0)
         .collect();
-    if values.is_empty() {
-        return None;
-    }
-    values.sort_by(f64::total_cmp);
-    let n = values.len();
-    let median = if n % 2 == 1 {
-        values[n / 2]
-    } else {
-        0.5 * (values[n / 2 - 1] + values[n / 2])
-    };
+    let median = median(&mut values)?;
     let signal = thrust_to_signal(median, log.commands.thrust_model_factor);
     Some(HoverThrust {
         hover_thrust: median,
         signal,
         max_thrust_over_mass: GRAVITY / (ROTOR_COUNT as f64 * signal * signal),
-        samples: n,
+        samples: values.len(),
     })
 }
 

@@ -96,6 +96,18 @@ impl Assessment {
     }
 }
 
+/// `mean(accel_z) / mean(Σ u²)` over rows `rows` of `log`, m/s²: quadcart's
+/// `max_thrust_over_mass` (thrust per rotor) from the hover balance.
+#[must_use]
+pub fn hover_balance(log: &Px4Log, rows: std::ops::Range<usize>) -> f64 {
+    let accel = log.accel[rows.clone()].iter().map(|a| a[2]).sum::<f64>();
+    let u2 = log.u_in[rows]
+        .iter()
+        .map(|u| u.iter().map(|v| v * v).sum::<f64>())
+        .sum::<f64>();
+    accel / u2
+}
+
 /// Assesses rows `rows` of `log` for a motor time constant guess `tau` (s).
 #[must_use]
 pub fn assess(log: &Px4Log, rows: std::ops::Range<usize>, tau: f64) -> Assessment {
@@ -104,12 +116,7 @@ pub fn assess(log: &Px4Log, rows: std::ops::Range<usize>, tau: f64) -> Assessmen
     let imu_rate_hz = log.rate_hz();
     let command_rate_hz = log.command_rate_hz();
     let airborne = t.last().copied().unwrap_or(0.0) - t.first().copied().unwrap_or(0.0);
-    let mean_accel = log.accel[rows.clone()].iter().map(|a| a[2]).sum::<f64>();
-    let mean_u2 = log.u_in[rows.clone()]
-        .iter()
-        .map(|u| u.iter().map(|v| v * v).sum::<f64>())
-        .sum::<f64>();
-    let hover_balance = mean_accel / mean_u2;
+    let hover_balance = hover_balance(log, rows.clone());
 
     let imu_interval = 1.0 / imu_rate_hz;
     let command_interval = 1.0 / command_rate_hz;

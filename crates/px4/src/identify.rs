@@ -25,9 +25,10 @@ use quadcart_estimator::{
 use crate::crosscheck::{CrossChecks, cross_check};
 use crate::error::Px4Error;
 use crate::geometry::{Geometry, frd_to_flu};
-use crate::identifiability::{Assessment, assess};
-use crate::load::{LoadOptions, Px4Log};
+use crate::identifiability::{Assessment, assess, hover_balance};
+use crate::load::{LoadOptions, Px4Log, TOPICS};
 use crate::plausibility::{Check, check};
+use crate::ulog::Ulog;
 use crate::window::{WindowOptions, airborne_window};
 
 /// Mass guessed for a vehicle built from the log, kg. Only ratios are
@@ -124,15 +125,15 @@ pub struct Px4Identification {
 /// window or bad option, and [`Px4Error::Identify`] from the filter.
 pub fn identify(path: &Path, options: &IdentifyOptions) -> Result<Px4Identification, Px4Error> {
     let mut load = options.load;
-    let probe = Px4Log::read(path, &load)?;
+    let ulog = Ulog::read(path, Some(&TOPICS))?;
     if load.motor_order.is_none()
         && let Some(vehicle) = &options.vehicle
     {
-        load.motor_order = Some(match_motor_order(vehicle, &probe.geometry)?);
-        let log = Px4Log::from_ulog(probe.ulog, &probe.path, &load)?;
-        return identify_log(log, options);
+        let geometry = Geometry::of_log(&ulog, load.frame)?;
+        load.motor_order = Some(match_motor_order(vehicle, &geometry)?);
     }
-    identify_log(probe, options)
+    let log = Px4Log::from_ulog(ulog, &path.display().to_string(), &load)?;
+    identify_log(log, options)
 }
 
 /// Identifies a loaded log (its `motor_order` must suit `options.vehicle`).
@@ -144,18 +145,15 @@ pub fn identify_log(log: Px4Log, options: &IdentifyOptions) -> Result<Px4Identif
     let window = (log.t[rows.start], log.t[rows.end - 1]);
     let (vehicle, vehicle_from_log) = match &options.vehicle {
         Some(v) => (*v, false),
-        None => {
-            let provisional = assess(&log, rows.clone(), DEFAULT_TIME_CONSTANT);
-            (
-                vehicle_from_log(
-                    &log.geometry,
-                    provisional.hover_balance,
-                    options.mass.unwrap_or(DEFAULT_MASS),
-                    options.time_constant.unwrap_or(DEFAULT_TIME_CONSTANT),
-                )?,
-                true,
-            )
-        }
+        None => (
+            vehicle_from_log(
+                &log.geometry,
+                hover_balance(&log, rows.clone()),
+                options.mass.unwrap_or(DEFAULT_MASS),
+                options.time_constant.unwrap_or(DEFAULT_TIME_CONSTANT),
+            )?,
+            true,
+        ),
     };
     let angle = options.cart_angle.unwrap_or(0.0);
     let guess = options

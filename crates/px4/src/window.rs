@@ -11,6 +11,7 @@
 
 use quadcart_core::ROTOR_COUNT;
 
+use crate::commands::median;
 use crate::error::Px4Error;
 use crate::load::Px4Log;
 
@@ -105,15 +106,9 @@ pub fn airborne_rows(
             reason: format!("the mean motor command never reaches {min_command} in {origin}"),
         });
     };
-    let mut stretch = mean[a..b].to_vec();
-    stretch.sort_by(f64::total_cmp);
-    let n = stretch.len();
-    let median = if n % 2 == 1 {
-        stretch[n / 2]
-    } else {
-        0.5 * (stretch[n / 2 - 1] + stretch[n / 2])
-    };
-    let level = hover_fraction * median;
+    // The stretch is never empty: it starts at a sample above `min_command`.
+    let hover = median(&mut mean[a..b].to_vec()).unwrap_or(min_command);
+    let level = hover_fraction * hover;
     let first = (a..b).find(|&k| mean[k] >= level).unwrap_or(a);
     let last = (a..b).rev().find(|&k| mean[k] >= level).unwrap_or(b - 1);
     Ok((first, last))

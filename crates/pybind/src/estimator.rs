@@ -49,6 +49,15 @@ pub(crate) struct Settings<'a, 'py> {
     pub(crate) frozen: Option<&'a Bound<'py, PyAny>>,
 }
 
+/// `commands=`: `"held"` or `"issued"`.
+pub(crate) fn command_timing(commands: &str) -> PyResult<CommandTiming> {
+    CommandTiming::from_name(commands).ok_or_else(|| {
+        invalid(format!(
+            "`commands`: must be \"held\" or \"issued\", got \"{commands}\""
+        ))
+    })
+}
+
 /// The filter settings from the Python keywords.
 pub(crate) fn config(settings: &Settings<'_, '_>) -> PyResult<EkfConfig> {
     let Settings {
@@ -416,11 +425,7 @@ pub fn identify<'py>(
             lever_arm,
             frozen,
         })?;
-        let timing = CommandTiming::from_name(commands).ok_or_else(|| {
-            invalid(format!(
-                "`commands`: must be \"held\" or \"issued\", got \"{commands}\""
-            ))
-        })?;
+        let timing = command_timing(commands)?;
         let guesses = initial_parameters(&v, initial)?;
         let times = column("t", t)?;
         let gyro = read_rows_any::<3>("gyro", gyro)?.rows;

@@ -21,7 +21,7 @@ use numpy::{PyArrayDescrMethods, PyReadonlyArrayDyn, PyUntypedArray, PyUntypedAr
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList, PyString, PyTuple};
 use quadcart_core::ROTOR_COUNT;
-use quadcart_estimator::{CommandTiming, PARAMETER_NAMES};
+use quadcart_estimator::PARAMETER_NAMES;
 use quadcart_px4::commands::CommandSource;
 use quadcart_px4::identify::identify_log;
 use quadcart_px4::{
@@ -31,7 +31,9 @@ use quadcart_px4::{
 
 use crate::arrays::{check_finite, read_rows_any, to_array};
 use crate::errors::{Px4Error as PyPx4Error, ResultExt, invalid, narrow};
-use crate::estimator::{Settings, column, config, estimates_dict, initial_parameters};
+use crate::estimator::{
+    Settings, column, command_timing, config, estimates_dict, initial_parameters,
+};
 use crate::vehicle::PyVehicle;
 
 /// The largest integer every `f64` below it represents exactly (2⁵³): the
@@ -427,11 +429,7 @@ fn identify<'py>(
             frame,
         }
         .options()?;
-        let timing = CommandTiming::from_name(commands).ok_or_else(|| {
-            invalid(format!(
-                "`commands`: must be \"held\" or \"issued\", got \"{commands}\""
-            ))
-        })?;
+        let timing = command_timing(commands)?;
         let config = config(&Settings {
             motor_model,
             cart_aware,
