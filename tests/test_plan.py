@@ -176,3 +176,34 @@ def test_counts_are_bounded_and_never_clamped_or_overflowed(prometheus: quadcart
         with pytest.raises(quadcart.PlanError, match="`derivative`: must not be negative"):
             method(1.0, derivative=-1)
     assert traj.max_corridor_violation(2) >= 0.0
+
+
+def test_ctrl_c_stops_a_long_plan_promptly() -> None:
+    # The largest corridor plan allowed takes about 7 s; Ctrl-C used to wait for all of it.
+    import _thread
+    import time
+
+    rng = np.random.default_rng(0)
+    waypoints = np.cumsum(rng.normal(size=(51, 3)), axis=0)
+    timer = threading.Timer(0.3, _thread.interrupt_main)
+    started = time.perf_counter()
+    timer.start()
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            quadcart.plan(waypoints, max_speed=2.0, max_acceleration=2.0, corridor=0.2, corridor_samples=1000)
+    finally:
+        timer.cancel()
+    # Clarabel's setup (about 1 s here) cannot be interrupted; its iterations can.
+    assert time.perf_counter() - started < 3.0
+
+
+def test_the_size_of_one_plan_is_bounded() -> None:
+    line = np.column_stack([np.arange(10_002.0), np.zeros(10_002), np.zeros(10_002)])
+    with pytest.raises(quadcart.PlanError, match=r"^`waypoints`: at most 10001 waypoints \(10000 segments\)"):
+        quadcart.plan(line, np.ones(10_001))
+    zigzag = np.column_stack([np.arange(52.0), np.arange(52) % 2, np.zeros(52)])
+    with pytest.raises(quadcart.PlanError, match=r"^`corridor_samples`: 51 corridor segments × 1000 .* 50000"):
+        quadcart.plan(zigzag, np.ones(51), corridor=0.3, corridor_samples=1000)
+    traj = quadcart.plan(zigzag[:3], np.ones(2))
+    with pytest.raises(quadcart.PlanError, match=r"^`samples_per_segment`: must be between 2 and 100000"):
+        traj.max_corridor_violation(100_001)

@@ -118,7 +118,7 @@ use nalgebra::{DMatrix, Matrix3, Vector3};
 use crate::polynomial;
 use crate::request::CorridorMode;
 use crate::scaling::Scaling;
-use crate::{PlanError, PlanRequest, Trajectory};
+use crate::{PlanError, PlanRequest, Stop, Trajectory};
 
 /// Solves the corridor-constrained problem for the given segment durations (s).
 ///
@@ -877,12 +877,29 @@ impl CorridorQp {
     /// # Errors
     /// As [`solve`].
     pub fn solve_with(&self, settings: &QpSettings) -> Result<(Trajectory, SolveStats), PlanError> {
-        let (y, stats) = self.solve_scaled(settings)?;
+        self.solve_until(settings, None)
+    }
+
+    /// [`CorridorQp::solve_with`], asking `stop` (if any) before each attempt and
+    /// between Clarabel's iterations whether to give up.
+    ///
+    /// # Errors
+    /// As [`solve`], and [`PlanError::Interrupted`] once `stop` is requested.
+    pub fn solve_until(
+        &self,
+        settings: &QpSettings,
+        stop: Option<&Stop>,
+    ) -> Result<(Trajectory, SolveStats), PlanError> {
+        let (y, stats) = self.solve_scaled(settings, stop)?;
         Ok((self.trajectory(&y)?, stats))
     }
 
     /// Runs Clarabel and checks its status; returns the scaled unknowns.
-    fn solve_scaled(&self, settings: &QpSettings) -> Result<(Vec<f64>, SolveStats), PlanError> {
+    fn solve_scaled(
+        &self,
+        settings: &QpSettings,
+        stop: Option<&Stop>,
+    ) -> Result<(Vec<f64>, SolveStats), PlanError> {
         if self.variables() == 0 {
             // Everything is fixed: nothing to solve (and nothing to violate but the data).
             return if self.b.iter().all(|x| *x >= 0.0) {
@@ -915,11 +932,15 @@ impl CorridorQp {
             if attempt == 1 && settings.equilibrate {
                 continue;
             }
-            match self.solve_once(current) {
+            if stop.is_some_and(Stop::requested) {
+                return Err(PlanError::Interrupted);
+            }
+            match self.solve_once(current, stop) {
                 Ok((y, stats)) => match self.violation_error(&y) {
                     None => return Ok((y, stats)),
                     Some(error) => last_error = Some(error),
                 },
+                Err(PlanError::Interrupted) => return Err(PlanError::Interrupted),
                 Err(error) => last_error = Some(error),
             }
         }
@@ -930,16 +951,20 @@ impl CorridorQp {
     }
 
     /// One solve with this thread's cached solver or a fresh one.
-    fn solve_once(&self, settings: &QpSettings) -> Result<(Vec<f64>, SolveStats), PlanError> {
+    fn solve_once(
+        &self,
+        settings: &QpSettings,
+        stop: Option<&Stop>,
+    ) -> Result<(Vec<f64>, SolveStats), PlanError> {
         if settings.reuse_structure
-            && let Some(result) = self.solve_cached(settings)
+            && let Some(result) = self.solve_cached(settings, stop)
         {
             return result;
         }
         let start = Instant::now();
         let mut solver = self.new_solver(settings)?;
         let setup_seconds = start.elapsed().as_secs_f64();
-        let result = self.run(&mut solver, setup_seconds);
+        let result = self.run(&mut solver, setup_seconds, stop);
         if settings.reuse_structure {
             CACHE.with(|cache| {
                 if let Ok(mut slot) = cache.try_borrow_mut() {
@@ -986,6 +1011,7 @@ impl CorridorQp {
     fn solve_cached(
         &self,
         settings: &QpSettings,
+        stop: Option<&Stop>,
     ) -> Option<Result<(Vec<f64>, SolveStats), PlanError>> {
         CACHE.with(|cache| {
             let mut slot = cache.try_borrow_mut().ok()?;
@@ -1010,8 +1036,11 @@ impl CorridorQp {
                 return None;
             }
             let setup_seconds = start.elapsed().as_secs_f64();
-            let result = self.run(solver, setup_seconds);
-            if result.is_err() {
+            let result = self.run(solver, setup_seconds, stop);
+            if result
+                .as_ref()
+                .is_err_and(|e| !matches!(e, PlanError::Interrupted))
+            {
                 // Possibly the equilibration of an earlier problem: start afresh.
                 *slot = None;
                 return None;
@@ -1020,14 +1049,21 @@ impl CorridorQp {
         })
     }
 
-    /// Runs the iterations and checks the status.
+    /// Runs the iterations (asking `stop` after each) and checks the status.
     fn run(
         &self,
         solver: &mut DefaultSolver<f64>,
         setup_seconds: f64,
+        stop: Option<&Stop>,
     ) -> Result<(Vec<f64>, SolveStats), PlanError> {
         let start = Instant::now();
+        if let Some(stop) = stop {
+            let stop = stop.clone();
+            solver.set_termination_callback(move |_| stop.requested());
+        }
         solver.solve();
+        // The solver may be cached for the next problem, which brings its own stop.
+        solver.unset_termination_callback();
         let stats = SolveStats {
             setup_seconds,
             iterate_seconds: start.elapsed().as_secs_f64(),
@@ -1048,6 +1084,7 @@ impl CorridorQp {
                     })
                 }
             }
+            SolverStatus::CallbackTerminated => Err(PlanError::Interrupted),
             SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => {
                 Err(PlanError::Infeasible {
                     constraint: self.description.clone(),

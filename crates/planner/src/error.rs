@@ -26,6 +26,9 @@ pub enum PlanError {
         /// What it means for the result.
         detail: String,
     },
+    /// The caller's [`Stop`](crate::Stop) asked to stop before the plan was done.
+    #[error("interrupted: planning was stopped before it finished")]
+    Interrupted,
     /// The optimality conditions are singular (degenerate durations or scales).
     #[error("singular optimality conditions: {detail}")]
     Singular {

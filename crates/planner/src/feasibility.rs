@@ -74,18 +74,36 @@ const REFINE_ITERATIONS: usize = 60;
 /// the flatness map).
 pub const MAX_SAMPLES_PER_SEGMENT: usize = 100_000;
 
-/// `samples_per_segment` within `2..=`[`MAX_SAMPLES_PER_SEGMENT`].
+/// The most samples of one check over the whole trajectory: at about 0.2 µs
+/// a polynomial sample (1 µs with the flatness map) a few seconds at most.
+pub const MAX_SAMPLES: usize = 10_000_000;
+
+/// `samples_per_segment` within `2..=`[`MAX_SAMPLES_PER_SEGMENT`], and no more
+/// than [`MAX_SAMPLES`] over `segments` segments.
 ///
 /// # Errors
 /// [`PlanError::InvalidInput`] naming `samples_per_segment`.
-pub fn check_samples_per_segment(samples_per_segment: usize) -> Result<(), PlanError> {
-    if (2..=MAX_SAMPLES_PER_SEGMENT).contains(&samples_per_segment) {
-        return Ok(());
+pub fn check_samples_per_segment(
+    samples_per_segment: usize,
+    segments: usize,
+) -> Result<(), PlanError> {
+    if !(2..=MAX_SAMPLES_PER_SEGMENT).contains(&samples_per_segment) {
+        return Err(PlanError::invalid(
+            "samples_per_segment",
+            format!("must be between 2 and {MAX_SAMPLES_PER_SEGMENT}, got {samples_per_segment}"),
+        ));
     }
-    Err(PlanError::invalid(
-        "samples_per_segment",
-        format!("must be between 2 and {MAX_SAMPLES_PER_SEGMENT}, got {samples_per_segment}"),
-    ))
+    let total = samples_per_segment.saturating_mul(segments);
+    if total > MAX_SAMPLES {
+        return Err(PlanError::invalid(
+            "samples_per_segment",
+            format!(
+                "{segments} segments × {samples_per_segment} make {total} samples, more than \
+                 the {MAX_SAMPLES} of one check"
+            ),
+        ));
+    }
+    Ok(())
 }
 
 /// The limits a trajectory is checked against (the rotor thrust limits come from
@@ -108,19 +126,19 @@ impl Default for FeasibilityLimits {
 }
 
 impl FeasibilityLimits {
-    /// Checks the limits.
+    /// Checks the limits for a trajectory of `segments` segments.
     ///
     /// # Errors
     /// [`PlanError::InvalidInput`] for a body-rate limit that is not finite and
-    /// positive, or fewer than 2 samples per segment.
-    pub fn validate(&self) -> Result<(), PlanError> {
+    /// positive, or samples per segment outside [`check_samples_per_segment`]'s bounds.
+    pub fn validate(&self, segments: usize) -> Result<(), PlanError> {
         if !(self.max_body_rate.is_finite() && self.max_body_rate > 0.0) {
             return Err(PlanError::invalid(
                 "max_body_rate",
                 format!("must be finite and positive, got {}", self.max_body_rate),
             ));
         }
-        check_samples_per_segment(self.samples_per_segment)?;
+        check_samples_per_segment(self.samples_per_segment, segments)?;
         Ok(())
     }
 }
@@ -249,7 +267,7 @@ impl Trajectory {
         cart: &CartProfile,
         limits: &FeasibilityLimits,
     ) -> Result<FeasibilityReport, PlanError> {
-        limits.validate()?;
+        limits.validate(self.segment_count())?;
         cart.validate()
             .map_err(|e| PlanError::invalid("cart", e.to_string()))?;
         if self.segment_count() == 0 {

@@ -36,12 +36,17 @@ pub mod hermite;
 pub mod polynomial;
 pub mod request;
 pub mod scaling;
+pub mod stop;
 pub mod timing;
 pub mod trajectory;
 pub mod yaw;
 
 pub use error::PlanError;
-pub use request::{CorridorMode, EndConditions, MAX_CORRIDOR_SAMPLES, PlanRequest};
+pub use request::{
+    CorridorMode, EndConditions, MAX_CORRIDOR_POINTS, MAX_CORRIDOR_SAMPLES, MAX_SEGMENTS,
+    PlanRequest,
+};
+pub use stop::Stop;
 pub use trajectory::{Trajectory, YawTrack};
 
 /// Which solver to use.
@@ -69,14 +74,42 @@ pub fn plan(request: &PlanRequest) -> Result<Trajectory, PlanError> {
 /// # Errors
 /// As [`plan`].
 pub fn plan_with(request: &PlanRequest, method: Method) -> Result<Trajectory, PlanError> {
+    plan_stoppable(request, method, None)
+}
+
+/// Plans a trajectory, asking `stop` between the QP solver's iterations and
+/// before each solve whether to give up (see [`stop`]).
+///
+/// # Errors
+/// As [`plan`], and [`PlanError::Interrupted`] as soon as `stop` is requested.
+pub fn plan_until(
+    request: &PlanRequest,
+    method: Method,
+    stop: &Stop,
+) -> Result<Trajectory, PlanError> {
+    plan_stoppable(request, method, Some(stop))
+}
+
+fn plan_stoppable(
+    request: &PlanRequest,
+    method: Method,
+    stop: Option<&Stop>,
+) -> Result<Trajectory, PlanError> {
     request.validate()?;
     let durations = match &request.durations {
         Some(d) => d.clone(),
         None => timing::allocate(request)?,
     };
-    let solve = |durations: &[f64]| match (method, request.has_corridor()) {
-        (Method::Auto, false) => hermite::solve(request, durations),
-        _ => corridor::solve(request, durations),
+    let solve = |durations: &[f64]| {
+        if stop.is_some_and(Stop::requested) {
+            return Err(PlanError::Interrupted);
+        }
+        match (method, request.has_corridor()) {
+            (Method::Auto, false) => hermite::solve(request, durations),
+            _ => corridor::CorridorQp::build(request, durations)?
+                .solve_until(&corridor::QpSettings::default(), stop)
+                .map(|(trajectory, _)| trajectory),
+        }
     };
     let durations = match (request.durations.is_none(), request.time_penalty) {
         (true, Some(penalty)) => timing::refine(&durations, penalty, &solve)?,

@@ -81,6 +81,17 @@ impl EndConditions {
 /// corridor needs (the default is 10), and a million would take gigabytes.
 pub const MAX_CORRIDOR_SAMPLES: usize = 1000;
 
+/// The most corridor points of one plan: corridor segments times
+/// `corridor_samples` (sampled) or times `degree + 1` control points
+/// (guaranteed). Each point adds four QP rows; Clarabel's setup (ordering and
+/// symbolic factorisation, which cannot be interrupted) takes about 1.5 s at
+/// this size and grows faster than linearly beyond it (6 s at 200 000).
+pub const MAX_CORRIDOR_POINTS: usize = 50_000;
+
+/// The most segments of one plan. The direct solve is linear in them (about
+/// 1 s for this many), and no corridor or mission needs more.
+pub const MAX_SEGMENTS: usize = 10_000;
+
 /// A complete planning problem.
 #[derive(Debug, Clone, PartialEq)]
 pub struct PlanRequest {
@@ -163,6 +174,16 @@ impl PlanRequest {
             return Err(PlanError::invalid(
                 "waypoints",
                 format!("need at least 2 waypoints, got {}", self.waypoints.len()),
+            ));
+        }
+        if self.waypoints.len() > MAX_SEGMENTS + 1 {
+            return Err(PlanError::invalid(
+                "waypoints",
+                format!(
+                    "at most {} waypoints ({MAX_SEGMENTS} segments) in one plan, got {}",
+                    MAX_SEGMENTS + 1,
+                    self.waypoints.len()
+                ),
             ));
         }
         for (i, w) in self.waypoints.iter().enumerate() {
@@ -292,6 +313,22 @@ impl PlanRequest {
                     format!(
                         "must be between 1 and {MAX_CORRIDOR_SAMPLES} per segment, got {}",
                         self.corridor_samples
+                    ),
+                ));
+            }
+            let constrained = widths.iter().filter(|w| w.is_finite()).count();
+            let (field, per_segment, what) = match self.corridor_mode {
+                CorridorMode::Sampled => ("corridor_samples", self.corridor_samples, "samples"),
+                CorridorMode::Guaranteed => ("corridor", self.degree + 1, "control points"),
+            };
+            let points = constrained.saturating_mul(per_segment);
+            if points > MAX_CORRIDOR_POINTS {
+                return Err(PlanError::invalid(
+                    field,
+                    format!(
+                        "{constrained} corridor segments × {per_segment} ({what}) make {points} \
+                         corridor points, more than the {MAX_CORRIDOR_POINTS} of one plan: fewer \
+                         samples per segment, or split the plan"
                     ),
                 ));
             }

@@ -2,6 +2,7 @@
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic, missing_docs)]
 mod corridor;
 mod feasibility;
+mod limits;
 mod problems;
 mod properties;
 mod timing;

@@ -112,7 +112,7 @@ impl PyController {
         vehicle: &PyVehicle,
         gains: Option<&Bound<'_, PyAny>>,
         cart_aware: bool,
-        rate: f64,
+        #[pyo3(from_py_with = crate::scalars::real::rate)] rate: f64,
         motor_lag_compensation: Option<bool>,
     ) -> PyResult<Self> {
         let build = || -> PyResult<Self> {
@@ -155,9 +155,9 @@ impl PyController {
         py: Python<'py>,
         state: &Bound<'py, PyAny>,
         reference: &Bound<'py, PyAny>,
-        cart_angle: f64,
-        cart_rate: f64,
-        cart_acceleration: f64,
+        #[pyo3(from_py_with = crate::scalars::real::cart_angle)] cart_angle: f64,
+        #[pyo3(from_py_with = crate::scalars::real::cart_rate)] cart_rate: f64,
+        #[pyo3(from_py_with = crate::scalars::real::cart_acceleration)] cart_acceleration: f64,
     ) -> PyResult<NdArray<'py>> {
         let mut step = || -> PyResult<NdArray<'py>> {
             let observation = read_state(state)?;

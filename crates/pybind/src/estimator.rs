@@ -294,12 +294,12 @@ impl PyParameterEkf {
     fn update(
         &mut self,
         gyro: &Bound<'_, PyAny>,
-        accel_z: f64,
+        #[pyo3(from_py_with = crate::scalars::real::accel_z)] accel_z: f64,
         u_in: &Bound<'_, PyAny>,
-        dt: f64,
-        cart_angle: Option<f64>,
-        cart_rate: f64,
-        cart_acceleration: f64,
+        #[pyo3(from_py_with = crate::scalars::real::dt)] dt: f64,
+        #[pyo3(from_py_with = crate::scalars::optional_real::cart_angle)] cart_angle: Option<f64>,
+        #[pyo3(from_py_with = crate::scalars::real::cart_rate)] cart_rate: f64,
+        #[pyo3(from_py_with = crate::scalars::real::cart_acceleration)] cart_acceleration: f64,
     ) -> PyResult<bool> {
         let narrowed = |e| narrow::<PyEstimatorError>(gyro.py(), e);
         let g = Vector3::from(single_row::<3>("gyro", gyro).map_err(narrowed)?);

@@ -38,6 +38,8 @@ mod logs;
 mod planner;
 mod px4;
 mod quaternion;
+mod scalars;
+mod signals;
 mod sim;
 mod simulate;
 mod vehicle;

@@ -5,13 +5,16 @@
 use nalgebra::Vector3;
 use numpy::{AllowTypeChange, PyArrayLikeDyn};
 use pyo3::prelude::*;
-use quadcart_planner::{CorridorMode, EndConditions, PlanError, PlanRequest, Trajectory};
+use quadcart_planner::{
+    CorridorMode, EndConditions, Method, PlanError, PlanRequest, Trajectory, plan_until,
+};
 
 use pyo3::types::PyDict;
 use quadcart_planner::feasibility::{FeasibilityLimits, check_samples_per_segment};
 
 use crate::arrays::{NdArray, float_text, read_rows, shape_text, to_array};
 use crate::errors::{PlanError as PyPlanError, RaisePy, ResultExt, invalid, narrow};
+use crate::signals::SignalWatch;
 use crate::simulate::cart_profile;
 use crate::vehicle::PyVehicle;
 
@@ -104,17 +107,18 @@ pub fn plan(
     py: Python<'_>,
     waypoints: &Bound<'_, PyAny>,
     durations: Option<&Bound<'_, PyAny>>,
-    derivative: i64,
-    degree: usize,
+    #[pyo3(from_py_with = crate::scalars::integer::derivative)] derivative: i64,
+    #[pyo3(from_py_with = crate::scalars::integer::degree)] degree: i64,
     start: Option<&Bound<'_, PyAny>>,
     end: Option<&Bound<'_, PyAny>>,
     corridor: Option<&Bound<'_, PyAny>>,
-    corridor_samples: i64,
+    #[pyo3(from_py_with = crate::scalars::integer::corridor_samples)] corridor_samples: i64,
     corridor_mode: &str,
     yaw: Option<&Bound<'_, PyAny>>,
-    max_speed: Option<f64>,
+    #[pyo3(from_py_with = crate::scalars::optional_real::max_speed)] max_speed: Option<f64>,
+    #[pyo3(from_py_with = crate::scalars::optional_real::max_acceleration)]
     max_acceleration: Option<f64>,
-    time_penalty: Option<f64>,
+    #[pyo3(from_py_with = crate::scalars::optional_real::time_penalty)] time_penalty: Option<f64>,
 ) -> PyResult<PyTrajectory> {
     let parse_and_solve = || -> PyResult<PyTrajectory> {
         let points = read_rows::<3>("waypoints", waypoints)?;
@@ -131,7 +135,7 @@ pub fn plan(
                 .map(|d| vector("durations", d, None))
                 .transpose()?,
             derivative,
-            degree,
+            degree: count("degree", degree)?,
             start: end_conditions("start", start, derivative)?,
             end: end_conditions("end", end, derivative)?,
             corridor: corridor.map(|c| corridor_widths(c, m)).transpose()?,
@@ -143,8 +147,15 @@ pub fn plan(
             time_penalty,
             waypoints,
         };
-        let trajectory = py.detach(|| quadcart_planner::plan(&request)).py()?;
-        Ok(PyTrajectory { inner: trajectory })
+        let signals = SignalWatch::default();
+        let stop = signals.stop();
+        let planned = py.detach(|| plan_until(&request, Method::Auto, &stop));
+        if let Some(interrupt) = signals.take() {
+            return Err(interrupt);
+        }
+        Ok(PyTrajectory {
+            inner: planned.py()?,
+        })
     };
     parse_and_solve().map_err(|e| narrow::<PyPlanError>(py, e))
 }
@@ -180,7 +191,7 @@ impl PyTrajectory {
         &self,
         py: Python<'py>,
         t: &Bound<'py, PyAny>,
-        derivative: i64,
+        #[pyo3(from_py_with = crate::scalars::integer::derivative)] derivative: i64,
     ) -> PyResult<NdArray<'py>> {
         let (times, single) = Self::times(t).map_err(|e| narrow::<PyPlanError>(py, e))?;
         let derivative = count("derivative", derivative)?;
@@ -200,7 +211,7 @@ impl PyTrajectory {
         &self,
         py: Python<'py>,
         t: &Bound<'py, PyAny>,
-        derivative: i64,
+        #[pyo3(from_py_with = crate::scalars::integer::derivative)] derivative: i64,
     ) -> PyResult<NdArray<'py>> {
         let (times, _) = Self::times(t).map_err(|e| narrow::<PyPlanError>(py, e))?;
         let derivative = count("derivative", derivative)?;
@@ -299,9 +310,14 @@ impl PyTrajectory {
     /// How far the trajectory leaves its corridors on a grid of
     /// `samples_per_segment` points per segment, m (0 when inside).
     #[pyo3(signature = (samples_per_segment = 1000))]
-    fn max_corridor_violation(&self, py: Python<'_>, samples_per_segment: i64) -> PyResult<f64> {
+    fn max_corridor_violation(
+        &self,
+        py: Python<'_>,
+        #[pyo3(from_py_with = crate::scalars::integer::samples_per_segment)]
+        samples_per_segment: i64,
+    ) -> PyResult<f64> {
         let n = count("samples_per_segment", samples_per_segment)?;
-        check_samples_per_segment(n).py()?;
+        check_samples_per_segment(n, self.inner.segment_count()).py()?;
         Ok(py.detach(|| self.inner.max_corridor_violation(n)))
     }
 
@@ -315,7 +331,8 @@ impl PyTrajectory {
         py: Python<'py>,
         vehicle: &Bound<'py, PyVehicle>,
         cart: Option<&Bound<'py, PyAny>>,
-        max_body_rate: f64,
+        #[pyo3(from_py_with = crate::scalars::real::max_body_rate)] max_body_rate: f64,
+        #[pyo3(from_py_with = crate::scalars::integer::samples_per_segment)]
         samples_per_segment: i64,
     ) -> PyResult<Bound<'py, PyDict>> {
         let profile = cart_profile(cart)?;

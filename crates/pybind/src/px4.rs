@@ -308,7 +308,7 @@ fn load_ulog<'py>(
     source: &str,
     motor_order: Option<&Bound<'py, PyAny>>,
     pwm_limits: Option<&Bound<'py, PyAny>>,
-    command_delay: f64,
+    #[pyo3(from_py_with = crate::scalars::real::command_delay)] command_delay: f64,
     frame: Option<&str>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let run = || -> PyResult<Bound<'py, PyDict>> {
@@ -336,8 +336,8 @@ fn window<'py>(
     t: &Bound<'py, PyAny>,
     u_in: &Bound<'py, PyAny>,
     path: String,
-    min_command: f64,
-    hover_fraction: f64,
+    #[pyo3(from_py_with = crate::scalars::real::min_command)] min_command: f64,
+    #[pyo3(from_py_with = crate::scalars::real::hover_fraction)] hover_fraction: f64,
 ) -> PyResult<(f64, f64)> {
     let run = || -> PyResult<(f64, f64)> {
         let t = column("t", t)?;
@@ -397,16 +397,16 @@ fn identify<'py>(
     path: PathBuf,
     vehicle: Option<&Bound<'py, PyVehicle>>,
     window: Option<&Bound<'py, PyAny>>,
-    min_command: f64,
-    hover_fraction: f64,
+    #[pyo3(from_py_with = crate::scalars::real::min_command)] min_command: f64,
+    #[pyo3(from_py_with = crate::scalars::real::hover_fraction)] hover_fraction: f64,
     source: &str,
     motor_order: Option<&Bound<'py, PyAny>>,
     pwm_limits: Option<&Bound<'py, PyAny>>,
-    command_delay: f64,
+    #[pyo3(from_py_with = crate::scalars::real::command_delay)] command_delay: f64,
     commands: &str,
-    cart_angle: Option<f64>,
-    mass: Option<f64>,
-    time_constant: Option<f64>,
+    #[pyo3(from_py_with = crate::scalars::optional_real::cart_angle)] cart_angle: Option<f64>,
+    #[pyo3(from_py_with = crate::scalars::optional_real::mass)] mass: Option<f64>,
+    #[pyo3(from_py_with = crate::scalars::optional_real::time_constant)] time_constant: Option<f64>,
     frame: Option<&str>,
     estimate_all: bool,
     motor_model: &str,
@@ -718,7 +718,7 @@ fn write_ulog(
     topics: &Bound<'_, PyAny>,
     parameters: Option<&Bound<'_, PyDict>>,
     info: Option<&Bound<'_, PyDict>>,
-    start_timestamp_us: u64,
+    #[pyo3(from_py_with = crate::scalars::integer::start_timestamp_us)] start_timestamp_us: i64,
 ) -> PyResult<()> {
     let run = || -> PyResult<()> {
         if topics.is_instance_of::<PyString>() || topics.is_instance_of::<PyDict>() {
@@ -737,6 +737,11 @@ fn write_ulog(
             .transpose()?
             .unwrap_or_default();
         let info = info.map(info_values).transpose()?.unwrap_or_default();
+        let start_timestamp_us = u64::try_from(start_timestamp_us).map_err(|_| {
+            invalid(format!(
+                "`start_timestamp_us`: must not be negative, got {start_timestamp_us}"
+            ))
+        })?;
         py.detach(|| write(&path, start_timestamp_us, &data, &parameters, &info))
             .py()
     };

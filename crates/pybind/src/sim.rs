@@ -15,6 +15,7 @@ use crate::arrays::{NdArray, to_array};
 use crate::dicts::{from_dict, to_dict};
 use crate::errors::{ResultExt, narrow};
 use crate::planner::PyTrajectory;
+use crate::signals::SignalWatch;
 
 /// A simulation scenario (the schema of `docs/scenario.md`), validated when
 /// it is flown.
@@ -111,13 +112,14 @@ fn simulate(
                         )
                     })
                     .transpose()?;
+                let signals = SignalWatch::default();
                 let mut watch = Interruptible {
                     recorder: recorder.as_mut(),
                     steps: 0,
-                    pending: None,
+                    signals: signals.clone(),
                 };
                 let result = sim.run_observed(&mut watch);
-                let pending = watch.pending.take();
+                let pending = signals.take();
                 let (flight, summary) = match &mut recorder {
                     Some(recorder) => recorder.finish_after(result)?,
                     None => result?,
@@ -140,14 +142,14 @@ fn simulate(
 }
 
 /// The observer of a Python `simulate`: the log's recorder, if any, and a
-/// check for signals (Ctrl-C) every [`SIGNAL_CHECK_STEPS`] controller steps,
-/// which takes the GIL for a moment. A pending `KeyboardInterrupt` stops the
-/// run like the command's Ctrl-C: the flight so far is kept, the log
-/// finished, and the interrupt raised after.
+/// check for signals (Ctrl-C) every [`SIGNAL_CHECK_STEPS`] controller steps
+/// ([`crate::signals`]). A pending `KeyboardInterrupt` stops the run like the
+/// command's Ctrl-C: the flight so far is kept, the log finished, and the
+/// interrupt raised after.
 struct Interruptible<'a> {
     recorder: Option<&'a mut Recorder>,
     steps: u64,
-    pending: Option<PyErr>,
+    signals: SignalWatch,
 }
 
 /// Controller steps between two signal checks (about 5 ms of wall clock at
@@ -172,11 +174,8 @@ impl Observer for Interruptible<'_> {
             r.sample(sample)?;
         }
         self.steps += 1;
-        if self.steps.is_multiple_of(SIGNAL_CHECK_STEPS)
-            && self.pending.is_none()
-            && let Err(err) = Python::attach(|py| py.check_signals())
-        {
-            self.pending = Some(err);
+        if self.steps.is_multiple_of(SIGNAL_CHECK_STEPS) {
+            self.signals.interrupted();
         }
         Ok(())
     }
@@ -189,7 +188,7 @@ impl Observer for Interruptible<'_> {
     }
 
     fn interrupted(&self) -> bool {
-        self.pending.is_some()
+        self.signals.raised()
     }
 }
 

@@ -26,7 +26,7 @@ const MAX_STEPS: usize = 10_000_000;
 pub fn hover_command<'py>(
     py: Python<'py>,
     vehicle: &Bound<'py, PyVehicle>,
-    cart_angle: f64,
+    #[pyo3(from_py_with = crate::scalars::real::cart_angle)] cart_angle: f64,
 ) -> PyResult<NdArray<'py>> {
     check_finite("cart_angle", cart_angle)?;
     let u = Dynamics::new(*vehicle.get().inner())
@@ -305,8 +305,8 @@ pub fn simulate_open_loop<'py>(
     py: Python<'py>,
     vehicle: &Bound<'py, PyVehicle>,
     u_in: &Bound<'py, PyAny>,
-    duration: f64,
-    dt: f64,
+    #[pyo3(from_py_with = crate::scalars::real::duration)] duration: f64,
+    #[pyo3(from_py_with = crate::scalars::real::dt)] dt: f64,
     initial_state: Option<&Bound<'py, PyAny>>,
     cart: Option<&Bound<'py, PyAny>>,
     coupling: &str,

@@ -136,7 +136,7 @@ impl PyVehicle {
     fn mass_properties<'py>(
         &self,
         py: Python<'py>,
-        cart_angle: f64,
+        #[pyo3(from_py_with = crate::scalars::real::cart_angle)] cart_angle: f64,
     ) -> PyResult<(f64, NdArray<'py>, NdArray<'py>)> {
         check_finite("cart_angle", cart_angle)?;
         let mp = self.inner.mass_properties(cart_angle);
@@ -273,7 +273,11 @@ impl PyCart {
     }
 
     /// Cart position (its centre of mass) at `angle` (rad), body frame, m.
-    fn position<'py>(&self, py: Python<'py>, angle: f64) -> PyResult<NdArray<'py>> {
+    fn position<'py>(
+        &self,
+        py: Python<'py>,
+        #[pyo3(from_py_with = crate::scalars::real::angle)] angle: f64,
+    ) -> PyResult<NdArray<'py>> {
         check_finite("angle", angle)?;
         vector(py, &self.inner.position(angle))
     }

@@ -48,6 +48,7 @@ if TYPE_CHECKING:
     from matplotlib.gridspec import SubplotSpec as _SubplotSpec  # type: ignore[import-not-found, unused-ignore]
 
 __all__ = [
+    "MAX_SAMPLES",
     "PARAMETER_LABELS",
     "IdentifiedFlight",
     "TrackedFlight",
@@ -61,6 +62,10 @@ _Array = NDArray[np.float64]
 _Corridor = Union[float, Sequence[Optional[float]], ArrayLike, None]
 # mpl_toolkits.mplot3d ships without type information: its axes are Any here.
 _Axes3D = Any
+
+MAX_SAMPLES = 100_000
+"""The most sample times of :func:`trajectory`: far more than a figure shows
+(a pixel is a few hundred of them), while the samples stay a few MB."""
 
 PARAMETER_LABELS: dict[str, tuple[str, str]] = {
     "max_thrust_over_mass": (r"$A_F\Omega_{max}^2/m$", "m/s²"),
@@ -631,7 +636,7 @@ def trajectory(
     unconstrained
         The same setpoints planned without corridors, drawn beside ``traj``.
     samples
-        Number of sample times (at least 2).
+        Number of sample times, 2 to :data:`MAX_SAMPLES`.
 
     Returns
     -------
@@ -649,8 +654,8 @@ def trajectory(
         raise QuadcartError(f"`waypoints`: expected at least 2 setpoints, got {len(points)}")
     if not np.all(np.isfinite(points)):
         raise QuadcartError("`waypoints`: must be finite")
-    if isinstance(samples, bool) or not isinstance(samples, int) or samples < 2:
-        raise QuadcartError(f"`samples`: expected an integer >= 2, got {samples!r}")
+    if isinstance(samples, bool) or not isinstance(samples, int) or not 2 <= samples <= MAX_SAMPLES:
+        raise QuadcartError(f"`samples`: expected an integer from 2 to {MAX_SAMPLES}, got {samples!r}")
     widths = _corridor_widths(traj.corridor if corridor is None else corridor, len(points) - 1)
     solids = _corridors(points, widths)
 

@@ -1,0 +1,110 @@
+//! Reading scalar arguments (numbers and counts) so that an error names them.
+//!
+//! pyo3 reads an `f64` or an integer from `True` as 1 (a `bool` is an `int`
+//! in Python), and its own conversion errors name the argument only in an
+//! exception note, not in the message. Every scalar argument is therefore
+//! declared with `#[pyo3(from_py_with = scalars::real::rate)]` (or
+//! `optional_real`, `integer`): one reader per argument name, generated
+//! below, that refuses booleans, strings, bytes and complex numbers with a
+//! `QuadcartError` such as `` `rate`: expected a real number (float or int),
+//! got bool ``. Ranges (finite, positive, ...) stay with the Rust crates,
+//! which check every value whatever its origin.
+
+use pyo3::prelude::*;
+use pyo3::types::{PyBool, PyFloat, PyInt};
+
+use crate::errors::invalid;
+
+/// The type name of `obj` as Python prints it (`bool`, `str`, `numpy.bool`).
+fn type_name(obj: &Bound<'_, PyAny>) -> String {
+    let ty = obj.get_type();
+    let name = ty
+        .name()
+        .map_or_else(|_| "object".to_owned(), |n| n.to_string());
+    match ty.module().map(|m| m.to_string()) {
+        Ok(module) if module != "builtins" => format!("{module}.{name}"),
+        _ => name,
+    }
+}
+
+/// Whether numpy's dtype of `obj`, if it has one, is of this kind.
+fn has_dtype_kind(obj: &Bound<'_, PyAny>, kinds: &[char]) -> bool {
+    obj.getattr("dtype")
+        .and_then(|dtype| dtype.getattr("kind"))
+        .and_then(|kind| kind.extract::<char>())
+        .is_ok_and(|kind| kinds.contains(&kind))
+}
+
+/// Reads a real number: a Python `float` or `int`, or a numpy float or
+/// integer scalar. Booleans and everything else are a `QuadcartError` naming
+/// `name`.
+pub(crate) fn real(name: &str, obj: &Bound<'_, PyAny>) -> PyResult<f64> {
+    let numeric = obj.is_instance_of::<PyFloat>()
+        || (obj.is_instance_of::<PyInt>() && !obj.is_instance_of::<PyBool>())
+        || has_dtype_kind(obj, &['f', 'i', 'u']);
+    if !numeric {
+        return Err(invalid(format!(
+            "`{name}`: expected a real number (float or int), got {}",
+            type_name(obj)
+        )));
+    }
+    obj.extract::<f64>()
+        .map_err(|err| invalid(format!("`{name}`: expected a real number ({err})")))
+}
+
+/// [`real`], or `None` for Python's `None`.
+pub(crate) fn optional_real(name: &str, obj: &Bound<'_, PyAny>) -> PyResult<Option<f64>> {
+    if obj.is_none() {
+        return Ok(None);
+    }
+    real(name, obj).map(Some)
+}
+
+/// Reads an integer: a Python `int` or a numpy integer scalar, never a
+/// `bool` or a float. Its range is the caller's to check (a negative count
+/// is an error of the crate that counts).
+pub(crate) fn integer(name: &str, obj: &Bound<'_, PyAny>) -> PyResult<i64> {
+    let integral = (obj.is_instance_of::<PyInt>() && !obj.is_instance_of::<PyBool>())
+        || has_dtype_kind(obj, &['i', 'u']);
+    if !integral {
+        return Err(invalid(format!(
+            "`{name}`: expected an integer, got {}",
+            type_name(obj)
+        )));
+    }
+    obj.extract::<i64>()
+        .map_err(|_| invalid(format!("`{name}`: {obj} does not fit in 64 bits")))
+}
+
+/// One reader per argument name, for `#[pyo3(from_py_with = ...)]`, which
+/// passes no name.
+macro_rules! readers {
+    ($read:ident -> $ty:ty: $($name:ident),+ $(,)?) => {$(
+        #[doc = concat!("Reads the argument `", stringify!($name), "` with [`", stringify!($read), "`](super::", stringify!($read), ").")]
+        pub(crate) fn $name(obj: &pyo3::Bound<'_, pyo3::PyAny>) -> pyo3::PyResult<$ty> {
+            super::$read(stringify!($name), obj)
+        }
+    )+};
+}
+
+/// Readers of the real-number arguments.
+pub(crate) mod real {
+    readers!(real -> f64:
+        rate, cart_angle, cart_rate, cart_acceleration, accel_z, dt, duration,
+        max_body_rate, command_delay, min_command, hover_fraction, angle,
+    );
+}
+
+/// Readers of the real-number arguments that may be `None`.
+pub(crate) mod optional_real {
+    readers!(optional_real -> Option<f64>:
+        max_speed, max_acceleration, time_penalty, cart_angle, mass, time_constant,
+    );
+}
+
+/// Readers of the integer arguments.
+pub(crate) mod integer {
+    readers!(integer -> i64:
+        derivative, degree, corridor_samples, samples_per_segment, start_timestamp_us,
+    );
+}

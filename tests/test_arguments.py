@@ -1,0 +1,93 @@
+"""Scalar arguments: booleans, strings, bytes and complex numbers are refused by name.
+
+pyo3 used to read ``True`` as 1.0 (``plan(max_speed=True)`` planned at 1 m/s) and
+named a wrong type only in an exception note.
+"""
+
+from __future__ import annotations
+
+import contextlib
+from typing import Any, Callable, Iterator
+
+import numpy as np
+import pytest
+
+import quadcart
+
+VEHICLE = quadcart.Vehicle.prometheus()
+LINE = [[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [2.0, 1.0, 0.0]]
+STATE = {"position": [0.0, 0.0, 0.0], "velocity": [0.0, 0.0, 0.0], "attitude": [1.0, 0.0, 0.0, 0.0], "omega": [0.0, 0.0, 0.0]}
+
+
+@contextlib.contextmanager
+def _nothing() -> Iterator[None]:
+    yield
+
+
+def _controller(**kw: Any) -> Any:
+    return quadcart.Controller(VEHICLE, **kw)
+
+
+def _command(**kw: Any) -> Any:
+    return quadcart.Controller(VEHICLE).command(STATE, {"position": [0.0, 0.0, 0.0]}, **kw)
+
+
+def _ekf_update(**kw: Any) -> Any:
+    args = {"accel_z": 9.81, "dt": 0.005, **kw}
+    return quadcart.ParameterEkf(VEHICLE).update([0.0, 0.0, 0.0], args.pop("accel_z"), [0.5] * 4, args.pop("dt"), **args)
+
+
+def _plan(**kw: Any) -> Any:
+    if "max_speed" in kw or "max_acceleration" in kw or "time_penalty" in kw:
+        return quadcart.plan(LINE, **{"max_speed": 1.0, "max_acceleration": 1.0, **kw})
+    return quadcart.plan(LINE, [1.0, 1.0], **kw)
+
+
+# (argument, call taking it as a keyword, a valid value exact in float32)
+CASES: list[tuple[str, Callable[..., Any], float]] = [
+    ("rate", _controller, 222.0),
+    ("cart_angle", _command, 0.25),
+    ("cart_rate", _command, 0.25),
+    ("cart_acceleration", _command, 0.25),
+    ("accel_z", _ekf_update, 9.8125),
+    ("dt", _ekf_update, 0.0078125),
+    ("cart_rate", _ekf_update, 0.0),
+    ("max_speed", _plan, 2.0),
+    ("max_acceleration", _plan, 2.0),
+    ("time_penalty", _plan, 1.0),
+    ("derivative", _plan, 3),
+    ("degree", _plan, 9),
+    ("corridor_samples", _plan, 20),
+    ("cart_angle", lambda **kw: quadcart.hover_command(VEHICLE, **kw), 0.25),
+    ("cart_angle", lambda **kw: VEHICLE.mass_properties(**kw), 0.25),
+    ("duration", lambda **kw: quadcart.simulate_open_loop(VEHICLE, [0.5] * 4, dt=0.001953125, **kw), 0.015625),
+    ("dt", lambda **kw: quadcart.simulate_open_loop(VEHICLE, [0.5] * 4, 0.015625, **kw), 0.001953125),
+    ("samples_per_segment", lambda **kw: quadcart.plan(LINE, [1.0, 1.0]).max_corridor_violation(**kw), 50),
+    ("max_body_rate", lambda **kw: quadcart.plan(LINE, [1.0, 1.0]).check_feasibility(VEHICLE, **kw), 5.0),
+]
+IDS = [f"{call.__name__}-{name}" for name, call, _ in CASES]
+
+
+@pytest.mark.parametrize(("name", "call", "valid"), CASES, ids=IDS)
+@pytest.mark.parametrize("value", [True, False, "1", b"1", 1 + 0j, np.bool_(True), [1.0], None], ids=repr)
+def test_a_number_of_the_wrong_type_is_refused_by_name(
+    name: str, call: Callable[..., Any], valid: float, value: object
+) -> None:
+    if value is None and name in {"max_speed", "max_acceleration", "time_penalty"}:
+        # None is the documented "not given": fine for the penalty, needed for the others.
+        with pytest.raises(quadcart.PlanError, match=rf"^`{name}`: needed") if name != "time_penalty" else _nothing():
+            call(**{name: value})
+        return
+    with pytest.raises(quadcart.QuadcartError, match=rf"^`{name}`: expected (a real number|an integer)"):
+        call(**{name: value})
+
+
+@pytest.mark.parametrize(("name", "call", "valid"), CASES, ids=IDS)
+def test_numpy_scalars_are_numbers(name: str, call: Callable[..., Any], valid: float) -> None:
+    scalar = np.int32(valid) if isinstance(valid, int) else np.float32(valid)
+    given, plain = call(**{name: scalar}), call(**{name: valid})
+    assert type(given) is type(plain)
+    if isinstance(plain, quadcart.Trajectory):
+        given, plain = given.coefficients, plain.coefficients
+    if not isinstance(plain, quadcart.Controller):
+        np.testing.assert_equal(given, plain)
