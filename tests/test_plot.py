@@ -155,7 +155,8 @@ def flight() -> Any:
     scenario = quadcart.Scenario.default().to_dict()
     scenario["trajectory"].update(max_speed=5.0, max_acceleration=12.0)
     scenario["duration"] = 8.0
-    return quadcart.simulate(scenario)
+    with pytest.warns(quadcart.InfeasibleWarning):
+        return quadcart.simulate(scenario)
 
 
 @dataclass

@@ -193,3 +193,17 @@ def test_a_flight_longer_than_an_hour_is_an_error_before_anything_is_allocated(d
     scenario["duration"] = duration
     with pytest.raises(quadcart.SimError, match="`duration`.*more than the 3600 s"):
         quadcart.simulate(scenario)
+
+
+def test_an_infeasible_plan_is_flown_after_a_warning() -> None:
+    import warnings
+
+    fast = {"trajectory": {"waypoints": [[0, 0, 1], [4, 0, 1], [0, 0, 1]], "durations": [0.5, 0.5]}}
+    with pytest.warns(quadcart.InfeasibleWarning, match="cannot fly the planned trajectory: rotor"):
+        flight = quadcart.simulate(fast)
+    assert flight.saturated.max() > 0
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", quadcart.InfeasibleWarning)
+        with pytest.raises(quadcart.InfeasibleWarning):
+            quadcart.simulate(fast)
+        quadcart.simulate(quadcart.Scenario.default())  # feasible: no warning

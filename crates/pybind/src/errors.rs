@@ -1,7 +1,8 @@
 //! The one place where Rust errors become Python exceptions.
 //!
 //! Every exception of the module derives from [`QuadcartError`], itself a
-//! `ValueError`, and carries the Rust error's `Display` text as its message.
+//! `ValueError`, and carries the Rust error's `Display` text as its message;
+//! the one warning, [`InfeasibleWarning`], is a `UserWarning`.
 //! Two tables below say everything: `exceptions!` declares each Python class
 //! with its base (and adds it to the module), `raises!` maps each Rust error
 //! type to its class. A crate that brings an error type, such as the planner's
@@ -19,7 +20,7 @@
 //! `EstimatorError`, as `quadcart.identify` raises it.
 
 use pyo3::create_exception;
-use pyo3::exceptions::{PyOSError, PyValueError};
+use pyo3::exceptions::{PyOSError, PyUserWarning, PyValueError};
 use pyo3::prelude::*;
 use quadcart_core::CoreError;
 use quadcart_core::vehicle::VehicleFileError;
@@ -45,6 +46,7 @@ exceptions! {
     PlanError(QuadcartError) = "A trajectory could not be planned: invalid request, infeasible corridors or an inaccurate solve. A subclass of QuadcartError.",
     ControlError(QuadcartError) = "The controller rejected its gains, model or inputs. A subclass of QuadcartError.",
     SimError(QuadcartError) = "A scenario is invalid or a simulation failed; the message names the field. A subclass of QuadcartError.",
+    InfeasibleWarning(PyUserWarning) = "simulate flies a plan the vehicle cannot fly (rotor thrust or body rate beyond its limits): the flight saturates. Not an error: turn it into one with warnings.simplefilter('error', InfeasibleWarning).",
     Px4Error(QuadcartError) = "A PX4 log (ULog) could not be read, lacks what was asked of it, or an argument is invalid; the message names the topic, parameter or argument. A subclass of QuadcartError.",
 }
 

@@ -13,7 +13,7 @@ use quadcart_sim::{Flight, Observer, Scenario, Simulation, Summary};
 
 use crate::arrays::{NdArray, to_array};
 use crate::dicts::{from_dict, to_dict};
-use crate::errors::{ResultExt, narrow};
+use crate::errors::{InfeasibleWarning, ResultExt, narrow};
 use crate::planner::PyTrajectory;
 use crate::signals::SignalWatch;
 
@@ -98,9 +98,24 @@ fn simulate(
 ) -> PyResult<PyFlightResult> {
     let run = || -> PyResult<PyFlightResult> {
         let scenario = read_scenario(scenario)?;
-        let (sim, flight, summary, pending) = py
+        let (sim, feasibility) = py
             .detach(|| -> Result<_, quadcart_sim::SimError> {
                 let sim = Simulation::new(&scenario)?;
+                let feasibility = sim.feasibility()?;
+                Ok((sim, feasibility))
+            })
+            .py()?;
+        if !feasibility.feasible {
+            let why = feasibility
+                .worst
+                .map_or_else(String::new, |w| format!(": {w}"));
+            let category = py.get_type::<InfeasibleWarning>();
+            let message =
+                format!("the vehicle cannot fly the planned trajectory{why}; flying it anyway");
+            PyErr::warn(py, &category, &std::ffi::CString::new(message)?, 1)?;
+        }
+        let (flight, summary, pending) = py
+            .detach(|| -> Result<_, quadcart_sim::SimError> {
                 let mut recorder = log
                     .as_ref()
                     .map(|path| {
@@ -124,7 +139,7 @@ fn simulate(
                     Some(recorder) => recorder.finish_after(result)?,
                     None => result?,
                 };
-                Ok((sim, flight, summary, pending))
+                Ok((flight, summary, pending))
             })
             .py()?;
         // Ctrl-C: the log is finished up to there; the interrupt is raised.

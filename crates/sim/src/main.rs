@@ -16,7 +16,6 @@ use clap::{CommandFactory, Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
 use quadcart_estimator::CommandTiming;
 use quadcart_planner::Trajectory;
-use quadcart_planner::feasibility::FeasibilityLimits;
 use quadcart_px4::Px4Error;
 use quadcart_sim::flight::Sample;
 use quadcart_sim::log::LogError;
@@ -51,6 +50,11 @@ enum Command {
         /// Print the summary as JSON on stdout (and nothing else).
         #[arg(long)]
         json: bool,
+        /// Fly the plan even if the vehicle cannot (rotor thrust or body rate
+        /// beyond its limits, as `quadcart plan` reports): a warning instead of
+        /// refusing with exit 2.
+        #[arg(long)]
+        allow_infeasible: bool,
     },
     /// Print the default scenario (or write it to a file).
     Scenario {
@@ -194,7 +198,15 @@ fn main() -> ExitCode {
             seed,
             duration,
             json,
-        } => simulate(scenario.as_deref(), &out, seed, duration, json),
+            allow_infeasible,
+        } => simulate(
+            scenario.as_deref(),
+            &out,
+            seed,
+            duration,
+            json,
+            allow_infeasible,
+        ),
         Command::Scenario { out } => print_scenario(out.as_deref()),
         Command::Plan { scenario, out } => plan(&scenario, out.as_deref()),
         Command::Inspect { file } => inspect(&file),
@@ -330,6 +342,7 @@ fn simulate(
     seed: Option<u64>,
     duration: Option<f64>,
     json: bool,
+    allow_infeasible: bool,
 ) -> Result<(), Failure> {
     if let Some(d) = duration.filter(|d| !(d.is_finite() && *d > 0.0)) {
         return Err(Failure::input(format!(
@@ -345,6 +358,22 @@ fn simulate(
         )));
     }
     let sim = load(path, seed, duration)?;
+    let origin = path.map_or_else(|| "<default scenario>".into(), |p| p.display().to_string());
+    let report = sim
+        .feasibility()
+        .map_err(|e| Failure::input(format!("{origin}: {e}")))?;
+    if !report.feasible {
+        let why = report.worst.map_or_else(String::new, |w| format!(": {w}"));
+        if !allow_infeasible {
+            return Err(Failure::input(format!(
+                "{origin}: the vehicle cannot fly the planned trajectory{why}; \
+                 pass --allow-infeasible to fly it anyway"
+            )));
+        }
+        eprintln!(
+            "warning: {origin}: the vehicle cannot fly the planned trajectory{why}; flying it anyway"
+        );
+    }
     let names = sim.parameter_names();
     let recorder = Recorder::create(out, sim.vehicle(), &sim.scenario().logging, &names)
         .map_err(|e| Failure::input(format!("--out: {}", naming(out, e))))?;
@@ -500,12 +529,8 @@ fn plan(path: &Path, out: Option<&Path>) -> Result<(), Failure> {
         .map(|out| create(out).map(|file| (out, file)))
         .transpose()?;
     let traj = sim.trajectory();
-    let report = traj
-        .check_feasibility(
-            sim.vehicle(),
-            sim.cart_profile(),
-            &FeasibilityLimits::default(),
-        )
+    let report = sim
+        .feasibility()
         .map_err(|e| Failure::input(format!("{}: {e}", path.display())))?;
     let violation = traj.max_corridor_violation(1000);
     println!(

@@ -30,6 +30,7 @@ use quadcart_core::sensors::{Imu, ImuConfig, ImuSample};
 use quadcart_core::vehicle::Vehicle;
 use quadcart_estimator::{EkfConfig, PARAMETER_COUNT, ParameterEkf, Parameters};
 use quadcart_planner::Trajectory;
+use quadcart_planner::feasibility::{FeasibilityLimits, FeasibilityReport};
 use rand_chacha::ChaCha8Rng;
 use rand_chacha::rand_core::SeedableRng;
 
@@ -214,6 +215,22 @@ impl Simulation {
     #[must_use]
     pub fn cart_profile(&self) -> &CartProfile {
         &self.profile
+    }
+
+    /// Whether the true vehicle can fly the planned trajectory with the cart's
+    /// profile: rotor thrusts and body rates within the default
+    /// [`FeasibilityLimits`] (the check of `quadcart plan`). A flight of an
+    /// infeasible plan saturates its rotors; the command refuses it unless
+    /// asked, Python warns.
+    ///
+    /// # Errors
+    /// [`SimError::Plan`] when the flatness map fails on the trajectory.
+    pub fn feasibility(&self) -> Result<FeasibilityReport, SimError> {
+        Ok(self.trajectory.check_feasibility(
+            &self.truth,
+            &self.profile,
+            &FeasibilityLimits::default(),
+        )?)
     }
 
     /// Names of the parameters the estimator reports (empty when it is off).

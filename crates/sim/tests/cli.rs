@@ -641,3 +641,40 @@ fn a_negative_duration_is_a_value_rejected_by_name() {
     }
     assert!(!out.exists());
 }
+
+#[test]
+fn an_infeasible_plan_is_refused_unless_allowed() {
+    // 4 m over 0.5 s and back: about 60 m/s², far beyond the Prometheus' rotors.
+    let body =
+        "[trajectory]\nwaypoints = [[0, 0, 1], [4, 0, 1], [0, 0, 1]]\ndurations = [0.5, 0.5]\n";
+    let dir = scratch("infeasible");
+    let path = dir.join("fast.toml");
+    std::fs::write(&path, body).unwrap();
+    let out = dir.join("fast.mcap");
+    let args = [
+        "simulate",
+        path.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ];
+    let refused = run(&args);
+    assert_eq!(refused.status.code(), Some(2));
+    let message = one_line_naming(&refused, "fast.toml");
+    assert!(
+        message.contains("cannot fly") && message.contains("--allow-infeasible"),
+        "{message}"
+    );
+    assert!(!out.exists(), "nothing is written for a refused plan");
+    // The plan command reports the same verdict.
+    let report = text(&run(&["plan", path.to_str().unwrap()]).stdout);
+    assert!(report.contains("feasible              NO"), "{report}");
+    // Allowed: one warning line, then the flight, and its log.
+    let flown = run(&[&args[..], &["--allow-infeasible", "--json"]].concat());
+    assert!(flown.status.success(), "{}", text(&flown.stderr));
+    let warning = text(&flown.stderr);
+    assert!(
+        warning.starts_with("warning: ") && warning.contains("cannot fly"),
+        "{warning}"
+    );
+    assert!(log::inspect(&out).unwrap().damage.is_none());
+}

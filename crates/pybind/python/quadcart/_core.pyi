@@ -18,6 +18,7 @@ __all__ = [
     "Controller",
     "EstimatorError",
     "FlightResult",
+    "InfeasibleWarning",
     "PlanError",
     "Px4Error",
     "QuadcartError",
@@ -64,6 +65,11 @@ class SimError(QuadcartError):
 class Px4Error(QuadcartError):
     """A PX4 log (ULog) could not be read, lacks what was asked of it, or an
     argument is invalid; the message names the topic, parameter or argument."""
+
+class InfeasibleWarning(UserWarning):
+    """``simulate`` flies a plan the vehicle cannot fly (rotor thrust or body rate
+    beyond its limits, as ``Trajectory.check_feasibility`` reports): the flight
+    saturates. Turn it into an error with ``warnings.simplefilter("error", InfeasibleWarning)``."""
 
 # ---- quaternion helpers --------------------------------------------------------
 
@@ -686,7 +692,9 @@ def simulate(
 ) -> FlightResult:
     """Flies ``scenario`` in closed loop (plan, physics, IMU, estimator,
     controller); with ``log``, also writes the MCAP flight log. The GIL is
-    released during the run."""
+    released during the run; Ctrl-C raises ``KeyboardInterrupt`` within
+    milliseconds, with the log finished. A plan the vehicle cannot fly is
+    flown after an :class:`InfeasibleWarning`. Raises :class:`SimError`."""
 
 def read_log(path: str | os.PathLike[str]) -> dict[str, dict[str, NDArray[np.float64]]]:
     """Every topic of a quadcart MCAP log as arrays: ``{topic: {"t": (N,), field:
