@@ -106,6 +106,8 @@ pub enum EstimatorError {
     },
     /// Fewer samples than an operation needs (the `identify` helper needs one).
     NoSamples,
+    /// Sample times that do not increase strictly (the `identify` helper).
+    NotIncreasing,
     /// The filter's covariance lost positive definiteness or became non-finite.
     /// The update that caused it was undone: the filter holds its previous state.
     Diverged {
@@ -164,6 +166,7 @@ impl fmt::Display for EstimatorError {
                 "`{argument}`: expected {expected} samples (the length of `t`), got {got}"
             ),
             Self::NoSamples => write!(f, "`t`: needs at least one sample"),
+            Self::NotIncreasing => write!(f, "`t`: sample times must increase strictly"),
             Self::Diverged { reason } => {
                 write!(f, "the filter diverged ({reason}); the update was undone")
             }

@@ -223,9 +223,11 @@ fn derivative(t: &[f64], y: &[f64]) -> Vec<f64> {
 ///
 /// # Errors
 /// [`EstimatorError::LengthMismatch`] or [`EstimatorError::NoSamples`] for the
-/// arrays, configuration errors as [`ParameterEkf::with_initial`], and any
-/// error of [`ParameterEkf::update`] with the index of its sample (a
-/// non-increasing `t` is an invalid `dt`).
+/// arrays; with the index of the first bad sample, [`EstimatorError::NonFinite`]
+/// for a non-finite `t` or `u_in` (every sample, also one the filter would not
+/// read) and [`EstimatorError::NotIncreasing`] for a `t` that does not increase
+/// strictly; configuration errors as [`ParameterEkf::with_initial`]; and any
+/// error of [`ParameterEkf::update`] with the index of its sample.
 pub fn identify(
     recording: &Recording<'_>,
     vehicle: &Vehicle,
@@ -266,6 +268,21 @@ pub fn identify(
             }
             .into());
         }
+    }
+    // Every sample is checked before the filter starts, also those it would
+    // not read (the last command when commands are issued, the first when held).
+    let invalid = |sample: usize, error: EstimatorError| IdentifyError {
+        sample: Some(sample),
+        error,
+    };
+    if let Some(k) = t.iter().position(|x| !x.is_finite()) {
+        return Err(invalid(k, EstimatorError::NonFinite { argument: "t" }));
+    }
+    if let Some(k) = (1..n).find(|&k| t[k] <= t[k - 1]) {
+        return Err(invalid(k, EstimatorError::NotIncreasing));
+    }
+    if let Some(k) = u_in.iter().position(|u| !u.iter().all(|x| x.is_finite())) {
+        return Err(invalid(k, EstimatorError::NonFinite { argument: "u_in" }));
     }
     let mut ekf = match initial {
         Some(p) => ParameterEkf::with_initial(vehicle, *config, p)?,

@@ -465,8 +465,28 @@ fn identify_reports_bad_arrays_and_the_sample_of_a_bad_value() {
     let e = identify(&rec, &vehicle, &config, None).unwrap_err();
     assert_eq!(
         e.to_string(),
-        "sample 7: `dt`: must be finite and positive, got 0"
+        "sample 7: `t`: sample times must increase strictly"
     );
+    t[7] = f64::NAN;
+    let rec = Recording {
+        t: &t,
+        ..flight.recording(false)
+    };
+    let e = identify(&rec, &vehicle, &config, None).unwrap_err();
+    assert_eq!(e.to_string(), "sample 7: `t`: must be finite");
+
+    // The last command is never read when commands are issued; it is checked all the same.
+    let mut u_in = flight.u_in.clone();
+    let last = u_in.len() - 1;
+    u_in[last][2] = f64::NAN;
+    let rec = Recording {
+        u_in: &u_in,
+        commands: CommandTiming::Issued,
+        ..flight.recording(false)
+    };
+    let e = identify(&rec, &vehicle, &config, None).unwrap_err();
+    assert_eq!(e.sample, Some(last));
+    assert_eq!(e.error, EstimatorError::NonFinite { argument: "u_in" });
 
     let aware = EkfConfig {
         cart_aware: true,

@@ -91,7 +91,7 @@ pub(crate) fn check_real(name: &str, obj: &Bound<'_, PyAny>) -> PyResult<()> {
 }
 
 /// Converts `obj` to a float64 array, or fails naming `name`.
-fn float_array<'py>(
+pub(crate) fn float_array<'py>(
     name: &str,
     obj: &Bound<'py, PyAny>,
 ) -> PyResult<PyArrayLikeDyn<'py, f64, AllowTypeChange>> {

@@ -109,10 +109,11 @@ impl PyController {
     #[pyo3(signature = (vehicle, *, gains = None, cart_aware = true, rate = 222.0, motor_lag_compensation = None))]
     fn new(
         py: Python<'_>,
-        vehicle: &PyVehicle,
+        #[pyo3(from_py_with = crate::scalars::vehicle)] vehicle: Bound<'_, PyVehicle>,
         gains: Option<&Bound<'_, PyAny>>,
-        cart_aware: bool,
+        #[pyo3(from_py_with = crate::scalars::flag::cart_aware)] cart_aware: bool,
         #[pyo3(from_py_with = crate::scalars::real::rate)] rate: f64,
+        #[pyo3(from_py_with = crate::scalars::optional_flag::motor_lag_compensation)]
         motor_lag_compensation: Option<bool>,
     ) -> PyResult<Self> {
         let build = || -> PyResult<Self> {
@@ -132,7 +133,7 @@ impl PyController {
             if let Some(lag) = motor_lag_compensation {
                 config.motor_lag_compensation = lag;
             }
-            let inner = Controller::new(vehicle.inner(), config).py()?;
+            let inner = Controller::new(vehicle.get().inner(), config).py()?;
             Ok(Self {
                 inner,
                 period: 1.0 / rate,
@@ -145,9 +146,9 @@ impl PyController {
     /// One step: motor commands `u_in` in `[0, 1]`, shape `(4,)`. `state`:
     /// `position` and `velocity` (m, m/s) of the body-frame origin in the
     /// world, `attitude` `[w, x, y, z]`, body rates `omega` (rad/s);
-    /// `reference`: the centre of mass's `position`, `velocity`,
+    /// `reference`: the centre of mass's `position` (required), `velocity`,
     /// `acceleration`, `jerk`, `snap` and `yaw`, `yaw_rate`,
-    /// `yaw_acceleration` (absent entries are 0); the cart's angle (rad),
+    /// `yaw_acceleration` (0 when absent); the cart's angle (rad),
     /// rate (rad/s) and acceleration (rad/s²).
     #[pyo3(signature = (state, reference, cart_angle = 0.0, *, cart_rate = 0.0, cart_acceleration = 0.0))]
     fn command<'py>(

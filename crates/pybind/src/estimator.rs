@@ -14,7 +14,7 @@ use quadcart_estimator::{
     Recording, WarmStart,
 };
 
-use crate::arrays::{NdArray, read_rows_any, read_scalar, shape_text, to_array};
+use crate::arrays::{NdArray, float_array, read_rows_any, read_scalar, shape_text, to_array};
 use crate::errors::{EstimatorError as PyEstimatorError, ResultExt, invalid, narrow};
 use crate::simulate::check_keys;
 use crate::vehicle::PyVehicle;
@@ -235,7 +235,7 @@ impl PyParameterEkf {
     #[pyo3(signature = (
         vehicle,
         *,
-        motor_model = "exact",
+        motor_model = "exact".to_owned(),
         cart_aware = false,
         process_noise = None,
         measurement_noise = None,
@@ -243,34 +243,37 @@ impl PyParameterEkf {
         initial = None,
         warm_start = None,
         imu_position = None,
-        lever_arm = "full",
+        lever_arm = "full".to_owned(),
         frozen = None,
     ))]
     #[allow(clippy::too_many_arguments)]
+    #[pyo3(
+        text_signature = "(vehicle, *, motor_model=\"exact\", cart_aware=False, process_noise=None, measurement_noise=None, initial_std=None, initial=None, warm_start=None, imu_position=None, lever_arm=\"full\", frozen=None)"
+    )]
     fn new(
-        vehicle: &Bound<'_, PyVehicle>,
-        motor_model: &str,
-        cart_aware: bool,
+        #[pyo3(from_py_with = crate::scalars::vehicle)] vehicle: Bound<'_, PyVehicle>,
+        #[pyo3(from_py_with = crate::scalars::text::motor_model)] motor_model: String,
+        #[pyo3(from_py_with = crate::scalars::flag::cart_aware)] cart_aware: bool,
         process_noise: Option<&Bound<'_, PyAny>>,
         measurement_noise: Option<&Bound<'_, PyAny>>,
         initial_std: Option<&Bound<'_, PyAny>>,
         initial: Option<&Bound<'_, PyAny>>,
         warm_start: Option<&Bound<'_, PyAny>>,
         imu_position: Option<&Bound<'_, PyAny>>,
-        lever_arm: &str,
+        #[pyo3(from_py_with = crate::scalars::text::lever_arm)] lever_arm: String,
         frozen: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<Self> {
         let v = vehicle.get().inner();
         let build = || -> PyResult<Self> {
             let c = config(&Settings {
-                motor_model,
+                motor_model: &motor_model,
                 cart_aware,
                 process_noise,
                 measurement_noise,
                 initial_std,
                 warm_start,
                 imu_position,
-                lever_arm,
+                lever_arm: &lever_arm,
                 frozen,
             })?;
             let inner = match initial_parameters(v, initial)? {
@@ -374,11 +377,11 @@ impl PyParameterEkf {
     u_in,
     vehicle,
     *,
-    commands = "held",
+    commands = "held".to_owned(),
     cart_angle = None,
     cart_rate = None,
     cart_acceleration = None,
-    motor_model = "exact",
+    motor_model = "exact".to_owned(),
     cart_aware = false,
     process_noise = None,
     measurement_noise = None,
@@ -386,46 +389,49 @@ impl PyParameterEkf {
     initial = None,
     warm_start = None,
     imu_position = None,
-    lever_arm = "full",
+    lever_arm = "full".to_owned(),
     frozen = None,
 ))]
 #[allow(clippy::too_many_arguments)]
+#[pyo3(
+    text_signature = "(t, gyro, accel, u_in, vehicle, *, commands=\"held\", cart_angle=None, cart_rate=None, cart_acceleration=None, motor_model=\"exact\", cart_aware=False, process_noise=None, measurement_noise=None, initial_std=None, initial=None, warm_start=None, imu_position=None, lever_arm=\"full\", frozen=None)"
+)]
 pub fn identify<'py>(
     py: Python<'py>,
     t: &Bound<'py, PyAny>,
     gyro: &Bound<'py, PyAny>,
     accel: &Bound<'py, PyAny>,
     u_in: &Bound<'py, PyAny>,
-    vehicle: &Bound<'py, PyVehicle>,
-    commands: &str,
+    #[pyo3(from_py_with = crate::scalars::vehicle)] vehicle: Bound<'py, PyVehicle>,
+    #[pyo3(from_py_with = crate::scalars::text::commands)] commands: String,
     cart_angle: Option<&Bound<'py, PyAny>>,
     cart_rate: Option<&Bound<'py, PyAny>>,
     cart_acceleration: Option<&Bound<'py, PyAny>>,
-    motor_model: &str,
-    cart_aware: bool,
+    #[pyo3(from_py_with = crate::scalars::text::motor_model)] motor_model: String,
+    #[pyo3(from_py_with = crate::scalars::flag::cart_aware)] cart_aware: bool,
     process_noise: Option<&Bound<'py, PyAny>>,
     measurement_noise: Option<&Bound<'py, PyAny>>,
     initial_std: Option<&Bound<'py, PyAny>>,
     initial: Option<&Bound<'py, PyAny>>,
     warm_start: Option<&Bound<'py, PyAny>>,
     imu_position: Option<&Bound<'py, PyAny>>,
-    lever_arm: &str,
+    #[pyo3(from_py_with = crate::scalars::text::lever_arm)] lever_arm: String,
     frozen: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let run = || -> PyResult<Bound<'py, PyDict>> {
         let v = *vehicle.get().inner();
         let c = config(&Settings {
-            motor_model,
+            motor_model: &motor_model,
             cart_aware,
             process_noise,
             measurement_noise,
             initial_std,
             warm_start,
             imu_position,
-            lever_arm,
+            lever_arm: &lever_arm,
             frozen,
         })?;
-        let timing = command_timing(commands)?;
+        let timing = command_timing(&commands)?;
         let guesses = initial_parameters(&v, initial)?;
         let times = column("t", t)?;
         let gyro = read_rows_any::<3>("gyro", gyro)?.rows;
@@ -495,9 +501,7 @@ fn single_row<const W: usize>(name: &str, obj: &Bound<'_, PyAny>) -> PyResult<[f
 
 /// A 1-D array of numbers (NaN allowed here; the filter rejects it with the sample index).
 pub(crate) fn column(name: &str, obj: &Bound<'_, PyAny>) -> PyResult<Vec<f64>> {
-    let array = obj
-        .extract::<numpy::PyArrayLikeDyn<'_, f64, numpy::AllowTypeChange>>()
-        .map_err(|err| invalid(format!("`{name}`: expected an array of numbers ({err})")))?;
+    let array = float_array(name, obj)?;
     let view = array.as_array();
     if view.ndim() != 1 {
         return Err(invalid(format!(

@@ -95,10 +95,25 @@ fn flatten(prefix: &str, value: &Value, out: &mut Vec<(String, Vec<f64>)>) {
 /// log gives everything up to the damage, with a `UserWarning` saying where
 /// it stopped.
 #[pyfunction]
-fn read_log<'py>(py: Python<'py>, path: PathBuf) -> PyResult<Bound<'py, PyDict>> {
+fn read_log<'py>(
+    py: Python<'py>,
+    #[pyo3(from_py_with = crate::scalars::path::path)] path: PathBuf,
+) -> PyResult<Bound<'py, PyDict>> {
     let (messages, damage) = py
-        .detach(|| quadcart_sim::log::read_messages(&path))
-        .map_err(|e| invalid(e.to_string()))?;
+        .detach(|| {
+            // An empty, foreign or unreadable file is an error, not an empty result.
+            let info = quadcart_sim::log::inspect(&path)?;
+            if info.metadata("scenario").is_none() {
+                return Ok(Err(format!(
+                    "{}: not a quadcart log (no `scenario` metadata; written by {:?})",
+                    path.display(),
+                    info.library
+                )));
+            }
+            quadcart_sim::log::read_messages(&path).map(Ok)
+        })
+        .map_err(|e| invalid(e.to_string()))?
+        .map_err(invalid)?;
     if let Some(warning) = damage {
         PyErr::warn(
             py,

@@ -3,7 +3,6 @@
 //! The GIL is released while solving. Errors are `quadcart.PlanError`.
 
 use nalgebra::Vector3;
-use numpy::{AllowTypeChange, PyArrayLikeDyn};
 use pyo3::prelude::*;
 use quadcart_planner::{
     CorridorMode, EndConditions, Method, PlanError, PlanRequest, Trajectory, plan_until,
@@ -12,7 +11,7 @@ use quadcart_planner::{
 use pyo3::types::PyDict;
 use quadcart_planner::feasibility::{FeasibilityLimits, check_samples_per_segment};
 
-use crate::arrays::{NdArray, float_text, read_rows, shape_text, to_array};
+use crate::arrays::{NdArray, float_array, float_text, read_rows, shape_text, to_array};
 use crate::errors::{PlanError as PyPlanError, RaisePy, ResultExt, invalid, narrow};
 use crate::signals::SignalWatch;
 use crate::simulate::cart_profile;
@@ -20,9 +19,7 @@ use crate::vehicle::PyVehicle;
 
 /// Reads any numeric array as float64, naming `name` in errors.
 fn any_array<'py>(name: &str, obj: &Bound<'py, PyAny>) -> PyResult<(Vec<usize>, Vec<f64>)> {
-    let array = obj
-        .extract::<PyArrayLikeDyn<'py, f64, AllowTypeChange>>()
-        .map_err(|err| invalid(format!("`{name}`: expected an array of numbers ({err})")))?;
+    let array = float_array(name, obj)?;
     let view = array.as_array();
     Ok((view.shape().to_vec(), view.iter().copied().collect()))
 }
@@ -57,10 +54,10 @@ fn end_conditions(name: &str, obj: Option<&Bound<'_, PyAny>>, k: usize) -> PyRes
 
 /// Corridor widths from a number (every segment) or an `(m,)` array (`inf` = none).
 fn corridor_widths(obj: &Bound<'_, PyAny>, m: usize) -> PyResult<Vec<f64>> {
-    if let Ok(width) = obj.extract::<f64>() {
-        return Ok(vec![width; m]);
-    }
     let (shape, data) = any_array("corridor", obj)?;
+    if let ([], [width]) = (shape.as_slice(), data.as_slice()) {
+        return Ok(vec![*width; m]);
+    }
     if shape != [m] {
         return Err(invalid(format!(
             "`corridor`: expected a number or shape ({m},), got {}",
@@ -96,13 +93,16 @@ fn vector(name: &str, obj: &Bound<'_, PyAny>, len: Option<usize>) -> PyResult<Ve
     end = None,
     corridor = None,
     corridor_samples = 10,
-    corridor_mode = "sampled",
+    corridor_mode = "sampled".to_owned(),
     yaw = None,
     max_speed = None,
     max_acceleration = None,
     time_penalty = None,
 ))]
 #[allow(clippy::too_many_arguments)]
+#[pyo3(
+    text_signature = "(waypoints, durations=None, *, derivative=4, degree=7, start=None, end=None, corridor=None, corridor_samples=10, corridor_mode=\"sampled\", yaw=None, max_speed=None, max_acceleration=None, time_penalty=None)"
+)]
 pub fn plan(
     py: Python<'_>,
     waypoints: &Bound<'_, PyAny>,
@@ -113,7 +113,7 @@ pub fn plan(
     end: Option<&Bound<'_, PyAny>>,
     corridor: Option<&Bound<'_, PyAny>>,
     #[pyo3(from_py_with = crate::scalars::integer::corridor_samples)] corridor_samples: i64,
-    corridor_mode: &str,
+    #[pyo3(from_py_with = crate::scalars::text::corridor_mode)] corridor_mode: String,
     yaw: Option<&Bound<'_, PyAny>>,
     #[pyo3(from_py_with = crate::scalars::optional_real::max_speed)] max_speed: Option<f64>,
     #[pyo3(from_py_with = crate::scalars::optional_real::max_acceleration)]
@@ -140,7 +140,7 @@ pub fn plan(
             end: end_conditions("end", end, derivative)?,
             corridor: corridor.map(|c| corridor_widths(c, m)).transpose()?,
             corridor_samples: count("corridor_samples", corridor_samples)?,
-            corridor_mode: CorridorMode::parse(corridor_mode).py()?,
+            corridor_mode: CorridorMode::parse(&corridor_mode).py()?,
             yaw: yaw.map(|y| vector("yaw", y, None)).transpose()?,
             max_speed,
             max_acceleration,
@@ -175,8 +175,9 @@ impl From<Trajectory> for PyTrajectory {
 impl PyTrajectory {
     /// Times from a number or a 1-D array, and whether it was a number.
     fn times(t: &Bound<'_, PyAny>) -> PyResult<(Vec<f64>, bool)> {
-        if let Ok(x) = t.extract::<f64>() {
-            return Ok((vec![x], true));
+        let (shape, data) = any_array("t", t)?;
+        if shape.is_empty() {
+            return Ok((data, true));
         }
         Ok((vector("t", t, None)?, false))
     }
@@ -329,7 +330,7 @@ impl PyTrajectory {
     fn check_feasibility<'py>(
         &self,
         py: Python<'py>,
-        vehicle: &Bound<'py, PyVehicle>,
+        #[pyo3(from_py_with = crate::scalars::vehicle)] vehicle: Bound<'py, PyVehicle>,
         cart: Option<&Bound<'py, PyAny>>,
         #[pyo3(from_py_with = crate::scalars::real::max_body_rate)] max_body_rate: f64,
         #[pyo3(from_py_with = crate::scalars::integer::samples_per_segment)]

@@ -301,23 +301,26 @@ fn identification_dict<'py>(
 /// own order here).
 #[pyfunction]
 #[pyo3(name = "_px4_load_ulog")]
-#[pyo3(signature = (path, *, source = "auto", motor_order = None, pwm_limits = None, command_delay = 0.0, frame = None))]
+#[pyo3(signature = (path, *, source = "auto".to_owned(), motor_order = None, pwm_limits = None, command_delay = 0.0, frame = None))]
+#[pyo3(
+    text_signature = "(path, *, source=\"auto\", motor_order=None, pwm_limits=None, command_delay=0.0, frame=None)"
+)]
 fn load_ulog<'py>(
     py: Python<'py>,
-    path: PathBuf,
-    source: &str,
+    #[pyo3(from_py_with = crate::scalars::path::path)] path: PathBuf,
+    #[pyo3(from_py_with = crate::scalars::text::source)] source: String,
     motor_order: Option<&Bound<'py, PyAny>>,
     pwm_limits: Option<&Bound<'py, PyAny>>,
     #[pyo3(from_py_with = crate::scalars::real::command_delay)] command_delay: f64,
-    frame: Option<&str>,
+    #[pyo3(from_py_with = crate::scalars::optional_text::frame)] frame: Option<String>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let run = || -> PyResult<Bound<'py, PyDict>> {
         let options = LoadArgs {
-            source,
+            source: &source,
             motor_order,
             pwm_limits,
             command_delay,
-            frame,
+            frame: frame.as_deref(),
         }
         .options()?;
         let log = py.detach(|| Px4Log::read(&path, &options)).py()?;
@@ -370,17 +373,17 @@ fn window<'py>(
     window,
     min_command = 0.25,
     hover_fraction = 0.95,
-    source = "auto",
+    source = "auto".to_owned(),
     motor_order = None,
     pwm_limits = None,
     command_delay = 0.0,
-    commands = "held",
+    commands = "held".to_owned(),
     cart_angle = None,
     mass = None,
     time_constant = None,
     frame = None,
     estimate_all = false,
-    motor_model = "exact",
+    motor_model = "exact".to_owned(),
     cart_aware = false,
     process_noise = None,
     measurement_noise = None,
@@ -388,57 +391,60 @@ fn window<'py>(
     initial = None,
     warm_start = None,
     imu_position = None,
-    lever_arm = "full",
+    lever_arm = "full".to_owned(),
     frozen = None,
 ))]
 #[allow(clippy::too_many_arguments)]
+#[pyo3(
+    text_signature = "(path, vehicle=None, *, window, min_command=0.25, hover_fraction=0.95, source=\"auto\", motor_order=None, pwm_limits=None, command_delay=0.0, commands=\"held\", cart_angle=None, mass=None, time_constant=None, frame=None, estimate_all=False, motor_model=\"exact\", cart_aware=False, process_noise=None, measurement_noise=None, initial_std=None, initial=None, warm_start=None, imu_position=None, lever_arm=\"full\", frozen=None)"
+)]
 fn identify<'py>(
     py: Python<'py>,
-    path: PathBuf,
-    vehicle: Option<&Bound<'py, PyVehicle>>,
+    #[pyo3(from_py_with = crate::scalars::path::path)] path: PathBuf,
+    #[pyo3(from_py_with = crate::scalars::optional_vehicle)] vehicle: Option<Bound<'py, PyVehicle>>,
     window: Option<&Bound<'py, PyAny>>,
     #[pyo3(from_py_with = crate::scalars::real::min_command)] min_command: f64,
     #[pyo3(from_py_with = crate::scalars::real::hover_fraction)] hover_fraction: f64,
-    source: &str,
+    #[pyo3(from_py_with = crate::scalars::text::source)] source: String,
     motor_order: Option<&Bound<'py, PyAny>>,
     pwm_limits: Option<&Bound<'py, PyAny>>,
     #[pyo3(from_py_with = crate::scalars::real::command_delay)] command_delay: f64,
-    commands: &str,
+    #[pyo3(from_py_with = crate::scalars::text::commands)] commands: String,
     #[pyo3(from_py_with = crate::scalars::optional_real::cart_angle)] cart_angle: Option<f64>,
     #[pyo3(from_py_with = crate::scalars::optional_real::mass)] mass: Option<f64>,
     #[pyo3(from_py_with = crate::scalars::optional_real::time_constant)] time_constant: Option<f64>,
-    frame: Option<&str>,
-    estimate_all: bool,
-    motor_model: &str,
-    cart_aware: bool,
+    #[pyo3(from_py_with = crate::scalars::optional_text::frame)] frame: Option<String>,
+    #[pyo3(from_py_with = crate::scalars::flag::estimate_all)] estimate_all: bool,
+    #[pyo3(from_py_with = crate::scalars::text::motor_model)] motor_model: String,
+    #[pyo3(from_py_with = crate::scalars::flag::cart_aware)] cart_aware: bool,
     process_noise: Option<&Bound<'py, PyAny>>,
     measurement_noise: Option<&Bound<'py, PyAny>>,
     initial_std: Option<&Bound<'py, PyAny>>,
     initial: Option<&Bound<'py, PyAny>>,
     warm_start: Option<&Bound<'py, PyAny>>,
     imu_position: Option<&Bound<'py, PyAny>>,
-    lever_arm: &str,
+    #[pyo3(from_py_with = crate::scalars::text::lever_arm)] lever_arm: String,
     frozen: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<(Bound<'py, PyDict>, String)> {
     let run = || -> PyResult<(Bound<'py, PyDict>, String)> {
         let load = LoadArgs {
-            source,
+            source: &source,
             motor_order,
             pwm_limits,
             command_delay,
-            frame,
+            frame: frame.as_deref(),
         }
         .options()?;
-        let timing = command_timing(commands)?;
+        let timing = command_timing(&commands)?;
         let config = config(&Settings {
-            motor_model,
+            motor_model: &motor_model,
             cart_aware,
             process_noise,
             measurement_noise,
             initial_std,
             warm_start,
             imu_position,
-            lever_arm,
+            lever_arm: &lever_arm,
             frozen,
         })?;
         let cart_angle = cart_angle
@@ -714,7 +720,7 @@ fn info_values(obj: &Bound<'_, PyDict>) -> PyResult<Vec<(String, InfoData)>> {
 #[pyo3(signature = (path, topics, *, parameters = None, info = None, start_timestamp_us = 0))]
 fn write_ulog(
     py: Python<'_>,
-    path: PathBuf,
+    #[pyo3(from_py_with = crate::scalars::path::path)] path: PathBuf,
     topics: &Bound<'_, PyAny>,
     parameters: Option<&Bound<'_, PyDict>>,
     info: Option<&Bound<'_, PyDict>>,

@@ -1,19 +1,23 @@
-//! Reading scalar arguments (numbers and counts) so that an error names them.
+//! Reading scalar arguments (numbers, counts, flags, names, paths, the
+//! vehicle) so that an error names them.
 //!
 //! pyo3 reads an `f64` or an integer from `True` as 1 (a `bool` is an `int`
 //! in Python), and its own conversion errors name the argument only in an
 //! exception note, not in the message. Every scalar argument is therefore
 //! declared with `#[pyo3(from_py_with = scalars::real::rate)]` (or
-//! `optional_real`, `integer`): one reader per argument name, generated
-//! below, that refuses booleans, strings, bytes and complex numbers with a
-//! `QuadcartError` such as `` `rate`: expected a real number (float or int),
-//! got bool ``. Ranges (finite, positive, ...) stay with the Rust crates,
-//! which check every value whatever its origin.
+//! `optional_real`, `integer`, `text`, `flag`, `path`, [`vehicle`]): one
+//! reader per argument name, generated below, that refuses what is not of its
+//! type with a `QuadcartError` such as `` `rate`: expected a real number
+//! (float or int), got bool ``. Ranges (finite, positive, ...) stay with the
+//! Rust crates, which check every value whatever its origin.
+
+use std::path::PathBuf;
 
 use pyo3::prelude::*;
-use pyo3::types::{PyBool, PyFloat, PyInt};
+use pyo3::types::{PyBool, PyFloat, PyInt, PyString};
 
 use crate::errors::invalid;
+use crate::vehicle::PyVehicle;
 
 /// The type name of `obj` as Python prints it (`bool`, `str`, `numpy.bool`).
 fn type_name(obj: &Bound<'_, PyAny>) -> String {
@@ -76,6 +80,83 @@ pub(crate) fn integer(name: &str, obj: &Bound<'_, PyAny>) -> PyResult<i64> {
         .map_err(|_| invalid(format!("`{name}`: {obj} does not fit in 64 bits")))
 }
 
+/// Reads a string (a Python `str`; bytes are refused, not decoded).
+pub(crate) fn text(name: &str, obj: &Bound<'_, PyAny>) -> PyResult<String> {
+    if !obj.is_instance_of::<PyString>() {
+        return Err(invalid(format!(
+            "`{name}`: expected a string, got {}",
+            type_name(obj)
+        )));
+    }
+    obj.extract::<String>()
+}
+
+/// [`text`], or `None` for Python's `None`.
+pub(crate) fn optional_text(name: &str, obj: &Bound<'_, PyAny>) -> PyResult<Option<String>> {
+    if obj.is_none() {
+        return Ok(None);
+    }
+    text(name, obj).map(Some)
+}
+
+/// Reads a flag: `True` or `False` (or a numpy boolean), never 0, 1 or a string.
+pub(crate) fn flag(name: &str, obj: &Bound<'_, PyAny>) -> PyResult<bool> {
+    if obj.is_instance_of::<PyBool>() || has_dtype_kind(obj, &['b']) {
+        return obj.extract::<bool>();
+    }
+    Err(invalid(format!(
+        "`{name}`: expected True or False, got {}",
+        type_name(obj)
+    )))
+}
+
+/// [`flag`], or `None` for Python's `None`.
+pub(crate) fn optional_flag(name: &str, obj: &Bound<'_, PyAny>) -> PyResult<Option<bool>> {
+    if obj.is_none() {
+        return Ok(None);
+    }
+    flag(name, obj).map(Some)
+}
+
+/// Reads a file path: a `str` or an `os.PathLike` (`pathlib.Path`).
+pub(crate) fn path(name: &str, obj: &Bound<'_, PyAny>) -> PyResult<PathBuf> {
+    if obj.is_instance_of::<PyString>() || obj.hasattr("__fspath__")? {
+        return obj.extract::<PathBuf>();
+    }
+    Err(invalid(format!(
+        "`{name}`: expected a path (str or os.PathLike), got {}",
+        type_name(obj)
+    )))
+}
+
+/// [`path`], or `None` for Python's `None`.
+pub(crate) fn optional_path(name: &str, obj: &Bound<'_, PyAny>) -> PyResult<Option<PathBuf>> {
+    if obj.is_none() {
+        return Ok(None);
+    }
+    path(name, obj).map(Some)
+}
+
+/// Reads the argument `vehicle`: a `quadcart.Vehicle`.
+pub(crate) fn vehicle<'py>(obj: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyVehicle>> {
+    obj.cast::<PyVehicle>().cloned().map_err(|_| {
+        invalid(format!(
+            "`vehicle`: expected a quadcart.Vehicle, got {}",
+            type_name(obj)
+        ))
+    })
+}
+
+/// [`vehicle`], or `None` for Python's `None`.
+pub(crate) fn optional_vehicle<'py>(
+    obj: &Bound<'py, PyAny>,
+) -> PyResult<Option<Bound<'py, PyVehicle>>> {
+    if obj.is_none() {
+        return Ok(None);
+    }
+    vehicle(obj).map(Some)
+}
+
 /// One reader per argument name, for `#[pyo3(from_py_with = ...)]`, which
 /// passes no name.
 macro_rules! readers {
@@ -107,4 +188,38 @@ pub(crate) mod integer {
     readers!(integer -> i64:
         derivative, degree, corridor_samples, samples_per_segment, start_timestamp_us,
     );
+}
+
+/// Readers of the string arguments.
+pub(crate) mod text {
+    readers!(text -> String:
+        motor_model, lever_arm, commands, corridor_mode, coupling, source, text,
+    );
+}
+
+/// Readers of the string arguments that may be `None`.
+pub(crate) mod optional_text {
+    readers!(optional_text -> Option<String>: frame);
+}
+
+/// Readers of the flags.
+pub(crate) mod flag {
+    readers!(flag -> bool: cart_aware, estimate_all);
+}
+
+/// Readers of the flags that may be `None`.
+pub(crate) mod optional_flag {
+    readers!(optional_flag -> Option<bool>: motor_lag_compensation);
+}
+
+/// Readers of the file paths.
+pub(crate) mod path {
+    use std::path::PathBuf;
+    readers!(path -> PathBuf: path);
+}
+
+/// Readers of the file paths that may be `None`.
+pub(crate) mod optional_path {
+    use std::path::PathBuf;
+    readers!(optional_path -> Option<PathBuf>: log);
 }

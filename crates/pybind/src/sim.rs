@@ -5,7 +5,7 @@
 //! or a `Scenario` object; `simulate` releases the GIL while it flies and
 //! returns the flight as numpy arrays with its summary as a dict.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use pyo3::prelude::*;
 use quadcart_sim::recorder::Recorder;
@@ -36,24 +36,26 @@ impl PyScenario {
 
     /// Reads a scenario TOML file.
     #[staticmethod]
-    fn from_toml(path: PathBuf) -> PyResult<Self> {
+    fn from_toml(
+        #[pyo3(from_py_with = crate::scalars::path::path)] path: PathBuf,
+    ) -> PyResult<Self> {
         let inner = Scenario::from_toml_file(&path).py()?;
-        Ok(Self { inner })
+        checked(inner, path.parent())
     }
 
     /// Parses scenario TOML text.
     #[staticmethod]
-    fn from_toml_str(text: &str) -> PyResult<Self> {
-        let inner = Scenario::from_toml_str(text, "<string>").py()?;
-        Ok(Self { inner })
+    fn from_toml_str(
+        #[pyo3(from_py_with = crate::scalars::text::text)] text: String,
+    ) -> PyResult<Self> {
+        let inner = Scenario::from_toml_str(&text, "<string>").py()?;
+        checked(inner, None)
     }
 
     /// A scenario from a dict in the file's schema.
     #[staticmethod]
     fn from_dict(d: &Bound<'_, PyAny>) -> PyResult<Self> {
-        Ok(Self {
-            inner: from_dict("d", "scenario", d)?,
-        })
+        checked(from_dict("d", "scenario", d)?, None)
     }
 
     /// The scenario as a dict in the file's schema; `from_dict` and
@@ -78,6 +80,17 @@ impl PyScenario {
 }
 
 /// A `Scenario` object or a dict in its schema.
+/// `scenario` as a `Scenario` once every field has been checked as a flight
+/// checks it (the vehicle resolved relative to `base`, the trajectory
+/// planned), so that a `Scenario` object is always one that can fly: a bad
+/// value is an error where it is given, not at `simulate`.
+fn checked(scenario: Scenario, base: Option<&Path>) -> PyResult<PyScenario> {
+    Simulation::with_base_dir(&scenario, base)
+        .py()
+        .map_err(|e| Python::attach(|py| narrow::<crate::errors::SimError>(py, e)))?;
+    Ok(PyScenario { inner: scenario })
+}
+
 fn read_scenario(obj: &Bound<'_, PyAny>) -> PyResult<Scenario> {
     if let Ok(s) = obj.cast::<PyScenario>() {
         return Ok(s.get().inner.clone());
@@ -94,7 +107,7 @@ fn read_scenario(obj: &Bound<'_, PyAny>) -> PyResult<Scenario> {
 fn simulate(
     py: Python<'_>,
     scenario: &Bound<'_, PyAny>,
-    log: Option<PathBuf>,
+    #[pyo3(from_py_with = crate::scalars::optional_path::log)] log: Option<PathBuf>,
 ) -> PyResult<PyFlightResult> {
     let run = || -> PyResult<PyFlightResult> {
         let scenario = read_scenario(scenario)?;

@@ -25,7 +25,7 @@ const MAX_STEPS: usize = 10_000_000;
 #[pyo3(signature = (vehicle, cart_angle = 0.0))]
 pub fn hover_command<'py>(
     py: Python<'py>,
-    vehicle: &Bound<'py, PyVehicle>,
+    #[pyo3(from_py_with = crate::scalars::vehicle)] vehicle: Bound<'py, PyVehicle>,
     #[pyo3(from_py_with = crate::scalars::real::cart_angle)] cart_angle: f64,
 ) -> PyResult<NdArray<'py>> {
     check_finite("cart_angle", cart_angle)?;
@@ -299,17 +299,20 @@ fn cart_coupling(name: &str) -> PyResult<CartCoupling> {
 /// Flies `vehicle` open loop for `duration` seconds in steps of `dt` and returns
 /// every sample as numpy arrays.
 #[pyfunction]
-#[pyo3(signature = (vehicle, u_in, duration, dt = 0.001, initial_state = None, cart = None, *, coupling = "full"))]
+#[pyo3(signature = (vehicle, u_in, duration, dt = 0.001, initial_state = None, cart = None, *, coupling = "full".to_owned()))]
 #[allow(clippy::too_many_arguments)]
+#[pyo3(
+    text_signature = "(vehicle, u_in, duration, dt=0.001, initial_state=None, cart=None, *, coupling=\"full\")"
+)]
 pub fn simulate_open_loop<'py>(
     py: Python<'py>,
-    vehicle: &Bound<'py, PyVehicle>,
+    #[pyo3(from_py_with = crate::scalars::vehicle)] vehicle: Bound<'py, PyVehicle>,
     u_in: &Bound<'py, PyAny>,
     #[pyo3(from_py_with = crate::scalars::real::duration)] duration: f64,
     #[pyo3(from_py_with = crate::scalars::real::dt)] dt: f64,
     initial_state: Option<&Bound<'py, PyAny>>,
     cart: Option<&Bound<'py, PyAny>>,
-    coupling: &str,
+    #[pyo3(from_py_with = crate::scalars::text::coupling)] coupling: String,
 ) -> PyResult<Bound<'py, PyDict>> {
     let steps = step_count(duration, dt)?;
     let commands = read_rows::<ROTOR_COUNT>("u_in", u_in)?;
@@ -319,7 +322,7 @@ pub fn simulate_open_loop<'py>(
             commands.rows.len()
         )));
     }
-    let dynamics = Dynamics::new(*vehicle.get().inner()).with_coupling(cart_coupling(coupling)?);
+    let dynamics = Dynamics::new(*vehicle.get().inner()).with_coupling(cart_coupling(&coupling)?);
     let profile = cart_profile(cart)?;
     if cart.is_some_and(|c| !c.is_none()) && dynamics.vehicle.cart().is_none() {
         return Err(CoreError::NoCart).py();

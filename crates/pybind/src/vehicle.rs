@@ -57,7 +57,9 @@ impl PyVehicle {
 
     /// Loads and validates a vehicle TOML file.
     #[staticmethod]
-    fn from_toml(path: PathBuf) -> PyResult<Self> {
+    fn from_toml(
+        #[pyo3(from_py_with = crate::scalars::path::path)] path: PathBuf,
+    ) -> PyResult<Self> {
         let inner = Vehicle::from_toml_file(&path).py()?;
         Ok(Self { inner })
     }

@@ -45,7 +45,7 @@ enum Command {
         #[arg(long, allow_negative_numbers = true)]
         seed: Option<u64>,
         /// Override the simulated duration, s.
-        #[arg(long, allow_negative_numbers = true)]
+        #[arg(long, allow_hyphen_values = true)]
         duration: Option<f64>,
         /// Print the summary as JSON on stdout (and nothing else).
         #[arg(long)]
@@ -522,6 +522,14 @@ fn create(out: &Path) -> Result<std::fs::File, Failure> {
 }
 
 fn plan(path: &Path, out: Option<&Path>) -> Result<(), Failure> {
+    if let Some(out) = out
+        && same_file(path, out)
+    {
+        return Err(Failure::input(format!(
+            "--out: {} is the scenario file; refusing to overwrite it with the samples",
+            out.display()
+        )));
+    }
     let sim = load(Some(path), None, None)?;
     // Created before anything is printed, so that a bad `--out` is all the
     // command says.

@@ -208,14 +208,19 @@ fn the_log_never_overwrites_the_scenario() {
     let before = std::fs::read(&scenario).unwrap();
     // The same file, also through a relative part.
     let same = dir.join(".").join("x.toml");
-    for out in [&scenario, &same] {
+    // Neither the log of `simulate` nor the samples of `plan`.
+    for (command, out) in [
+        ("simulate", &scenario),
+        ("simulate", &same),
+        ("plan", &scenario),
+    ] {
         let output = run(&[
-            "simulate",
+            command,
             scenario.to_str().unwrap(),
             "--out",
             out.to_str().unwrap(),
         ]);
-        assert_eq!(output.status.code(), Some(2));
+        assert_eq!(output.status.code(), Some(2), "{command}");
         assert!(text(&output.stderr).contains("is the scenario file"));
         assert_eq!(std::fs::read(&scenario).unwrap(), before);
     }
@@ -639,6 +644,19 @@ fn a_negative_duration_is_a_value_rejected_by_name() {
             "error: --duration: must be positive, got -1\n"
         );
     }
+    // `-inf` looks like a flag to a parser that only knows negative numbers.
+    let output = run(&[
+        "simulate",
+        "--duration",
+        "-inf",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(output.status.code(), Some(2));
+    assert_eq!(
+        text(&output.stderr),
+        "error: --duration: must be positive, got -inf\n"
+    );
     assert!(!out.exists());
 }
 

@@ -516,8 +516,10 @@ class _ControllerState(TypedDict, total=False):
     attitude: ArrayLike
     omega: ArrayLike
 
-class _Reference(TypedDict, total=False):
+class _ReferencePosition(TypedDict):
     position: ArrayLike
+
+class _Reference(_ReferencePosition, total=False):
     velocity: ArrayLike
     acceleration: ArrayLike
     jerk: ArrayLike
@@ -561,8 +563,8 @@ class Controller:
     ) -> NDArray[np.float64]:
         """One step: motor commands ``u_in`` ``(4,)`` in ``[0, 1]``. ``state``: the
         body-frame origin's ``position``, ``velocity``, ``attitude`` ``[w, x, y, z]``
-        and body rates ``omega``; ``reference``: the centre of mass's flat outputs
-        (absent entries 0)."""
+        and body rates ``omega``; ``reference``: the centre of mass's flat outputs,
+        ``position`` required, every other entry 0 when absent."""
     @property
     def last(self) -> _LastCommand | None:
         """What the last step decided, ``None`` before the first."""
