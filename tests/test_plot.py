@@ -10,6 +10,7 @@ stretch, and the axis labels name their units.
 from __future__ import annotations
 
 import math
+import re
 import struct
 import subprocess
 import sys
@@ -622,3 +623,224 @@ def test_identification_of_a_px4_log_marks_what_was_frozen_on_request(px4_result
     bare = {**px4_result, "px4": {**px4_result["px4"], "max_thrust_over_mass": None}}
     fig = qp.identification(bare, names=["max_thrust_over_mass"])
     assert [ln.get_label() for ln in axes(fig, "max_thrust_over_mass").get_lines()] == ["estimate", "guess"]
+
+
+# ---- bad input: a QuadcartError naming the argument (issue #15) ---------------------------
+
+
+def deep_list(depth: int = 20_000) -> list[Any]:
+    """``[[[...[1.0]...]]]``: its repr would exceed the recursion limit."""
+    value: list[Any] = [1.0]
+    for _ in range(depth):
+        value = [value]
+    return value
+
+
+DEEP = deep_list()
+NOT_AN_OBJECT_WITH_ATTRIBUTES = [1, "trajectory", {"duration": 1.0}, None, DEEP]
+
+
+@pytest.mark.parametrize("traj", NOT_AN_OBJECT_WITH_ATTRIBUTES, ids=["int", "str", "dict", "None", "deep"])
+def test_trajectory_refuses_what_is_not_a_trajectory(traj: Any, free: quadcart.Trajectory) -> None:
+    with pytest.raises(quadcart.QuadcartError, match=r"^`traj`: expected a quadcart.Trajectory, got "):
+        qp.trajectory(traj)
+    with pytest.raises(quadcart.QuadcartError, match=r"^`unconstrained`: expected a quadcart.Trajectory"):
+        qp.trajectory(free, unconstrained=traj if traj is not None else True)
+
+
+@pytest.mark.parametrize(
+    ("waypoints", "held"),
+    [
+        (WAYPOINTS > 1, "booleans"),
+        (WAYPOINTS.astype(str), "strings"),
+        (WAYPOINTS.astype(bytes), "bytes"),
+        (WAYPOINTS + 0j, "complex numbers"),
+        ([[0.0, 0.0, None]] * 4, "objects"),
+    ],
+    ids=["bool", "str", "bytes", "complex", "object"],
+)
+def test_trajectory_refuses_setpoints_that_are_not_real_numbers(
+    waypoints: Any, held: str, free: quadcart.Trajectory
+) -> None:
+    with pytest.raises(quadcart.QuadcartError, match=rf"^`waypoints`: expected an array of real numbers, got {held}"):
+        qp.trajectory(free, waypoints=waypoints)
+
+
+@pytest.mark.parametrize(
+    "corridor",
+    [True, False, "0.1", b"0.1", 0.1j, [0.1, True, 0.1], ["0.1", "0.1", "0.1"], np.array([True, True, True]), {}],
+    ids=["True", "False", "str", "bytes", "complex", "bool entry", "str entries", "bool array", "dict"],
+)
+def test_trajectory_refuses_corridor_widths_that_are_not_numbers(corridor: Any, free: quadcart.Trajectory) -> None:
+    with pytest.raises(quadcart.QuadcartError, match=r"^`corridor`.*expected a width in m, inf or None, got "):
+        qp.trajectory(free, corridor=corridor)
+
+
+@pytest.mark.parametrize("corridor", [0.0, -0.0, [0.1, 0.0, 0.1], -1.0, math.nan, -math.inf])
+def test_trajectory_refuses_corridor_widths_quadcart_plan_refuses(corridor: Any, free: quadcart.Trajectory) -> None:
+    # plan's rule: positive, or inf for none (a corridor of width 0 admits no trajectory).
+    with pytest.raises(quadcart.QuadcartError, match=r"corridor"):
+        quadcart.plan(WAYPOINTS, DURATIONS, corridor=corridor)
+    with pytest.raises(quadcart.QuadcartError, match=r"^`corridor`.*width must be positive, inf or None, got "):
+        qp.trajectory(free, corridor=corridor)
+
+
+def test_trajectory_takes_an_infinite_width_as_no_corridor(free: quadcart.Trajectory) -> None:
+    fig = qp.trajectory(free, corridor=math.inf)
+    assert with_gid(axes(fig, "x-y").patches, "corridor") == []
+    fig = qp.trajectory(free, corridor=[None, math.inf, np.float32(0.2)])
+    assert len(with_gid(axes(fig, "x-y").patches, "corridor")) == 1
+
+
+@pytest.mark.parametrize(
+    "samples", [DEEP, [500], 500.0, True, "500", None, 1, qp.MAX_SAMPLES + 1],
+    ids=["deep", "list", "float", "bool", "str", "None", "1", "max+1"],
+)
+def test_trajectory_refuses_sample_counts_naming_only_their_type(samples: Any, free: quadcart.Trajectory) -> None:
+    with pytest.raises(quadcart.QuadcartError, match=r"^`samples`: expected an integer from 2 to 100000, got ") as err:
+        qp.trajectory(free, samples=samples)
+    assert len(str(err.value)) < 100
+
+
+def test_trajectory_takes_a_numpy_integer_sample_count(free: quadcart.Trajectory) -> None:
+    fig = qp.trajectory(free, samples=np.int64(50))
+    assert len(xy(line(axes(fig, "x-y"), "trajectory"))[0]) == 50
+
+
+@pytest.mark.parametrize("flight", NOT_AN_OBJECT_WITH_ATTRIBUTES, ids=["int", "str", "dict", "None", "deep"])
+def test_tracking_refuses_what_has_not_the_attributes_of_a_flight(flight: Any) -> None:
+    with pytest.raises(quadcart.QuadcartError, match=r"^`flight`: expected a quadcart.FlightResult .*centre_of_mass"):
+        qp.tracking(flight)
+
+
+def test_tracking_names_the_attribute_a_stand_in_lacks(stand_in: StandInFlight) -> None:
+    class Partial:
+        t = stand_in.t
+
+    with pytest.raises(quadcart.QuadcartError, match=r"^`flight`: .* got .*Partial without centre_of_mass"):
+        qp.tracking(Partial())
+
+
+@pytest.mark.parametrize(
+    ("field", "change", "match"),
+    [
+        ("t", lambda a: np.where(np.arange(len(a)) == 3, np.nan, a), r"^`t`: must be finite, got nan at \[3\]"),
+        ("t", lambda a: a[::-1].copy(), r"^`t`: must be strictly increasing"),
+        ("centre_of_mass", lambda a: a + np.inf, r"^`centre_of_mass`: must be finite"),
+        ("u_in", lambda a: a > 0.5, r"^`u_in`: expected an array of real numbers, got booleans"),
+        ("saturated", lambda a: a.astype(str), r"^`saturated`: expected an array of real numbers, got strings"),
+        ("cart_angle", lambda a: a + 0j, r"^`cart_angle`: expected an array of real numbers, got complex"),
+    ],
+)
+def test_tracking_refuses_arrays_that_are_not_finite_real_numbers(
+    stand_in: StandInFlight, field: str, change: Any, match: str
+) -> None:
+    with pytest.raises(quadcart.QuadcartError, match=match):
+        qp.tracking(replace(stand_in, **{field: change(getattr(stand_in, field))}))
+
+
+@pytest.mark.parametrize("result", [1, "result", None, [1.0], DEEP], ids=["int", "str", "None", "list", "deep"])
+def test_identification_refuses_what_is_neither_a_result_nor_a_flight(result: Any) -> None:
+    with pytest.raises(quadcart.QuadcartError, match=r"^`result`: expected the dict of quadcart.identify\(\)"):
+        qp.identification(result, t=[0.0, 1.0])
+
+
+@pytest.mark.parametrize("missing", ["names", "parameters", "std", "omega"])
+def test_identification_names_the_key_a_result_lacks(
+    identified: dict[str, Any], recording: dict[str, Any], missing: str
+) -> None:
+    result = {key: value for key, value in identified.items() if key != missing}
+    with pytest.raises(quadcart.QuadcartError, match=rf"^`result`: .*got a mapping without {missing}"):
+        qp.identification(result, t=recording["t"])
+
+
+@pytest.mark.parametrize(
+    ("key", "value", "name"),
+    [
+        ("names", 3, "result['names']"),
+        ("names", "max_thrust_over_mass", "result['names']"),
+        ("guess", [1.0], "result['guess']"),
+        ("frozen", 3, "result['frozen']"),
+        ("px4", [1.0], "result['px4']"),
+        ("identifiable", [True], "result['identifiable']"),
+    ],
+)
+def test_identification_refuses_a_result_with_entries_of_the_wrong_type(
+    identified: dict[str, Any], recording: dict[str, Any], key: str, value: Any, name: str
+) -> None:
+    result = {"identifiable": {}, **identified, key: value}
+    with pytest.raises(quadcart.QuadcartError, match="^" + re.escape(f"`{name}`: expected ")):
+        qp.identification(result, t=recording["t"])
+
+
+def nan_at(array: NDArray[np.float64], value: float = math.nan) -> NDArray[np.float64]:
+    out = np.array(array, dtype=np.float64)
+    out.flat[7] = value
+    return out
+
+
+@pytest.mark.parametrize(
+    ("change", "match"),
+    [
+        (lambda t: nan_at(t), r"^`t`: must be finite, got nan at \[7\]"),
+        (lambda t: nan_at(t, math.inf), r"^`t`: must be finite, got inf at \[7\]"),
+        (lambda t: t[::-1].copy(), r"^`t`: must be strictly increasing"),
+        (lambda t: np.r_[t[:1], t[:-1]], r"^`t`: must be strictly increasing, got 0 at \[1\] after 0"),
+        (lambda t: t > 0.5, r"^`t`: expected an array of real numbers, got booleans"),
+        (lambda t: t.astype(str), r"^`t`: expected an array of real numbers, got strings"),
+        (lambda t: t + 0j, r"^`t`: expected an array of real numbers, got complex numbers"),
+        (lambda t: DEEP, r"^`t`: expected an array of numbers"),
+    ],
+    ids=["nan", "inf", "decreasing", "repeated", "bool", "str", "complex", "deep"],
+)
+def test_identification_refuses_times_that_are_not_finite_and_increasing(
+    identified: dict[str, Any], recording: dict[str, Any], change: Any, match: str
+) -> None:
+    with pytest.raises(quadcart.QuadcartError, match=match):
+        qp.identification(identified, t=change(recording["t"]))
+
+
+@pytest.mark.parametrize(
+    ("change", "match"),
+    [
+        (lambda g: nan_at(g), r"^`gyro`: must be finite, got nan at \[2, 1\]"),
+        (lambda g: nan_at(g, -math.inf), r"^`gyro`: must be finite, got -inf at \[2, 1\]"),
+        (lambda g: g > 0, r"^`gyro`: expected an array of real numbers, got booleans"),
+        (lambda g: g.astype(str), r"^`gyro`: expected an array of real numbers, got strings"),
+        (lambda g: g + 0j, r"^`gyro`: expected an array of real numbers, got complex numbers"),
+    ],
+    ids=["nan", "inf", "bool", "str", "complex"],
+)
+def test_identification_refuses_gyro_samples_that_are_not_finite_real_numbers(
+    identified: dict[str, Any], recording: dict[str, Any], change: Any, match: str
+) -> None:
+    with pytest.raises(quadcart.QuadcartError, match=match):
+        qp.identification(identified, t=recording["t"], gyro=change(recording["gyro"]))
+
+
+@pytest.mark.parametrize(
+    ("truth", "match"),
+    [
+        (DEEP, r"^`truth`: expected a mapping of parameter name → number, or a quadcart.Vehicle, got list$"),
+        ([1.0, 2.0], r"^`truth`: expected a mapping of parameter name → number, or a quadcart.Vehicle, got list$"),
+        (1, r"^`truth`: expected a mapping of parameter name → number, or a quadcart.Vehicle, got int$"),
+        ({"max_thrust_over_mass": DEEP}, r"^`truth`: max_thrust_over_mass: expected a number or None, got list$"),
+        ({"max_thrust_over_mass": True}, r"^`truth`: max_thrust_over_mass: expected a number or None, got bool$"),
+        ({"max_thrust_over_mass": "5"}, r"^`truth`: max_thrust_over_mass: expected a number or None, got str$"),
+        ({1: 5.0}, r"^`truth`: parameter names must be strings, got int$"),
+    ],
+    ids=["deep", "list", "int", "deep value", "bool value", "str value", "int key"],
+)
+def test_identification_refuses_truths_that_are_not_numbers_by_name(
+    identified: dict[str, Any], recording: dict[str, Any], truth: Any, match: str
+) -> None:
+    with pytest.raises(quadcart.QuadcartError, match=match):
+        qp.identification(identified, t=recording["t"], truth=truth)
+
+
+@pytest.mark.parametrize("names", [3, "max_thrust_over_mass", [1], DEEP], ids=["int", "str", "int entry", "deep"])
+def test_identification_refuses_names_that_are_not_a_list_of_names(
+    identified: dict[str, Any], recording: dict[str, Any], names: Any
+) -> None:
+    with pytest.raises(quadcart.QuadcartError, match=r"^`names`: expected "):
+        qp.identification(identified, t=recording["t"], names=names)

@@ -1233,3 +1233,202 @@ def test_reading_needs_no_pyulog(log_path: Path) -> None:
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert out.split() == ["7783", "actuator_motors"]
+
+
+# ---- bad input: a QuadcartError naming the argument (issue #15) ---------------------------
+
+
+def deep_list(depth: int = 20_000) -> list[Any]:
+    """``[[[...[1.0]...]]]``: its repr would exceed the recursion limit."""
+    value: list[Any] = [1.0]
+    for _ in range(depth):
+        value = [value]
+    return value
+
+
+DEEP = deep_list()
+
+
+@pytest.mark.parametrize(
+    ("log", "got"),
+    [
+        (1, "int"),
+        ("log.ulg", "str"),
+        (None, "NoneType"),
+        ({}, "dict without t"),
+        ({"t": [0.0, 1.0]}, "dict without u_in"),
+    ],
+    ids=["int", "str", "None", "empty dict", "no u_in"],
+)
+def test_airborne_window_refuses_what_is_not_a_log(log: Any, got: str) -> None:
+    with pytest.raises(quadcart.Px4Error, match=r"^`log`: expected the dict returned by quadcart.px4.load_ulog") as err:
+        px4.airborne_window(log)
+    assert str(err.value).endswith(f"got {got}")
+
+
+@pytest.mark.parametrize(
+    ("key", "change", "match"),
+    [
+        ("t", lambda a: a > 10.0, r"^`log\['t'\]`: expected an array of real numbers, got booleans"),
+        ("t", lambda a: np.where(np.arange(len(a)) == 4, np.nan, a), r"^`log\['t'\]`: must be finite"),
+        ("t", lambda a: a[::-1].copy(), r"^`log\['t'\]`: must be strictly increasing"),
+        ("t", lambda a: DEEP, r"^`log\['t'\]`: expected an array of numbers"),
+        ("u_in", lambda a: a.astype(str), r"^`log\['u_in'\]`: expected an array of real numbers, got strings"),
+        ("u_in", lambda a: a[:, :3], r"^`log\['u_in'\]`: expected shape \(7783, 4\)"),
+        ("u_in", lambda a: a * np.nan, r"^`log\['u_in'\]`: must be finite"),
+    ],
+)
+def test_airborne_window_refuses_samples_that_are_not_finite_real_numbers(
+    log: Any, key: str, change: Any, match: str
+) -> None:
+    with pytest.raises(quadcart.QuadcartError, match=match):
+        px4.airborne_window({**log, key: change(log[key])})
+
+
+def test_airborne_window_needs_no_path(log: Any) -> None:
+    assert px4.airborne_window({"t": log["t"], "u_in": log["u_in"]}) == px4.airborne_window(log)
+
+
+@pytest.mark.parametrize(
+    ("arguments", "match"),
+    [
+        ({"parameters": DEEP}, r"^`parameters`: expected a mapping of name → an int or a float, got list$"),
+        ({"parameters": [("SYS_AUTOSTART", 4001)]}, r"^`parameters`: expected a mapping .* got list$"),
+        ({"parameters": 4001}, r"^`parameters`: expected a mapping .* got int$"),
+        ({"parameters": {"THR_MDL_FAC": DEEP}}, r"^`parameters`: THR_MDL_FAC: expected an int or a float, got list$"),
+        ({"parameters": {"COM_ARMED": True}}, r"^`parameters`: COM_ARMED: expected an int or a float, got bool$"),
+        ({"parameters": {"THR_MDL_FAC": math.nan}}, r"^`parameters`: THR_MDL_FAC: must be finite, got nan$"),
+        ({"parameters": {4001: 1}}, r"^`parameters`: names must be strings, got int$"),
+        ({"info": DEEP}, r"^`info`: expected a mapping of name → a str or an int, got list$"),
+        ({"info": ["ver_hw"]}, r"^`info`: expected a mapping .* got list$"),
+        ({"info": 1}, r"^`info`: expected a mapping .* got int$"),
+        ({"info": {"ver_hw": DEEP}}, r"^`info`: ver_hw: expected a str or an int, got list$"),
+        ({"info": {"ver_sw_release": True}}, r"^`info`: ver_sw_release: expected a str or an int, got bool$"),
+        ({"info": {"ver_hw": b"FMU"}}, r"^`info`: ver_hw: expected a str or an int, got bytes$"),
+    ],
+)
+def test_write_ulog_refuses_parameters_and_info_that_are_not_mappings_of_values(
+    tmp_path: Path, arguments: dict[str, Any], match: str
+) -> None:
+    with pytest.raises(quadcart.Px4Error, match=match):
+        px4.write_ulog(tmp_path / "bad.ulg", [imu(IMU_T)], **arguments)
+
+
+@pytest.mark.parametrize(
+    ("topics", "match"),
+    [
+        (None, r"^`topics`: expected a list of \(name, multi_id, \{field: array\}\), got NoneType$"),
+        (3, r"^`topics`: expected a list .* got int$"),
+        ("sensor_combined", r"^`topics`: expected a list .* got str$"),
+        ([DEEP], r"^`topics`: entry 0: expected \(name, multi_id, \{field: array\}\) .* got list of list$"),
+        ([("sensor_combined", True, {})], r"^`topics`: entry 0: .* got tuple of bool, dict, str$"),
+        ([imu(IMU_T), ("sensor_combined", 1, None)], r"^`topics`: entry 1: .* got tuple of NoneType, int, str$"),
+    ],
+    ids=["None", "int", "str", "deep", "bool multi_id", "no fields"],
+)
+def test_write_ulog_refuses_topics_that_are_not_a_list_of_triples(tmp_path: Path, topics: Any, match: str) -> None:
+    with pytest.raises(quadcart.Px4Error, match=match):
+        px4.write_ulog(tmp_path / "bad.ulg", topics)
+
+
+@pytest.mark.parametrize("path", [None, 1, DEEP], ids=["None", "int", "deep"])
+def test_every_function_refuses_a_path_that_is_not_a_file_name(tmp_path: Path, path: Any) -> None:
+    match = r"^`path`: expected a file name \(str or os.PathLike\), got "
+    for call in (px4.load_ulog, px4.identify, px4.report):
+        with pytest.raises(quadcart.Px4Error, match=match):
+            call(path)
+    with pytest.raises(quadcart.Px4Error, match=match):
+        px4.write_ulog(path, [])
+
+
+# The arguments of identify are checked before the log is read: a missing file
+# shows that (it would be a FileNotFoundError otherwise).
+
+
+@pytest.mark.parametrize("argument", ["mass", "time_constant"])
+@pytest.mark.parametrize("value", [math.nan, math.inf, -math.inf, 0.0, -0.0, -1.5], ids=str)
+def test_identify_refuses_guesses_that_are_not_finite_and_positive(
+    tmp_path: Path, prometheus: quadcart.Vehicle, argument: str, value: float
+) -> None:
+    for vehicle in (None, prometheus):  # with a vehicle too, where they are not used
+        with pytest.raises(quadcart.Px4Error, match=rf"^`{argument}`: must be finite and positive, got "):
+            px4.identify(tmp_path / "nowhere.ulg", vehicle, **{argument: value})
+
+
+@pytest.mark.parametrize("argument", ["mass", "time_constant"])
+@pytest.mark.parametrize("value", [True, "1.5", DEEP, 1.5j], ids=["bool", "str", "deep", "complex"])
+def test_identify_refuses_guesses_that_are_not_numbers(tmp_path: Path, argument: str, value: Any) -> None:
+    with pytest.raises(quadcart.Px4Error, match=rf"^`{argument}`: expected a number \((kg|s)\) or None, got "):
+        px4.identify(tmp_path / "nowhere.ulg", **{argument: value})
+
+
+@pytest.mark.parametrize(
+    ("window", "match"),
+    [
+        (True, r'^`window`: expected "airborne", None or \(t_start, t_end\), got bool$'),
+        (False, r"^`window`: expected .* got bool$"),
+        (20.0, r"^`window`: expected .* got float$"),
+        (DEEP, r"^`window`: expected .* got list$"),
+        ((19.0, 20.0, 21.0), r"^`window`: expected .* got tuple$"),
+        ((True, 21.0), r"^`window`: expected .* \(numbers\), got a bool$"),
+        (("19", "21"), r"^`window`: expected .* \(numbers\), got a str$"),
+        ((math.nan, 21.0), r"^`window`: .* must be finite, got \(nan, 21\)$"),
+        ((19.0, math.inf), r"^`window`: .* must be finite, got \(19, inf\)$"),
+        ((21.0, 19.0), r"^`window`: t_start must be before t_end, got \(21, 19\)$"),
+        ((19.0, 19.0), r"^`window`: t_start must be before t_end, got \(19, 19\)$"),
+        ("flying", r'^`window`: expected .* got "flying"$'),
+    ],
+    ids=["True", "False", "float", "deep", "three", "bool start", "str", "nan", "inf", "reversed", "empty", "name"],
+)
+def test_identify_refuses_windows_that_are_not_airborne_none_or_an_interval(
+    tmp_path: Path, window: Any, match: str
+) -> None:
+    with pytest.raises(quadcart.Px4Error, match=match):
+        px4.identify(tmp_path / "nowhere.ulg", window=window)
+
+
+def test_identify_takes_a_window_as_a_list_or_an_array(log_path: Path, prometheus: quadcart.Vehicle) -> None:
+    expected = px4.identify(log_path, prometheus, window=(19.0, 21.0))["window"]
+    assert px4.identify(log_path, prometheus, window=[19.0, 21.0])["window"] == expected
+    assert px4.identify(log_path, prometheus, window=np.array([19, 21]))["window"] == expected
+
+
+@pytest.mark.parametrize(
+    ("arguments", "match"),
+    [
+        ({"vehicle": "prometheus"}, r"^`vehicle`: expected a quadcart.Vehicle or None, got str$"),
+        ({"source": 1}, r'^`source`: expected one of "auto", .* got int$'),
+        ({"frame": True}, r'^`frame`: expected one of "x", "h", "\+", None, got bool$'),
+        ({"commands": None}, r'^`commands`: expected one of "held", "issued", got NoneType$'),
+        ({"motor_model": b"exact"}, r"^`motor_model`: expected one of .* got bytes$"),
+        ({"lever_arm": DEEP}, r"^`lever_arm`: expected one of .* got list$"),
+        ({"estimate_all": 1}, r"^`estimate_all`: expected True or False, got int$"),
+        ({"cart_aware": "yes"}, r"^`cart_aware`: expected True or False, got str$"),
+        ({"frozen": 3}, r"^`frozen`: expected a list of parameter names, got int$"),
+        ({"frozen": "motor_time_constant"}, r"^`frozen`: expected a list of parameter names, got str$"),
+        ({"frozen": DEEP}, r"^`frozen`: expected parameter names \(str\), got list$"),
+        ({"motor_order": [True, False, 2, 3]}, r"^`motor_order`: expected 4 PX4 motor indices .* got 4 of bool, int$"),
+        ({"motor_order": DEEP}, r"^`motor_order`: expected 4 PX4 motor indices .* got 1 of list$"),
+        ({"pwm_limits": (math.nan, 2000.0)}, r"^`pwm_limits`: .* must be finite, got \(nan, 2000\)$"),
+        ({"pwm_limits": (False, True)}, r"^`pwm_limits`: expected .* got a bool$"),
+    ],
+)
+def test_identify_refuses_arguments_of_the_wrong_type_by_name(
+    tmp_path: Path, arguments: dict[str, Any], match: str
+) -> None:
+    with pytest.raises(quadcart.QuadcartError, match=match):
+        px4.identify(tmp_path / "nowhere.ulg", **arguments)
+    if "vehicle" not in arguments:
+        with pytest.raises(quadcart.QuadcartError, match=match):
+            px4.report(tmp_path / "nowhere.ulg", **arguments)
+
+
+@pytest.mark.parametrize(
+    "arguments",
+    [{"source": 1}, {"frame": 1}, {"motor_order": [True, 1, 2, 3]}, {"pwm_limits": (1000.0, math.nan)}],
+    ids=["source", "frame", "motor_order", "pwm_limits"],
+)
+def test_load_ulog_refuses_arguments_of_the_wrong_type_by_name(tmp_path: Path, arguments: dict[str, Any]) -> None:
+    (name,) = arguments
+    with pytest.raises(quadcart.Px4Error, match=rf"^`{name}`: "):
+        px4.load_ulog(tmp_path / "nowhere.ulg", **arguments)

@@ -37,6 +37,7 @@ from typing import TYPE_CHECKING, Any, Optional, Protocol, Union, cast
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ._checks import _array, _is_integer, _is_real, _is_sequence, _names, _times, _type_name
 from ._core import ParameterEkf, QuadcartError, Trajectory, Vehicle
 
 if TYPE_CHECKING:
@@ -170,19 +171,7 @@ def _axes2d(fig: _Figure, spec: _SubplotSpec, label: str, projection: tuple[int,
     return ax
 
 
-# ---- input checking ----------------------------------------------------------------------
-
-
-def _array(name: str, value: Any, shape: tuple[int | None, ...]) -> _Array:
-    """``value`` as a float64 array of ``shape`` (None: any length), or a QuadcartError."""
-    try:
-        array = np.asarray(value, dtype=np.float64)
-    except (TypeError, ValueError) as err:
-        raise QuadcartError(f"`{name}`: expected an array of numbers ({err})") from err
-    expected = "(" + ", ".join("N" if s is None else str(s) for s in shape) + ("," if len(shape) == 1 else "") + ")"
-    if array.ndim != len(shape) or any(s is not None and s != n for s, n in zip(shape, array.shape)):
-        raise QuadcartError(f"`{name}`: expected shape {expected}, got {array.shape}")
-    return array
+# ---- input checking (the shared checks are in quadcart._checks) -------------------------
 
 
 def _same_length(t: _Array, **arrays: _Array) -> None:
@@ -191,25 +180,73 @@ def _same_length(t: _Array, **arrays: _Array) -> None:
             raise QuadcartError(f"`{name}`: has {len(array)} rows, `t` has {len(t)}")
 
 
+def _number(value: object, name: str = "truth", key: str | None = None) -> float:
+    """``value`` (the entry ``key`` of the argument ``name``) as a float; NaN (unknown) when it is None."""
+    if _is_real(value):
+        return float(cast(float, value))
+    if value is None:
+        return math.nan
+    where = f"`{name}`" if key is None else f"`{name}`: {key}"
+    raise QuadcartError(f"{where}: expected a number or None, got {_type_name(value)}")
+
+
+def _numbers(name: str, value: object, expected: str) -> dict[str, float]:
+    """A mapping ``{name: number}`` (None is NaN, unknown) as a dict, or a QuadcartError
+    saying that ``expected`` was."""
+    if not isinstance(value, Mapping):
+        raise QuadcartError(f"`{name}`: expected {expected}, got {_type_name(value)}")
+    numbers: dict[str, float] = {}
+    for key, entry in value.items():
+        if not isinstance(key, str):
+            raise QuadcartError(f"`{name}`: parameter names must be strings, got {_type_name(key)}")
+        numbers[key] = _number(entry, name, key)
+    return numbers
+
+
+def _attributes(name: str, value: object, protocol: type, expected: str) -> None:
+    """That ``value`` has every attribute (property) of the Protocol ``protocol``."""
+    wanted = [attr for attr, member in vars(protocol).items() if isinstance(member, property)]
+    missing = [attr for attr in wanted if not hasattr(value, attr)]
+    if missing:
+        raise QuadcartError(
+            f"`{name}`: expected {expected} (an object with the attributes {', '.join(wanted)}), "
+            f"got {_type_name(value)} without {', '.join(missing)}"
+        )
+
+
+def _trajectory(name: str, value: object) -> Trajectory:
+    if not isinstance(value, Trajectory):
+        raise QuadcartError(f"`{name}`: expected a quadcart.Trajectory, got {_type_name(value)}")
+    return value
+
+
 def _corridor_widths(corridor: _Corridor, segments: int) -> _Array:
-    """Per-segment corridor widths ``(segments,)``, ``inf`` where there is none."""
+    """Per-segment corridor widths ``(segments,)``, ``inf`` where there is none.
+
+    As for :func:`quadcart.plan`, a width is positive (a corridor of width 0
+    admits no trajectory), or inf or None for none."""
     if corridor is None:
         return np.full(segments, np.inf)
-    given = np.asarray(cast(Any, corridor), dtype=object)  # None entries stay None
+    try:
+        given = np.asarray(cast(Any, corridor), dtype=object)  # None entries stay None
+    except (TypeError, ValueError, RecursionError) as err:
+        raise QuadcartError(f"`corridor`: expected widths in m, inf or None ({type(err).__name__}: {err})") from err
     if given.ndim == 0:
         values = [given.item()] * segments
     elif given.shape == (segments,):
         values = list(given)
     else:
         raise QuadcartError(f"`corridor`: expected a width or one per segment ({segments},), got shape {given.shape}")
-    try:
-        widths = np.array([np.inf if v is None else float(v) for v in values], dtype=np.float64)
-    except (TypeError, ValueError) as err:
-        raise QuadcartError(f"`corridor`: expected widths in m, inf or None ({err})") from err
-    bad = np.isnan(widths) | (widths < 0)
-    if bad.any():
-        i = int(np.argmax(bad))
-        raise QuadcartError(f"`corridor`: segment {i}: width must be non-negative, inf or None, got {widths[i]}")
+    widths = np.full(segments, np.inf)
+    for i, value in enumerate(values):
+        where = "`corridor`" if given.ndim == 0 else f"`corridor`: segment {i}"
+        if value is None:
+            continue
+        if not _is_real(value):
+            raise QuadcartError(f"{where}: expected a width in m, inf or None, got {_type_name(value)}")
+        widths[i] = float(value)
+        if not widths[i] > 0.0:  # NaN too
+            raise QuadcartError(f"{where}: width must be positive, inf or None, got {widths[i]:.6g}")
     return widths
 
 
@@ -343,15 +380,6 @@ def _cube_limits(ax: _Axes3D, points: _Array) -> None:
 # ---- identification (Figs. 3.1, 3.2) ------------------------------------------------------
 
 
-def _number(value: object, name: str = "truth") -> float:
-    """``value`` as a float; NaN (unknown) when it is none."""
-    if isinstance(value, (int, float, np.floating, np.integer)) and not isinstance(value, bool):
-        return float(value)
-    if value is None:
-        return math.nan
-    raise QuadcartError(f"`{name}`: expected a number, got {value!r}")
-
-
 class _Px4Marks:
     """What a :func:`quadcart.px4.identify` result adds to the parameter axes:
     the guesses, which parameters were not identifiable or frozen, and PX4's
@@ -364,11 +392,24 @@ class _Px4Marks:
         self.hover_thrust = math.nan
         if not isinstance(result, Mapping) or "identifiable" not in result:
             return
-        self.guess = {str(n): _number(v, "result['guess']") for n, v in dict(result.get("guess") or {}).items()}
-        self.unsupported = {str(n) for n, ok in dict(result["identifiable"]).items() if not ok}
-        self.frozen = {str(n) for n in result.get("frozen") or []}
-        px4 = result.get("px4") or {}
-        self.hover_thrust = _number(px4.get("max_thrust_over_mass"), "result['px4']")
+        guess = result.get("guess")
+        self.guess = _numbers("result['guess']", {} if guess is None else guess, "a mapping of parameter name → number")
+        identifiable = result["identifiable"]
+        if not isinstance(identifiable, Mapping) or not all(
+            isinstance(ok, (bool, np.bool_)) for ok in identifiable.values()
+        ):
+            raise QuadcartError(
+                "`result['identifiable']`: expected a mapping of parameter name → bool, "
+                f"got {_type_name(identifiable)}"
+            )
+        self.unsupported = {str(n) for n, ok in identifiable.items() if not ok}
+        frozen = result.get("frozen")
+        self.frozen = set(_names("result['frozen']", [] if frozen is None else frozen))
+        px4 = result.get("px4")
+        px4 = {} if px4 is None else px4
+        if not isinstance(px4, Mapping):
+            raise QuadcartError(f"`result['px4']`: expected a mapping (PX4's own figures), got {_type_name(px4)}")
+        self.hover_thrust = _number(px4.get("max_thrust_over_mass"), "result['px4']", "max_thrust_over_mass")
 
     def note(self, name: str) -> str | None:
         """``"not identifiable"``, ``"frozen"`` (held at the guess on request) or None."""
@@ -377,6 +418,23 @@ class _Px4Marks:
         if name in self.frozen:
             return "frozen"
         return None
+
+
+_RESULT_KEYS = ("names", "parameters", "std", "omega")
+_RESULT = (
+    "the dict of quadcart.identify() or quadcart.px4.identify() (with names, parameters, std and omega), "
+    "or a quadcart.FlightResult"
+)
+
+
+def _summary_truths(summary: object) -> dict[str, float]:
+    """A flight's truths: ``summary["parameters"][name]["truth"]``."""
+    if not isinstance(summary, Mapping):
+        raise QuadcartError(f"`result`: its summary must be a mapping, got {_type_name(summary)}")
+    parameters = summary.get("parameters", {})
+    if not isinstance(parameters, Mapping) or not all(isinstance(e, Mapping) for e in parameters.values()):
+        raise QuadcartError("`result`: its summary['parameters'] must map each parameter name to a mapping")
+    return _numbers("result", {name: entry.get("truth") for name, entry in parameters.items()}, "a flight's summary")
 
 
 def _vehicle_truth(vehicle: Vehicle) -> dict[str, float]:
@@ -447,33 +505,40 @@ def identification(
     ImportError
         matplotlib is not installed.
     quadcart.QuadcartError
-        Missing ``t``, arrays of the wrong shape, unknown parameter names, or a
+        A ``result`` that is neither (a dict without its keys, an object
+        without the attributes of :class:`IdentifiedFlight`); missing ``t``;
+        ``t`` not finite and strictly increasing, ``gyro`` not finite; arrays
+        of the wrong shape or not real numbers; a ``truth`` that is neither a
+        mapping of names to numbers nor a Vehicle; unknown parameter names; a
         flight without an estimator.
     """
     rate_label = "estimated"
     fields = ("parameters", "std", "omega")  # what the arrays are called in the result
     if isinstance(result, Mapping):
+        missing = [key for key in _RESULT_KEYS if key not in result]
+        if missing:
+            raise QuadcartError(f"`result`: expected {_RESULT}, got a mapping without {', '.join(missing)}")
         if t is None:
             t = result.get("t")
             if t is None:
                 raise QuadcartError("`t`: required with a quadcart.identify() result, which has no sample times")
         if gyro is None:
             gyro = result.get("gyro")
-        all_names = [str(n) for n in result["names"]]
+        all_names = _names("result['names']", result["names"])
         estimate, std, rates = result["parameters"], result["std"], result["omega"]
         known: Mapping[str, float] = {}
     else:
+        _attributes("result", result, IdentifiedFlight, _RESULT)
         t = result.t if t is None else t
         gyro = result.imu_gyro if gyro is None else gyro
-        all_names = list(result.parameter_names)
+        all_names = _names("result.parameter_names", result.parameter_names)
         if not all_names:
             raise QuadcartError("`result`: the flight has no estimator (no parameter_names)")
         estimate, std, rates = result.estimate, result.estimate_std, result.omega
         fields = ("estimate", "estimate_std", "omega")
         rate_label = "true"
-        summary = result.summary.get("parameters", {})
-        known = {name: _number(entry.get("truth")) for name, entry in summary.items()}
-    times = _array("t", t, (None,))
+        known = _summary_truths(result.summary)
+    times = _times("t", t)
     if len(times) == 0:
         raise QuadcartError("`t`: no samples")
     p = len(all_names)
@@ -481,17 +546,19 @@ def identification(
     std = _array(fields[1], std, (None, p))
     rates = _array(fields[2], rates, (None, 3))
     _same_length(times, **dict(zip(fields, (estimate, std, rates))))
-    measured = None if gyro is None else _array("gyro", gyro, (None, 3))
+    measured = None if gyro is None else _array("gyro", gyro, (None, 3), finite=True)
     if measured is not None:
         _same_length(times, gyro=measured)
 
     if truth is not None:
-        known = _vehicle_truth(truth) if isinstance(truth, Vehicle) else {n: _number(v) for n, v in truth.items()}
-        if not isinstance(truth, Vehicle):
+        if isinstance(truth, Vehicle):
+            known = _vehicle_truth(truth)
+        else:
+            known = _numbers("truth", truth, "a mapping of parameter name → number, or a quadcart.Vehicle")
             unknown = [name for name in known if name not in all_names]
             if unknown:
                 raise QuadcartError(f"`truth`: unknown parameters {unknown}; the result has {all_names}")
-    drawn = all_names if names is None else [str(n) for n in names]
+    drawn = all_names if names is None else _names("names", names)
     missing = [name for name in drawn if name not in all_names]
     if missing:
         raise QuadcartError(f"`names`: unknown parameters {missing}; the result has {all_names}")
@@ -630,7 +697,7 @@ def trajectory(
         The setpoints ``(m + 1, 3)`` m; default ``traj.waypoints``. The
         corridors are drawn around the segments between consecutive setpoints.
     corridor
-        Corridor widths δ (m): one for every segment, or one per segment
+        Corridor widths δ (m), positive: one for every segment, or one per segment
         ``(m,)`` with ``inf`` or ``None`` for none, as for
         :func:`quadcart.plan`. Default: ``traj.corridor`` (none if it has none).
     unconstrained
@@ -647,15 +714,22 @@ def trajectory(
     ImportError
         matplotlib is not installed.
     quadcart.QuadcartError
-        Setpoints or corridor widths of the wrong shape, a negative or NaN width.
+        ``traj`` or ``unconstrained`` not a :class:`quadcart.Trajectory`;
+        setpoints of the wrong shape, not real numbers or not finite; corridor
+        widths of the wrong shape, not numbers (booleans, strings...), zero,
+        negative or NaN (as for :func:`quadcart.plan`); ``samples`` not an
+        integer in range.
     """
-    points = traj.waypoints if waypoints is None else _array("waypoints", waypoints, (None, 3))
+    traj = _trajectory("traj", traj)
+    if unconstrained is not None:
+        unconstrained = _trajectory("unconstrained", unconstrained)
+    points = _array("waypoints", traj.waypoints if waypoints is None else waypoints, (None, 3), finite=True)
     if len(points) < 2:
         raise QuadcartError(f"`waypoints`: expected at least 2 setpoints, got {len(points)}")
-    if not np.all(np.isfinite(points)):
-        raise QuadcartError("`waypoints`: must be finite")
-    if isinstance(samples, bool) or not isinstance(samples, int) or not 2 <= samples <= MAX_SAMPLES:
-        raise QuadcartError(f"`samples`: expected an integer from 2 to {MAX_SAMPLES}, got {samples!r}")
+    if not _is_integer(samples):
+        raise QuadcartError(f"`samples`: expected an integer from 2 to {MAX_SAMPLES}, got {_type_name(samples)}")
+    if not 2 <= samples <= MAX_SAMPLES:
+        raise QuadcartError(f"`samples`: expected an integer from 2 to {MAX_SAMPLES}, got {int(samples)}")
     widths = _corridor_widths(traj.corridor if corridor is None else corridor, len(points) - 1)
     solids = _corridors(points, widths)
 
@@ -717,16 +791,19 @@ def tracking(flight: TrackedFlight) -> _Figure:
     ImportError
         matplotlib is not installed.
     quadcart.QuadcartError
-        Arrays of the wrong shape or length.
+        ``flight`` without the attributes of :class:`TrackedFlight`; arrays of
+        the wrong shape or length, not real numbers, or not finite; ``t`` not
+        strictly increasing.
     """
-    t = _array("t", flight.t, (None,))
-    flown = _array("centre_of_mass", flight.centre_of_mass, (None, 3))
-    reference = _array("reference_position", flight.reference_position, (None, 3))
-    error = _array("tracking_error", flight.tracking_error, (None,))
-    attitude = _array("attitude_error", flight.attitude_error, (None,))
-    u_in = _array("u_in", flight.u_in, (None, 4))
-    saturated = _array("saturated", flight.saturated, (None,))
-    cart = _array("cart_angle", flight.cart_angle, (None,))
+    _attributes("flight", flight, TrackedFlight, "a quadcart.FlightResult")
+    t = _times("t", flight.t)
+    flown = _array("centre_of_mass", flight.centre_of_mass, (None, 3), finite=True)
+    reference = _array("reference_position", flight.reference_position, (None, 3), finite=True)
+    error = _array("tracking_error", flight.tracking_error, (None,), finite=True)
+    attitude = _array("attitude_error", flight.attitude_error, (None,), finite=True)
+    u_in = _array("u_in", flight.u_in, (None, 4), finite=True)
+    saturated = _array("saturated", flight.saturated, (None,), finite=True)
+    cart = _array("cart_angle", flight.cart_angle, (None,), finite=True)
     _same_length(
         t,
         centre_of_mass=flown,
@@ -809,7 +886,7 @@ def _summary_line(flight: object, summary: Mapping[str, Any]) -> str:
         ("saturation_s", "saturated", 1.0, "s"),
     ):
         value = summary.get(key)
-        if isinstance(value, (int, float)) and math.isfinite(value):
-            parts.append(f"{text} {scale * value:.3g} {unit}")
+        if _is_real(value) and math.isfinite(number := float(cast(float, value))):
+            parts.append(f"{text} {scale * number:.3g} {unit}")
     return ", ".join(parts)
 

@@ -25,14 +25,17 @@ identifiability rules.
 
 from __future__ import annotations
 
+import math
 import os
 from collections.abc import Mapping, Sequence
-from typing import TYPE_CHECKING, Any, Literal, TypedDict, Union
+from typing import TYPE_CHECKING, Any, Literal, TypedDict, Union, cast
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from . import _core
+from ._core import Px4Error
+from ._checks import _array, _is_integer, _is_real, _is_sequence, _names, _times, _type_name
 
 if TYPE_CHECKING:
     from ._core import _InitialParameters, _MeasurementNoise, _ProcessNoise, _WarmStart
@@ -42,6 +45,13 @@ if TYPE_CHECKING:
     ]
     _Frame = Literal["x", "h", "+"]
     _Window = Union[tuple[float, float], Literal["airborne"], None]
+
+# The values of the Literal types of the arguments, for the checks at run time.
+_SOURCES = ("auto", "actuator_motors", "actuator_outputs", "actuator_controls_0", "vehicle_thrust_setpoint")
+_FRAMES = ("x", "h", "+", None)
+_COMMANDS = ("held", "issued")
+_MOTOR_MODELS = ("exact", "squared")
+_LEVER_ARMS = ("full", "centripetal", "none")
 
 __all__ = [
     "PX4_QUAD_X",
@@ -147,6 +157,120 @@ class Px4Report(TypedDict):
     text: str
     result: Px4Identification
     figure: Any  # matplotlib.figure.Figure, or None without matplotlib
+
+
+# ---- input checking ----------------------------------------------------------------------
+#
+# What pyo3 would refuse with a TypeError, and what the Rust side would accept
+# (True as 1, a NaN PWM limit), is refused here first with a QuadcartError
+# that names the argument (the helpers of quadcart.plot, and these). A
+# message shows the type of what was passed, never its repr.
+
+
+def _path(name: str, value: object) -> str:
+    """A file name: a ``str``, ``bytes`` or ``os.PathLike``."""
+    try:
+        return os.fsdecode(cast(Any, value))
+    except TypeError:
+        raise Px4Error(f"`{name}`: expected a file name (str or os.PathLike), got {_type_name(value)}") from None
+
+
+def _choice(name: str, value: object, allowed: tuple[str | None, ...]) -> Any:
+    """``value`` if it is one of ``allowed`` (the strings of a Literal type, perhaps None)."""
+    if (value is None and None in allowed) or (isinstance(value, str) and value in allowed):
+        return value
+    listed = ", ".join("None" if option is None else f'"{option}"' for option in allowed)
+    got = f'"{value[:40]}"' if isinstance(value, str) else _type_name(value)
+    raise Px4Error(f"`{name}`: expected one of {listed}, got {got}")
+
+
+def _flag(name: str, value: object) -> bool:
+    if not isinstance(value, (bool, np.bool_)):
+        raise Px4Error(f"`{name}`: expected True or False, got {_type_name(value)}")
+    return bool(value)
+
+
+def _positive(name: str, value: object, unit: str) -> float | None:
+    """None, or a finite positive number."""
+    if value is None:
+        return None
+    if not _is_real(value):
+        raise Px4Error(f"`{name}`: expected a number ({unit}) or None, got {_type_name(value)}")
+    number = float(cast(float, value))
+    if not (math.isfinite(number) and number > 0.0):
+        raise Px4Error(f"`{name}`: must be finite and positive, got {number:.6g}")
+    return number
+
+
+def _pair(name: str, value: object, what: str) -> tuple[float, float]:
+    """Two finite numbers ``what`` (a tuple, list or array of two)."""
+    if not _is_sequence(value) or len(cast(Sequence[Any], value)) != 2:
+        raise Px4Error(f"`{name}`: expected {what}, got {_type_name(value)}")
+    for entry in cast(Sequence[Any], value):
+        if not _is_real(entry):
+            raise Px4Error(f"`{name}`: expected {what} (numbers), got a {_type_name(entry)}")
+    first, second = (float(entry) for entry in cast(Sequence[Any], value))
+    if not (math.isfinite(first) and math.isfinite(second)):
+        raise Px4Error(f"`{name}`: {what} must be finite, got ({first:.6g}, {second:.6g})")
+    return first, second
+
+
+def _window(window: object) -> _Window:
+    """``"airborne"``, None or ``(t_start, t_end)`` with t_start < t_end."""
+    if window is None or (isinstance(window, str) and window == "airborne"):
+        return cast("_Window", window)
+    what = '"airborne", None or (t_start, t_end)'
+    if isinstance(window, str):
+        raise Px4Error(f'`window`: expected {what}, got "{window[:40]}"')
+    start, end = _pair("window", window, what)
+    if not start < end:
+        raise Px4Error(f"`window`: t_start must be before t_end, got ({start:.6g}, {end:.6g})")
+    return start, end
+
+
+def _motor_order(value: object) -> list[int] | None:
+    """None, or four PX4 motor indices (which and how many: the Rust side checks)."""
+    if value is None:
+        return None
+    expected = "4 PX4 motor indices (0 = Motor1)"
+    if not _is_sequence(value):
+        raise Px4Error(f"`motor_order`: expected {expected}, got {_type_name(value)}")
+    order = list(cast(Sequence[Any], value))
+    if len(order) != 4 or not all(_is_integer(entry) for entry in order):
+        raise Px4Error(f"`motor_order`: expected {expected}, got {len(order)} of {_element_types(order)}")
+    return [int(entry) for entry in order]
+
+
+def _element_types(values: list[Any]) -> str:
+    return ", ".join(sorted({_type_name(value) for value in values})) or "nothing"
+
+
+def _mapping(name: str, value: object, kinds: tuple[type, ...], entries: str) -> dict[str, Any] | None:
+    """None, or ``{str: value}`` whose every value is one of ``kinds`` (described by
+    ``entries``), never a bool, and finite if a number."""
+    if value is None:
+        return None
+    if not isinstance(value, Mapping):
+        raise Px4Error(f"`{name}`: expected a mapping of name → {entries}, got {_type_name(value)}")
+    for key, entry in value.items():
+        if not isinstance(key, str):
+            raise Px4Error(f"`{name}`: names must be strings, got {_type_name(key)}")
+        if isinstance(entry, bool) or not isinstance(entry, kinds):
+            raise Px4Error(f"`{name}`: {key}: expected {entries}, got {_type_name(entry)}")
+        if _is_real(entry) and not math.isfinite(number := float(cast(float, entry))):
+            raise Px4Error(f"`{name}`: {key}: must be finite, got {number:.6g}")
+    return dict(value)
+
+
+def _load_options(options: dict[str, Any]) -> dict[str, Any]:
+    """The checked arguments that :func:`load_ulog` and :func:`identify` share."""
+    options = dict(options)
+    options["source"] = _choice("source", options["source"], _SOURCES)
+    options["frame"] = _choice("frame", options["frame"], _FRAMES)
+    options["motor_order"] = _motor_order(options["motor_order"])
+    if options["pwm_limits"] is not None:
+        options["pwm_limits"] = _pair("pwm_limits", options["pwm_limits"], "(min, max) output values")
+    return options
 
 
 def load_ulog(
@@ -264,14 +388,12 @@ def load_ulog(
     >>> log["t"].shape, log["u_in"].shape, log["source"]    # doctest: +SKIP
     ((7783,), (7783, 4), 'actuator_motors')
     """
-    log: Px4Log = _core._px4_load_ulog(
-        path,
-        source=source,
-        motor_order=PX4_QUAD_X if motor_order is None else motor_order,
-        pwm_limits=pwm_limits,
-        command_delay=command_delay,
-        frame=frame,
+    options = _load_options(
+        {"source": source, "motor_order": motor_order, "pwm_limits": pwm_limits, "frame": frame}
     )
+    if options["motor_order"] is None:
+        options["motor_order"] = PX4_QUAD_X
+    log: Px4Log = _core._px4_load_ulog(_path("path", path), command_delay=command_delay, **options)
     return log
 
 
@@ -289,8 +411,8 @@ def airborne_window(log: Px4Log, *, min_command: float = 0.25, hover_fraction: f
     Parameters
     ----------
     log
-        A recording from :func:`load_ulog` (its ``t``, ``u_in`` and ``path``
-        are read).
+        A recording from :func:`load_ulog` (its ``t``, ``u_in`` and, for
+        messages, ``path`` are read).
     min_command
         In ``(0, 1)``: above ground idle, below hover.
     hover_fraction
@@ -304,10 +426,21 @@ def airborne_window(log: Px4Log, *, min_command: float = 0.25, hover_fraction: f
     Raises
     ------
     quadcart.Px4Error
-        A threshold is out of range or ``min_command`` is never reached.
+        ``log`` is not a dict with ``t`` (finite, strictly increasing) and
+        ``u_in`` (N, 4) (finite), a threshold is out of range or
+        ``min_command`` is never reached.
     """
+    if not isinstance(log, Mapping) or "t" not in log or "u_in" not in log:
+        missing = "" if not isinstance(log, Mapping) else f" without {'t' if 't' not in log else 'u_in'}"
+        raise Px4Error(
+            f"`log`: expected the dict returned by quadcart.px4.load_ulog (with t and u_in), "
+            f"got {_type_name(log)}{missing}"
+        )
+    t = _times("log['t']", log["t"])
+    u_in = _array("log['u_in']", log["u_in"], (len(t), 4), finite=True)
+    path = log.get("path")
     return _core._px4_airborne_window(
-        log["t"], log["u_in"], str(log["path"]), min_command=min_command, hover_fraction=hover_fraction
+        t, u_in, path if isinstance(path, str) else "the log", min_command=min_command, hover_fraction=hover_fraction
     )
 
 
@@ -370,7 +503,8 @@ def identify(
     window
         ``"airborne"`` (default, :func:`airborne_window` with
         ``min_command`` and ``hover_fraction``), ``(t_start, t_end)`` s from
-        the log start (inclusive), or ``None`` for the whole log.
+        the log start (inclusive, finite, ``t_start < t_end``), or ``None``
+        for the whole log.
     source, pwm_limits, command_delay, frame
         As in :func:`load_ulog`.
     motor_order
@@ -383,8 +517,9 @@ def identify(
     cart_angle
         The cart's angle (rad), held for every sample (PX4 logs no cart).
     mass, time_constant
-        Guesses (kg, s) for a vehicle built from the log (default 1.5 kg and
-        0.04 s); only ratios are identified, so the mass sets nothing else.
+        Guesses (kg, s; finite and positive) for a vehicle built from the log
+        (default 1.5 kg and 0.04 s); only ratios are identified, so the mass
+        sets nothing else. Ignored when ``vehicle`` is given.
     estimate_all
         Estimate every parameter whatever the assessment says (for studies of
         the filter; ``identifiable`` still says what the log supports).
@@ -478,10 +613,21 @@ def identify(
 def _identify(
     path: str | os.PathLike[str], vehicle: _core.Vehicle | None, **options: Any
 ) -> tuple[Px4Identification, str]:
-    """The result dict and the report text of one identification."""
-    if options.get("frozen") is not None:
-        options["frozen"] = list(options["frozen"])
-    result, text = _core._px4_identify(path, vehicle, **options)
+    """The result dict and the report text of one identification, the arguments checked."""
+    if vehicle is not None and not isinstance(vehicle, _core.Vehicle):
+        raise Px4Error(f"`vehicle`: expected a quadcart.Vehicle or None, got {_type_name(vehicle)}")
+    options = _load_options(options)
+    options["window"] = _window(options["window"])
+    options["commands"] = _choice("commands", options["commands"], _COMMANDS)
+    options["motor_model"] = _choice("motor_model", options["motor_model"], _MOTOR_MODELS)
+    options["lever_arm"] = _choice("lever_arm", options["lever_arm"], _LEVER_ARMS)
+    options["mass"] = _positive("mass", options["mass"], "kg")
+    options["time_constant"] = _positive("time_constant", options["time_constant"], "s")
+    for name in ("estimate_all", "cart_aware"):
+        options[name] = _flag(name, options[name])
+    if options["frozen"] is not None:
+        options["frozen"] = _names("frozen", options["frozen"])
+    result, text = _core._px4_identify(_path("path", path), vehicle, **options)
     return result, text
 
 
@@ -622,7 +768,10 @@ def write_ulog(
     quadcart.Px4Error
         A name that is not an identifier, a field without a ULog type or of
         the wrong length, a value that does not fit its type, a missing
-        ``"timestamp"``, an instance added twice; the message names it.
+        ``"timestamp"``, an instance added twice, ``topics`` not a list of
+        ``(str, int, dict)``, ``parameters`` or ``info`` not a mapping of
+        names to the types above (booleans refused, parameters finite); the
+        message names it.
     OSError
         The file cannot be written.
 
@@ -635,10 +784,29 @@ def write_ulog(
     ...     "accelerometer_m_s2": np.tile(np.float32([0, 0, -9.81]), (len(t), 1)),
     ... })], parameters={"SYS_AUTOSTART": 4001, "THR_MDL_FAC": 0.3})
     """
+    if not _is_sequence(topics):
+        raise Px4Error(
+            f"`topics`: expected a list of (name, multi_id, {{field: array}}), got {_type_name(topics)}"
+        )
+    for n, topic in enumerate(topics):
+        if not (
+            isinstance(topic, (tuple, list))
+            and len(topic) == 3
+            and isinstance(topic[0], str)
+            and _is_integer(topic[1])
+            and isinstance(topic[2], Mapping)
+        ):
+            raise Px4Error(
+                f"`topics`: entry {n}: expected (name, multi_id, {{field: array}}) with a str name and an int "
+                f"multi_id, got {_type_name(topic)}"
+                + (f" of {_element_types(list(topic))}" if isinstance(topic, (tuple, list)) else "")
+            )
     _core._px4_write_ulog(
-        path,
+        _path("path", path),
         list(topics),
-        parameters=None if parameters is None else dict(parameters),
-        info=None if info is None else dict(info),
+        parameters=_mapping(
+            "parameters", parameters, (int, float, np.integer, np.floating), "an int or a float"
+        ),
+        info=_mapping("info", info, (str, int, np.integer), "a str or an int"),
         start_timestamp_us=start_timestamp_us,
     )
