@@ -61,3 +61,21 @@ pub enum Px4Error {
     #[error("identification: {0}")]
     Identify(#[from] IdentifyError),
 }
+
+impl Px4Error {
+    /// This error naming the log `path`: the parts that read a parsed log
+    /// (geometry, commands) do not know its file.
+    #[must_use]
+    pub(crate) fn in_log(self, path: &str) -> Self {
+        match self {
+            Self::Missing { what } if !what.contains(path) => Self::Missing {
+                what: format!("{path}: {what}"),
+            },
+            Self::Parameter { name, reason } if !reason.contains(path) => Self::Parameter {
+                name,
+                reason: format!("{reason} (in {path})"),
+            },
+            other => other,
+        }
+    }
+}

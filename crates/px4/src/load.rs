@@ -133,8 +133,9 @@ impl Px4Log {
             Some(order) => check_motor_order(order)?,
             None => [0, 1, 2, 3],
         };
-        let geometry = Geometry::of_log(&ulog, options.frame)?;
-        let mut commands = Commands::of_log(&ulog, options.source, &geometry, options.pwm_limits)?;
+        let geometry = Geometry::of_log(&ulog, options.frame).map_err(|e| e.in_log(path))?;
+        let mut commands = Commands::of_log(&ulog, options.source, &geometry, options.pwm_limits)
+            .map_err(|e| e.in_log(path))?;
         let delay = (options.command_delay * 1e6).round() as i64;
         for t in &mut commands.t_us {
             *t += delay;

@@ -6,7 +6,9 @@
 
 use std::path::{Path, PathBuf};
 
-use quadcart_px4::{FieldKind, InfoValue, Px4Error, TopicId, Ulog, UlogWriter};
+use quadcart_px4::{
+    FieldKind, InfoValue, LoadOptions, Px4Error, Px4Log, TopicId, Ulog, UlogWriter,
+};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use yule_log::encode::Encode;
@@ -732,6 +734,21 @@ fn log_cut_inside_a_message_keeps_the_messages_before() {
     assert_eq!(a.timestamp[..], b.timestamp[..a.len()]);
     for (name, column) in &a.fields {
         assert_eq!(column[..], b.fields[name][..a.len()], "{name}");
+    }
+}
+
+#[test]
+fn a_log_cut_before_its_parameters_names_the_file_in_what_it_lacks() {
+    let full = std::fs::read(reference("px4_real_quad.ulg")).unwrap();
+    let file = TempFile::new("cut.ulg");
+    for cut in [16, 64, 200] {
+        std::fs::write(&file.0, &full[..cut]).unwrap();
+        let error = Px4Log::read(&file.0, &LoadOptions::default()).unwrap_err();
+        let text = error.to_string();
+        assert!(
+            text.starts_with(&format!("{}: ", file.0.display())),
+            "cut at {cut}: {text}"
+        );
     }
 }
 
