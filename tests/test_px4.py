@@ -1008,6 +1008,10 @@ def test_an_airframe_that_is_no_standard_quadrotor_needs_a_frame(tmp_path: Path)
         px4.load_ulog(path)
     log = px4.load_ulog(path, frame="+", motor_order=PX4_ORDER)
     check_layout(log["rotor_position"], log["rotor_direction"], 5001)
+    # PX4's own spellings of the frame are read too.
+    for spelling in ("plus", "Quad +"):
+        same = px4.load_ulog(path, frame=spelling, motor_order=PX4_ORDER)
+        np.testing.assert_array_equal(same["rotor_position"], log["rotor_position"])
 
 
 def test_a_vehicle_with_six_rotors_is_refused(tmp_path: Path) -> None:
@@ -1398,7 +1402,7 @@ def test_identify_takes_a_window_as_a_list_or_an_array(log_path: Path, prometheu
     [
         ({"vehicle": "prometheus"}, r"^`vehicle`: expected a quadcart.Vehicle or None, got str$"),
         ({"source": 1}, r'^`source`: expected one of "auto", .* got int$'),
-        ({"frame": True}, r'^`frame`: expected one of "x", "h", "\+", None, got bool$'),
+        ({"frame": True}, r'^`frame`: expected a string or None, got bool$'),
         ({"commands": None}, r'^`commands`: expected one of "held", "issued", got NoneType$'),
         ({"motor_model": b"exact"}, r"^`motor_model`: expected one of .* got bytes$"),
         ({"lever_arm": DEEP}, r"^`lever_arm`: expected one of .* got list$"),

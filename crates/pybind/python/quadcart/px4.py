@@ -48,7 +48,6 @@ if TYPE_CHECKING:
 
 # The values of the Literal types of the arguments, for the checks at run time.
 _SOURCES = ("auto", "actuator_motors", "actuator_outputs", "actuator_controls_0", "vehicle_thrust_setpoint")
-_FRAMES = ("x", "h", "+", None)
 _COMMANDS = ("held", "issued")
 _MOTOR_MODELS = ("exact", "squared")
 _LEVER_ARMS = ("full", "centripetal", "none")
@@ -266,7 +265,9 @@ def _load_options(options: dict[str, Any]) -> dict[str, Any]:
     """The checked arguments that :func:`load_ulog` and :func:`identify` share."""
     options = dict(options)
     options["source"] = _choice("source", options["source"], _SOURCES)
-    options["frame"] = _choice("frame", options["frame"], _FRAMES)
+    # PX4's own spellings ("X", "quad x", "plus") are the Rust reader's to accept.
+    if options["frame"] is not None and not isinstance(options["frame"], str):
+        raise Px4Error(f"`frame`: expected a string or None, got {_type_name(options['frame'])}")
     options["motor_order"] = _motor_order(options["motor_order"])
     if options["pwm_limits"] is not None:
         options["pwm_limits"] = _pair("pwm_limits", options["pwm_limits"], "(min, max) output values")
