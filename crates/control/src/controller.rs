@@ -56,8 +56,8 @@ use crate::adapt::adapted_vehicle;
 use crate::allocation::Allocator;
 use crate::attitude::{AttitudeTarget, angular_acceleration, rate_acceleration};
 use crate::command::Command;
-use crate::config::ControllerConfig;
-use crate::error::{ControlError, finite, finite_all, time_step};
+use crate::config::{ControllerConfig, MAX_MAGNITUDE};
+use crate::error::{ControlError, bounded_all, time_step};
 use crate::lag;
 use crate::model::{self, ModelPoint, modelled_cart};
 use crate::observation::Observation;
@@ -138,9 +138,12 @@ impl Controller {
     ///
     /// # Errors
     /// [`ControlError::InvalidTimeStep`] for a bad `dt`,
+    /// [`ControlError::OutOfRange`] for a `dt` below
+    /// [`crate::config::MIN_TIME_STEP`],
     /// [`ControlError::NonFinite`] naming the first non-finite field of the
     /// observation (`observation.*`), the reference (`reference.*`) or the
-    /// cart (`cart.*`), [`ControlError::ZeroQuaternion`] for a zero attitude.
+    /// cart (`cart.*`), [`ControlError::OutOfRange`] for a component beyond
+    /// [`MAX_MAGNITUDE`], [`ControlError::ZeroQuaternion`] for a zero attitude.
     /// On error the controller is unchanged.
     pub fn track(
         &mut self,
@@ -435,21 +438,29 @@ impl Controller {
 
 /// Checks the reference's numbers, naming `reference.*`.
 fn validate_reference(r: &FlatOutput) -> Result<(), ControlError> {
-    finite_all(r.position.iter(), "reference.position")?;
-    finite_all(r.velocity.iter(), "reference.velocity")?;
-    finite_all(r.acceleration.iter(), "reference.acceleration")?;
-    finite_all(r.jerk.iter(), "reference.jerk")?;
-    finite_all(r.snap.iter(), "reference.snap")?;
-    finite(r.yaw, "reference.yaw")?;
-    finite(r.yaw_rate, "reference.yaw_rate")?;
-    finite(r.yaw_acceleration, "reference.yaw_acceleration")
+    bounded_all(r.position.iter(), "reference.position", MAX_MAGNITUDE)?;
+    bounded_all(r.velocity.iter(), "reference.velocity", MAX_MAGNITUDE)?;
+    bounded_all(
+        r.acceleration.iter(),
+        "reference.acceleration",
+        MAX_MAGNITUDE,
+    )?;
+    bounded_all(r.jerk.iter(), "reference.jerk", MAX_MAGNITUDE)?;
+    bounded_all(r.snap.iter(), "reference.snap", MAX_MAGNITUDE)?;
+    bounded_all([r.yaw].iter(), "reference.yaw", MAX_MAGNITUDE)?;
+    bounded_all([r.yaw_rate].iter(), "reference.yaw_rate", MAX_MAGNITUDE)?;
+    bounded_all(
+        [r.yaw_acceleration].iter(),
+        "reference.yaw_acceleration",
+        MAX_MAGNITUDE,
+    )
 }
 
 /// Checks the cart kinematics, naming `cart.*`.
 fn validate_cart(c: &CartKinematics) -> Result<(), ControlError> {
-    finite(c.angle, "cart.angle")?;
-    finite(c.rate, "cart.rate")?;
-    finite(c.acceleration, "cart.acceleration")
+    bounded_all([c.angle].iter(), "cart.angle", MAX_MAGNITUDE)?;
+    bounded_all([c.rate].iter(), "cart.rate", MAX_MAGNITUDE)?;
+    bounded_all([c.acceleration].iter(), "cart.acceleration", MAX_MAGNITUDE)
 }
 
 /// `v` scaled down to norm `bound` if longer, and whether it was.

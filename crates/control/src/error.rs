@@ -10,6 +10,7 @@
 use core::fmt;
 
 use quadcart_core::CoreError;
+use quadcart_core::error::Sig;
 
 /// Everything that can go wrong in `quadcart-control`.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -43,6 +44,17 @@ pub enum ControlError {
         /// The (exclusive) upper bound.
         bound: f64,
     },
+    /// A number outside the documented range `[min, max]` (`docs/limits.md`).
+    OutOfRange {
+        /// The field, e.g. `reference.acceleration` or `rate`.
+        field: &'static str,
+        /// The rejected value (the first component out of range of a vector).
+        value: f64,
+        /// The smallest accepted value.
+        min: f64,
+        /// The largest accepted value (infinite when there is none).
+        max: f64,
+    },
     /// The time since the previous call is not finite and positive.
     InvalidTimeStep {
         /// The rejected step, s.
@@ -71,18 +83,46 @@ impl fmt::Display for ControlError {
         match *self {
             Self::NonFinite { field } => write!(f, "`{field}`: must be finite"),
             Self::NonPositive { field, value } => {
-                write!(f, "`{field}`: must be positive, got {value}")
+                write!(f, "`{field}`: must be positive, got {}", Sig(value))
             }
             Self::Negative { field, value } => {
-                write!(f, "`{field}`: must not be negative, got {value}")
+                write!(f, "`{field}`: must not be negative, got {}", Sig(value))
             }
             Self::TooLarge {
                 field,
                 value,
                 bound,
-            } => write!(f, "`{field}`: must be less than {bound}, got {value}"),
+            } => write!(
+                f,
+                "`{field}`: must be less than {}, got {}",
+                Sig(bound),
+                Sig(value)
+            ),
+            Self::OutOfRange {
+                field,
+                value,
+                min,
+                max,
+            } if max.is_infinite() => write!(
+                f,
+                "`{field}`: must be at least {} (docs/limits.md), got {}",
+                Sig(min),
+                Sig(value)
+            ),
+            Self::OutOfRange {
+                field,
+                value,
+                min,
+                max,
+            } => write!(
+                f,
+                "`{field}`: must be between {} and {} (docs/limits.md), got {}",
+                Sig(min),
+                Sig(max),
+                Sig(value)
+            ),
             Self::InvalidTimeStep { dt } => {
-                write!(f, "`dt`: must be finite and positive, got {dt}")
+                write!(f, "`dt`: must be finite and positive, got {}", Sig(dt))
             }
             Self::ZeroQuaternion { field } => {
                 write!(f, "`{field}`: quaternion must not be zero")
@@ -152,11 +192,38 @@ pub(crate) fn non_negative(x: f64, field: &'static str) -> Result<(), ControlErr
     }
 }
 
-/// `Ok` if `dt` is finite and strictly positive.
-pub(crate) fn time_step(dt: f64) -> Result<(), ControlError> {
-    if dt.is_finite() && dt > 0.0 {
-        Ok(())
-    } else {
-        Err(ControlError::InvalidTimeStep { dt })
+/// `Ok` if every component of `v` is finite and at most `bound` in magnitude.
+pub(crate) fn bounded_all<'a>(
+    v: impl IntoIterator<Item = &'a f64>,
+    field: &'static str,
+    bound: f64,
+) -> Result<(), ControlError> {
+    for x in v {
+        finite(*x, field)?;
+        if x.abs() > bound {
+            return Err(ControlError::OutOfRange {
+                field,
+                value: *x,
+                min: -bound,
+                max: bound,
+            });
+        }
     }
+    Ok(())
+}
+
+/// `Ok` if `dt` is finite and at least [`crate::config::MIN_TIME_STEP`].
+pub(crate) fn time_step(dt: f64) -> Result<(), ControlError> {
+    if !(dt.is_finite() && dt > 0.0) {
+        return Err(ControlError::InvalidTimeStep { dt });
+    }
+    if dt < crate::config::MIN_TIME_STEP {
+        return Err(ControlError::OutOfRange {
+            field: "dt",
+            value: dt,
+            min: crate::config::MIN_TIME_STEP,
+            max: f64::INFINITY,
+        });
+    }
+    Ok(())
 }

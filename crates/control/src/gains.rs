@@ -66,7 +66,7 @@ impl SecondOrder {
 /// let bad = Gains { max_tilt: 2.0, ..gains };
 /// assert_eq!(
 ///     bad.validate().unwrap_err().to_string(),
-///     "`gains.max_tilt`: must be less than 1.5707963267948966, got 2"
+///     "`gains.max_tilt`: must be less than 1.5708, got 2"
 /// );
 /// ```
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -9,7 +9,8 @@ use nalgebra::Vector3;
 use quadcart_core::Quaternion;
 use quadcart_core::dynamics::State;
 
-use crate::error::{ControlError, finite_all};
+use crate::config::MAX_MAGNITUDE;
+use crate::error::{ControlError, bounded_all};
 
 /// The measured state at one instant, world frame, SI units.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -37,17 +38,23 @@ impl From<&State> for Observation {
 }
 
 impl Observation {
-    /// Checks that every component is finite and returns the unit attitude.
+    /// Checks that every component is finite and at most
+    /// [`MAX_MAGNITUDE`] in magnitude, and returns the unit attitude.
     ///
     /// # Errors
     /// [`ControlError::NonFinite`] naming the first non-finite field
-    /// (`observation.position`, …), [`ControlError::ZeroQuaternion`] for a
-    /// zero attitude.
+    /// (`observation.position`, …), [`ControlError::OutOfRange`] for one
+    /// beyond [`MAX_MAGNITUDE`], [`ControlError::ZeroQuaternion`] for a zero
+    /// attitude.
     pub fn validate(&self) -> Result<Quaternion, ControlError> {
-        finite_all(self.position.iter(), "observation.position")?;
-        finite_all(self.velocity.iter(), "observation.velocity")?;
-        finite_all(self.attitude.to_vector().iter(), "observation.attitude")?;
-        finite_all(self.omega.iter(), "observation.omega")?;
+        bounded_all(self.position.iter(), "observation.position", MAX_MAGNITUDE)?;
+        bounded_all(self.velocity.iter(), "observation.velocity", MAX_MAGNITUDE)?;
+        bounded_all(
+            self.attitude.to_vector().iter(),
+            "observation.attitude",
+            MAX_MAGNITUDE,
+        )?;
+        bounded_all(self.omega.iter(), "observation.omega", MAX_MAGNITUDE)?;
         self.attitude
             .normalize()
             .map_err(|_| ControlError::ZeroQuaternion {

@@ -5,7 +5,8 @@
 use nalgebra::Vector3;
 use quadcart_core::Quaternion;
 
-use crate::error::{ControlError, finite_all, non_negative};
+use crate::config::MAX_MAGNITUDE;
+use crate::error::{ControlError, bounded_all, non_negative};
 
 /// A desired attitude and collective thrust ([`crate::Controller::attitude`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -29,11 +30,17 @@ impl AttitudeSetpoint {
     /// Checks the numbers and returns the unit attitude.
     ///
     /// # Errors
-    /// [`ControlError::NonFinite`] or [`ControlError::Negative`] naming
+    /// [`ControlError::NonFinite`], [`ControlError::OutOfRange`] (beyond
+    /// [`MAX_MAGNITUDE`]) or [`ControlError::Negative`] naming
     /// `setpoint.attitude` or `setpoint.thrust`, [`ControlError::ZeroQuaternion`]
     /// for a zero attitude.
     pub fn validate(&self) -> Result<Quaternion, ControlError> {
-        finite_all(self.attitude.to_vector().iter(), "setpoint.attitude")?;
+        bounded_all(
+            self.attitude.to_vector().iter(),
+            "setpoint.attitude",
+            MAX_MAGNITUDE,
+        )?;
+        bounded_all([self.thrust].iter(), "setpoint.thrust", MAX_MAGNITUDE)?;
         non_negative(self.thrust, "setpoint.thrust")?;
         self.attitude
             .normalize()
@@ -56,10 +63,12 @@ impl RateSetpoint {
     /// Checks the numbers.
     ///
     /// # Errors
-    /// [`ControlError::NonFinite`] or [`ControlError::Negative`] naming
+    /// [`ControlError::NonFinite`], [`ControlError::OutOfRange`] (beyond
+    /// [`MAX_MAGNITUDE`]) or [`ControlError::Negative`] naming
     /// `setpoint.omega` or `setpoint.thrust`.
     pub fn validate(&self) -> Result<(), ControlError> {
-        finite_all(self.omega.iter(), "setpoint.omega")?;
+        bounded_all(self.omega.iter(), "setpoint.omega", MAX_MAGNITUDE)?;
+        bounded_all([self.thrust].iter(), "setpoint.thrust", MAX_MAGNITUDE)?;
         non_negative(self.thrust, "setpoint.thrust")
     }
 }

@@ -77,7 +77,7 @@ fn bad_gains_name_the_field_and_value() {
         ),
         (
             rejected(|c| c.gains.max_tilt = 1.6),
-            "`gains.max_tilt`: must be less than 1.5707963267948966, got 1.6",
+            "`gains.max_tilt`: must be less than 1.5708, got 1.6",
         ),
         (
             rejected(|c| c.gravity = 0.0),
@@ -376,6 +376,139 @@ fn bad_steps_observations_references_and_setpoints_are_errors_that_change_nothin
 }
 
 #[test]
+fn huge_references_and_observations_name_the_field_and_the_bound() {
+    let (mut c, obs, reference, cart) = setup();
+    let before = c.clone();
+    let dt = 1.0 / 222.0;
+    let huge = Vector3::new(0.0, -1e300, 0.0);
+    let message = |field: &str| {
+        format!("`{field}`: must be between -1e9 and 1e9 (docs/limits.md), got -1e300")
+    };
+    let references = [
+        (
+            FlatOutput {
+                position: huge,
+                ..reference
+            },
+            "reference.position",
+        ),
+        (
+            FlatOutput {
+                velocity: huge,
+                ..reference
+            },
+            "reference.velocity",
+        ),
+        (
+            FlatOutput {
+                acceleration: huge,
+                ..reference
+            },
+            "reference.acceleration",
+        ),
+        (
+            FlatOutput {
+                jerk: huge,
+                ..reference
+            },
+            "reference.jerk",
+        ),
+        (
+            FlatOutput {
+                snap: huge,
+                ..reference
+            },
+            "reference.snap",
+        ),
+        (
+            FlatOutput {
+                yaw: -1e300,
+                ..reference
+            },
+            "reference.yaw",
+        ),
+    ];
+    for (r, field) in references {
+        let err = c.track(&obs, &r, &cart, dt).unwrap_err();
+        assert_eq!(err.to_string(), message(field));
+    }
+    let observations = [
+        (
+            Observation {
+                position: huge,
+                ..obs
+            },
+            "observation.position",
+        ),
+        (
+            Observation {
+                velocity: huge,
+                ..obs
+            },
+            "observation.velocity",
+        ),
+        (Observation { omega: huge, ..obs }, "observation.omega"),
+        (
+            Observation {
+                attitude: Quaternion::new(-1e300, 0.0, 0.0, 0.0),
+                ..obs
+            },
+            "observation.attitude",
+        ),
+    ];
+    for (o, field) in observations {
+        let err = c.track(&o, &reference, &cart, dt).unwrap_err();
+        assert_eq!(err.to_string(), message(field));
+    }
+    let spinning = CartKinematics {
+        rate: -1e300,
+        ..cart
+    };
+    assert_eq!(
+        c.track(&obs, &reference, &spinning, dt)
+            .unwrap_err()
+            .to_string(),
+        message("cart.rate")
+    );
+    // At the bound the controller still commands finite speeds.
+    let far = FlatOutput {
+        position: Vector3::new(0.0, 1e9, 0.0),
+        acceleration: Vector3::new(0.0, 0.0, 1e9),
+        ..reference
+    };
+    let mut d = c.clone();
+    let command = d.track(&obs, &far, &cart, dt).unwrap();
+    assert!(command.u_in.iter().all(|u| (0.0..=1.0).contains(u)));
+    assert_eq!(c, before);
+}
+
+#[test]
+fn the_rate_and_the_time_step_have_documented_bounds() {
+    use quadcart_control::config::{MAX_RATE, MIN_TIME_STEP, period_of_rate};
+    assert_eq!(period_of_rate(MAX_RATE).unwrap(), 1e-4);
+    assert_eq!(
+        period_of_rate(1e9).unwrap_err().to_string(),
+        "`rate`: must be between 0 and 10000 (docs/limits.md), got 1e9"
+    );
+    assert_eq!(
+        period_of_rate(-1.0).unwrap_err().to_string(),
+        "`rate`: must be positive, got -1"
+    );
+    assert_eq!(
+        period_of_rate(f64::NAN).unwrap_err().to_string(),
+        "`rate`: must be finite"
+    );
+    let (mut c, obs, reference, cart) = setup();
+    assert_eq!(
+        c.track(&obs, &reference, &cart, 1e-9)
+            .unwrap_err()
+            .to_string(),
+        "`dt`: must be at least 5e-5 (docs/limits.md), got 1e-9"
+    );
+    assert!(c.track(&obs, &reference, &cart, MIN_TIME_STEP).is_ok());
+}
+
+#[test]
 fn no_finite_input_gives_a_nan_or_a_command_outside_the_unit_interval() {
     let (mut c, _, _, _) = setup();
     let mut rng = Rng::new(7);
@@ -411,7 +544,7 @@ fn no_finite_input_gives_a_nan_or_a_command_outside_the_unit_interval() {
             rate: rng.uniform(-20.0, 20.0),
             acceleration: rng.uniform(-1e3, 1e3),
         };
-        let dt = 10f64.powf(rng.uniform(-6.0, 1.0));
+        let dt = 10f64.powf(rng.uniform(-4.3, 1.0));
         let command = match k % 3 {
             0 => c.track(&obs, &reference, &cart, dt),
             1 => c.attitude(

@@ -3,16 +3,98 @@
 //! A small `Copy` enum so that it works without an allocator: every variant names
 //! the offending field (as it is spelled in the vehicle TOML schema) and carries
 //! the value that was rejected. Its `Display` text is the message users see, also
-//! from Python, where it becomes `quadcart.QuadcartError`.
+//! from Python, where it becomes `quadcart.QuadcartError`. Numbers in messages
+//! go through [`Sig`], so `1e300` reads `1e300`, not three hundred digits.
 
 use core::fmt;
+
+/// An `f64` shown as C's `%.6g` shows it: six significant digits, trailing
+/// zeros dropped, scientific notation (Rust's `1.5e-7`, `1e300`) below `1e-4`
+/// and from `1e6`; `NaN`, `inf` and `-0` as Rust prints them. Every message that
+/// echoes a user's number uses it, in every quadcart crate.
+///
+/// ```
+/// use quadcart_core::error::Sig;
+/// assert_eq!(Sig(1e300).to_string(), "1e300");
+/// assert_eq!(Sig(-0.25).to_string(), "-0.25");
+/// assert_eq!(Sig(123456.7).to_string(), "123457");
+/// assert_eq!(Sig(1234567.0).to_string(), "1.23457e6");
+/// assert_eq!(Sig(1.0 / 3.0).to_string(), "0.333333");
+/// assert_eq!(Sig(1.5e-7).to_string(), "1.5e-7");
+/// assert_eq!(Sig(f64::NAN).to_string(), "NaN");
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Sig(pub f64);
+
+/// Significant digits [`Sig`] shows.
+const SIG_DIGITS: i32 = 6;
+
+/// A stack buffer that `write!` can fill (no allocator in `no_std`).
+struct Buffer {
+    bytes: [u8; 40],
+    len: usize,
+}
+
+impl Buffer {
+    fn new() -> Self {
+        Self {
+            bytes: [0; 40],
+            len: 0,
+        }
+    }
+
+    fn as_str(&self) -> &str {
+        core::str::from_utf8(&self.bytes[..self.len]).unwrap_or("")
+    }
+}
+
+impl fmt::Write for Buffer {
+    fn write_str(&mut self, s: &str) -> fmt::Result {
+        let end = self.len + s.len();
+        let slot = self.bytes.get_mut(self.len..end).ok_or(fmt::Error)?;
+        slot.copy_from_slice(s.as_bytes());
+        self.len = end;
+        Ok(())
+    }
+}
+
+/// `digits` without the trailing zeros of its fraction (and a bare point).
+fn trim_fraction(digits: &str) -> &str {
+    if digits.contains('.') {
+        digits.trim_end_matches('0').trim_end_matches('.')
+    } else {
+        digits
+    }
+}
+
+impl fmt::Display for Sig {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        use fmt::Write;
+        let x = self.0;
+        if !x.is_finite() || x == 0.0 {
+            return write!(f, "{x}");
+        }
+        let mut scientific = Buffer::new();
+        write!(scientific, "{:.*e}", (SIG_DIGITS - 1) as usize, x)?;
+        let (mantissa, exponent) = scientific.as_str().split_once('e').ok_or(fmt::Error)?;
+        let exponent: i32 = exponent.parse().map_err(|_| fmt::Error)?;
+        if !(-4..SIG_DIGITS).contains(&exponent) {
+            return write!(f, "{}e{exponent}", trim_fraction(mantissa));
+        }
+        let mut fixed = Buffer::new();
+        write!(fixed, "{:.*}", (SIG_DIGITS - 1 - exponent) as usize, x)?;
+        f.write_str(trim_fraction(fixed.as_str()))
+    }
+}
 
 /// A field of the vehicle schema, e.g. `body.mass` or `rotor[2].axis`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Field {
     /// Dotted path without the index, e.g. `rotor.axis`.
     pub path: &'static str,
-    /// Index into the array named by the first path segment, if any.
+    /// Index into the array named by the path up to its last segment, if any:
+    /// `rotor.axis` with index 2 is `rotor[2].axis`,
+    /// `cart.inertia_table.inertia` with index 1 is `cart.inertia_table[1].inertia`.
     pub index: Option<usize>,
 }
 
@@ -24,7 +106,7 @@ impl Field {
     }
 
     /// A field of the `index`-th element of an array, e.g. `Field::indexed("rotor.axis", 2)`
-    /// which reads `rotor[2].axis`.
+    /// which reads `rotor[2].axis` (the array is the last segment's parent).
     #[must_use]
     pub const fn indexed(path: &'static str, index: usize) -> Self {
         Self {
@@ -36,7 +118,7 @@ impl Field {
 
 impl fmt::Display for Field {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match (self.index, self.path.split_once('.')) {
+        match (self.index, self.path.rsplit_once('.')) {
             (Some(i), Some((head, tail))) => write!(f, "{head}[{i}].{tail}"),
             (Some(i), None) => write!(f, "{}[{i}]", self.path),
             (None, _) => f.write_str(self.path),
@@ -73,6 +155,15 @@ pub enum CoreError {
         /// The input field that makes it overflow.
         field: Field,
         /// The derived quantity, e.g. `the combined inertia`.
+        quantity: &'static str,
+    },
+    /// A finite input is so large that a quantity derived from it is lost in
+    /// rounding, e.g. a cart radius of `1e9` m and the smallest principal
+    /// moment of the combined inertia.
+    IllConditioned {
+        /// The input field that makes it so.
+        field: Field,
+        /// The quantity lost.
         quantity: &'static str,
     },
     /// An inertia matrix is not symmetric.
@@ -167,13 +258,16 @@ impl fmt::Display for CoreError {
         match *self {
             Self::NonFinite { field } => write!(f, "`{field}`: must be finite"),
             Self::NonPositive { field, value } => {
-                write!(f, "`{field}`: must be positive, got {value}")
+                write!(f, "`{field}`: must be positive, got {}", Sig(value))
             }
             Self::Negative { field, value } => {
-                write!(f, "`{field}`: must not be negative, got {value}")
+                write!(f, "`{field}`: must not be negative, got {}", Sig(value))
             }
             Self::Overflow { field, quantity } => {
                 write!(f, "`{field}`: out of range: {quantity} overflows")
+            }
+            Self::IllConditioned { field, quantity } => {
+                write!(f, "`{field}`: out of range: {quantity} is lost in rounding")
             }
             Self::InertiaNotSymmetric { field } => {
                 write!(f, "`{field}`: inertia matrix must be symmetric")
@@ -186,13 +280,15 @@ impl fmt::Display for CoreError {
             Self::NonUnitAxis { rotor, norm } => {
                 write!(
                     f,
-                    "`rotor[{rotor}].axis`: must be a unit vector, got norm {norm}"
+                    "`rotor[{rotor}].axis`: must be a unit vector, got norm {}",
+                    Sig(norm)
                 )
             }
             Self::InvalidDirection { rotor, value } => {
                 write!(
                     f,
-                    "`rotor[{rotor}].direction`: must be 1 or -1, got {value}"
+                    "`rotor[{rotor}].direction`: must be 1 or -1, got {}",
+                    Sig(value)
                 )
             }
             Self::RotorCount { expected, got } => {
@@ -216,17 +312,24 @@ impl fmt::Display for CoreError {
                 max_thrust,
             } => write!(
                 f,
-                "cannot hover: rotor {rotor} would need {thrust} N, outside [0, {max_thrust}] N"
+                "cannot hover: rotor {rotor} would need {} N, outside [0, {}] N",
+                Sig(thrust),
+                Sig(max_thrust)
             ),
             Self::NotLevelHoverable { residual } => write!(
                 f,
-                "cannot hover level: the rotors leave a horizontal force of {residual} N"
+                "cannot hover level: the rotors leave a horizontal force of {} N",
+                Sig(residual)
             ),
             Self::NonFiniteCommand { rotor } => {
                 write!(f, "`u_in[{rotor}]`: motor command must be finite")
             }
             Self::InvalidTimeStep { dt } => {
-                write!(f, "`dt`: time step must be finite and positive, got {dt}")
+                write!(
+                    f,
+                    "`dt`: time step must be finite and positive, got {}",
+                    Sig(dt)
+                )
             }
             Self::InvalidCartProfile { reason } => write!(f, "`cart profile`: {reason}"),
             Self::NoCart => write!(f, "`cart`: the vehicle has no cart"),

@@ -217,7 +217,9 @@ pub struct FlatAttitude {
 /// rotors push along body z flies `flat` with this attitude history.
 ///
 /// # Errors
-/// [`CoreError::NonFinite`] for a non-finite input, [`CoreError::FlatnessSingular`]
+/// [`CoreError::NonFinite`] for a non-finite input, [`CoreError::Overflow`]
+/// when an acceleration, jerk or snap is so large that the thrust, the body
+/// rates or the angular acceleration overflow, [`CoreError::FlatnessSingular`]
 /// in free fall or with the thrust direction along the heading.
 ///
 /// ```
@@ -238,6 +240,12 @@ pub fn flat_attitude(gravity: f64, flat: &FlatOutput) -> Result<FlatAttitude, Co
     }
     let f = flat.acceleration + Vector3::z() * gravity;
     let f_norm = f.norm();
+    if !f_norm.is_finite() {
+        return Err(CoreError::Overflow {
+            field: Field::new("flat.acceleration"),
+            quantity: "the specific thrust",
+        });
+    }
     if f_norm <= FREE_FALL_RATIO * (flat.acceleration.norm() + gravity.abs()) || f_norm == 0.0 {
         return Err(CoreError::FlatnessSingular {
             reason: "free fall: the trajectory asks for zero thrust, so the attitude is undefined",
@@ -283,11 +291,31 @@ pub fn flat_attitude(gravity: f64, flat: &FlatOutput) -> Result<FlatAttitude, Co
         + 2.0 * yaw_rate * (wz * yx - wy * zx)
         + yaw_acc * xx)
         / s;
+    let omega_dot = Vector3::new(wx_dot, wy_dot, wz_dot);
+    if !omega.iter().all(|x| x.is_finite()) {
+        return Err(CoreError::Overflow {
+            field: Field::new("flat.jerk"),
+            quantity: "the body rates",
+        });
+    }
+    if !omega_dot.iter().all(|x| x.is_finite()) {
+        // Products of body rates overflow first when the jerk is to blame.
+        let largest = omega.amax();
+        let cause = if (largest * largest).is_finite() {
+            "flat.snap"
+        } else {
+            "flat.jerk"
+        };
+        return Err(CoreError::Overflow {
+            field: Field::new(cause),
+            quantity: "the angular acceleration",
+        });
+    }
     Ok(FlatAttitude {
         attitude,
         rotation,
         omega,
-        omega_dot: Vector3::new(wx_dot, wy_dot, wz_dot),
+        omega_dot,
         specific_thrust: f_norm,
     })
 }

@@ -20,6 +20,7 @@ mod config;
 #[cfg(feature = "std")]
 pub use config::{
     BodyConfig, CartConfig, InertiaRowConfig, RotorConfig, VehicleConfig, VehicleFileError,
+    toml_error_line,
 };
 
 /// The rigid frame without the cart.
@@ -101,8 +102,9 @@ impl Vehicle {
     /// other than ±1, an invalid cart, finite inputs so large that a derived
     /// quantity (the rotor wrench matrices, the mass properties at the cart's
     /// angles, the effectiveness) overflows ([`CoreError::Overflow`], naming the
-    /// input), or rotors that cannot produce collective thrust plus three
-    /// independent torques.
+    /// input), a cart so far out that the combined inertia loses its smallest
+    /// principal moment in rounding ([`CoreError::IllConditioned`]), or rotors
+    /// that cannot produce collective thrust plus three independent torques.
     pub fn new(
         body: Body,
         rotors: [Rotor; ROTOR_COUNT],
@@ -119,6 +121,7 @@ impl Vehicle {
         }
         let vehicle = Self::assemble(body, rotors, cart);
         vehicle.check_finite()?;
+        vehicle.check_conditioning()?;
         vehicle.check_controllable()?;
         Ok(vehicle)
     }
@@ -259,6 +262,30 @@ impl Vehicle {
         b
     }
 
+    /// Rejects a cart whose parallel-axis term is so much larger than the
+    /// smallest principal moment that rounding swamps that moment: every
+    /// principal moment must be at least [`MIN_INERTIA_RATIO`] of the largest,
+    /// checked every `π/4` of the cart angle (the rounding of the terms that
+    /// mix two axes is largest at the odd multiples of `π/4`). A 3.5e8 m ring
+    /// on the Prometheus passed and left a combined inertia with a zero
+    /// eigenvalue at 45°, a 2e9 m one an eigenvalue of −156 kg·m².
+    fn check_conditioning(&self) -> Result<(), CoreError> {
+        let Some(cart) = &self.cart else {
+            return Ok(());
+        };
+        for k in 0..8 {
+            let angle = f64::from(k) * core::f64::consts::FRAC_PI_4;
+            let moments = SymmetricEigen::new(self.mass_properties(angle).inertia).eigenvalues;
+            if moments.min().is_nan() || moments.min() <= MIN_INERTIA_RATIO * moments.max() {
+                return Err(CoreError::IllConditioned {
+                    field: blame_lengths(&self.body, cart),
+                    quantity: "the smallest principal moment of the combined inertia",
+                });
+            }
+        }
+        Ok(())
+    }
+
     /// Rejects finite inputs whose derived quantities overflow, naming the input
     /// that makes them: the rotor wrench matrices, and the mass properties and
     /// effectiveness with the cart at `0, π/2, π, 3π/2`. Each of their entries is
@@ -393,6 +420,12 @@ fn product_blame(a: Blamed, b: Blamed) -> Field {
         b.1
     }
 }
+
+/// The smallest accepted ratio of the smallest to the largest principal moment
+/// of the combined inertia: rounding perturbs the moments by about `1e-16` of
+/// the largest, so `1e-12` keeps four digits of the smallest. A 1 km ring on
+/// the Prometheus has `1e-7`.
+pub const MIN_INERTIA_RATIO: f64 = 1e-12;
 
 /// The longest of the lengths that place the cart relative to the body's centre of
 /// mass: the cart's radius, its ring centre and the body's centre of mass.

@@ -407,6 +407,27 @@ fn free_fall_is_singular() {
 }
 
 #[test]
+fn an_overflowing_acceleration_is_overflow_not_free_fall() {
+    let huge = FlatOutput {
+        acceleration: Vector3::new(1e300, 0.0, 1e300),
+        ..FlatOutput::default()
+    };
+    assert_eq!(
+        flat_attitude(GRAVITY, &huge).unwrap_err().to_string(),
+        "`flat.acceleration`: out of range: the specific thrust overflows"
+    );
+    let jerky = FlatOutput {
+        jerk: Vector3::new(1e300, 1e300, 0.0),
+        yaw_rate: 1.0,
+        ..FlatOutput::default()
+    };
+    assert_eq!(
+        flat_attitude(GRAVITY, &jerky).unwrap_err().to_string(),
+        "`flat.jerk`: out of range: the angular acceleration overflows"
+    );
+}
+
+#[test]
 fn thrust_perpendicular_to_the_heading_is_singular() {
     // f = [0, 5, 0]: horizontal along y_C for ψ = 0, so any pitch about it has yaw 0.
     let flat = FlatOutput {

@@ -385,14 +385,80 @@ fn finite_inputs_whose_derived_quantities_overflow_are_rejected_with_their_name(
 
 #[test]
 fn large_but_representable_vehicles_are_accepted_with_finite_mass_properties() {
-    // A 1e100 m ring: inertia about 1e199 kg m², far from overflowing.
+    // A 1 km ring: the parallel-axis term is 1e7 times the smallest principal
+    // moment, which keeps nine digits.
     let (body, rotors) = quad_parts();
     let mut big = cart();
-    big.radius = 1e100;
+    big.radius = 1e3;
     let vehicle = Vehicle::new(body, rotors, Some(big)).unwrap();
     for angle in [0.0, 0.3, 1.0, 2.0, PI, 4.0, 5.5] {
         let mp = vehicle.mass_properties(angle);
         assert!(mp.inertia.iter().all(|x| x.is_finite()));
         assert!(vehicle.effectiveness(angle).iter().all(|x| x.is_finite()));
     }
+}
+
+#[test]
+fn a_ring_so_large_that_the_inertia_loses_its_smallest_moment_is_rejected() {
+    // Found by fuzzing: a 3.5e8 m ring passed, and at 45° the combined inertia
+    // had a zero eigenvalue (the body's 0.02 kg m² lost against 2e16 kg m²).
+    let (body, rotors) = quad_parts();
+    for radius in [3.5e8, 1e100] {
+        let mut big = cart();
+        big.radius = radius;
+        assert_eq!(
+            Vehicle::new(body, rotors, Some(big))
+                .unwrap_err()
+                .to_string(),
+            "`cart.radius`: out of range: the smallest principal moment of the combined inertia \
+             is lost in rounding"
+        );
+    }
+}
+
+#[test]
+fn a_bad_inertia_table_row_is_named_by_its_index_in_the_table() {
+    let good = Matrix3::from_diagonal(&Vector3::new(0.02, 0.03, 0.04));
+    let bad = Matrix3::from_diagonal(&Vector3::new(0.02, 0.03, -0.04));
+    let err = InertiaTable::new(&[(0.0, good), (PI, bad)]).unwrap_err();
+    assert_eq!(
+        err,
+        CoreError::InertiaNotPositiveDefinite {
+            field: quadcart_core::error::Field::indexed("cart.inertia_table.inertia", 1)
+        }
+    );
+    assert!(
+        err.to_string()
+            .starts_with("`cart.inertia_table[1].inertia`: "),
+        "{err}"
+    );
+}
+
+#[test]
+fn toml_errors_are_one_line_with_the_position() {
+    let good = Vehicle::prometheus().to_toml_string().unwrap();
+    let wrong_type = good.replacen("mass = 1.45", "mass = \"heavy\"", 1);
+    let line = 1 + good[..good.find("mass = 1.45").unwrap()]
+        .matches('\n')
+        .count();
+    let msg = Vehicle::from_toml_str(&wrong_type, "v.toml")
+        .unwrap_err()
+        .to_string();
+    assert!(
+        msg.starts_with(&format!("v.toml: line {line}, column 8: ")),
+        "{msg}"
+    );
+    assert!(!msg.contains('\n'), "{msg}");
+}
+
+#[test]
+fn huge_numbers_in_messages_have_six_significant_digits() {
+    let good = Vehicle::prometheus().to_toml_string().unwrap();
+    let huge = good.replacen("radius = 0.35", "radius = -1e300", 1);
+    assert_eq!(
+        Vehicle::from_toml_str(&huge, "v.toml")
+            .unwrap_err()
+            .to_string(),
+        "v.toml: `cart.radius`: must be positive, got -1e300"
+    );
 }

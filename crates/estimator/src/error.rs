@@ -8,6 +8,8 @@
 
 use core::fmt;
 
+use quadcart_core::error::Sig;
+
 use crate::parameters::PARAMETER_NAMES;
 
 /// Why the covariance was declared diverged, see [`EstimatorError::Diverged`].
@@ -119,13 +121,13 @@ impl fmt::Display for EstimatorError {
         match *self {
             Self::NonFinite { argument } => write!(f, "`{argument}`: must be finite"),
             Self::InvalidTimeStep { dt } => {
-                write!(f, "`dt`: must be finite and positive, got {dt}")
+                write!(f, "`dt`: must be finite and positive, got {}", Sig(dt))
             }
             Self::NonPositive { argument, value } => {
-                write!(f, "`{argument}`: must be positive, got {value}")
+                write!(f, "`{argument}`: must be positive, got {}", Sig(value))
             }
             Self::Negative { argument, value } => {
-                write!(f, "`{argument}`: must not be negative, got {value}")
+                write!(f, "`{argument}`: must not be negative, got {}", Sig(value))
             }
             Self::OffsetOutOfRange {
                 argument,
@@ -133,13 +135,20 @@ impl fmt::Display for EstimatorError {
                 bound,
             } => write!(
                 f,
-                "`{argument}`: must lie strictly within ±{bound} m (the largest arm length), got {value}"
+                "`{argument}`: must lie strictly within ±{} m (the largest arm length), got {}",
+                Sig(bound),
+                Sig(value)
             ),
             Self::NotAbove {
                 argument,
                 value,
                 bound,
-            } => write!(f, "`{argument}`: must be greater than {bound}, got {value}"),
+            } => write!(
+                f,
+                "`{argument}`: must be greater than {}, got {}",
+                Sig(bound),
+                Sig(value)
+            ),
             Self::UnknownParameter { argument, position } => {
                 write!(
                     f,

@@ -1,5 +1,7 @@
 //! The planner's error type: every way a plan can fail, with what to fix.
 
+use quadcart_core::error::Sig;
+
 /// Why a trajectory could not be planned or evaluated.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[non_exhaustive]
@@ -33,7 +35,7 @@ pub enum PlanError {
         detail: String,
     },
     /// A time outside the trajectory.
-    #[error("`t`: {t} s is outside the trajectory's [0, {duration}] s")]
+    #[error("`t`: {} s is outside the trajectory's [0, {}] s", Sig(*t), Sig(*duration))]
     TimeOutOfRange {
         /// The requested time, s.
         t: f64,
@@ -43,7 +45,7 @@ pub enum PlanError {
     /// The flatness map failed at a sample of the trajectory (free fall, the
     /// thrust perpendicular to the heading, or non-finite values), so no attitude
     /// or rotor thrusts exist there: the trajectory cannot be flown as planned.
-    #[error("the flatness map fails at t = {t} s: {error}")]
+    #[error("the flatness map fails at t = {} s: {error}", Sig(*t))]
     Flatness {
         /// Time of the sample, s.
         t: f64,

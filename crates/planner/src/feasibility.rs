@@ -53,6 +53,7 @@
 use core::fmt;
 
 use quadcart_core::cart::CartProfile;
+use quadcart_core::error::Sig;
 use quadcart_core::flatness::{FlatOutput, FlatState, flat_to_state_with_cart};
 use quadcart_core::{GRAVITY, Quaternion, ROTOR_COUNT, Vehicle};
 
@@ -117,7 +118,10 @@ impl FeasibilityLimits {
         if !(self.max_body_rate.is_finite() && self.max_body_rate > 0.0) {
             return Err(PlanError::invalid(
                 "max_body_rate",
-                format!("must be finite and positive, got {}", self.max_body_rate),
+                format!(
+                    "must be finite and positive, got {}",
+                    Sig(self.max_body_rate)
+                ),
             ));
         }
         check_samples_per_segment(self.samples_per_segment)?;

@@ -81,9 +81,10 @@
 use std::sync::OnceLock;
 
 use nalgebra::{SMatrix, SVector, Vector3};
+use quadcart_core::error::Sig;
 
 use crate::polynomial;
-use crate::request::{MAX_DEGREE, MAX_DERIVATIVE};
+use crate::request::{MAX_DEGREE, MAX_DERIVATIVE, check_duration};
 use crate::scaling::Scaling;
 use crate::{PlanError, PlanRequest, Trajectory};
 
@@ -914,11 +915,20 @@ fn write_segments<const B: usize, const A: usize>(
             }
             target[0] += out.scaling.origin[out.scaling_axis[a]];
             target[h..].fill(0.0);
-            if swing.is_nan() || swing > MAX_SWING {
+            if !swing.is_finite() {
                 return Err(PlanError::Singular {
                     detail: format!(
-                        "the optimum on segment {i} swings {swing:.1e} times the waypoint spread, too far to \
-                         represent (adjacent segment durations differ too much)"
+                        "the optimum on segment {i} overflows (the fixed end derivatives are too large \
+                         for the waypoint spread and durations)"
+                    ),
+                });
+            }
+            if swing > MAX_SWING {
+                return Err(PlanError::Singular {
+                    detail: format!(
+                        "the optimum on segment {i} swings {} times the waypoint spread, too far to \
+                         represent (adjacent segment durations differ too much)",
+                        Sig(swing)
                     ),
                 });
             }
@@ -961,11 +971,8 @@ fn check_shape(
             ),
         ));
     }
-    if let Some(i) = durations.iter().position(|t| !(t.is_finite() && *t > 0.0)) {
-        return Err(PlanError::invalid(
-            format!("durations[{i}]"),
-            format!("must be finite and positive, got {}", durations[i]),
-        ));
+    for (i, t) in durations.iter().enumerate() {
+        check_duration(*t, || format!("durations[{i}]"))?;
     }
     for (name, rows) in ["start", "end"].into_iter().zip(end_rows) {
         if rows != derivative - 1 {

@@ -41,7 +41,10 @@ pub mod trajectory;
 pub mod yaw;
 
 pub use error::PlanError;
-pub use request::{CorridorMode, EndConditions, MAX_CORRIDOR_SAMPLES, PlanRequest};
+pub use request::{
+    CorridorMode, EndConditions, MAX_COORDINATE, MAX_CORRIDOR_SAMPLES, MAX_SEGMENT_DURATION,
+    MIN_SEGMENT_DURATION, PlanRequest,
+};
 pub use trajectory::{Trajectory, YawTrack};
 
 /// Which solver to use.

@@ -6,6 +6,7 @@
 //! seconds, yaw in radians.
 
 use nalgebra::Vector3;
+use quadcart_core::error::Sig;
 
 use crate::error::PlanError;
 
@@ -80,6 +81,25 @@ impl EndConditions {
 /// with them; 1000 samples resolve a 1 s segment to 1 ms, far finer than any
 /// corridor needs (the default is 10), and a million would take gigabytes.
 pub const MAX_CORRIDOR_SAMPLES: usize = 1000;
+
+/// The shortest segment duration a request may give or allocate, s. The
+/// solvers are scale-free, but the trajectory is returned in seconds: a
+/// coefficient of order `j` is `L / Tʲ` (up to `j = 15`), so 1 µs keeps it
+/// below `1e90 L`; a thousandth of a 1 kHz control step is shorter than any
+/// segment a vehicle can fly. `1e-300` overflowed to infinite coefficients.
+pub const MIN_SEGMENT_DURATION: f64 = 1e-6;
+
+/// The longest segment duration a request may give or allocate, s: an hour,
+/// the simulator's longest flight (`quadcart_sim::MAX_DURATION`). The end
+/// derivatives scale by up to `T⁵` and the cost by `T^(2k−1)`; `1e300` s made
+/// them overflow and the optimum NaN.
+pub const MAX_SEGMENT_DURATION: f64 = 3600.0;
+
+/// The largest magnitude of a waypoint coordinate, m: the controller's bound
+/// on a reference (`quadcart_control::config::MAX_MAGNITUDE`), beyond the
+/// Moon's distance. Segment lengths (their squares) and the coefficients
+/// `L / Tʲ` stay finite; `1e300` overflowed the length of a segment.
+pub const MAX_COORDINATE: f64 = 1e9;
 
 /// A complete planning problem.
 #[derive(Debug, Clone, PartialEq)]
@@ -172,6 +192,31 @@ impl PlanRequest {
                     "must be finite",
                 ));
             }
+            if let Some(x) = w.iter().find(|x| x.abs() > MAX_COORDINATE) {
+                return Err(PlanError::invalid(
+                    format!("waypoints[{i}]"),
+                    format!(
+                        "every coordinate must be within ±{} m (docs/limits.md), got {}",
+                        Sig(MAX_COORDINATE),
+                        Sig(*x)
+                    ),
+                ));
+            }
+        }
+        // A limit that is given must be valid, whether or not it is used.
+        for (name, value) in [
+            ("max_speed", self.max_speed),
+            ("max_acceleration", self.max_acceleration),
+            ("time_penalty", self.time_penalty),
+        ] {
+            if let Some(v) = value
+                && !(v.is_finite() && v > 0.0)
+            {
+                return Err(PlanError::invalid(
+                    name,
+                    format!("must be finite and positive, got {}", Sig(v)),
+                ));
+            }
         }
         let m = self.segment_count();
         match &self.durations {
@@ -183,12 +228,7 @@ impl PlanRequest {
                     ));
                 }
                 for (i, t) in d.iter().enumerate() {
-                    if !(t.is_finite() && *t > 0.0) {
-                        return Err(PlanError::invalid(
-                            format!("durations[{i}]"),
-                            format!("must be finite and positive, got {t}"),
-                        ));
-                    }
+                    check_duration(*t, || format!("durations[{i}]"))?;
                 }
                 let (lo, hi) = d
                     .iter()
@@ -197,8 +237,8 @@ impl PlanRequest {
                     return Err(PlanError::invalid(
                         "durations",
                         format!(
-                            "the longest segment is {:.1e} times the shortest; at most 1e6 is solvable",
-                            hi / lo
+                            "the longest segment is {} times the shortest; at most 1e6 is solvable",
+                            Sig(hi / lo)
                         ),
                     ));
                 }
@@ -208,20 +248,11 @@ impl PlanRequest {
                     ("max_speed", self.max_speed),
                     ("max_acceleration", self.max_acceleration),
                 ] {
-                    match value {
-                        None => {
-                            return Err(PlanError::invalid(
-                                name,
-                                "needed to allocate segment durations when `durations` is not given",
-                            ));
-                        }
-                        Some(v) if !(v.is_finite() && v > 0.0) => {
-                            return Err(PlanError::invalid(
-                                name,
-                                format!("must be finite and positive, got {v}"),
-                            ));
-                        }
-                        Some(_) => {}
+                    if value.is_none() {
+                        return Err(PlanError::invalid(
+                            name,
+                            "needed to allocate segment durations when `durations` is not given",
+                        ));
                     }
                 }
                 for i in 0..m {
@@ -235,14 +266,6 @@ impl PlanRequest {
                     }
                 }
             }
-        }
-        if let Some(p) = self.time_penalty
-            && !(p.is_finite() && p > 0.0)
-        {
-            return Err(PlanError::invalid(
-                "time_penalty",
-                format!("must be finite and positive, got {p}"),
-            ));
         }
         for (name, ends) in [("start", &self.start), ("end", &self.end)] {
             if ends.rows.len() != k - 1 {
@@ -274,7 +297,7 @@ impl PlanRequest {
                 if w.is_nan() || *w <= 0.0 {
                     return Err(PlanError::invalid(
                         format!("corridor[{i}]"),
-                        format!("must be positive (inf for no corridor), got {w}"),
+                        format!("must be positive (inf for no corridor), got {}", Sig(*w)),
                     ));
                 }
                 if w.is_finite() && (self.waypoints[i + 1] - self.waypoints[i]).norm() == 0.0 {
@@ -317,6 +340,33 @@ impl PlanRequest {
             .as_ref()
             .is_some_and(|w| w.iter().any(|x| x.is_finite()))
     }
+}
+
+/// `Ok` if `t` (s) is a segment duration within
+/// [`MIN_SEGMENT_DURATION`, `MAX_SEGMENT_DURATION`]; otherwise an error naming
+/// `field()`.
+///
+/// # Errors
+/// [`PlanError::InvalidInput`] naming the field, with the bound.
+pub(crate) fn check_duration(t: f64, field: impl FnOnce() -> String) -> Result<(), PlanError> {
+    if !(t.is_finite() && t > 0.0) {
+        return Err(PlanError::invalid(
+            field(),
+            format!("must be finite and positive, got {}", Sig(t)),
+        ));
+    }
+    if !(MIN_SEGMENT_DURATION..=MAX_SEGMENT_DURATION).contains(&t) {
+        return Err(PlanError::invalid(
+            field(),
+            format!(
+                "must be between {} s and {} s per segment (docs/limits.md), got {} s",
+                Sig(MIN_SEGMENT_DURATION),
+                Sig(MAX_SEGMENT_DURATION),
+                Sig(t)
+            ),
+        ));
+    }
+    Ok(())
 }
 
 impl Default for PlanRequest {

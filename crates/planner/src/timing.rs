@@ -40,7 +40,10 @@
 
 use std::collections::VecDeque;
 
-use crate::{PlanError, PlanRequest, Trajectory};
+use quadcart_core::error::Sig;
+
+use crate::request::check_duration;
+use crate::{MAX_SEGMENT_DURATION, MIN_SEGMENT_DURATION, PlanError, PlanRequest, Trajectory};
 
 /// Most iterations of [`refine`].
 pub const MAX_ITERATIONS: usize = 100;
@@ -60,14 +63,15 @@ const MEMORY: usize = 6;
 ///
 /// # Errors
 /// [`PlanError::InvalidInput`] when a limit is missing, not finite or not
-/// positive, when there are fewer than two waypoints, or when a segment has zero
-/// (or non-finite) length.
+/// positive, when there are fewer than two waypoints, when a segment has zero
+/// (or non-finite) length, or when a duration falls outside
+/// [`MIN_SEGMENT_DURATION`, `MAX_SEGMENT_DURATION`].
 pub fn allocate(request: &PlanRequest) -> Result<Vec<f64>, PlanError> {
     let limit = |name: &str, value: Option<f64>| match value {
         Some(v) if v.is_finite() && v > 0.0 => Ok(v),
         Some(v) => Err(PlanError::invalid(
             name,
-            format!("must be finite and positive, got {v}"),
+            format!("must be finite and positive, got {}", Sig(v)),
         )),
         None => Err(PlanError::invalid(
             name,
@@ -92,25 +96,52 @@ pub fn allocate(request: &PlanRequest) -> Result<Vec<f64>, PlanError> {
                 return Err(PlanError::invalid(
                     format!("waypoints[{}]", i + 1),
                     format!(
-                        "segment {i} has length {length}; a zero-length segment needs an explicit duration"
+                        "segment {i} has length {}; a zero-length segment needs an explicit duration",
+                        Sig(length)
                     ),
                 ));
             }
-            Ok(if length >= v * v / a {
+            let duration = if length >= v * v / a {
                 length / v + v / a
             } else {
                 2.0 * (length / a).sqrt()
-            })
+            };
+            let bound = if duration > MAX_SEGMENT_DURATION || duration.is_nan() {
+                format!("more than {} s", Sig(MAX_SEGMENT_DURATION))
+            } else if duration < MIN_SEGMENT_DURATION {
+                format!("less than {} s", Sig(MIN_SEGMENT_DURATION))
+            } else {
+                return Ok(duration);
+            };
+            Err(PlanError::invalid(
+                format!("durations[{i}]"),
+                format!(
+                    "allocated from `max_speed` = {} m/s and `max_acceleration` = {} m/s², \
+                     segment {i} ({} m) would last {bound}, outside the bounds of a segment \
+                     (docs/limits.md)",
+                    Sig(v),
+                    Sig(a),
+                    Sig(length)
+                ),
+            ))
         })
         .collect()
 }
 
-/// The objective `J(T) + penalty · Σ T`, `None` where the solve fails.
+/// The objective `J(T) + penalty · Σ T`, `None` where the solve fails or a
+/// duration leaves [`MIN_SEGMENT_DURATION`, `MAX_SEGMENT_DURATION`] (the
+/// search stays where a request could have given the durations).
 fn objective(
     durations: &[f64],
     penalty: f64,
     solve: &dyn Fn(&[f64]) -> Result<Trajectory, PlanError>,
 ) -> Option<f64> {
+    if !durations
+        .iter()
+        .all(|t| (MIN_SEGMENT_DURATION..=MAX_SEGMENT_DURATION).contains(t))
+    {
+        return None;
+    }
     let value = solve(durations).ok()?.cost() + penalty * durations.iter().sum::<f64>();
     value.is_finite().then_some(value)
 }
@@ -171,7 +202,8 @@ fn direction(g: &[f64], memory: &VecDeque<(Vec<f64>, Vec<f64>)>) -> Vec<f64> {
 /// if no step improves it, it is `durations` unchanged.
 ///
 /// # Errors
-/// [`PlanError::InvalidInput`] for empty or non-positive durations or a penalty
+/// [`PlanError::InvalidInput`] for empty durations, durations outside
+/// [`MIN_SEGMENT_DURATION`, `MAX_SEGMENT_DURATION`], or a penalty
 /// that is not finite and positive; the error of `solve` when it fails at
 /// `durations` themselves.
 pub fn refine(
@@ -182,17 +214,14 @@ pub fn refine(
     if !(penalty.is_finite() && penalty > 0.0) {
         return Err(PlanError::invalid(
             "time_penalty",
-            format!("must be finite and positive, got {penalty}"),
+            format!("must be finite and positive, got {}", Sig(penalty)),
         ));
     }
     if durations.is_empty() {
         return Err(PlanError::invalid("durations", "need at least one segment"));
     }
-    if let Some(i) = durations.iter().position(|t| !(t.is_finite() && *t > 0.0)) {
-        return Err(PlanError::invalid(
-            format!("durations[{i}]"),
-            format!("must be finite and positive, got {}", durations[i]),
-        ));
+    for (i, t) in durations.iter().enumerate() {
+        check_duration(*t, || format!("durations[{i}]"))?;
     }
     let first = solve(durations)?;
     let mut best = durations.to_vec();

@@ -1,5 +1,6 @@
 //! Integration tests of quadcart-planner: one binary, a module per concept.
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic, missing_docs)]
+mod bad_input;
 mod corridor;
 mod feasibility;
 mod problems;

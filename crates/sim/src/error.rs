@@ -7,7 +7,8 @@ use quadcart_core::CoreError;
 /// Everything that can go wrong setting up or running a simulation.
 #[derive(Debug, thiserror::Error)]
 pub enum SimError {
-    /// The scenario text is not valid TOML for the schema.
+    /// The scenario text is not valid TOML for the schema (one line: the
+    /// origin, line and column, the field where known, what is wrong).
     #[error("{origin}: {message}")]
     Parse {
         /// The file name or `<default>`.
@@ -73,11 +74,14 @@ impl SimError {
     }
 
     /// A [`SimError::Scenario`] from a core validation error inside section
-    /// `section`: core's field (`body.mass`) is prefixed (`vehicle.body.mass`).
+    /// `section`: core's field (`body.mass`) is prefixed (`vehicle.body.mass`);
+    /// an empty `section` keeps core's field as it is (core names the IMU's
+    /// fields `imu.*` itself).
     #[must_use]
     pub fn scenario_core(section: &str, error: &CoreError) -> Self {
         let text = error.to_string();
         match text.strip_prefix('`').and_then(|t| t.split_once("`: ")) {
+            Some((field, reason)) if section.is_empty() => Self::scenario(field, reason),
             Some((field, reason)) => Self::scenario(format!("{section}.{field}"), reason),
             None => Self::scenario(section, text),
         }

@@ -15,11 +15,12 @@ use std::path::{Path, PathBuf};
 use nalgebra::Vector3;
 use quadcart_core::cart::{CartProfile, InertiaTable};
 use quadcart_core::dynamics::CartCoupling;
+use quadcart_core::error::Sig;
 use quadcart_core::sensors::ImuConfig;
-use quadcart_core::vehicle::{Body, Rotor, Vehicle, VehicleConfig};
+use quadcart_core::vehicle::{Body, Rotor, Vehicle, VehicleConfig, toml_error_line};
 use quadcart_estimator::{EkfConfig, MotorModel, PARAMETER_NAMES, Parameters};
 use quadcart_planner::{CorridorMode, PlanRequest};
-use serde::{Deserialize, Serialize};
+use serde::{Deserialize, Deserializer, Serialize};
 
 use crate::error::SimError;
 
@@ -204,10 +205,11 @@ pub struct TrajectorySpec {
     /// Interior samples per constrained segment (sampled mode).
     #[serde(default = "default_corridor_samples")]
     pub corridor_samples: usize,
-    /// Speed limit for time allocation, m/s.
+    /// Speed limit for time allocation, m/s; [`DEFAULT_MAX_SPEED`] when absent.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub max_speed: Option<f64>,
-    /// Acceleration limit for time allocation, m/s².
+    /// Acceleration limit for time allocation, m/s²;
+    /// [`DEFAULT_MAX_ACCELERATION`] when absent.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub max_acceleration: Option<f64>,
     /// The minimised derivative (4: snap).
@@ -217,6 +219,14 @@ pub struct TrajectorySpec {
     #[serde(default = "default_degree")]
     pub degree: usize,
 }
+
+/// The speed limit of the time allocation when a scenario gives none, m/s:
+/// the default scenario's, a brisk indoor pace for the Prometheus.
+pub const DEFAULT_MAX_SPEED: f64 = 2.0;
+
+/// The acceleration limit of the time allocation when a scenario gives none,
+/// m/s²: the default scenario's, a quarter of g (tilts of about 14°).
+pub const DEFAULT_MAX_ACCELERATION: f64 = 2.5;
 
 fn default_yaw() -> YawSpec {
     YawSpec::Mode(YawMode::Follow)
@@ -239,8 +249,9 @@ fn default_degree() -> usize {
 }
 
 impl TrajectorySpec {
-    /// The planner request: waypoints, durations or limits, corridors and the
-    /// yaw of every waypoint.
+    /// The planner request: waypoints, durations or limits (the defaults
+    /// [`DEFAULT_MAX_SPEED`] and [`DEFAULT_MAX_ACCELERATION`] where absent),
+    /// corridors and the yaw of every waypoint.
     ///
     /// # Errors
     /// [`SimError::Scenario`] for non-finite waypoints, a corridor on a
@@ -253,7 +264,12 @@ impl TrajectorySpec {
             if !w.iter().all(|x| x.is_finite()) {
                 return Err(SimError::scenario(
                     format!("trajectory.waypoints[{i}]"),
-                    format!("must be finite, got [{}, {}, {}]", w.x, w.y, w.z),
+                    format!(
+                        "must be finite, got [{}, {}, {}]",
+                        Sig(w.x),
+                        Sig(w.y),
+                        Sig(w.z)
+                    ),
                 ));
             }
         }
@@ -282,7 +298,7 @@ impl TrajectorySpec {
                 if !(c.width.is_finite() && c.width > 0.0) {
                     return Err(SimError::scenario(
                         format!("trajectory.corridors[{i}].width"),
-                        format!("must be positive, got {}", c.width),
+                        format!("must be positive, got {}", Sig(c.width)),
                     ));
                 }
                 if widths[c.segment].is_finite() {
@@ -326,8 +342,8 @@ impl TrajectorySpec {
             corridor_samples: self.corridor_samples,
             corridor_mode,
             yaw: Some(yaw),
-            max_speed: self.max_speed,
-            max_acceleration: self.max_acceleration,
+            max_speed: Some(self.max_speed.unwrap_or(DEFAULT_MAX_SPEED)),
+            max_acceleration: Some(self.max_acceleration.unwrap_or(DEFAULT_MAX_ACCELERATION)),
             ..PlanRequest::default()
         };
         request.start = quadcart_planner::EndConditions::rest(self.derivative);
@@ -373,16 +389,23 @@ pub fn cart_profile(profile: &CartProfile) -> Result<CartProfile, SimError> {
 
 /// IMU noise and mounting (`quadcart_core::sensors::ImuConfig`; its rate is
 /// [`Rates::imu`]).
+///
+/// The four noise figures must be finite and not negative; that is checked
+/// while the TOML file or the dict is read, so the error names the field.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct ImuSpec {
     /// Gyro white-noise density, rad/s/√Hz.
+    #[serde(deserialize_with = "non_negative")]
     pub gyro_noise_density: f64,
     /// Accelerometer white-noise density, m/s²/√Hz.
+    #[serde(deserialize_with = "non_negative")]
     pub accel_noise_density: f64,
     /// Gyro bias random walk, rad/s/√s.
+    #[serde(deserialize_with = "non_negative")]
     pub gyro_bias_random_walk: f64,
     /// Accelerometer bias random walk, m/s²/√s.
+    #[serde(deserialize_with = "non_negative")]
     pub accel_bias_random_walk: f64,
     /// Mounting point in the body frame, m.
     pub position: [f64; 3],
@@ -401,11 +424,25 @@ impl Default for ImuSpec {
     }
 }
 
+/// Reads a number that must be finite and not negative (a noise figure).
+fn non_negative<'de, D: Deserializer<'de>>(deserializer: D) -> Result<f64, D::Error> {
+    let x = f64::deserialize(deserializer)?;
+    if x.is_finite() && x >= 0.0 {
+        Ok(x)
+    } else {
+        Err(serde::de::Error::custom(format!(
+            "must be finite and not negative, got {}",
+            Sig(x)
+        )))
+    }
+}
+
 impl ImuSpec {
     /// The IMU configuration at `rate` (Hz).
     ///
     /// # Errors
-    /// [`SimError::Scenario`] naming `imu` for negative or non-finite values.
+    /// [`SimError::Scenario`] naming `imu.<field>` for negative or non-finite
+    /// values, `rates.imu` for a bad rate.
     pub fn config(&self, rate: f64) -> Result<ImuConfig, SimError> {
         let config = ImuConfig {
             rate,
@@ -415,9 +452,16 @@ impl ImuSpec {
             accel_bias_random_walk: self.accel_bias_random_walk,
             position: Vector3::from(self.position),
         };
-        config
-            .validate()
-            .map_err(|e| SimError::scenario_core("imu", &e))?;
+        config.validate().map_err(|e| match e {
+            quadcart_core::CoreError::NonFinite { field }
+            | quadcart_core::CoreError::NonPositive { field, .. }
+                if field.path == "imu.rate" =>
+            {
+                SimError::scenario("rates.imu", format!("must be positive, got {}", Sig(rate)))
+            }
+            // Core names the IMU's fields `imu.*` already, as the scenario does.
+            other => SimError::scenario_core("", &other),
+        })?;
         Ok(config)
     }
 }
@@ -493,7 +537,7 @@ impl EstimatorSpec {
             if !(factor.is_finite() && *factor > 0.0) {
                 return Err(SimError::scenario(
                     field,
-                    format!("must be positive, got {factor}"),
+                    format!("must be positive, got {}", Sig(*factor)),
                 ));
             }
             let slot = match name.as_str() {
@@ -655,7 +699,7 @@ impl ModelErrorSpec {
             if !(f.is_finite() && f > 0.0) {
                 return Err(SimError::scenario(
                     format!("controller.model_error.{name}"),
-                    format!("must be a positive factor, got {f}"),
+                    format!("must be a positive factor, got {}", Sig(f)),
                 ));
             }
         }
@@ -839,13 +883,19 @@ impl Scenario {
     /// names the source in errors.
     ///
     /// # Errors
-    /// [`SimError::Scenario`] with the field and line of the first problem.
+    /// [`SimError::Parse`] with the line, the column and (where the schema
+    /// knows it) the field of the first problem, on one line.
     pub fn from_toml_str(text: &str, origin: &str) -> Result<Self, SimError> {
-        let scenario: Self = toml::from_str(text).map_err(|e| SimError::Parse {
+        let parse_error = |error: &toml::de::Error, field: Option<&str>| SimError::Parse {
             origin: origin.to_owned(),
-            message: e.to_string(),
-        })?;
-        Ok(scenario)
+            message: toml_error_line(error, text, field),
+        };
+        let document = toml::Deserializer::parse(text).map_err(|e| parse_error(&e, None))?;
+        serde_path_to_error::deserialize(document).map_err(|e| {
+            let field = e.path().to_string();
+            let field = (field != ".").then_some(field);
+            parse_error(e.inner(), field.as_deref())
+        })
     }
 
     /// Reads and parses a scenario file. A relative vehicle `path` in it is
@@ -910,13 +960,13 @@ impl Scenario {
         if let Some(d) = self.duration.filter(|d| !(d.is_finite() && *d > 0.0)) {
             return Err(SimError::scenario(
                 "duration",
-                format!("must be positive, got {d}"),
+                format!("must be positive, got {}", Sig(d)),
             ));
         }
         if !(self.settle.is_finite() && self.settle >= 0.0) {
             return Err(SimError::scenario(
                 "settle",
-                format!("must be zero or positive, got {}", self.settle),
+                format!("must be zero or positive, got {}", Sig(self.settle)),
             ));
         }
         let rates = [
@@ -928,13 +978,18 @@ impl Scenario {
             if !(r.is_finite() && r > 0.0) {
                 return Err(SimError::scenario(
                     name,
-                    format!("must be positive, got {r}"),
+                    format!("must be positive, got {}", Sig(r)),
                 ));
             }
-            if r > MAX_RATE {
+            if !(MIN_RATE..=MAX_RATE).contains(&r) {
                 return Err(SimError::scenario(
                     name,
-                    format!("must be at most {MAX_RATE} Hz, got {r}"),
+                    format!(
+                        "must be between {} Hz and {} Hz (docs/limits.md), got {} Hz",
+                        Sig(MIN_RATE),
+                        Sig(MAX_RATE),
+                        Sig(r)
+                    ),
                 ));
             }
         }
@@ -948,7 +1003,7 @@ impl Scenario {
             if !(r.is_finite() && r >= 0.0) {
                 return Err(SimError::scenario(
                     name,
-                    format!("must be zero (off) or positive, got {r}"),
+                    format!("must be zero (off) or positive, got {}", Sig(r)),
                 ));
             }
         }
@@ -956,32 +1011,43 @@ impl Scenario {
         if !(e.excitation.is_finite() && (0.0..=0.2).contains(&e.excitation)) {
             return Err(SimError::scenario(
                 "estimator.excitation",
-                format!("must be between 0 and 0.2, got {}", e.excitation),
+                format!("must be between 0 and 0.2, got {}", Sig(e.excitation)),
             ));
         }
         if !(e.excitation_period.is_finite() && e.excitation_period > 0.0) {
             return Err(SimError::scenario(
                 "estimator.excitation_period",
-                format!("must be positive, got {}", e.excitation_period),
+                format!("must be positive, got {}", Sig(e.excitation_period)),
             ));
         }
         let r = self.controller.adapt_rate;
         if !(r.is_finite() && r > 0.0) {
             return Err(SimError::scenario(
                 "controller.adapt_rate",
-                format!("must be positive, got {r}"),
+                format!("must be positive, got {}", Sig(r)),
             ));
         }
         let a = self.controller.adapt_std;
         if !(a.is_finite() && a > 0.0) {
             return Err(SimError::scenario(
                 "controller.adapt_std",
-                format!("must be positive, got {a}"),
+                format!("must be positive, got {}", Sig(a)),
             ));
         }
         Ok(())
     }
 }
 
-/// Highest accepted rate of any subsystem, Hz.
-pub const MAX_RATE: f64 = 100_000.0;
+/// Highest accepted rate of any subsystem (`rates.physics`, `rates.imu`,
+/// `rates.control`), Hz: the controller's own bound
+/// ([`quadcart_control::config::MAX_RATE`], set by its motor-lag lead), which
+/// is also above any IMU's output rate (8 kHz) and gives RK4 300 steps per
+/// motor time constant. It bounds the work of a run: an hour (the longest,
+/// [`crate::MAX_DURATION`]) at 10 kHz is 3.6e7 steps of each subsystem; a
+/// physics rate of 1e9 Hz would have run for days.
+pub const MAX_RATE: f64 = quadcart_control::config::MAX_RATE;
+
+/// Lowest accepted rate of any subsystem, Hz: a step of a second is longer
+/// than any time constant of the loop (30 ms motors, the attitude loop's
+/// 0.1 s), and `1e-300` Hz gave one controller step per flight.
+pub const MIN_RATE: f64 = 1.0;

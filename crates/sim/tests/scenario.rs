@@ -104,3 +104,138 @@ fn a_segment_with_two_corridors_is_an_error_naming_the_second() {
         "{e}"
     );
 }
+
+#[test]
+fn a_file_with_only_waypoints_flies_with_the_default_limits() {
+    let text = "[trajectory]\nwaypoints = [[0, 0, 1], [1, 0, 1]]\n";
+    let s = Scenario::from_toml_str(text, "waypoints.toml").unwrap();
+    let request = s.trajectory.request().unwrap();
+    assert_eq!(
+        request.max_speed,
+        Some(quadcart_sim::scenario::DEFAULT_MAX_SPEED)
+    );
+    assert_eq!(
+        request.max_acceleration,
+        Some(quadcart_sim::scenario::DEFAULT_MAX_ACCELERATION)
+    );
+    let sim = Simulation::new(&s).unwrap();
+    // 1 m at 2 m/s and 2.5 m/s² is a triangle profile: 2 √(1 / 2.5) s, then the settle.
+    let expected = 2.0 * (1.0_f64 / 2.5).sqrt() + s.settle;
+    assert!(
+        (sim.duration() - expected).abs() < 1e-12,
+        "{}",
+        sim.duration()
+    );
+    let (_, summary) = sim.run().unwrap();
+    assert!(summary.tracking_rmse_m < 0.05, "{summary:?}");
+}
+
+#[test]
+fn a_negative_noise_density_is_rejected_while_parsing_by_its_name() {
+    let text = format!("{MINIMAL}[imu]\ngyro_noise_density = -1.0\n");
+    let e = Scenario::from_toml_str(&text, "test.toml").unwrap_err();
+    assert!(matches!(e, SimError::Parse { .. }), "{e}");
+    assert_eq!(
+        e.to_string(),
+        "test.toml: line 5, column 22: `imu.gyro_noise_density`: must be finite and not negative, got -1"
+    );
+    // The dict path (serde, as `Scenario.from_dict` reads it) names it too.
+    let mut dict = serde_json::to_value(Scenario::default()).unwrap();
+    dict["imu"]["accel_bias_random_walk"] = serde_json::json!(-1e300);
+    let e = serde_path_to_error::deserialize::<_, Scenario>(dict).unwrap_err();
+    assert_eq!(e.path().to_string(), "imu.accel_bias_random_walk");
+    assert_eq!(
+        e.inner().to_string(),
+        "must be finite and not negative, got -1e300"
+    );
+}
+
+#[test]
+fn imu_errors_name_the_field_once() {
+    let mut s = Scenario::from_toml_str(MINIMAL, "minimal.toml").unwrap();
+    s.imu.gyro_noise_density = -1.0;
+    let e = Simulation::new(&s).unwrap_err();
+    assert_eq!(e.field(), Some("imu.gyro_noise_density"), "{e}");
+    s.imu.gyro_noise_density = 0.0;
+    s.imu.position = [f64::NAN, 0.0, 0.0];
+    let e = Simulation::new(&s).unwrap_err();
+    assert_eq!(e.to_string(), "`imu.position`: must be finite");
+}
+
+#[test]
+fn rates_have_documented_bounds() {
+    for (rate, field) in [
+        ("physics = 1e9", "rates.physics"),
+        ("imu = 20000.0", "rates.imu"),
+        ("control = 1e9", "rates.control"),
+        ("control = 0.5", "rates.control"),
+    ] {
+        let text = format!("{MINIMAL}[rates]\n{rate}\n");
+        let e = error_of(&text);
+        assert_eq!(e.field(), Some(field), "{e}");
+        assert!(
+            e.to_string().contains("must be between 1 Hz and 10000 Hz"),
+            "{e}"
+        );
+    }
+    let at_bounds = format!("{MINIMAL}[rates]\nphysics = 10000.0\nimu = 1.0\ncontrol = 10000.0\n");
+    let s = Scenario::from_toml_str(&at_bounds, "bounds.toml").unwrap();
+    assert!(Simulation::new(&s).is_ok());
+}
+
+#[test]
+fn parse_errors_are_one_line_with_the_position_and_the_field() {
+    let e = error_of(&format!("{MINIMAL}[controller]\ngain = 3\n")).to_string();
+    assert!(
+        e.starts_with("test.toml: line 5, column 1: `controller.gain`: unknown field `gain`"),
+        "{e}"
+    );
+    let e = error_of(&format!("seed = \"one\"\n{MINIMAL}")).to_string();
+    assert!(
+        e.starts_with("test.toml: line 1, column 8: `seed`: invalid type"),
+        "{e}"
+    );
+    let e = error_of("[trajectory\nwaypoints = 1").to_string();
+    assert!(e.starts_with("test.toml: line 1, column"), "{e}");
+    for e in [
+        error_of(&format!("{MINIMAL}[controller]\ngain = 3\n")),
+        error_of("[trajectory\nwaypoints = 1"),
+        error_of(&format!("{MINIMAL}[imu]\ngyro_noise_density = nan\n")),
+    ] {
+        assert!(!e.to_string().contains('\n'), "{e}");
+    }
+}
+
+#[test]
+fn an_inline_cart_inertia_table_row_is_named_by_its_index() {
+    let example = std::fs::read_to_string(
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples/prometheus.toml"),
+    )
+    .unwrap();
+    let vehicle = example
+        .replace("[body]", "[vehicle.body]")
+        .replace("[[rotor]]", "[[vehicle.rotor]]")
+        .replace("[cart]", "[vehicle.cart]");
+    let table = "[[vehicle.cart.inertia_table]]\nangle = 0.0\n\
+                 inertia = [[0.02, 0, 0], [0, 0.02, 0], [0, 0, 0.03]]\n\
+                 [[vehicle.cart.inertia_table]]\nangle = 1.0\n\
+                 inertia = [[0.02, 0, 0], [0, 0.02, 0], [0, 0, -0.03]]\n";
+    let text = format!("{MINIMAL}{vehicle}\n{table}");
+    let e = error_of(&text);
+    assert_eq!(
+        e.field(),
+        Some("vehicle.cart.inertia_table[1].inertia"),
+        "{e}"
+    );
+}
+
+#[test]
+fn a_huge_float_where_an_integer_belongs_is_shown_with_six_digits() {
+    let text = MINIMAL.replace("durations = [2.0]\n", "corridor_samples = 1e300\n");
+    let e = Scenario::from_toml_str(&text, "test.toml").unwrap_err();
+    assert_eq!(
+        e.to_string(),
+        "test.toml: line 3, column 20: `trajectory.corridor_samples`: invalid type: floating point \
+         `1e300`, expected usize"
+    );
+}

@@ -11,7 +11,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::ROTOR_COUNT;
 use crate::cart::{Cart, InertiaTable};
-use crate::error::CoreError;
+use crate::error::{CoreError, Sig};
 use crate::vehicle::{Body, Rotor, Vehicle};
 
 /// `[body]`: the frame without the cart.
@@ -122,6 +122,51 @@ pub enum VehicleFileError {
         /// The validation error.
         error: CoreError,
     },
+}
+
+/// A TOML parse error as one line, `line 3, column 7: <what is wrong>` (with
+/// `` `field`: `` before what is wrong when the caller knows the field), the
+/// position computed from the error's span in `text` (the parser's own
+/// `Display` quotes the source over several lines). Shared by the vehicle and
+/// scenario files so that every error message is a single line.
+#[must_use]
+pub fn toml_error_line(error: &toml::de::Error, text: &str, field: Option<&str>) -> String {
+    let message = shorten_floats(
+        &error
+            .message()
+            .split_whitespace()
+            .collect::<Vec<_>>()
+            .join(" "),
+    );
+    let message = match field {
+        Some(field) => format!("`{field}`: {message}"),
+        None => message,
+    };
+    match error.span() {
+        Some(span) => {
+            let before = text.get(..span.start).unwrap_or(text);
+            let line = before.matches('\n').count() + 1;
+            let column = before.rsplit('\n').next().map_or(0, |l| l.chars().count()) + 1;
+            format!("line {line}, column {column}: {message}")
+        }
+        None => message,
+    }
+}
+
+/// serde's "invalid type: floating point `…`" with the number in [`Sig`]'s six
+/// digits: serde prints every digit, 301 of them for `1e300`.
+fn shorten_floats(message: &str) -> String {
+    const PREFIX: &str = "floating point `";
+    let Some((head, rest)) = message.split_once(PREFIX) else {
+        return message.to_owned();
+    };
+    match rest.split_once('`') {
+        Some((number, tail)) => match number.parse::<f64>() {
+            Ok(x) => format!("{head}{PREFIX}{}`{tail}", Sig(x)),
+            Err(_) => message.to_owned(),
+        },
+        None => message.to_owned(),
+    }
 }
 
 fn matrix(rows: &[[f64; 3]; 3]) -> Matrix3<f64> {
@@ -244,7 +289,7 @@ impl Vehicle {
     pub fn from_toml_str(text: &str, origin: &str) -> Result<Self, VehicleFileError> {
         let config: VehicleConfig = toml::from_str(text).map_err(|e| VehicleFileError::Parse {
             origin: origin.to_owned(),
-            message: e.to_string().trim_end().to_owned(),
+            message: toml_error_line(&e, text, None),
         })?;
         Self::try_from(&config).map_err(|error| VehicleFileError::Invalid {
             origin: origin.to_owned(),
