@@ -359,7 +359,10 @@ impl CorridorQp {
         if durations.len() != m || !durations.iter().all(|t| t.is_finite() && *t > 0.0) {
             return Err(PlanError::invalid(
                 "durations",
-                format!("need {m} finite, positive segment durations, got {durations:?}"),
+                format!(
+                    "need {m} finite, positive segment durations, got {} of them",
+                    durations.len()
+                ),
             ));
         }
         let n = request.degree;

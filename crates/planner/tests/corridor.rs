@@ -241,7 +241,7 @@ fn sampled_mode_satisfies_every_sample() {
 #[test]
 fn guaranteed_mode_stays_inside_on_a_dense_grid() {
     for (seed, width) in [(21, 0.1), (22, 0.01), (23, 0.5)] {
-        let request = with_corridor(unit_steps(8, seed), width, CorridorMode::Guaranteed, 0);
+        let request = with_corridor(unit_steps(8, seed), width, CorridorMode::Guaranteed, 10);
         let trajectory = plan(&request).unwrap();
         let violation = trajectory.max_corridor_violation(1000);
         assert!(violation < 1e-6, "seed {seed}: {violation} m outside");

@@ -16,6 +16,7 @@ use std::ops::Range;
 use std::path::Path;
 
 use nalgebra::{Matrix3, Vector3};
+use quadcart_core::error::Sig;
 use quadcart_core::vehicle::{Body, Rotor};
 use quadcart_core::{ROTOR_COUNT, Vehicle};
 use quadcart_estimator::{
@@ -298,7 +299,7 @@ pub fn vehicle_from_log(
         if !(value.is_finite() && value > 0.0) {
             return Err(Px4Error::Argument {
                 argument,
-                reason: format!("must be finite and positive, got {value}"),
+                reason: format!("must be finite and positive, got {}", Sig(value)),
             });
         }
     }

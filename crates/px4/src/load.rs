@@ -15,6 +15,7 @@
 use std::path::Path;
 
 use nalgebra::Vector4;
+use quadcart_core::error::Sig;
 use quadcart_core::{Quaternion, ROTOR_COUNT};
 
 use crate::commands::{Commands, SourceChoice, median_rate_us, relative_us};
@@ -44,6 +45,16 @@ pub const TOPICS: [&str; 13] = [
 /// (front left, front right, rear right, rear left).
 pub const PX4_QUAD_X: [usize; ROTOR_COUNT] = [2, 0, 3, 1];
 
+/// The largest `command_delay`, s: PX4's delays from command to motor are
+/// milliseconds; a command a second late belongs to another moment of the
+/// flight, and a larger shift only moves the commands past the IMU samples.
+pub const MAX_COMMAND_DELAY: f64 = 1.0;
+
+/// The largest magnitude of a `pwm_limits` value: PWM outputs are µs (about
+/// 1000 to 2000), DShot 0 to 1999, normalised outputs −1 to 1; no driver
+/// writes beyond a 16-bit value.
+pub const MAX_OUTPUT_VALUE: f64 = 65_535.0;
+
 /// How to read a log.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct LoadOptions {
@@ -53,9 +64,10 @@ pub struct LoadOptions {
     /// `None` is PX4's own order (rotor `i` is `Motor{i+1}`).
     pub motor_order: Option<[usize; ROTOR_COUNT]>,
     /// `(zero, full)` output values for `actuator_outputs`, overriding the
-    /// parameters.
+    /// parameters; checked whatever the source, within ±[`MAX_OUTPUT_VALUE`].
     pub pwm_limits: Option<(f64, f64)>,
-    /// Added to the command times before the hold, s (rounded to 1 µs).
+    /// Added to the command times before the hold, s (rounded to 1 µs),
+    /// within ±[`MAX_COMMAND_DELAY`].
     pub command_delay: f64,
     /// The standard layout to assume instead of the log's geometry.
     pub frame: Option<Frame>,
@@ -123,10 +135,27 @@ impl Px4Log {
     /// geometry; [`Px4Error::Argument`] for a bad option;
     /// [`Px4Error::Parameter`] for unusable output limits.
     pub fn from_ulog(ulog: Ulog, path: &str, options: &LoadOptions) -> Result<Self, Px4Error> {
-        if !options.command_delay.is_finite() {
+        if options.command_delay.is_nan() || options.command_delay.abs() > MAX_COMMAND_DELAY {
             return Err(Px4Error::Argument {
                 argument: "command_delay",
-                reason: format!("must be finite, got {}", options.command_delay),
+                reason: format!(
+                    "must be within ±{} s, got {}",
+                    Sig(MAX_COMMAND_DELAY),
+                    Sig(options.command_delay)
+                ),
+            });
+        }
+        if let Some((low, high)) = options.pwm_limits
+            && !(low.abs() <= MAX_OUTPUT_VALUE && high.abs() <= MAX_OUTPUT_VALUE && low < high)
+        {
+            return Err(Px4Error::Argument {
+                argument: "pwm_limits",
+                reason: format!(
+                    "must be (min, max) with min < max within ±{}, got ({}, {})",
+                    Sig(MAX_OUTPUT_VALUE),
+                    Sig(low),
+                    Sig(high)
+                ),
             });
         }
         let order = match options.motor_order {

@@ -10,6 +10,7 @@
 //!    ending the window.
 
 use quadcart_core::ROTOR_COUNT;
+use quadcart_core::error::Sig;
 
 use crate::commands::median;
 use crate::error::Px4Error;
@@ -69,13 +70,13 @@ pub fn airborne_rows(
     if !(min_command > 0.0 && min_command < 1.0) {
         return Err(Px4Error::Argument {
             argument: "min_command",
-            reason: format!("must be in (0, 1), got {min_command}"),
+            reason: format!("must be in (0, 1), got {}", Sig(min_command)),
         });
     }
     if !(hover_fraction > 0.0 && hover_fraction <= 1.0) {
         return Err(Px4Error::Argument {
             argument: "hover_fraction",
-            reason: format!("must be in (0, 1], got {hover_fraction}"),
+            reason: format!("must be in (0, 1], got {}", Sig(hover_fraction)),
         });
     }
     let mean: Vec<f64> = u_in

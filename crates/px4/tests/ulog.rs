@@ -752,6 +752,39 @@ fn a_log_cut_before_its_parameters_names_the_file_in_what_it_lacks() {
     }
 }
 
+#[test]
+fn load_options_are_checked_whatever_the_log_uses() {
+    let real = reference("px4_real_quad.ulg");
+    let refused = |options: LoadOptions| Px4Log::read(&real, &options).unwrap_err().to_string();
+    let text = refused(LoadOptions {
+        command_delay: 1e300,
+        ..LoadOptions::default()
+    });
+    assert_eq!(text, "`command_delay`: must be within ±1 s, got 1e300");
+    // The real flight's commands are actuator_motors: the limits are unused, and checked.
+    for limits in [(1e300, 2e300), (2000.0, 1000.0), (f64::NAN, 1.0)] {
+        let text = refused(LoadOptions {
+            pwm_limits: Some(limits),
+            ..LoadOptions::default()
+        });
+        assert!(
+            text.starts_with("`pwm_limits`: must be (min, max) with min < max"),
+            "{text}"
+        );
+    }
+    assert!(
+        Px4Log::read(
+            &real,
+            &LoadOptions {
+                command_delay: -0.02,
+                pwm_limits: Some((1000.0, 2000.0)),
+                ..LoadOptions::default()
+            }
+        )
+        .is_ok()
+    );
+}
+
 /// A raw ULog frame: size, type, body.
 fn frame(kind: u8, body: &[u8]) -> Vec<u8> {
     let mut bytes = u16::try_from(body.len()).unwrap().to_le_bytes().to_vec();

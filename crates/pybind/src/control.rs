@@ -117,10 +117,7 @@ impl PyController {
         motor_lag_compensation: Option<bool>,
     ) -> PyResult<Self> {
         let build = || -> PyResult<Self> {
-            let rate = check_finite("rate", rate)?;
-            if rate <= 0.0 {
-                return Err(invalid(format!("`rate`: must be positive, got {rate}")));
-            }
+            let period = quadcart_control::config::period_of_rate(rate).py()?;
             let spec: GainsSpec = match gains.filter(|g| !g.is_none()) {
                 Some(g) => from_dict("gains", "gains", g)?,
                 None => GainsSpec::default(),
@@ -136,7 +133,7 @@ impl PyController {
             let inner = Controller::new(vehicle.get().inner(), config).py()?;
             Ok(Self {
                 inner,
-                period: 1.0 / rate,
+                period,
                 last: None,
             })
         };

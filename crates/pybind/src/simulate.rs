@@ -8,6 +8,7 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use quadcart_core::cart::CartProfile;
 use quadcart_core::dynamics::{CartCoupling, Dynamics, Input, State};
+use quadcart_core::error::Sig;
 use quadcart_core::{CoreError, Quaternion, ROTOR_COUNT, integrate};
 
 use crate::arrays::{
@@ -53,12 +54,16 @@ fn step_count(duration: f64, dt: f64) -> PyResult<usize> {
     let steps = ratio.round();
     if (ratio - steps).abs() > 1e-9 * steps.max(1.0) || steps < 1.0 {
         return Err(invalid(format!(
-            "`duration`: must be a whole number of steps `dt`, got duration / dt = {ratio}"
+            "`duration`: must be a whole number of steps `dt`, got duration / dt = {}",
+            Sig(ratio)
         )));
     }
     if steps > MAX_STEPS as f64 {
         return Err(invalid(format!(
-            "`duration`: at most {MAX_STEPS} steps per call, got {steps}"
+            "`duration`, `dt`: {} s in steps of {} s make {} steps, more than the {MAX_STEPS} of one call",
+            Sig(duration),
+            Sig(dt),
+            Sig(steps)
         )));
     }
     // `steps` is a positive integer not above MAX_STEPS, so the cast is exact.

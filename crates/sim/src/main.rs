@@ -14,6 +14,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use clap::error::ErrorKind;
 use clap::{CommandFactory, Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
+use quadcart_core::error::Sig;
 use quadcart_estimator::CommandTiming;
 use quadcart_planner::Trajectory;
 use quadcart_px4::Px4Error;
@@ -346,7 +347,8 @@ fn simulate(
 ) -> Result<(), Failure> {
     if let Some(d) = duration.filter(|d| !(d.is_finite() && *d > 0.0)) {
         return Err(Failure::input(format!(
-            "--duration: must be positive, got {d}"
+            "--duration: must be positive, got {}",
+            Sig(d)
         )));
     }
     if let Some(scenario) = path
