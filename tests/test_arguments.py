@@ -7,6 +7,7 @@ named a wrong type only in an exception note.
 from __future__ import annotations
 
 import contextlib
+import re
 from typing import Any, Callable, Iterator
 
 import numpy as np
@@ -91,3 +92,72 @@ def test_numpy_scalars_are_numbers(name: str, call: Callable[..., Any], valid: f
         given, plain = given.coefficients, plain.coefficients
     if not isinstance(plain, quadcart.Controller):
         np.testing.assert_equal(given, plain)
+
+
+# (call taking the argument as a keyword, argument, a value of the wrong type, what is expected)
+WRONG_TYPES: list[tuple[Callable[..., Any], str, object, str]] = [
+    (lambda **kw: quadcart.Controller(**kw), "vehicle", "prometheus", "a quadcart.Vehicle, got str"),
+    (lambda **kw: quadcart.hover_command(**kw), "vehicle", None, "a quadcart.Vehicle, got NoneType"),
+    (lambda **kw: quadcart.ParameterEkf(VEHICLE, **kw), "motor_model", 1, "a string, got int"),
+    (lambda **kw: quadcart.ParameterEkf(VEHICLE, **kw), "lever_arm", b"full", "a string, got bytes"),
+    (lambda **kw: quadcart.ParameterEkf(VEHICLE, **kw), "cart_aware", 1, "True or False, got int"),
+    (lambda **kw: quadcart.Controller(VEHICLE, **kw), "motor_lag_compensation", "yes", "True or False, got str"),
+    (lambda **kw: quadcart.plan(LINE, [1.0, 1.0], **kw), "corridor_mode", None, "a string, got NoneType"),
+    (lambda **kw: quadcart.simulate_open_loop(VEHICLE, [0.5] * 4, 0.01, **kw), "coupling", 0, "a string, got int"),
+    (lambda **kw: quadcart.simulate(quadcart.Scenario.default(), **kw), "log", 3, "a path (str or os.PathLike), got int"),
+    (lambda **kw: quadcart.read_log(**kw), "path", None, "a path (str or os.PathLike), got NoneType"),
+    (lambda **kw: quadcart.Vehicle.from_toml(**kw), "path", ["a.toml"], "a path (str or os.PathLike), got list"),
+    (lambda **kw: quadcart.Scenario.from_toml_str(**kw), "text", b"[trajectory]", "a string, got bytes"),
+]
+
+
+@pytest.mark.parametrize(("call", "name", "value", "expected"), WRONG_TYPES, ids=[w[1] for w in WRONG_TYPES])
+def test_an_argument_of_the_wrong_type_is_named(call: Callable[..., Any], name: str, value: object, expected: str) -> None:
+    with pytest.raises(quadcart.QuadcartError, match=rf"^`{name}`: expected {re.escape(expected)}\n"):
+        call(**{name: value})
+
+
+@pytest.mark.parametrize(
+    ("path", "value", "message"),
+    [
+        (("imu", "gyro_noise_density"), -1.0, "imu.gyro_noise_density"),
+        (("rates", "physics"), 0.0, "rates.physics"),
+        (("controller", "model_error", "mass"), float("nan"), "controller.model_error.mass"),
+        (("settle",), -1.0, "settle"),
+    ],
+)
+def test_a_scenario_is_checked_where_it_is_made(path: tuple[str, ...], value: float, message: str) -> None:
+    # A bad value used to be accepted by from_dict and only fail at simulate.
+    d = quadcart.Scenario.default().to_dict()
+    node = d
+    for key in path[:-1]:
+        node = node[key]
+    node[path[-1]] = value
+    with pytest.raises(quadcart.QuadcartError, match=re.escape(message)):
+        quadcart.Scenario.from_dict(d)
+
+
+def test_a_scenario_text_is_checked_where_it_is_read() -> None:
+    text = "[trajectory]\nwaypoints = [[0, 0, 1], [1, 0, 1]]\ndurations = [2.0]\n[imu]\ngyro_noise_density = -1.0\n"
+    with pytest.raises(quadcart.QuadcartError, match=r"`imu.gyro_noise_density`"):
+        quadcart.Scenario.from_toml_str(text)
+    assert quadcart.Scenario.from_toml_str(text.replace("-1.0", "1e-4")).to_dict()["imu"]["gyro_noise_density"] == 1e-4
+
+
+def test_read_log_refuses_empty_and_foreign_files(tmp_path: Any) -> None:
+    empty = tmp_path / "empty.mcap"
+    empty.write_bytes(b"")
+    with pytest.raises(quadcart.QuadcartError, match="empty.mcap"):
+        quadcart.read_log(empty)
+    foreign = tmp_path / "foreign.mcap"
+    from mcap.writer import Writer
+
+    with open(foreign, "wb") as f:
+        writer = Writer(f)
+        writer.start(profile="", library="someone else")
+        schema = writer.register_schema(name="x", encoding="jsonschema", data=b"{}")
+        channel = writer.register_channel(topic="/imu", message_encoding="json", schema_id=schema)
+        writer.add_message(channel_id=channel, log_time=0, data=b"{}", publish_time=0)
+        writer.finish()
+    with pytest.raises(quadcart.QuadcartError, match=r"foreign.mcap: not a quadcart log"):
+        quadcart.read_log(foreign)
