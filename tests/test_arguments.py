@@ -161,3 +161,18 @@ def test_read_log_refuses_empty_and_foreign_files(tmp_path: Any) -> None:
         writer.finish()
     with pytest.raises(quadcart.QuadcartError, match=r"foreign.mcap: not a quadcart log"):
         quadcart.read_log(foreign)
+
+
+@pytest.mark.parametrize(("path", "value"), [(("estimator", "enabled"), "yes"), (("controller", "cart_aware"), 2)])
+def test_a_flag_in_a_dict_must_be_true_or_false(path: tuple[str, str], value: object) -> None:
+    # The dict reader took any truthy value for a flag.
+    d = quadcart.Scenario.default().to_dict()
+    d[path[0]][path[1]] = value
+    with pytest.raises(quadcart.QuadcartError, match=rf"`{'.'.join(path)}`: expected True or False, got {type(value).__name__}"):
+        quadcart.Scenario.from_dict(d)
+
+
+def test_controller_cart_inputs_are_bounded_by_their_python_names() -> None:
+    controller = quadcart.Controller(VEHICLE)
+    with pytest.raises(quadcart.QuadcartError, match=r"^`cart_rate`: must be finite and within ±1e9"):
+        controller.command(STATE, {"position": [0.0, 0.0, 0.0]}, cart_rate=1e300)

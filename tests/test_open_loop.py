@@ -265,9 +265,10 @@ BAD_CALLS: list[tuple[dict[str, Any], str]] = [
     ({"cart": {"profile": "fixed", "angle": 0.0, "rate": 1.0}}, "`cart`: unknown key 'rate'"),
     ({"cart": {"profile": "spin", "rate": 1.0}}, "unknown profile 'spin'"),
     ({"cart": {"angle": 1.0}}, "`cart`: missing key 'profile'"),
-    ({"cart": {"profile": "sweep", "from": 1.0, "to": 1.0, "rate": 1.0}}, "a sweep needs two different angles"),
+    ({"cart": {"profile": "sweep", "from": 1.0, "to": 1.0, "rate": 1.0}}, "a sweep needs `to` different from `from`"),
     ({"cart": {"profile": "sweep", "from": 0.0, "to": 1.0, "rate": -1.0}}, "a sweep needs a positive rate"),
     ({"cart": {"profile": "fixed", "angle": math.nan}}, "`cart['angle']`: must be finite, got nan"),
+    ({"cart": {"profile": "sweep", "from": 0.0, "to": 1.0, "rate": 1e300}}, "the rate must be within ±100 rad/s"),
 ]
 
 

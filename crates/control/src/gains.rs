@@ -47,13 +47,38 @@ impl SecondOrder {
         2.0 * self.damping * self.natural_frequency
     }
 
-    /// Checks that both numbers are finite and positive; `name` is the field
-    /// prefix, e.g. `gains.attitude`.
+    /// Checks that both numbers are finite and positive and within
+    /// [`NATURAL_FREQUENCY_RANGE`] and [`DAMPING_RANGE`]; `fields` name them.
     fn validate(&self, fields: [&'static str; 2]) -> Result<(), ControlError> {
         positive(self.natural_frequency, fields[0])?;
-        positive(self.damping, fields[1])
+        positive(self.damping, fields[1])?;
+        for (field, value, (min, max)) in [
+            (fields[0], self.natural_frequency, NATURAL_FREQUENCY_RANGE),
+            (fields[1], self.damping, DAMPING_RANGE),
+        ] {
+            if !(min..=max).contains(&value) {
+                return Err(ControlError::OutOfRange {
+                    field,
+                    value,
+                    min,
+                    max,
+                });
+            }
+        }
+        Ok(())
     }
 }
+
+/// The natural frequencies a loop may have, rad/s: from a loop that takes
+/// about an hour to act to one at the controller's largest rate
+/// ([`crate::config::MAX_RATE`]); outside, the gains `ωₙ²` and `2ζωₙ` leave
+/// the range where the other bounds (the integral corner below `2ζωₙ`) mean
+/// anything (`1e-300` was reported as an integral corner above `2e-300`).
+pub const NATURAL_FREQUENCY_RANGE: (f64, f64) = (1e-3, 1e4);
+
+/// The dampings a loop may have: from a thousandth to a thousand times
+/// critical damping.
+pub const DAMPING_RANGE: (f64, f64) = (1e-3, 1e3);
 
 /// The controller's gains and bounds.
 ///

@@ -36,6 +36,14 @@ fn bad_gains_name_the_field_and_value() {
             "`gains.position.natural_frequency`: must be finite",
         ),
         (
+            rejected(|c| c.gains.position.natural_frequency = 1e-300),
+            "`gains.position.natural_frequency`: must be between 0.001 and 10000 (docs/limits.md), got 1e-300",
+        ),
+        (
+            rejected(|c| c.gains.attitude.damping = 1e300),
+            "`gains.attitude.damping`: must be between 0.001 and 1000 (docs/limits.md), got 1e300",
+        ),
+        (
             rejected(|c| c.gains.position.natural_frequency = 0.0),
             "`gains.position.natural_frequency`: must be positive, got 0",
         ),

@@ -298,6 +298,12 @@ pub struct CartKinematics {
     pub acceleration: f64,
 }
 
+/// The fastest cart a [`CartProfile`] may drive, rad/s: sixteen turns a
+/// second, beyond any cart drive on a ring, while the simulator's physics
+/// steps (1 ms by default) still resolve it at 0.1 rad per step. `1e300`
+/// rad/s ended the first step with a non-finite state.
+pub const MAX_CART_RATE: f64 = 100.0;
+
 /// How the cart moves over time `t` (s, from the start of the flight).
 ///
 /// With `std`, it reads and writes as a table tagged by `profile`
@@ -363,10 +369,17 @@ impl CartProfile {
                 reason: "angles and rates must be finite",
             });
         }
+        if let Self::ConstantRate { rate, .. } | Self::Sweep { rate, .. } = *self
+            && rate.abs() > MAX_CART_RATE
+        {
+            return Err(CoreError::InvalidCartProfile {
+                reason: "the rate must be within ±100 rad/s (MAX_CART_RATE, docs/limits.md)",
+            });
+        }
         if let Self::Sweep { from, to, rate } = *self {
             if from == to {
                 return Err(CoreError::InvalidCartProfile {
-                    reason: "a sweep needs two different angles",
+                    reason: "a sweep needs `to` different from `from`",
                 });
             }
             if rate <= 0.0 {

@@ -331,7 +331,7 @@ impl fmt::Display for CoreError {
                     Sig(dt)
                 )
             }
-            Self::InvalidCartProfile { reason } => write!(f, "`cart profile`: {reason}"),
+            Self::InvalidCartProfile { reason } => write!(f, "`cart`: {reason}"),
             Self::NoCart => write!(f, "`cart`: the vehicle has no cart"),
             Self::StateNotFinite => write!(f, "the state became non-finite during integration"),
             Self::FlatnessSingular { reason } => write!(f, "flatness map is singular: {reason}"),

@@ -106,11 +106,18 @@ pub const MIN_SEGMENT_DURATION: f64 = 1e-6;
 /// them overflow and the optimum NaN.
 pub const MAX_SEGMENT_DURATION: f64 = 3600.0;
 
-/// The largest magnitude of a waypoint coordinate, m: the controller's bound
+/// The largest magnitude of a waypoint coordinate, of a corridor width (m) and
+/// of a fixed end derivative (SI): the controller's bound
 /// on a reference (`quadcart_control::config::MAX_MAGNITUDE`), beyond the
 /// Moon's distance. Segment lengths (their squares) and the coefficients
 /// `L / Tʲ` stay finite; `1e300` overflowed the length of a segment.
 pub const MAX_COORDINATE: f64 = 1e9;
+
+/// The narrowest corridor, m: a micrometre, far below any vehicle's tracking
+/// error. The QP's feasibility tolerance is relative to the waypoint spread,
+/// so a narrower width stops being resolved (`1e-300` came back "solved" with
+/// the corridor violated by 1e285 of its width).
+pub const MIN_CORRIDOR_WIDTH: f64 = 1e-6;
 
 /// A complete planning problem.
 #[derive(Debug, Clone, PartialEq)]
@@ -300,10 +307,21 @@ impl PlanRequest {
                     ),
                 ));
             }
-            if ends.rows.iter().flatten().flatten().any(|x| !x.is_finite()) {
+            if let Some(x) = ends
+                .rows
+                .iter()
+                .flatten()
+                .flatten()
+                .find(|x| x.is_nan() || x.abs() > MAX_COORDINATE)
+            {
                 return Err(PlanError::invalid(
                     name,
-                    "fixed derivatives must be finite (use None / NaN for free)",
+                    format!(
+                        "fixed derivatives must be finite and within ±{} (SI; None leaves one \
+                         free), got {}",
+                        Sig(MAX_COORDINATE),
+                        Sig(*x)
+                    ),
                 ));
             }
         }
@@ -325,11 +343,12 @@ impl PlanRequest {
                 ));
             }
             for (i, w) in widths.iter().enumerate() {
-                if w.is_nan() || *w <= 0.0 || (w.is_finite() && *w > MAX_COORDINATE) {
+                if !(*w >= MIN_CORRIDOR_WIDTH && (*w <= MAX_COORDINATE || *w == f64::INFINITY)) {
                     return Err(PlanError::invalid(
                         format!("corridor[{i}]"),
                         format!(
-                            "must be positive and at most {} m (inf for no corridor), got {}",
+                            "must be between {} m and {} m (inf for no corridor), got {}",
+                            Sig(MIN_CORRIDOR_WIDTH),
                             Sig(MAX_COORDINATE),
                             Sig(*w)
                         ),

@@ -9,8 +9,8 @@ use quadcart_core::Vehicle;
 use quadcart_core::cart::CartProfile;
 use quadcart_planner::feasibility::{FeasibilityLimits, MAX_SAMPLES, check_samples_per_segment};
 use quadcart_planner::{
-    CorridorMode, MAX_CORRIDOR_POINTS, MAX_SEGMENTS, Method, PlanError, PlanRequest, Stop, plan,
-    plan_until,
+    CorridorMode, MAX_COORDINATE, MAX_CORRIDOR_POINTS, MAX_CORRIDOR_SAMPLES, MAX_SEGMENTS,
+    MIN_CORRIDOR_WIDTH, Method, PlanError, PlanRequest, Stop, plan, plan_until,
 };
 
 /// A zig-zag of `m` unit segments in 1 s each, with a 0.3 m corridor on each.
@@ -133,4 +133,40 @@ fn a_stop_is_asked_before_the_direct_solve_too() {
         plan_until(&request, Method::Auto, &stop),
         Err(PlanError::Interrupted)
     ));
+}
+
+#[test]
+fn corridor_widths_and_end_derivatives_are_bounded() {
+    let field_and_reason = |request: &PlanRequest| match request.validate() {
+        Err(PlanError::InvalidInput { field, reason }) => (field, reason),
+        other => panic!("expected an invalid input, got {other:?}"),
+    };
+    for width in [1e-300, 1e300, 0.0, f64::NEG_INFINITY] {
+        let mut request = zigzag(3, 10);
+        request.corridor = Some(vec![0.3, width, 0.3]);
+        let (field, reason) = field_and_reason(&request);
+        assert_eq!(field, "corridor[1]");
+        assert!(
+            reason.starts_with("must be between 1e-6 m and 1e9 m"),
+            "{reason}"
+        );
+    }
+    let mut request = zigzag(3, 10);
+    request.corridor = Some(vec![MIN_CORRIDOR_WIDTH, MAX_COORDINATE, f64::INFINITY]);
+    assert!(request.validate().is_ok());
+
+    let mut request = zigzag(3, 10);
+    request.start.rows[0][1] = Some(1e300);
+    let (field, reason) = field_and_reason(&request);
+    assert_eq!(field, "start");
+    assert!(reason.ends_with("got 1e300"), "{reason}");
+}
+
+#[test]
+fn corridor_samples_are_checked_also_where_no_corridor_uses_them() {
+    let mut request = zigzag(3, 0);
+    request.corridor = None;
+    assert_eq!(field_of(plan(&request)), "corridor_samples");
+    request.corridor_samples = MAX_CORRIDOR_SAMPLES + 1;
+    assert_eq!(field_of(plan(&request)), "corridor_samples");
 }

@@ -8,13 +8,15 @@
 use nalgebra::Vector3;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
+use quadcart_control::config::MAX_MAGNITUDE;
 use quadcart_control::{Command, Controller, ControllerConfig, Observation};
 use quadcart_core::Quaternion;
 use quadcart_core::cart::CartKinematics;
+use quadcart_core::error::Sig;
 use quadcart_core::flatness::FlatOutput;
 use quadcart_sim::scenario::GainsSpec;
 
-use crate::arrays::{NdArray, check_finite, read_scalar, read_vector, to_array};
+use crate::arrays::{NdArray, read_scalar, read_vector, to_array};
 use crate::dicts::from_dict;
 use crate::errors::{ResultExt, invalid, narrow};
 use crate::simulate::check_keys;
@@ -99,6 +101,20 @@ fn read_reference(obj: &Bound<'_, PyAny>) -> PyResult<FlatOutput> {
     })
 }
 
+/// A cart argument of `Controller.command` within the controller's bound on
+/// its inputs ([`MAX_MAGNITUDE`]), named as Python spells it (the
+/// controller's own error would say `cart.angle`).
+fn cart_input(name: &str, value: f64) -> PyResult<f64> {
+    if value.abs() <= MAX_MAGNITUDE {
+        return Ok(value);
+    }
+    Err(invalid(format!(
+        "`{name}`: must be finite and within ±{} (docs/limits.md), got {}",
+        Sig(MAX_MAGNITUDE),
+        Sig(value)
+    )))
+}
+
 #[pymethods]
 impl PyController {
     /// A controller for `vehicle` (its model), stepped at `rate` Hz.
@@ -161,9 +177,9 @@ impl PyController {
             let observation = read_state(state)?;
             let reference = read_reference(reference)?;
             let cart = CartKinematics {
-                angle: check_finite("cart_angle", cart_angle)?,
-                rate: check_finite("cart_rate", cart_rate)?,
-                acceleration: check_finite("cart_acceleration", cart_acceleration)?,
+                angle: cart_input("cart_angle", cart_angle)?,
+                rate: cart_input("cart_rate", cart_rate)?,
+                acceleration: cart_input("cart_acceleration", cart_acceleration)?,
             };
             let command = self
                 .inner

@@ -83,33 +83,54 @@ pub(crate) fn from_dict<T: DeserializeOwned + Serialize>(
             invalid(format!("{what} dict: `{path}`: {inner}"))
         }
     })?;
-    // The deserializer reads `True` as 1.0 for a number field: a boolean in
-    // the input must come back as a boolean, or it stood for a number.
+    // The deserializer reads `True` as 1.0 for a number field and any truthy
+    // value ("yes", 2) as `True` for a flag: a boolean must come back where
+    // one was given, and only there.
     let read = to_dict(d.py(), &value)?;
-    if let Some(path) = boolean_as_number(&plain, &read, &mut Vec::new())? {
-        return Err(invalid(format!(
+    match boolean_mismatch(&plain, &read, &mut Vec::new())? {
+        Some((path, Mismatch::BooleanForNumber)) => Err(invalid(format!(
             "{what} dict: `{path}`: expected a number, got a boolean"
-        )));
+        ))),
+        Some((path, Mismatch::OtherForBoolean(got))) => Err(invalid(format!(
+            "{what} dict: `{path}`: expected True or False, got {got}"
+        ))),
+        None => Ok(value),
     }
-    Ok(value)
 }
 
-/// The dotted path of the first boolean of `given` whose counterpart in
-/// `read` (the same value read into the schema and written back) is not a
-/// boolean; `None` if there is none.
-fn boolean_as_number(
+/// How a value given for a schema field and the value read from it differ.
+enum Mismatch {
+    /// A boolean was read as a number.
+    BooleanForNumber,
+    /// A value of this type was read as a boolean.
+    OtherForBoolean(String),
+}
+
+/// The dotted path of the first value of `given` that is a boolean where its
+/// counterpart in `read` (the same value read into the schema and written
+/// back) is not, or the other way round; `None` if there is none.
+fn boolean_mismatch(
     given: &Bound<'_, PyAny>,
     read: &Bound<'_, PyAny>,
     path: &mut Vec<String>,
-) -> PyResult<Option<String>> {
-    if given.is_instance_of::<PyBool>() {
-        return Ok((!read.is_instance_of::<PyBool>()).then(|| path.join(".")));
+) -> PyResult<Option<(String, Mismatch)>> {
+    match (
+        given.is_instance_of::<PyBool>(),
+        read.is_instance_of::<PyBool>(),
+    ) {
+        (true, true) => return Ok(None),
+        (true, false) => return Ok(Some((path.join("."), Mismatch::BooleanForNumber))),
+        (false, true) => {
+            let got = given.get_type().name()?.to_string();
+            return Ok(Some((path.join("."), Mismatch::OtherForBoolean(got))));
+        }
+        (false, false) => {}
     }
     if let (Ok(given), Ok(read)) = (given.cast::<PyDict>(), read.cast::<PyDict>()) {
         for (key, value) in given.iter() {
             if let Some(other) = read.get_item(&key)? {
                 path.push(key.str()?.to_string());
-                let found = boolean_as_number(&value, &other, path)?;
+                let found = boolean_mismatch(&value, &other, path)?;
                 path.pop();
                 if found.is_some() {
                     return Ok(found);
@@ -121,7 +142,7 @@ fn boolean_as_number(
     if let (Ok(given), Ok(read)) = (given.cast::<PyList>(), read.cast::<PyList>()) {
         for (i, (value, other)) in given.iter().zip(read.iter()).enumerate() {
             path.push(i.to_string());
-            let found = boolean_as_number(&value, &other, path)?;
+            let found = boolean_mismatch(&value, &other, path)?;
             path.pop();
             if found.is_some() {
                 return Ok(found);

@@ -24,6 +24,7 @@ use nalgebra::{Vector3, Vector4};
 use quadcart_control::{Command, Controller, Observation};
 use quadcart_core::cart::CartProfile;
 use quadcart_core::dynamics::{CartFrame, Dynamics, Input, State};
+use quadcart_core::error::Sig;
 use quadcart_core::flatness::FlatOutput;
 use quadcart_core::integrate;
 use quadcart_core::sensors::{Imu, ImuConfig, ImuSample};
@@ -149,21 +150,17 @@ impl Simulation {
             .duration
             .unwrap_or(trajectory.duration() + scenario.settle);
         if duration.is_nan() || duration > MAX_DURATION {
-            let field = if scenario.duration.is_some() {
-                "duration"
-            } else {
-                "trajectory"
-            };
-            let shown = if duration < 1e6 {
-                format!("{duration:.1}")
-            } else {
-                format!("{duration:.3e}")
+            let field = match scenario.duration {
+                Some(_) => "duration",
+                None if scenario.settle > MAX_DURATION => "settle",
+                None => "trajectory",
             };
             return Err(SimError::scenario(
                 field,
                 format!(
-                    "the flight would last {shown} s, more than the {MAX_DURATION} s a \
-                     simulation may run (it keeps every control step's sample, about 0.7 kB each)"
+                    "the flight would last {} s, more than the {MAX_DURATION} s a simulation may \
+                     run (it keeps every control step's sample, about 0.7 kB each)",
+                    Sig(duration)
                 ),
             ));
         }

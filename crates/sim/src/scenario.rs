@@ -19,7 +19,7 @@ use quadcart_core::error::Sig;
 use quadcart_core::sensors::ImuConfig;
 use quadcart_core::vehicle::{Body, Rotor, Vehicle, VehicleConfig, toml_error_line};
 use quadcart_estimator::{EkfConfig, MotorModel, PARAMETER_NAMES, Parameters};
-use quadcart_planner::{CorridorMode, PlanRequest};
+use quadcart_planner::{CorridorMode, MAX_COORDINATE, MIN_CORRIDOR_WIDTH, PlanRequest};
 use serde::{Deserialize, Deserializer, Serialize};
 
 use crate::error::SimError;
@@ -289,16 +289,23 @@ impl TrajectorySpec {
                     return Err(SimError::scenario(
                         format!("trajectory.corridors[{i}].segment"),
                         format!(
-                            "there are {segments} segments (0 to {}), got {}",
+                            "the {} `trajectory.waypoints` make {segments} segments (0 to {}), \
+                             got {}",
+                            segments + 1,
                             segments - 1,
                             c.segment
                         ),
                     ));
                 }
-                if !(c.width.is_finite() && c.width > 0.0) {
+                if !(c.width >= MIN_CORRIDOR_WIDTH && c.width <= MAX_COORDINATE) {
                     return Err(SimError::scenario(
                         format!("trajectory.corridors[{i}].width"),
-                        format!("must be positive, got {}", Sig(c.width)),
+                        format!(
+                            "must be between {} m and {} m, got {}",
+                            Sig(MIN_CORRIDOR_WIDTH),
+                            Sig(MAX_COORDINATE),
+                            Sig(c.width)
+                        ),
                     ));
                 }
                 if widths[c.segment].is_finite() {
@@ -648,6 +655,12 @@ impl GainsSpec {
     }
 }
 
+/// The largest factor of a [`ModelErrorSpec`] (and the inverse of the
+/// smallest): a model off by a thousand times is of another vehicle, and
+/// beyond it the rotors' thrust and torque reach the ends of `f64` (a factor
+/// of 1e300 was reported as rotors that cannot produce the torques).
+pub const MAX_MODEL_FACTOR: f64 = 1000.0;
+
 /// Errors in the controller's model of the vehicle: factors on the true
 /// values (1 = exact) and an offset of the centre of mass.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -696,10 +709,15 @@ impl ModelErrorSpec {
             ("time_constant", self.time_constant),
         ];
         for (name, f) in factors {
-            if !(f.is_finite() && f > 0.0) {
+            if !((1.0 / MAX_MODEL_FACTOR..=MAX_MODEL_FACTOR).contains(&f)) {
                 return Err(SimError::scenario(
                     format!("controller.model_error.{name}"),
-                    format!("must be a positive factor, got {}", Sig(f)),
+                    format!(
+                        "must be a factor between {} and {}, got {}",
+                        Sig(1.0 / MAX_MODEL_FACTOR),
+                        Sig(MAX_MODEL_FACTOR),
+                        Sig(f)
+                    ),
                 ));
             }
         }

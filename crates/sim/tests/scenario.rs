@@ -239,3 +239,33 @@ fn a_huge_float_where_an_integer_belongs_is_shown_with_six_digits() {
          `1e300`, expected usize"
     );
 }
+
+#[test]
+fn absurd_values_are_named_by_the_field_that_holds_them() {
+    let cases = [
+        // A model a thousand times off is of another vehicle.
+        (
+            "[controller.model_error]\nmax_thrust = 1e300\n",
+            "`controller.model_error.max_thrust`: must be a factor between 0.001 and 1000, got 1e300",
+        ),
+        (
+            "[[trajectory.corridors]]\nsegment = 0\nwidth = 1e-300\n",
+            "`trajectory.corridors[0].width`: must be between 1e-6 m and 1e9 m, got 1e-300",
+        ),
+        (
+            "[[trajectory.corridors]]\nsegment = 1\nwidth = 0.5\n",
+            "`trajectory.corridors[0].segment`: the 2 `trajectory.waypoints` make 1 segments",
+        ),
+        (
+            "[cart]\nprofile = \"constant_rate\"\ninitial_angle = 0.0\nrate = 1e300\n",
+            "`cart`: the rate must be within ±100 rad/s",
+        ),
+    ];
+    for (extra, expected) in cases {
+        let e = error_of(&format!("{MINIMAL}{extra}")).to_string();
+        assert!(e.contains(expected), "{extra}: {e}");
+    }
+    // The flight would last too long because of the hover after the trajectory.
+    let e = error_of(&format!("settle = 1e300\n{MINIMAL}")).to_string();
+    assert!(e.contains("`settle`: the flight would last 1e300 s"), "{e}");
+}
