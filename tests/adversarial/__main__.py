@@ -1,0 +1,7 @@
+"""``python -m tests.adversarial``: see :mod:`.run`."""
+
+import sys
+
+from .run import main
+
+sys.exit(main())
