@@ -44,7 +44,8 @@ pub mod yaw;
 pub use error::PlanError;
 pub use request::{
     CorridorMode, EndConditions, MAX_COORDINATE, MAX_CORRIDOR_POINTS, MAX_CORRIDOR_SAMPLES,
-    MAX_SEGMENT_DURATION, MAX_SEGMENTS, MIN_CORRIDOR_WIDTH, MIN_SEGMENT_DURATION, PlanRequest,
+    MAX_REFINED_CORRIDOR_WORK, MAX_SEGMENT_DURATION, MAX_SEGMENTS, MIN_CORRIDOR_WIDTH,
+    MIN_SEGMENT_DURATION, PlanRequest,
 };
 pub use stop::Stop;
 pub use trajectory::{Trajectory, YawTrack};

@@ -89,6 +89,14 @@ pub const MAX_CORRIDOR_SAMPLES: usize = 1000;
 /// this size and grows faster than linearly beyond it (6 s at 200 000).
 pub const MAX_CORRIDOR_POINTS: usize = 50_000;
 
+/// The most work of a plan that refines its durations against a
+/// `time_penalty` through corridors: `(2m + 3)` (the solves of one iteration,
+/// `m` segments) times the corridor points. Each iteration solves the
+/// corridor QP that often and up to 100 iterations run; at this bound one
+/// iteration takes about 0.1 s and the worst plan about ten seconds
+/// (40 segments of 10 samples, 33 200, took 40 s).
+pub const MAX_REFINED_CORRIDOR_WORK: usize = 20_000;
+
 /// The most segments of one plan. The direct solve is linear in them (about
 /// 1 s for this many), and no corridor or mission needs more.
 pub const MAX_SEGMENTS: usize = 10_000;
@@ -367,6 +375,20 @@ impl PlanRequest {
                 CorridorMode::Guaranteed => ("corridor", self.degree + 1, "control points"),
             };
             let points = constrained.saturating_mul(per_segment);
+            let refined = self.time_penalty.is_some() && self.durations.is_none();
+            let work = (2 * m + 3).saturating_mul(points);
+            if refined && work > MAX_REFINED_CORRIDOR_WORK {
+                return Err(PlanError::invalid(
+                    "time_penalty",
+                    format!(
+                        "refining the durations solves the corridor QP (2m + 3) = {} times an \
+                         iteration; with its {points} corridor points that is {work} point-solves, \
+                         more than the {MAX_REFINED_CORRIDOR_WORK} of one plan: give durations, \
+                         fewer corridor samples, or refine without corridors",
+                        2 * m + 3
+                    ),
+                ));
+            }
             if points > MAX_CORRIDOR_POINTS {
                 return Err(PlanError::invalid(
                     field,

@@ -188,9 +188,9 @@ fn request() -> impl Strategy<Value = (PlanRequest, Method)> {
                 qp,
             )| {
                 // Refining durations re-solves the corridor QP up to
-                // 100 × (2m + 3) times: with hundreds of samples per segment
-                // that takes minutes (reported in issue #15, left to the
-                // solver's interrupt hook), so the fuzzer keeps it small there.
+                // 100 × (2m + 3) times: even within MAX_REFINED_CORRIDOR_WORK
+                // that is seconds a case, so the fuzzer keeps it small there
+                // (the bound itself is tested in tests/limits.rs).
                 let corridor_samples = if time_penalty.is_some() && durations.is_none() {
                     corridor_samples.min(20)
                 } else {

@@ -9,8 +9,9 @@ use quadcart_core::Vehicle;
 use quadcart_core::cart::CartProfile;
 use quadcart_planner::feasibility::{FeasibilityLimits, MAX_SAMPLES, check_samples_per_segment};
 use quadcart_planner::{
-    CorridorMode, MAX_COORDINATE, MAX_CORRIDOR_POINTS, MAX_CORRIDOR_SAMPLES, MAX_SEGMENTS,
-    MIN_CORRIDOR_WIDTH, Method, PlanError, PlanRequest, Stop, plan, plan_until,
+    CorridorMode, MAX_COORDINATE, MAX_CORRIDOR_POINTS, MAX_CORRIDOR_SAMPLES,
+    MAX_REFINED_CORRIDOR_WORK, MAX_SEGMENTS, MIN_CORRIDOR_WIDTH, Method, PlanError, PlanRequest,
+    Stop, plan, plan_until,
 };
 
 /// A zig-zag of `m` unit segments in 1 s each, with a 0.3 m corridor on each.
@@ -169,4 +170,33 @@ fn corridor_samples_are_checked_also_where_no_corridor_uses_them() {
     assert_eq!(field_of(plan(&request)), "corridor_samples");
     request.corridor_samples = MAX_CORRIDOR_SAMPLES + 1;
     assert_eq!(field_of(plan(&request)), "corridor_samples");
+}
+
+#[test]
+fn refining_durations_through_corridors_is_bounded_in_work() {
+    let allocated = |m: usize, samples: usize| {
+        let mut request = zigzag(m, samples);
+        request.durations = None;
+        request.max_speed = Some(2.0);
+        request.max_acceleration = Some(2.0);
+        request.time_penalty = Some(1.0);
+        request
+    };
+    // (2m + 3) × points: 23 × 200 is within the bound, 83 × 400 is not.
+    assert!(allocated(10, 20).validate().is_ok());
+    let error = allocated(40, 10).validate().unwrap_err().to_string();
+    assert!(
+        error.starts_with(
+            "`time_penalty`: refining the durations solves the corridor QP (2m + 3) = 83 times"
+        ),
+        "{error}"
+    );
+    assert!(
+        error.contains(&MAX_REFINED_CORRIDOR_WORK.to_string()),
+        "{error}"
+    );
+    // Without the penalty, or with durations given, nothing is refined.
+    let mut given = allocated(40, 10);
+    given.time_penalty = None;
+    assert!(given.validate().is_ok());
 }
