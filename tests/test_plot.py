@@ -36,6 +36,8 @@ from matplotlib.lines import Line2D  # noqa: E402
 from matplotlib.patches import Patch  # noqa: E402
 from matplotlib.text import Text  # noqa: E402
 
+from hostile import DEEP
+
 # The README's corridor example, with a second constrained segment.
 WAYPOINTS = np.array([[0, 0, 1], [2, 0, 1], [2, 2, 1.5], [4, 2, 1]], dtype=float)
 DURATIONS = [2.0, 2.0, 2.5]
@@ -628,15 +630,6 @@ def test_identification_of_a_px4_log_marks_what_was_frozen_on_request(px4_result
 # ---- bad input: a QuadcartError naming the argument (issue #15) ---------------------------
 
 
-def deep_list(depth: int = 20_000) -> list[Any]:
-    """``[[[...[1.0]...]]]``: its repr would exceed the recursion limit."""
-    value: list[Any] = [1.0]
-    for _ in range(depth):
-        value = [value]
-    return value
-
-
-DEEP = deep_list()
 NOT_AN_OBJECT_WITH_ATTRIBUTES = [1, "trajectory", {"duration": 1.0}, None, DEEP]
 
 

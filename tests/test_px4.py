@@ -31,6 +31,8 @@ import quadcart
 
 import quadcart.px4 as px4
 
+from hostile import DEEP
+
 pyulog = pytest.importorskip("pyulog")
 
 G = 9.81
@@ -1242,15 +1244,6 @@ def test_reading_needs_no_pyulog(log_path: Path) -> None:
 # ---- bad input: a QuadcartError naming the argument (issue #15) ---------------------------
 
 
-def deep_list(depth: int = 20_000) -> list[Any]:
-    """``[[[...[1.0]...]]]``: its repr would exceed the recursion limit."""
-    value: list[Any] = [1.0]
-    for _ in range(depth):
-        value = [value]
-    return value
-
-
-DEEP = deep_list()
 
 
 @pytest.mark.parametrize(

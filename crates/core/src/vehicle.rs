@@ -327,7 +327,7 @@ impl Vehicle {
             if let (false, Some(cart)) = (finite_mp, &self.cart) {
                 return Err(overflow(
                     blame_mass_properties(&self.body, cart, angle),
-                    "the combined mass properties",
+                    "the combined mass, centre of mass or inertia",
                 ));
             }
             let com = (

@@ -322,7 +322,7 @@ fn finite_inputs_whose_derived_quantities_overflow_are_rejected_with_their_name(
     // The combined inertia grows with the radius squared: 1e300 overflows it.
     assert_rejects(
         |_, _, c| c.as_mut().unwrap().radius = 1e300,
-        "`cart.radius`: out of range: the combined mass properties overflows",
+        "`cart.radius`: out of range: the combined mass, centre of mass or inertia overflows",
     );
     assert_rejects(
         |_, _, c| c.as_mut().unwrap().radius = 1e160,
@@ -338,7 +338,7 @@ fn finite_inputs_whose_derived_quantities_overflow_are_rejected_with_their_name(
             b.mass = 1e300;
             b.centre_of_mass = Vector3::new(1e10, 0.0, 0.0);
         },
-        "`body.mass`: out of range: the combined mass properties overflows",
+        "`body.mass`: out of range: the combined mass, centre of mass or inertia overflows",
     );
     assert_rejects(
         |_, _, c| {
