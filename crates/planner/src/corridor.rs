@@ -132,7 +132,22 @@ use crate::{PlanError, PlanRequest, Stop, Trajectory};
 /// its solution violates a corridor row by more than 1e-6 of the width, also after
 /// retrying with equilibration and with tolerances of 1e-12.
 pub fn solve(request: &PlanRequest, durations: &[f64]) -> Result<Trajectory, PlanError> {
-    CorridorQp::build(request, durations)?.solve()
+    solve_until(request, durations, None)
+}
+
+/// [`solve`], asking `stop` (if any) before each attempt and between Clarabel's
+/// iterations whether to give up.
+///
+/// # Errors
+/// As [`solve`], and [`PlanError::Interrupted`] once `stop` is requested.
+pub fn solve_until(
+    request: &PlanRequest,
+    durations: &[f64],
+    stop: Option<&Stop>,
+) -> Result<Trajectory, PlanError> {
+    CorridorQp::build(request, durations)?
+        .solve_until(&QpSettings::default(), stop)
+        .map(|(trajectory, _)| trajectory)
 }
 
 /// Solver settings for [`CorridorQp::solve_with`]; the defaults are what [`solve`] uses.

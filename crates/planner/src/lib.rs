@@ -107,9 +107,7 @@ fn plan_stoppable(
         }
         match (method, request.has_corridor()) {
             (Method::Auto, false) => hermite::solve(request, durations),
-            _ => corridor::CorridorQp::build(request, durations)?
-                .solve_until(&corridor::QpSettings::default(), stop)
-                .map(|(trajectory, _)| trajectory),
+            _ => corridor::solve_until(request, durations, stop),
         }
     };
     let durations = match (request.durations.is_none(), request.time_penalty) {

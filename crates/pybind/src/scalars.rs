@@ -56,14 +56,6 @@ pub(crate) fn real(name: &str, obj: &Bound<'_, PyAny>) -> PyResult<f64> {
         .map_err(|err| invalid(format!("`{name}`: expected a real number ({err})")))
 }
 
-/// [`real`], or `None` for Python's `None`.
-pub(crate) fn optional_real(name: &str, obj: &Bound<'_, PyAny>) -> PyResult<Option<f64>> {
-    if obj.is_none() {
-        return Ok(None);
-    }
-    real(name, obj).map(Some)
-}
-
 /// Reads an integer: a Python `int` or a numpy integer scalar, never a
 /// `bool` or a float. Its range is the caller's to check (a negative count
 /// is an error of the crate that counts).
@@ -91,14 +83,6 @@ pub(crate) fn text(name: &str, obj: &Bound<'_, PyAny>) -> PyResult<String> {
     obj.extract::<String>()
 }
 
-/// [`text`], or `None` for Python's `None`.
-pub(crate) fn optional_text(name: &str, obj: &Bound<'_, PyAny>) -> PyResult<Option<String>> {
-    if obj.is_none() {
-        return Ok(None);
-    }
-    text(name, obj).map(Some)
-}
-
 /// Reads a flag: `True` or `False` (or a numpy boolean), never 0, 1 or a string.
 pub(crate) fn flag(name: &str, obj: &Bound<'_, PyAny>) -> PyResult<bool> {
     if obj.is_instance_of::<PyBool>() || has_dtype_kind(obj, &['b']) {
@@ -110,14 +94,6 @@ pub(crate) fn flag(name: &str, obj: &Bound<'_, PyAny>) -> PyResult<bool> {
     )))
 }
 
-/// [`flag`], or `None` for Python's `None`.
-pub(crate) fn optional_flag(name: &str, obj: &Bound<'_, PyAny>) -> PyResult<Option<bool>> {
-    if obj.is_none() {
-        return Ok(None);
-    }
-    flag(name, obj).map(Some)
-}
-
 /// Reads a file path: a `str` or an `os.PathLike` (`pathlib.Path`).
 pub(crate) fn path(name: &str, obj: &Bound<'_, PyAny>) -> PyResult<PathBuf> {
     if obj.is_instance_of::<PyString>() || obj.hasattr("__fspath__")? {
@@ -127,14 +103,6 @@ pub(crate) fn path(name: &str, obj: &Bound<'_, PyAny>) -> PyResult<PathBuf> {
         "`{name}`: expected a path (str or os.PathLike), got {}",
         type_name(obj)
     )))
-}
-
-/// [`path`], or `None` for Python's `None`.
-pub(crate) fn optional_path(name: &str, obj: &Bound<'_, PyAny>) -> PyResult<Option<PathBuf>> {
-    if obj.is_none() {
-        return Ok(None);
-    }
-    path(name, obj).map(Some)
 }
 
 /// Reads the argument `vehicle`: a `quadcart.Vehicle`.
@@ -151,19 +119,33 @@ pub(crate) fn vehicle<'py>(obj: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyVeh
 pub(crate) fn optional_vehicle<'py>(
     obj: &Bound<'py, PyAny>,
 ) -> PyResult<Option<Bound<'py, PyVehicle>>> {
+    optional(obj, vehicle)
+}
+
+/// `read` of `obj`, or `None` for Python's `None`.
+fn optional<'py, T>(
+    obj: &Bound<'py, PyAny>,
+    read: impl FnOnce(&Bound<'py, PyAny>) -> PyResult<T>,
+) -> PyResult<Option<T>> {
     if obj.is_none() {
         return Ok(None);
     }
-    vehicle(obj).map(Some)
+    read(obj).map(Some)
 }
 
 /// One reader per argument name, for `#[pyo3(from_py_with = ...)]`, which
-/// passes no name.
+/// passes no name; `optional` readers also take Python's `None`.
 macro_rules! readers {
     ($read:ident -> $ty:ty: $($name:ident),+ $(,)?) => {$(
         #[doc = concat!("Reads the argument `", stringify!($name), "` with [`", stringify!($read), "`](super::", stringify!($read), ").")]
         pub(crate) fn $name(obj: &pyo3::Bound<'_, pyo3::PyAny>) -> pyo3::PyResult<$ty> {
             super::$read(stringify!($name), obj)
+        }
+    )+};
+    (optional $read:ident -> $ty:ty: $($name:ident),+ $(,)?) => {$(
+        #[doc = concat!("Reads the argument `", stringify!($name), "` with [`", stringify!($read), "`](super::", stringify!($read), "), or `None`.")]
+        pub(crate) fn $name(obj: &pyo3::Bound<'_, pyo3::PyAny>) -> pyo3::PyResult<Option<$ty>> {
+            super::optional(obj, |obj| super::$read(stringify!($name), obj))
         }
     )+};
 }
@@ -178,7 +160,7 @@ pub(crate) mod real {
 
 /// Readers of the real-number arguments that may be `None`.
 pub(crate) mod optional_real {
-    readers!(optional_real -> Option<f64>:
+    readers!(optional real -> f64:
         max_speed, max_acceleration, time_penalty, cart_angle, mass, time_constant,
     );
 }
@@ -199,7 +181,7 @@ pub(crate) mod text {
 
 /// Readers of the string arguments that may be `None`.
 pub(crate) mod optional_text {
-    readers!(optional_text -> Option<String>: frame);
+    readers!(optional text -> String: frame);
 }
 
 /// Readers of the flags.
@@ -209,7 +191,7 @@ pub(crate) mod flag {
 
 /// Readers of the flags that may be `None`.
 pub(crate) mod optional_flag {
-    readers!(optional_flag -> Option<bool>: motor_lag_compensation);
+    readers!(optional flag -> bool: motor_lag_compensation);
 }
 
 /// Readers of the file paths.
@@ -221,5 +203,5 @@ pub(crate) mod path {
 /// Readers of the file paths that may be `None`.
 pub(crate) mod optional_path {
     use std::path::PathBuf;
-    readers!(optional_path -> Option<PathBuf>: log);
+    readers!(optional path -> PathBuf: log);
 }
