@@ -34,8 +34,7 @@
 use nalgebra::{Matrix3, Vector3};
 use quadcart_core::cart::{Cart, InertiaTable, MAX_INERTIA_ROWS};
 use quadcart_core::vehicle::{Body, Rotor};
-use quadcart_core::{CoreError, ROTOR_COUNT, Vehicle};
-use quadcart_estimator::Parameters;
+use quadcart_core::{CoreError, Parameters, ROTOR_COUNT, Vehicle};
 
 use crate::error::{ControlError, finite, positive};
 

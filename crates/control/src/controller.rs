@@ -49,8 +49,7 @@ use nalgebra::{Vector3, Vector4};
 use quadcart_core::cart::CartKinematics;
 use quadcart_core::dynamics::Dynamics;
 use quadcart_core::flatness::{FlatOutput, flat_attitude};
-use quadcart_core::{Quaternion, Vehicle, math};
-use quadcart_estimator::Parameters;
+use quadcart_core::{Parameters, Quaternion, Vehicle, math};
 
 use crate::adapt::adapted_vehicle;
 use crate::allocation::Allocator;
@@ -314,8 +313,7 @@ impl Controller {
     ///
     /// ```
     /// use quadcart_control::{Controller, ControllerConfig};
-    /// use quadcart_core::Vehicle;
-    /// use quadcart_estimator::Parameters;
+    /// use quadcart_core::{Parameters, Vehicle};
     ///
     /// let vehicle = Vehicle::prometheus();
     /// let mut controller = Controller::new(&vehicle, ControllerConfig::default())?;

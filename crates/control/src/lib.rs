@@ -9,7 +9,7 @@
 //! for almost-global recovery, exact inversion of the model about the centre of
 //! mass as the cart moves it (the cart's reaction included), priority-saturating
 //! control allocation, a lead that cancels the motor lag, and an adaptive mode
-//! fed by `quadcart-estimator`'s identified parameters.
+//! fed by identified [`quadcart_core::Parameters`] (from `quadcart-estimator`).
 //!
 //! Conventions are `quadcart-core`'s: Hamilton quaternions, scalar first,
 //! body to world; world z up, gravity `[0, 0, −g]`; body x forward, y left,

@@ -5,8 +5,7 @@
 use nalgebra::{Matrix3, Vector3};
 use quadcart_control::{ControlError, Controller, ControllerConfig};
 use quadcart_core::cart::{Cart, InertiaTable};
-use quadcart_core::{CoreError, Vehicle};
-use quadcart_estimator::Parameters;
+use quadcart_core::{CoreError, Parameters, Vehicle};
 
 use crate::sim::Perturbation;
 
@@ -15,7 +14,7 @@ fn assert_parameters(model: &Vehicle, expected: &Parameters, tol: f64) {
     for ((g, e), name) in got
         .iter()
         .zip(expected.to_array())
-        .zip(quadcart_estimator::PARAMETER_NAMES)
+        .zip(quadcart_core::parameters::PARAMETER_NAMES)
     {
         assert!(
             (g - e).abs() <= tol * e.abs().max(1e-3),

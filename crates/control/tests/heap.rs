@@ -16,8 +16,7 @@ use quadcart_control::{
 use quadcart_core::cart::CartKinematics;
 use quadcart_core::dynamics::{Dynamics, State};
 use quadcart_core::flatness::FlatOutput;
-use quadcart_core::{Quaternion, Vehicle};
-use quadcart_estimator::Parameters;
+use quadcart_core::{Parameters, Quaternion, Vehicle};
 
 struct Counting;
 

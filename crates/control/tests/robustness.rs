@@ -2,8 +2,7 @@
 //! constants and the centre of mass each 20 % off, in several sign patterns,
 //! on the tracking flight; then `adapt` with the true parameters.
 
-use quadcart_core::Vehicle;
-use quadcart_estimator::Parameters;
+use quadcart_core::{Parameters, Vehicle};
 
 use crate::sim::{Perturbation, cart_running, controller, figure_eight, track};
 

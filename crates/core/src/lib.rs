@@ -27,6 +27,7 @@
 //! - [`flatness`]: flat outputs to attitude, rates, thrust and torques.
 //! - [`integrate`]: fixed-step RK4 that keeps the attitude on the unit sphere.
 //! - [`sensors`]: an IMU model with noise from a seeded RNG.
+//! - [`parameters`]: the identified parameters (3.8), shared by estimator and controller.
 //! - [`math`]: float functions that work with and without `std`.
 //!
 //! ## Example
@@ -52,11 +53,13 @@ pub mod error;
 pub mod flatness;
 pub mod integrate;
 pub mod math;
+pub mod parameters;
 pub mod quaternion;
 pub mod sensors;
 pub mod vehicle;
 
 pub use error::CoreError;
+pub use parameters::Parameters;
 pub use quaternion::Quaternion;
 pub use vehicle::Vehicle;
 

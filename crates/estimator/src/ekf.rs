@@ -60,7 +60,7 @@ use crate::linalg;
 use crate::model::{CartCorrection, Decoded, Model};
 use crate::parameters::{
     Estimate, Estimates, PARAMETER_COUNT, PARAMETER_NAMES, Parameters, STATE_DIM, StateVector,
-    index,
+    index, to_coordinates,
 };
 use crate::warm_start::{Fit, Solution, Step};
 
@@ -223,7 +223,7 @@ impl ParameterEkf {
     /// A filter for `vehicle` starting from the guesses `initial`.
     ///
     /// # Errors
-    /// As [`EkfConfig::validate`], and as [`Parameters::to_coordinates`] for the
+    /// As [`EkfConfig::validate`], and as [`to_coordinates`](crate::parameters::to_coordinates) for the
     /// guesses (non-finite, non-positive, or an offset beyond the arm length).
     pub fn with_initial(
         vehicle: &Vehicle,
@@ -232,7 +232,7 @@ impl ParameterEkf {
     ) -> Result<Self, EstimatorError> {
         config.validate()?;
         let model = Model::new(vehicle, &config);
-        let theta = initial.to_coordinates(model.arm_length())?;
+        let theta = to_coordinates(initial, model.arm_length())?;
         let mut x = StateVector::zeros();
         for (k, t) in theta.iter().enumerate() {
             x[index::PARAMETERS + k] = *t;

@@ -28,15 +28,13 @@
 //! [`MotorModel::Squared`]: crate::MotorModel::Squared
 
 use nalgebra::SVector;
-use quadcart_core::{Vehicle, math};
+use quadcart_core::math;
+pub use quadcart_core::parameters::{PARAMETER_COUNT, PARAMETER_NAMES, Parameters};
 
 use crate::error::EstimatorError;
 
 /// Dimension of the augmented state (3.14).
 pub const STATE_DIM: usize = 15;
-
-/// Number of parameters, including `max_thrust_over_izz`.
-pub const PARAMETER_COUNT: usize = 8;
 
 /// The filter state vector.
 pub type StateVector = SVector<f64, STATE_DIM>;
@@ -67,146 +65,44 @@ pub mod index {
     pub const LN_THRUST_OVER_IZZ: usize = 14;
 }
 
-/// The parameter names in state order.
-pub const PARAMETER_NAMES: [&str; PARAMETER_COUNT] = [
-    "max_thrust_over_mass",
-    "max_thrust_over_ixx",
-    "max_thrust_over_iyy",
-    "max_torque_over_izz",
-    "cog_offset_x",
-    "cog_offset_y",
-    "motor_time_constant",
-    "max_thrust_over_izz",
-];
-
-/// The parameters in physical units: initial guesses, or the values behind an
-/// [`Estimates`].
+/// Checks the values and maps them to the filter's coordinates (`ln` of the
+/// positive ones, `2 atanh(offset / arm_length)` of the offsets).
 ///
-/// The thrust and torque at full speed are the rotor averages; with the cart
-/// the inertias and the centre of mass are those of the vehicle with its cart
-/// at one angle (angle 0 for a cart-aware filter).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Parameters {
-    /// `A_F Ω_max² / m`, m/s².
-    pub max_thrust_over_mass: f64,
-    /// `A_F Ω_max² / I_xx`, 1/(m·s²).
-    pub max_thrust_over_ixx: f64,
-    /// `A_F Ω_max² / I_yy`, 1/(m·s²).
-    pub max_thrust_over_iyy: f64,
-    /// `B_F Ω_max² / I_zz`, 1/s².
-    pub max_torque_over_izz: f64,
-    /// Centre of mass x in the body frame, m.
-    pub cog_offset_x: f64,
-    /// Centre of mass y in the body frame, m.
-    pub cog_offset_y: f64,
-    /// Motor time constant `τ`, s.
-    pub motor_time_constant: f64,
-    /// `A_F Ω_max² / I_zz`, 1/(m·s²): the yaw inertia, seen through the
-    /// gyroscopic term, the cart's momentum exchange and tilted rotors.
-    pub max_thrust_over_izz: f64,
-}
-
-impl Parameters {
-    /// The parameters a vehicle description implies with its cart at
-    /// `cart_angle` (rad): mean rotor `max_thrust`, `max_torque` and
-    /// `time_constant` over the total mass, the diagonal of the inertia about
-    /// the combined centre of mass, and that centre's x and y.
-    #[must_use]
-    pub fn from_vehicle(vehicle: &Vehicle, cart_angle: f64) -> Self {
-        let rotors = vehicle.rotors();
-        let n = rotors.len() as f64;
-        let thrust = rotors.iter().map(|r| r.max_thrust).sum::<f64>() / n;
-        let torque = rotors.iter().map(|r| r.max_torque).sum::<f64>() / n;
-        let tau = rotors.iter().map(|r| r.time_constant).sum::<f64>() / n;
-        let mp = vehicle.mass_properties(cart_angle);
-        Self {
-            max_thrust_over_mass: thrust / mp.mass,
-            max_thrust_over_ixx: thrust / mp.inertia[(0, 0)],
-            max_thrust_over_iyy: thrust / mp.inertia[(1, 1)],
-            max_torque_over_izz: torque / mp.inertia[(2, 2)],
-            cog_offset_x: mp.centre_of_mass.x,
-            cog_offset_y: mp.centre_of_mass.y,
-            motor_time_constant: tau,
-            max_thrust_over_izz: thrust / mp.inertia[(2, 2)],
+/// # Errors
+/// [`EstimatorError::NonFinite`] or [`EstimatorError::NonPositive`] naming the
+/// parameter, [`EstimatorError::OffsetOutOfRange`] for an offset with
+/// `|offset| ≥ arm_length`.
+pub fn to_coordinates(
+    parameters: &Parameters,
+    arm_length: f64,
+) -> Result<[f64; PARAMETER_COUNT], EstimatorError> {
+    let values = parameters.to_array();
+    let mut out = [0.0; PARAMETER_COUNT];
+    for (i, (value, name)) in values.iter().zip(PARAMETER_NAMES).enumerate() {
+        if !value.is_finite() {
+            return Err(EstimatorError::NonFinite { argument: name });
         }
-    }
-
-    /// The values in [`PARAMETER_NAMES`] order.
-    #[must_use]
-    pub fn to_array(&self) -> [f64; PARAMETER_COUNT] {
-        [
-            self.max_thrust_over_mass,
-            self.max_thrust_over_ixx,
-            self.max_thrust_over_iyy,
-            self.max_torque_over_izz,
-            self.cog_offset_x,
-            self.cog_offset_y,
-            self.motor_time_constant,
-            self.max_thrust_over_izz,
-        ]
-    }
-
-    /// The parameters from values in [`PARAMETER_NAMES`] order.
-    #[must_use]
-    pub fn from_array(a: [f64; PARAMETER_COUNT]) -> Self {
-        Self {
-            max_thrust_over_mass: a[0],
-            max_thrust_over_ixx: a[1],
-            max_thrust_over_iyy: a[2],
-            max_torque_over_izz: a[3],
-            cog_offset_x: a[4],
-            cog_offset_y: a[5],
-            motor_time_constant: a[6],
-            max_thrust_over_izz: a[7],
-        }
-    }
-
-    /// The value of the parameter called `name` (one of [`PARAMETER_NAMES`]).
-    #[must_use]
-    pub fn get(&self, name: &str) -> Option<f64> {
-        let i = PARAMETER_NAMES.iter().position(|n| *n == name)?;
-        Some(self.to_array()[i])
-    }
-
-    /// Checks the values and maps them to the filter's coordinates (`ln` of the
-    /// positive ones, `2 atanh(offset / arm_length)` of the offsets).
-    ///
-    /// # Errors
-    /// [`EstimatorError::NonFinite`] or [`EstimatorError::NonPositive`] naming the
-    /// parameter, [`EstimatorError::OffsetOutOfRange`] for an offset with
-    /// `|offset| ≥ arm_length`.
-    pub fn to_coordinates(
-        &self,
-        arm_length: f64,
-    ) -> Result<[f64; PARAMETER_COUNT], EstimatorError> {
-        let values = self.to_array();
-        let mut out = [0.0; PARAMETER_COUNT];
-        for (i, (value, name)) in values.iter().zip(PARAMETER_NAMES).enumerate() {
-            if !value.is_finite() {
-                return Err(EstimatorError::NonFinite { argument: name });
+        out[i] = if i == 4 || i == 5 {
+            if value.abs() >= arm_length {
+                return Err(EstimatorError::OffsetOutOfRange {
+                    argument: name,
+                    value: *value,
+                    bound: arm_length,
+                });
             }
-            out[i] = if i == 4 || i == 5 {
-                if value.abs() >= arm_length {
-                    return Err(EstimatorError::OffsetOutOfRange {
-                        argument: name,
-                        value: *value,
-                        bound: arm_length,
-                    });
-                }
-                let r = value / arm_length;
-                math::ln((1.0 + r) / (1.0 - r))
-            } else {
-                if *value <= 0.0 {
-                    return Err(EstimatorError::NonPositive {
-                        argument: name,
-                        value: *value,
-                    });
-                }
-                math::ln(*value)
-            };
-        }
-        Ok(out)
+            let r = value / arm_length;
+            math::ln((1.0 + r) / (1.0 - r))
+        } else {
+            if *value <= 0.0 {
+                return Err(EstimatorError::NonPositive {
+                    argument: name,
+                    value: *value,
+                });
+            }
+            math::ln(*value)
+        };
     }
+    Ok(out)
 }
 
 /// One estimated parameter: its value and standard deviation, physical units.

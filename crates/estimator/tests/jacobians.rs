@@ -3,7 +3,7 @@
 use nalgebra::{SMatrix, Vector3, Vector4};
 use quadcart_core::Vehicle;
 use quadcart_estimator::model::{CartCorrection, Model};
-use quadcart_estimator::parameters::index;
+use quadcart_estimator::parameters::{index, to_coordinates};
 use quadcart_estimator::{
     CartKinematics, EkfConfig, LeverArm, MotorModel, Parameters, STATE_DIM, StateVector,
 };
@@ -31,7 +31,7 @@ fn random_state(
             MotorModel::Squared => rng.random_range(0.05..0.9),
         };
     }
-    let theta = truth.to_coordinates(model.arm_length()).unwrap();
+    let theta = to_coordinates(truth, model.arm_length()).unwrap();
     for (k, t) in theta.iter().enumerate() {
         x[index::PARAMETERS + k] = t + rng.random_range(-0.7..0.7);
     }
@@ -160,8 +160,7 @@ fn the_tau_columns_are_not_zero() {
     let model = Model::new(&vehicle, &EkfConfig::default());
     let truth = Parameters::from_vehicle(&vehicle, 0.0);
     let mut x = StateVector::zeros();
-    for (k, t) in truth
-        .to_coordinates(model.arm_length())
+    for (k, t) in to_coordinates(&truth, model.arm_length())
         .unwrap()
         .iter()
         .enumerate()

@@ -1,0 +1,113 @@
+//! The parameters a multirotor's identification estimates (thesis (3.8)), in
+//! physical units: the thrust and torque at full speed over the mass and the
+//! inertias, the centre of mass in the body plane and the motor time constant.
+//!
+//! They live here, beside [`Vehicle`], because the estimator identifies them and
+//! the controller adapts to them: neither needs the other to name them.
+
+use crate::Vehicle;
+
+/// Number of parameters, including `max_thrust_over_izz`.
+pub const PARAMETER_COUNT: usize = 8;
+
+/// The parameter names in state order.
+pub const PARAMETER_NAMES: [&str; PARAMETER_COUNT] = [
+    "max_thrust_over_mass",
+    "max_thrust_over_ixx",
+    "max_thrust_over_iyy",
+    "max_torque_over_izz",
+    "cog_offset_x",
+    "cog_offset_y",
+    "motor_time_constant",
+    "max_thrust_over_izz",
+];
+
+/// The parameters in physical units: initial guesses, a controller's model, or
+/// the values of an identification's estimates.
+///
+/// The thrust and torque at full speed are the rotor averages; with the cart
+/// the inertias and the centre of mass are those of the vehicle with its cart
+/// at one angle (angle 0 for a cart-aware filter).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Parameters {
+    /// `A_F Ω_max² / m`, m/s².
+    pub max_thrust_over_mass: f64,
+    /// `A_F Ω_max² / I_xx`, 1/(m·s²).
+    pub max_thrust_over_ixx: f64,
+    /// `A_F Ω_max² / I_yy`, 1/(m·s²).
+    pub max_thrust_over_iyy: f64,
+    /// `B_F Ω_max² / I_zz`, 1/s².
+    pub max_torque_over_izz: f64,
+    /// Centre of mass x in the body frame, m.
+    pub cog_offset_x: f64,
+    /// Centre of mass y in the body frame, m.
+    pub cog_offset_y: f64,
+    /// Motor time constant `τ`, s.
+    pub motor_time_constant: f64,
+    /// `A_F Ω_max² / I_zz`, 1/(m·s²): the yaw inertia, seen through the
+    /// gyroscopic term, the cart's momentum exchange and tilted rotors.
+    pub max_thrust_over_izz: f64,
+}
+
+impl Parameters {
+    /// The parameters a vehicle description implies with its cart at
+    /// `cart_angle` (rad): mean rotor `max_thrust`, `max_torque` and
+    /// `time_constant` over the total mass, the diagonal of the inertia about
+    /// the combined centre of mass, and that centre's x and y.
+    #[must_use]
+    pub fn from_vehicle(vehicle: &Vehicle, cart_angle: f64) -> Self {
+        let rotors = vehicle.rotors();
+        let n = rotors.len() as f64;
+        let thrust = rotors.iter().map(|r| r.max_thrust).sum::<f64>() / n;
+        let torque = rotors.iter().map(|r| r.max_torque).sum::<f64>() / n;
+        let tau = rotors.iter().map(|r| r.time_constant).sum::<f64>() / n;
+        let mp = vehicle.mass_properties(cart_angle);
+        Self {
+            max_thrust_over_mass: thrust / mp.mass,
+            max_thrust_over_ixx: thrust / mp.inertia[(0, 0)],
+            max_thrust_over_iyy: thrust / mp.inertia[(1, 1)],
+            max_torque_over_izz: torque / mp.inertia[(2, 2)],
+            cog_offset_x: mp.centre_of_mass.x,
+            cog_offset_y: mp.centre_of_mass.y,
+            motor_time_constant: tau,
+            max_thrust_over_izz: thrust / mp.inertia[(2, 2)],
+        }
+    }
+
+    /// The values in [`PARAMETER_NAMES`] order.
+    #[must_use]
+    pub fn to_array(&self) -> [f64; PARAMETER_COUNT] {
+        [
+            self.max_thrust_over_mass,
+            self.max_thrust_over_ixx,
+            self.max_thrust_over_iyy,
+            self.max_torque_over_izz,
+            self.cog_offset_x,
+            self.cog_offset_y,
+            self.motor_time_constant,
+            self.max_thrust_over_izz,
+        ]
+    }
+
+    /// The parameters from values in [`PARAMETER_NAMES`] order.
+    #[must_use]
+    pub fn from_array(a: [f64; PARAMETER_COUNT]) -> Self {
+        Self {
+            max_thrust_over_mass: a[0],
+            max_thrust_over_ixx: a[1],
+            max_thrust_over_iyy: a[2],
+            max_torque_over_izz: a[3],
+            cog_offset_x: a[4],
+            cog_offset_y: a[5],
+            motor_time_constant: a[6],
+            max_thrust_over_izz: a[7],
+        }
+    }
+
+    /// The value of the parameter called `name` (one of [`PARAMETER_NAMES`]).
+    #[must_use]
+    pub fn get(&self, name: &str) -> Option<f64> {
+        let i = PARAMETER_NAMES.iter().position(|n| *n == name)?;
+        Some(self.to_array()[i])
+    }
+}
