@@ -1,7 +1,7 @@
 """Fly the default mission in closed loop and draw how it went.
 
 ``quadcart.simulate(quadcart.Scenario.default())`` flies the mission of
-``cargo run -p quadcart-sim -- simulate`` (``quadcart scenario`` prints it): the
+``cargo run --release -- simulate`` (``quadcart scenario`` prints it): the
 Prometheus explores a cave-like space through ten waypoints and three narrow
 corridors, the cart runs round the ring, the estimator identifies the vehicle
 from guesses 30 % off and the controller adapts to its estimates. The script

@@ -18,7 +18,7 @@ A topic the log does not have (its logging rate was 0) leaves its axes empty.
 
 Make a log first, with the command line or with Python::
 
-    cargo run --release -p quadcart-sim -- simulate        # writes flight.mcap
+    cargo run --release -- simulate        # writes flight.mcap
     python examples/closed_loop.py --log flight.mcap
 
 then, after ``pip install "quadcart[plot]"``::
@@ -47,7 +47,7 @@ from quadcart.plot import PARAMETER_LABELS
 Topic = Mapping[str, NDArray[np.float64]]
 HOW_TO_MAKE_ONE = """\
 Make a flight log first, with either of:
-    cargo run --release -p quadcart-sim -- simulate      (writes flight.mcap)
+    cargo run --release -- simulate      (writes flight.mcap)
     python examples/closed_loop.py --log flight.mcap"""
 
 

@@ -90,7 +90,7 @@ def test_from_log_without_a_log_says_how_to_make_one(tmp_path: Path) -> None:
     result = run("from_log.py", "--out", tmp_path / "log.png", cwd=tmp_path)  # default: ./flight.mcap
     assert result.returncode != 0
     assert "flight.mcap" in result.stderr
-    assert "cargo run --release -p quadcart-sim -- simulate" in result.stderr
+    assert "cargo run --release -- simulate" in result.stderr
     assert "examples/closed_loop.py --log flight.mcap" in result.stderr
     assert not (tmp_path / "log.png").exists()
 

@@ -16,14 +16,15 @@ use clap::{CommandFactory, Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
 use quadcart_core::error::Sig;
 use quadcart_estimator::CommandTiming;
+use quadcart_log as log;
+use quadcart_log::LogError;
 use quadcart_planner::Trajectory;
 use quadcart_px4::Px4Error;
 use quadcart_sim::flight::Sample;
-use quadcart_sim::log::LogError;
 use quadcart_sim::recorder::Recorder;
 use quadcart_sim::replay::{self, ReplayError};
 use quadcart_sim::scenario::DEFAULT_SCENARIO;
-use quadcart_sim::{Observer, Scenario, SimError, Simulation, Summary, log};
+use quadcart_sim::{Observer, Scenario, SimError, Simulation, Summary};
 
 /// Simulate, plan and analyse missions of a multirotor carrying a moving cart.
 #[derive(Debug, Parser)]

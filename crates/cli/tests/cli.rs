@@ -1,12 +1,13 @@
 //! The `quadcart` command: the default mission, its log, determinism, a
 //! killed run, Ctrl-C, bad scenario files, `identify` on a log, and the exit
 //! codes and one-line messages of every failure.
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic, missing_docs)]
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
 use std::time::{Duration, Instant};
 
-use quadcart_sim::log::{self, Topic};
+use quadcart_log::{self as log, Topic};
 
 fn bin() -> Command {
     Command::new(env!("CARGO_BIN_EXE_quadcart"))

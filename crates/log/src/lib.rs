@@ -1,3 +1,5 @@
+//! # quadcart-log
+//!
 //! MCAP flight logs that open in Foxglove.
 //!
 //! A run is written as one [MCAP](https://mcap.dev/spec) file: chunked,
@@ -40,7 +42,7 @@
 //!
 //! ## Example
 //! ```
-//! use quadcart_sim::log::{self, FlightLog, Topic, foxglove, topics::ImuMsg};
+//! use quadcart_log::{self as log, FlightLog, Topic, foxglove, topics::ImuMsg};
 //!
 //! let path = std::env::temp_dir().join(format!("quadcart-log-doc-{}.mcap", std::process::id()));
 //! let mut flight_log = FlightLog::create(&path)?;

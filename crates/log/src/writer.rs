@@ -14,7 +14,7 @@ use super::{MESSAGE_ENCODING, SCHEMA_ENCODING, log_time_ns};
 
 /// The `library` field of the file's header: the crate and its version, and
 /// nothing that changes from machine to machine.
-const LIBRARY: &str = concat!("quadcart-sim/", env!("CARGO_PKG_VERSION"));
+const LIBRARY: &str = concat!("quadcart-log/", env!("CARGO_PKG_VERSION"));
 
 /// A chunk is closed once its uncompressed size passes this, flush or not.
 const CHUNK_SIZE: u64 = 1024 * 1024;

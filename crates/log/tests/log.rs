@@ -3,6 +3,7 @@
 //! required fields and types), byte-identical files from identical calls,
 //! and reading what a killed run leaves: truncated at each flush, in the
 //! middle of the next chunk, or abandoned with its buffers unwritten.
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic, missing_docs)]
 
 use std::collections::BTreeMap;
 use std::error::Error;
@@ -13,18 +14,16 @@ use nalgebra::{Vector3 as NaVector3, Vector4};
 use quadcart_core::Quaternion as CoreQuaternion;
 use quadcart_core::dynamics::State;
 use quadcart_core::sensors::ImuSample;
-use quadcart_sim::log::foxglove::{
+use quadcart_log::foxglove::{
     Color, CubePrimitive, CylinderPrimitive, DeletionType, Duration, FrameTransform,
     FrameTransforms, KeyValuePair, LinePrimitive, LineType, Point3, Pose, PoseInFrame,
     PosesInFrame, Quaternion, SceneEntity, SceneEntityDeletion, SceneUpdate, SpherePrimitive,
     TextPrimitive, Timestamp, Vector3,
 };
-use quadcart_sim::log::topics::{
-    CommandMsg, EstimatorMsg, EulerAngles, ImuMsg, MetricsMsg, StateMsg,
-};
-use quadcart_sim::log::{
-    self, BASE_LINK_FRAME, CART_FRAME, FlightLog, LogError, LogMessage, MessageSchema, Topic,
-    WORLD_FRAME,
+use quadcart_log::topics::{CommandMsg, EstimatorMsg, EulerAngles, ImuMsg, MetricsMsg, StateMsg};
+use quadcart_log::{
+    self as log, BASE_LINK_FRAME, CART_FRAME, FlightLog, LogError, LogMessage, MessageSchema,
+    Topic, WORLD_FRAME,
 };
 use serde_json::Value;
 
@@ -35,8 +34,7 @@ struct Scratch(PathBuf);
 
 impl Scratch {
     fn new(test: &str) -> Result<Self, Box<dyn Error>> {
-        let dir =
-            std::env::temp_dir().join(format!("quadcart-sim-log-{}-{test}", std::process::id()));
+        let dir = std::env::temp_dir().join(format!("quadcart-log-{}-{test}", std::process::id()));
         if dir.exists() {
             fs::remove_dir_all(&dir)?;
         }
@@ -414,7 +412,7 @@ fn inspect_lists_topics_schemas_times_and_metadata() -> TestResult {
     assert_eq!(info.damage, None);
     assert_eq!(
         info.library,
-        concat!("quadcart-sim/", env!("CARGO_PKG_VERSION"))
+        concat!("quadcart-log/", env!("CARGO_PKG_VERSION"))
     );
     assert_eq!(info.message_count, sent.len() as u64);
     assert_eq!(info.start_ns, Some(0));

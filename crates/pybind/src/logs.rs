@@ -102,7 +102,7 @@ fn read_log<'py>(
     let (messages, damage) = py
         .detach(|| {
             // An empty, foreign or unreadable file is an error, not an empty result.
-            let info = quadcart_sim::log::inspect(&path)?;
+            let info = quadcart_log::inspect(&path)?;
             if info.metadata("scenario").is_none() {
                 return Ok(Err(format!(
                     "{}: not a quadcart log (no `scenario` metadata; written by {:?})",
@@ -110,7 +110,7 @@ fn read_log<'py>(
                     info.library
                 )));
             }
-            quadcart_sim::log::read_messages(&path).map(Ok)
+            quadcart_log::read_messages(&path).map(Ok)
         })
         .map_err(|e| invalid(e.to_string()))?
         .map_err(invalid)?;

@@ -20,8 +20,8 @@
 //! - [`flight`]: what a run records.
 //! - [`summary`]: tracking, attitude, corridor, saturation, identification, speed.
 //! - [`observer`]: the observer interface.
-//! - [`log`]: MCAP flight logs that open in Foxglove.
-//! - [`recorder`]: the observer that writes a run to such a log.
+//! - [`recorder`]: the observer that writes a run to an MCAP log
+//!   (`quadcart-log`) that opens in Foxglove.
 //! - [`replay`]: the estimator run again over a log.
 //! - [`locate`]: the line of a field in a TOML file, for errors.
 //! - [`error`]: the error type, [`SimError`].
@@ -42,7 +42,6 @@
 pub mod error;
 pub mod flight;
 pub mod locate;
-pub mod log;
 pub mod observer;
 pub mod recorder;
 pub mod replay;

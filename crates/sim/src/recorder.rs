@@ -1,5 +1,5 @@
 //! The flight recorder: an [`Observer`] that writes a run to an MCAP log
-//! ([`crate::log`]) that opens in Foxglove without configuration.
+//! ([`quadcart_log`]) that opens in Foxglove without configuration.
 //!
 //! At the start it stores the scenario (TOML, metadata record `scenario`),
 //! the plan (`/plan/path`, `/plan/scene`: waypoints, the trajectory as a line,
@@ -19,20 +19,20 @@ use nalgebra::{Vector3, Vector4};
 use quadcart_core::Quaternion;
 use quadcart_core::flatness::flat_attitude;
 use quadcart_core::vehicle::Vehicle;
-use quadcart_planner::Trajectory;
-
-use crate::error::SimError;
-use crate::flight::Sample;
-use crate::log::foxglove::{
+use quadcart_log::foxglove::{
     Color, CubePrimitive, CylinderPrimitive, FrameTransform, FrameTransforms, LinePrimitive,
     LineType, Point3, Pose, PoseInFrame, PosesInFrame, SceneEntity, SceneUpdate, SpherePrimitive,
     Timestamp,
 };
-use crate::log::topics::{CommandMsg, EstimatorMsg, ImuMsg, MetricsMsg, StateMsg};
-use crate::log::{
+use quadcart_log::topics::{CommandMsg, EstimatorMsg, ImuMsg, MetricsMsg, StateMsg};
+use quadcart_log::{
     BASE_LINK_FRAME, CART_FRAME, FlightLog, LogError, LogStats, METADATA_SCENARIO,
     METADATA_SUMMARY, Topic, WORLD_FRAME,
 };
+use quadcart_planner::Trajectory;
+
+use crate::error::SimError;
+use crate::flight::Sample;
 use crate::observer::Observer;
 use crate::scenario::{LoggingSpec, Scenario};
 use crate::summary::Summary;

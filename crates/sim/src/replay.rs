@@ -14,9 +14,10 @@ use std::path::Path;
 use quadcart_estimator::{CommandTiming, IdentifyError, Recording, identify};
 use serde::{Deserialize, Serialize};
 
+use quadcart_log::topics::{CommandMsg, ImuMsg, StateMsg};
+use quadcart_log::{self as log, LogError, METADATA_SCENARIO, Topic};
+
 use crate::error::SimError;
-use crate::log::topics::{CommandMsg, ImuMsg, StateMsg};
-use crate::log::{self, LogError, METADATA_SCENARIO, Topic};
 use crate::runner::Simulation;
 use crate::scenario::Scenario;
 

@@ -1,12 +1,10 @@
 //! Integration tests of quadcart-sim: one binary, a module per concept.
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic, missing_docs)]
 
-mod cli;
 mod closed_loop;
 mod common;
 mod determinism;
 mod identification;
-mod log;
 mod px4;
 mod robustness;
 mod scenario;
