@@ -177,12 +177,15 @@ def test_read_log_of_a_truncated_file_keeps_the_intact_prefix(
 
 
 def test_read_log_errors(tmp_path: Path) -> None:
-    with pytest.raises(quadcart.QuadcartError, match="nowhere.mcap"):
+    with pytest.raises(FileNotFoundError, match="nowhere.mcap") as missing:
         quadcart.read_log(tmp_path / "nowhere.mcap")
+    assert missing.value.path == str(tmp_path / "nowhere.mcap")
     not_a_log = tmp_path / "text.mcap"
     not_a_log.write_text("this is not an MCAP file\n" * 20)
-    with pytest.raises(quadcart.QuadcartError, match="text.mcap"):
+    with pytest.raises(quadcart.LogError, match="text.mcap") as foreign:
         quadcart.read_log(not_a_log)
+    assert foreign.value.path == str(not_a_log)
+    assert foreign.value.field is None
 
 
 def test_the_foxglove_layout_names_what_the_log_has(

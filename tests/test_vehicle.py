@@ -216,8 +216,10 @@ def test_shipped_preset_file_matches_the_preset(repo_root: Path, prometheus: qua
 
 def test_from_toml_errors(tmp_path: Path) -> None:
     missing = tmp_path / "missing.toml"
-    with pytest.raises(quadcart.QuadcartError, match="missing.toml"):
+    with pytest.raises(FileNotFoundError, match="missing.toml") as err:
         quadcart.Vehicle.from_toml(missing)
+    assert err.value.filename == str(missing)
+    assert err.value.path == str(missing)
     bad = tmp_path / "bad.toml"
     bad.write_text(TOML.replace("mass = 1.45", "mass = -1.45"), encoding="utf-8")
     with pytest.raises(quadcart.QuadcartError, match=r"bad.toml: `body.mass`: must be positive, got -1.45"):

@@ -157,6 +157,7 @@ impl Failure {
             SimError::Physics { .. }
             | SimError::Control { .. }
             | SimError::Estimator { .. }
+            | SimError::Log(_)
             | SimError::Observer(_) => Self::runtime(format!("{origin}: {e}")),
         }
     }
@@ -399,7 +400,7 @@ fn simulate(
             |p| p.display().to_string(),
         );
         match e {
-            SimError::Observer(_) => Failure::runtime(naming(out, e)),
+            SimError::Log(_) | SimError::Observer(_) => Failure::runtime(naming(out, e)),
             e if watch.recorder.stats().is_some() => Failure::scenario(e, &origin)
                 .with_suffix(&format!("; {} holds the flight up to there", out.display())),
             e => Failure::scenario(e, &origin),

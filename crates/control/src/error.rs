@@ -80,59 +80,86 @@ pub enum ControlError {
 
 impl fmt::Display for ControlError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match *self {
-            Self::NonFinite { field } => write!(f, "`{field}`: must be finite"),
-            Self::NonPositive { field, value } => {
-                write!(f, "`{field}`: must be positive, got {}", Sig(value))
+        if let Some(field) = self.field() {
+            write!(f, "`{field}`: ")?;
+        }
+        self.reason().fmt(f)
+    }
+}
+
+/// The reason of a [`ControlError`], without its field
+/// ([`ControlError::reason`]).
+#[derive(Debug, Clone, Copy)]
+pub struct Reason<'a>(&'a ControlError);
+
+impl fmt::Display for Reason<'_> {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match *self.0 {
+            ControlError::NonFinite { .. } => write!(f, "must be finite"),
+            ControlError::NonPositive { value, .. } => {
+                write!(f, "must be positive, got {}", Sig(value))
             }
-            Self::Negative { field, value } => {
-                write!(f, "`{field}`: must not be negative, got {}", Sig(value))
+            ControlError::Negative { value, .. } => {
+                write!(f, "must not be negative, got {}", Sig(value))
             }
-            Self::TooLarge {
-                field,
-                value,
-                bound,
-            } => write!(
-                f,
-                "`{field}`: must be less than {}, got {}",
-                Sig(bound),
-                Sig(value)
-            ),
-            Self::OutOfRange {
-                field,
-                value,
-                min,
-                max,
+            ControlError::TooLarge { value, bound, .. } => {
+                write!(f, "must be less than {}, got {}", Sig(bound), Sig(value))
+            }
+            ControlError::OutOfRange {
+                value, min, max, ..
             } if max.is_infinite() => write!(
                 f,
-                "`{field}`: must be at least {} (docs/limits.md), got {}",
+                "must be at least {} (docs/limits.md), got {}",
                 Sig(min),
                 Sig(value)
             ),
-            Self::OutOfRange {
-                field,
-                value,
-                min,
-                max,
+            ControlError::OutOfRange {
+                value, min, max, ..
             } => write!(
                 f,
-                "`{field}`: must be between {} and {} (docs/limits.md), got {}",
+                "must be between {} and {} (docs/limits.md), got {}",
                 Sig(min),
                 Sig(max),
                 Sig(value)
             ),
-            Self::InvalidTimeStep { dt } => {
-                write!(f, "`dt`: must be finite and positive, got {}", Sig(dt))
+            ControlError::InvalidTimeStep { dt } => {
+                write!(f, "must be finite and positive, got {}", Sig(dt))
             }
-            Self::ZeroQuaternion { field } => {
-                write!(f, "`{field}`: quaternion must not be zero")
+            ControlError::ZeroQuaternion { .. } => {
+                write!(f, "quaternion must not be zero")
             }
-            Self::NonPhysicalEstimate { reason } => write!(
-                f,
-                "`estimate`: the parameters give no physical vehicle: {reason}"
-            ),
-            Self::Core(error) => fmt::Display::fmt(&error, f),
+            ControlError::NonPhysicalEstimate { reason } => {
+                write!(f, "the parameters give no physical vehicle: {reason}")
+            }
+            ControlError::Core(error) => fmt::Display::fmt(&error, f),
         }
+    }
+}
+
+impl ControlError {
+    /// The argument or configuration field this error names
+    /// (`gains.position.damping`, `observation.attitude`, `dt`, `estimate`);
+    /// `None` for [`Self::Core`], whose source names its own field.
+    #[must_use]
+    pub const fn field(&self) -> Option<&'static str> {
+        match *self {
+            Self::NonFinite { field }
+            | Self::NonPositive { field, .. }
+            | Self::Negative { field, .. }
+            | Self::TooLarge { field, .. }
+            | Self::OutOfRange { field, .. }
+            | Self::ZeroQuaternion { field } => Some(field),
+            Self::InvalidTimeStep { .. } => Some("dt"),
+            Self::NonPhysicalEstimate { .. } => Some("estimate"),
+            Self::Core(_) => None,
+        }
+    }
+
+    /// What is wrong, without the field: the message reads
+    /// `` `field`: reason `` where [`Self::field`] names one.
+    #[must_use]
+    pub const fn reason(&self) -> Reason<'_> {
+        Reason(self)
     }
 }
 

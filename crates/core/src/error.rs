@@ -253,60 +253,101 @@ pub enum CoreError {
     },
 }
 
-impl fmt::Display for CoreError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+impl CoreError {
+    /// The input this error is about, where it names one: a vehicle field
+    /// (`body.mass`, `rotor[2].axis`, `cart`), or the argument `u_in[i]` or
+    /// `dt` of a step. `None` for errors about the vehicle as a whole
+    /// (it cannot hover, the state became non-finite, ...).
+    ///
+    /// ```
+    /// use quadcart_core::{CoreError, error::Field};
+    /// let e = CoreError::ZeroAxis { rotor: 2 };
+    /// assert_eq!(e.field(), Some(Field::indexed("rotor.axis", 2)));
+    /// assert_eq!(format!("`{}`: {}", e.field().unwrap(), e.reason()), e.to_string());
+    /// ```
+    #[must_use]
+    pub const fn field(&self) -> Option<Field> {
         match *self {
-            Self::NonFinite { field } => write!(f, "`{field}`: must be finite"),
-            Self::NonPositive { field, value } => {
-                write!(f, "`{field}`: must be positive, got {}", Sig(value))
+            Self::NonFinite { field }
+            | Self::NonPositive { field, .. }
+            | Self::Negative { field, .. }
+            | Self::Overflow { field, .. }
+            | Self::IllConditioned { field, .. }
+            | Self::InertiaNotSymmetric { field }
+            | Self::InertiaNotPositiveDefinite { field } => Some(field),
+            Self::ZeroAxis { rotor } | Self::NonUnitAxis { rotor, .. } => {
+                Some(Field::indexed("rotor.axis", rotor))
             }
-            Self::Negative { field, value } => {
-                write!(f, "`{field}`: must not be negative, got {}", Sig(value))
+            Self::InvalidDirection { rotor, .. } => Some(Field::indexed("rotor.direction", rotor)),
+            Self::RotorCount { .. } | Self::RotorsNotControllable => Some(Field::new("rotor")),
+            Self::RingAxesNotOrthonormal => Some(Field::new("cart.ring_axes")),
+            Self::InvalidInertiaTable => Some(Field::new("cart.inertia_table")),
+            Self::NonFiniteCommand { rotor } => Some(Field::indexed("u_in", rotor)),
+            Self::InvalidTimeStep { .. } => Some(Field::new("dt")),
+            Self::InvalidCartProfile { .. } | Self::NoCart => Some(Field::new("cart")),
+            Self::ZeroQuaternion
+            | Self::HoverInfeasible { .. }
+            | Self::NotLevelHoverable { .. }
+            | Self::StateNotFinite
+            | Self::FlatnessSingular { .. } => None,
+        }
+    }
+
+    /// What is wrong, without the field: the message reads
+    /// `` `field`: reason `` where [`Self::field`] names one, and `reason` alone
+    /// where it does not.
+    #[must_use]
+    pub const fn reason(&self) -> Reason<'_> {
+        Reason(self)
+    }
+}
+
+/// The reason of a [`CoreError`], without its field ([`CoreError::reason`]).
+#[derive(Debug, Clone, Copy)]
+pub struct Reason<'a>(&'a CoreError);
+
+impl fmt::Display for Reason<'_> {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match *self.0 {
+            CoreError::NonFinite { .. } => write!(f, "must be finite"),
+            CoreError::NonPositive { value, .. } => {
+                write!(f, "must be positive, got {}", Sig(value))
             }
-            Self::Overflow { field, quantity } => {
-                write!(f, "`{field}`: out of range: {quantity} overflows")
+            CoreError::Negative { value, .. } => {
+                write!(f, "must not be negative, got {}", Sig(value))
             }
-            Self::IllConditioned { field, quantity } => {
-                write!(f, "`{field}`: out of range: {quantity} is lost in rounding")
+            CoreError::Overflow { quantity, .. } => {
+                write!(f, "out of range: {quantity} overflows")
             }
-            Self::InertiaNotSymmetric { field } => {
-                write!(f, "`{field}`: inertia matrix must be symmetric")
+            CoreError::IllConditioned { quantity, .. } => {
+                write!(f, "out of range: {quantity} is lost in rounding")
             }
-            Self::InertiaNotPositiveDefinite { field } => write!(
+            CoreError::InertiaNotSymmetric { .. } => write!(f, "inertia matrix must be symmetric"),
+            CoreError::InertiaNotPositiveDefinite { .. } => write!(
                 f,
-                "`{field}`: inertia matrix must be positive definite with principal moments obeying the triangle inequality"
+                "inertia matrix must be positive definite with principal moments obeying the triangle inequality"
             ),
-            Self::ZeroAxis { rotor } => write!(f, "`rotor[{rotor}].axis`: must not be zero"),
-            Self::NonUnitAxis { rotor, norm } => {
-                write!(
-                    f,
-                    "`rotor[{rotor}].axis`: must be a unit vector, got norm {}",
-                    Sig(norm)
-                )
+            CoreError::ZeroAxis { .. } => write!(f, "must not be zero"),
+            CoreError::NonUnitAxis { norm, .. } => {
+                write!(f, "must be a unit vector, got norm {}", Sig(norm))
             }
-            Self::InvalidDirection { rotor, value } => {
-                write!(
-                    f,
-                    "`rotor[{rotor}].direction`: must be 1 or -1, got {}",
-                    Sig(value)
-                )
+            CoreError::InvalidDirection { value, .. } => {
+                write!(f, "must be 1 or -1, got {}", Sig(value))
             }
-            Self::RotorCount { expected, got } => {
-                write!(f, "`rotor`: expected {expected} rotors, got {got}")
+            CoreError::RotorCount { expected, got } => {
+                write!(f, "expected {expected} rotors, got {got}")
             }
-            Self::RotorsNotControllable => write!(
+            CoreError::RotorsNotControllable => write!(
                 f,
-                "`rotor`: the rotors cannot produce collective thrust plus three independent torques"
+                "the rotors cannot produce collective thrust plus three independent torques"
             ),
-            Self::RingAxesNotOrthonormal => {
-                write!(f, "`cart.ring_axes`: must be two orthonormal vectors")
-            }
-            Self::InvalidInertiaTable => write!(
+            CoreError::RingAxesNotOrthonormal => write!(f, "must be two orthonormal vectors"),
+            CoreError::InvalidInertiaTable => write!(
                 f,
-                "`cart.inertia_table`: needs 2 to 32 rows with strictly increasing angles within one turn"
+                "needs 2 to 32 rows with strictly increasing angles within one turn"
             ),
-            Self::ZeroQuaternion => write!(f, "quaternion has zero norm"),
-            Self::HoverInfeasible {
+            CoreError::ZeroQuaternion => write!(f, "quaternion has zero norm"),
+            CoreError::HoverInfeasible {
                 rotor,
                 thrust,
                 max_thrust,
@@ -316,26 +357,33 @@ impl fmt::Display for CoreError {
                 Sig(thrust),
                 Sig(max_thrust)
             ),
-            Self::NotLevelHoverable { residual } => write!(
+            CoreError::NotLevelHoverable { residual } => write!(
                 f,
                 "cannot hover level: the rotors leave a horizontal force of {} N",
                 Sig(residual)
             ),
-            Self::NonFiniteCommand { rotor } => {
-                write!(f, "`u_in[{rotor}]`: motor command must be finite")
+            CoreError::NonFiniteCommand { .. } => write!(f, "motor command must be finite"),
+            CoreError::InvalidTimeStep { dt } => {
+                write!(f, "time step must be finite and positive, got {}", Sig(dt))
             }
-            Self::InvalidTimeStep { dt } => {
-                write!(
-                    f,
-                    "`dt`: time step must be finite and positive, got {}",
-                    Sig(dt)
-                )
+            CoreError::InvalidCartProfile { reason } => f.write_str(reason),
+            CoreError::NoCart => write!(f, "the vehicle has no cart"),
+            CoreError::StateNotFinite => {
+                write!(f, "the state became non-finite during integration")
             }
-            Self::InvalidCartProfile { reason } => write!(f, "`cart`: {reason}"),
-            Self::NoCart => write!(f, "`cart`: the vehicle has no cart"),
-            Self::StateNotFinite => write!(f, "the state became non-finite during integration"),
-            Self::FlatnessSingular { reason } => write!(f, "flatness map is singular: {reason}"),
+            CoreError::FlatnessSingular { reason } => {
+                write!(f, "flatness map is singular: {reason}")
+            }
         }
+    }
+}
+
+impl fmt::Display for CoreError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        if let Some(field) = self.field() {
+            write!(f, "`{field}`: ")?;
+        }
+        self.reason().fmt(f)
     }
 }
 

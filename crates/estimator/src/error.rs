@@ -118,6 +118,28 @@ pub enum EstimatorError {
     },
 }
 
+impl EstimatorError {
+    /// The argument or setting this error names (`gyro`,
+    /// `process_noise.omega`, `dt`, `cart_angle`, `t`); `None` when the
+    /// filter itself diverged.
+    #[must_use]
+    pub const fn field(&self) -> Option<&'static str> {
+        match *self {
+            Self::NonFinite { argument }
+            | Self::NonPositive { argument, .. }
+            | Self::Negative { argument, .. }
+            | Self::OffsetOutOfRange { argument, .. }
+            | Self::NotAbove { argument, .. }
+            | Self::UnknownParameter { argument, .. }
+            | Self::LengthMismatch { argument, .. } => Some(argument),
+            Self::InvalidTimeStep { .. } => Some("dt"),
+            Self::MissingCartAngle => Some("cart_angle"),
+            Self::NoSamples | Self::NotIncreasing => Some("t"),
+            Self::Diverged { .. } => None,
+        }
+    }
+}
+
 impl fmt::Display for EstimatorError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match *self {

@@ -19,7 +19,7 @@ use pyo3::types::PyDict;
 use serde_json::Value;
 
 use crate::arrays::to_array;
-use crate::errors::invalid;
+use crate::errors::{ResultExt, invalid, not_a_quadcart_log};
 
 /// One field's values so far: the width of each row and the numbers.
 struct Column {
@@ -104,16 +104,12 @@ fn read_log<'py>(
             // An empty, foreign or unreadable file is an error, not an empty result.
             let info = quadcart_log::inspect(&path)?;
             if info.metadata("scenario").is_none() {
-                return Ok(Err(format!(
-                    "{}: not a quadcart log (no `scenario` metadata; written by {:?})",
-                    path.display(),
-                    info.library
-                )));
+                return Ok(Err(info.library));
             }
             quadcart_log::read_messages(&path).map(Ok)
         })
-        .map_err(|e| invalid(e.to_string()))?
-        .map_err(invalid)?;
+        .py()?
+        .map_err(|library| not_a_quadcart_log(&path, &library))?;
     if let Some(warning) = damage {
         PyErr::warn(
             py,
@@ -124,7 +120,7 @@ fn read_log<'py>(
     }
     let mut topics: BTreeMap<String, (Vec<f64>, BTreeMap<String, Column>)> = BTreeMap::new();
     for m in &messages {
-        let json = m.json().map_err(|e| invalid(e.to_string()))?;
+        let json = m.json().py()?;
         let (times, columns) = topics.entry(m.topic.clone()).or_default();
         let row = times.len();
         times.push(m.time_s());

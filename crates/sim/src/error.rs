@@ -59,7 +59,12 @@ pub enum SimError {
         /// The cause.
         error: quadcart_estimator::EstimatorError,
     },
-    /// An observer (a log, a progress display) failed; the run stops.
+    /// The flight log could not be written; the run stops, and what was
+    /// written before stays readable.
+    #[error("{0}")]
+    Log(#[from] quadcart_log::LogError),
+    /// An observer of the caller's (a progress display, an interrupt check)
+    /// failed, or a recorder was used after it finished; the run stops.
     #[error("{0}")]
     Observer(String),
 }
@@ -79,11 +84,12 @@ impl SimError {
     /// fields `imu.*` itself).
     #[must_use]
     pub fn scenario_core(section: &str, error: &CoreError) -> Self {
-        let text = error.to_string();
-        match text.strip_prefix('`').and_then(|t| t.split_once("`: ")) {
-            Some((field, reason)) if section.is_empty() => Self::scenario(field, reason),
-            Some((field, reason)) => Self::scenario(format!("{section}.{field}"), reason),
-            None => Self::scenario(section, text),
+        match error.field() {
+            Some(field) if section.is_empty() => {
+                Self::scenario(field.to_string(), error.reason().to_string())
+            }
+            Some(field) => Self::scenario(format!("{section}.{field}"), error.reason().to_string()),
+            None => Self::scenario(section, error.to_string()),
         }
     }
 

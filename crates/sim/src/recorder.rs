@@ -26,8 +26,8 @@ use quadcart_log::foxglove::{
 };
 use quadcart_log::topics::{CommandMsg, EstimatorMsg, ImuMsg, MetricsMsg, StateMsg};
 use quadcart_log::{
-    BASE_LINK_FRAME, CART_FRAME, FlightLog, LogError, LogStats, METADATA_SCENARIO,
-    METADATA_SUMMARY, Topic, WORLD_FRAME,
+    BASE_LINK_FRAME, CART_FRAME, FlightLog, LogStats, METADATA_SCENARIO, METADATA_SUMMARY, Topic,
+    WORLD_FRAME,
 };
 use quadcart_planner::Trajectory;
 
@@ -87,7 +87,7 @@ impl Recorder {
     /// `logging`; `parameter_names` name the estimator's columns.
     ///
     /// # Errors
-    /// [`SimError::Observer`] when the file cannot be created.
+    /// [`SimError::Log`] when the file cannot be created.
     pub fn create(
         path: &Path,
         vehicle: &Vehicle,
@@ -95,7 +95,7 @@ impl Recorder {
         parameter_names: &[&'static str],
     ) -> Result<Self, SimError> {
         Ok(Self {
-            log: Some(FlightLog::create(path).map_err(log_error)?),
+            log: Some(FlightLog::create(path).map_err(SimError::Log)?),
             vehicle: *vehicle,
             parameter_names: parameter_names.to_vec(),
             state: Every::new(logging.state),
@@ -121,7 +121,7 @@ impl Recorder {
     /// file's).
     ///
     /// # Errors
-    /// The run's error, else [`SimError::Observer`] when the file cannot be
+    /// The run's error, else [`SimError::Log`] when the file cannot be
     /// finished.
     pub fn finish_after<T>(&mut self, run: Result<T, SimError>) -> Result<T, SimError> {
         let closed = self.close();
@@ -133,10 +133,10 @@ impl Recorder {
     /// Finishes the file (indexes and statistics); also what Ctrl-C leads to.
     ///
     /// # Errors
-    /// [`SimError::Observer`] when the file cannot be written.
+    /// [`SimError::Log`] when the file cannot be written.
     pub fn close(&mut self) -> Result<(), SimError> {
         if let Some(log) = self.log.take() {
-            self.stats = Some(log.finish().map_err(log_error)?);
+            self.stats = Some(log.finish().map_err(SimError::Log)?);
         }
         Ok(())
     }
@@ -146,10 +146,6 @@ impl Recorder {
 fn open(log: &mut Option<FlightLog>) -> Result<&mut FlightLog, SimError> {
     log.as_mut()
         .ok_or_else(|| SimError::Observer("the flight log is already finished".to_owned()))
-}
-
-fn log_error(e: LogError) -> SimError {
-    SimError::Observer(e.to_string())
 }
 
 impl Observer for Recorder {
@@ -163,14 +159,14 @@ impl Observer for Recorder {
         let vehicle = self.vehicle;
         let log = self.log()?;
         log.metadata(METADATA_SCENARIO, [("toml", toml)])
-            .map_err(log_error)?;
+            .map_err(SimError::Log)?;
         let t0 = Timestamp::from_seconds(0.0);
         log.write(Topic::PlanPath, 0.0, &plan_path(trajectory, t0)?)
-            .map_err(log_error)?;
+            .map_err(SimError::Log)?;
         log.write(Topic::PlanScene, 0.0, &plan_scene(trajectory, t0)?)
-            .map_err(log_error)?;
+            .map_err(SimError::Log)?;
         log.write(Topic::VehicleScene, 0.0, &vehicle_scene(&vehicle, t0))
-            .map_err(log_error)?;
+            .map_err(SimError::Log)?;
         Ok(())
     }
 
@@ -197,7 +193,7 @@ impl Observer for Recorder {
                 t,
                 &StateMsg::from_state(&s.state, &s.centre_of_mass),
             )
-            .map_err(log_error)?;
+            .map_err(SimError::Log)?;
             let mut transforms = vec![FrameTransform::new(
                 stamp,
                 WORLD_FRAME,
@@ -215,7 +211,7 @@ impl Observer for Recorder {
                 ));
             }
             log.write(Topic::Tf, t, &FrameTransforms { transforms })
-                .map_err(log_error)?;
+                .map_err(SimError::Log)?;
             let pose = |position: Vector3<f64>, attitude: Quaternion| PoseInFrame {
                 timestamp: stamp,
                 frame_id: WORLD_FRAME.to_owned(),
@@ -226,7 +222,7 @@ impl Observer for Recorder {
                 t,
                 &pose(s.state.position, s.state.attitude),
             )
-            .map_err(log_error)?;
+            .map_err(SimError::Log)?;
             let desired = flat_attitude(quadcart_core::GRAVITY, &s.reference)
                 .map_or(Quaternion::IDENTITY, |a| a.attitude);
             log.write(
@@ -234,21 +230,22 @@ impl Observer for Recorder {
                 t,
                 &pose(s.reference.position, desired),
             )
-            .map_err(log_error)?;
+            .map_err(SimError::Log)?;
             let metrics = MetricsMsg {
                 timestamp: stamp,
                 tracking_error: s.tracking_error,
                 attitude_error: s.command.attitude_error,
                 corridor_violation: s.corridor_violation,
             };
-            log.write(Topic::Metrics, t, &metrics).map_err(log_error)?;
+            log.write(Topic::Metrics, t, &metrics)
+                .map_err(SimError::Log)?;
         }
         if imu_due {
             let imu = ImuMsg {
                 timestamp: stamp,
                 ..ImuMsg::from_sample(&s.imu)
             };
-            log.write(Topic::Imu, t, &imu).map_err(log_error)?;
+            log.write(Topic::Imu, t, &imu).map_err(SimError::Log)?;
         }
         if command_due {
             let w: Vector4<f64> = s.command.wrench;
@@ -259,7 +256,8 @@ impl Observer for Recorder {
                 torque: Vector3::new(w[1], w[2], w[3]).into(),
                 saturated: s.command.saturated,
             };
-            log.write(Topic::Command, t, &command).map_err(log_error)?;
+            log.write(Topic::Command, t, &command)
+                .map_err(SimError::Log)?;
         }
         if estimator_due && !names.is_empty() {
             let estimator = EstimatorMsg {
@@ -277,7 +275,7 @@ impl Observer for Recorder {
                 nis: s.nis,
             };
             log.write(Topic::Estimator, t, &estimator)
-                .map_err(log_error)?;
+                .map_err(SimError::Log)?;
         }
         Ok(())
     }
@@ -294,7 +292,7 @@ impl Observer for Recorder {
         let json = value.to_string();
         self.log()?
             .metadata(METADATA_SUMMARY, [("json", json)])
-            .map_err(log_error)?;
+            .map_err(SimError::Log)?;
         self.close()
     }
 }

@@ -111,13 +111,18 @@ impl Simulation {
         let imu = scenario.imu.config(scenario.rates.imu)?;
         let model = scenario.controller.model_error.apply(&truth)?;
         // Checks the gains and the model once, with the field names.
-        Controller::new(&model, scenario.controller.config())
-            .map_err(|e| SimError::scenario("controller", e.to_string()))?;
+        Controller::new(&model, scenario.controller.config()).map_err(|e| match e.field() {
+            // The gains are the scenario's `controller.gains` as they are.
+            Some(field) if field.starts_with("gains.") => {
+                SimError::scenario(format!("controller.{field}"), e.reason().to_string())
+            }
+            _ => SimError::scenario("controller", e.to_string()),
+        })?;
         let estimator = if scenario.estimator.enabled {
             // The filter knows where the IMU sits (its lever arm to the centre of mass).
             let config = EkfConfig {
                 imu_position: imu.position,
-                ..scenario.estimator.config()?
+                ..scenario.estimator.config()
             };
             let initial = scenario
                 .estimator

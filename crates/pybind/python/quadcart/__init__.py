@@ -4,7 +4,9 @@ The physics is quadcart-core's (Rust), exposed by the extension module
 ``quadcart._core``. Conventions, for every function here: quaternions are
 Hamilton, scalar first ``[w, x, y, z]``, and map body to world; the world is
 z up with gravity ``[0, 0, -9.81]``; SI units; angles in radians. Arrays are
-float64 numpy arrays; every error is a :class:`QuadcartError`, a ``ValueError``.
+float64 numpy arrays; every error is a :class:`QuadcartError`, a ``ValueError``
+(with ``.field``, ``.path`` and ``.segments``), except that a file that cannot be
+read or written raises its ``OSError`` (``FileNotFoundError``, ...).
 """
 
 from ._core import (
@@ -15,6 +17,7 @@ from ._core import (
     EstimatorError,
     FlightResult,
     InfeasibleWarning,
+    LogError,
     ParameterEkf,
     PlanError,
     Px4Error,
@@ -45,6 +48,7 @@ __all__ = [
     "EstimatorError",
     "FlightResult",
     "InfeasibleWarning",
+    "LogError",
     "ParameterEkf",
     "PlanError",
     "Px4Error",

@@ -48,7 +48,17 @@ __all__ = [
 __version__: str
 
 class QuadcartError(ValueError):
-    """Base class of every quadcart error; the message names the offending argument or field."""
+    """Base class of every quadcart error; the message names the offending argument or field.
+
+    A file that cannot be read or written raises the ``OSError`` subclass of its
+    ``errno`` instead (``FileNotFoundError`` for a missing file), with ``path``."""
+
+    field: str | None
+    """The argument or field the message names (``"body.mass"``), if any."""
+    path: str | None
+    """The file the error is about, if any."""
+    segments: list[int] | None
+    """The trajectory segments (from 0) a plan failed on, if any."""
 
 class EstimatorError(QuadcartError):
     """The estimator rejected an input or setting, or its covariance diverged."""
@@ -65,6 +75,10 @@ class SimError(QuadcartError):
 class Px4Error(QuadcartError):
     """A PX4 log (ULog) could not be read, lacks what was asked of it, or an
     argument is invalid; the message names the topic, parameter or argument."""
+
+class LogError(QuadcartError):
+    """An MCAP flight log is not a quadcart log, is damaged beyond its first
+    chunk, or a message does not decode; ``path`` names the file."""
 
 class InfeasibleWarning(UserWarning):
     """``simulate`` flies a plan the vehicle cannot fly (rotor thrust or body rate
