@@ -17,7 +17,15 @@
 use crate::error::{ControlError, non_negative, positive};
 
 /// A second-order error dynamics `ë + 2ζωₙ ė + ωₙ² e = 0`.
+///
+/// With the `serde` feature both fields are required (`natural_frequency`,
+/// `damping`), as in the scenario file's `controller.gains.position`.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(
+    feature = "serde",
+    derive(serde::Serialize, serde::Deserialize),
+    serde(deny_unknown_fields)
+)]
 pub struct SecondOrder {
     /// `ωₙ`, rad/s.
     pub natural_frequency: f64,
@@ -94,7 +102,16 @@ pub const DAMPING_RANGE: (f64, f64) = (1e-3, 1e3);
 ///     "`gains.max_tilt`: must be less than 1.5708, got 2"
 /// );
 /// ```
+///
+/// With the `serde` feature, absent entries keep [`Gains::default`] (the
+/// scenario file's `controller.gains` and the `gains` dict of Python's
+/// `Controller`), and unknown ones are errors.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(
+    feature = "serde",
+    derive(serde::Serialize, serde::Deserialize),
+    serde(default, deny_unknown_fields)
+)]
 pub struct Gains {
     /// The centre-of-mass position loop: `kₓ = ωₙ²` (1/s²) on the position
     /// error, `kᵥ = 2ζωₙ` (1/s) on the velocity error, giving an acceleration.

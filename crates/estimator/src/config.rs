@@ -19,7 +19,13 @@ use crate::error::EstimatorError;
 use crate::parameters::{PARAMETER_COUNT, PARAMETER_NAMES};
 
 /// How the motor state and the rotor thrust relate (thesis (3.2) and (3.7)).
+/// With the `serde` feature it reads and writes as `"exact"` or `"squared"`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[cfg_attr(
+    feature = "serde",
+    derive(serde::Serialize, serde::Deserialize),
+    serde(rename_all = "lowercase")
+)]
 pub enum MotorModel {
     /// The motor state is the normalised speed `u` with the first-order lag
     /// `u̇ = (u_in − u)/τ` of the simulator and of the thesis' (2.22); the

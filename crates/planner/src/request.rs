@@ -10,8 +10,14 @@ use quadcart_core::error::Sig;
 
 use crate::error::PlanError;
 
-/// How corridor constraints are imposed.
+/// How corridor constraints are imposed. With the `serde` feature it reads and
+/// writes as `"sampled"` or `"guaranteed"`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[cfg_attr(
+    feature = "serde",
+    derive(serde::Serialize, serde::Deserialize),
+    serde(rename_all = "lowercase")
+)]
 pub enum CorridorMode {
     /// The thesis (4.26): `n_c` equally spaced interior samples per segment, `2 · 3 · n_c`
     /// inequalities; the trajectory may leave the corridor between samples.

@@ -9,12 +9,11 @@ use nalgebra::Vector3;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use quadcart_control::config::MAX_MAGNITUDE;
-use quadcart_control::{Command, Controller, ControllerConfig, Observation};
+use quadcart_control::{Command, Controller, ControllerConfig, Gains, Observation};
 use quadcart_core::Quaternion;
 use quadcart_core::cart::CartKinematics;
 use quadcart_core::error::Sig;
 use quadcart_core::flatness::FlatOutput;
-use quadcart_sim::scenario::GainsSpec;
 
 use crate::arrays::{NdArray, read_scalar, read_vector, to_array};
 use crate::dicts::from_dict;
@@ -134,12 +133,12 @@ impl PyController {
     ) -> PyResult<Self> {
         let build = || -> PyResult<Self> {
             let period = quadcart_control::config::period_of_rate(rate).py()?;
-            let spec: GainsSpec = match gains.filter(|g| !g.is_none()) {
+            let gains: Gains = match gains.filter(|g| !g.is_none()) {
                 Some(g) => from_dict("gains", "gains", g)?,
-                None => GainsSpec::default(),
+                None => Gains::default(),
             };
             let mut config = ControllerConfig {
-                gains: spec.gains(),
+                gains,
                 cart_aware,
                 ..ControllerConfig::default()
             };

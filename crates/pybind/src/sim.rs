@@ -28,10 +28,10 @@ pub struct PyScenario {
 impl PyScenario {
     /// The embedded default mission (what `quadcart scenario` prints).
     #[staticmethod]
-    fn default() -> Self {
-        Self {
-            inner: Scenario::default(),
-        }
+    fn default() -> PyResult<Self> {
+        Ok(Self {
+            inner: Scenario::default_mission().py()?,
+        })
     }
 
     /// Reads a scenario TOML file.

@@ -9,7 +9,7 @@ use quadcart_sim::{Scenario, Simulation};
 fn closed_loop(c: &mut Criterion) {
     let scenario = Scenario {
         duration: Some(10.0),
-        ..Scenario::default()
+        ..Scenario::default_mission().expect("the embedded scenario parses")
     };
     let sim = Simulation::new(&scenario).expect("the default scenario is valid");
     let mut group = c.benchmark_group("closed_loop");

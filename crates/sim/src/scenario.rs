@@ -2,7 +2,7 @@
 //! the Python dict and the Rust API (documented field by field in
 //! `docs/scenario.md`).
 //!
-//! Every section has defaults, so `Scenario::default()` (the embedded
+//! Every section has defaults, so [`Scenario::default_mission`] (the embedded
 //! `scenarios/default.toml`) and a file that only lists waypoints both work.
 //! Unknown fields are rejected: a typo never silently falls back to a default.
 //! [`Scenario::validate`] checks every number before anything runs and names
@@ -200,8 +200,8 @@ pub struct TrajectorySpec {
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub corridors: Vec<CorridorSpec>,
     /// `"sampled"` (the thesis, default) or `"guaranteed"`.
-    #[serde(default = "default_corridor_mode")]
-    pub corridor_mode: String,
+    #[serde(default)]
+    pub corridor_mode: CorridorMode,
     /// Interior samples per constrained segment (sampled mode).
     #[serde(default = "default_corridor_samples")]
     pub corridor_samples: usize,
@@ -230,10 +230,6 @@ pub const DEFAULT_MAX_ACCELERATION: f64 = 2.5;
 
 fn default_yaw() -> YawSpec {
     YawSpec::Mode(YawMode::Follow)
-}
-
-fn default_corridor_mode() -> String {
-    "sampled".to_owned()
 }
 
 fn default_corridor_samples() -> usize {
@@ -338,8 +334,6 @@ impl TrajectorySpec {
                 angles.clone()
             }
         };
-        let corridor_mode = CorridorMode::parse(&self.corridor_mode)
-            .map_err(|e| SimError::scenario("trajectory.corridor_mode", e.to_string()))?;
         let mut request = PlanRequest {
             waypoints,
             durations: self.durations.clone(),
@@ -347,7 +341,7 @@ impl TrajectorySpec {
             degree: self.degree,
             corridor,
             corridor_samples: self.corridor_samples,
-            corridor_mode,
+            corridor_mode: self.corridor_mode,
             yaw: Some(yaw),
             max_speed: Some(self.max_speed.unwrap_or(DEFAULT_MAX_SPEED)),
             max_acceleration: Some(self.max_acceleration.unwrap_or(DEFAULT_MAX_ACCELERATION)),
@@ -482,7 +476,7 @@ pub struct EstimatorSpec {
     /// Apply the cart's known effect (the parameters then refer to the cart at angle 0).
     pub cart_aware: bool,
     /// `"exact"` (default) or `"squared"` (the thesis' motor model).
-    pub motor_model: String,
+    pub motor_model: MotorModel,
     /// Initial guesses as factors on the controller model's parameters, by
     /// name (`max_thrust_over_mass = 0.7`); absent names start at factor 1.
     pub initial_scale: BTreeMap<String, f64>,
@@ -501,7 +495,7 @@ impl Default for EstimatorSpec {
         Self {
             enabled: true,
             cart_aware: true,
-            motor_model: "exact".to_owned(),
+            motor_model: MotorModel::default(),
             initial_scale: BTreeMap::new(),
             excitation: 0.0,
             excitation_period: 0.15,
@@ -511,25 +505,13 @@ impl Default for EstimatorSpec {
 
 impl EstimatorSpec {
     /// The EKF configuration.
-    ///
-    /// # Errors
-    /// [`SimError::Scenario`] for an unknown motor model.
-    pub fn config(&self) -> Result<EkfConfig, SimError> {
-        let motor_model = match self.motor_model.as_str() {
-            "exact" => MotorModel::Exact,
-            "squared" => MotorModel::Squared,
-            other => {
-                return Err(SimError::scenario(
-                    "estimator.motor_model",
-                    format!("must be \"exact\" or \"squared\", got \"{other}\""),
-                ));
-            }
-        };
-        Ok(EkfConfig {
-            motor_model,
+    #[must_use]
+    pub fn config(&self) -> EkfConfig {
+        EkfConfig {
+            motor_model: self.motor_model,
             cart_aware: self.cart_aware,
             ..EkfConfig::default()
-        })
+        }
     }
 
     /// The initial guess: `base` with the factors of `initial_scale` applied.
@@ -582,77 +564,6 @@ pub enum ControlMode {
     /// [`ControllerSpec::adapt_std`] (relative) replaces the model's value.
     #[default]
     Adaptive,
-}
-
-/// The controller's gains in physical terms (`quadcart_control::Gains`).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct SecondOrderSpec {
-    /// Natural frequency, rad/s.
-    pub natural_frequency: f64,
-    /// Damping ratio.
-    pub damping: f64,
-}
-
-/// Gains; absent entries keep `quadcart_control::Gains::default()`.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
-#[serde(deny_unknown_fields, default)]
-pub struct GainsSpec {
-    /// Position loop.
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub position: Option<SecondOrderSpec>,
-    /// Integral gain on the position error (see `docs/control.md`).
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub position_integral: Option<f64>,
-    /// Bound on the integral's acceleration, m/s².
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub integral_limit: Option<f64>,
-    /// Bound on the feedback acceleration, m/s².
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub max_acceleration: Option<f64>,
-    /// Bound on the commanded tilt, rad.
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub max_tilt: Option<f64>,
-    /// Roll and pitch attitude loop.
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub attitude: Option<SecondOrderSpec>,
-    /// Yaw loop.
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub yaw: Option<SecondOrderSpec>,
-}
-
-impl GainsSpec {
-    /// The gains: the defaults with the given entries replaced.
-    #[must_use]
-    pub fn gains(&self) -> quadcart_control::Gains {
-        let mut g = quadcart_control::Gains::default();
-        let loop_of = |s: &SecondOrderSpec| quadcart_control::SecondOrder {
-            natural_frequency: s.natural_frequency,
-            damping: s.damping,
-        };
-        if let Some(s) = &self.position {
-            g.position = loop_of(s);
-        }
-        if let Some(s) = &self.attitude {
-            g.attitude = loop_of(s);
-        }
-        if let Some(s) = &self.yaw {
-            g.yaw = loop_of(s);
-        }
-        if let Some(x) = self.position_integral {
-            g.position_integral = x;
-        }
-        if let Some(x) = self.integral_limit {
-            g.integral_limit = x;
-        }
-        if let Some(x) = self.max_acceleration {
-            g.max_acceleration = x;
-        }
-        if let Some(x) = self.max_tilt {
-            g.max_tilt = x;
-        }
-        g
-    }
 }
 
 /// The largest factor of a [`ModelErrorSpec`] (and the inverse of the
@@ -773,8 +684,9 @@ pub struct ControllerSpec {
     /// How often the controller's model takes the estimates in adaptive
     /// mode, Hz (the model changes slowly; rebuilding it costs a few µs).
     pub adapt_rate: f64,
-    /// Gains in physical terms.
-    pub gains: GainsSpec,
+    /// Gains in physical terms; absent entries keep
+    /// [`quadcart_control::Gains::default`].
+    pub gains: quadcart_control::Gains,
     /// Errors of the controller's model.
     pub model_error: ModelErrorSpec,
 }
@@ -787,7 +699,7 @@ impl Default for ControllerSpec {
             motor_lag_compensation: None,
             adapt_std: 0.02,
             adapt_rate: 10.0,
-            gains: GainsSpec::default(),
+            gains: quadcart_control::Gains::default(),
             model_error: ModelErrorSpec::default(),
         }
     }
@@ -798,7 +710,7 @@ impl ControllerSpec {
     #[must_use]
     pub fn config(&self) -> quadcart_control::ControllerConfig {
         let mut config = quadcart_control::ControllerConfig {
-            gains: self.gains.gains(),
+            gains: self.gains,
             cart_aware: self.cart_aware,
             ..quadcart_control::ControllerConfig::default()
         };
@@ -887,16 +799,18 @@ impl Default for LoggingSpec {
     }
 }
 
-impl Default for Scenario {
-    /// The embedded default scenario ([`DEFAULT_SCENARIO`]).
-    fn default() -> Self {
-        // The embedded file is checked by the tests; fall back to a minimal
-        // hover if it were ever unparsable so `default()` cannot panic.
-        Self::from_toml_str(DEFAULT_SCENARIO, "<default>").unwrap_or_else(|_| Self::hover(1.0))
-    }
-}
-
 impl Scenario {
+    /// The embedded default mission ([`DEFAULT_SCENARIO`], what
+    /// `quadcart scenario` prints).
+    ///
+    /// # Errors
+    /// As [`Self::from_toml_str`]: never for the file shipped with the crate
+    /// (the tests parse it), but a broken embedded file is reported, not
+    /// replaced by another mission.
+    pub fn default_mission() -> Result<Self, SimError> {
+        Self::from_toml_str(DEFAULT_SCENARIO, "<default>")
+    }
+
     /// Parses a scenario from TOML text; `origin` (a path or `<default>`)
     /// names the source in errors.
     ///
@@ -953,7 +867,7 @@ impl Scenario {
                 durations: Some(vec![duration.max(1e-3)]),
                 yaw: YawSpec::Mode(YawMode::Zero),
                 corridors: Vec::new(),
-                corridor_mode: default_corridor_mode(),
+                corridor_mode: CorridorMode::default(),
                 corridor_samples: default_corridor_samples(),
                 max_speed: None,
                 max_acceleration: None,

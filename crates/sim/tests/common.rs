@@ -27,7 +27,7 @@ pub fn tracking_spec() -> TrajectorySpec {
                 width: 0.15,
             },
         ],
-        corridor_mode: "sampled".to_owned(),
+        corridor_mode: quadcart_planner::CorridorMode::Sampled,
         corridor_samples: 10,
         max_speed: None,
         max_acceleration: None,

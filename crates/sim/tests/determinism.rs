@@ -6,7 +6,7 @@ fn short_default(seed: u64) -> Scenario {
     Scenario {
         duration: Some(3.0),
         seed,
-        ..Scenario::default()
+        ..Scenario::default_mission().unwrap()
     }
 }
 

@@ -27,14 +27,14 @@ fn errors(summary: &Summary) -> Vec<(String, f64, f64)> {
 }
 
 fn without_excitation() -> Scenario {
-    let mut s = Scenario::default();
+    let mut s = Scenario::default_mission().unwrap();
     s.estimator.excitation = 0.0;
     s
 }
 
 #[test]
 fn the_default_mission_identifies_every_parameter_within_2_percent_and_3_sigma() {
-    let scenario = Scenario::default();
+    let scenario = Scenario::default_mission().unwrap();
     assert!(scenario.estimator.cart_aware && scenario.estimator.excitation > 0.0);
     let summary = fly(&scenario);
     let errors = errors(&summary);
@@ -63,7 +63,7 @@ fn without_excitation_every_parameter_is_within_3_sigma() {
 #[test]
 fn over_20_seeds_with_and_without_excitation_the_truth_is_within_3_sigma_in_95_percent() {
     for (label, base) in [
-        ("excited", Scenario::default()),
+        ("excited", Scenario::default_mission().unwrap()),
         ("no excitation", without_excitation()),
     ] {
         let (mut pairs, mut within) = (0, 0);

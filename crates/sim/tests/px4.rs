@@ -78,7 +78,7 @@ fn a_high_rate_log_of_a_simulated_flight_identifies_every_parameter() {
     // PX4 logs no cart: hold it still.
     let scenario = Scenario {
         cart: CartProfile::Fixed { angle: 0.0 },
-        ..Scenario::default()
+        ..Scenario::default_mission().unwrap()
     };
     let sim = Simulation::new(&scenario).unwrap();
     let dir = std::env::temp_dir().join(format!("quadcart-px4-{}", std::process::id()));

@@ -6,7 +6,7 @@ use quadcart_sim::{Scenario, SimError, Simulation};
 #[test]
 fn the_default_scenario_parses_and_round_trips() {
     let s = Scenario::from_toml_str(DEFAULT_SCENARIO, "<default>").unwrap();
-    assert_eq!(s, Scenario::default());
+    assert_eq!(s, Scenario::default_mission().unwrap());
     assert_eq!(s.trajectory.waypoints.len(), 10);
     let text = s.to_toml_string().unwrap();
     let back = Scenario::from_toml_str(&text, "<round trip>").unwrap();
@@ -140,7 +140,7 @@ fn a_negative_noise_density_is_rejected_while_parsing_by_its_name() {
         "test.toml: line 5, column 22: `imu.gyro_noise_density`: must be finite and not negative, got -1"
     );
     // The dict path (serde, as `Scenario.from_dict` reads it) names it too.
-    let mut dict = serde_json::to_value(Scenario::default()).unwrap();
+    let mut dict = serde_json::to_value(Scenario::default_mission().unwrap()).unwrap();
     dict["imu"]["accel_bias_random_walk"] = serde_json::json!(-1e300);
     let e = serde_path_to_error::deserialize::<_, Scenario>(dict).unwrap_err();
     assert_eq!(e.path().to_string(), "imu.accel_bias_random_walk");
