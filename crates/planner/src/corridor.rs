@@ -361,465 +361,63 @@ impl CorridorQp {
 
     /// [`CorridorQp::build`] with a chosen [`Formulation`].
     ///
+    /// In stages: the segments' directions and widths, the directions of the
+    /// unknowns (the frames of "Sparsity" in the module docs), the Hermite
+    /// parametrisation with its Jacobi scaling, the cost `P`, `q` and its
+    /// normalisation, the corridor rows and their matrix `A`.
+    ///
     /// # Errors
     /// As [`CorridorQp::build`].
-    #[allow(clippy::too_many_lines, clippy::needless_range_loop)]
     pub fn build_with(
         request: &PlanRequest,
         durations: &[f64],
         formulation: Formulation,
     ) -> Result<Self, PlanError> {
         request.validate()?;
-        let m = request.segment_count();
-        if durations.len() != m || !durations.iter().all(|t| t.is_finite() && *t > 0.0) {
-            return Err(PlanError::invalid(
-                "durations",
-                format!(
-                    "need {m} finite, positive segment durations, got {} of them",
-                    durations.len()
-                ),
-            ));
-        }
+        check_durations(request.segment_count(), durations)?;
         let n = request.degree;
         let k = request.derivative;
-        let n1 = n + 1;
         let lifted = formulation == Formulation::Lifted;
         let scaling = Scaling::new(&request.waypoints, durations);
         let scaled: Vec<f64> = durations.iter().map(|t| scaling.duration(*t)).collect();
         let m_matrix = polynomial::hermite_to_power(n, k);
         let q_matrix = m_matrix.transpose() * polynomial::hessian(n, k) * &m_matrix;
-        let bubbles = n1 - 2 * k;
         let weight: Vec<f64> = scaled.iter().map(|t| t.powi(-(2 * k as i32 - 1))).collect();
 
-        // Segment directions and which segments carry a corridor.
-        let direction: Vec<Option<Vector3<f64>>> = (0..m)
-            .map(|i| (request.waypoints[i + 1] - request.waypoints[i]).try_normalize(0.0))
-            .collect();
-        let widths: Vec<f64> = match &request.corridor {
-            Some(w) => w.clone(),
-            None => vec![f64::INFINITY; m],
-        };
-        let constrained: Vec<usize> = (0..m)
-            .filter(|i| widths[*i].is_finite() && direction[*i].is_some())
-            .collect();
-        let mut is_constrained = vec![false; m];
-        for i in &constrained {
-            is_constrained[*i] = true;
-        }
+        let segments = Segments::new(request);
+        let frames = Frames::new(request, &segments, lifted);
+        let (fixed, mut unknowns) = parametrise(request, &scaling, &scaled, &frames);
+        jacobi_scale(&mut unknowns, &q_matrix, &weight);
+        let (mut p, mut q) = cost_matrix(&unknowns, &frames, &fixed, &q_matrix, &weight);
+        let unconstrained_cost = normalise(
+            &mut p,
+            &mut q,
+            &fixed,
+            &q_matrix,
+            &weight,
+            !segments.constrained.is_empty(),
+        );
+        let functionals = drop_round_off(corridor_functionals(request, &m_matrix));
+        let rows = CorridorRowSet::new(
+            request,
+            &segments,
+            &frames,
+            &scaling,
+            &fixed,
+            &functionals,
+            lifted,
+        );
+        let a = constraint_matrix(&unknowns, &frames, &rows, &functionals, lifted);
 
-        // Frames. Lifted: an interior knot j starting a constrained segment gets a frame
-        // of three unit vectors containing nⱼ ⊥ uⱼ₋₁, uⱼ, and segment i's offset basis
-        // starts with nᵢ₊₁, so that each offset row touches few knot unknowns. If the
-        // segment before is constrained too, the frame is the skew (nⱼ, uⱼ, uⱼ₋₁): the
-        // offsets of segment j − 1 (⊥ uⱼ₋₁) then depend only on the components along nⱼ
-        // and uⱼ, those of segment j (⊥ uⱼ) only on those along nⱼ and uⱼ₋₁. Otherwise,
-        // and when uⱼ₋₁ and uⱼ are too close to parallel for a skew frame, it is the
-        // orthonormal (nⱼ, uⱼ × nⱼ, uⱼ).
-        // (Only for sampled corridors: the Bernstein rows of guaranteed ones touch one
-        // knot each already, and the rotated frames would only make P denser.)
-        let use_frames = lifted && request.corridor_mode == CorridorMode::Sampled;
-        let mut frames = vec![Matrix3::identity()];
-        let mut knot_frame = vec![0usize; m + 1];
-        let mut normal: Vec<Option<Vector3<f64>>> = vec![None; m + 1];
-        if use_frames {
-            for j in 1..m {
-                let Some(u) = direction[j].filter(|_| is_constrained[j]) else {
-                    continue;
-                };
-                let cross = direction[j - 1].map(|prev| prev.cross(&u));
-                let nj = match cross {
-                    Some(c) if c.norm() > 1e-6 => c / c.norm(),
-                    _ => perpendicular_basis(&u)[0],
-                };
-                let skew_partner = direction[j - 1]
-                    .filter(|prev| is_constrained[j - 1] && prev.dot(&u).abs() <= SKEW_LIMIT);
-                frames.push(match skew_partner {
-                    Some(prev) => Matrix3::from_columns(&[nj, u, prev]),
-                    None => Matrix3::from_columns(&[nj, u.cross(&nj), u]),
-                });
-                knot_frame[j] = frames.len() - 1;
-                normal[j] = Some(nj);
-            }
-        }
-        let mut basis: Vec<[Vector3<f64>; 2]> = vec![[Vector3::zeros(); 2]; m];
-        let mut bubble_frame = vec![0usize; m];
-        for &i in &constrained {
-            let Some(u) = direction[i] else { continue };
-            let candidate = normal[i + 1]
-                .map(|nn| nn - u * nn.dot(&u))
-                .filter(|v| v.norm() > 0.1);
-            basis[i] = match candidate {
-                Some(v) => {
-                    let e1 = v / v.norm();
-                    [e1, u.cross(&e1)]
-                }
-                None => perpendicular_basis(&u),
-            };
-            if use_frames && bubbles > 0 {
-                frames.push(Matrix3::from_columns(&[basis[i][0], basis[i][1], u]));
-                bubble_frame[i] = frames.len() - 1;
-            }
-        }
-
-        // Fixed data and the unknowns: knot j (three components), then the bubbles of segment j.
-        let mut fixed = vec![Vector3::zeros(); m * n1];
-        let mut unknowns: Vec<Unknown> = Vec::new();
-        for j in 0..=m {
-            let position = scaling.position(&request.waypoints[j]);
-            if j > 0 {
-                fixed[(j - 1) * n1 + k] = position;
-            }
-            if j < m {
-                fixed[j * n1] = position;
-            }
-            for component in 0..3 {
-                for r in 1..k {
-                    let given = match j {
-                        0 => request.start.get(r, component),
-                        _ if j == m => request.end.get(r, component),
-                        _ => None,
-                    };
-                    let mut entries = [None, None];
-                    for (side, (i, local)) in
-                        [(j.wrapping_sub(1), k + r), (j, r)].into_iter().enumerate()
-                    {
-                        if i >= m {
-                            continue;
-                        }
-                        let power = scaled[i].powi(r as i32);
-                        match given {
-                            // End knots use the identity frame, so the component is the axis.
-                            Some(value) => {
-                                fixed[i * n1 + local][component] =
-                                    scaling.derivative(value, r) * power
-                            }
-                            None => {
-                                entries[side] = Some(Entry {
-                                    segment: i,
-                                    local,
-                                    factor: power,
-                                });
-                            }
-                        }
-                    }
-                    if given.is_none() {
-                        unknowns.push(Unknown {
-                            frame: knot_frame[j],
-                            component,
-                            entries,
-                        });
-                    }
-                }
-            }
-            if j < m {
-                for component in 0..3 {
-                    for q in 0..bubbles {
-                        unknowns.push(Unknown {
-                            frame: bubble_frame[j],
-                            component,
-                            entries: [
-                                Some(Entry {
-                                    segment: j,
-                                    local: 2 * k + q,
-                                    factor: 1.0,
-                                }),
-                                None,
-                            ],
-                        });
-                    }
-                }
-            }
-        }
-        let nx = unknowns.len();
-        // Jacobi scaling: unit Hessian diagonal (directions are unit vectors).
-        for unknown in &mut unknowns {
-            let diagonal: f64 = unknown
-                .entries
-                .iter()
-                .flatten()
-                .map(|e| q_matrix[(e.local, e.local)] * e.factor * e.factor * weight[e.segment])
-                .sum();
-            if diagonal > 0.0 && diagonal.is_finite() {
-                let scale = 1.0 / diagonal.sqrt();
-                for e in unknown.entries.iter_mut().flatten() {
-                    e.factor *= scale;
-                }
-            }
-        }
-        let dir = |v: &Unknown| frames[v.frame].column(v.component).into_owned();
-        let dot = |a: &Unknown, b: &Unknown| {
-            if a.frame == b.frame && a.component == b.component {
-                1.0
-            } else {
-                let d = frames[a.frame]
-                    .column(a.component)
-                    .dot(&frames[b.frame].column(b.component));
-                if d.abs() < DOT_EPS { 0.0 } else { d }
-            }
-        };
-        // The unknowns of each segment: (unknown, local, factor).
-        let mut segment_unknowns: Vec<Vec<(usize, usize, f64)>> = vec![Vec::new(); m];
-        for (v, unknown) in unknowns.iter().enumerate() {
-            for e in unknown.entries.iter().flatten() {
-                segment_unknowns[e.segment].push((v, e.local, e.factor));
-            }
-        }
-
-        // P (upper triangle) and q, column by column.
-        let mut colptr = Vec::with_capacity(nx + 1);
-        let mut rowval = Vec::with_capacity(nx * 16);
-        let mut nzval = Vec::with_capacity(nx * 16);
-        let mut q = vec![0.0; nx];
-        let mut column: Vec<(usize, f64)> = Vec::with_capacity(8 * n1);
-        colptr.push(0);
-        for (v, unknown) in unknowns.iter().enumerate() {
-            column.clear();
-            let direction_v = dir(unknown);
-            for e in unknown.entries.iter().flatten() {
-                let w = weight[e.segment] * e.factor;
-                for &(other, local, factor) in &segment_unknowns[e.segment] {
-                    if other <= v {
-                        let d = dot(unknown, &unknowns[other]);
-                        if d != 0.0 {
-                            column.push((other, q_matrix[(e.local, local)] * w * factor * d));
-                        }
-                    }
-                }
-                let base = e.segment * n1;
-                for local in 0..n1 {
-                    let z0 = fixed[base + local].dot(&direction_v);
-                    if z0 != 0.0 {
-                        q[v] += q_matrix[(e.local, local)] * w * z0;
-                    }
-                }
-            }
-            column.sort_unstable_by_key(|(row, _)| *row);
-            let mut last = usize::MAX;
-            for &(row, value) in &column {
-                if row == last {
-                    if let Some(x) = nzval.last_mut() {
-                        *x += value;
-                    }
-                } else {
-                    rowval.push(row);
-                    nzval.push(value);
-                    last = row;
-                }
-            }
-            colptr.push(rowval.len());
-        }
-        let mut p = CscMatrix::new(nx, nx, colptr, rowval, nzval);
-
-        // The cost with every unknown zero, and the unconstrained optimum
-        // `const − qᵀ P⁻¹ q` from a banded factorisation of P.
-        let mut constant_cost = 0.0;
-        for i in 0..m {
-            for axis in 0..3 {
-                let z = nalgebra::DVector::from_fn(n1, |l, _| fixed[i * n1 + l][axis]);
-                constant_cost += z.dot(&(&q_matrix * &z)) * weight[i];
-            }
-        }
-        let unconstrained_cost = match banded_solve(&p, &q) {
-            Some(x) => constant_cost + q.iter().zip(&x).map(|(a, b)| a * b).sum::<f64>(),
-            None => constant_cost,
-        };
-        // Normalise the objective so that its optimum is of order ten: the dual variables
-        // are then of order one and the interior-point iterations start well centred.
-        // (Without corridors Clarabel only solves one linear system; leave it as it is.)
-        if !constrained.is_empty() {
-            let cost_scale = COST_TARGET
-                / unconstrained_cost
-                    .max(constant_cost * 1e-4)
-                    .max(f64::MIN_POSITIVE);
-            p.nzval.iter_mut().for_each(|x| *x *= cost_scale);
-            q.iter_mut().for_each(|x| *x *= cost_scale);
-        }
-
-        // Corridor rows: the evaluation functionals E (rows × (n + 1)) on z.
-        let functionals = match request.corridor_mode {
-            CorridorMode::Sampled => {
-                let nc = request.corridor_samples;
-                let powers = DMatrix::from_fn(nc, n1, |j, l| {
-                    ((j + 1) as f64 / (nc + 1) as f64).powi(l as i32)
-                });
-                powers * &m_matrix
-            }
-            CorridorMode::Guaranteed => {
-                let control = polynomial::power_to_bernstein(n) * &m_matrix;
-                control.rows(1, n.saturating_sub(1)).into_owned()
-            }
-        };
-        let functionals = drop_round_off(functionals);
-        let ne = functionals.nrows();
-        let mut rows: Vec<Option<CorridorRows>> = vec![None; m];
-        let mut b_eq = Vec::new();
-        let mut b_ineq = Vec::new();
-        // Per row: (segment, metres per unit of the row, corridor width in metres).
-        let mut eq_meta: Vec<(usize, f64, f64)> = Vec::new();
-        let mut ineq_meta: Vec<(usize, f64, f64)> = Vec::new();
-        let mut lifted_count = 0;
-        for &i in &constrained {
-            let Some(u) = direction[i] else { continue };
-            let projection = Matrix3::identity() - u * u.transpose();
-            let mut e = basis[i];
-            for v in &mut e {
-                for a in 0..3 {
-                    if v[a].abs() < DOT_EPS {
-                        v[a] = 0.0;
-                    }
-                }
-            }
-            let implied = implied_axis(&u);
-            let axes: Vec<usize> = (0..3)
-                .filter(|a| {
-                    if implied == Some(*a) {
-                        false
-                    } else if lifted {
-                        e.iter().any(|v| v[*a] != 0.0)
-                    } else {
-                        projection.row(*a).iter().any(|x| *x != 0.0)
-                    }
-                })
-                .collect();
-            let delta = widths[i] / scaling.length;
-            let origin = scaling.position(&request.waypoints[i]);
-            let first_eq = b_eq.len();
-            let first_ineq = b_ineq.len();
-            for row in 0..ne {
-                // The fixed part of p(τ_row) − W̃ᵢ.
-                let value: Vector3<f64> = (0..n1).fold(Vector3::zeros(), |acc, l| {
-                    acc + fixed[i * n1 + l] * functionals[(row, l)]
-                }) - origin;
-                if lifted {
-                    // G y − δ̃ ξ' = −e_cᵀ (fixed part): ξ' = e_cᵀ (p − W̃ᵢ) / δ̃; |(ξ'₁ e₁ + ξ'₂ e₂)_a| ≤ 1.
-                    for v in &e {
-                        b_eq.push(-v.dot(&value));
-                        eq_meta.push((i, scaling.length, widths[i]));
-                    }
-                    for _ in &axes {
-                        b_ineq.push(1.0);
-                        b_ineq.push(1.0);
-                        ineq_meta.push((i, widths[i], widths[i]));
-                        ineq_meta.push((i, widths[i], widths[i]));
-                    }
-                } else {
-                    // d_a = G y + (I − u uᵀ)_a (fixed part).
-                    for &a in &axes {
-                        let offset = projection.row(a).dot(&value.transpose());
-                        b_ineq.push(delta - offset);
-                        b_ineq.push(delta + offset);
-                        ineq_meta.push((i, scaling.length, widths[i]));
-                        ineq_meta.push((i, scaling.length, widths[i]));
-                    }
-                }
-            }
-            rows[i] = Some(CorridorRows {
-                delta,
-                first_eq,
-                first_ineq,
-                projection,
-                basis: e,
-                axes,
-            });
-            if lifted {
-                lifted_count += 2 * ne;
-            }
-        }
-        let n_eq = b_eq.len();
-        let mut b = b_eq;
-        b.extend_from_slice(&b_ineq);
-        let mut row_meta = eq_meta;
-        row_meta.extend_from_slice(&ineq_meta);
-        let nrows = b.len();
-        let nvar = nx + lifted_count;
-
-        // A, column by column: rows of segment j − 1, then of segment j, then the lifted offsets.
-        let per_entry = if lifted { 2 * ne } else { 6 * ne };
-        let capacity = 2 * nx * per_entry + lifted_count * 7;
-        let mut colptr = Vec::with_capacity(nvar + 1);
-        let mut rowval = Vec::with_capacity(capacity);
-        let mut nzval = Vec::with_capacity(capacity);
-        colptr.push(0);
-        for unknown in &unknowns {
-            let direction_v = dir(unknown);
-            for e in unknown.entries.iter().flatten() {
-                let Some(seg) = &rows[e.segment] else {
-                    continue;
-                };
-                // Coefficients of this unknown in the offset coordinates (lifted) or in the
-                // offset components (direct).
-                let mut weights = [(0usize, 0.0f64); 3];
-                let mut count = 0;
-                if lifted {
-                    for (c, v) in seg.basis.iter().enumerate() {
-                        let d = v.dot(&direction_v);
-                        if d.abs() >= DOT_EPS {
-                            weights[count] = (c, d);
-                            count += 1;
-                        }
-                    }
-                } else {
-                    for (ia, &a) in seg.axes.iter().enumerate() {
-                        let d = seg.projection.row(a).dot(&direction_v.transpose());
-                        if d != 0.0 {
-                            weights[count] = (ia, d);
-                            count += 1;
-                        }
-                    }
-                }
-                let weights = &weights[..count];
-                let na = seg.axes.len();
-                for row in 0..ne {
-                    let g = functionals[(row, e.local)] * e.factor;
-                    if g == 0.0 {
-                        continue;
-                    }
-                    for &(c, d) in weights {
-                        if lifted {
-                            rowval.push(seg.first_eq + 2 * row + c);
-                            nzval.push(g * d);
-                        } else {
-                            let r = n_eq + seg.first_ineq + 2 * (row * na + c);
-                            rowval.push(r);
-                            nzval.push(g * d);
-                            rowval.push(r + 1);
-                            nzval.push(-g * d);
-                        }
-                    }
-                }
-            }
-            colptr.push(rowval.len());
-        }
-        if lifted {
-            // ξ' columns: −δ̃ in their definition row, d/δ̃ = ξ'₁ e₁ + ξ'₂ e₂ in the bounds.
-            for seg in rows.iter().flatten() {
-                let na = seg.axes.len();
-                for row in 0..ne {
-                    for (c, v) in seg.basis.iter().enumerate() {
-                        rowval.push(seg.first_eq + 2 * row + c);
-                        nzval.push(-seg.delta);
-                        for (ia, &a) in seg.axes.iter().enumerate() {
-                            if v[a] != 0.0 {
-                                let r = n_eq + seg.first_ineq + 2 * (row * na + ia);
-                                rowval.push(r);
-                                nzval.push(v[a]);
-                                rowval.push(r + 1);
-                                nzval.push(-v[a]);
-                            }
-                        }
-                        colptr.push(rowval.len());
-                    }
-                }
-            }
-        }
-        let a = CscMatrix::new(nrows, nvar, colptr, rowval, nzval);
+        // P and q get the (zero) columns and entries of the lifted offsets.
+        let nvar = a.n;
         p.n = nvar;
         p.m = nvar;
         let p_end = p.colptr.last().copied().unwrap_or(0);
         p.colptr.resize(nvar + 1, p_end);
         q.resize(nvar, 0.0);
 
-        let description = describe(request, &constrained);
+        let description = describe(request, &segments.constrained);
         Ok(Self {
             waypoints: request.waypoints.clone(),
             corridor: request.corridor.clone(),
@@ -830,15 +428,15 @@ impl CorridorQp {
             scaled,
             q_matrix,
             m_matrix,
-            frames,
+            frames: frames.frames,
             fixed,
             unknowns,
             p,
             q,
             a,
-            b,
-            equalities: n_eq,
-            row_meta,
+            b: rows.b,
+            equalities: rows.equalities,
+            row_meta: rows.meta,
             unconstrained_cost,
             description,
         })
@@ -1198,6 +796,591 @@ impl CorridorQp {
             self.corridor.clone(),
         )
     }
+}
+
+/// `durations` has one finite, positive duration for each of the `m` segments.
+fn check_durations(m: usize, durations: &[f64]) -> Result<(), PlanError> {
+    if durations.len() != m || !durations.iter().all(|t| t.is_finite() && *t > 0.0) {
+        return Err(PlanError::invalid(
+            "durations",
+            format!(
+                "need {m} finite, positive segment durations, got {} of them",
+                durations.len()
+            ),
+        ));
+    }
+    Ok(())
+}
+
+/// The segments' directions `uᵢ` (4.23) and widths, and which carry a corridor.
+struct Segments {
+    /// `uᵢ`, `None` for a segment of zero length.
+    direction: Vec<Option<Vector3<f64>>>,
+    /// `δᵢ`, m; infinite without a corridor.
+    widths: Vec<f64>,
+    /// The segments with a finite width and a direction, ascending.
+    constrained: Vec<usize>,
+}
+
+impl Segments {
+    fn new(request: &PlanRequest) -> Self {
+        let m = request.segment_count();
+        let direction: Vec<Option<Vector3<f64>>> = (0..m)
+            .map(|i| (request.waypoints[i + 1] - request.waypoints[i]).try_normalize(0.0))
+            .collect();
+        let widths: Vec<f64> = match &request.corridor {
+            Some(w) => w.clone(),
+            None => vec![f64::INFINITY; m],
+        };
+        let constrained: Vec<usize> = (0..m)
+            .filter(|i| widths[*i].is_finite() && direction[*i].is_some())
+            .collect();
+        Self {
+            direction,
+            widths,
+            constrained,
+        }
+    }
+}
+
+/// The directions of the unknowns (module docs, "Sparsity") and the offset bases.
+struct Frames {
+    /// Column `c` of frame `f` is the direction of component `c`; frame 0 is the identity.
+    frames: Vec<Matrix3<f64>>,
+    /// The frame of each knot's derivative unknowns.
+    knot: Vec<usize>,
+    /// The frame of each segment's bubble unknowns.
+    bubble: Vec<usize>,
+    /// Per segment, the orthonormal basis `e₁, e₂` of the plane ⊥ `uᵢ` (zero without a corridor).
+    basis: Vec<[Vector3<f64>; 2]>,
+}
+
+impl Frames {
+    fn new(request: &PlanRequest, segments: &Segments, lifted: bool) -> Self {
+        let m = request.segment_count();
+        let bubbles = request.degree + 1 - 2 * request.derivative;
+        let direction = &segments.direction;
+        let mut is_constrained = vec![false; m];
+        for i in &segments.constrained {
+            is_constrained[*i] = true;
+        }
+        // Lifted: an interior knot j starting a constrained segment gets a frame
+        // of three unit vectors containing nⱼ ⊥ uⱼ₋₁, uⱼ, and segment i's offset basis
+        // starts with nᵢ₊₁, so that each offset row touches few knot unknowns. If the
+        // segment before is constrained too, the frame is the skew (nⱼ, uⱼ, uⱼ₋₁): the
+        // offsets of segment j − 1 (⊥ uⱼ₋₁) then depend only on the components along nⱼ
+        // and uⱼ, those of segment j (⊥ uⱼ) only on those along nⱼ and uⱼ₋₁. Otherwise,
+        // and when uⱼ₋₁ and uⱼ are too close to parallel for a skew frame, it is the
+        // orthonormal (nⱼ, uⱼ × nⱼ, uⱼ).
+        // (Only for sampled corridors: the Bernstein rows of guaranteed ones touch one
+        // knot each already, and the rotated frames would only make P denser.)
+        let use_frames = lifted && request.corridor_mode == CorridorMode::Sampled;
+        let mut frames = vec![Matrix3::identity()];
+        let mut knot_frame = vec![0usize; m + 1];
+        let mut normal: Vec<Option<Vector3<f64>>> = vec![None; m + 1];
+        if use_frames {
+            for j in 1..m {
+                let Some(u) = direction[j].filter(|_| is_constrained[j]) else {
+                    continue;
+                };
+                let cross = direction[j - 1].map(|prev| prev.cross(&u));
+                let nj = match cross {
+                    Some(c) if c.norm() > 1e-6 => c / c.norm(),
+                    _ => perpendicular_basis(&u)[0],
+                };
+                let skew_partner = direction[j - 1]
+                    .filter(|prev| is_constrained[j - 1] && prev.dot(&u).abs() <= SKEW_LIMIT);
+                frames.push(match skew_partner {
+                    Some(prev) => Matrix3::from_columns(&[nj, u, prev]),
+                    None => Matrix3::from_columns(&[nj, u.cross(&nj), u]),
+                });
+                knot_frame[j] = frames.len() - 1;
+                normal[j] = Some(nj);
+            }
+        }
+        let mut basis: Vec<[Vector3<f64>; 2]> = vec![[Vector3::zeros(); 2]; m];
+        let mut bubble_frame = vec![0usize; m];
+        for &i in &segments.constrained {
+            let Some(u) = direction[i] else { continue };
+            let candidate = normal[i + 1]
+                .map(|nn| nn - u * nn.dot(&u))
+                .filter(|v| v.norm() > 0.1);
+            basis[i] = match candidate {
+                Some(v) => {
+                    let e1 = v / v.norm();
+                    [e1, u.cross(&e1)]
+                }
+                None => perpendicular_basis(&u),
+            };
+            if use_frames && bubbles > 0 {
+                frames.push(Matrix3::from_columns(&[basis[i][0], basis[i][1], u]));
+                bubble_frame[i] = frames.len() - 1;
+            }
+        }
+        Self {
+            frames,
+            knot: knot_frame,
+            bubble: bubble_frame,
+            basis,
+        }
+    }
+
+    /// The direction of unknown `v`.
+    fn direction(&self, v: &Unknown) -> Vector3<f64> {
+        self.frames[v.frame].column(v.component).into_owned()
+    }
+
+    /// The dot product of the directions of `a` and `b`, with structural zeros exact.
+    fn dot(&self, a: &Unknown, b: &Unknown) -> f64 {
+        if a.frame == b.frame && a.component == b.component {
+            1.0
+        } else {
+            let d = self.frames[a.frame]
+                .column(a.component)
+                .dot(&self.frames[b.frame].column(b.component));
+            if d.abs() < DOT_EPS { 0.0 } else { d }
+        }
+    }
+}
+
+/// The Hermite parametrisation: the fixed data `(m, n + 1)` in scaled world
+/// coordinates (positions and fixed end derivatives, `τ` units) and the unknowns,
+/// knot `j` (three components of each free derivative) then the bubbles of segment `j`.
+// `component` indexes the entries of `fixed`, not `fixed` (clippy misreads it).
+#[allow(clippy::needless_range_loop)]
+fn parametrise(
+    request: &PlanRequest,
+    scaling: &Scaling,
+    scaled: &[f64],
+    frames: &Frames,
+) -> (Vec<Vector3<f64>>, Vec<Unknown>) {
+    let m = request.segment_count();
+    let k = request.derivative;
+    let n1 = request.degree + 1;
+    let bubbles = n1 - 2 * k;
+    let mut fixed = vec![Vector3::zeros(); m * n1];
+    let mut unknowns: Vec<Unknown> = Vec::new();
+    for j in 0..=m {
+        let position = scaling.position(&request.waypoints[j]);
+        if j > 0 {
+            fixed[(j - 1) * n1 + k] = position;
+        }
+        if j < m {
+            fixed[j * n1] = position;
+        }
+        for component in 0..3 {
+            for r in 1..k {
+                let given = match j {
+                    0 => request.start.get(r, component),
+                    _ if j == m => request.end.get(r, component),
+                    _ => None,
+                };
+                let mut entries = [None, None];
+                for (side, (i, local)) in
+                    [(j.wrapping_sub(1), k + r), (j, r)].into_iter().enumerate()
+                {
+                    if i >= m {
+                        continue;
+                    }
+                    let power = scaled[i].powi(r as i32);
+                    match given {
+                        // End knots use the identity frame, so the component is the axis.
+                        Some(value) => {
+                            fixed[i * n1 + local][component] = scaling.derivative(value, r) * power
+                        }
+                        None => {
+                            entries[side] = Some(Entry {
+                                segment: i,
+                                local,
+                                factor: power,
+                            });
+                        }
+                    }
+                }
+                if given.is_none() {
+                    unknowns.push(Unknown {
+                        frame: frames.knot[j],
+                        component,
+                        entries,
+                    });
+                }
+            }
+        }
+        if j < m {
+            for component in 0..3 {
+                for q in 0..bubbles {
+                    unknowns.push(Unknown {
+                        frame: frames.bubble[j],
+                        component,
+                        entries: [
+                            Some(Entry {
+                                segment: j,
+                                local: 2 * k + q,
+                                factor: 1.0,
+                            }),
+                            None,
+                        ],
+                    });
+                }
+            }
+        }
+    }
+    (fixed, unknowns)
+}
+
+/// Jacobi scaling: every unknown is divided by the square root of its Hessian
+/// diagonal, which becomes one (directions are unit vectors).
+fn jacobi_scale(unknowns: &mut [Unknown], q_matrix: &DMatrix<f64>, weight: &[f64]) {
+    for unknown in unknowns {
+        let diagonal: f64 = unknown
+            .entries
+            .iter()
+            .flatten()
+            .map(|e| q_matrix[(e.local, e.local)] * e.factor * e.factor * weight[e.segment])
+            .sum();
+        if diagonal > 0.0 && diagonal.is_finite() {
+            let scale = 1.0 / diagonal.sqrt();
+            for e in unknown.entries.iter_mut().flatten() {
+                e.factor *= scale;
+            }
+        }
+    }
+}
+
+/// The cost `½ yᵀ P y + qᵀ y` of the unknowns (the constant of the fixed data left
+/// out): `P` (upper triangle) and `q`, column by column.
+fn cost_matrix(
+    unknowns: &[Unknown],
+    frames: &Frames,
+    fixed: &[Vector3<f64>],
+    q_matrix: &DMatrix<f64>,
+    weight: &[f64],
+) -> (CscMatrix<f64>, Vec<f64>) {
+    let nx = unknowns.len();
+    let n1 = q_matrix.nrows();
+    // The unknowns of each segment: (unknown, local, factor).
+    let mut segment_unknowns: Vec<Vec<(usize, usize, f64)>> = vec![Vec::new(); weight.len()];
+    for (v, unknown) in unknowns.iter().enumerate() {
+        for e in unknown.entries.iter().flatten() {
+            segment_unknowns[e.segment].push((v, e.local, e.factor));
+        }
+    }
+    let mut colptr = Vec::with_capacity(nx + 1);
+    let mut rowval = Vec::with_capacity(nx * 16);
+    let mut nzval = Vec::with_capacity(nx * 16);
+    let mut q = vec![0.0; nx];
+    let mut column: Vec<(usize, f64)> = Vec::with_capacity(8 * n1);
+    colptr.push(0);
+    for (v, unknown) in unknowns.iter().enumerate() {
+        column.clear();
+        let direction_v = frames.direction(unknown);
+        for e in unknown.entries.iter().flatten() {
+            let w = weight[e.segment] * e.factor;
+            for &(other, local, factor) in &segment_unknowns[e.segment] {
+                if other <= v {
+                    let d = frames.dot(unknown, &unknowns[other]);
+                    if d != 0.0 {
+                        column.push((other, q_matrix[(e.local, local)] * w * factor * d));
+                    }
+                }
+            }
+            let base = e.segment * n1;
+            for local in 0..n1 {
+                let z0 = fixed[base + local].dot(&direction_v);
+                if z0 != 0.0 {
+                    q[v] += q_matrix[(e.local, local)] * w * z0;
+                }
+            }
+        }
+        column.sort_unstable_by_key(|(row, _)| *row);
+        let mut last = usize::MAX;
+        for &(row, value) in &column {
+            if row == last {
+                if let Some(x) = nzval.last_mut() {
+                    *x += value;
+                }
+            } else {
+                rowval.push(row);
+                nzval.push(value);
+                last = row;
+            }
+        }
+        colptr.push(rowval.len());
+    }
+    (CscMatrix::new(nx, nx, colptr, rowval, nzval), q)
+}
+
+/// The scaled cost of the problem without corridors, `const − qᵀ P⁻¹ q` from a
+/// banded factorisation of `P` (`const`, the cost with every unknown zero, if `P`
+/// is not numerically positive definite); with corridors (`constrained`), `P`
+/// and `q` are then normalised so that this optimum is [`COST_TARGET`].
+// `axis` indexes the entries of `fixed`, not `fixed` (clippy misreads it).
+#[allow(clippy::needless_range_loop)]
+fn normalise(
+    p: &mut CscMatrix<f64>,
+    q: &mut [f64],
+    fixed: &[Vector3<f64>],
+    q_matrix: &DMatrix<f64>,
+    weight: &[f64],
+    constrained: bool,
+) -> f64 {
+    let n1 = q_matrix.nrows();
+    let mut constant_cost = 0.0;
+    for (i, w) in weight.iter().enumerate() {
+        for axis in 0..3 {
+            let z = nalgebra::DVector::from_fn(n1, |l, _| fixed[i * n1 + l][axis]);
+            constant_cost += z.dot(&(q_matrix * &z)) * w;
+        }
+    }
+    let unconstrained_cost = match banded_solve(p, q) {
+        Some(x) => constant_cost + q.iter().zip(&x).map(|(a, b)| a * b).sum::<f64>(),
+        None => constant_cost,
+    };
+    // Normalise the objective so that its optimum is of order ten: the dual variables
+    // are then of order one and the interior-point iterations start well centred.
+    // (Without corridors Clarabel only solves one linear system; leave it as it is.)
+    if constrained {
+        let cost_scale = COST_TARGET
+            / unconstrained_cost
+                .max(constant_cost * 1e-4)
+                .max(f64::MIN_POSITIVE);
+        p.nzval.iter_mut().for_each(|x| *x *= cost_scale);
+        q.iter_mut().for_each(|x| *x *= cost_scale);
+    }
+    unconstrained_cost
+}
+
+/// The corridor rows' evaluation functionals `E` (rows × (n + 1)) on the Hermite
+/// data `z`: the offset at the samples `τ_j = j/(n_c + 1)` (4.26) or its interior
+/// Bernstein control points.
+fn corridor_functionals(request: &PlanRequest, m_matrix: &DMatrix<f64>) -> DMatrix<f64> {
+    let n = request.degree;
+    let n1 = n + 1;
+    match request.corridor_mode {
+        CorridorMode::Sampled => {
+            let nc = request.corridor_samples;
+            let powers = DMatrix::from_fn(nc, n1, |j, l| {
+                ((j + 1) as f64 / (nc + 1) as f64).powi(l as i32)
+            });
+            powers * m_matrix
+        }
+        CorridorMode::Guaranteed => {
+            let control = polynomial::power_to_bernstein(n) * m_matrix;
+            control.rows(1, n.saturating_sub(1)).into_owned()
+        }
+    }
+}
+
+/// The corridor rows of every constrained segment: their geometry and right-hand
+/// sides, the lifted offsets' equalities first.
+struct CorridorRowSet {
+    /// Per segment, its rows (`None` without a corridor).
+    segments: Vec<Option<CorridorRows>>,
+    /// `b`.
+    b: Vec<f64>,
+    /// Per row: (segment, metres per unit of the row, corridor width in metres).
+    meta: Vec<(usize, f64, f64)>,
+    /// The first `equalities` rows are equalities.
+    equalities: usize,
+    /// Lifted offset unknowns `ξ'`, two per corridor point.
+    lifted: usize,
+}
+
+impl CorridorRowSet {
+    fn new(
+        request: &PlanRequest,
+        segments: &Segments,
+        frames: &Frames,
+        scaling: &Scaling,
+        fixed: &[Vector3<f64>],
+        functionals: &DMatrix<f64>,
+        lifted: bool,
+    ) -> Self {
+        let n1 = request.degree + 1;
+        let widths = &segments.widths;
+        let ne = functionals.nrows();
+        let mut rows: Vec<Option<CorridorRows>> = vec![None; segments.direction.len()];
+        let mut b_eq = Vec::new();
+        let mut b_ineq = Vec::new();
+        let mut eq_meta: Vec<(usize, f64, f64)> = Vec::new();
+        let mut ineq_meta: Vec<(usize, f64, f64)> = Vec::new();
+        let mut lifted_count = 0;
+        for &i in &segments.constrained {
+            let Some(u) = segments.direction[i] else {
+                continue;
+            };
+            let projection = Matrix3::identity() - u * u.transpose();
+            let mut e = frames.basis[i];
+            for v in &mut e {
+                for x in v.iter_mut() {
+                    if x.abs() < DOT_EPS {
+                        *x = 0.0;
+                    }
+                }
+            }
+            let implied = implied_axis(&u);
+            let axes: Vec<usize> = (0..3)
+                .filter(|a| {
+                    if implied == Some(*a) {
+                        false
+                    } else if lifted {
+                        e.iter().any(|v| v[*a] != 0.0)
+                    } else {
+                        projection.row(*a).iter().any(|x| *x != 0.0)
+                    }
+                })
+                .collect();
+            let delta = widths[i] / scaling.length;
+            let origin = scaling.position(&request.waypoints[i]);
+            let first_eq = b_eq.len();
+            let first_ineq = b_ineq.len();
+            for row in 0..ne {
+                // The fixed part of p(τ_row) − W̃ᵢ.
+                let value: Vector3<f64> = (0..n1).fold(Vector3::zeros(), |acc, l| {
+                    acc + fixed[i * n1 + l] * functionals[(row, l)]
+                }) - origin;
+                if lifted {
+                    // G y − δ̃ ξ' = −e_cᵀ (fixed part): ξ' = e_cᵀ (p − W̃ᵢ) / δ̃; |(ξ'₁ e₁ + ξ'₂ e₂)_a| ≤ 1.
+                    for v in &e {
+                        b_eq.push(-v.dot(&value));
+                        eq_meta.push((i, scaling.length, widths[i]));
+                    }
+                    for _ in &axes {
+                        b_ineq.push(1.0);
+                        b_ineq.push(1.0);
+                        ineq_meta.push((i, widths[i], widths[i]));
+                        ineq_meta.push((i, widths[i], widths[i]));
+                    }
+                } else {
+                    // d_a = G y + (I − u uᵀ)_a (fixed part).
+                    for &a in &axes {
+                        let offset = projection.row(a).dot(&value.transpose());
+                        b_ineq.push(delta - offset);
+                        b_ineq.push(delta + offset);
+                        ineq_meta.push((i, scaling.length, widths[i]));
+                        ineq_meta.push((i, scaling.length, widths[i]));
+                    }
+                }
+            }
+            rows[i] = Some(CorridorRows {
+                delta,
+                first_eq,
+                first_ineq,
+                projection,
+                basis: e,
+                axes,
+            });
+            if lifted {
+                lifted_count += 2 * ne;
+            }
+        }
+        let equalities = b_eq.len();
+        let mut b = b_eq;
+        b.extend_from_slice(&b_ineq);
+        let mut meta = eq_meta;
+        meta.extend_from_slice(&ineq_meta);
+        Self {
+            segments: rows,
+            b,
+            meta,
+            equalities,
+            lifted: lifted_count,
+        }
+    }
+}
+
+/// `A`, column by column: each trajectory unknown's entries in the rows of segment
+/// `j − 1`, then of segment `j`; then the lifted offsets' columns.
+fn constraint_matrix(
+    unknowns: &[Unknown],
+    frames: &Frames,
+    rows: &CorridorRowSet,
+    functionals: &DMatrix<f64>,
+    lifted: bool,
+) -> CscMatrix<f64> {
+    let nx = unknowns.len();
+    let ne = functionals.nrows();
+    let n_eq = rows.equalities;
+    let nvar = nx + rows.lifted;
+    let per_entry = if lifted { 2 * ne } else { 6 * ne };
+    let capacity = 2 * nx * per_entry + rows.lifted * 7;
+    let mut colptr = Vec::with_capacity(nvar + 1);
+    let mut rowval = Vec::with_capacity(capacity);
+    let mut nzval = Vec::with_capacity(capacity);
+    colptr.push(0);
+    for unknown in unknowns {
+        let direction_v = frames.direction(unknown);
+        for e in unknown.entries.iter().flatten() {
+            let Some(seg) = &rows.segments[e.segment] else {
+                continue;
+            };
+            // Coefficients of this unknown in the offset coordinates (lifted) or in the
+            // offset components (direct).
+            let mut weights = [(0usize, 0.0f64); 3];
+            let mut count = 0;
+            if lifted {
+                for (c, v) in seg.basis.iter().enumerate() {
+                    let d = v.dot(&direction_v);
+                    if d.abs() >= DOT_EPS {
+                        weights[count] = (c, d);
+                        count += 1;
+                    }
+                }
+            } else {
+                for (ia, &a) in seg.axes.iter().enumerate() {
+                    let d = seg.projection.row(a).dot(&direction_v.transpose());
+                    if d != 0.0 {
+                        weights[count] = (ia, d);
+                        count += 1;
+                    }
+                }
+            }
+            let weights = &weights[..count];
+            let na = seg.axes.len();
+            for row in 0..ne {
+                let g = functionals[(row, e.local)] * e.factor;
+                if g == 0.0 {
+                    continue;
+                }
+                for &(c, d) in weights {
+                    if lifted {
+                        rowval.push(seg.first_eq + 2 * row + c);
+                        nzval.push(g * d);
+                    } else {
+                        let r = n_eq + seg.first_ineq + 2 * (row * na + c);
+                        rowval.push(r);
+                        nzval.push(g * d);
+                        rowval.push(r + 1);
+                        nzval.push(-g * d);
+                    }
+                }
+            }
+        }
+        colptr.push(rowval.len());
+    }
+    if lifted {
+        // ξ' columns: −δ̃ in their definition row, d/δ̃ = ξ'₁ e₁ + ξ'₂ e₂ in the bounds.
+        for seg in rows.segments.iter().flatten() {
+            let na = seg.axes.len();
+            for row in 0..ne {
+                for (c, v) in seg.basis.iter().enumerate() {
+                    rowval.push(seg.first_eq + 2 * row + c);
+                    nzval.push(-seg.delta);
+                    for (ia, &a) in seg.axes.iter().enumerate() {
+                        if v[a] != 0.0 {
+                            let r = n_eq + seg.first_ineq + 2 * (row * na + ia);
+                            rowval.push(r);
+                            nzval.push(v[a]);
+                            rowval.push(r + 1);
+                            nzval.push(-v[a]);
+                        }
+                    }
+                    colptr.push(rowval.len());
+                }
+            }
+        }
+    }
+    CscMatrix::new(rows.b.len(), nvar, colptr, rowval, nzval)
 }
 
 /// A returned plan satisfies every corridor row to this fraction of the width.
