@@ -4,9 +4,9 @@
 //! Random unit steps, 1 s segments, degree 7, minimum snap, zero end
 //! derivatives, width 0.1 m. Each size is measured as a whole plan
 //! (`plan`: validation, building and solving), building alone
-//! (`CorridorQp::build`) and solving a prebuilt problem alone (`CorridorQp::solve`:
-//! updating the thread's cached Clarabel solver, iterations, assembling the
-//! trajectory), and once more without the cache (`solve_cold`: Clarabel's setup,
+//! (`CorridorQp::build`) and solving a prebuilt problem alone (`CorridorPlanner::solve`:
+//! updating the planner's kept Clarabel solver, iterations, assembling the
+//! trajectory), and once more with a fresh solver (`solve_cold`: Clarabel's setup,
 //! AMD ordering and symbolic factorisation on every solve, as for a first plan).
 //!
 //! Run with `cargo bench -p quadcart-planner --bench corridor -- --warm-up-time 1 --measurement-time 5`.
@@ -19,7 +19,7 @@ mod problems;
 use std::hint::black_box;
 
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
-use quadcart_planner::corridor::{CorridorQp, QpSettings};
+use quadcart_planner::corridor::{CorridorPlanner, CorridorQp, QpSettings};
 use quadcart_planner::{CorridorMode, PlanRequest, plan};
 
 /// `m` random unit steps, 1 s segments, a corridor of `width` on every segment.
@@ -67,17 +67,15 @@ fn corridor(c: &mut Criterion) {
         group.bench_with_input(BenchmarkId::new("build", m), &req, |b, req| {
             b.iter(|| CorridorQp::build(black_box(req), black_box(&durations)));
         });
+        let mut planner = CorridorPlanner::new();
+        let settings = QpSettings::default();
         group.bench_with_input(BenchmarkId::new("solve", m), &qp, |b, qp| {
-            b.iter(|| black_box(qp).solve());
+            b.iter(|| planner.solve(black_box(qp), &settings, None));
         });
-        // Without the per-thread solver cache: Clarabel's setup (KKT assembly, AMD
-        // ordering, symbolic factorisation) on every solve.
-        let cold = QpSettings {
-            reuse_structure: false,
-            ..QpSettings::default()
-        };
+        // A fresh solver every time: Clarabel's setup (KKT assembly, AMD ordering,
+        // symbolic factorisation) on every solve.
         group.bench_with_input(BenchmarkId::new("solve_cold", m), &qp, |b, qp| {
-            b.iter(|| black_box(qp).solve_with(&cold));
+            b.iter(|| black_box(qp).solve_with(&settings));
         });
         group.finish();
     }

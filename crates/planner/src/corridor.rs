@@ -94,11 +94,14 @@
 //! is then refined.
 //!
 //! # Warm structure
-//! Replanning repeats problems of the same shape. The last Clarabel solver of each
-//! thread is kept; a problem with exactly the same sparsity pattern only overwrites
-//! its numbers (`update_P`, `update_A`, …), which skips the KKT assembly, the AMD
-//! ordering and the symbolic factorisation. A cached solve that does not end
-//! `Solved` is repeated with a fresh solver before any error is reported.
+//! Replanning repeats problems of the same shape. A [`CorridorPlanner`] keeps the
+//! Clarabel solver of its last problem; a problem with exactly the same sparsity
+//! pattern only overwrites its numbers (`update_P`, `update_A`, …), which skips the
+//! KKT assembly, the AMD ordering and the symbolic factorisation. A reused solver
+//! whose solve does not end `Solved` is dropped and the solve repeated with a fresh
+//! one before any error is reported. [`solve`] and [`crate::plan`] use a planner of
+//! their own for the one call (so the solves of a duration refinement share it);
+//! keep a [`CorridorPlanner`] to share it between calls.
 //!
 //! # Status
 //! Anything but `Solved` is an error: `PrimalInfeasible` / `AlmostPrimalInfeasible`
@@ -108,7 +111,7 @@
 //! Without any finite corridor the same QP is the unconstrained problem (used by
 //! [`crate::Method::Qp`] to cross-check the banded solver).
 
-use std::cell::RefCell;
+use std::fmt;
 use std::time::Instant;
 
 use clarabel::algebra::CscMatrix;
@@ -120,7 +123,8 @@ use crate::request::CorridorMode;
 use crate::scaling::Scaling;
 use crate::{PlanError, PlanRequest, Stop, Trajectory};
 
-/// Solves the corridor-constrained problem for the given segment durations (s).
+/// Solves the corridor-constrained problem for the given segment durations (s),
+/// with a [`CorridorPlanner`] of its own.
 ///
 /// Segments with an infinite width (or a request without corridors) are only
 /// subject to the waypoint, continuity and end conditions.
@@ -132,25 +136,10 @@ use crate::{PlanError, PlanRequest, Stop, Trajectory};
 /// its solution violates a corridor row by more than 1e-6 of the width, also after
 /// retrying with equilibration and with tolerances of 1e-12.
 pub fn solve(request: &PlanRequest, durations: &[f64]) -> Result<Trajectory, PlanError> {
-    solve_until(request, durations, None)
+    CorridorPlanner::new().plan(request, durations, None)
 }
 
-/// [`solve`], asking `stop` (if any) before each attempt and between Clarabel's
-/// iterations whether to give up.
-///
-/// # Errors
-/// As [`solve`], and [`PlanError::Interrupted`] once `stop` is requested.
-pub fn solve_until(
-    request: &PlanRequest,
-    durations: &[f64],
-    stop: Option<&Stop>,
-) -> Result<Trajectory, PlanError> {
-    CorridorQp::build(request, durations)?
-        .solve_until(&QpSettings::default(), stop)
-        .map(|(trajectory, _)| trajectory)
-}
-
-/// Solver settings for [`CorridorQp::solve_with`]; the defaults are what [`solve`] uses.
+/// Solver settings for [`CorridorPlanner::solve`]; the defaults are what [`solve`] uses.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct QpSettings {
     /// Clarabel's absolute duality-gap tolerance, in the units of the normalised
@@ -175,10 +164,12 @@ pub struct QpSettings {
     pub static_regularization_constant: f64,
     /// Largest fraction of the step to the cone boundary per iteration.
     pub max_step_fraction: f64,
-    /// Keep the last solver of this thread and, for a problem with the same sparsity
-    /// pattern, only update its numbers: skips Clarabel's setup (KKT assembly, AMD
-    /// ordering, symbolic factorisation, equilibration). A cached solve that does not
-    /// end `Solved` is repeated from scratch before any error is reported.
+    /// Let the [`CorridorPlanner`] reuse the solver it kept from its last problem
+    /// when this one has the same sparsity pattern and settings (only its numbers
+    /// are updated: skips Clarabel's setup, the KKT assembly, AMD ordering, symbolic
+    /// factorisation and equilibration), and keep this problem's solver for the next.
+    /// A reused solve that does not end `Solved` is repeated from scratch before any
+    /// error is reported.
     pub reuse_structure: bool,
 }
 
@@ -222,8 +213,40 @@ impl QpSettings {
     }
 }
 
-/// The solver of the last problem solved on this thread, with what identifies its structure.
-struct CachedSolver {
+/// Solves corridor QPs and keeps the Clarabel solver of the last one for the next.
+///
+/// Replanning solves problems of one shape again and again; a planner given a
+/// problem with exactly the sparsity pattern (and [`QpSettings`]) of its last one
+/// only overwrites the solver's numbers, which skips Clarabel's setup (KKT assembly,
+/// AMD ordering, symbolic factorisation). The answer is the one a fresh solver
+/// gives. [`solve`] and [`crate::plan`] make a planner for the one call; keep one
+/// to share the setup between calls.
+///
+/// ```
+/// use nalgebra::Vector3;
+/// use quadcart_planner::corridor::{self, CorridorPlanner};
+/// use quadcart_planner::PlanRequest;
+///
+/// let waypoints = vec![Vector3::zeros(), Vector3::new(1.0, 1.0, 0.0), Vector3::new(2.0, 0.0, 0.5)];
+/// let mut request = PlanRequest::new(waypoints, vec![1.0, 1.0]);
+/// request.corridor = Some(vec![0.05, 0.05]);
+///
+/// let mut planner = CorridorPlanner::new();
+/// let first = planner.plan(&request, &[1.0, 1.0], None)?;
+/// // Replanning with other durations reuses the solver's setup...
+/// let again = planner.plan(&request, &[1.2, 0.9], None)?;
+/// // ...and gives exactly what a fresh solve gives.
+/// assert_eq!(again, corridor::solve(&request, &[1.2, 0.9])?);
+/// assert_eq!(first, corridor::solve(&request, &[1.0, 1.0])?);
+/// # Ok::<(), quadcart_planner::PlanError>(())
+/// ```
+#[derive(Default)]
+pub struct CorridorPlanner {
+    last: Option<KeptSolver>,
+}
+
+/// The solver of a planner's last problem, with what identifies its structure.
+struct KeptSolver {
     settings: QpSettings,
     p_colptr: Vec<usize>,
     p_rowval: Vec<usize>,
@@ -233,8 +256,193 @@ struct CachedSolver {
     solver: DefaultSolver<f64>,
 }
 
-thread_local! {
-    static CACHE: RefCell<Option<CachedSolver>> = const { RefCell::new(None) };
+impl KeptSolver {
+    /// Whether `qp` with `settings` has this solver's structure.
+    fn fits(&self, qp: &CorridorQp, settings: &QpSettings) -> bool {
+        self.settings == *settings
+            && self.equalities == qp.equalities
+            && self.p_colptr == qp.p.colptr
+            && self.p_rowval == qp.p.rowval
+            && self.a_colptr == qp.a.colptr
+            && self.a_rowval == qp.a.rowval
+    }
+}
+
+impl fmt::Debug for CorridorPlanner {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.debug_struct("CorridorPlanner")
+            .field("keeps_a_solver", &self.last.is_some())
+            .finish()
+    }
+}
+
+impl CorridorPlanner {
+    /// A planner without a solver yet.
+    #[must_use]
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Builds the QP of `request` with segment `durations` (s) and solves it with
+    /// the default [`QpSettings`], asking `stop` (if any) before each attempt and
+    /// between Clarabel's iterations whether to give up.
+    ///
+    /// # Errors
+    /// As [`solve`], and [`PlanError::Interrupted`] once `stop` is requested.
+    pub fn plan(
+        &mut self,
+        request: &PlanRequest,
+        durations: &[f64],
+        stop: Option<&Stop>,
+    ) -> Result<Trajectory, PlanError> {
+        let qp = CorridorQp::build(request, durations)?;
+        self.solve(&qp, &QpSettings::default(), stop)
+            .map(|(trajectory, _)| trajectory)
+    }
+
+    /// Solves `qp` with `settings` and assembles the trajectory; also returns where
+    /// the time went. Asks `stop` (if any) before each attempt and between
+    /// Clarabel's iterations whether to give up.
+    ///
+    /// # Errors
+    /// As [`solve`], and [`PlanError::Interrupted`] once `stop` is requested.
+    pub fn solve(
+        &mut self,
+        qp: &CorridorQp,
+        settings: &QpSettings,
+        stop: Option<&Stop>,
+    ) -> Result<(Trajectory, SolveStats), PlanError> {
+        let (y, stats) = self.solve_scaled(qp, settings, stop)?;
+        Ok((qp.trajectory(&y)?, stats))
+    }
+
+    /// Runs Clarabel and checks its status; returns the scaled unknowns.
+    fn solve_scaled(
+        &mut self,
+        qp: &CorridorQp,
+        settings: &QpSettings,
+        stop: Option<&Stop>,
+    ) -> Result<(Vec<f64>, SolveStats), PlanError> {
+        if qp.variables() == 0 {
+            // Everything is fixed: nothing to solve (and nothing to violate but the data).
+            return if qp.b.iter().all(|x| *x >= 0.0) {
+                Ok((Vec::new(), SolveStats::default()))
+            } else {
+                Err(qp.infeasible())
+            };
+        }
+        // Fast first; then, only if that fails or its solution does not verify (Clarabel's
+        // tolerances are relative to the size of the iterates, which on badly scaled
+        // problems can hide a real violation), with equilibration, then also with much
+        // tighter tolerances. A returned solution always satisfies every corridor row.
+        let equilibrated = QpSettings {
+            equilibrate: true,
+            reuse_structure: false,
+            ..*settings
+        };
+        let tight = QpSettings {
+            tol_gap_abs: settings.tol_gap_abs.min(1e-12),
+            tol_gap_rel: settings.tol_gap_rel.min(1e-12),
+            tol_feas: settings.tol_feas.min(1e-12),
+            iterative_refinement: true,
+            max_iter: settings.max_iter.max(400),
+            ..equilibrated
+        };
+        let first = [
+            Some(*settings),
+            (!settings.equilibrate).then_some(equilibrated),
+        ];
+        for current in first.iter().flatten() {
+            if stop.is_some_and(Stop::requested) {
+                return Err(PlanError::Interrupted);
+            }
+            match self.solve_verified(qp, current, stop) {
+                Err(PlanError::Interrupted) => return Err(PlanError::Interrupted),
+                Err(_) => {}
+                solved => return solved,
+            }
+        }
+        if stop.is_some_and(Stop::requested) {
+            return Err(PlanError::Interrupted);
+        }
+        self.solve_verified(qp, &tight, stop)
+    }
+
+    /// One solve whose solution satisfies every corridor row ([`VIOLATION_TOLERANCE`]).
+    fn solve_verified(
+        &mut self,
+        qp: &CorridorQp,
+        settings: &QpSettings,
+        stop: Option<&Stop>,
+    ) -> Result<(Vec<f64>, SolveStats), PlanError> {
+        let (y, stats) = self.solve_once(qp, settings, stop)?;
+        match qp.violation_error(&y) {
+            None => Ok((y, stats)),
+            Some(error) => Err(error),
+        }
+    }
+
+    /// One solve with the kept solver or a fresh one.
+    fn solve_once(
+        &mut self,
+        qp: &CorridorQp,
+        settings: &QpSettings,
+        stop: Option<&Stop>,
+    ) -> Result<(Vec<f64>, SolveStats), PlanError> {
+        if settings.reuse_structure
+            && let Some(result) = self.solve_kept(qp, settings, stop)
+        {
+            return result;
+        }
+        let start = Instant::now();
+        let mut solver = qp.new_solver(settings)?;
+        let setup_seconds = start.elapsed().as_secs_f64();
+        let result = qp.run(&mut solver, setup_seconds, stop);
+        if settings.reuse_structure {
+            self.last = Some(KeptSolver {
+                settings: *settings,
+                p_colptr: qp.p.colptr.clone(),
+                p_rowval: qp.p.rowval.clone(),
+                a_colptr: qp.a.colptr.clone(),
+                a_rowval: qp.a.rowval.clone(),
+                equalities: qp.equalities,
+                solver,
+            });
+        }
+        result
+    }
+
+    /// Solves with the kept solver if it has this problem's structure; `None` if
+    /// there is none or its solve did not end `Solved` (it is then dropped).
+    fn solve_kept(
+        &mut self,
+        qp: &CorridorQp,
+        settings: &QpSettings,
+        stop: Option<&Stop>,
+    ) -> Option<Result<(Vec<f64>, SolveStats), PlanError>> {
+        let kept = self.last.as_mut().filter(|kept| kept.fits(qp, settings))?;
+        let start = Instant::now();
+        let solver = &mut kept.solver;
+        let updated = solver.update_P(&qp.p.nzval).is_ok()
+            && solver.update_q(&qp.q).is_ok()
+            && solver.update_A(&qp.a.nzval).is_ok()
+            && solver.update_b(&qp.b).is_ok();
+        if !updated {
+            self.last = None;
+            return None;
+        }
+        let setup_seconds = start.elapsed().as_secs_f64();
+        let result = qp.run(solver, setup_seconds, stop);
+        if result
+            .as_ref()
+            .is_err_and(|e| !matches!(e, PlanError::Interrupted))
+        {
+            // Possibly the equilibration of an earlier problem: start afresh.
+            self.last = None;
+            return None;
+        }
+        Some(result)
+    }
 }
 
 /// Where the time of one solve went.
@@ -314,8 +522,8 @@ const SKEW_LIMIT: f64 = 0.9;
 /// The assembled QP of one request, ready for Clarabel: `min ½ yᵀ P y + qᵀ y`
 /// subject to `A y + s = b`, `s` in `{0}ᵉ × ℝ₊ⁱ`.
 ///
-/// [`CorridorQp::build`] and [`CorridorQp::solve`] are separate so that the cost
-/// of building the problem can be measured apart from the solve.
+/// [`CorridorQp::build`] and [`CorridorPlanner::solve`] are separate so that the
+/// cost of building the problem can be measured apart from the solve.
 #[derive(Debug, Clone)]
 pub struct CorridorQp {
     waypoints: Vec<Vector3<f64>>,
@@ -479,7 +687,8 @@ impl CorridorQp {
         (self.p.nzval.len(), self.a.nzval.len())
     }
 
-    /// Solves the QP with the default [`QpSettings`] and assembles the trajectory.
+    /// Solves the QP with the default [`QpSettings`] and a fresh solver, and
+    /// assembles the trajectory.
     ///
     /// # Errors
     /// As [`solve`].
@@ -488,115 +697,13 @@ impl CorridorQp {
             .map(|(trajectory, _)| trajectory)
     }
 
-    /// Solves the QP with the given settings; also returns where the time went.
+    /// Solves the QP with the given settings and a fresh solver; also returns
+    /// where the time went. [`CorridorPlanner::solve`] reuses a solver.
     ///
     /// # Errors
     /// As [`solve`].
     pub fn solve_with(&self, settings: &QpSettings) -> Result<(Trajectory, SolveStats), PlanError> {
-        self.solve_until(settings, None)
-    }
-
-    /// [`CorridorQp::solve_with`], asking `stop` (if any) before each attempt and
-    /// between Clarabel's iterations whether to give up.
-    ///
-    /// # Errors
-    /// As [`solve`], and [`PlanError::Interrupted`] once `stop` is requested.
-    pub fn solve_until(
-        &self,
-        settings: &QpSettings,
-        stop: Option<&Stop>,
-    ) -> Result<(Trajectory, SolveStats), PlanError> {
-        let (y, stats) = self.solve_scaled(settings, stop)?;
-        Ok((self.trajectory(&y)?, stats))
-    }
-
-    /// Runs Clarabel and checks its status; returns the scaled unknowns.
-    fn solve_scaled(
-        &self,
-        settings: &QpSettings,
-        stop: Option<&Stop>,
-    ) -> Result<(Vec<f64>, SolveStats), PlanError> {
-        if self.variables() == 0 {
-            // Everything is fixed: nothing to solve (and nothing to violate but the data).
-            return if self.b.iter().all(|x| *x >= 0.0) {
-                Ok((Vec::new(), SolveStats::default()))
-            } else {
-                Err(PlanError::Infeasible {
-                    constraint: self.description.clone(),
-                })
-            };
-        }
-        // Fast first; then, only if that fails or its solution does not verify (Clarabel's
-        // tolerances are relative to the size of the iterates, which on badly scaled
-        // problems can hide a real violation), with equilibration, then also with much
-        // tighter tolerances. A returned solution always satisfies every corridor row.
-        let equilibrated = QpSettings {
-            equilibrate: true,
-            reuse_structure: false,
-            ..*settings
-        };
-        let tight = QpSettings {
-            tol_gap_abs: settings.tol_gap_abs.min(1e-12),
-            tol_gap_rel: settings.tol_gap_rel.min(1e-12),
-            tol_feas: settings.tol_feas.min(1e-12),
-            iterative_refinement: true,
-            max_iter: settings.max_iter.max(400),
-            ..equilibrated
-        };
-        let mut last_error = None;
-        for (attempt, current) in [*settings, equilibrated, tight].iter().enumerate() {
-            if attempt == 1 && settings.equilibrate {
-                continue;
-            }
-            if stop.is_some_and(Stop::requested) {
-                return Err(PlanError::Interrupted);
-            }
-            match self.solve_once(current, stop) {
-                Ok((y, stats)) => match self.violation_error(&y) {
-                    None => return Ok((y, stats)),
-                    Some(error) => last_error = Some(error),
-                },
-                Err(PlanError::Interrupted) => return Err(PlanError::Interrupted),
-                Err(error) => last_error = Some(error),
-            }
-        }
-        Err(last_error.unwrap_or_else(|| PlanError::Inaccurate {
-            status: "unknown".into(),
-            detail: "no solve was attempted".into(),
-        }))
-    }
-
-    /// One solve with this thread's cached solver or a fresh one.
-    fn solve_once(
-        &self,
-        settings: &QpSettings,
-        stop: Option<&Stop>,
-    ) -> Result<(Vec<f64>, SolveStats), PlanError> {
-        if settings.reuse_structure
-            && let Some(result) = self.solve_cached(settings, stop)
-        {
-            return result;
-        }
-        let start = Instant::now();
-        let mut solver = self.new_solver(settings)?;
-        let setup_seconds = start.elapsed().as_secs_f64();
-        let result = self.run(&mut solver, setup_seconds, stop);
-        if settings.reuse_structure {
-            CACHE.with(|cache| {
-                if let Ok(mut slot) = cache.try_borrow_mut() {
-                    *slot = Some(CachedSolver {
-                        settings: *settings,
-                        p_colptr: self.p.colptr.clone(),
-                        p_rowval: self.p.rowval.clone(),
-                        a_colptr: self.a.colptr.clone(),
-                        a_rowval: self.a.rowval.clone(),
-                        equalities: self.equalities,
-                        solver,
-                    });
-                }
-            });
-        }
-        result
+        CorridorPlanner::new().solve(self, settings, None)
     }
 
     /// A fresh Clarabel solver for this problem.
@@ -622,49 +729,6 @@ impl CorridorQp {
         })
     }
 
-    /// Solves with this thread's cached solver if it has this problem's structure;
-    /// `None` if there is none or its solve did not end `Solved`.
-    fn solve_cached(
-        &self,
-        settings: &QpSettings,
-        stop: Option<&Stop>,
-    ) -> Option<Result<(Vec<f64>, SolveStats), PlanError>> {
-        CACHE.with(|cache| {
-            let mut slot = cache.try_borrow_mut().ok()?;
-            let cached = slot.as_mut()?;
-            let same = cached.settings == *settings
-                && cached.equalities == self.equalities
-                && cached.p_colptr == self.p.colptr
-                && cached.p_rowval == self.p.rowval
-                && cached.a_colptr == self.a.colptr
-                && cached.a_rowval == self.a.rowval;
-            if !same {
-                return None;
-            }
-            let start = Instant::now();
-            let solver = &mut cached.solver;
-            let updated = solver.update_P(&self.p.nzval).is_ok()
-                && solver.update_q(&self.q).is_ok()
-                && solver.update_A(&self.a.nzval).is_ok()
-                && solver.update_b(&self.b).is_ok();
-            if !updated {
-                *slot = None;
-                return None;
-            }
-            let setup_seconds = start.elapsed().as_secs_f64();
-            let result = self.run(solver, setup_seconds, stop);
-            if result
-                .as_ref()
-                .is_err_and(|e| !matches!(e, PlanError::Interrupted))
-            {
-                // Possibly the equilibration of an earlier problem: start afresh.
-                *slot = None;
-                return None;
-            }
-            Some(result)
-        })
-    }
-
     /// Runs the iterations (asking `stop` after each) and checks the status.
     fn run(
         &self,
@@ -678,7 +742,7 @@ impl CorridorQp {
             solver.set_termination_callback(move |_| stop.requested());
         }
         solver.solve();
-        // The solver may be cached for the next problem, which brings its own stop.
+        // The solver may be kept for the next problem, which brings its own stop.
         solver.unset_termination_callback();
         let stats = SolveStats {
             setup_seconds,
@@ -702,14 +766,19 @@ impl CorridorQp {
             }
             SolverStatus::CallbackTerminated => Err(PlanError::Interrupted),
             SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => {
-                Err(PlanError::Infeasible {
-                    constraint: self.description.clone(),
-                })
+                Err(self.infeasible())
             }
             other => Err(PlanError::Inaccurate {
                 status: format!("{other:?}"),
                 detail: inaccurate_detail(other, &stats),
             }),
+        }
+    }
+
+    /// [`PlanError::Infeasible`] naming this problem's corridors.
+    fn infeasible(&self) -> PlanError {
+        PlanError::Infeasible {
+            constraint: self.description.clone(),
         }
     }
 

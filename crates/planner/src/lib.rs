@@ -29,6 +29,8 @@
 //! # Ok::<(), quadcart_planner::PlanError>(())
 //! ```
 
+use std::cell::RefCell;
+
 pub mod corridor;
 pub mod error;
 pub mod feasibility;
@@ -61,6 +63,10 @@ pub enum Method {
 }
 
 /// Plans a trajectory.
+///
+/// Corridor problems are solved by a [`corridor::CorridorPlanner`] of this call's
+/// own, which the solves of a duration refinement share; to share Clarabel's setup
+/// between calls when replanning, keep a [`corridor::CorridorPlanner`].
 ///
 /// # Errors
 /// [`PlanError::InvalidInput`] for malformed requests, [`PlanError::Infeasible`]
@@ -101,13 +107,15 @@ fn plan_stoppable(
         Some(d) => d.clone(),
         None => timing::allocate(request)?,
     };
+    // One corridor planner for every solve of this call (refinement repeats the shape).
+    let planner = RefCell::new(corridor::CorridorPlanner::new());
     let solve = |durations: &[f64]| {
         if stop.is_some_and(Stop::requested) {
             return Err(PlanError::Interrupted);
         }
         match (method, request.has_corridor()) {
             (Method::Auto, false) => hermite::solve(request, durations),
-            _ => corridor::solve_until(request, durations, stop),
+            _ => planner.borrow_mut().plan(request, durations, stop),
         }
     };
     let durations = match (request.durations.is_none(), request.time_penalty) {

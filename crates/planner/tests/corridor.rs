@@ -4,7 +4,7 @@
 
 use nalgebra::{Matrix3, Vector3};
 use proptest::prelude::*;
-use quadcart_planner::corridor::{self, CorridorQp, Formulation};
+use quadcart_planner::corridor::{self, CorridorPlanner, CorridorQp, Formulation};
 use quadcart_planner::{
     CorridorMode, EndConditions, Method, PlanError, PlanRequest, Trajectory, plan, plan_with,
 };
@@ -331,6 +331,27 @@ fn an_infeasible_corridor_is_an_error_naming_it() {
         message.starts_with("infeasible: corridor constraints (sampled, n_c = 10"),
         "{message}"
     );
+}
+
+#[test]
+fn a_corridor_planner_reusing_its_solver_gives_what_a_fresh_one_gives() {
+    let mut planner = CorridorPlanner::new();
+    for mode in [CorridorMode::Sampled, CorridorMode::Guaranteed] {
+        let request = with_corridor(unit_steps(6, 7), 0.05, mode, 8);
+        // Same structure, other durations (as when replanning), then another structure.
+        for durations in [
+            vec![1.0; 6],
+            vec![0.8, 1.3, 1.0, 0.6, 1.1, 1.0],
+            vec![1.0; 6],
+        ] {
+            let kept = planner.plan(&request, &durations, None).unwrap();
+            assert_eq!(
+                kept,
+                corridor::solve(&request, &durations).unwrap(),
+                "{mode:?}"
+            );
+        }
+    }
 }
 
 #[test]

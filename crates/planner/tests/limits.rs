@@ -7,6 +7,7 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use nalgebra::Vector3;
 use quadcart_core::Vehicle;
 use quadcart_core::cart::CartProfile;
+use quadcart_planner::corridor::CorridorPlanner;
 use quadcart_planner::feasibility::{FeasibilityLimits, MAX_SAMPLES, check_samples_per_segment};
 use quadcart_planner::{
     CorridorMode, MAX_COORDINATE, MAX_CORRIDOR_POINTS, MAX_CORRIDOR_SAMPLES,
@@ -117,12 +118,18 @@ fn a_requested_stop_ends_the_plan_between_solver_iterations() {
     let free = plan(&request).unwrap();
     assert_eq!(stopped.cost().to_bits(), free.cost().to_bits());
     assert!(never_asked.load(Ordering::SeqCst) > 3);
-    // The stopped solve left nothing behind: the next plan (same structure,
-    // the thread's cached solver) is unaffected.
-    assert_eq!(
-        plan(&request).unwrap().cost().to_bits(),
-        free.cost().to_bits()
-    );
+    // A planner whose solve was stopped keeps its solver; the next plan of the
+    // same structure with it is unaffected.
+    let mut planner = CorridorPlanner::new();
+    let durations = request.durations.clone().unwrap();
+    let asked = Arc::new(AtomicUsize::new(0));
+    let counter = Arc::clone(&asked);
+    let stop = Stop::new(move || counter.fetch_add(1, Ordering::SeqCst) >= 2);
+    assert!(matches!(
+        planner.plan(&request, &durations, Some(&stop)),
+        Err(PlanError::Interrupted)
+    ));
+    assert_eq!(planner.plan(&request, &durations, None).unwrap(), free);
 }
 
 #[test]
