@@ -105,8 +105,9 @@
 //!
 //! # Status
 //! Anything but `Solved` is an error: `PrimalInfeasible` / `AlmostPrimalInfeasible`
-//! become [`PlanError::Infeasible`] naming the corridor constraints, every other
-//! status [`PlanError::Inaccurate`]; no trajectory is returned.
+//! become [`PlanError::Infeasible`] naming the constrained segments and the
+//! [`CorridorMode`], every other status [`PlanError::Inaccurate`] with the
+//! [`SolverStatus`] and the iterations; no trajectory is returned.
 //!
 //! Without any finite corridor the same QP is the unconstrained problem (used by
 //! [`crate::Method::Qp`] to cross-check the banded solver).
@@ -115,9 +116,12 @@ use std::fmt;
 use std::time::Instant;
 
 use clarabel::algebra::CscMatrix;
-use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, SolverStatus, SupportedConeT};
+use clarabel::solver::{
+    DefaultSettings, DefaultSolver, IPSolver, SolverStatus as ClarabelStatus, SupportedConeT,
+};
 use nalgebra::{DMatrix, Matrix3, Vector3};
 
+use crate::error::{Inaccuracy, SolverStatus};
 use crate::polynomial;
 use crate::request::CorridorMode;
 use crate::scaling::Scaling;
@@ -376,7 +380,7 @@ impl CorridorPlanner {
         stop: Option<&Stop>,
     ) -> Result<(Vec<f64>, SolveStats), PlanError> {
         let (y, stats) = self.solve_once(qp, settings, stop)?;
-        match qp.violation_error(&y) {
+        match qp.violation_error(&y, &stats) {
             None => Ok((y, stats)),
             Some(error) => Err(error),
         }
@@ -553,8 +557,11 @@ pub struct CorridorQp {
     row_meta: Vec<(usize, f64, f64)>,
     /// The scaled cost of the problem without corridors.
     unconstrained_cost: f64,
-    /// Constraint description for error messages.
-    description: String,
+    /// The constrained segments, how their corridors are imposed and at how many
+    /// points per segment, for [`PlanError::Infeasible`].
+    constrained: Vec<usize>,
+    mode: CorridorMode,
+    points: usize,
 }
 
 impl CorridorQp {
@@ -625,7 +632,6 @@ impl CorridorQp {
         p.colptr.resize(nvar + 1, p_end);
         q.resize(nvar, 0.0);
 
-        let description = describe(request, &segments.constrained);
         Ok(Self {
             waypoints: request.waypoints.clone(),
             corridor: request.corridor.clone(),
@@ -646,7 +652,9 @@ impl CorridorQp {
             equalities: rows.equalities,
             row_meta: rows.meta,
             unconstrained_cost,
-            description,
+            constrained: segments.constrained,
+            mode: request.corridor_mode,
+            points: functionals.nrows(),
         })
     }
 
@@ -724,8 +732,11 @@ impl CorridorQp {
             settings.clarabel(!self.b.is_empty()),
         )
         .map_err(|e| PlanError::Inaccurate {
-            status: "setup failed".into(),
-            detail: format!("Clarabel rejected the problem data: {e}"),
+            status: SolverStatus::Unsolved,
+            iterations: 0,
+            reason: Inaccuracy::Rejected {
+                message: e.to_string(),
+            },
         })
     }
 
@@ -750,50 +761,49 @@ impl CorridorQp {
             iterations: solver.solution.iterations,
             kkt_nonzeros: (solver.info.linsolver.nnzA, solver.info.linsolver.nnzL),
         };
-        let status = solver.solution.status;
-        match status {
+        let inaccurate = |status, reason| PlanError::Inaccurate {
+            status,
+            iterations: stats.iterations,
+            reason,
+        };
+        match status_of(solver.solution.status) {
             SolverStatus::Solved => {
                 let y = solver.solution.x.clone();
                 if y.len() == self.variables() && y.iter().all(|x| x.is_finite()) {
                     Ok((y, stats))
                 } else {
-                    Err(PlanError::Inaccurate {
-                        status: format!("{status:?}"),
-                        detail: "Clarabel reported success but returned a non-finite solution"
-                            .into(),
-                    })
+                    Err(inaccurate(SolverStatus::Solved, Inaccuracy::NonFinite))
                 }
             }
             SolverStatus::CallbackTerminated => Err(PlanError::Interrupted),
             SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => {
                 Err(self.infeasible())
             }
-            other => Err(PlanError::Inaccurate {
-                status: format!("{other:?}"),
-                detail: inaccurate_detail(other, &stats),
-            }),
+            other => Err(inaccurate(other, Inaccuracy::Status)),
         }
     }
 
     /// [`PlanError::Infeasible`] naming this problem's corridors.
     fn infeasible(&self) -> PlanError {
         PlanError::Infeasible {
-            constraint: self.description.clone(),
+            segments: self.constrained.clone(),
+            mode: self.mode,
+            points: self.points,
         }
     }
 
-    /// [`PlanError::Inaccurate`] if `y` violates a corridor row by more than
-    /// [`VIOLATION_TOLERANCE`] of its width.
-    fn violation_error(&self, y: &[f64]) -> Option<PlanError> {
+    /// [`PlanError::Inaccurate`] if `y` (solved in `stats.iterations`) violates a
+    /// corridor row by more than [`VIOLATION_TOLERANCE`] of its width.
+    fn violation_error(&self, y: &[f64], stats: &SolveStats) -> Option<PlanError> {
         let ((excess, metres, fraction), segment) = self.worst_violation(y);
-        (excess > 0.0).then(|| PlanError::Inaccurate {
-            status: "Solved".into(),
-            detail: format!(
-                "Clarabel reported success, but the corridor of segment {segment} is violated by \
-                 {metres:.3e} m ({fraction:.1e} of its width), also with equilibration and tolerances of 1e-12: \
-                 the problem is too badly scaled (segment lengths, durations or widths spanning \
-                 too many orders of magnitude)"
-            ),
+        (excess > 0.0).then_some(PlanError::Inaccurate {
+            status: SolverStatus::Solved,
+            iterations: stats.iterations,
+            reason: Inaccuracy::CorridorViolated {
+                segment,
+                metres,
+                fraction,
+            },
         })
     }
 
@@ -1571,52 +1581,20 @@ fn drop_round_off(mut e: DMatrix<f64>) -> DMatrix<f64> {
     e
 }
 
-/// "corridor constraints (sampled, n_c = 10 per segment, on segments 1-2) together with the fixed end derivatives".
-fn describe(request: &PlanRequest, constrained: &[usize]) -> String {
-    let mode = match request.corridor_mode {
-        CorridorMode::Sampled => format!("sampled, n_c = {} per segment", request.corridor_samples),
-        CorridorMode::Guaranteed => {
-            "guaranteed, all Bernstein control points of the offset".to_string()
-        }
-    };
-    let mut ranges: Vec<String> = Vec::new();
-    let mut iter = constrained.iter().copied().peekable();
-    while let Some(first) = iter.next() {
-        let mut last = first;
-        while iter.peek() == Some(&(last + 1)) {
-            last += 1;
-            iter.next();
-        }
-        ranges.push(if first == last {
-            first.to_string()
-        } else {
-            format!("{first}-{last}")
-        });
+/// The planner's name for Clarabel's status.
+fn status_of(status: ClarabelStatus) -> SolverStatus {
+    match status {
+        ClarabelStatus::Unsolved => SolverStatus::Unsolved,
+        ClarabelStatus::Solved => SolverStatus::Solved,
+        ClarabelStatus::PrimalInfeasible => SolverStatus::PrimalInfeasible,
+        ClarabelStatus::DualInfeasible => SolverStatus::DualInfeasible,
+        ClarabelStatus::AlmostSolved => SolverStatus::AlmostSolved,
+        ClarabelStatus::AlmostPrimalInfeasible => SolverStatus::AlmostPrimalInfeasible,
+        ClarabelStatus::AlmostDualInfeasible => SolverStatus::AlmostDualInfeasible,
+        ClarabelStatus::MaxIterations => SolverStatus::MaxIterations,
+        ClarabelStatus::MaxTime => SolverStatus::MaxTime,
+        ClarabelStatus::NumericalError => SolverStatus::NumericalError,
+        ClarabelStatus::InsufficientProgress => SolverStatus::InsufficientProgress,
+        ClarabelStatus::CallbackTerminated => SolverStatus::CallbackTerminated,
     }
-    if ranges.is_empty() {
-        return "the waypoint, continuity and end conditions".to_string();
-    }
-    format!(
-        "corridor constraints ({mode}, on segments {} (0-based indices into `corridor`)) together with the fixed end derivatives",
-        ranges.join(", ")
-    )
-}
-
-/// What a status other than `Solved` or primal infeasibility means for the plan.
-fn inaccurate_detail(status: SolverStatus, stats: &SolveStats) -> String {
-    let what = match status {
-        SolverStatus::AlmostSolved => "the solution only reached Clarabel's reduced accuracy",
-        SolverStatus::MaxIterations => "the iteration limit was reached before convergence",
-        SolverStatus::MaxTime => "the time limit was reached before convergence",
-        SolverStatus::DualInfeasible | SolverStatus::AlmostDualInfeasible => {
-            "the QP looked unbounded, which a nonnegative cost cannot be: numerical trouble"
-        }
-        SolverStatus::NumericalError => "the KKT factorisation failed",
-        SolverStatus::InsufficientProgress => "the interior-point iterations stalled",
-        _ => "the solver did not finish",
-    };
-    format!(
-        "{what} after {} iterations; no trajectory is returned",
-        stats.iterations
-    )
 }

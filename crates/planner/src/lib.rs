@@ -43,7 +43,7 @@ pub mod timing;
 pub mod trajectory;
 pub mod yaw;
 
-pub use error::PlanError;
+pub use error::{Inaccuracy, PlanError, SolverStatus};
 pub use request::{
     CorridorMode, EndConditions, MAX_COORDINATE, MAX_CORRIDOR_POINTS, MAX_CORRIDOR_SAMPLES,
     MAX_REFINED_CORRIDOR_WORK, MAX_SEGMENT_DURATION, MAX_SEGMENTS, MIN_CORRIDOR_WIDTH,

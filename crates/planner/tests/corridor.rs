@@ -311,11 +311,22 @@ fn pointing_out_of_the_corridor(mode: CorridorMode) -> PlanRequest {
 fn an_infeasible_corridor_is_an_error_naming_it() {
     for mode in [CorridorMode::Sampled, CorridorMode::Guaranteed] {
         let request = pointing_out_of_the_corridor(mode);
+        // Sampled: n_c = 10 points; guaranteed: the n − 1 = 6 interior control points.
+        let points = if mode == CorridorMode::Sampled { 10 } else { 6 };
         match plan(&request) {
-            Err(PlanError::Infeasible { constraint }) => {
-                assert!(constraint.contains("corridor"), "{constraint}");
-                assert!(constraint.contains("segments 1"), "{constraint}");
-                assert!(constraint.contains("end derivatives"), "{constraint}");
+            Err(error @ PlanError::Infeasible { .. }) => {
+                assert_eq!(
+                    error,
+                    PlanError::Infeasible {
+                        segments: vec![1],
+                        mode,
+                        points
+                    }
+                );
+                let message = error.to_string();
+                assert!(message.contains("corridor"), "{message}");
+                assert!(message.contains("segments 1"), "{message}");
+                assert!(message.contains("end derivatives"), "{message}");
             }
             other => panic!("{mode:?}: expected Infeasible, got {other:?}"),
         }
@@ -624,7 +635,9 @@ proptest! {
                 }
                 prop_assert!(trajectory.cost().is_finite() && trajectory.cost() >= 0.0);
             }
-            Err(PlanError::Infeasible { constraint }) => prop_assert!(constraint.contains("corridor")),
+            Err(PlanError::Infeasible { segments, mode, .. }) => {
+                prop_assert!(!segments.is_empty() && mode == request.corridor_mode);
+            }
             Err(PlanError::Inaccurate { .. }) => {}
             Err(other) => prop_assert!(false, "unexpected error {other}"),
         }
