@@ -1,0 +1,137 @@
+//! From the knot derivatives to the trajectory: every segment's power
+//! coefficients `c = M z` from its Hermite data `z` ([`super::constants`](mod@super::constants)), in SI
+//! units and local seconds (the nondimensional time and length of (4.4) undone, as
+//! [`Scaling::to_seconds`]), and the cost as `Σ_q w_q (x⁽ᵏ⁾(τ_q))²` with the
+//! `k`-point Gauss-Legendre rule, exact for the degree `2k − 2` integrand and a sum
+//! of squares, so that it keeps its relative accuracy where the quadratic form
+//! `dᵀ G d` would cancel (nearly straight trajectories). An optimum that swings
+//! more than [`MAX_SWING`] times the waypoint spread is refused.
+
+use nalgebra::{SMatrix, SVector};
+use quadcart_core::error::Sig;
+
+use super::MAX_SWING;
+use super::constants::{Constants, MAX_PARAMETERS};
+use crate::PlanError;
+use crate::request::MAX_DERIVATIVE;
+use crate::scaling::Scaling;
+
+/// Where the coefficients of a batch of axes go, and how to convert them.
+pub(super) struct Output<'a, const A: usize> {
+    /// The whole coefficient buffer.
+    pub(super) coefficients: &'a mut [f64],
+    /// Distance between the blocks of consecutive segments.
+    pub(super) segment_stride: usize,
+    /// Offset of each axis' `n + 1` coefficients inside a segment's block.
+    pub(super) axis_offset: [usize; A],
+    /// The axis of [`Scaling::origin`] for each axis of the batch.
+    pub(super) scaling_axis: [usize; A],
+    /// Polynomial degree `n`.
+    pub(super) degree: usize,
+    pub(super) scaling: &'a Scaling,
+}
+
+/// Rebuilds every segment's coefficients from its Hermite data, converts them to
+/// seconds into `out` (`c_j = L c̃_j / Tᵢʲ` plus the origin on `c_0`, as
+/// [`Scaling::to_seconds`], with multiplications) and returns the scaled cost.
+pub(super) fn write_segments<const B: usize, const A: usize>(
+    constants: &Constants,
+    durations: &[f64],
+    inverse_time: f64,
+    position: &impl Fn(usize) -> SVector<f64, A>,
+    knots: &[SMatrix<f64, B, A>],
+    out: &mut Output<'_, A>,
+) -> Result<f64, PlanError> {
+    let k = B + 1;
+    let h = 2 * k;
+    let n1 = out.degree + 1;
+    // Column `col` of the stacked map z ↦ [c̃_k … c̃_{2k−1}, √w_q x⁽ᵏ⁾(τ_q) …]: the
+    // rows r < k of M are z_r / r! (the Taylor coefficients at 0), so only the
+    // rows k..2k of M are needed, then the k-th derivative at the Gauss nodes.
+    // Stored by column so that the products vectorise over the rows.
+    let mut map = [[0.0; 2 * MAX_DERIVATIVE]; MAX_PARAMETERS];
+    let mut inverse_factorial = [1.0; MAX_DERIVATIVE];
+    for r in 0..k {
+        for col in 0..h {
+            map[col][r] = constants.to_power[(k + r) * h + col];
+            map[col][k + r] = constants.kth_at_nodes[r * h + col];
+        }
+        inverse_factorial[r] = constants.to_power[r * h + r];
+    }
+    let length = out.scaling.length;
+    let mut cost = 0.0;
+    let mut p_a = position(0);
+    for (i, &duration) in durations.iter().enumerate() {
+        let p_b = position(i + 1);
+        let t = duration * inverse_time;
+        let mut powers = [1.0; MAX_DERIVATIVE];
+        for r in 1..k {
+            powers[r] = powers[r - 1] * t;
+        }
+        let cost_scale = 1.0 / (powers[k - 1] * powers[k - 1] * t);
+        let inverse_duration = 1.0 / duration;
+        let mut to_si = [0.0; MAX_PARAMETERS];
+        to_si[0] = length;
+        for j in 1..h {
+            to_si[j] = to_si[j - 1] * inverse_duration;
+        }
+        let (u_a, u_b) = (&knots[i], &knots[i + 1]);
+        // Hermite data in τ, z[axis][parameter].
+        let mut z = [[0.0; MAX_PARAMETERS]; A];
+        for a in 0..A {
+            z[a][0] = p_a[a];
+            z[a][k] = p_b[a];
+            for c in 0..B {
+                z[a][c + 1] = u_a[(c, a)] * powers[c + 1];
+                z[a][k + c + 1] = u_b[(c, a)] * powers[c + 1];
+            }
+        }
+        let mut mapped = [[0.0; 2 * MAX_DERIVATIVE]; A];
+        for a in 0..A {
+            let mut acc = [0.0; 2 * MAX_DERIVATIVE];
+            for col in 0..h {
+                let zc = z[a][col];
+                for (sum, m) in acc.iter_mut().zip(&map[col]).take(h) {
+                    *sum += m * zc;
+                }
+            }
+            mapped[a] = acc;
+        }
+        let mut squares = 0.0;
+        for a in 0..A {
+            let start = i * out.segment_stride + out.axis_offset[a];
+            let target = &mut out.coefficients[start..start + n1];
+            let mut swing = 0.0;
+            for r in 0..k {
+                let low = z[a][r] * inverse_factorial[r];
+                let upper = mapped[a][r];
+                swing += low.abs() + upper.abs();
+                target[r] = low * to_si[r];
+                target[k + r] = upper * to_si[k + r];
+                squares += mapped[a][k + r] * mapped[a][k + r];
+            }
+            target[0] += out.scaling.origin[out.scaling_axis[a]];
+            target[h..].fill(0.0);
+            if !swing.is_finite() {
+                return Err(PlanError::Singular {
+                    detail: format!(
+                        "the optimum on segment {i} overflows (the fixed end derivatives are too large \
+                         for the waypoint spread and durations)"
+                    ),
+                });
+            }
+            if swing > MAX_SWING {
+                return Err(PlanError::Singular {
+                    detail: format!(
+                        "the optimum on segment {i} swings {} times the waypoint spread, too far to \
+                         represent (adjacent segment durations differ too much)",
+                        Sig(swing)
+                    ),
+                });
+            }
+        }
+        cost += squares * cost_scale;
+        p_a = p_b;
+    }
+    Ok(cost)
+}

@@ -1,0 +1,569 @@
+//! The unconstrained minimum-derivative problem as one banded linear solve,
+//! `O(m)` in the number of segments (thesis 4.2-4.3, (4.6)-(4.22), without
+//! corridors).
+//!
+//! # Why not the QP of (4.3)
+//! Without inequality constraints the optimum is characterised completely by
+//! its optimality conditions, and those are much smaller than the QP. The
+//! Euler-Lagrange equation of `∫ (x⁽ᵏ⁾)² dt` is `x⁽²ᵏ⁾ = 0`, so on every segment
+//! the optimum is a polynomial of degree `2k − 1` (any degree `n ≥ 2k − 1`
+//! contains it; higher coefficients come out zero). A polynomial of degree
+//! `2k − 1` on `[0, 1]` is fixed by its *Hermite data*, the derivatives
+//! `0..k−1` at both ends, so the whole trajectory is fixed by the positions at
+//! the knots (given) and the derivatives `1..k−1` at the knots (unknown).
+//! Continuity of derivatives `1..k−1` (4.18)-(4.21) then holds by construction.
+//!
+//! # The system
+//! In scaled units ([`Scaling`]: positions `(p − origin)/L`, times `t/T₀`, the
+//! nondimensional time of (4.4)) a segment of scaled duration `T̃` with
+//! Hermite data `d = [x(0), x'(0), …, x⁽ᵏ⁻¹⁾(0), x(1), …]` (derivatives in scaled
+//! time) has `τ`-derivatives `S d`, `S = diag(T̃ʳ)`, and costs
+//! `dᵀ S G S d / T̃^(2k−1)` (4.7), with the exponent `2k − 1` of erratum 8.
+//! `G = Mᵀ H M` is the cost (4.9) of the Hermite basis on `[0, 1]`, the matrix
+//! [`polynomial::hermite_to_power`](crate::polynomial::hermite_to_power) and
+//! [`polynomial::hessian`](crate::polynomial::hessian) give for
+//! `n = 2k − 1`; here both `M` and `G` are built in exact integer arithmetic
+//! from the closed form of the Hermite basis, because the numerical inverse
+//! loses up to `1e-10` for `k = 6`, which the derivative blocks amplify. Each
+//! knot's derivatives appear in the two segments next to it, so the gradient of
+//! the total cost with respect to the unknown derivatives is a symmetric
+//! positive definite block-tridiagonal system with `(k−1) × (k−1)` blocks: the
+//! same matrix for every axis, one right-hand side per axis. Fixed end
+//! derivatives are moved to the right-hand side (their rows and columns become
+//! identity, which keeps the matrix symmetric); free ones are unknowns like
+//! interior ones, which yields the natural boundary conditions there
+//! (derivative `2k − 1 − r` vanishes where derivative `r` is free).
+//!
+//! # Two sweeps, both `O(m)`
+//! - **Block Cholesky** (block Thomas) on the normal equations: the fast path,
+//!   used when the longest segment is at most a `k`-dependent multiple of the
+//!   shortest (100 for `k = 3`, 10 for `k = 4`, 3 for `k = 5`, 1.5 for `k = 6`,
+//!   any ratio for `k ≤ 2`), where it keeps the knot derivatives to `1e-10`.
+//! - **Square-root (QR)**: the same optimum as the least-squares problem
+//!   `min Σᵢ ‖Fᵢ dᵢ‖²` (each segment's `k`-th derivative at its Gauss nodes),
+//!   eliminated knot by knot with Householder reflections. A segment much
+//!   shorter than its neighbours makes the normal equations cancel (their
+//!   condition grows like the duration ratio to the power `2k − 3`); working on
+//!   the factor needs only about the square root of that. Used for the other
+//!   problems and whenever a Cholesky pivot cancels.
+//!
+//! # Honest failure
+//! [`PlanError::Singular`] when the optimum is not unique (free end derivatives
+//! and too few waypoints to pin a polynomial of degree `k − 1`), when the QR
+//! sweep estimates that fewer than about six digits of the knot derivatives are
+//! left (from its smallest diagonal relative to its column, calibrated against
+//! exact rational solves), and when the optimum swings so far beyond the
+//! waypoints (more than [`MAX_SWING`] times their spread) that its power
+//! coefficients could not reproduce them in floating point. Measured: `k = 4`
+//! keeps `1e-8` with one segment 1000 times shorter than its neighbours and is
+//! refused at `1e5`; `k = 5` keeps `1e-7` at 100; `k = 6` `1e-7` at 20.
+//!
+//! # Cost
+//! The cost is evaluated as `Σ_q w_q (x⁽ᵏ⁾(τ_q))²` with a `k`-point
+//! Gauss-Legendre rule, exact for the degree `2k − 2` integrand and a sum of
+//! squares, so it keeps its relative accuracy where the quadratic form `dᵀ G d`
+//! would cancel (nearly straight trajectories).
+//!
+//! # Layout
+//! `constants.rs` holds the exact Hermite constants and the Gauss rule,
+//! `cholesky.rs` the block Cholesky sweep, `qr.rs` the square-root sweep and
+//! `coefficients.rs` the conversion to power coefficients in seconds with the
+//! cost; this file the public [`solve`] and [`solve_scalar`], their shape checks
+//! and the choice of sweep.
+//!
+//! ```
+//! use nalgebra::Vector3;
+//! use quadcart_planner::{hermite, PlanRequest};
+//!
+//! // Rest to rest over a unit step in 1 s: the minimum-snap cost is 7!²/(3!² · 7) = 100800.
+//! let request = PlanRequest::new(vec![Vector3::zeros(), Vector3::x()], vec![1.0]);
+//! let trajectory = hermite::solve(&request, &[1.0])?;
+//! assert!((trajectory.cost() - 100800.0).abs() < 1e-7);
+//! assert!((trajectory.evaluate(0.5, 0)?.x - 0.5).abs() < 1e-12);
+//! # Ok::<(), quadcart_planner::PlanError>(())
+//! ```
+
+// Index loops mirror the matrix notation (rows, columns, derivative orders).
+#![allow(clippy::needless_range_loop)]
+
+mod cholesky;
+mod coefficients;
+mod constants;
+mod qr;
+
+use nalgebra::{SMatrix, SVector, Vector3};
+
+use self::cholesky::{CHOLESKY_MAX_RATIO, cholesky_sweep};
+use self::coefficients::{Output, write_segments};
+use self::constants::{Constants, constants};
+use self::qr::qr_sweep;
+use crate::request::{MAX_DEGREE, MAX_DERIVATIVE, check_duration};
+use crate::scaling::Scaling;
+use crate::{PlanError, PlanRequest, Trajectory};
+
+/// Largest allowed ratio of a segment's `Σ|c̃ⱼ|` (scaled `τ`-coefficients) to the
+/// spread of the waypoints: beyond it, evaluating the polynomial at the end of
+/// the segment could miss the waypoint by more than about `1e-9` of the spread
+/// (and the optimum flies a million times farther than the waypoints reach).
+pub const MAX_SWING: f64 = 1e6;
+
+/// Derivative conditions at one end in scaled units: which of derivatives
+/// `1..=B` are fixed (the same for every axis of a batch) and their values.
+#[derive(Debug, Clone, Copy)]
+struct EndFix<const B: usize, const A: usize> {
+    fixed: [bool; B],
+    values: SMatrix<f64, B, A>,
+}
+
+/// Writes the fixed end derivatives back into the first and last knots: the
+/// sweeps solve for them too, only to within rounding.
+fn restore_fixed_ends<const B: usize, const A: usize>(
+    knots: &mut [SMatrix<f64, B, A>],
+    start: &EndFix<B, A>,
+    end: &EndFix<B, A>,
+) {
+    let m = knots.len() - 1;
+    for c in 0..B {
+        if start.fixed[c] {
+            knots[0].row_mut(c).copy_from(&start.values.row(c));
+        }
+        if end.fixed[c] {
+            knots[m].row_mut(c).copy_from(&end.values.row(c));
+        }
+    }
+}
+
+fn singular(knot: usize) -> PlanError {
+    PlanError::Singular {
+        detail: format!(
+            "the derivatives at waypoint {knot} are undetermined or too ill-conditioned to trust \
+             (free end derivatives with too few waypoints, or adjacent segment durations that differ too much)"
+        ),
+    }
+}
+
+/// The core: derivatives `1..=B` at every knot for `A` axes at once, then the
+/// coefficients written to `out`; returns the scaled cost of the batch.
+///
+/// `durations` are in seconds, `inverse_time = 1 / T₀`, `position(j)` is the
+/// scaled position of knot `j`. Chooses the sweep: Cholesky on the normal
+/// equations when the durations are close enough ([`CHOLESKY_MAX_RATIO`]) and
+/// its pivots do not cancel, the square-root (QR) sweep otherwise.
+fn solve_batch<const B: usize, const A: usize>(
+    constants: &Constants,
+    durations: &[f64],
+    inverse_time: f64,
+    position: impl Fn(usize) -> SVector<f64, A>,
+    start: &EndFix<B, A>,
+    end: &EndFix<B, A>,
+    out: &mut Output<'_, A>,
+) -> Result<f64, PlanError> {
+    let (shortest, longest) = durations
+        .iter()
+        .fold((f64::INFINITY, 0.0_f64), |(lo, hi), t| {
+            (lo.min(*t), hi.max(*t))
+        });
+    let knots = if longest <= CHOLESKY_MAX_RATIO[B] * shortest {
+        cholesky_sweep(constants, durations, inverse_time, &position, start, end)
+    } else {
+        None
+    };
+    let knots = match knots {
+        Some(knots) => knots,
+        None => qr_sweep(constants, durations, inverse_time, &position, start, end)?,
+    };
+    write_segments(constants, durations, inverse_time, &position, &knots, out)
+}
+
+/// Checks what [`solve`] and [`solve_scalar`] rely on, so that they never panic.
+fn check_shape(
+    derivative: usize,
+    degree: usize,
+    knots: usize,
+    durations: &[f64],
+    end_rows: [usize; 2],
+) -> Result<(), PlanError> {
+    if !(1..=MAX_DERIVATIVE).contains(&derivative) {
+        return Err(PlanError::invalid(
+            "derivative",
+            format!("must be between 1 and {MAX_DERIVATIVE}, got {derivative}"),
+        ));
+    }
+    if degree < 2 * derivative - 1 || degree > MAX_DEGREE {
+        return Err(PlanError::invalid(
+            "degree",
+            format!(
+                "must be between 2·derivative − 1 = {} and {MAX_DEGREE}, got {degree}",
+                2 * derivative - 1
+            ),
+        ));
+    }
+    if knots < 2 || durations.len() + 1 != knots {
+        return Err(PlanError::invalid(
+            "durations",
+            format!(
+                "need one per segment for {knots} waypoints (at least 2), got {}",
+                durations.len()
+            ),
+        ));
+    }
+    for (i, t) in durations.iter().enumerate() {
+        check_duration(*t, || format!("durations[{i}]"))?;
+    }
+    for (name, rows) in ["start", "end"].into_iter().zip(end_rows) {
+        if rows != derivative - 1 {
+            return Err(PlanError::invalid(
+                name,
+                format!(
+                    "need derivatives 1..{} ({} rows), got {rows} rows",
+                    derivative - 1,
+                    derivative - 1
+                ),
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// Solves the unconstrained problem of `request` (its corridors are ignored)
+/// for the given segment `durations` (s): minimum `Σ_axes ∫ ‖dᵏp/dtᵏ‖² dt` with
+/// positions at the waypoints, derivatives `1..k−1` continuous and the end
+/// conditions of `request.start` / `request.end` (fixed values or free).
+///
+/// The three axes share one factorisation when their end conditions are fixed
+/// or free in the same components, otherwise each axis is solved on its own.
+/// The returned trajectory has degree `request.degree`; coefficients above
+/// `2k − 1` are zero.
+///
+/// # Errors
+/// [`PlanError::InvalidInput`] for malformed shapes or non-finite numbers;
+/// [`PlanError::Singular`] when the optimum is not unique (free ends with too
+/// few waypoints) or too ill-conditioned to compute (see the module docs).
+pub fn solve(request: &PlanRequest, durations: &[f64]) -> Result<Trajectory, PlanError> {
+    let k = request.derivative;
+    check_shape(
+        k,
+        request.degree,
+        request.waypoints.len(),
+        durations,
+        [request.start.rows.len(), request.end.rows.len()],
+    )?;
+    if let Some(i) = request
+        .waypoints
+        .iter()
+        .position(|w| !w.iter().all(|x| x.is_finite()))
+    {
+        return Err(PlanError::invalid(
+            format!("waypoints[{i}]"),
+            "must be finite",
+        ));
+    }
+    for (name, ends) in [("start", &request.start), ("end", &request.end)] {
+        if ends.rows.iter().flatten().flatten().any(|x| !x.is_finite()) {
+            return Err(PlanError::invalid(
+                name,
+                "fixed derivatives must be finite (use None for free)",
+            ));
+        }
+    }
+    let n1 = request.degree + 1;
+    let m = durations.len();
+    let scaling = Scaling::new(&request.waypoints, durations);
+    let mut coefficients = vec![0.0; m * 3 * n1];
+    let scaled_cost = match k - 1 {
+        0 => solve_request::<0>(request, durations, &scaling, &mut coefficients),
+        1 => solve_request::<1>(request, durations, &scaling, &mut coefficients),
+        2 => solve_request::<2>(request, durations, &scaling, &mut coefficients),
+        3 => solve_request::<3>(request, durations, &scaling, &mut coefficients),
+        4 => solve_request::<4>(request, durations, &scaling, &mut coefficients),
+        _ => solve_request::<5>(request, durations, &scaling, &mut coefficients),
+    }?;
+    Trajectory::new(
+        request.waypoints.clone(),
+        durations.to_vec(),
+        request.degree,
+        k,
+        coefficients,
+        scaling.cost(scaled_cost, k),
+        None,
+    )
+}
+
+/// The end conditions of `ends` for `axes`, scaled.
+fn end_fix<const B: usize, const A: usize>(
+    ends: &crate::EndConditions,
+    axes: [usize; A],
+    scaling: &Scaling,
+) -> EndFix<B, A> {
+    let mut fix = EndFix {
+        fixed: [false; B],
+        values: SMatrix::zeros(),
+    };
+    for c in 0..B {
+        fix.fixed[c] = ends.get(c + 1, axes[0]).is_some();
+        for (a, &axis) in axes.iter().enumerate() {
+            fix.values[(c, a)] = ends
+                .get(c + 1, axis)
+                .map_or(0.0, |v| scaling.derivative(v, c + 1));
+        }
+    }
+    fix
+}
+
+fn solve_request<const B: usize>(
+    request: &PlanRequest,
+    durations: &[f64],
+    scaling: &Scaling,
+    coefficients: &mut [f64],
+) -> Result<f64, PlanError> {
+    let constants = constants(B + 1);
+    let n1 = request.degree + 1;
+    let inverse_time = 1.0 / scaling.time;
+    let waypoints = &request.waypoints;
+    let pattern = |ends: &crate::EndConditions, axis: usize| -> [bool; B] {
+        std::array::from_fn(|c| ends.get(c + 1, axis).is_some())
+    };
+    let shared = (1..3).all(|axis| {
+        pattern(&request.start, axis) == pattern(&request.start, 0)
+            && pattern(&request.end, axis) == pattern(&request.end, 0)
+    });
+    if shared {
+        let axes = [0, 1, 2];
+        let mut out = Output {
+            coefficients,
+            segment_stride: 3 * n1,
+            axis_offset: [0, n1, 2 * n1],
+            scaling_axis: axes,
+            degree: request.degree,
+            scaling,
+        };
+        solve_batch::<B, 3>(
+            constants,
+            durations,
+            inverse_time,
+            |j| scaling.position(&waypoints[j]),
+            &end_fix(&request.start, axes, scaling),
+            &end_fix(&request.end, axes, scaling),
+            &mut out,
+        )
+    } else {
+        let mut cost = 0.0;
+        for axis in 0..3 {
+            let mut out = Output {
+                coefficients: &mut *coefficients,
+                segment_stride: 3 * n1,
+                axis_offset: [axis * n1],
+                scaling_axis: [axis],
+                degree: request.degree,
+                scaling,
+            };
+            cost += solve_batch::<B, 1>(
+                constants,
+                durations,
+                inverse_time,
+                |j| {
+                    SVector::<f64, 1>::new(
+                        (waypoints[j][axis] - scaling.origin[axis]) / scaling.length,
+                    )
+                },
+                &end_fix(&request.start, [axis], scaling),
+                &end_fix(&request.end, [axis], scaling),
+                &mut out,
+            )?;
+        }
+        Ok(cost)
+    }
+}
+
+/// The one-dimensional problem: a piecewise polynomial of `degree` through
+/// `values` at the knots, minimising `∫ (dᵏx/dtᵏ)² dt`, with derivatives
+/// `1..k−1` at the ends given by `start` / `end` (`None` free), by the same
+/// banded solve as [`solve`] (used for yaw).
+///
+/// Returns the coefficients `(m, degree + 1)` row-major, ascending in local
+/// seconds, and the cost.
+///
+/// # Errors
+/// As [`solve`].
+pub fn solve_scalar(
+    values: &[f64],
+    durations: &[f64],
+    derivative: usize,
+    degree: usize,
+    start: &[Option<f64>],
+    end: &[Option<f64>],
+) -> Result<(Vec<f64>, f64), PlanError> {
+    check_shape(
+        derivative,
+        degree,
+        values.len(),
+        durations,
+        [start.len(), end.len()],
+    )?;
+    if let Some(i) = values.iter().position(|v| !v.is_finite()) {
+        return Err(PlanError::invalid(format!("values[{i}]"), "must be finite"));
+    }
+    if start.iter().chain(end).flatten().any(|x| !x.is_finite()) {
+        return Err(PlanError::invalid(
+            "start",
+            "fixed derivatives must be finite",
+        ));
+    }
+    let origin = values[0];
+    let length = values
+        .iter()
+        .map(|v| (v - origin).abs())
+        .fold(0.0, f64::max);
+    let time = durations.iter().sum::<f64>() / durations.len() as f64;
+    let scaling = Scaling {
+        origin: Vector3::new(origin, 0.0, 0.0),
+        length: if length > 0.0 { length } else { 1.0 },
+        time,
+    };
+    let mut coefficients = vec![0.0; durations.len() * (degree + 1)];
+    let scaled_cost = match derivative - 1 {
+        0 => solve_scalar_with::<0>(
+            values,
+            durations,
+            degree,
+            start,
+            end,
+            &scaling,
+            &mut coefficients,
+        ),
+        1 => solve_scalar_with::<1>(
+            values,
+            durations,
+            degree,
+            start,
+            end,
+            &scaling,
+            &mut coefficients,
+        ),
+        2 => solve_scalar_with::<2>(
+            values,
+            durations,
+            degree,
+            start,
+            end,
+            &scaling,
+            &mut coefficients,
+        ),
+        3 => solve_scalar_with::<3>(
+            values,
+            durations,
+            degree,
+            start,
+            end,
+            &scaling,
+            &mut coefficients,
+        ),
+        4 => solve_scalar_with::<4>(
+            values,
+            durations,
+            degree,
+            start,
+            end,
+            &scaling,
+            &mut coefficients,
+        ),
+        _ => solve_scalar_with::<5>(
+            values,
+            durations,
+            degree,
+            start,
+            end,
+            &scaling,
+            &mut coefficients,
+        ),
+    }?;
+    let cost = scaling.cost(scaled_cost, derivative);
+    if !cost.is_finite() || !coefficients.iter().all(|c| c.is_finite()) {
+        return Err(PlanError::Singular {
+            detail: "the solution is not finite".into(),
+        });
+    }
+    Ok((coefficients, cost))
+}
+
+fn solve_scalar_with<const B: usize>(
+    values: &[f64],
+    durations: &[f64],
+    degree: usize,
+    start: &[Option<f64>],
+    end: &[Option<f64>],
+    scaling: &Scaling,
+    coefficients: &mut [f64],
+) -> Result<f64, PlanError> {
+    let fix = |given: &[Option<f64>]| EndFix::<B, 1> {
+        fixed: std::array::from_fn(|c| given[c].is_some()),
+        values: SMatrix::from_fn(|c, _| given[c].map_or(0.0, |v| scaling.derivative(v, c + 1))),
+    };
+    let mut out = Output {
+        coefficients,
+        segment_stride: degree + 1,
+        axis_offset: [0],
+        scaling_axis: [0],
+        degree,
+        scaling,
+    };
+    solve_batch::<B, 1>(
+        constants(B + 1),
+        durations,
+        1.0 / scaling.time,
+        |j| SVector::<f64, 1>::new((values[j] - scaling.origin[0]) / scaling.length),
+        &fix(start),
+        &fix(end),
+        &mut out,
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Both sweeps on one random problem with `B + 1 = k`; returns the knots.
+    fn both_sweeps<const B: usize>(
+        durations: &[f64],
+        fixed: [bool; B],
+    ) -> (Vec<SMatrix<f64, B, 3>>, Vec<SMatrix<f64, B, 3>>) {
+        let k = B + 1;
+        let constants = constants(k);
+        let positions: Vec<SVector<f64, 3>> = (0..=durations.len())
+            .map(|j| {
+                SVector::<f64, 3>::new(
+                    (j as f64 * 0.7).sin(),
+                    (j as f64 * 1.3).cos(),
+                    0.1 * j as f64,
+                )
+            })
+            .collect();
+        let fix = EndFix::<B, 3> {
+            fixed,
+            values: SMatrix::from_fn(|r, a| 0.1 * (r + a) as f64),
+        };
+        let position = |j: usize| positions[j];
+        let chol = cholesky_sweep(constants, durations, 1.0, &position, &fix, &fix).unwrap();
+        let qr = qr_sweep(constants, durations, 1.0, &position, &fix, &fix).unwrap();
+        (chol, qr)
+    }
+
+    #[test]
+    fn cholesky_and_qr_sweeps_agree_on_benign_problems() {
+        fn check<const B: usize>(fixed: [bool; B]) {
+            let durations = [1.0, 1.2, 0.9, 1.1, 1.0, 0.8, 1.3];
+            let (chol, qr) = both_sweeps::<B>(&durations, fixed);
+            let scale = chol.iter().fold(1.0_f64, |a, u| a.max(u.amax()));
+            for (a, b) in chol.iter().zip(&qr) {
+                assert!((a - b).amax() <= 1e-10 * scale, "B={B}: {a} vs {b}");
+            }
+        }
+        check::<1>([true]);
+        check::<1>([false]);
+        check::<2>([true, false]);
+        check::<3>([true, true, true]);
+        check::<3>([false, true, false]);
+        check::<4>([false; 4]);
+        check::<5>([true; 5]);
+    }
+}
