@@ -188,6 +188,17 @@ impl PlanRequest {
     /// # Errors
     /// [`PlanError::InvalidInput`] naming the field.
     pub fn validate(&self) -> Result<(), PlanError> {
+        self.check_orders()?;
+        self.check_waypoints()?;
+        self.check_limits()?;
+        self.check_durations()?;
+        self.check_ends()?;
+        self.check_corridor()?;
+        self.check_yaw()
+    }
+
+    /// The minimised derivative `k` and the degree `n ≥ 2k − 1`.
+    fn check_orders(&self) -> Result<(), PlanError> {
         let k = self.derivative;
         if !(1..=MAX_DERIVATIVE).contains(&k) {
             return Err(PlanError::invalid(
@@ -205,6 +216,11 @@ impl PlanRequest {
                 ),
             ));
         }
+        Ok(())
+    }
+
+    /// The number of waypoints and their coordinates.
+    fn check_waypoints(&self) -> Result<(), PlanError> {
         if self.waypoints.len() < 2 {
             return Err(PlanError::invalid(
                 "waypoints",
@@ -239,6 +255,11 @@ impl PlanRequest {
                 ));
             }
         }
+        Ok(())
+    }
+
+    /// `max_speed`, `max_acceleration` and `time_penalty`, where given.
+    fn check_limits(&self) -> Result<(), PlanError> {
         // A limit that is given must be valid, whether or not it is used.
         for (name, value) in [
             ("max_speed", self.max_speed),
@@ -254,6 +275,11 @@ impl PlanRequest {
                 ));
             }
         }
+        Ok(())
+    }
+
+    /// The durations, or what allocating them needs.
+    fn check_durations(&self) -> Result<(), PlanError> {
         let m = self.segment_count();
         match &self.durations {
             Some(d) => {
@@ -303,6 +329,12 @@ impl PlanRequest {
                 }
             }
         }
+        Ok(())
+    }
+
+    /// The fixed or free end derivatives.
+    fn check_ends(&self) -> Result<(), PlanError> {
+        let k = self.derivative;
         for (name, ends) in [("start", &self.start), ("end", &self.end)] {
             if ends.rows.len() != k - 1 {
                 return Err(PlanError::invalid(
@@ -333,6 +365,12 @@ impl PlanRequest {
                 ));
             }
         }
+        Ok(())
+    }
+
+    /// `corridor_samples`, the widths and the work the corridors make.
+    fn check_corridor(&self) -> Result<(), PlanError> {
+        let m = self.segment_count();
         // Checked also where no corridor uses it: a bad value is never ignored.
         if !(1..=MAX_CORRIDOR_SAMPLES).contains(&self.corridor_samples) {
             return Err(PlanError::invalid(
@@ -400,6 +438,12 @@ impl PlanRequest {
                 ));
             }
         }
+        Ok(())
+    }
+
+    /// The yaw angles.
+    fn check_yaw(&self) -> Result<(), PlanError> {
+        let m = self.segment_count();
         if let Some(yaw) = &self.yaw {
             if yaw.len() != m + 1 {
                 return Err(PlanError::invalid(
