@@ -53,10 +53,9 @@
 //! bubbles between its two knots, so `P` is block-tridiagonal, and every corridor
 //! row touches the unknowns of one segment only: the KKT matrix Clarabel factors is
 //! banded and the work grows linearly with the number of segments. Two further
-//! steps halve the nonzeros of the factor and cut the interior-point iterations
+//! steps cut the nonzeros of the factor and the interior-point iterations
 //! ([`Formulation::Lifted`], the default; [`Formulation::Direct`] writes the rows as
-//! above, for comparison; on 19 sampled segments the factor has 8.4k instead of
-//! 17.5k nonzeros, and 9 instead of 15 iterations):
+//! above, for comparison; the figures are in `docs/benchmarks.md`):
 //! - the offset lies in the plane perpendicular to `uᵢ`, so at each sample only its
 //!   two coordinates `ξ = [e₁ e₂]ᵀ (p − Wᵢ)` in an orthonormal basis of that plane
 //!   are needed. They become unknowns (scaled by `δᵢ`), defined by two equality
@@ -78,7 +77,8 @@
 //! # Conditioning and solver settings
 //! The objective is normalised so that the unconstrained optimum (found by a
 //! banded Cholesky factorisation of `P`, cheap) is 10: the duals are then of order
-//! one and the interior-point method needs 9-12 iterations. With this scaling
+//! one and the interior-point method needs few iterations (`docs/benchmarks.md`
+//! has the counts). With this scaling
 //! Clarabel's own equilibration, presolve and iterative refinement only cost time
 //! and are off. The QP's objective leaves out the cost of the trajectory with all
 //! unknowns zero, a constant that can be anything from about the optimum to
@@ -86,12 +86,12 @@
 //! would stop at an accuracy that depends on it; the rule is the *absolute* gap,
 //! 1e-6 in the normalised units (at most 1e-7 of the cost), and the relative one,
 //! 1e-12, is only a safety net for very expensive problems. Feasibility is to 1e-9;
-//! steps go up to 0.999 of the way to the cone boundary (Clarabel's default 0.99
-//! takes 4-6 % more iterations); QDLDL factors the KKT matrix (faer's sparse
-//! `LDLᵀ`, Clarabel's feature `faer-sparse`, is no faster: with about ten flops per
-//! nonzero of the factor it stays below faer's supernodal threshold and runs its
-//! simplicial code). Without any inequality the QP is a single linear solve, which
-//! is then refined.
+//! steps go up to 0.999 of the way to the cone boundary (Clarabel's default is
+//! 0.99); QDLDL factors the KKT matrix (faer's sparse `LDLᵀ`, Clarabel's feature
+//! `faer-sparse`, was tried: with about ten flops per nonzero of the factor it stays
+//! below faer's supernodal threshold and runs its simplicial code;
+//! `docs/benchmarks.md` has what each of these choices measured). Without any
+//! inequality the QP is a single linear solve, which is then refined.
 //!
 //! # Warm structure
 //! Replanning repeats problems of the same shape. A [`CorridorPlanner`] keeps the
@@ -472,8 +472,8 @@ pub enum Formulation {
     /// Per sample, the offset's two coordinates `ξ = [e₁ e₂]ᵀ (p − Wᵢ)` in an
     /// orthonormal basis of the plane perpendicular to `uᵢ` are extra unknowns defined
     /// by two equality rows; the `2 · 3` (or `2 · 2`) bounds `|(ξ₁ e₁ + ξ₂ e₂)_a| ≤ δᵢ`
-    /// then have two nonzeros each. Half the nonzeros in the KKT factor, fewer
-    /// iterations, several times as fast.
+    /// then have two nonzeros each: fewer nonzeros in the KKT factor and fewer
+    /// iterations (`docs/benchmarks.md` has the figures).
     #[default]
     Lifted,
 }

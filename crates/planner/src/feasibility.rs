@@ -75,8 +75,8 @@ const REFINE_ITERATIONS: usize = 60;
 /// the flatness map).
 pub const MAX_SAMPLES_PER_SEGMENT: usize = 100_000;
 
-/// The most samples of one check over the whole trajectory: at about 0.2 µs
-/// a polynomial sample (1 µs with the flatness map) a few seconds at most.
+/// The most samples of one check over the whole trajectory: a few seconds at
+/// most (`docs/benchmarks.md` has the time of a sample).
 pub const MAX_SAMPLES: usize = 10_000_000;
 
 /// `samples_per_segment` within `2..=`[`MAX_SAMPLES_PER_SEGMENT`], and no more

@@ -85,20 +85,21 @@ pub const MAX_CORRIDOR_SAMPLES: usize = 1000;
 /// The most corridor points of one plan: corridor segments times
 /// `corridor_samples` (sampled) or times `degree + 1` control points
 /// (guaranteed). Each point adds four QP rows; Clarabel's setup (ordering and
-/// symbolic factorisation, which cannot be interrupted) takes about 1.5 s at
-/// this size and grows faster than linearly beyond it (6 s at 200 000).
+/// symbolic factorisation, which cannot be interrupted) grows faster than
+/// linearly with them, and this bound keeps it to a second or two
+/// (`docs/benchmarks.md` has the timings).
 pub const MAX_CORRIDOR_POINTS: usize = 50_000;
 
 /// The most work of a plan that refines its durations against a
 /// `time_penalty` through corridors: `(2m + 3)` (the solves of one iteration,
 /// `m` segments) times the corridor points. Each iteration solves the
-/// corridor QP that often and up to 100 iterations run; at this bound one
-/// iteration takes about 0.1 s and the worst plan about ten seconds
-/// (40 segments of 10 samples, 33 200, took 40 s).
+/// corridor QP that often and up to 100 iterations run; this bound keeps the
+/// worst plan to seconds (`docs/benchmarks.md` has the timings).
 pub const MAX_REFINED_CORRIDOR_WORK: usize = 20_000;
 
-/// The most segments of one plan. The direct solve is linear in them (about
-/// 1 s for this many), and no corridor or mission needs more.
+/// The most segments of one plan. The direct solve is linear in them (its time
+/// at this bound is in `docs/benchmarks.md`), and no corridor or mission needs
+/// more.
 pub const MAX_SEGMENTS: usize = 10_000;
 
 /// The shortest segment duration a request may give or allocate, s. The

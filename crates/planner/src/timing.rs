@@ -17,11 +17,11 @@
 //! durations `T`. Short segments make `J` grow like `T^−(2k−1)`, long ones cost
 //! time, so the objective has a minimum. The search runs in `log T` (durations
 //! stay positive and scale-free) with L-BFGS directions, central-difference
-//! gradients (each evaluation is one solve: microseconds unconstrained) and a
-//! backtracking line search that accepts only decreases, so the returned
-//! durations never have a higher objective than the ones given. It stops after
-//! [`MAX_ITERATIONS`] iterations or when an iteration gains less than `1e-12`
-//! relative; each iteration costs `2m + O(1)` solves.
+//! gradients (each evaluation is one solve; `docs/benchmarks.md` has their
+//! cost) and a backtracking line search that accepts only decreases, so the
+//! returned durations never have a higher objective than the ones given. It
+//! stops after [`MAX_ITERATIONS`] iterations or when an iteration gains less
+//! than `1e-12` relative; each iteration costs `2m + O(1)` solves.
 //!
 //! ```
 //! use nalgebra::Vector3;
