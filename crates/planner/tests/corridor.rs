@@ -574,16 +574,13 @@ fn other_degrees_and_derivatives_with_bubbles() {
 }
 
 #[test]
-fn extreme_duration_ratios_plan_or_fail_cleanly() {
+fn extreme_duration_ratios_plan_within_the_corridor() {
+    // Rest to rest: stopping at every waypoint along the segment lines is feasible
+    // for any durations, so the plan must succeed and keep the corridor.
     let mut request = with_corridor(unit_steps(4, 95), 0.05, CorridorMode::Sampled, 10);
     request.durations = Some(vec![1e-3, 1.0, 1e3, 0.5]);
-    match plan(&request) {
-        Ok(trajectory) => {
-            assert!(worst_sample_excess(&trajectory, &[0.05; 4], 10) < 1e-6);
-        }
-        Err(PlanError::Inaccurate { .. } | PlanError::Infeasible { .. }) => {}
-        Err(other) => panic!("unexpected {other}"),
-    }
+    let trajectory = plan(&request).unwrap();
+    assert!(worst_sample_excess(&trajectory, &[0.05; 4], 10) < 1e-6);
 }
 
 fn arbitrary_request() -> impl Strategy<Value = PlanRequest> {
@@ -617,13 +614,19 @@ fn arbitrary_request() -> impl Strategy<Value = PlanRequest> {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 24, ..ProptestConfig::default() })]
+    #![proptest_config(ProptestConfig { cases: 96, ..ProptestConfig::default() })]
 
     #[test]
-    fn random_corridor_problems_plan_or_fail_cleanly(request in arbitrary_request()) {
+    fn random_corridor_problems_plan_within_their_corridors(request in arbitrary_request()) {
+        // Stopping at every waypoint along the segment lines keeps every corridor, so
+        // with the end at rest (and the start at rest or free) a plan must exist. Only a
+        // fixed end velocity on a constrained last segment can make the corridors
+        // infeasible.
+        let m = request.segment_count();
+        let widths = request.corridor.clone().unwrap();
+        let may_be_infeasible = request.end.get(1, 0).is_some_and(|v| v != 0.0) && widths[m - 1].is_finite();
         match plan_with(&request, Method::Qp) {
             Ok(trajectory) => {
-                let widths = request.corridor.clone().unwrap();
                 match request.corridor_mode {
                     CorridorMode::Sampled => {
                         let excess = worst_sample_excess(&trajectory, &widths, request.corridor_samples);
@@ -635,10 +638,9 @@ proptest! {
                 }
                 prop_assert!(trajectory.cost().is_finite() && trajectory.cost() >= 0.0);
             }
-            Err(PlanError::Infeasible { segments, mode, .. }) => {
-                prop_assert!(!segments.is_empty() && mode == request.corridor_mode);
+            Err(PlanError::Infeasible { segments, mode, .. }) if may_be_infeasible => {
+                prop_assert!(segments.contains(&(m - 1)) && mode == request.corridor_mode);
             }
-            Err(PlanError::Inaccurate { .. }) => {}
             Err(other) => prop_assert!(false, "unexpected error {other}"),
         }
     }

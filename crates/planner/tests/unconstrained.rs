@@ -775,6 +775,78 @@ fn undetermined_free_ends_are_singular_not_garbage() {
     assert!((t.evaluate(0.3, 0).unwrap().x - 0.3).abs() < 1e-14);
 }
 
+/// A request through `knots` waypoints on a parabola with every end derivative
+/// free and the given durations.
+fn free_ends(k: usize, knots: usize, durations: Vec<f64>) -> PlanRequest {
+    let waypoints = (0..knots)
+        .map(|j| Vector3::new(j as f64, (j * j) as f64, 0.5 * j as f64))
+        .collect();
+    let mut request = PlanRequest::new(waypoints, durations);
+    request.derivative = k;
+    request.degree = 2 * k - 1;
+    request.start = EndConditions::free(k);
+    request.end = EndConditions::free(k);
+    request
+}
+
+#[test]
+fn free_ends_with_fewer_than_k_waypoints_are_singular() {
+    // Every polynomial of degree k − 1 through fewer than k waypoints costs
+    // nothing: the optimum is not unique. Equal durations take the Cholesky sweep,
+    // alternating 1 s and 2 s the QR sweep for k ≥ 5.
+    for k in 3..=6 {
+        for knots in 2..k {
+            let equal = vec![1.0; knots - 1];
+            let alternating = (0..knots - 1).map(|i| [1.0, 2.0][i % 2]).collect();
+            for (durations, sweep) in [(equal, "equal"), (alternating, "alternating")] {
+                if (k, knots, sweep) == (6, 5, "equal") {
+                    // Not refused: see the ignored test below.
+                    continue;
+                }
+                let result = plan(&free_ends(k, knots, durations));
+                assert!(
+                    matches!(result, Err(PlanError::Singular { .. })),
+                    "k = {k}, {knots} waypoints, {sweep} durations: {result:?}"
+                );
+            }
+        }
+    }
+}
+
+#[test]
+#[ignore = "finding of #16: the Cholesky sweep returns an arbitrary trajectory instead of PlanError::Singular"]
+fn free_ends_with_fewer_than_k_waypoints_are_singular_on_the_cholesky_sweep_too() {
+    // k = 6, five waypoints, equal durations: the normal equations are exactly
+    // singular, but round-off leaves every Cholesky pivot above PIVOT_TOLERANCE
+    // (their condition is ~1e9 for k = 6), so the sweep returns one of the
+    // zero-cost optima, chosen by round-off (here with a start velocity of
+    // −52 m/s along y, for waypoints on the parabola y = x²).
+    let result = plan(&free_ends(6, 5, vec![1.0; 4]));
+    assert!(
+        matches!(result, Err(PlanError::Singular { .. })),
+        "{result:?}"
+    );
+    // k = 5, four waypoints, durations within the Cholesky ratio of 3 (found by
+    // the property test): the same.
+    let waypoints = vec![
+        Vector3::new(-54.95140297542697, 90.97190146322306, -42.72771871625292),
+        Vector3::new(-93.3758412748125, 0.3628873238108367, -86.17414224128433),
+        Vector3::new(28.628309249233904, -7.420491482746862, -67.59054086367796),
+        Vector3::new(33.63365533445009, 22.727551738955164, 95.26853712331753),
+    ];
+    let mut request = free_ends(
+        5,
+        4,
+        vec![0.7787714614433943, 2.323290246938938, 1.5022497437022215],
+    );
+    request.waypoints = waypoints;
+    let result = plan(&request);
+    assert!(
+        matches!(result, Err(PlanError::Singular { .. })),
+        "{result:?}"
+    );
+}
+
 #[test]
 fn malformed_direct_calls_are_errors() {
     let request = PlanRequest::new(
