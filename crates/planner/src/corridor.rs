@@ -222,9 +222,12 @@ impl QpSettings {
 /// Replanning solves problems of one shape again and again; a planner given a
 /// problem with exactly the sparsity pattern (and [`QpSettings`]) of its last one
 /// only overwrites the solver's numbers, which skips Clarabel's setup (KKT assembly,
-/// AMD ordering, symbolic factorisation). The answer is the one a fresh solver
-/// gives. [`solve`] and [`crate::plan`] make a planner for the one call; keep one
-/// to share the setup between calls.
+/// AMD ordering, symbolic factorisation). With the default settings (no
+/// equilibration) the answer is the one a fresh solver gives (the tests compare
+/// them bit for bit); with
+/// [`QpSettings::equilibrate`] the kept solver keeps the scaling of the problem it
+/// was set up for. [`solve`] and [`crate::plan`] make a planner for the one call;
+/// keep one to share the setup between calls.
 ///
 /// ```
 /// use nalgebra::Vector3;
