@@ -53,10 +53,9 @@
 //! bubbles between its two knots, so `P` is block-tridiagonal, and every corridor
 //! row touches the unknowns of one segment only: the KKT matrix Clarabel factors is
 //! banded and the work grows linearly with the number of segments. Two further
-//! steps halve the nonzeros of the factor and cut the interior-point iterations
+//! steps cut the nonzeros of the factor and the interior-point iterations
 //! ([`Formulation::Lifted`], the default; [`Formulation::Direct`] writes the rows as
-//! above, for comparison; on 19 sampled segments the factor has 8.4k instead of
-//! 17.5k nonzeros, and 9 instead of 15 iterations):
+//! above, for comparison; the figures are in `docs/benchmarks.md`):
 //! - the offset lies in the plane perpendicular to `uᵢ`, so at each sample only its
 //!   two coordinates `ξ = [e₁ e₂]ᵀ (p − Wᵢ)` in an orthonormal basis of that plane
 //!   are needed. They become unknowns (scaled by `δᵢ`), defined by two equality
@@ -78,7 +77,8 @@
 //! # Conditioning and solver settings
 //! The objective is normalised so that the unconstrained optimum (found by a
 //! banded Cholesky factorisation of `P`, cheap) is 10: the duals are then of order
-//! one and the interior-point method needs 9-12 iterations. With this scaling
+//! one and the interior-point method needs few iterations (`docs/benchmarks.md`
+//! has the counts). With this scaling
 //! Clarabel's own equilibration, presolve and iterative refinement only cost time
 //! and are off. The QP's objective leaves out the cost of the trajectory with all
 //! unknowns zero, a constant that can be anything from about the optimum to
@@ -86,41 +86,49 @@
 //! would stop at an accuracy that depends on it; the rule is the *absolute* gap,
 //! 1e-6 in the normalised units (at most 1e-7 of the cost), and the relative one,
 //! 1e-12, is only a safety net for very expensive problems. Feasibility is to 1e-9;
-//! steps go up to 0.999 of the way to the cone boundary (Clarabel's default 0.99
-//! takes 4-6 % more iterations); QDLDL factors the KKT matrix (faer's sparse
-//! `LDLᵀ`, Clarabel's feature `faer-sparse`, is no faster: with about ten flops per
-//! nonzero of the factor it stays below faer's supernodal threshold and runs its
-//! simplicial code). Without any inequality the QP is a single linear solve, which
-//! is then refined.
+//! steps go up to 0.999 of the way to the cone boundary (Clarabel's default is
+//! 0.99); QDLDL factors the KKT matrix (faer's sparse `LDLᵀ`, Clarabel's feature
+//! `faer-sparse`, was tried: with about ten flops per nonzero of the factor it stays
+//! below faer's supernodal threshold and runs its simplicial code;
+//! `docs/benchmarks.md` has what each of these choices measured). Without any
+//! inequality the QP is a single linear solve, which is then refined.
 //!
 //! # Warm structure
-//! Replanning repeats problems of the same shape. The last Clarabel solver of each
-//! thread is kept; a problem with exactly the same sparsity pattern only overwrites
-//! its numbers (`update_P`, `update_A`, …), which skips the KKT assembly, the AMD
-//! ordering and the symbolic factorisation. A cached solve that does not end
-//! `Solved` is repeated with a fresh solver before any error is reported.
+//! Replanning repeats problems of the same shape. A [`CorridorPlanner`] keeps the
+//! Clarabel solver of its last problem; a problem with exactly the same sparsity
+//! pattern only overwrites its numbers (`update_P`, `update_A`, …), which skips the
+//! KKT assembly, the AMD ordering and the symbolic factorisation. A reused solver
+//! whose solve does not end `Solved` is dropped and the solve repeated with a fresh
+//! one before any error is reported. [`solve`] and [`crate::plan`] use a planner of
+//! their own for the one call (so the solves of a duration refinement share it);
+//! keep a [`CorridorPlanner`] to share it between calls.
 //!
 //! # Status
 //! Anything but `Solved` is an error: `PrimalInfeasible` / `AlmostPrimalInfeasible`
-//! become [`PlanError::Infeasible`] naming the corridor constraints, every other
-//! status [`PlanError::Inaccurate`]; no trajectory is returned.
+//! become [`PlanError::Infeasible`] naming the constrained segments and the
+//! [`CorridorMode`], every other status [`PlanError::Inaccurate`] with the
+//! [`SolverStatus`] and the iterations; no trajectory is returned.
 //!
 //! Without any finite corridor the same QP is the unconstrained problem (used by
 //! [`crate::Method::Qp`] to cross-check the banded solver).
 
-use std::cell::RefCell;
+use std::fmt;
 use std::time::Instant;
 
 use clarabel::algebra::CscMatrix;
-use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, SolverStatus, SupportedConeT};
+use clarabel::solver::{
+    DefaultSettings, DefaultSolver, IPSolver, SolverStatus as ClarabelStatus, SupportedConeT,
+};
 use nalgebra::{DMatrix, Matrix3, Vector3};
 
+use crate::error::{Inaccuracy, SolverStatus};
 use crate::polynomial;
 use crate::request::CorridorMode;
 use crate::scaling::Scaling;
 use crate::{PlanError, PlanRequest, Stop, Trajectory};
 
-/// Solves the corridor-constrained problem for the given segment durations (s).
+/// Solves the corridor-constrained problem for the given segment durations (s),
+/// with a [`CorridorPlanner`] of its own.
 ///
 /// Segments with an infinite width (or a request without corridors) are only
 /// subject to the waypoint, continuity and end conditions.
@@ -132,25 +140,10 @@ use crate::{PlanError, PlanRequest, Stop, Trajectory};
 /// its solution violates a corridor row by more than 1e-6 of the width, also after
 /// retrying with equilibration and with tolerances of 1e-12.
 pub fn solve(request: &PlanRequest, durations: &[f64]) -> Result<Trajectory, PlanError> {
-    solve_until(request, durations, None)
+    CorridorPlanner::new().plan(request, durations, None)
 }
 
-/// [`solve`], asking `stop` (if any) before each attempt and between Clarabel's
-/// iterations whether to give up.
-///
-/// # Errors
-/// As [`solve`], and [`PlanError::Interrupted`] once `stop` is requested.
-pub fn solve_until(
-    request: &PlanRequest,
-    durations: &[f64],
-    stop: Option<&Stop>,
-) -> Result<Trajectory, PlanError> {
-    CorridorQp::build(request, durations)?
-        .solve_until(&QpSettings::default(), stop)
-        .map(|(trajectory, _)| trajectory)
-}
-
-/// Solver settings for [`CorridorQp::solve_with`]; the defaults are what [`solve`] uses.
+/// Solver settings for [`CorridorPlanner::solve`]; the defaults are what [`solve`] uses.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct QpSettings {
     /// Clarabel's absolute duality-gap tolerance, in the units of the normalised
@@ -175,10 +168,12 @@ pub struct QpSettings {
     pub static_regularization_constant: f64,
     /// Largest fraction of the step to the cone boundary per iteration.
     pub max_step_fraction: f64,
-    /// Keep the last solver of this thread and, for a problem with the same sparsity
-    /// pattern, only update its numbers: skips Clarabel's setup (KKT assembly, AMD
-    /// ordering, symbolic factorisation, equilibration). A cached solve that does not
-    /// end `Solved` is repeated from scratch before any error is reported.
+    /// Let the [`CorridorPlanner`] reuse the solver it kept from its last problem
+    /// when this one has the same sparsity pattern and settings (only its numbers
+    /// are updated: skips Clarabel's setup, the KKT assembly, AMD ordering, symbolic
+    /// factorisation and equilibration), and keep this problem's solver for the next.
+    /// A reused solve that does not end `Solved` is repeated from scratch before any
+    /// error is reported.
     pub reuse_structure: bool,
 }
 
@@ -222,8 +217,43 @@ impl QpSettings {
     }
 }
 
-/// The solver of the last problem solved on this thread, with what identifies its structure.
-struct CachedSolver {
+/// Solves corridor QPs and keeps the Clarabel solver of the last one for the next.
+///
+/// Replanning solves problems of one shape again and again; a planner given a
+/// problem with exactly the sparsity pattern (and [`QpSettings`]) of its last one
+/// only overwrites the solver's numbers, which skips Clarabel's setup (KKT assembly,
+/// AMD ordering, symbolic factorisation). With the default settings (no
+/// equilibration) the answer is the one a fresh solver gives (the tests compare
+/// them bit for bit); with
+/// [`QpSettings::equilibrate`] the kept solver keeps the scaling of the problem it
+/// was set up for. [`solve`] and [`crate::plan`] make a planner for the one call;
+/// keep one to share the setup between calls.
+///
+/// ```
+/// use nalgebra::Vector3;
+/// use quadcart_planner::corridor::{self, CorridorPlanner};
+/// use quadcart_planner::PlanRequest;
+///
+/// let waypoints = vec![Vector3::zeros(), Vector3::new(1.0, 1.0, 0.0), Vector3::new(2.0, 0.0, 0.5)];
+/// let mut request = PlanRequest::new(waypoints, vec![1.0, 1.0]);
+/// request.corridor = Some(vec![0.05, 0.05]);
+///
+/// let mut planner = CorridorPlanner::new();
+/// let first = planner.plan(&request, &[1.0, 1.0], None)?;
+/// // Replanning with other durations reuses the solver's setup...
+/// let again = planner.plan(&request, &[1.2, 0.9], None)?;
+/// // ...and gives exactly what a fresh solve gives.
+/// assert_eq!(again, corridor::solve(&request, &[1.2, 0.9])?);
+/// assert_eq!(first, corridor::solve(&request, &[1.0, 1.0])?);
+/// # Ok::<(), quadcart_planner::PlanError>(())
+/// ```
+#[derive(Default)]
+pub struct CorridorPlanner {
+    last: Option<KeptSolver>,
+}
+
+/// The solver of a planner's last problem, with what identifies its structure.
+struct KeptSolver {
     settings: QpSettings,
     p_colptr: Vec<usize>,
     p_rowval: Vec<usize>,
@@ -233,8 +263,193 @@ struct CachedSolver {
     solver: DefaultSolver<f64>,
 }
 
-thread_local! {
-    static CACHE: RefCell<Option<CachedSolver>> = const { RefCell::new(None) };
+impl KeptSolver {
+    /// Whether `qp` with `settings` has this solver's structure.
+    fn fits(&self, qp: &CorridorQp, settings: &QpSettings) -> bool {
+        self.settings == *settings
+            && self.equalities == qp.equalities
+            && self.p_colptr == qp.p.colptr
+            && self.p_rowval == qp.p.rowval
+            && self.a_colptr == qp.a.colptr
+            && self.a_rowval == qp.a.rowval
+    }
+}
+
+impl fmt::Debug for CorridorPlanner {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.debug_struct("CorridorPlanner")
+            .field("keeps_a_solver", &self.last.is_some())
+            .finish()
+    }
+}
+
+impl CorridorPlanner {
+    /// A planner without a solver yet.
+    #[must_use]
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Builds the QP of `request` with segment `durations` (s) and solves it with
+    /// the default [`QpSettings`], asking `stop` (if any) before each attempt and
+    /// between Clarabel's iterations whether to give up.
+    ///
+    /// # Errors
+    /// As [`solve`], and [`PlanError::Interrupted`] once `stop` is requested.
+    pub fn plan(
+        &mut self,
+        request: &PlanRequest,
+        durations: &[f64],
+        stop: Option<&Stop>,
+    ) -> Result<Trajectory, PlanError> {
+        let qp = CorridorQp::build(request, durations)?;
+        self.solve(&qp, &QpSettings::default(), stop)
+            .map(|(trajectory, _)| trajectory)
+    }
+
+    /// Solves `qp` with `settings` and assembles the trajectory; also returns where
+    /// the time went. Asks `stop` (if any) before each attempt and between
+    /// Clarabel's iterations whether to give up.
+    ///
+    /// # Errors
+    /// As [`solve`], and [`PlanError::Interrupted`] once `stop` is requested.
+    pub fn solve(
+        &mut self,
+        qp: &CorridorQp,
+        settings: &QpSettings,
+        stop: Option<&Stop>,
+    ) -> Result<(Trajectory, SolveStats), PlanError> {
+        let (y, stats) = self.solve_scaled(qp, settings, stop)?;
+        Ok((qp.trajectory(&y)?, stats))
+    }
+
+    /// Runs Clarabel and checks its status; returns the scaled unknowns.
+    fn solve_scaled(
+        &mut self,
+        qp: &CorridorQp,
+        settings: &QpSettings,
+        stop: Option<&Stop>,
+    ) -> Result<(Vec<f64>, SolveStats), PlanError> {
+        if qp.variables() == 0 {
+            // Everything is fixed: nothing to solve (and nothing to violate but the data).
+            return if qp.b.iter().all(|x| *x >= 0.0) {
+                Ok((Vec::new(), SolveStats::default()))
+            } else {
+                Err(qp.infeasible())
+            };
+        }
+        // Fast first; then, only if that fails or its solution does not verify (Clarabel's
+        // tolerances are relative to the size of the iterates, which on badly scaled
+        // problems can hide a real violation), with equilibration, then also with much
+        // tighter tolerances. A returned solution always satisfies every corridor row.
+        let equilibrated = QpSettings {
+            equilibrate: true,
+            reuse_structure: false,
+            ..*settings
+        };
+        let tight = QpSettings {
+            tol_gap_abs: settings.tol_gap_abs.min(1e-12),
+            tol_gap_rel: settings.tol_gap_rel.min(1e-12),
+            tol_feas: settings.tol_feas.min(1e-12),
+            iterative_refinement: true,
+            max_iter: settings.max_iter.max(400),
+            ..equilibrated
+        };
+        let first = [
+            Some(*settings),
+            (!settings.equilibrate).then_some(equilibrated),
+        ];
+        for current in first.iter().flatten() {
+            if stop.is_some_and(Stop::requested) {
+                return Err(PlanError::Interrupted);
+            }
+            match self.solve_verified(qp, current, stop) {
+                Err(PlanError::Interrupted) => return Err(PlanError::Interrupted),
+                Err(_) => {}
+                solved => return solved,
+            }
+        }
+        if stop.is_some_and(Stop::requested) {
+            return Err(PlanError::Interrupted);
+        }
+        self.solve_verified(qp, &tight, stop)
+    }
+
+    /// One solve whose solution satisfies every corridor row ([`VIOLATION_TOLERANCE`]).
+    fn solve_verified(
+        &mut self,
+        qp: &CorridorQp,
+        settings: &QpSettings,
+        stop: Option<&Stop>,
+    ) -> Result<(Vec<f64>, SolveStats), PlanError> {
+        let (y, stats) = self.solve_once(qp, settings, stop)?;
+        match qp.violation_error(&y, &stats) {
+            None => Ok((y, stats)),
+            Some(error) => Err(error),
+        }
+    }
+
+    /// One solve with the kept solver or a fresh one.
+    fn solve_once(
+        &mut self,
+        qp: &CorridorQp,
+        settings: &QpSettings,
+        stop: Option<&Stop>,
+    ) -> Result<(Vec<f64>, SolveStats), PlanError> {
+        if settings.reuse_structure
+            && let Some(result) = self.solve_kept(qp, settings, stop)
+        {
+            return result;
+        }
+        let start = Instant::now();
+        let mut solver = qp.new_solver(settings)?;
+        let setup_seconds = start.elapsed().as_secs_f64();
+        let result = qp.run(&mut solver, setup_seconds, stop);
+        if settings.reuse_structure {
+            self.last = Some(KeptSolver {
+                settings: *settings,
+                p_colptr: qp.p.colptr.clone(),
+                p_rowval: qp.p.rowval.clone(),
+                a_colptr: qp.a.colptr.clone(),
+                a_rowval: qp.a.rowval.clone(),
+                equalities: qp.equalities,
+                solver,
+            });
+        }
+        result
+    }
+
+    /// Solves with the kept solver if it has this problem's structure; `None` if
+    /// there is none or its solve did not end `Solved` (it is then dropped).
+    fn solve_kept(
+        &mut self,
+        qp: &CorridorQp,
+        settings: &QpSettings,
+        stop: Option<&Stop>,
+    ) -> Option<Result<(Vec<f64>, SolveStats), PlanError>> {
+        let kept = self.last.as_mut().filter(|kept| kept.fits(qp, settings))?;
+        let start = Instant::now();
+        let solver = &mut kept.solver;
+        let updated = solver.update_P(&qp.p.nzval).is_ok()
+            && solver.update_q(&qp.q).is_ok()
+            && solver.update_A(&qp.a.nzval).is_ok()
+            && solver.update_b(&qp.b).is_ok();
+        if !updated {
+            self.last = None;
+            return None;
+        }
+        let setup_seconds = start.elapsed().as_secs_f64();
+        let result = qp.run(solver, setup_seconds, stop);
+        if result
+            .as_ref()
+            .is_err_and(|e| !matches!(e, PlanError::Interrupted))
+        {
+            // Possibly the equilibration of an earlier problem: start afresh.
+            self.last = None;
+            return None;
+        }
+        Some(result)
+    }
 }
 
 /// Where the time of one solve went.
@@ -260,8 +475,8 @@ pub enum Formulation {
     /// Per sample, the offset's two coordinates `ξ = [e₁ e₂]ᵀ (p − Wᵢ)` in an
     /// orthonormal basis of the plane perpendicular to `uᵢ` are extra unknowns defined
     /// by two equality rows; the `2 · 3` (or `2 · 2`) bounds `|(ξ₁ e₁ + ξ₂ e₂)_a| ≤ δᵢ`
-    /// then have two nonzeros each. Half the nonzeros in the KKT factor, fewer
-    /// iterations, several times as fast.
+    /// then have two nonzeros each: fewer nonzeros in the KKT factor and fewer
+    /// iterations (`docs/benchmarks.md` has the figures).
     #[default]
     Lifted,
 }
@@ -314,8 +529,8 @@ const SKEW_LIMIT: f64 = 0.9;
 /// The assembled QP of one request, ready for Clarabel: `min ½ yᵀ P y + qᵀ y`
 /// subject to `A y + s = b`, `s` in `{0}ᵉ × ℝ₊ⁱ`.
 ///
-/// [`CorridorQp::build`] and [`CorridorQp::solve`] are separate so that the cost
-/// of building the problem can be measured apart from the solve.
+/// [`CorridorQp::build`] and [`CorridorPlanner::solve`] are separate so that the
+/// cost of building the problem can be measured apart from the solve.
 #[derive(Debug, Clone)]
 pub struct CorridorQp {
     waypoints: Vec<Vector3<f64>>,
@@ -345,8 +560,11 @@ pub struct CorridorQp {
     row_meta: Vec<(usize, f64, f64)>,
     /// The scaled cost of the problem without corridors.
     unconstrained_cost: f64,
-    /// Constraint description for error messages.
-    description: String,
+    /// The constrained segments, how their corridors are imposed and at how many
+    /// points per segment, for [`PlanError::Infeasible`].
+    constrained: Vec<usize>,
+    mode: CorridorMode,
+    points: usize,
 }
 
 impl CorridorQp {
@@ -361,465 +579,62 @@ impl CorridorQp {
 
     /// [`CorridorQp::build`] with a chosen [`Formulation`].
     ///
+    /// In stages: the segments' directions and widths, the directions of the
+    /// unknowns (the frames of "Sparsity" in the module docs), the Hermite
+    /// parametrisation with its Jacobi scaling, the cost `P`, `q` and its
+    /// normalisation, the corridor rows and their matrix `A`.
+    ///
     /// # Errors
     /// As [`CorridorQp::build`].
-    #[allow(clippy::too_many_lines, clippy::needless_range_loop)]
     pub fn build_with(
         request: &PlanRequest,
         durations: &[f64],
         formulation: Formulation,
     ) -> Result<Self, PlanError> {
         request.validate()?;
-        let m = request.segment_count();
-        if durations.len() != m || !durations.iter().all(|t| t.is_finite() && *t > 0.0) {
-            return Err(PlanError::invalid(
-                "durations",
-                format!(
-                    "need {m} finite, positive segment durations, got {} of them",
-                    durations.len()
-                ),
-            ));
-        }
+        check_durations(request.segment_count(), durations)?;
         let n = request.degree;
         let k = request.derivative;
-        let n1 = n + 1;
         let lifted = formulation == Formulation::Lifted;
         let scaling = Scaling::new(&request.waypoints, durations);
         let scaled: Vec<f64> = durations.iter().map(|t| scaling.duration(*t)).collect();
         let m_matrix = polynomial::hermite_to_power(n, k);
         let q_matrix = m_matrix.transpose() * polynomial::hessian(n, k) * &m_matrix;
-        let bubbles = n1 - 2 * k;
         let weight: Vec<f64> = scaled.iter().map(|t| t.powi(-(2 * k as i32 - 1))).collect();
 
-        // Segment directions and which segments carry a corridor.
-        let direction: Vec<Option<Vector3<f64>>> = (0..m)
-            .map(|i| (request.waypoints[i + 1] - request.waypoints[i]).try_normalize(0.0))
-            .collect();
-        let widths: Vec<f64> = match &request.corridor {
-            Some(w) => w.clone(),
-            None => vec![f64::INFINITY; m],
-        };
-        let constrained: Vec<usize> = (0..m)
-            .filter(|i| widths[*i].is_finite() && direction[*i].is_some())
-            .collect();
-        let mut is_constrained = vec![false; m];
-        for i in &constrained {
-            is_constrained[*i] = true;
-        }
+        let segments = Segments::new(request);
+        let frames = Frames::new(request, &segments, lifted);
+        let (fixed, mut unknowns) = parametrise(request, &scaling, &scaled, &frames);
+        jacobi_scale(&mut unknowns, &q_matrix, &weight);
+        let (mut p, mut q) = cost_matrix(&unknowns, &frames, &fixed, &q_matrix, &weight);
+        let unconstrained_cost = normalise(
+            &mut p,
+            &mut q,
+            &fixed,
+            &q_matrix,
+            &weight,
+            !segments.constrained.is_empty(),
+        );
+        let functionals = drop_round_off(corridor_functionals(request, &m_matrix));
+        let rows = CorridorRowSet::new(
+            request,
+            &segments,
+            &frames,
+            &scaling,
+            &fixed,
+            &functionals,
+            lifted,
+        );
+        let a = constraint_matrix(&unknowns, &frames, &rows, &functionals, lifted);
 
-        // Frames. Lifted: an interior knot j starting a constrained segment gets a frame
-        // of three unit vectors containing nⱼ ⊥ uⱼ₋₁, uⱼ, and segment i's offset basis
-        // starts with nᵢ₊₁, so that each offset row touches few knot unknowns. If the
-        // segment before is constrained too, the frame is the skew (nⱼ, uⱼ, uⱼ₋₁): the
-        // offsets of segment j − 1 (⊥ uⱼ₋₁) then depend only on the components along nⱼ
-        // and uⱼ, those of segment j (⊥ uⱼ) only on those along nⱼ and uⱼ₋₁. Otherwise,
-        // and when uⱼ₋₁ and uⱼ are too close to parallel for a skew frame, it is the
-        // orthonormal (nⱼ, uⱼ × nⱼ, uⱼ).
-        // (Only for sampled corridors: the Bernstein rows of guaranteed ones touch one
-        // knot each already, and the rotated frames would only make P denser.)
-        let use_frames = lifted && request.corridor_mode == CorridorMode::Sampled;
-        let mut frames = vec![Matrix3::identity()];
-        let mut knot_frame = vec![0usize; m + 1];
-        let mut normal: Vec<Option<Vector3<f64>>> = vec![None; m + 1];
-        if use_frames {
-            for j in 1..m {
-                let Some(u) = direction[j].filter(|_| is_constrained[j]) else {
-                    continue;
-                };
-                let cross = direction[j - 1].map(|prev| prev.cross(&u));
-                let nj = match cross {
-                    Some(c) if c.norm() > 1e-6 => c / c.norm(),
-                    _ => perpendicular_basis(&u)[0],
-                };
-                let skew_partner = direction[j - 1]
-                    .filter(|prev| is_constrained[j - 1] && prev.dot(&u).abs() <= SKEW_LIMIT);
-                frames.push(match skew_partner {
-                    Some(prev) => Matrix3::from_columns(&[nj, u, prev]),
-                    None => Matrix3::from_columns(&[nj, u.cross(&nj), u]),
-                });
-                knot_frame[j] = frames.len() - 1;
-                normal[j] = Some(nj);
-            }
-        }
-        let mut basis: Vec<[Vector3<f64>; 2]> = vec![[Vector3::zeros(); 2]; m];
-        let mut bubble_frame = vec![0usize; m];
-        for &i in &constrained {
-            let Some(u) = direction[i] else { continue };
-            let candidate = normal[i + 1]
-                .map(|nn| nn - u * nn.dot(&u))
-                .filter(|v| v.norm() > 0.1);
-            basis[i] = match candidate {
-                Some(v) => {
-                    let e1 = v / v.norm();
-                    [e1, u.cross(&e1)]
-                }
-                None => perpendicular_basis(&u),
-            };
-            if use_frames && bubbles > 0 {
-                frames.push(Matrix3::from_columns(&[basis[i][0], basis[i][1], u]));
-                bubble_frame[i] = frames.len() - 1;
-            }
-        }
-
-        // Fixed data and the unknowns: knot j (three components), then the bubbles of segment j.
-        let mut fixed = vec![Vector3::zeros(); m * n1];
-        let mut unknowns: Vec<Unknown> = Vec::new();
-        for j in 0..=m {
-            let position = scaling.position(&request.waypoints[j]);
-            if j > 0 {
-                fixed[(j - 1) * n1 + k] = position;
-            }
-            if j < m {
-                fixed[j * n1] = position;
-            }
-            for component in 0..3 {
-                for r in 1..k {
-                    let given = match j {
-                        0 => request.start.get(r, component),
-                        _ if j == m => request.end.get(r, component),
-                        _ => None,
-                    };
-                    let mut entries = [None, None];
-                    for (side, (i, local)) in
-                        [(j.wrapping_sub(1), k + r), (j, r)].into_iter().enumerate()
-                    {
-                        if i >= m {
-                            continue;
-                        }
-                        let power = scaled[i].powi(r as i32);
-                        match given {
-                            // End knots use the identity frame, so the component is the axis.
-                            Some(value) => {
-                                fixed[i * n1 + local][component] =
-                                    scaling.derivative(value, r) * power
-                            }
-                            None => {
-                                entries[side] = Some(Entry {
-                                    segment: i,
-                                    local,
-                                    factor: power,
-                                });
-                            }
-                        }
-                    }
-                    if given.is_none() {
-                        unknowns.push(Unknown {
-                            frame: knot_frame[j],
-                            component,
-                            entries,
-                        });
-                    }
-                }
-            }
-            if j < m {
-                for component in 0..3 {
-                    for q in 0..bubbles {
-                        unknowns.push(Unknown {
-                            frame: bubble_frame[j],
-                            component,
-                            entries: [
-                                Some(Entry {
-                                    segment: j,
-                                    local: 2 * k + q,
-                                    factor: 1.0,
-                                }),
-                                None,
-                            ],
-                        });
-                    }
-                }
-            }
-        }
-        let nx = unknowns.len();
-        // Jacobi scaling: unit Hessian diagonal (directions are unit vectors).
-        for unknown in &mut unknowns {
-            let diagonal: f64 = unknown
-                .entries
-                .iter()
-                .flatten()
-                .map(|e| q_matrix[(e.local, e.local)] * e.factor * e.factor * weight[e.segment])
-                .sum();
-            if diagonal > 0.0 && diagonal.is_finite() {
-                let scale = 1.0 / diagonal.sqrt();
-                for e in unknown.entries.iter_mut().flatten() {
-                    e.factor *= scale;
-                }
-            }
-        }
-        let dir = |v: &Unknown| frames[v.frame].column(v.component).into_owned();
-        let dot = |a: &Unknown, b: &Unknown| {
-            if a.frame == b.frame && a.component == b.component {
-                1.0
-            } else {
-                let d = frames[a.frame]
-                    .column(a.component)
-                    .dot(&frames[b.frame].column(b.component));
-                if d.abs() < DOT_EPS { 0.0 } else { d }
-            }
-        };
-        // The unknowns of each segment: (unknown, local, factor).
-        let mut segment_unknowns: Vec<Vec<(usize, usize, f64)>> = vec![Vec::new(); m];
-        for (v, unknown) in unknowns.iter().enumerate() {
-            for e in unknown.entries.iter().flatten() {
-                segment_unknowns[e.segment].push((v, e.local, e.factor));
-            }
-        }
-
-        // P (upper triangle) and q, column by column.
-        let mut colptr = Vec::with_capacity(nx + 1);
-        let mut rowval = Vec::with_capacity(nx * 16);
-        let mut nzval = Vec::with_capacity(nx * 16);
-        let mut q = vec![0.0; nx];
-        let mut column: Vec<(usize, f64)> = Vec::with_capacity(8 * n1);
-        colptr.push(0);
-        for (v, unknown) in unknowns.iter().enumerate() {
-            column.clear();
-            let direction_v = dir(unknown);
-            for e in unknown.entries.iter().flatten() {
-                let w = weight[e.segment] * e.factor;
-                for &(other, local, factor) in &segment_unknowns[e.segment] {
-                    if other <= v {
-                        let d = dot(unknown, &unknowns[other]);
-                        if d != 0.0 {
-                            column.push((other, q_matrix[(e.local, local)] * w * factor * d));
-                        }
-                    }
-                }
-                let base = e.segment * n1;
-                for local in 0..n1 {
-                    let z0 = fixed[base + local].dot(&direction_v);
-                    if z0 != 0.0 {
-                        q[v] += q_matrix[(e.local, local)] * w * z0;
-                    }
-                }
-            }
-            column.sort_unstable_by_key(|(row, _)| *row);
-            let mut last = usize::MAX;
-            for &(row, value) in &column {
-                if row == last {
-                    if let Some(x) = nzval.last_mut() {
-                        *x += value;
-                    }
-                } else {
-                    rowval.push(row);
-                    nzval.push(value);
-                    last = row;
-                }
-            }
-            colptr.push(rowval.len());
-        }
-        let mut p = CscMatrix::new(nx, nx, colptr, rowval, nzval);
-
-        // The cost with every unknown zero, and the unconstrained optimum
-        // `const − qᵀ P⁻¹ q` from a banded factorisation of P.
-        let mut constant_cost = 0.0;
-        for i in 0..m {
-            for axis in 0..3 {
-                let z = nalgebra::DVector::from_fn(n1, |l, _| fixed[i * n1 + l][axis]);
-                constant_cost += z.dot(&(&q_matrix * &z)) * weight[i];
-            }
-        }
-        let unconstrained_cost = match banded_solve(&p, &q) {
-            Some(x) => constant_cost + q.iter().zip(&x).map(|(a, b)| a * b).sum::<f64>(),
-            None => constant_cost,
-        };
-        // Normalise the objective so that its optimum is of order ten: the dual variables
-        // are then of order one and the interior-point iterations start well centred.
-        // (Without corridors Clarabel only solves one linear system; leave it as it is.)
-        if !constrained.is_empty() {
-            let cost_scale = COST_TARGET
-                / unconstrained_cost
-                    .max(constant_cost * 1e-4)
-                    .max(f64::MIN_POSITIVE);
-            p.nzval.iter_mut().for_each(|x| *x *= cost_scale);
-            q.iter_mut().for_each(|x| *x *= cost_scale);
-        }
-
-        // Corridor rows: the evaluation functionals E (rows × (n + 1)) on z.
-        let functionals = match request.corridor_mode {
-            CorridorMode::Sampled => {
-                let nc = request.corridor_samples;
-                let powers = DMatrix::from_fn(nc, n1, |j, l| {
-                    ((j + 1) as f64 / (nc + 1) as f64).powi(l as i32)
-                });
-                powers * &m_matrix
-            }
-            CorridorMode::Guaranteed => {
-                let control = polynomial::power_to_bernstein(n) * &m_matrix;
-                control.rows(1, n.saturating_sub(1)).into_owned()
-            }
-        };
-        let functionals = drop_round_off(functionals);
-        let ne = functionals.nrows();
-        let mut rows: Vec<Option<CorridorRows>> = vec![None; m];
-        let mut b_eq = Vec::new();
-        let mut b_ineq = Vec::new();
-        // Per row: (segment, metres per unit of the row, corridor width in metres).
-        let mut eq_meta: Vec<(usize, f64, f64)> = Vec::new();
-        let mut ineq_meta: Vec<(usize, f64, f64)> = Vec::new();
-        let mut lifted_count = 0;
-        for &i in &constrained {
-            let Some(u) = direction[i] else { continue };
-            let projection = Matrix3::identity() - u * u.transpose();
-            let mut e = basis[i];
-            for v in &mut e {
-                for a in 0..3 {
-                    if v[a].abs() < DOT_EPS {
-                        v[a] = 0.0;
-                    }
-                }
-            }
-            let implied = implied_axis(&u);
-            let axes: Vec<usize> = (0..3)
-                .filter(|a| {
-                    if implied == Some(*a) {
-                        false
-                    } else if lifted {
-                        e.iter().any(|v| v[*a] != 0.0)
-                    } else {
-                        projection.row(*a).iter().any(|x| *x != 0.0)
-                    }
-                })
-                .collect();
-            let delta = widths[i] / scaling.length;
-            let origin = scaling.position(&request.waypoints[i]);
-            let first_eq = b_eq.len();
-            let first_ineq = b_ineq.len();
-            for row in 0..ne {
-                // The fixed part of p(τ_row) − W̃ᵢ.
-                let value: Vector3<f64> = (0..n1).fold(Vector3::zeros(), |acc, l| {
-                    acc + fixed[i * n1 + l] * functionals[(row, l)]
-                }) - origin;
-                if lifted {
-                    // G y − δ̃ ξ' = −e_cᵀ (fixed part): ξ' = e_cᵀ (p − W̃ᵢ) / δ̃; |(ξ'₁ e₁ + ξ'₂ e₂)_a| ≤ 1.
-                    for v in &e {
-                        b_eq.push(-v.dot(&value));
-                        eq_meta.push((i, scaling.length, widths[i]));
-                    }
-                    for _ in &axes {
-                        b_ineq.push(1.0);
-                        b_ineq.push(1.0);
-                        ineq_meta.push((i, widths[i], widths[i]));
-                        ineq_meta.push((i, widths[i], widths[i]));
-                    }
-                } else {
-                    // d_a = G y + (I − u uᵀ)_a (fixed part).
-                    for &a in &axes {
-                        let offset = projection.row(a).dot(&value.transpose());
-                        b_ineq.push(delta - offset);
-                        b_ineq.push(delta + offset);
-                        ineq_meta.push((i, scaling.length, widths[i]));
-                        ineq_meta.push((i, scaling.length, widths[i]));
-                    }
-                }
-            }
-            rows[i] = Some(CorridorRows {
-                delta,
-                first_eq,
-                first_ineq,
-                projection,
-                basis: e,
-                axes,
-            });
-            if lifted {
-                lifted_count += 2 * ne;
-            }
-        }
-        let n_eq = b_eq.len();
-        let mut b = b_eq;
-        b.extend_from_slice(&b_ineq);
-        let mut row_meta = eq_meta;
-        row_meta.extend_from_slice(&ineq_meta);
-        let nrows = b.len();
-        let nvar = nx + lifted_count;
-
-        // A, column by column: rows of segment j − 1, then of segment j, then the lifted offsets.
-        let per_entry = if lifted { 2 * ne } else { 6 * ne };
-        let capacity = 2 * nx * per_entry + lifted_count * 7;
-        let mut colptr = Vec::with_capacity(nvar + 1);
-        let mut rowval = Vec::with_capacity(capacity);
-        let mut nzval = Vec::with_capacity(capacity);
-        colptr.push(0);
-        for unknown in &unknowns {
-            let direction_v = dir(unknown);
-            for e in unknown.entries.iter().flatten() {
-                let Some(seg) = &rows[e.segment] else {
-                    continue;
-                };
-                // Coefficients of this unknown in the offset coordinates (lifted) or in the
-                // offset components (direct).
-                let mut weights = [(0usize, 0.0f64); 3];
-                let mut count = 0;
-                if lifted {
-                    for (c, v) in seg.basis.iter().enumerate() {
-                        let d = v.dot(&direction_v);
-                        if d.abs() >= DOT_EPS {
-                            weights[count] = (c, d);
-                            count += 1;
-                        }
-                    }
-                } else {
-                    for (ia, &a) in seg.axes.iter().enumerate() {
-                        let d = seg.projection.row(a).dot(&direction_v.transpose());
-                        if d != 0.0 {
-                            weights[count] = (ia, d);
-                            count += 1;
-                        }
-                    }
-                }
-                let weights = &weights[..count];
-                let na = seg.axes.len();
-                for row in 0..ne {
-                    let g = functionals[(row, e.local)] * e.factor;
-                    if g == 0.0 {
-                        continue;
-                    }
-                    for &(c, d) in weights {
-                        if lifted {
-                            rowval.push(seg.first_eq + 2 * row + c);
-                            nzval.push(g * d);
-                        } else {
-                            let r = n_eq + seg.first_ineq + 2 * (row * na + c);
-                            rowval.push(r);
-                            nzval.push(g * d);
-                            rowval.push(r + 1);
-                            nzval.push(-g * d);
-                        }
-                    }
-                }
-            }
-            colptr.push(rowval.len());
-        }
-        if lifted {
-            // ξ' columns: −δ̃ in their definition row, d/δ̃ = ξ'₁ e₁ + ξ'₂ e₂ in the bounds.
-            for seg in rows.iter().flatten() {
-                let na = seg.axes.len();
-                for row in 0..ne {
-                    for (c, v) in seg.basis.iter().enumerate() {
-                        rowval.push(seg.first_eq + 2 * row + c);
-                        nzval.push(-seg.delta);
-                        for (ia, &a) in seg.axes.iter().enumerate() {
-                            if v[a] != 0.0 {
-                                let r = n_eq + seg.first_ineq + 2 * (row * na + ia);
-                                rowval.push(r);
-                                nzval.push(v[a]);
-                                rowval.push(r + 1);
-                                nzval.push(-v[a]);
-                            }
-                        }
-                        colptr.push(rowval.len());
-                    }
-                }
-            }
-        }
-        let a = CscMatrix::new(nrows, nvar, colptr, rowval, nzval);
+        // P and q get the (zero) columns and entries of the lifted offsets.
+        let nvar = a.n;
         p.n = nvar;
         p.m = nvar;
         let p_end = p.colptr.last().copied().unwrap_or(0);
         p.colptr.resize(nvar + 1, p_end);
         q.resize(nvar, 0.0);
 
-        let description = describe(request, &constrained);
         Ok(Self {
             waypoints: request.waypoints.clone(),
             corridor: request.corridor.clone(),
@@ -830,17 +645,19 @@ impl CorridorQp {
             scaled,
             q_matrix,
             m_matrix,
-            frames,
+            frames: frames.frames,
             fixed,
             unknowns,
             p,
             q,
             a,
-            b,
-            equalities: n_eq,
-            row_meta,
+            b: rows.b,
+            equalities: rows.equalities,
+            row_meta: rows.meta,
             unconstrained_cost,
-            description,
+            constrained: segments.constrained,
+            mode: request.corridor_mode,
+            points: functionals.nrows(),
         })
     }
 
@@ -881,7 +698,8 @@ impl CorridorQp {
         (self.p.nzval.len(), self.a.nzval.len())
     }
 
-    /// Solves the QP with the default [`QpSettings`] and assembles the trajectory.
+    /// Solves the QP with the default [`QpSettings`] and a fresh solver, and
+    /// assembles the trajectory.
     ///
     /// # Errors
     /// As [`solve`].
@@ -890,115 +708,13 @@ impl CorridorQp {
             .map(|(trajectory, _)| trajectory)
     }
 
-    /// Solves the QP with the given settings; also returns where the time went.
+    /// Solves the QP with the given settings and a fresh solver; also returns
+    /// where the time went. [`CorridorPlanner::solve`] reuses a solver.
     ///
     /// # Errors
     /// As [`solve`].
     pub fn solve_with(&self, settings: &QpSettings) -> Result<(Trajectory, SolveStats), PlanError> {
-        self.solve_until(settings, None)
-    }
-
-    /// [`CorridorQp::solve_with`], asking `stop` (if any) before each attempt and
-    /// between Clarabel's iterations whether to give up.
-    ///
-    /// # Errors
-    /// As [`solve`], and [`PlanError::Interrupted`] once `stop` is requested.
-    pub fn solve_until(
-        &self,
-        settings: &QpSettings,
-        stop: Option<&Stop>,
-    ) -> Result<(Trajectory, SolveStats), PlanError> {
-        let (y, stats) = self.solve_scaled(settings, stop)?;
-        Ok((self.trajectory(&y)?, stats))
-    }
-
-    /// Runs Clarabel and checks its status; returns the scaled unknowns.
-    fn solve_scaled(
-        &self,
-        settings: &QpSettings,
-        stop: Option<&Stop>,
-    ) -> Result<(Vec<f64>, SolveStats), PlanError> {
-        if self.variables() == 0 {
-            // Everything is fixed: nothing to solve (and nothing to violate but the data).
-            return if self.b.iter().all(|x| *x >= 0.0) {
-                Ok((Vec::new(), SolveStats::default()))
-            } else {
-                Err(PlanError::Infeasible {
-                    constraint: self.description.clone(),
-                })
-            };
-        }
-        // Fast first; then, only if that fails or its solution does not verify (Clarabel's
-        // tolerances are relative to the size of the iterates, which on badly scaled
-        // problems can hide a real violation), with equilibration, then also with much
-        // tighter tolerances. A returned solution always satisfies every corridor row.
-        let equilibrated = QpSettings {
-            equilibrate: true,
-            reuse_structure: false,
-            ..*settings
-        };
-        let tight = QpSettings {
-            tol_gap_abs: settings.tol_gap_abs.min(1e-12),
-            tol_gap_rel: settings.tol_gap_rel.min(1e-12),
-            tol_feas: settings.tol_feas.min(1e-12),
-            iterative_refinement: true,
-            max_iter: settings.max_iter.max(400),
-            ..equilibrated
-        };
-        let mut last_error = None;
-        for (attempt, current) in [*settings, equilibrated, tight].iter().enumerate() {
-            if attempt == 1 && settings.equilibrate {
-                continue;
-            }
-            if stop.is_some_and(Stop::requested) {
-                return Err(PlanError::Interrupted);
-            }
-            match self.solve_once(current, stop) {
-                Ok((y, stats)) => match self.violation_error(&y) {
-                    None => return Ok((y, stats)),
-                    Some(error) => last_error = Some(error),
-                },
-                Err(PlanError::Interrupted) => return Err(PlanError::Interrupted),
-                Err(error) => last_error = Some(error),
-            }
-        }
-        Err(last_error.unwrap_or_else(|| PlanError::Inaccurate {
-            status: "unknown".into(),
-            detail: "no solve was attempted".into(),
-        }))
-    }
-
-    /// One solve with this thread's cached solver or a fresh one.
-    fn solve_once(
-        &self,
-        settings: &QpSettings,
-        stop: Option<&Stop>,
-    ) -> Result<(Vec<f64>, SolveStats), PlanError> {
-        if settings.reuse_structure
-            && let Some(result) = self.solve_cached(settings, stop)
-        {
-            return result;
-        }
-        let start = Instant::now();
-        let mut solver = self.new_solver(settings)?;
-        let setup_seconds = start.elapsed().as_secs_f64();
-        let result = self.run(&mut solver, setup_seconds, stop);
-        if settings.reuse_structure {
-            CACHE.with(|cache| {
-                if let Ok(mut slot) = cache.try_borrow_mut() {
-                    *slot = Some(CachedSolver {
-                        settings: *settings,
-                        p_colptr: self.p.colptr.clone(),
-                        p_rowval: self.p.rowval.clone(),
-                        a_colptr: self.a.colptr.clone(),
-                        a_rowval: self.a.rowval.clone(),
-                        equalities: self.equalities,
-                        solver,
-                    });
-                }
-            });
-        }
-        result
+        CorridorPlanner::new().solve(self, settings, None)
     }
 
     /// A fresh Clarabel solver for this problem.
@@ -1019,51 +735,11 @@ impl CorridorQp {
             settings.clarabel(!self.b.is_empty()),
         )
         .map_err(|e| PlanError::Inaccurate {
-            status: "setup failed".into(),
-            detail: format!("Clarabel rejected the problem data: {e}"),
-        })
-    }
-
-    /// Solves with this thread's cached solver if it has this problem's structure;
-    /// `None` if there is none or its solve did not end `Solved`.
-    fn solve_cached(
-        &self,
-        settings: &QpSettings,
-        stop: Option<&Stop>,
-    ) -> Option<Result<(Vec<f64>, SolveStats), PlanError>> {
-        CACHE.with(|cache| {
-            let mut slot = cache.try_borrow_mut().ok()?;
-            let cached = slot.as_mut()?;
-            let same = cached.settings == *settings
-                && cached.equalities == self.equalities
-                && cached.p_colptr == self.p.colptr
-                && cached.p_rowval == self.p.rowval
-                && cached.a_colptr == self.a.colptr
-                && cached.a_rowval == self.a.rowval;
-            if !same {
-                return None;
-            }
-            let start = Instant::now();
-            let solver = &mut cached.solver;
-            let updated = solver.update_P(&self.p.nzval).is_ok()
-                && solver.update_q(&self.q).is_ok()
-                && solver.update_A(&self.a.nzval).is_ok()
-                && solver.update_b(&self.b).is_ok();
-            if !updated {
-                *slot = None;
-                return None;
-            }
-            let setup_seconds = start.elapsed().as_secs_f64();
-            let result = self.run(solver, setup_seconds, stop);
-            if result
-                .as_ref()
-                .is_err_and(|e| !matches!(e, PlanError::Interrupted))
-            {
-                // Possibly the equilibration of an earlier problem: start afresh.
-                *slot = None;
-                return None;
-            }
-            Some(result)
+            status: SolverStatus::Unsolved,
+            iterations: 0,
+            reason: Inaccuracy::Rejected {
+                message: e.to_string(),
+            },
         })
     }
 
@@ -1080,7 +756,7 @@ impl CorridorQp {
             solver.set_termination_callback(move |_| stop.requested());
         }
         solver.solve();
-        // The solver may be cached for the next problem, which brings its own stop.
+        // The solver may be kept for the next problem, which brings its own stop.
         solver.unset_termination_callback();
         let stats = SolveStats {
             setup_seconds,
@@ -1088,45 +764,49 @@ impl CorridorQp {
             iterations: solver.solution.iterations,
             kkt_nonzeros: (solver.info.linsolver.nnzA, solver.info.linsolver.nnzL),
         };
-        let status = solver.solution.status;
-        match status {
+        let inaccurate = |status, reason| PlanError::Inaccurate {
+            status,
+            iterations: stats.iterations,
+            reason,
+        };
+        match status_of(solver.solution.status) {
             SolverStatus::Solved => {
                 let y = solver.solution.x.clone();
                 if y.len() == self.variables() && y.iter().all(|x| x.is_finite()) {
                     Ok((y, stats))
                 } else {
-                    Err(PlanError::Inaccurate {
-                        status: format!("{status:?}"),
-                        detail: "Clarabel reported success but returned a non-finite solution"
-                            .into(),
-                    })
+                    Err(inaccurate(SolverStatus::Solved, Inaccuracy::NonFinite))
                 }
             }
             SolverStatus::CallbackTerminated => Err(PlanError::Interrupted),
             SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => {
-                Err(PlanError::Infeasible {
-                    constraint: self.description.clone(),
-                })
+                Err(self.infeasible())
             }
-            other => Err(PlanError::Inaccurate {
-                status: format!("{other:?}"),
-                detail: inaccurate_detail(other, &stats),
-            }),
+            other => Err(inaccurate(other, Inaccuracy::Status)),
         }
     }
 
-    /// [`PlanError::Inaccurate`] if `y` violates a corridor row by more than
-    /// [`VIOLATION_TOLERANCE`] of its width.
-    fn violation_error(&self, y: &[f64]) -> Option<PlanError> {
+    /// [`PlanError::Infeasible`] naming this problem's corridors.
+    fn infeasible(&self) -> PlanError {
+        PlanError::Infeasible {
+            segments: self.constrained.clone(),
+            mode: self.mode,
+            points: self.points,
+        }
+    }
+
+    /// [`PlanError::Inaccurate`] if `y` (solved in `stats.iterations`) violates a
+    /// corridor row by more than [`VIOLATION_TOLERANCE`] of its width.
+    fn violation_error(&self, y: &[f64], stats: &SolveStats) -> Option<PlanError> {
         let ((excess, metres, fraction), segment) = self.worst_violation(y);
-        (excess > 0.0).then(|| PlanError::Inaccurate {
-            status: "Solved".into(),
-            detail: format!(
-                "Clarabel reported success, but the corridor of segment {segment} is violated by \
-                 {metres:.3e} m ({fraction:.1e} of its width), also with equilibration and tolerances of 1e-12: \
-                 the problem is too badly scaled (segment lengths, durations or widths spanning \
-                 too many orders of magnitude)"
-            ),
+        (excess > 0.0).then_some(PlanError::Inaccurate {
+            status: SolverStatus::Solved,
+            iterations: stats.iterations,
+            reason: Inaccuracy::CorridorViolated {
+                segment,
+                metres,
+                fraction,
+            },
         })
     }
 
@@ -1198,6 +878,591 @@ impl CorridorQp {
             self.corridor.clone(),
         )
     }
+}
+
+/// `durations` has one finite, positive duration for each of the `m` segments.
+fn check_durations(m: usize, durations: &[f64]) -> Result<(), PlanError> {
+    if durations.len() != m || !durations.iter().all(|t| t.is_finite() && *t > 0.0) {
+        return Err(PlanError::invalid(
+            "durations",
+            format!(
+                "need {m} finite, positive segment durations, got {} of them",
+                durations.len()
+            ),
+        ));
+    }
+    Ok(())
+}
+
+/// The segments' directions `uᵢ` (4.23) and widths, and which carry a corridor.
+struct Segments {
+    /// `uᵢ`, `None` for a segment of zero length.
+    direction: Vec<Option<Vector3<f64>>>,
+    /// `δᵢ`, m; infinite without a corridor.
+    widths: Vec<f64>,
+    /// The segments with a finite width and a direction, ascending.
+    constrained: Vec<usize>,
+}
+
+impl Segments {
+    fn new(request: &PlanRequest) -> Self {
+        let m = request.segment_count();
+        let direction: Vec<Option<Vector3<f64>>> = (0..m)
+            .map(|i| (request.waypoints[i + 1] - request.waypoints[i]).try_normalize(0.0))
+            .collect();
+        let widths: Vec<f64> = match &request.corridor {
+            Some(w) => w.clone(),
+            None => vec![f64::INFINITY; m],
+        };
+        let constrained: Vec<usize> = (0..m)
+            .filter(|i| widths[*i].is_finite() && direction[*i].is_some())
+            .collect();
+        Self {
+            direction,
+            widths,
+            constrained,
+        }
+    }
+}
+
+/// The directions of the unknowns (module docs, "Sparsity") and the offset bases.
+struct Frames {
+    /// Column `c` of frame `f` is the direction of component `c`; frame 0 is the identity.
+    frames: Vec<Matrix3<f64>>,
+    /// The frame of each knot's derivative unknowns.
+    knot: Vec<usize>,
+    /// The frame of each segment's bubble unknowns.
+    bubble: Vec<usize>,
+    /// Per segment, the orthonormal basis `e₁, e₂` of the plane ⊥ `uᵢ` (zero without a corridor).
+    basis: Vec<[Vector3<f64>; 2]>,
+}
+
+impl Frames {
+    fn new(request: &PlanRequest, segments: &Segments, lifted: bool) -> Self {
+        let m = request.segment_count();
+        let bubbles = request.degree + 1 - 2 * request.derivative;
+        let direction = &segments.direction;
+        let mut is_constrained = vec![false; m];
+        for i in &segments.constrained {
+            is_constrained[*i] = true;
+        }
+        // Lifted: an interior knot j starting a constrained segment gets a frame
+        // of three unit vectors containing nⱼ ⊥ uⱼ₋₁, uⱼ, and segment i's offset basis
+        // starts with nᵢ₊₁, so that each offset row touches few knot unknowns. If the
+        // segment before is constrained too, the frame is the skew (nⱼ, uⱼ, uⱼ₋₁): the
+        // offsets of segment j − 1 (⊥ uⱼ₋₁) then depend only on the components along nⱼ
+        // and uⱼ, those of segment j (⊥ uⱼ) only on those along nⱼ and uⱼ₋₁. Otherwise,
+        // and when uⱼ₋₁ and uⱼ are too close to parallel for a skew frame, it is the
+        // orthonormal (nⱼ, uⱼ × nⱼ, uⱼ).
+        // (Only for sampled corridors: the Bernstein rows of guaranteed ones touch one
+        // knot each already, and the rotated frames would only make P denser.)
+        let use_frames = lifted && request.corridor_mode == CorridorMode::Sampled;
+        let mut frames = vec![Matrix3::identity()];
+        let mut knot_frame = vec![0usize; m + 1];
+        let mut normal: Vec<Option<Vector3<f64>>> = vec![None; m + 1];
+        if use_frames {
+            for j in 1..m {
+                let Some(u) = direction[j].filter(|_| is_constrained[j]) else {
+                    continue;
+                };
+                let cross = direction[j - 1].map(|prev| prev.cross(&u));
+                let nj = match cross {
+                    Some(c) if c.norm() > 1e-6 => c / c.norm(),
+                    _ => perpendicular_basis(&u)[0],
+                };
+                let skew_partner = direction[j - 1]
+                    .filter(|prev| is_constrained[j - 1] && prev.dot(&u).abs() <= SKEW_LIMIT);
+                frames.push(match skew_partner {
+                    Some(prev) => Matrix3::from_columns(&[nj, u, prev]),
+                    None => Matrix3::from_columns(&[nj, u.cross(&nj), u]),
+                });
+                knot_frame[j] = frames.len() - 1;
+                normal[j] = Some(nj);
+            }
+        }
+        let mut basis: Vec<[Vector3<f64>; 2]> = vec![[Vector3::zeros(); 2]; m];
+        let mut bubble_frame = vec![0usize; m];
+        for &i in &segments.constrained {
+            let Some(u) = direction[i] else { continue };
+            let candidate = normal[i + 1]
+                .map(|nn| nn - u * nn.dot(&u))
+                .filter(|v| v.norm() > 0.1);
+            basis[i] = match candidate {
+                Some(v) => {
+                    let e1 = v / v.norm();
+                    [e1, u.cross(&e1)]
+                }
+                None => perpendicular_basis(&u),
+            };
+            if use_frames && bubbles > 0 {
+                frames.push(Matrix3::from_columns(&[basis[i][0], basis[i][1], u]));
+                bubble_frame[i] = frames.len() - 1;
+            }
+        }
+        Self {
+            frames,
+            knot: knot_frame,
+            bubble: bubble_frame,
+            basis,
+        }
+    }
+
+    /// The direction of unknown `v`.
+    fn direction(&self, v: &Unknown) -> Vector3<f64> {
+        self.frames[v.frame].column(v.component).into_owned()
+    }
+
+    /// The dot product of the directions of `a` and `b`, with structural zeros exact.
+    fn dot(&self, a: &Unknown, b: &Unknown) -> f64 {
+        if a.frame == b.frame && a.component == b.component {
+            1.0
+        } else {
+            let d = self.frames[a.frame]
+                .column(a.component)
+                .dot(&self.frames[b.frame].column(b.component));
+            if d.abs() < DOT_EPS { 0.0 } else { d }
+        }
+    }
+}
+
+/// The Hermite parametrisation: the fixed data `(m, n + 1)` in scaled world
+/// coordinates (positions and fixed end derivatives, `τ` units) and the unknowns,
+/// knot `j` (three components of each free derivative) then the bubbles of segment `j`.
+// `component` indexes the entries of `fixed`, not `fixed` (clippy misreads it).
+#[allow(clippy::needless_range_loop)]
+fn parametrise(
+    request: &PlanRequest,
+    scaling: &Scaling,
+    scaled: &[f64],
+    frames: &Frames,
+) -> (Vec<Vector3<f64>>, Vec<Unknown>) {
+    let m = request.segment_count();
+    let k = request.derivative;
+    let n1 = request.degree + 1;
+    let bubbles = n1 - 2 * k;
+    let mut fixed = vec![Vector3::zeros(); m * n1];
+    let mut unknowns: Vec<Unknown> = Vec::new();
+    for j in 0..=m {
+        let position = scaling.position(&request.waypoints[j]);
+        if j > 0 {
+            fixed[(j - 1) * n1 + k] = position;
+        }
+        if j < m {
+            fixed[j * n1] = position;
+        }
+        for component in 0..3 {
+            for r in 1..k {
+                let given = match j {
+                    0 => request.start.get(r, component),
+                    _ if j == m => request.end.get(r, component),
+                    _ => None,
+                };
+                let mut entries = [None, None];
+                for (side, (i, local)) in
+                    [(j.wrapping_sub(1), k + r), (j, r)].into_iter().enumerate()
+                {
+                    if i >= m {
+                        continue;
+                    }
+                    let power = scaled[i].powi(r as i32);
+                    match given {
+                        // End knots use the identity frame, so the component is the axis.
+                        Some(value) => {
+                            fixed[i * n1 + local][component] = scaling.derivative(value, r) * power
+                        }
+                        None => {
+                            entries[side] = Some(Entry {
+                                segment: i,
+                                local,
+                                factor: power,
+                            });
+                        }
+                    }
+                }
+                if given.is_none() {
+                    unknowns.push(Unknown {
+                        frame: frames.knot[j],
+                        component,
+                        entries,
+                    });
+                }
+            }
+        }
+        if j < m {
+            for component in 0..3 {
+                for q in 0..bubbles {
+                    unknowns.push(Unknown {
+                        frame: frames.bubble[j],
+                        component,
+                        entries: [
+                            Some(Entry {
+                                segment: j,
+                                local: 2 * k + q,
+                                factor: 1.0,
+                            }),
+                            None,
+                        ],
+                    });
+                }
+            }
+        }
+    }
+    (fixed, unknowns)
+}
+
+/// Jacobi scaling: every unknown is divided by the square root of its Hessian
+/// diagonal, which becomes one (directions are unit vectors).
+fn jacobi_scale(unknowns: &mut [Unknown], q_matrix: &DMatrix<f64>, weight: &[f64]) {
+    for unknown in unknowns {
+        let diagonal: f64 = unknown
+            .entries
+            .iter()
+            .flatten()
+            .map(|e| q_matrix[(e.local, e.local)] * e.factor * e.factor * weight[e.segment])
+            .sum();
+        if diagonal > 0.0 && diagonal.is_finite() {
+            let scale = 1.0 / diagonal.sqrt();
+            for e in unknown.entries.iter_mut().flatten() {
+                e.factor *= scale;
+            }
+        }
+    }
+}
+
+/// The cost `½ yᵀ P y + qᵀ y` of the unknowns (the constant of the fixed data left
+/// out): `P` (upper triangle) and `q`, column by column.
+fn cost_matrix(
+    unknowns: &[Unknown],
+    frames: &Frames,
+    fixed: &[Vector3<f64>],
+    q_matrix: &DMatrix<f64>,
+    weight: &[f64],
+) -> (CscMatrix<f64>, Vec<f64>) {
+    let nx = unknowns.len();
+    let n1 = q_matrix.nrows();
+    // The unknowns of each segment: (unknown, local, factor).
+    let mut segment_unknowns: Vec<Vec<(usize, usize, f64)>> = vec![Vec::new(); weight.len()];
+    for (v, unknown) in unknowns.iter().enumerate() {
+        for e in unknown.entries.iter().flatten() {
+            segment_unknowns[e.segment].push((v, e.local, e.factor));
+        }
+    }
+    let mut colptr = Vec::with_capacity(nx + 1);
+    let mut rowval = Vec::with_capacity(nx * 16);
+    let mut nzval = Vec::with_capacity(nx * 16);
+    let mut q = vec![0.0; nx];
+    let mut column: Vec<(usize, f64)> = Vec::with_capacity(8 * n1);
+    colptr.push(0);
+    for (v, unknown) in unknowns.iter().enumerate() {
+        column.clear();
+        let direction_v = frames.direction(unknown);
+        for e in unknown.entries.iter().flatten() {
+            let w = weight[e.segment] * e.factor;
+            for &(other, local, factor) in &segment_unknowns[e.segment] {
+                if other <= v {
+                    let d = frames.dot(unknown, &unknowns[other]);
+                    if d != 0.0 {
+                        column.push((other, q_matrix[(e.local, local)] * w * factor * d));
+                    }
+                }
+            }
+            let base = e.segment * n1;
+            for local in 0..n1 {
+                let z0 = fixed[base + local].dot(&direction_v);
+                if z0 != 0.0 {
+                    q[v] += q_matrix[(e.local, local)] * w * z0;
+                }
+            }
+        }
+        column.sort_unstable_by_key(|(row, _)| *row);
+        let mut last = usize::MAX;
+        for &(row, value) in &column {
+            if row == last {
+                if let Some(x) = nzval.last_mut() {
+                    *x += value;
+                }
+            } else {
+                rowval.push(row);
+                nzval.push(value);
+                last = row;
+            }
+        }
+        colptr.push(rowval.len());
+    }
+    (CscMatrix::new(nx, nx, colptr, rowval, nzval), q)
+}
+
+/// The scaled cost of the problem without corridors, `const − qᵀ P⁻¹ q` from a
+/// banded factorisation of `P` (`const`, the cost with every unknown zero, if `P`
+/// is not numerically positive definite); with corridors (`constrained`), `P`
+/// and `q` are then normalised so that this optimum is [`COST_TARGET`].
+// `axis` indexes the entries of `fixed`, not `fixed` (clippy misreads it).
+#[allow(clippy::needless_range_loop)]
+fn normalise(
+    p: &mut CscMatrix<f64>,
+    q: &mut [f64],
+    fixed: &[Vector3<f64>],
+    q_matrix: &DMatrix<f64>,
+    weight: &[f64],
+    constrained: bool,
+) -> f64 {
+    let n1 = q_matrix.nrows();
+    let mut constant_cost = 0.0;
+    for (i, w) in weight.iter().enumerate() {
+        for axis in 0..3 {
+            let z = nalgebra::DVector::from_fn(n1, |l, _| fixed[i * n1 + l][axis]);
+            constant_cost += z.dot(&(q_matrix * &z)) * w;
+        }
+    }
+    let unconstrained_cost = match banded_solve(p, q) {
+        Some(x) => constant_cost + q.iter().zip(&x).map(|(a, b)| a * b).sum::<f64>(),
+        None => constant_cost,
+    };
+    // Normalise the objective so that its optimum is of order ten: the dual variables
+    // are then of order one and the interior-point iterations start well centred.
+    // (Without corridors Clarabel only solves one linear system; leave it as it is.)
+    if constrained {
+        let cost_scale = COST_TARGET
+            / unconstrained_cost
+                .max(constant_cost * 1e-4)
+                .max(f64::MIN_POSITIVE);
+        p.nzval.iter_mut().for_each(|x| *x *= cost_scale);
+        q.iter_mut().for_each(|x| *x *= cost_scale);
+    }
+    unconstrained_cost
+}
+
+/// The corridor rows' evaluation functionals `E` (rows × (n + 1)) on the Hermite
+/// data `z`: the offset at the samples `τ_j = j/(n_c + 1)` (4.26) or its interior
+/// Bernstein control points.
+fn corridor_functionals(request: &PlanRequest, m_matrix: &DMatrix<f64>) -> DMatrix<f64> {
+    let n = request.degree;
+    let n1 = n + 1;
+    match request.corridor_mode {
+        CorridorMode::Sampled => {
+            let nc = request.corridor_samples;
+            let powers = DMatrix::from_fn(nc, n1, |j, l| {
+                ((j + 1) as f64 / (nc + 1) as f64).powi(l as i32)
+            });
+            powers * m_matrix
+        }
+        CorridorMode::Guaranteed => {
+            let control = polynomial::power_to_bernstein(n) * m_matrix;
+            control.rows(1, n.saturating_sub(1)).into_owned()
+        }
+    }
+}
+
+/// The corridor rows of every constrained segment: their geometry and right-hand
+/// sides, the lifted offsets' equalities first.
+struct CorridorRowSet {
+    /// Per segment, its rows (`None` without a corridor).
+    segments: Vec<Option<CorridorRows>>,
+    /// `b`.
+    b: Vec<f64>,
+    /// Per row: (segment, metres per unit of the row, corridor width in metres).
+    meta: Vec<(usize, f64, f64)>,
+    /// The first `equalities` rows are equalities.
+    equalities: usize,
+    /// Lifted offset unknowns `ξ'`, two per corridor point.
+    lifted: usize,
+}
+
+impl CorridorRowSet {
+    fn new(
+        request: &PlanRequest,
+        segments: &Segments,
+        frames: &Frames,
+        scaling: &Scaling,
+        fixed: &[Vector3<f64>],
+        functionals: &DMatrix<f64>,
+        lifted: bool,
+    ) -> Self {
+        let n1 = request.degree + 1;
+        let widths = &segments.widths;
+        let ne = functionals.nrows();
+        let mut rows: Vec<Option<CorridorRows>> = vec![None; segments.direction.len()];
+        let mut b_eq = Vec::new();
+        let mut b_ineq = Vec::new();
+        let mut eq_meta: Vec<(usize, f64, f64)> = Vec::new();
+        let mut ineq_meta: Vec<(usize, f64, f64)> = Vec::new();
+        let mut lifted_count = 0;
+        for &i in &segments.constrained {
+            let Some(u) = segments.direction[i] else {
+                continue;
+            };
+            let projection = Matrix3::identity() - u * u.transpose();
+            let mut e = frames.basis[i];
+            for v in &mut e {
+                for x in v.iter_mut() {
+                    if x.abs() < DOT_EPS {
+                        *x = 0.0;
+                    }
+                }
+            }
+            let implied = implied_axis(&u);
+            let axes: Vec<usize> = (0..3)
+                .filter(|a| {
+                    if implied == Some(*a) {
+                        false
+                    } else if lifted {
+                        e.iter().any(|v| v[*a] != 0.0)
+                    } else {
+                        projection.row(*a).iter().any(|x| *x != 0.0)
+                    }
+                })
+                .collect();
+            let delta = widths[i] / scaling.length;
+            let origin = scaling.position(&request.waypoints[i]);
+            let first_eq = b_eq.len();
+            let first_ineq = b_ineq.len();
+            for row in 0..ne {
+                // The fixed part of p(τ_row) − W̃ᵢ.
+                let value: Vector3<f64> = (0..n1).fold(Vector3::zeros(), |acc, l| {
+                    acc + fixed[i * n1 + l] * functionals[(row, l)]
+                }) - origin;
+                if lifted {
+                    // G y − δ̃ ξ' = −e_cᵀ (fixed part): ξ' = e_cᵀ (p − W̃ᵢ) / δ̃; |(ξ'₁ e₁ + ξ'₂ e₂)_a| ≤ 1.
+                    for v in &e {
+                        b_eq.push(-v.dot(&value));
+                        eq_meta.push((i, scaling.length, widths[i]));
+                    }
+                    for _ in &axes {
+                        b_ineq.push(1.0);
+                        b_ineq.push(1.0);
+                        ineq_meta.push((i, widths[i], widths[i]));
+                        ineq_meta.push((i, widths[i], widths[i]));
+                    }
+                } else {
+                    // d_a = G y + (I − u uᵀ)_a (fixed part).
+                    for &a in &axes {
+                        let offset = projection.row(a).dot(&value.transpose());
+                        b_ineq.push(delta - offset);
+                        b_ineq.push(delta + offset);
+                        ineq_meta.push((i, scaling.length, widths[i]));
+                        ineq_meta.push((i, scaling.length, widths[i]));
+                    }
+                }
+            }
+            rows[i] = Some(CorridorRows {
+                delta,
+                first_eq,
+                first_ineq,
+                projection,
+                basis: e,
+                axes,
+            });
+            if lifted {
+                lifted_count += 2 * ne;
+            }
+        }
+        let equalities = b_eq.len();
+        let mut b = b_eq;
+        b.extend_from_slice(&b_ineq);
+        let mut meta = eq_meta;
+        meta.extend_from_slice(&ineq_meta);
+        Self {
+            segments: rows,
+            b,
+            meta,
+            equalities,
+            lifted: lifted_count,
+        }
+    }
+}
+
+/// `A`, column by column: each trajectory unknown's entries in the rows of segment
+/// `j − 1`, then of segment `j`; then the lifted offsets' columns.
+fn constraint_matrix(
+    unknowns: &[Unknown],
+    frames: &Frames,
+    rows: &CorridorRowSet,
+    functionals: &DMatrix<f64>,
+    lifted: bool,
+) -> CscMatrix<f64> {
+    let nx = unknowns.len();
+    let ne = functionals.nrows();
+    let n_eq = rows.equalities;
+    let nvar = nx + rows.lifted;
+    let per_entry = if lifted { 2 * ne } else { 6 * ne };
+    let capacity = 2 * nx * per_entry + rows.lifted * 7;
+    let mut colptr = Vec::with_capacity(nvar + 1);
+    let mut rowval = Vec::with_capacity(capacity);
+    let mut nzval = Vec::with_capacity(capacity);
+    colptr.push(0);
+    for unknown in unknowns {
+        let direction_v = frames.direction(unknown);
+        for e in unknown.entries.iter().flatten() {
+            let Some(seg) = &rows.segments[e.segment] else {
+                continue;
+            };
+            // Coefficients of this unknown in the offset coordinates (lifted) or in the
+            // offset components (direct).
+            let mut weights = [(0usize, 0.0f64); 3];
+            let mut count = 0;
+            if lifted {
+                for (c, v) in seg.basis.iter().enumerate() {
+                    let d = v.dot(&direction_v);
+                    if d.abs() >= DOT_EPS {
+                        weights[count] = (c, d);
+                        count += 1;
+                    }
+                }
+            } else {
+                for (ia, &a) in seg.axes.iter().enumerate() {
+                    let d = seg.projection.row(a).dot(&direction_v.transpose());
+                    if d != 0.0 {
+                        weights[count] = (ia, d);
+                        count += 1;
+                    }
+                }
+            }
+            let weights = &weights[..count];
+            let na = seg.axes.len();
+            for row in 0..ne {
+                let g = functionals[(row, e.local)] * e.factor;
+                if g == 0.0 {
+                    continue;
+                }
+                for &(c, d) in weights {
+                    if lifted {
+                        rowval.push(seg.first_eq + 2 * row + c);
+                        nzval.push(g * d);
+                    } else {
+                        let r = n_eq + seg.first_ineq + 2 * (row * na + c);
+                        rowval.push(r);
+                        nzval.push(g * d);
+                        rowval.push(r + 1);
+                        nzval.push(-g * d);
+                    }
+                }
+            }
+        }
+        colptr.push(rowval.len());
+    }
+    if lifted {
+        // ξ' columns: −δ̃ in their definition row, d/δ̃ = ξ'₁ e₁ + ξ'₂ e₂ in the bounds.
+        for seg in rows.segments.iter().flatten() {
+            let na = seg.axes.len();
+            for row in 0..ne {
+                for (c, v) in seg.basis.iter().enumerate() {
+                    rowval.push(seg.first_eq + 2 * row + c);
+                    nzval.push(-seg.delta);
+                    for (ia, &a) in seg.axes.iter().enumerate() {
+                        if v[a] != 0.0 {
+                            let r = n_eq + seg.first_ineq + 2 * (row * na + ia);
+                            rowval.push(r);
+                            nzval.push(v[a]);
+                            rowval.push(r + 1);
+                            nzval.push(-v[a]);
+                        }
+                    }
+                    colptr.push(rowval.len());
+                }
+            }
+        }
+    }
+    CscMatrix::new(rows.b.len(), nvar, colptr, rowval, nzval)
 }
 
 /// A returned plan satisfies every corridor row to this fraction of the width.
@@ -1319,52 +1584,20 @@ fn drop_round_off(mut e: DMatrix<f64>) -> DMatrix<f64> {
     e
 }
 
-/// "corridor constraints (sampled, n_c = 10 per segment, on segments 1-2) together with the fixed end derivatives".
-fn describe(request: &PlanRequest, constrained: &[usize]) -> String {
-    let mode = match request.corridor_mode {
-        CorridorMode::Sampled => format!("sampled, n_c = {} per segment", request.corridor_samples),
-        CorridorMode::Guaranteed => {
-            "guaranteed, all Bernstein control points of the offset".to_string()
-        }
-    };
-    let mut ranges: Vec<String> = Vec::new();
-    let mut iter = constrained.iter().copied().peekable();
-    while let Some(first) = iter.next() {
-        let mut last = first;
-        while iter.peek() == Some(&(last + 1)) {
-            last += 1;
-            iter.next();
-        }
-        ranges.push(if first == last {
-            first.to_string()
-        } else {
-            format!("{first}-{last}")
-        });
+/// The planner's name for Clarabel's status.
+fn status_of(status: ClarabelStatus) -> SolverStatus {
+    match status {
+        ClarabelStatus::Unsolved => SolverStatus::Unsolved,
+        ClarabelStatus::Solved => SolverStatus::Solved,
+        ClarabelStatus::PrimalInfeasible => SolverStatus::PrimalInfeasible,
+        ClarabelStatus::DualInfeasible => SolverStatus::DualInfeasible,
+        ClarabelStatus::AlmostSolved => SolverStatus::AlmostSolved,
+        ClarabelStatus::AlmostPrimalInfeasible => SolverStatus::AlmostPrimalInfeasible,
+        ClarabelStatus::AlmostDualInfeasible => SolverStatus::AlmostDualInfeasible,
+        ClarabelStatus::MaxIterations => SolverStatus::MaxIterations,
+        ClarabelStatus::MaxTime => SolverStatus::MaxTime,
+        ClarabelStatus::NumericalError => SolverStatus::NumericalError,
+        ClarabelStatus::InsufficientProgress => SolverStatus::InsufficientProgress,
+        ClarabelStatus::CallbackTerminated => SolverStatus::CallbackTerminated,
     }
-    if ranges.is_empty() {
-        return "the waypoint, continuity and end conditions".to_string();
-    }
-    format!(
-        "corridor constraints ({mode}, on segments {} (0-based indices into `corridor`)) together with the fixed end derivatives",
-        ranges.join(", ")
-    )
-}
-
-/// What a status other than `Solved` or primal infeasibility means for the plan.
-fn inaccurate_detail(status: SolverStatus, stats: &SolveStats) -> String {
-    let what = match status {
-        SolverStatus::AlmostSolved => "the solution only reached Clarabel's reduced accuracy",
-        SolverStatus::MaxIterations => "the iteration limit was reached before convergence",
-        SolverStatus::MaxTime => "the time limit was reached before convergence",
-        SolverStatus::DualInfeasible | SolverStatus::AlmostDualInfeasible => {
-            "the QP looked unbounded, which a nonnegative cost cannot be: numerical trouble"
-        }
-        SolverStatus::NumericalError => "the KKT factorisation failed",
-        SolverStatus::InsufficientProgress => "the interior-point iterations stalled",
-        _ => "the solver did not finish",
-    };
-    format!(
-        "{what} after {} iterations; no trajectory is returned",
-        stats.iterations
-    )
 }

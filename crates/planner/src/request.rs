@@ -91,20 +91,21 @@ pub const MAX_CORRIDOR_SAMPLES: usize = 1000;
 /// The most corridor points of one plan: corridor segments times
 /// `corridor_samples` (sampled) or times `degree + 1` control points
 /// (guaranteed). Each point adds four QP rows; Clarabel's setup (ordering and
-/// symbolic factorisation, which cannot be interrupted) takes about 1.5 s at
-/// this size and grows faster than linearly beyond it (6 s at 200 000).
+/// symbolic factorisation, which cannot be interrupted) grows faster than
+/// linearly with them, and this bound keeps it to a second or two
+/// (`docs/benchmarks.md` has the timings).
 pub const MAX_CORRIDOR_POINTS: usize = 50_000;
 
 /// The most work of a plan that refines its durations against a
 /// `time_penalty` through corridors: `(2m + 3)` (the solves of one iteration,
 /// `m` segments) times the corridor points. Each iteration solves the
-/// corridor QP that often and up to 100 iterations run; at this bound one
-/// iteration takes about 0.1 s and the worst plan about ten seconds
-/// (40 segments of 10 samples, 33 200, took 40 s).
+/// corridor QP that often and up to 100 iterations run; this bound keeps the
+/// worst plan to seconds (`docs/benchmarks.md` has the timings).
 pub const MAX_REFINED_CORRIDOR_WORK: usize = 20_000;
 
-/// The most segments of one plan. The direct solve is linear in them (about
-/// 1 s for this many), and no corridor or mission needs more.
+/// The most segments of one plan. The direct solve is linear in them (its time
+/// at this bound is in `docs/benchmarks.md`), and no corridor or mission needs
+/// more.
 pub const MAX_SEGMENTS: usize = 10_000;
 
 /// The shortest segment duration a request may give or allocate, s. The
@@ -194,6 +195,17 @@ impl PlanRequest {
     /// # Errors
     /// [`PlanError::InvalidInput`] naming the field.
     pub fn validate(&self) -> Result<(), PlanError> {
+        self.check_orders()?;
+        self.check_waypoints()?;
+        self.check_limits()?;
+        self.check_durations()?;
+        self.check_ends()?;
+        self.check_corridor()?;
+        self.check_yaw()
+    }
+
+    /// The minimised derivative `k` and the degree `n ≥ 2k − 1`.
+    fn check_orders(&self) -> Result<(), PlanError> {
         let k = self.derivative;
         if !(1..=MAX_DERIVATIVE).contains(&k) {
             return Err(PlanError::invalid(
@@ -211,6 +223,11 @@ impl PlanRequest {
                 ),
             ));
         }
+        Ok(())
+    }
+
+    /// The number of waypoints and their coordinates.
+    fn check_waypoints(&self) -> Result<(), PlanError> {
         if self.waypoints.len() < 2 {
             return Err(PlanError::invalid(
                 "waypoints",
@@ -245,6 +262,11 @@ impl PlanRequest {
                 ));
             }
         }
+        Ok(())
+    }
+
+    /// `max_speed`, `max_acceleration` and `time_penalty`, where given.
+    fn check_limits(&self) -> Result<(), PlanError> {
         // A limit that is given must be valid, whether or not it is used.
         for (name, value) in [
             ("max_speed", self.max_speed),
@@ -260,6 +282,11 @@ impl PlanRequest {
                 ));
             }
         }
+        Ok(())
+    }
+
+    /// The durations, or what allocating them needs.
+    fn check_durations(&self) -> Result<(), PlanError> {
         let m = self.segment_count();
         match &self.durations {
             Some(d) => {
@@ -309,6 +336,12 @@ impl PlanRequest {
                 }
             }
         }
+        Ok(())
+    }
+
+    /// The fixed or free end derivatives.
+    fn check_ends(&self) -> Result<(), PlanError> {
+        let k = self.derivative;
         for (name, ends) in [("start", &self.start), ("end", &self.end)] {
             if ends.rows.len() != k - 1 {
                 return Err(PlanError::invalid(
@@ -339,6 +372,12 @@ impl PlanRequest {
                 ));
             }
         }
+        Ok(())
+    }
+
+    /// `corridor_samples`, the widths and the work the corridors make.
+    fn check_corridor(&self) -> Result<(), PlanError> {
+        let m = self.segment_count();
         // Checked also where no corridor uses it: a bad value is never ignored.
         if !(1..=MAX_CORRIDOR_SAMPLES).contains(&self.corridor_samples) {
             return Err(PlanError::invalid(
@@ -406,6 +445,12 @@ impl PlanRequest {
                 ));
             }
         }
+        Ok(())
+    }
+
+    /// The yaw angles.
+    fn check_yaw(&self) -> Result<(), PlanError> {
+        let m = self.segment_count();
         if let Some(yaw) = &self.yaw {
             if yaw.len() != m + 1 {
                 return Err(PlanError::invalid(

@@ -4,7 +4,7 @@
 
 use nalgebra::{Matrix3, Vector3};
 use proptest::prelude::*;
-use quadcart_planner::corridor::{self, CorridorQp, Formulation};
+use quadcart_planner::corridor::{self, CorridorPlanner, CorridorQp, Formulation};
 use quadcart_planner::{
     CorridorMode, EndConditions, Method, PlanError, PlanRequest, Trajectory, plan, plan_with,
 };
@@ -311,11 +311,22 @@ fn pointing_out_of_the_corridor(mode: CorridorMode) -> PlanRequest {
 fn an_infeasible_corridor_is_an_error_naming_it() {
     for mode in [CorridorMode::Sampled, CorridorMode::Guaranteed] {
         let request = pointing_out_of_the_corridor(mode);
+        // Sampled: n_c = 10 points; guaranteed: the n − 1 = 6 interior control points.
+        let points = if mode == CorridorMode::Sampled { 10 } else { 6 };
         match plan(&request) {
-            Err(PlanError::Infeasible { constraint }) => {
-                assert!(constraint.contains("corridor"), "{constraint}");
-                assert!(constraint.contains("segments 1"), "{constraint}");
-                assert!(constraint.contains("end derivatives"), "{constraint}");
+            Err(error @ PlanError::Infeasible { .. }) => {
+                assert_eq!(
+                    error,
+                    PlanError::Infeasible {
+                        segments: vec![1],
+                        mode,
+                        points
+                    }
+                );
+                let message = error.to_string();
+                assert!(message.contains("corridor"), "{message}");
+                assert!(message.contains("segments 1"), "{message}");
+                assert!(message.contains("end derivatives"), "{message}");
             }
             other => panic!("{mode:?}: expected Infeasible, got {other:?}"),
         }
@@ -331,6 +342,27 @@ fn an_infeasible_corridor_is_an_error_naming_it() {
         message.starts_with("infeasible: corridor constraints (sampled, n_c = 10"),
         "{message}"
     );
+}
+
+#[test]
+fn a_corridor_planner_reusing_its_solver_gives_what_a_fresh_one_gives() {
+    let mut planner = CorridorPlanner::new();
+    for mode in [CorridorMode::Sampled, CorridorMode::Guaranteed] {
+        let request = with_corridor(unit_steps(6, 7), 0.05, mode, 8);
+        // Same structure, other durations (as when replanning), then another structure.
+        for durations in [
+            vec![1.0; 6],
+            vec![0.8, 1.3, 1.0, 0.6, 1.1, 1.0],
+            vec![1.0; 6],
+        ] {
+            let kept = planner.plan(&request, &durations, None).unwrap();
+            assert_eq!(
+                kept,
+                corridor::solve(&request, &durations).unwrap(),
+                "{mode:?}"
+            );
+        }
+    }
 }
 
 #[test]
@@ -542,16 +574,13 @@ fn other_degrees_and_derivatives_with_bubbles() {
 }
 
 #[test]
-fn extreme_duration_ratios_plan_or_fail_cleanly() {
+fn extreme_duration_ratios_plan_within_the_corridor() {
+    // Rest to rest: stopping at every waypoint along the segment lines is feasible
+    // for any durations, so the plan must succeed and keep the corridor.
     let mut request = with_corridor(unit_steps(4, 95), 0.05, CorridorMode::Sampled, 10);
     request.durations = Some(vec![1e-3, 1.0, 1e3, 0.5]);
-    match plan(&request) {
-        Ok(trajectory) => {
-            assert!(worst_sample_excess(&trajectory, &[0.05; 4], 10) < 1e-6);
-        }
-        Err(PlanError::Inaccurate { .. } | PlanError::Infeasible { .. }) => {}
-        Err(other) => panic!("unexpected {other}"),
-    }
+    let trajectory = plan(&request).unwrap();
+    assert!(worst_sample_excess(&trajectory, &[0.05; 4], 10) < 1e-6);
 }
 
 fn arbitrary_request() -> impl Strategy<Value = PlanRequest> {
@@ -585,13 +614,19 @@ fn arbitrary_request() -> impl Strategy<Value = PlanRequest> {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 24, ..ProptestConfig::default() })]
+    #![proptest_config(ProptestConfig { cases: 96, ..ProptestConfig::default() })]
 
     #[test]
-    fn random_corridor_problems_plan_or_fail_cleanly(request in arbitrary_request()) {
+    fn random_corridor_problems_plan_within_their_corridors(request in arbitrary_request()) {
+        // Stopping at every waypoint along the segment lines keeps every corridor, so
+        // with the end at rest (and the start at rest or free) a plan must exist. Only a
+        // fixed end velocity on a constrained last segment can make the corridors
+        // infeasible.
+        let m = request.segment_count();
+        let widths = request.corridor.clone().unwrap();
+        let may_be_infeasible = request.end.get(1, 0).is_some_and(|v| v != 0.0) && widths[m - 1].is_finite();
         match plan_with(&request, Method::Qp) {
             Ok(trajectory) => {
-                let widths = request.corridor.clone().unwrap();
                 match request.corridor_mode {
                     CorridorMode::Sampled => {
                         let excess = worst_sample_excess(&trajectory, &widths, request.corridor_samples);
@@ -603,8 +638,9 @@ proptest! {
                 }
                 prop_assert!(trajectory.cost().is_finite() && trajectory.cost() >= 0.0);
             }
-            Err(PlanError::Infeasible { constraint }) => prop_assert!(constraint.contains("corridor")),
-            Err(PlanError::Inaccurate { .. }) => {}
+            Err(PlanError::Infeasible { segments, mode, .. }) if may_be_infeasible => {
+                prop_assert!(segments.contains(&(m - 1)) && mode == request.corridor_mode);
+            }
             Err(other) => prop_assert!(false, "unexpected error {other}"),
         }
     }
