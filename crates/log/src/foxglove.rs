@@ -1,11 +1,15 @@
-//! The Foxglove messages the log emits, as serde structs, with their JSON
+//! The Foxglove messages the log writes, as serde structs, with their JSON
 //! Schemas under Foxglove's well-known names.
 //!
 //! Foxglove recognises a channel's schema by its **name**
 //! (`foxglove.FrameTransforms`, …); the JSON Schema data describes the fields
 //! for its panels. The structs mirror Foxglove's field names and nesting
-//! exactly, including the primitives the log does not use yet (arrows, text,
-//! triangles, models), so that every [`SceneEntity`] carries every field.
+//! exactly, but only for what quadcart draws: transforms, poses, and scenes
+//! of cubes, spheres, cylinders and lines. The arrays of what it never
+//! writes (a [`SceneEntity`]'s arrows, triangles, texts, models and
+//! metadata, a [`SceneUpdate`]'s deletions) hold [`Unused`], a type with no
+//! values: they are always `[]`, and every message still carries every key
+//! of Foxglove's schema.
 //!
 //! Conventions that differ from quadcart's: quaternions are `{x, y, z, w}`
 //! objects (convert with `From<quadcart_core::Quaternion>`), times are
@@ -113,7 +117,7 @@ impl From<&na::Vector3<f64>> for Vector3 {
     }
 }
 
-/// A point `{x, y, z}` (`foxglove.Point3`), as used by lines and triangles.
+/// A point `{x, y, z}` (`foxglove.Point3`), as used by lines.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 pub struct Point3 {
     /// x coordinate.
@@ -251,15 +255,6 @@ impl Color {
     }
 }
 
-/// A key and a value (`foxglove.KeyValuePair`).
-#[derive(Debug, Clone, PartialEq, Eq, Default, Serialize, Deserialize)]
-pub struct KeyValuePair {
-    /// Key.
-    pub key: String,
-    /// Value.
-    pub value: String,
-}
-
 /// Where a child frame is in its parent (`foxglove.FrameTransform`): a
 /// point `p` in the child frame is `rotation · p + translation` in the
 /// parent.
@@ -328,50 +323,12 @@ pub struct PosesInFrame {
     pub poses: Vec<Pose>,
 }
 
-/// What a [`SceneEntityDeletion`] removes (`foxglove.SceneEntityDeletionType`,
-/// an integer in JSON).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize)]
-#[serde(into = "u8", try_from = "u8")]
-pub enum DeletionType {
-    /// The entity with the deletion's `id` (0).
-    #[default]
-    MatchingId,
-    /// Every entity on the topic (1).
-    All,
-}
-
-impl From<DeletionType> for u8 {
-    fn from(kind: DeletionType) -> Self {
-        match kind {
-            DeletionType::MatchingId => 0,
-            DeletionType::All => 1,
-        }
-    }
-}
-
-impl TryFrom<u8> for DeletionType {
-    type Error = String;
-
-    fn try_from(value: u8) -> Result<Self, Self::Error> {
-        match value {
-            0 => Ok(Self::MatchingId),
-            1 => Ok(Self::All),
-            other => Err(format!("{other} is not a SceneEntityDeletionType (0 or 1)")),
-        }
-    }
-}
-
-/// Removes entities (`foxglove.SceneEntityDeletion`).
-#[derive(Debug, Clone, PartialEq, Eq, Default, Serialize, Deserialize)]
-pub struct SceneEntityDeletion {
-    /// Only entities older than this are removed.
-    pub timestamp: Timestamp,
-    /// Which entities.
-    #[serde(rename = "type")]
-    pub kind: DeletionType,
-    /// The entity to remove, for [`DeletionType::MatchingId`].
-    pub id: String,
-}
+/// The element of a Foxglove array that quadcart never writes (a
+/// [`SceneEntity`]'s arrows, triangles, texts, models and metadata, a
+/// [`SceneUpdate`]'s deletions). It has no values, so a `Vec<Unused>` is
+/// always empty: it is written as `[]`, and reading anything else fails.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub enum Unused {}
 
 /// How a [`LinePrimitive`]'s points join (`foxglove.LineType`, an integer in
 /// JSON).
@@ -408,23 +365,6 @@ impl TryFrom<u8> for LineType {
             other => Err(format!("{other} is not a LineType (0, 1 or 2)")),
         }
     }
-}
-
-/// An arrow along its pose's +x (`foxglove.ArrowPrimitive`).
-#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
-pub struct ArrowPrimitive {
-    /// Tail position and direction (+x).
-    pub pose: Pose,
-    /// Shaft length, m.
-    pub shaft_length: f64,
-    /// Shaft diameter, m.
-    pub shaft_diameter: f64,
-    /// Head length, m.
-    pub head_length: f64,
-    /// Head diameter, m.
-    pub head_diameter: f64,
-    /// Colour.
-    pub color: Color,
 }
 
 /// A box (`foxglove.CubePrimitive`).
@@ -487,57 +427,6 @@ pub struct LinePrimitive {
     pub indices: Vec<u32>,
 }
 
-/// Triangles (`foxglove.TriangleListPrimitive`).
-#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
-pub struct TriangleListPrimitive {
-    /// Origin of the points.
-    pub pose: Pose,
-    /// Vertices, three per triangle (or indexed).
-    pub points: Vec<Point3>,
-    /// Colour of all triangles (when `colors` is empty).
-    pub color: Color,
-    /// One colour per vertex, or empty.
-    pub colors: Vec<Color>,
-    /// Indices into `points`, or empty for all in order.
-    pub indices: Vec<u32>,
-}
-
-/// A text label (`foxglove.TextPrimitive`).
-#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
-pub struct TextPrimitive {
-    /// Centre and orientation of the text box.
-    pub pose: Pose,
-    /// Whether the text always faces the camera.
-    pub billboard: bool,
-    /// Line height: m, or pixels when `scale_invariant`.
-    pub font_size: f64,
-    /// Whether `font_size` is in screen pixels.
-    pub scale_invariant: bool,
-    /// Colour.
-    pub color: Color,
-    /// The text.
-    pub text: String,
-}
-
-/// A 3D model from a URL or embedded data (`foxglove.ModelPrimitive`).
-#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
-pub struct ModelPrimitive {
-    /// Origin of the model.
-    pub pose: Pose,
-    /// Scale along each axis.
-    pub scale: Vector3,
-    /// Colour used when `override_color`.
-    pub color: Color,
-    /// Whether to paint the whole model in `color`.
-    pub override_color: bool,
-    /// Where the model file is, or empty.
-    pub url: String,
-    /// Media type of `data` (e.g. `model/gltf-binary`), or empty.
-    pub media_type: String,
-    /// The embedded model, base64 (JSON's form of Foxglove's bytes), or empty.
-    pub data: String,
-}
-
 /// A visual element made of primitives sharing one frame
 /// (`foxglove.SceneEntity`).
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
@@ -554,10 +443,10 @@ pub struct SceneEntity {
     /// Whether it moves with `frame_id` (true, e.g. the vehicle on
     /// `base_link`) or stays where it was drawn in the fixed frame (false).
     pub frame_locked: bool,
-    /// Extra key-value pairs, shown on hover.
-    pub metadata: Vec<KeyValuePair>,
-    /// Arrows.
-    pub arrows: Vec<ArrowPrimitive>,
+    /// Foxglove's key-value pairs shown on hover; quadcart writes none.
+    pub metadata: Vec<Unused>,
+    /// Foxglove's arrows; quadcart draws none.
+    pub arrows: Vec<Unused>,
     /// Boxes.
     pub cubes: Vec<CubePrimitive>,
     /// Spheres.
@@ -566,12 +455,12 @@ pub struct SceneEntity {
     pub cylinders: Vec<CylinderPrimitive>,
     /// Lines.
     pub lines: Vec<LinePrimitive>,
-    /// Triangles.
-    pub triangles: Vec<TriangleListPrimitive>,
-    /// Text labels.
-    pub texts: Vec<TextPrimitive>,
-    /// Models.
-    pub models: Vec<ModelPrimitive>,
+    /// Foxglove's triangle lists; quadcart draws none.
+    pub triangles: Vec<Unused>,
+    /// Foxglove's text labels; quadcart draws none.
+    pub texts: Vec<Unused>,
+    /// Foxglove's 3D models; quadcart draws none.
+    pub models: Vec<Unused>,
 }
 
 impl SceneEntity {
@@ -588,12 +477,13 @@ impl SceneEntity {
     }
 }
 
-/// Entities to add or replace and entities to remove
-/// (`foxglove.SceneUpdate`), the message of the scene topics.
+/// Entities to add or replace (`foxglove.SceneUpdate`), the message of the
+/// scene topics.
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 pub struct SceneUpdate {
-    /// Removals, applied before `entities`.
-    pub deletions: Vec<SceneEntityDeletion>,
+    /// Foxglove's removals, applied before `entities`; quadcart writes none
+    /// (an entity replaces the one of the same id).
+    pub deletions: Vec<Unused>,
     /// Entities to add or replace.
     pub entities: Vec<SceneEntity>,
 }
@@ -671,7 +561,10 @@ impl MessageSchema for SceneUpdate {
                 vec![
                     (
                         "deletions",
-                        array(deletion_schema(), "Scene entities to delete"),
+                        array(
+                            unused_schema(),
+                            "Scene entities to delete; quadcart writes none",
+                        ),
                     ),
                     (
                         "entities",
@@ -699,38 +592,6 @@ fn frame_transform_schema() -> serde_json::Value {
             (
                 "rotation",
                 quaternion("Rotation component of the transform"),
-            ),
-        ],
-    )
-}
-
-fn deletion_schema() -> serde_json::Value {
-    object(
-        Some("foxglove.SceneEntityDeletion"),
-        "Command to remove previously published entities",
-        vec![
-            (
-                "timestamp",
-                time("Only matching entities earlier than this timestamp are deleted"),
-            ),
-            (
-                "type",
-                int_enum(
-                    "foxglove.SceneEntityDeletionType",
-                    "Type of deletion action to perform",
-                    &[
-                        (
-                            "MATCHING_ID",
-                            0,
-                            "Delete the entity on the topic with the given `id`",
-                        ),
-                        ("ALL", 1, "Delete all entities on the topic"),
-                    ],
-                ),
-            ),
-            (
-                "id",
-                string("Identifier which must match if `type` is MATCHING_ID"),
             ),
         ],
     )
@@ -764,45 +625,33 @@ fn entity_schema() -> serde_json::Value {
             (
                 "metadata",
                 array(
-                    object(
-                        Some("foxglove.KeyValuePair"),
-                        "A key with its associated value",
-                        vec![("key", string("Key")), ("value", string("Value"))],
-                    ),
-                    "Additional user-provided metadata; keys must be unique",
+                    unused_schema(),
+                    "Additional user-provided metadata; quadcart writes none",
                 ),
             ),
-            ("arrows", array(arrow_schema(), "Arrow primitives")),
+            (
+                "arrows",
+                array(unused_schema(), "Arrow primitives; quadcart draws none"),
+            ),
             ("cubes", array(cube_schema(), "Cube primitives")),
             ("spheres", array(sphere_schema(), "Sphere primitives")),
             ("cylinders", array(cylinder_schema(), "Cylinder primitives")),
             ("lines", array(line_schema(), "Line primitives")),
             (
                 "triangles",
-                array(triangle_schema(), "Triangle list primitives"),
-            ),
-            ("texts", array(text_schema(), "Text primitives")),
-            ("models", array(model_schema(), "Model primitives")),
-        ],
-    )
-}
-
-fn arrow_schema() -> serde_json::Value {
-    object(
-        Some("foxglove.ArrowPrimitive"),
-        "A primitive representing an arrow",
-        vec![
-            (
-                "pose",
-                pose(
-                    "Position of the arrow's tail and orientation of the arrow; identity points along +x",
+                array(
+                    unused_schema(),
+                    "Triangle list primitives; quadcart draws none",
                 ),
             ),
-            ("shaft_length", number("Length of the arrow shaft")),
-            ("shaft_diameter", number("Diameter of the arrow shaft")),
-            ("head_length", number("Length of the arrow head")),
-            ("head_diameter", number("Diameter of the arrow head")),
-            ("color", color("Color of the arrow")),
+            (
+                "texts",
+                array(unused_schema(), "Text primitives; quadcart draws none"),
+            ),
+            (
+                "models",
+                array(unused_schema(), "Model primitives; quadcart draws none"),
+            ),
         ],
     )
 }
@@ -927,104 +776,16 @@ fn line_schema() -> serde_json::Value {
     )
 }
 
-fn triangle_schema() -> serde_json::Value {
-    object(
-        Some("foxglove.TriangleListPrimitive"),
-        "A primitive representing a set of triangles or a surface tiled by triangles",
-        vec![
-            (
-                "pose",
-                pose("Origin of triangles relative to reference frame"),
-            ),
-            (
-                "points",
-                array(
-                    point3("A vertex"),
-                    "Vertices to use for triangles, three per triangle",
-                ),
-            ),
-            (
-                "color",
-                color("Solid color to use for the whole shape; ignored if `colors` is non-empty"),
-            ),
-            (
-                "colors",
-                array(
-                    color("A color"),
-                    "Per-vertex colors; if non-empty, one per point",
-                ),
-            ),
-            (
-                "indices",
-                array(
-                    integer("An index into `points`", 0, i64::from(u32::MAX)),
-                    "Indices into `points`; if empty, all points in order",
-                ),
-            ),
-        ],
-    )
-}
-
-fn text_schema() -> serde_json::Value {
-    object(
-        Some("foxglove.TextPrimitive"),
-        "A primitive representing a text label",
-        vec![
-            (
-                "pose",
-                pose("Position of the center of the text box and orientation of the text"),
-            ),
-            (
-                "billboard",
-                boolean(
-                    "Whether the text always faces the camera (true) or respects the orientation (false)",
-                ),
-            ),
-            (
-                "font_size",
-                number("Font size (height of one line of text)"),
-            ),
-            (
-                "scale_invariant",
-                boolean("Whether `font_size` is in screen pixels (true) or world units (false)"),
-            ),
-            ("color", color("Color of the text")),
-            ("text", string("Text")),
-        ],
-    )
-}
-
-fn model_schema() -> serde_json::Value {
-    let mut data = string("Embedded model, base64; one of `url` or `data` should be provided");
-    if let Some(map) = data.as_object_mut() {
-        map.insert("contentEncoding".into(), serde_json::json!("base64"));
-    }
-    object(
-        Some("foxglove.ModelPrimitive"),
-        "A primitive representing a 3D model file loaded from an external URL or embedded data",
-        vec![
-            ("pose", pose("Origin of model relative to reference frame")),
-            (
-                "scale",
-                vector3("Scale factor to apply to the model along each axis"),
-            ),
-            (
-                "color",
-                color("Solid color to use for the whole model if `override_color` is true"),
-            ),
-            (
-                "override_color",
-                boolean("Whether to use `color` instead of the model's own materials"),
-            ),
-            (
-                "url",
-                string("URL pointing to model file; one of `url` or `data` should be provided"),
-            ),
-            (
-                "media_type",
-                string("Media type of the embedded model (e.g. `model/gltf-binary`)"),
-            ),
-            ("data", data),
-        ],
-    )
+/// An [`Unused`]: `not: {}` matches nothing, so the array is empty. `type`
+/// and `properties` are for Foxglove, whose schema reader takes an array's
+/// items to be an object with fields (it reads neither `false` nor a schema
+/// without `type`).
+fn unused_schema() -> serde_json::Value {
+    serde_json::json!({
+        "description": "quadcart writes none: the array is always empty",
+        "type": "object",
+        "properties": {},
+        "required": [],
+        "not": {},
+    })
 }

@@ -15,10 +15,9 @@ use quadcart_core::Quaternion as CoreQuaternion;
 use quadcart_core::dynamics::State;
 use quadcart_core::sensors::ImuSample;
 use quadcart_log::foxglove::{
-    Color, CubePrimitive, CylinderPrimitive, DeletionType, Duration, FrameTransform,
-    FrameTransforms, KeyValuePair, LinePrimitive, LineType, Point3, Pose, PoseInFrame,
-    PosesInFrame, Quaternion, SceneEntity, SceneEntityDeletion, SceneUpdate, SpherePrimitive,
-    TextPrimitive, Timestamp, Vector3,
+    Color, CubePrimitive, CylinderPrimitive, Duration, FrameTransform, FrameTransforms,
+    LinePrimitive, LineType, Point3, Pose, PoseInFrame, PosesInFrame, Quaternion, SceneEntity,
+    SceneUpdate, SpherePrimitive, Timestamp, Unused, Vector3,
 };
 use quadcart_log::topics::{CommandMsg, EstimatorMsg, EulerAngles, ImuMsg, MetricsMsg, StateMsg};
 use quadcart_log::{
@@ -104,10 +103,6 @@ fn path(t: f64) -> PosesInFrame {
 
 fn plan_scene(t: f64) -> SceneUpdate {
     let mut entity = SceneEntity::new(ts(t), WORLD_FRAME, "plan", false);
-    entity.metadata.push(KeyValuePair {
-        key: "segments".into(),
-        value: "4".into(),
-    });
     entity.lines.push(LinePrimitive {
         kind: LineType::LineStrip,
         pose: Pose::IDENTITY,
@@ -126,11 +121,7 @@ fn plan_scene(t: f64) -> SceneUpdate {
         color: Color::rgba(1.0, 0.5, 0.0, 0.8),
     });
     SceneUpdate {
-        deletions: vec![SceneEntityDeletion {
-            timestamp: ts(t),
-            kind: DeletionType::All,
-            id: String::new(),
-        }],
+        deletions: Vec::new(),
         entities: vec![entity],
     }
 }
@@ -160,14 +151,6 @@ fn vehicle_scene(t: f64) -> SceneUpdate {
             })
             .collect(),
         ..LinePrimitive::default()
-    });
-    body.texts.push(TextPrimitive {
-        pose: Pose::at(NaVector3::new(0.0, 0.0, 0.3)),
-        billboard: true,
-        font_size: 12.0,
-        scale_invariant: true,
-        color: Color::rgba(1.0, 1.0, 1.0, 1.0),
-        text: "Prometheus".into(),
     });
     body.lifetime = Duration { sec: 2, nsec: 5 };
     SceneUpdate {
@@ -733,12 +716,12 @@ fn the_schema_check_catches_missing_keys_wrong_types_and_strays() -> TestResult 
         "an undescribed key accepted"
     );
 
-    let scene = schema_of(Topic::PlanScene)?;
-    let mut bad_kind = serde_json::to_value(plan_scene(0.0))?;
-    bad_kind["deletions"][0]["type"] = Value::from(7);
+    let scene = schema_of(Topic::VehicleScene)?;
+    let mut bad_kind = serde_json::to_value(vehicle_scene(0.0))?;
+    bad_kind["entities"][0]["lines"][0]["type"] = Value::from(7);
     assert!(
-        validate(&scene, &bad_kind, "/plan/scene").is_err(),
-        "deletion type 7 accepted"
+        validate(&scene, &bad_kind, "/vehicle/scene").is_err(),
+        "line type 7 accepted"
     );
     Ok(())
 }
@@ -1084,12 +1067,6 @@ fn foxglove_conventions_quaternions_and_enumerations() -> TestResult {
     assert_eq!(Quaternion::default(), Quaternion::IDENTITY);
     assert_eq!(Pose::default().orientation.w, 1.0);
 
-    let deletion = SceneEntityDeletion {
-        timestamp: ts(0.0),
-        kind: DeletionType::All,
-        id: String::new(),
-    };
-    assert_eq!(serde_json::to_value(&deletion)?["type"], 1);
     let line = LinePrimitive {
         kind: LineType::LineList,
         ..LinePrimitive::default()
@@ -1113,6 +1090,17 @@ fn foxglove_conventions_quaternions_and_enumerations() -> TestResult {
     ] {
         assert_eq!(entity[key], serde_json::json!([]), "{key}");
     }
+    // What quadcart never writes, it does not read either.
+    let mut with_text = entity;
+    with_text["texts"] = serde_json::json!([{ "text": "hello" }]);
+    let error = serde_json::from_value::<SceneEntity>(with_text)
+        .err()
+        .ok_or("a text read")?;
+    assert_eq!(error.classify(), serde_json::error::Category::Data);
+    assert_eq!(
+        serde_json::from_value::<Vec<Unused>>(serde_json::json!([]))?,
+        []
+    );
     Ok(())
 }
 
