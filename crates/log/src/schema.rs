@@ -2,11 +2,12 @@
 //!
 //! Every object schema lists all its properties as `required`: the writer
 //! always emits every field (empty arrays, `null` for an absent optional), so
-//! a reader can rely on each key being there.
+//! a reader can rely on each key being there; and it allows no other
+//! (`additionalProperties: false`): the writer emits none.
 
 use serde_json::{Map, Value, json};
 
-/// An object with these properties, all of them required.
+/// An object with these properties, all of them required, and no others.
 pub(crate) fn object(
     title: Option<&str>,
     description: &str,
@@ -25,6 +26,7 @@ pub(crate) fn object(
         .collect();
     schema.insert("properties".into(), Value::Object(properties));
     schema.insert("required".into(), Value::Array(required));
+    schema.insert("additionalProperties".into(), json!(false));
     Value::Object(schema)
 }
 

@@ -1,8 +1,9 @@
 //! The MCAP flight log: every message type through a file and back, the
-//! topic table and its schemas (each message checked against its schema's
-//! required fields and types), byte-identical files from identical calls,
-//! and reading what a killed run leaves: truncated at each flush, in the
-//! middle of the next chunk, or abandoned with its buffers unwritten.
+//! topic table and its schemas (each message read back validated against
+//! its channel's schema by the `jsonschema` crate, and each key it has
+//! required), byte-identical files from identical calls, and reading what a
+//! killed run leaves: truncated at each flush, in the middle of the next
+//! chunk, or abandoned with its buffers unwritten.
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic, missing_docs)]
 
 use std::collections::BTreeMap;
@@ -10,6 +11,7 @@ use std::error::Error;
 use std::fs;
 use std::path::{Path, PathBuf};
 
+use jsonschema::Validator;
 use nalgebra::{Vector3 as NaVector3, Vector4};
 use quadcart_core::Quaternion as CoreQuaternion;
 use quadcart_core::dynamics::State;
@@ -264,6 +266,21 @@ impl Sent {
         }
     }
 
+    /// The message as JSON, as the writer writes it.
+    fn json(&self) -> serde_json::Result<Value> {
+        match self {
+            Self::Tf(m) => serde_json::to_value(m),
+            Self::Pose(_, m) => serde_json::to_value(m),
+            Self::Path(m) => serde_json::to_value(m),
+            Self::Scene(_, m) => serde_json::to_value(m),
+            Self::State(m) => serde_json::to_value(m),
+            Self::Imu(m) => serde_json::to_value(m),
+            Self::Command(m) => serde_json::to_value(m),
+            Self::Estimator(m) => serde_json::to_value(m),
+            Self::Metrics(m) => serde_json::to_value(m),
+        }
+    }
+
     /// The message read back as the type `self` was sent as.
     fn decode_like(&self, message: &LogMessage) -> Result<Self, LogError> {
         Ok(match self {
@@ -507,139 +524,42 @@ fn the_topic_table_names_every_schema() -> TestResult {
     Ok(())
 }
 
-/// Every object in `schema` requires exactly the properties it lists; `at`
-/// says where, for the message.
-fn check_requires_everything(schema: &Value, at: &str) -> Result<(), String> {
-    if let Some(properties) = schema.get("properties").and_then(Value::as_object) {
-        let mut listed: Vec<&str> = properties.keys().map(String::as_str).collect();
-        let mut required: Vec<&str> = schema
-            .get("required")
-            .and_then(Value::as_array)
-            .ok_or(format!("{at}: properties without `required`"))?
-            .iter()
-            .filter_map(Value::as_str)
-            .collect();
-        listed.sort_unstable();
-        required.sort_unstable();
-        if listed != required {
-            return Err(format!("{at}: requires {required:?}, lists {listed:?}"));
-        }
-        for (name, property) in properties {
-            check_requires_everything(property, &format!("{at}.{name}"))?;
-        }
-    }
-    if let Some(items) = schema.get("items") {
-        check_requires_everything(items, &format!("{at}[]"))?;
-    }
-    Ok(())
+/// The validator of `topic`'s schema (a JSON Schema 2020-12 validator, not
+/// one of the log's own).
+fn validator_of(topic: Topic) -> Result<Validator, Box<dyn Error>> {
+    Ok(jsonschema::validator_for(&schema_of(topic)?)?)
 }
 
-#[test]
-fn every_schema_requires_every_field_it_lists() -> TestResult {
-    for topic in Topic::ALL {
-        check_requires_everything(&schema_of(topic)?, topic.name())?;
-    }
-    Ok(())
+/// Every error `validator` finds in `instance`, as `(keyword, where)`.
+fn errors(validator: &Validator, instance: &Value) -> Vec<(String, String)> {
+    validator
+        .iter_errors(instance)
+        .map(|error| {
+            (
+                error.kind().keyword().to_owned(),
+                error.instance_path().to_string(),
+            )
+        })
+        .collect()
 }
 
-/// Whether `value` is of the JSON type `name`.
-fn is_type(value: &Value, name: &str) -> bool {
-    match name {
-        "object" => value.is_object(),
-        "array" => value.is_array(),
-        "string" => value.is_string(),
-        "boolean" => value.is_boolean(),
-        "null" => value.is_null(),
-        "number" => value.is_number(),
-        "integer" => value.is_i64() || value.is_u64(),
-        _ => false,
-    }
-}
-
-/// A structural check of `value` against `schema`: `type`, `required`,
-/// `properties` (and no key the schema does not describe),
-/// `additionalProperties`, `items`, `minItems`/`maxItems`,
-/// `minimum`/`maximum` and `oneOf` of constants. Enough for the schemas of
-/// the log, and strict where they are.
-fn validate(schema: &Value, value: &Value, at: &str) -> Result<(), String> {
-    match schema.get("type") {
-        Some(Value::String(name)) if !is_type(value, name) => {
-            return Err(format!("{at}: {value} is not of type {name}"));
+/// The JSON pointer of every key of every object in `value`, with the
+/// pointer of the object it is in and the key itself.
+fn every_key(value: &Value, at: &str, keys: &mut Vec<(String, String)>) {
+    match value {
+        Value::Object(object) => {
+            for (key, field) in object {
+                keys.push((at.to_owned(), key.clone()));
+                every_key(field, &format!("{at}/{key}"), keys);
+            }
         }
-        Some(Value::Array(names))
-            if !names
-                .iter()
-                .filter_map(Value::as_str)
-                .any(|n| is_type(value, n)) =>
-        {
-            return Err(format!("{at}: {value} is none of {names:?}"));
+        Value::Array(items) => {
+            for (k, item) in items.iter().enumerate() {
+                every_key(item, &format!("{at}/{k}"), keys);
+            }
         }
         _ => {}
     }
-    if let Some(options) = schema.get("oneOf").and_then(Value::as_array)
-        && !options
-            .iter()
-            .any(|option| option.get("const") == Some(value))
-    {
-        return Err(format!("{at}: {value} is none of the enumeration's values"));
-    }
-    if let Some(number) = value.as_f64() {
-        if let Some(minimum) = schema.get("minimum").and_then(Value::as_f64)
-            && number < minimum
-        {
-            return Err(format!("{at}: {number} < {minimum}"));
-        }
-        if let Some(maximum) = schema.get("maximum").and_then(Value::as_f64)
-            && number > maximum
-        {
-            return Err(format!("{at}: {number} > {maximum}"));
-        }
-    }
-    if let Some(object) = value.as_object() {
-        let properties = schema.get("properties").and_then(Value::as_object);
-        for key in schema
-            .get("required")
-            .and_then(Value::as_array)
-            .into_iter()
-            .flatten()
-        {
-            let key = key
-                .as_str()
-                .ok_or(format!("{at}: a required key that is not a string"))?;
-            if !object.contains_key(key) {
-                return Err(format!("{at}: no `{key}`"));
-            }
-        }
-        for (key, field) in object {
-            let at = format!("{at}.{key}");
-            match (
-                properties.and_then(|p| p.get(key)),
-                schema.get("additionalProperties"),
-            ) {
-                (Some(property), _) | (None, Some(property)) => validate(property, field, &at)?,
-                (None, None) => return Err(format!("{at}: not in the schema")),
-            }
-        }
-    }
-    if let Some(items) = value.as_array() {
-        let len = items.len() as u64;
-        if let Some(min) = schema.get("minItems").and_then(Value::as_u64)
-            && len < min
-        {
-            return Err(format!("{at}: {len} items, fewer than {min}"));
-        }
-        if let Some(max) = schema.get("maxItems").and_then(Value::as_u64)
-            && len > max
-        {
-            return Err(format!("{at}: {len} items, more than {max}"));
-        }
-        if let Some(item_schema) = schema.get("items") {
-            for (k, item) in items.iter().enumerate() {
-                validate(item_schema, item, &format!("{at}[{k}]"))?;
-            }
-        }
-    }
-    Ok(())
 }
 
 #[test]
@@ -648,10 +568,20 @@ fn every_message_read_back_validates_against_its_schema() -> TestResult {
     let file = scratch.file("flight.mcap");
     write_round_trip(&file)?;
     let (messages, _) = log::read_messages(&file)?;
+    let validators: BTreeMap<Topic, Validator> = Topic::ALL
+        .into_iter()
+        .map(|topic| Ok((topic, validator_of(topic)?)))
+        .collect::<Result<_, Box<dyn Error>>>()?;
     let mut checked = BTreeMap::new();
     for message in &messages {
         let topic = Topic::from_name(&message.topic).ok_or("a topic outside the table")?;
-        validate(&schema_of(topic)?, &message.json()?, &message.topic)?;
+        let json = message.json()?;
+        assert_eq!(
+            errors(&validators[&topic], &json),
+            [],
+            "{topic} at {} ns",
+            message.log_time_ns
+        );
         *checked.entry(topic).or_insert(0) += 1;
     }
     assert_eq!(checked.len(), Topic::ALL.len());
@@ -679,50 +609,85 @@ fn every_message_read_back_validates_against_its_schema() -> TestResult {
     Ok(())
 }
 
+/// Every key the writer writes is one a reader can rely on: without it, the
+/// message fails its schema's `required`, at the object it was taken from.
+/// The estimator's `parameters` and `std` are maps: their keys are the
+/// parameters' names, free.
+#[test]
+fn a_message_without_any_one_of_its_keys_fails_validation() -> TestResult {
+    let maps = ["/parameters", "/std"];
+    for message in every_message(0.5) {
+        let topic = message.topic();
+        let validator = validator_of(topic)?;
+        let json = message.json()?;
+        let mut keys = Vec::new();
+        every_key(&json, "", &mut keys);
+        assert!(keys.len() > 3, "{topic}");
+        for (at, key) in keys {
+            if maps.contains(&at.as_str()) {
+                continue;
+            }
+            let mut without = json.clone();
+            without
+                .pointer_mut(&at)
+                .and_then(Value::as_object_mut)
+                .and_then(|object| object.remove(&key))
+                .ok_or("no such key")?;
+            assert_eq!(
+                errors(&validator, &without),
+                [("required".to_owned(), at.clone())],
+                "{topic}: without {at}/{key}"
+            );
+        }
+    }
+    Ok(())
+}
+
 #[test]
 fn the_schema_check_catches_missing_keys_wrong_types_and_strays() -> TestResult {
-    let schema = schema_of(Topic::State)?;
+    let validator = validator_of(Topic::State)?;
     let good = serde_json::to_value(state(0.3))?;
-    validate(&schema, &good, "/state")?;
+    assert_eq!(errors(&validator, &good), []);
+    let error = |change: &dyn Fn(&mut Value)| {
+        let mut bad = good.clone();
+        change(&mut bad);
+        errors(&validator, &bad)
+    };
+    let one = |keyword: &str, at: &str| vec![(keyword.to_owned(), at.to_owned())];
 
-    let mut missing = good.clone();
-    missing
-        .as_object_mut()
-        .ok_or("not an object")?
-        .remove("timestamp");
-    let error = validate(&schema, &missing, "/state")
-        .err()
-        .ok_or("missing key accepted")?;
-    assert!(error.contains("no `timestamp`"), "{error}");
+    let missing = error(&|v| {
+        v.as_object_mut().map(|o| o.remove("timestamp"));
+    });
+    assert_eq!(missing, one("required", ""));
+    let wrong = error(&|v| v["timestamp"]["nsec"] = Value::from("zero"));
+    assert_eq!(wrong, one("type", "/timestamp/nsec"));
+    let late = error(&|v| v["timestamp"]["nsec"] = Value::from(1_000_000_000));
+    assert_eq!(late, one("maximum", "/timestamp/nsec"));
+    let short = error(&|v| v["motor"] = serde_json::json!([0.5, 0.5, 0.5]));
+    assert_eq!(short, one("minItems", "/motor"));
+    let stray = error(&|v| v["extra"] = Value::from(1));
+    assert_eq!(stray, one("additionalProperties", ""));
+    let nested_stray = error(&|v| v["attitude"]["extra"] = Value::from(1));
+    assert_eq!(nested_stray, one("additionalProperties", "/attitude"));
 
-    let mut wrong = good.clone();
-    wrong["timestamp"]["nsec"] = Value::from("zero");
-    let error = validate(&schema, &wrong, "/state")
-        .err()
-        .ok_or("a string nsec accepted")?;
-    assert!(error.contains("/state.timestamp.nsec"), "{error}");
+    // An absent NIS is written as null, which the schema allows.
+    let before_update = serde_json::to_value(estimator(0.0, None))?;
+    assert_eq!(before_update["nis"], Value::Null);
+    assert_eq!(errors(&validator_of(Topic::Estimator)?, &before_update), []);
 
-    let mut short = good.clone();
-    short["motor"] = serde_json::json!([0.5, 0.5, 0.5]);
-    assert!(
-        validate(&schema, &short, "/state").is_err(),
-        "three motors accepted"
-    );
-
-    let mut stray = good;
-    stray["extra"] = Value::from(1);
-    assert!(
-        validate(&schema, &stray, "/state").is_err(),
-        "an undescribed key accepted"
-    );
-
-    let scene = schema_of(Topic::VehicleScene)?;
-    let mut bad_kind = serde_json::to_value(vehicle_scene(0.0))?;
+    let scene = validator_of(Topic::VehicleScene)?;
+    let good_scene = serde_json::to_value(vehicle_scene(0.0))?;
+    assert_eq!(errors(&scene, &good_scene), []);
+    let mut bad_kind = good_scene.clone();
     bad_kind["entities"][0]["lines"][0]["type"] = Value::from(7);
-    assert!(
-        validate(&scene, &bad_kind, "/vehicle/scene").is_err(),
-        "line type 7 accepted"
+    assert_eq!(
+        errors(&scene, &bad_kind),
+        one("oneOf", "/entities/0/lines/0/type")
     );
+    // quadcart draws no text, so a scene with one is not what it writes.
+    let mut text = good_scene;
+    text["entities"][0]["texts"] = serde_json::json!([{}]);
+    assert_eq!(errors(&scene, &text), one("not", "/entities/0/texts/0"));
     Ok(())
 }
 
