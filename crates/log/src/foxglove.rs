@@ -1,9 +1,10 @@
-//! The Foxglove messages the log writes, as serde structs, with their JSON
-//! Schemas under Foxglove's well-known names.
+//! The Foxglove messages the log writes, as serde structs whose JSON
+//! Schemas are derived from them ([`schemars`]), under Foxglove's
+//! well-known names.
 //!
 //! Foxglove recognises a channel's schema by its **name**
-//! (`foxglove.FrameTransforms`, …); the JSON Schema data describes the fields
-//! for its panels. The structs mirror Foxglove's field names and nesting
+//! (`foxglove.FrameTransforms`, …); the JSON Schema describes the fields for
+//! its panels. The structs mirror Foxglove's field names and nesting
 //! exactly, but only for what quadcart draws: transforms, poses, and scenes
 //! of cubes, spheres, cylinders and lines. The arrays of what it never
 //! writes (a [`SceneEntity`]'s arrows, triangles, texts, models and
@@ -13,28 +14,41 @@
 //!
 //! Conventions that differ from quadcart's: quaternions are `{x, y, z, w}`
 //! objects (convert with `From<quadcart_core::Quaternion>`), times are
-//! [`Timestamp`] `{sec, nsec}`, colours are RGBA in `[0, 1]`.
+//! [`Timestamp`] `{sec, nsec}`, colours are RGBA in `[0, 1]`, enumerations
+//! ([`LineType`]) are integers.
 
-use std::sync::LazyLock;
+use std::borrow::Cow;
 
 use nalgebra as na;
+use schemars::{JsonSchema, Schema, SchemaGenerator, json_schema};
 use serde::{Deserialize, Serialize};
 
-use super::schema::{
-    array, boolean, color, duration, int_enum, integer, message, number, object, point3, pose,
-    quaternion, string, time, vector3,
-};
 use super::topics::MessageSchema;
 
 /// A point in time, `{sec, nsec}` (Foxglove's `time`); in a log, the
 /// simulated time since the start.
 #[derive(
-    Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Default, Serialize, Deserialize,
+    Debug,
+    Clone,
+    Copy,
+    PartialEq,
+    Eq,
+    PartialOrd,
+    Ord,
+    Hash,
+    Default,
+    Serialize,
+    Deserialize,
+    JsonSchema,
 )]
+#[serde(deny_unknown_fields)]
+#[schemars(title = "time")]
 pub struct Timestamp {
     /// Whole seconds.
+    #[schemars(range(max = u32::MAX))]
     pub sec: u32,
     /// Nanoseconds past `sec`, `< 10⁹`.
+    #[schemars(range(max = 999_999_999))]
     pub nsec: u32,
 }
 
@@ -73,11 +87,15 @@ impl Timestamp {
 }
 
 /// A signed length of time, `{sec, nsec}` (Foxglove's `duration`).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+#[schemars(title = "duration")]
 pub struct Duration {
     /// Whole seconds.
+    #[schemars(range(min = i32::MIN, max = i32::MAX))]
     pub sec: i32,
     /// Nanoseconds past `sec`, `< 10⁹`.
+    #[schemars(range(max = 999_999_999))]
     pub nsec: u32,
 }
 
@@ -87,7 +105,9 @@ impl Duration {
 }
 
 /// A vector `{x, y, z}` (`foxglove.Vector3`).
-#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+#[schemars(title = "foxglove.Vector3")]
 pub struct Vector3 {
     /// x component.
     pub x: f64,
@@ -118,7 +138,9 @@ impl From<&na::Vector3<f64>> for Vector3 {
 }
 
 /// A point `{x, y, z}` (`foxglove.Point3`), as used by lines.
-#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+#[schemars(title = "foxglove.Point3")]
 pub struct Point3 {
     /// x coordinate.
     pub x: f64,
@@ -149,7 +171,9 @@ impl From<&na::Vector3<f64>> for Point3 {
 }
 
 /// A quaternion `{x, y, z, w}` (`foxglove.Quaternion`), `w` the scalar part.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+#[schemars(title = "foxglove.Quaternion")]
 pub struct Quaternion {
     /// Coefficient of `i`.
     pub x: f64,
@@ -203,7 +227,9 @@ impl From<Quaternion> for quadcart_core::Quaternion {
 }
 
 /// A position and orientation (`foxglove.Pose`).
-#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+#[schemars(title = "foxglove.Pose")]
 pub struct Pose {
     /// Position.
     pub position: Vector3,
@@ -235,7 +261,9 @@ impl Pose {
 }
 
 /// An RGBA colour, each channel in `[0, 1]` (`foxglove.Color`).
-#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+#[schemars(title = "foxglove.Color")]
 pub struct Color {
     /// Red.
     pub r: f64,
@@ -258,7 +286,9 @@ impl Color {
 /// Where a child frame is in its parent (`foxglove.FrameTransform`): a
 /// point `p` in the child frame is `rotation · p + translation` in the
 /// parent.
-#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+#[schemars(title = "foxglove.FrameTransform")]
 pub struct FrameTransform {
     /// Time of the transform.
     pub timestamp: Timestamp,
@@ -294,14 +324,16 @@ impl FrameTransform {
 
 /// Several transforms at once (`foxglove.FrameTransforms`), the message of
 /// `/tf`.
-#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
 pub struct FrameTransforms {
     /// The transforms.
     pub transforms: Vec<FrameTransform>,
 }
 
 /// One pose in a frame (`foxglove.PoseInFrame`).
-#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
 pub struct PoseInFrame {
     /// Time of the pose.
     pub timestamp: Timestamp,
@@ -313,7 +345,8 @@ pub struct PoseInFrame {
 
 /// A sequence of poses in a frame (`foxglove.PosesInFrame`), drawn as a
 /// path.
-#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
 pub struct PosesInFrame {
     /// Time of the poses.
     pub timestamp: Timestamp,
@@ -330,27 +363,64 @@ pub struct PosesInFrame {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
 pub enum Unused {}
 
+impl JsonSchema for Unused {
+    fn schema_name() -> Cow<'static, str> {
+        "Unused".into()
+    }
+
+    // `not: {}` matches nothing, so the array is empty. `type` and
+    // `properties` are for Foxglove, whose schema reader takes an array's
+    // items to be an object with fields (it reads neither `false` nor a
+    // schema without `type`).
+    fn json_schema(_: &mut SchemaGenerator) -> Schema {
+        json_schema!({
+            "description": "quadcart writes none: the array is always empty",
+            "type": "object",
+            "properties": {},
+            "not": {},
+        })
+    }
+}
+
 /// How a [`LinePrimitive`]'s points join (`foxglove.LineType`, an integer in
 /// JSON).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize)]
 #[serde(into = "u8", try_from = "u8")]
+#[repr(u8)]
 pub enum LineType {
     /// 0-1, 1-2, …, (n-1)-n (0).
     #[default]
-    LineStrip,
+    LineStrip = 0,
     /// A closed polygon: a strip and n-0 (1).
-    LineLoop,
+    LineLoop = 1,
     /// Separate segments 0-1, 2-3, … (2).
-    LineList,
+    LineList = 2,
+}
+
+impl LineType {
+    /// Every line type, with Foxglove's name for it and what it draws.
+    const VARIANTS: [(Self, &'static str, &'static str); 3] = [
+        (
+            Self::LineStrip,
+            "LINE_STRIP",
+            "Connected line segments: 0-1, 1-2, ..., (n-1)-n",
+        ),
+        (
+            Self::LineLoop,
+            "LINE_LOOP",
+            "Closed polygon: 0-1, 1-2, ..., (n-1)-n, n-0",
+        ),
+        (
+            Self::LineList,
+            "LINE_LIST",
+            "Individual line segments: 0-1, 2-3, 4-5, ...",
+        ),
+    ];
 }
 
 impl From<LineType> for u8 {
     fn from(kind: LineType) -> Self {
-        match kind {
-            LineType::LineStrip => 0,
-            LineType::LineLoop => 1,
-            LineType::LineList => 2,
-        }
+        kind as u8
     }
 }
 
@@ -358,17 +428,36 @@ impl TryFrom<u8> for LineType {
     type Error = String;
 
     fn try_from(value: u8) -> Result<Self, Self::Error> {
-        match value {
-            0 => Ok(Self::LineStrip),
-            1 => Ok(Self::LineLoop),
-            2 => Ok(Self::LineList),
-            other => Err(format!("{other} is not a LineType (0, 1 or 2)")),
-        }
+        Self::VARIANTS
+            .into_iter()
+            .map(|(kind, _, _)| kind)
+            .find(|kind| u8::from(*kind) == value)
+            .ok_or_else(|| format!("{value} is not a LineType (0, 1 or 2)"))
+    }
+}
+
+impl JsonSchema for LineType {
+    fn schema_name() -> Cow<'static, str> {
+        "foxglove.LineType".into()
+    }
+
+    // An integer enumeration as Foxglove reads one: `oneOf` constants, each
+    // titled with its name.
+    fn json_schema(_: &mut SchemaGenerator) -> Schema {
+        let one_of: Vec<serde_json::Value> = Self::VARIANTS
+            .into_iter()
+            .map(|(kind, name, what)| {
+                serde_json::json!({ "title": name, "const": u8::from(kind), "description": what })
+            })
+            .collect();
+        json_schema!({ "title": "foxglove.LineType", "oneOf": one_of })
     }
 }
 
 /// A box (`foxglove.CubePrimitive`).
-#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+#[schemars(title = "foxglove.CubePrimitive")]
 pub struct CubePrimitive {
     /// Centre and orientation.
     pub pose: Pose,
@@ -379,7 +468,9 @@ pub struct CubePrimitive {
 }
 
 /// A sphere or ellipsoid (`foxglove.SpherePrimitive`).
-#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+#[schemars(title = "foxglove.SpherePrimitive")]
 pub struct SpherePrimitive {
     /// Centre and orientation.
     pub pose: Pose,
@@ -391,7 +482,9 @@ pub struct SpherePrimitive {
 
 /// A cylinder, elliptic cylinder or truncated cone, flat faces normal to the
 /// pose's z (`foxglove.CylinderPrimitive`).
-#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+#[schemars(title = "foxglove.CylinderPrimitive")]
 pub struct CylinderPrimitive {
     /// Centre and orientation.
     pub pose: Pose,
@@ -406,7 +499,9 @@ pub struct CylinderPrimitive {
 }
 
 /// Points joined by lines (`foxglove.LinePrimitive`).
-#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+#[schemars(title = "foxglove.LinePrimitive")]
 pub struct LinePrimitive {
     /// How the points join.
     #[serde(rename = "type")]
@@ -429,7 +524,9 @@ pub struct LinePrimitive {
 
 /// A visual element made of primitives sharing one frame
 /// (`foxglove.SceneEntity`).
-#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+#[schemars(title = "foxglove.SceneEntity")]
 pub struct SceneEntity {
     /// Time of the entity.
     pub timestamp: Timestamp,
@@ -437,8 +534,7 @@ pub struct SceneEntity {
     pub frame_id: String,
     /// Identifier: a later entity with the same id on the topic replaces it.
     pub id: String,
-    /// How long it stays after `timestamp` ([`Duration::ZERO`]: until
-    /// replaced).
+    /// How long it stays after `timestamp` (zero: until replaced).
     pub lifetime: Duration,
     /// Whether it moves with `frame_id` (true, e.g. the vehicle on
     /// `base_link`) or stays where it was drawn in the fixed frame (false).
@@ -479,7 +575,8 @@ impl SceneEntity {
 
 /// Entities to add or replace (`foxglove.SceneUpdate`), the message of the
 /// scene topics.
-#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
 pub struct SceneUpdate {
     /// Foxglove's removals, applied before `entities`; quadcart writes none
     /// (an entity replaces the one of the same id).
@@ -490,302 +587,16 @@ pub struct SceneUpdate {
 
 impl MessageSchema for FrameTransforms {
     const SCHEMA_NAME: &'static str = "foxglove.FrameTransforms";
-
-    fn schema() -> &'static str {
-        static SCHEMA: LazyLock<String> = LazyLock::new(|| {
-            message(
-                "foxglove.FrameTransforms",
-                "An array of FrameTransform messages",
-                vec![(
-                    "transforms",
-                    array(frame_transform_schema(), "Array of transforms"),
-                )],
-            )
-        });
-        &SCHEMA
-    }
 }
 
 impl MessageSchema for PoseInFrame {
     const SCHEMA_NAME: &'static str = "foxglove.PoseInFrame";
-
-    fn schema() -> &'static str {
-        static SCHEMA: LazyLock<String> = LazyLock::new(|| {
-            message(
-                "foxglove.PoseInFrame",
-                "A timestamped pose for an object or reference frame in 3D space",
-                vec![
-                    ("timestamp", time("Timestamp of pose")),
-                    (
-                        "frame_id",
-                        string("Frame of reference for pose position and orientation"),
-                    ),
-                    ("pose", pose("Pose in 3D space")),
-                ],
-            )
-        });
-        &SCHEMA
-    }
 }
 
 impl MessageSchema for PosesInFrame {
     const SCHEMA_NAME: &'static str = "foxglove.PosesInFrame";
-
-    fn schema() -> &'static str {
-        static SCHEMA: LazyLock<String> = LazyLock::new(|| {
-            message(
-                "foxglove.PosesInFrame",
-                "An array of timestamped poses for an object or reference frame in 3D space",
-                vec![
-                    ("timestamp", time("Timestamp of pose")),
-                    (
-                        "frame_id",
-                        string("Frame of reference for pose position and orientation"),
-                    ),
-                    ("poses", array(pose("A pose"), "Poses in 3D space")),
-                ],
-            )
-        });
-        &SCHEMA
-    }
 }
 
 impl MessageSchema for SceneUpdate {
     const SCHEMA_NAME: &'static str = "foxglove.SceneUpdate";
-
-    fn schema() -> &'static str {
-        static SCHEMA: LazyLock<String> = LazyLock::new(|| {
-            message(
-                "foxglove.SceneUpdate",
-                "An update to the entities displayed in a 3D scene",
-                vec![
-                    (
-                        "deletions",
-                        array(
-                            unused_schema(),
-                            "Scene entities to delete; quadcart writes none",
-                        ),
-                    ),
-                    (
-                        "entities",
-                        array(entity_schema(), "Scene entities to add or replace"),
-                    ),
-                ],
-            )
-        });
-        &SCHEMA
-    }
-}
-
-fn frame_transform_schema() -> serde_json::Value {
-    object(
-        Some("foxglove.FrameTransform"),
-        "A transform between two reference frames in 3D space",
-        vec![
-            ("timestamp", time("Timestamp of transform")),
-            ("parent_frame_id", string("Name of the parent frame")),
-            ("child_frame_id", string("Name of the child frame")),
-            (
-                "translation",
-                vector3("Translation component of the transform"),
-            ),
-            (
-                "rotation",
-                quaternion("Rotation component of the transform"),
-            ),
-        ],
-    )
-}
-
-fn entity_schema() -> serde_json::Value {
-    object(
-        Some("foxglove.SceneEntity"),
-        "A visual element in a 3D scene, made of primitives sharing one frame of reference",
-        vec![
-            ("timestamp", time("Timestamp of the entity")),
-            ("frame_id", string("Frame of reference")),
-            (
-                "id",
-                string(
-                    "Identifier; an entity replaces any prior entity on the same topic with the same id",
-                ),
-            ),
-            (
-                "lifetime",
-                duration(
-                    "How long after `timestamp` the entity is removed; zero keeps it until replaced or deleted",
-                ),
-            ),
-            (
-                "frame_locked",
-                boolean(
-                    "Whether the entity follows `frame_id` as it moves (true) or keeps its place in the fixed frame (false)",
-                ),
-            ),
-            (
-                "metadata",
-                array(
-                    unused_schema(),
-                    "Additional user-provided metadata; quadcart writes none",
-                ),
-            ),
-            (
-                "arrows",
-                array(unused_schema(), "Arrow primitives; quadcart draws none"),
-            ),
-            ("cubes", array(cube_schema(), "Cube primitives")),
-            ("spheres", array(sphere_schema(), "Sphere primitives")),
-            ("cylinders", array(cylinder_schema(), "Cylinder primitives")),
-            ("lines", array(line_schema(), "Line primitives")),
-            (
-                "triangles",
-                array(
-                    unused_schema(),
-                    "Triangle list primitives; quadcart draws none",
-                ),
-            ),
-            (
-                "texts",
-                array(unused_schema(), "Text primitives; quadcart draws none"),
-            ),
-            (
-                "models",
-                array(unused_schema(), "Model primitives; quadcart draws none"),
-            ),
-        ],
-    )
-}
-
-fn cube_schema() -> serde_json::Value {
-    object(
-        Some("foxglove.CubePrimitive"),
-        "A primitive representing a cube or rectangular prism",
-        vec![
-            (
-                "pose",
-                pose("Position of the center of the cube and orientation of the cube"),
-            ),
-            ("size", vector3("Size of the cube along each axis")),
-            ("color", color("Color of the cube")),
-        ],
-    )
-}
-
-fn sphere_schema() -> serde_json::Value {
-    object(
-        Some("foxglove.SpherePrimitive"),
-        "A primitive representing a sphere or ellipsoid",
-        vec![
-            (
-                "pose",
-                pose("Position of the center of the sphere and orientation of the sphere"),
-            ),
-            (
-                "size",
-                vector3("Size (diameter) of the sphere along each axis"),
-            ),
-            ("color", color("Color of the sphere")),
-        ],
-    )
-}
-
-fn cylinder_schema() -> serde_json::Value {
-    object(
-        Some("foxglove.CylinderPrimitive"),
-        "A primitive representing a cylinder, elliptic cylinder, or truncated cone",
-        vec![
-            (
-                "pose",
-                pose(
-                    "Position of the center of the cylinder and its orientation; the flat faces are perpendicular to the z-axis",
-                ),
-            ),
-            ("size", vector3("Size of the cylinder's bounding box")),
-            (
-                "bottom_scale",
-                number(
-                    "0-1, ratio of the diameter of the bottom face (min z) to the bottom of the bounding box",
-                ),
-            ),
-            (
-                "top_scale",
-                number(
-                    "0-1, ratio of the diameter of the top face (max z) to the top of the bounding box",
-                ),
-            ),
-            ("color", color("Color of the cylinder")),
-        ],
-    )
-}
-
-fn line_schema() -> serde_json::Value {
-    object(
-        Some("foxglove.LinePrimitive"),
-        "A primitive representing a series of points connected by lines",
-        vec![
-            (
-                "type",
-                int_enum(
-                    "foxglove.LineType",
-                    "Drawing primitive to use for lines",
-                    &[
-                        (
-                            "LINE_STRIP",
-                            0,
-                            "Connected line segments: 0-1, 1-2, ..., (n-1)-n",
-                        ),
-                        (
-                            "LINE_LOOP",
-                            1,
-                            "Closed polygon: 0-1, 1-2, ..., (n-1)-n, n-0",
-                        ),
-                        (
-                            "LINE_LIST",
-                            2,
-                            "Individual line segments: 0-1, 2-3, 4-5, ...",
-                        ),
-                    ],
-                ),
-            ),
-            ("pose", pose("Origin of lines relative to reference frame")),
-            ("thickness", number("Line thickness")),
-            (
-                "scale_invariant",
-                boolean("Whether `thickness` is in screen pixels (true) or world units (false)"),
-            ),
-            ("points", array(point3("A point"), "Points along the line")),
-            (
-                "color",
-                color("Solid color to use for the whole line; ignored if `colors` is non-empty"),
-            ),
-            (
-                "colors",
-                array(
-                    color("A color"),
-                    "Per-point colors; if non-empty, one per point",
-                ),
-            ),
-            (
-                "indices",
-                array(
-                    integer("An index into `points`", 0, i64::from(u32::MAX)),
-                    "Indices into `points` to draw; if empty, all points in order",
-                ),
-            ),
-        ],
-    )
-}
-
-/// An [`Unused`]: `not: {}` matches nothing, so the array is empty. `type`
-/// and `properties` are for Foxglove, whose schema reader takes an array's
-/// items to be an object with fields (it reads neither `false` nor a schema
-/// without `type`).
-fn unused_schema() -> serde_json::Value {
-    serde_json::json!({
-        "description": "quadcart writes none: the array is always empty",
-        "type": "object",
-        "properties": {},
-        "required": [],
-        "not": {},
-    })
 }

@@ -10,6 +10,9 @@
 //! shows the vehicle, its cart, the reference and the plan without any
 //! set-up; quadcart's own topics (`quadcart.State`, …) plot by field path.
 //! [`Topic`] is the one table of every topic, its schema name and its schema.
+//! Each JSON Schema is derived from its message type with
+//! [`schemars`] (see [`MessageSchema`]): every field required, no other key
+//! allowed, everything inline, as Foxglove's schema reader needs.
 //!
 //! ## Time
 //! Log time and publish time are the **simulated** time in nanoseconds
@@ -38,7 +41,9 @@
 //! first `[w, x, y, z]`; Foxglove's are `{x, y, z, w}` objects, and the
 //! conversion happens once, in `From<quadcart_core::Quaternion>` for
 //! [`foxglove::Quaternion`]. Units are SI, angles radians. JSON has no NaN
-//! or infinity: serde_json writes a non-finite number as `null`.
+//! or infinity: serde_json writes a non-finite number as `null`, which the
+//! schemas allow only where `null` is meant (an `Option`, such as the
+//! estimator's `nis` before its first update).
 //!
 //! ## Example
 //! ```

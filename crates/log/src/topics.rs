@@ -23,20 +23,17 @@
 
 use std::collections::BTreeMap;
 use std::fmt;
-use std::sync::LazyLock;
 
 use nalgebra::Vector3 as NaVector3;
 use quadcart_core::dynamics::State;
 use quadcart_core::sensors::ImuSample;
+use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 
 use super::foxglove::{
     FrameTransforms, PoseInFrame, PosesInFrame, Quaternion, SceneUpdate, Timestamp, Vector3,
 };
-use super::schema::{
-    boolean, message, nullable_number, number, number_map, numbers, object, quaternion, time,
-    vector3,
-};
+use super::schema::json_schema;
 
 /// The world frame (z up).
 pub const WORLD_FRAME: &str = "world";
@@ -48,14 +45,18 @@ pub const BASE_LINK_FRAME: &str = "base_link";
 /// The cart, child of [`BASE_LINK_FRAME`].
 pub const CART_FRAME: &str = "cart";
 
-/// A message type with a JSON Schema: the schema name on its channel and the
-/// schema itself.
-pub trait MessageSchema: Serialize {
-    /// The schema name (Foxglove's well-known name, or `quadcart.*`).
+/// A message type of a topic: the schema name on its channel, and the JSON
+/// Schema derived from the type.
+pub trait MessageSchema: Serialize + JsonSchema {
+    /// The schema name (Foxglove's well-known name, or `quadcart.*`), also
+    /// the title of the JSON Schema.
     const SCHEMA_NAME: &'static str;
 
     /// The JSON Schema, the data of the schema record.
-    fn schema() -> &'static str;
+    #[must_use]
+    fn schema() -> String {
+        json_schema::<Self>()
+    }
 }
 
 /// One topic of a flight log. [`Topic::ALL`] lists them all.
@@ -89,7 +90,7 @@ pub enum Topic {
 struct Spec {
     name: &'static str,
     schema_name: &'static str,
-    schema: fn() -> &'static str,
+    schema: fn() -> String,
 }
 
 impl Spec {
@@ -149,7 +150,7 @@ impl Topic {
 
     /// The JSON Schema of the topic's messages.
     #[must_use]
-    pub fn schema(self) -> &'static str {
+    pub fn schema(self) -> String {
         (self.spec().schema)()
     }
 
@@ -167,7 +168,9 @@ impl fmt::Display for Topic {
 }
 
 /// ZYX Euler angles, rad.
-#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+#[schemars(title = "quadcart.EulerAngles")]
 pub struct EulerAngles {
     /// Roll, about x.
     pub roll: f64,
@@ -178,7 +181,8 @@ pub struct EulerAngles {
 }
 
 /// The true state of the vehicle (`quadcart.State`, on `/state`).
-#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
 pub struct StateMsg {
     /// Simulated time.
     pub timestamp: Timestamp,
@@ -225,7 +229,8 @@ impl StateMsg {
 }
 
 /// One IMU sample (`quadcart.Imu`, on `/imu`).
-#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
 pub struct ImuMsg {
     /// Sample time.
     pub timestamp: Timestamp,
@@ -248,7 +253,8 @@ impl ImuMsg {
 }
 
 /// The controller's output (`quadcart.Command`, on `/command`).
-#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
 pub struct CommandMsg {
     /// Time the command was computed.
     pub timestamp: Timestamp,
@@ -263,7 +269,8 @@ pub struct CommandMsg {
 }
 
 /// The parameter estimator (`quadcart.Estimator`, on `/estimator`).
-#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
 pub struct EstimatorMsg {
     /// Time of the estimate.
     pub timestamp: Timestamp,
@@ -276,7 +283,8 @@ pub struct EstimatorMsg {
 }
 
 /// How well the vehicle tracks (`quadcart.Metrics`, on `/metrics`).
-#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
 pub struct MetricsMsg {
     /// Simulated time.
     pub timestamp: Timestamp,
@@ -290,157 +298,20 @@ pub struct MetricsMsg {
 
 impl MessageSchema for StateMsg {
     const SCHEMA_NAME: &'static str = "quadcart.State";
-
-    fn schema() -> &'static str {
-        static SCHEMA: LazyLock<String> = LazyLock::new(|| {
-            message(
-                "quadcart.State",
-                "The true state of the vehicle; SI units, radians",
-                vec![
-                    ("timestamp", time("Simulated time")),
-                    (
-                        "position",
-                        vector3("Position of the body-frame origin, world frame, m"),
-                    ),
-                    (
-                        "velocity",
-                        vector3("Velocity of the body-frame origin, world frame, m/s"),
-                    ),
-                    ("attitude", quaternion("Attitude, body to world")),
-                    (
-                        "euler",
-                        object(
-                            Some("quadcart.EulerAngles"),
-                            "The attitude as ZYX Euler angles, rad",
-                            vec![
-                                ("roll", number("Roll, rad")),
-                                ("pitch", number("Pitch, rad")),
-                                ("yaw", number("Yaw, rad")),
-                            ],
-                        ),
-                    ),
-                    ("omega", vector3("Body rates, body frame, rad/s")),
-                    (
-                        "motor",
-                        numbers(4, "Motor states u_i in [0, 1] (normalised rotor speeds)"),
-                    ),
-                    ("cart_angle", number("Cart angle on its ring, rad")),
-                    (
-                        "centre_of_mass",
-                        vector3("Combined centre of mass, world frame, m"),
-                    ),
-                ],
-            )
-        });
-        &SCHEMA
-    }
 }
 
 impl MessageSchema for ImuMsg {
     const SCHEMA_NAME: &'static str = "quadcart.Imu";
-
-    fn schema() -> &'static str {
-        static SCHEMA: LazyLock<String> = LazyLock::new(|| {
-            message(
-                "quadcart.Imu",
-                "One IMU sample",
-                vec![
-                    ("timestamp", time("Sample time")),
-                    ("gyro", vector3("Measured body rates, rad/s")),
-                    (
-                        "accel",
-                        vector3("Measured specific force, body axes, m/s^2"),
-                    ),
-                ],
-            )
-        });
-        &SCHEMA
-    }
 }
 
 impl MessageSchema for CommandMsg {
     const SCHEMA_NAME: &'static str = "quadcart.Command";
-
-    fn schema() -> &'static str {
-        static SCHEMA: LazyLock<String> = LazyLock::new(|| {
-            message(
-                "quadcart.Command",
-                "The controller's output",
-                vec![
-                    ("timestamp", time("Time the command was computed")),
-                    (
-                        "u_in",
-                        numbers(4, "Motor commands u_in, normalised rotor speeds"),
-                    ),
-                    ("collective_thrust", number("Desired collective thrust, N")),
-                    (
-                        "torque",
-                        vector3("Desired torque about the centre of mass, body frame, N m"),
-                    ),
-                    (
-                        "saturated",
-                        boolean("Whether any motor command was clipped to [0, 1]"),
-                    ),
-                ],
-            )
-        });
-        &SCHEMA
-    }
 }
 
 impl MessageSchema for EstimatorMsg {
     const SCHEMA_NAME: &'static str = "quadcart.Estimator";
-
-    fn schema() -> &'static str {
-        static SCHEMA: LazyLock<String> = LazyLock::new(|| {
-            message(
-                "quadcart.Estimator",
-                "The online parameter estimate",
-                vec![
-                    ("timestamp", time("Time of the estimate")),
-                    (
-                        "parameters",
-                        number_map("Estimated parameters by name, physical units"),
-                    ),
-                    ("std", number_map("Standard deviations, by parameter name")),
-                    (
-                        "nis",
-                        nullable_number(
-                            "Last normalised innovation squared; null before the first update",
-                        ),
-                    ),
-                ],
-            )
-        });
-        &SCHEMA
-    }
 }
 
 impl MessageSchema for MetricsMsg {
     const SCHEMA_NAME: &'static str = "quadcart.Metrics";
-
-    fn schema() -> &'static str {
-        static SCHEMA: LazyLock<String> = LazyLock::new(|| {
-            message(
-                "quadcart.Metrics",
-                "How well the vehicle tracks its reference",
-                vec![
-                    ("timestamp", time("Simulated time")),
-                    (
-                        "tracking_error",
-                        number("Distance from the centre of mass to the reference position, m"),
-                    ),
-                    (
-                        "attitude_error",
-                        number("Angle between the attitude and the reference attitude, rad"),
-                    ),
-                    (
-                        "corridor_violation",
-                        number("Distance of the centre of mass outside the corridor, m (0 inside)"),
-                    ),
-                ],
-            )
-        });
-        &SCHEMA
-    }
 }

@@ -493,7 +493,7 @@ fn inspect_without_the_summary_counts_the_same_by_scanning() -> TestResult {
 
 /// The schema of `topic` as JSON.
 fn schema_of(topic: Topic) -> Result<Value, Box<dyn Error>> {
-    Ok(serde_json::from_str(topic.schema())?)
+    Ok(serde_json::from_str(&topic.schema())?)
 }
 
 #[test]
@@ -508,6 +508,9 @@ fn the_topic_table_names_every_schema() -> TestResult {
         let schema = schema_of(topic)?;
         assert_eq!(schema["title"], topic.schema_name(), "{topic}");
         assert_eq!(schema["type"], "object");
+        // Foxglove's schema reader follows no reference: all of it inline.
+        assert_eq!(schema.get("$defs"), None, "{topic}");
+        assert!(!topic.schema().contains("\"$ref\""), "{topic}");
         let package = topic.schema_name().split('.').next();
         assert!(matches!(package, Some("foxglove" | "quadcart")), "{topic}");
     }
