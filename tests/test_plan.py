@@ -137,8 +137,11 @@ def test_plan_errors_are_plan_errors_with_the_field() -> None:
 def test_infeasible_corridor_raises() -> None:
     end = np.zeros((3, 3))
     end[0] = [0.0, 2.0, 0.0]  # leave sideways out of a 1 mm corridor
-    with pytest.raises(quadcart.PlanError, match="infeasible"):
+    with pytest.raises(quadcart.PlanError, match="infeasible") as err:
         quadcart.plan([[0, 0, 0], [1, 0, 0], [2, 0, 0]], [1.0, 1.0], corridor=1e-3, end=end)
+    # Both segments carry the 1 mm corridor; the error lists the constrained ones.
+    assert err.value.segments is not None and 1 in err.value.segments
+    assert err.value.field is None
 
 
 def test_planning_from_several_threads_gives_identical_results() -> None:

@@ -140,6 +140,13 @@ impl Detailed for quadcart_planner::PlanError {
     fn details(&self) -> Details {
         match self {
             Self::InvalidInput { field, .. } => Details::field(Some(field)),
+            Self::Infeasible { segments, .. } => Details {
+                segments: Some(segments.clone()),
+                ..Details::default()
+            },
+            Self::TimeOutOfRange { .. } => Details::field(Some("t")),
+            Self::DerivativeOutOfRange { .. } => Details::field(Some("derivative")),
+            Self::Flatness { error, .. } => error.details(),
             _ => Details::default(),
         }
     }

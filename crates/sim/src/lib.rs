@@ -55,3 +55,9 @@ pub use observer::{NoObserver, Observer};
 pub use runner::{MAX_DURATION, Simulation, simulate};
 pub use scenario::Scenario;
 pub use summary::{ParameterSummary, Summary};
+
+/// The README's Rust examples, compiled and run as doctests so that they stay
+/// true (its Python examples run in `tests/test_readme.py`).
+#[cfg(doctest)]
+#[doc = include_str!("../../../README.md")]
+struct Readme;

@@ -307,6 +307,38 @@ impl Simulation {
         self.run_observed(&mut NoObserver)
     }
 
+    /// Runs the closed loop and writes it to the MCAP log at `path`
+    /// ([`Recorder`](crate::recorder::Recorder), at the scenario's logging
+    /// rates). The file is finished also when the run fails, so what was
+    /// written stays readable.
+    ///
+    /// ```
+    /// use quadcart_sim::{Scenario, Simulation};
+    ///
+    /// let path = std::env::temp_dir().join(format!("quadcart-run-logged-{}.mcap", std::process::id()));
+    /// let sim = Simulation::new(&Scenario::hover(1.0))?;
+    /// let (flight, _summary) = sim.run_logged(&path)?;
+    /// let info = quadcart_log::inspect(&path)?;
+    /// assert_eq!(info.topic("/imu").map(|t| t.message_count), Some(flight.len() as u64));
+    /// # std::fs::remove_file(&path).ok();
+    /// # Ok::<(), Box<dyn std::error::Error>>(())
+    /// ```
+    ///
+    /// # Errors
+    /// As [`Simulation::run_observed`]; [`SimError::Log`] when the file cannot
+    /// be created, written or finished.
+    pub fn run_logged(&self, path: &std::path::Path) -> Result<(Flight, Summary), SimError> {
+        let names = self.parameter_names();
+        let mut recorder = crate::recorder::Recorder::create(
+            path,
+            self.vehicle(),
+            &self.scenario().logging,
+            &names,
+        )?;
+        let run = self.run_observed(&mut recorder);
+        recorder.finish_after(run)
+    }
+
     /// Runs the closed loop, telling `observer` about every controller step.
     ///
     /// # Errors
