@@ -76,10 +76,10 @@ def test_a_scenario_field_and_file_are_named(tmp_path: Path) -> None:
 def test_plan_estimator_and_controller_errors_name_their_argument(prometheus: quadcart.Vehicle) -> None:
     with pytest.raises(quadcart.PlanError) as plan:
         quadcart.plan([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0]], durations=[-1.0])
-    assert plan.value.field == "durations"
+    assert plan.value.field == "durations[0]"
     with pytest.raises(quadcart.EstimatorError) as ekf:
         quadcart.ParameterEkf(prometheus).update(np.zeros(3), 9.81, np.full(4, 0.5), -1.0)
     assert ekf.value.field == "dt"
     with pytest.raises(quadcart.ControlError) as control:
-        quadcart.Controller(prometheus, gains={"position": {"damping": -1.0}})
+        quadcart.Controller(prometheus, gains={"position": {"natural_frequency": 2.0, "damping": -1.0}})
     assert control.value.field == "gains.position.damping"

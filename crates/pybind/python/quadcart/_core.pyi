@@ -19,6 +19,7 @@ __all__ = [
     "EstimatorError",
     "FlightResult",
     "InfeasibleWarning",
+    "LogError",
     "PlanError",
     "Px4Error",
     "QuadcartError",
