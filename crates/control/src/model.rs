@@ -134,11 +134,11 @@ pub(crate) fn evaluate(
         motor: Vector4::zeros(),
         cart_angle: cart.angle,
     };
-    let drift = dynamics.accelerations_in(&state, &frame).omega_dot;
+    let drift = dynamics.accelerations(&state, &frame).omega_dot;
     // ċ = (m_cart / M) ṙ_cart, as Dynamics::centre_of_mass_velocity, with the
     // cart's pose and the mass properties already at hand.
     let com_drift = match (vehicle.cart(), &frame.pose) {
-        (Some(c), Some(pose)) => c.relative_motion_at(pose, cart).0 * (c.mass / mp.mass),
+        (Some(c), Some(pose)) => c.relative_motion(pose, cart).0 * (c.mass / mp.mass),
         _ => Vector3::zeros(),
     };
     let com_velocity = velocity + q.rotate(&(omega.cross(&mp.centre_of_mass) + com_drift));

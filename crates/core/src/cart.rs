@@ -173,13 +173,6 @@ impl Cart {
         (a2 * math::cos(angle) - a1 * math::sin(angle)) * self.radius
     }
 
-    /// The cart's velocity and acceleration relative to the body frame for the
-    /// given cart kinematics, m/s and m/s².
-    #[must_use]
-    pub fn relative_motion(&self, k: &CartKinematics) -> (Vector3<f64>, Vector3<f64>) {
-        self.relative_motion_at(&self.pose(k.angle), k)
-    }
-
     /// The cart's own inertia about its centre of mass at angle `γ`, body axes:
     /// `R_n(γ) I₀ R_n(γ)ᵀ`.
     #[must_use]
@@ -223,15 +216,10 @@ impl Cart {
             && i.m22 == i.m33
     }
 
-    /// The combined mass properties of `body` and this cart at angle `γ`.
+    /// The combined mass properties of `body` and this cart at `pose`
+    /// ([`Self::pose`] of the cart angle `γ`).
     #[must_use]
-    pub fn combined_with(&self, body: &Body, angle: f64) -> MassProperties {
-        self.combined_at(body, &self.pose(angle))
-    }
-
-    /// The combined mass properties of `body` and this cart at `pose`.
-    #[must_use]
-    pub fn combined_at(&self, body: &Body, pose: &CartPose) -> MassProperties {
+    pub fn combined_with(&self, body: &Body, pose: &CartPose) -> MassProperties {
         let mass = body.mass + self.mass;
         let p = pose.position;
         let com = (body.centre_of_mass * body.mass + p * self.mass) / mass;
@@ -252,10 +240,10 @@ impl Cart {
         }
     }
 
-    /// The cart's velocity and acceleration relative to the body at `pose`
-    /// moving as `k`, m/s and m/s² (as [`Self::relative_motion`]).
+    /// The cart's velocity and acceleration relative to the body frame at
+    /// `pose` ([`Self::pose`] of `k.angle`) moving as `k`, m/s and m/s².
     #[must_use]
-    pub fn relative_motion_at(
+    pub fn relative_motion(
         &self,
         pose: &CartPose,
         k: &CartKinematics,

@@ -228,12 +228,12 @@ impl Dynamics {
     pub fn frame(&self, cart: &CartKinematics) -> CartFrame {
         let pose = self.vehicle.cart().map(|c| c.pose(cart.angle));
         let mass_properties = match (self.vehicle.cart(), &pose) {
-            (Some(c), Some(pose)) => c.combined_at(self.vehicle.body(), pose),
+            (Some(c), Some(pose)) => c.combined_with(self.vehicle.body(), pose),
             _ => self.vehicle.mass_properties(cart.angle),
         };
         let coupling = match (self.vehicle.cart(), &pose, self.coupling) {
             (Some(c), Some(pose), CartCoupling::Full) => {
-                let (relative_velocity, relative_acceleration) = c.relative_motion_at(pose, cart);
+                let (relative_velocity, relative_acceleration) = c.relative_motion(pose, cart);
                 let n = c.normal();
                 let own = pose.own_inertia;
                 let spin = n * cart.rate;
@@ -265,15 +265,10 @@ impl Dynamics {
         }
     }
 
-    /// Linear and angular accelerations at `state` with the cart moving as `cart`.
+    /// Linear and angular accelerations at `state` with the cart as `frame`
+    /// says ([`Self::frame`] of its kinematics at that instant).
     #[must_use]
-    pub fn accelerations(&self, state: &State, cart: &CartKinematics) -> Accelerations {
-        self.accelerations_in(state, &self.frame(cart))
-    }
-
-    /// [`Self::accelerations`] with the cart's [`CartFrame`] already computed.
-    #[must_use]
-    pub fn accelerations_in(&self, state: &State, frame: &CartFrame) -> Accelerations {
+    pub fn accelerations(&self, state: &State, frame: &CartFrame) -> Accelerations {
         let w = state.omega;
         let mp = &frame.mass_properties;
         let (mass, com, inertia) = (mp.mass, mp.centre_of_mass, mp.inertia);
@@ -311,7 +306,7 @@ impl Dynamics {
         u_in: &Vector4<f64>,
         frame: &CartFrame,
     ) -> SVector<f64, STATE_DIM> {
-        let acc = self.accelerations_in(state, frame);
+        let acc = self.accelerations(state, frame);
         let q_dot = state.attitude.derivative_from_body_rate(&state.omega);
         let rotors = self.vehicle.rotors();
         let mut d = SVector::<f64, STATE_DIM>::zeros();
@@ -340,7 +335,7 @@ impl Dynamics {
     pub fn centre_of_mass_velocity(&self, state: &State, cart: &CartKinematics) -> Vector3<f64> {
         let c = self.vehicle.mass_properties(cart.angle).centre_of_mass;
         let c_dot = self.vehicle.cart().map_or(Vector3::zeros(), |k| {
-            k.relative_motion(cart).0 * (k.mass / self.vehicle.total_mass())
+            k.relative_motion(&k.pose(cart.angle), cart).0 * (k.mass / self.vehicle.total_mass())
         });
         state.velocity + state.attitude.rotate(&(state.omega.cross(&c) + c_dot))
     }
@@ -352,7 +347,7 @@ impl Dynamics {
         let mp = self.vehicle.mass_properties(cart.angle);
         let mut h = mp.inertia * state.omega;
         if let Some(c) = self.vehicle.cart() {
-            let (rel_v, _) = c.relative_motion(cart);
+            let (rel_v, _) = c.relative_motion(&c.pose(cart.angle), cart);
             h += (c.position(cart.angle) - mp.centre_of_mass).cross(&rel_v) * c.mass
                 + c.own_inertia(cart.angle) * (c.normal() * cart.rate);
         }
@@ -368,7 +363,7 @@ impl Dynamics {
         let vb = v + w.cross(&body.centre_of_mass);
         let mut energy = 0.5 * body.mass * vb.norm_squared() + 0.5 * w.dot(&(body.inertia * w));
         if let Some(c) = self.vehicle.cart() {
-            let (rel_v, _) = c.relative_motion(cart);
+            let (rel_v, _) = c.relative_motion(&c.pose(cart.angle), cart);
             let vc = v + w.cross(&c.position(cart.angle)) + rel_v;
             let wc = w + c.normal() * cart.rate;
             energy +=

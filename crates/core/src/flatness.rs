@@ -438,7 +438,7 @@ pub fn flat_to_state_with_cart(
     if let Some(c) = vehicle.cart() {
         // The torque the body must apply on top of Euler's to keep the cart moving
         // as prescribed (the terms Dynamics::accelerations subtracts under Full).
-        let (rel_v, rel_a) = c.relative_motion(cart);
+        let (rel_v, rel_a) = c.relative_motion(&c.pose(cart.angle), cart);
         let push = (w.cross(&rel_v) * 2.0 + rel_a) * c.mass;
         let n = c.normal();
         let own = c.own_inertia(cart.angle);

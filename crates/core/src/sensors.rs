@@ -156,7 +156,7 @@ impl Imu {
         state: &State,
         frame: &CartFrame,
     ) -> (Vector3<f64>, Vector3<f64>) {
-        let acc = dynamics.accelerations_in(state, frame);
+        let acc = dynamics.accelerations(state, frame);
         let r = self.config.position;
         let w = state.omega;
         let f = acc.specific_force + acc.omega_dot.cross(&r) + w.cross(&w.cross(&r));

@@ -221,7 +221,7 @@ impl Vehicle {
                 centre_of_mass: self.body.centre_of_mass,
                 inertia: self.body.inertia,
             },
-            Some(cart) => cart.combined_with(&self.body, cart_angle),
+            Some(cart) => cart.combined_with(&self.body, &cart.pose(cart_angle)),
         }
     }
 
@@ -445,7 +445,7 @@ fn blame_lengths(body: &Body, cart: &Cart) -> Field {
     )
 }
 
-/// The input that makes [`Cart::combined_at`] overflow at `angle`, found by
+/// The input that makes [`Cart::combined_with`] overflow at `angle`, found by
 /// retracing its steps (2.32) and the parallel-axis shift.
 fn blame_mass_properties(body: &Body, cart: &Cart, angle: f64) -> Field {
     let body_mass = (body.mass, Field::new("body.mass"));

@@ -196,13 +196,13 @@ fn dynamics_response(
 ) -> (Vector3<f64>, Vector3<f64>) {
     let vehicle = dynamics.vehicle;
     let state = s.to_state(&vehicle, time, cart.angle);
-    let acc = dynamics.accelerations(&state, cart);
+    let acc = dynamics.accelerations(&state, &dynamics.frame(cart));
     let (w, w_dot) = (state.omega, acc.omega_dot);
     let c = vehicle.mass_properties(cart.angle).centre_of_mass;
     let (c_dot, c_ddot) = vehicle
         .cart()
         .map_or((Vector3::zeros(), Vector3::zeros()), |k| {
-            let (v, a) = k.relative_motion(cart);
+            let (v, a) = k.relative_motion(&k.pose(cart.angle), cart);
             let share = k.mass / vehicle.total_mass();
             (v * share, a * share)
         });

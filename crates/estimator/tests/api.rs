@@ -259,8 +259,8 @@ fn the_cart_momentum_terms_are_the_full_coupling_less_the_quasi_static_model() {
             ..State::at_rest(Vector4::zeros(), kin.angle)
         };
         let (a, b) = (
-            full.accelerations(&state, &kin),
-            quasi.accelerations(&state, &kin),
+            full.accelerations(&state, &full.frame(&kin)),
+            quasi.accelerations(&state, &quasi.frame(&kin)),
         );
         let c = ekf.model().correction(&kin);
         assert!(c.moving() || kin.rate == 0.0);
