@@ -1,13 +1,9 @@
-//! No controller step allocates: a counting global allocator (this test
-//! binary's own) sees no allocation during thousands of steps in every mode,
-//! with adaptation, saturation and the error paths.
+//! No controller step allocates: the counting allocator of
+//! `quadcart_test_support`, this test binary's global allocator, sees no
+//! allocation during thousands of steps in every mode, with adaptation,
+//! saturation and the error paths.
 
-// A global allocator is an `unsafe impl` by definition; this one only
-// forwards to the system allocator and counts.
-#![allow(unsafe_code, clippy::unwrap_used, missing_docs)]
-
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
+#![allow(clippy::unwrap_used, missing_docs)]
 
 use nalgebra::{Vector3, Vector4};
 use quadcart_control::{
@@ -17,58 +13,10 @@ use quadcart_core::cart::CartKinematics;
 use quadcart_core::dynamics::{Dynamics, State};
 use quadcart_core::flatness::FlatOutput;
 use quadcart_core::{Parameters, Quaternion, Vehicle};
-
-struct Counting;
-
-thread_local! {
-    /// Allocations counted on this thread (tests run on several threads, and
-    /// the harness allocates on its own).
-    static ALLOCATIONS: Cell<usize> = const { Cell::new(0) };
-}
-
-fn note() {
-    // `try_with`: the thread-local may already be gone while a thread exits.
-    let _ = ALLOCATIONS.try_with(|n| n.set(n.get() + 1));
-}
-
-// SAFETY: forwards every call unchanged to `System`, which upholds the
-// `GlobalAlloc` contract; counting touches only a const thread-local `Cell`,
-// which does not allocate.
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        note();
-        // SAFETY: same contract as the caller's.
-        unsafe { System.alloc(layout) }
-    }
-
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        // SAFETY: same contract as the caller's.
-        unsafe { System.dealloc(ptr, layout) }
-    }
-
-    unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
-        note();
-        // SAFETY: same contract as the caller's.
-        unsafe { System.alloc_zeroed(layout) }
-    }
-
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        note();
-        // SAFETY: same contract as the caller's.
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-}
+use quadcart_test_support::heap::{Counting, counted};
 
 #[global_allocator]
 static GLOBAL: Counting = Counting;
-
-/// Runs `f` and returns its result with the number of allocations it made on
-/// this thread.
-fn counted<R>(f: impl FnOnce() -> R) -> (R, usize) {
-    let before = ALLOCATIONS.with(Cell::get);
-    let r = f();
-    (r, ALLOCATIONS.with(Cell::get) - before)
-}
 
 #[test]
 fn the_counter_sees_allocations() {
