@@ -1,24 +1,19 @@
-//! The closed-loop harness every flight test uses: `quadcart_core`'s RK4 with
-//! the full cart coupling as the plant, the controller at 222 Hz with its
-//! command held over [`SUBSTEPS`] RK4 steps (0.9 ms each, zero-order hold),
-//! and the true state as the observation.
+//! The closed-loop harness every flight test uses: the controller at 222 Hz
+//! on [`quadcart_test_support::plant`] (`quadcart_core`'s RK4 with the full
+//! cart coupling, each command held over five steps of 0.9 ms), with the
+//! true state as the observation.
 
 use core::f64::consts::PI;
 
 use nalgebra::{Vector3, Vector4};
 use quadcart_control::{Command, ControlError, Controller, ControllerConfig, Observation};
 use quadcart_core::cart::{CartKinematics, CartProfile};
-use quadcart_core::dynamics::{Dynamics, Input, State};
+use quadcart_core::dynamics::{Dynamics, State};
 use quadcart_core::flatness::{FlatOutput, flat_to_state_with_cart};
 use quadcart_core::vehicle::{Body, Rotor};
-use quadcart_core::{GRAVITY, Vehicle, integrate};
-
-/// Controller rate, Hz.
-pub const RATE: f64 = 222.0;
-/// Controller period, s.
-pub const DT: f64 = 1.0 / RATE;
-/// RK4 steps per controller period.
-pub const SUBSTEPS: usize = 5;
+use quadcart_core::{GRAVITY, Vehicle};
+pub use quadcart_test_support::plant::DT;
+use quadcart_test_support::plant::{Plant, ticks};
 
 /// One controller tick.
 #[derive(Debug, Clone, Copy)]
@@ -42,11 +37,11 @@ pub fn fly(
     duration: f64,
     mut step: impl FnMut(&Observation, &CartKinematics, f64) -> Result<Command, ControlError>,
 ) -> Vec<Sample> {
-    let dynamics = Dynamics::new(*truth);
-    let mut state = initial;
-    let ticks = (duration * RATE).round() as usize;
-    let mut samples = Vec::with_capacity(ticks);
-    for _ in 0..ticks {
+    let mut plant = Plant::new(truth, initial, cart);
+    let n = ticks(duration);
+    let mut samples = Vec::with_capacity(n);
+    for _ in 0..n {
+        let state = plant.state;
         let t = state.time;
         let command = step(&Observation::from(&state), &cart.at(t), t).unwrap();
         assert!(
@@ -57,18 +52,10 @@ pub fn fly(
         samples.push(Sample {
             t,
             state,
-            com: dynamics.centre_of_mass_world(&state),
+            com: plant.dynamics().centre_of_mass_world(&state),
             command,
         });
-        for _ in 0..SUBSTEPS {
-            integrate::step(
-                &dynamics,
-                &mut state,
-                &Input::new(command.u_in, cart),
-                DT / SUBSTEPS as f64,
-            )
-            .unwrap();
-        }
+        plant.hold(&command.u_in);
     }
     samples
 }

@@ -2,9 +2,9 @@
 //! stabilising loop with excitation, records the IMU, and runs the filter
 //! over the recording.
 //!
-//! Physics: `integrate::step` (RK4, full cart coupling) with
-//! [`SUBSTEPS`] substeps per control tick, so the substeps line up exactly
-//! with the IMU samples and the commands are held over whole ticks (ZOH).
+//! Physics: [`quadcart_test_support::plant`] (RK4, full cart coupling, five
+//! substeps per control tick), so the substeps line up exactly with the IMU
+//! samples and the commands are held over whole ticks (ZOH).
 //! Control: PD on roll, pitch and yaw (small-angle errors, torque through the
 //! model inertia at the current cart angle) and on altitude, allocated to the
 //! rotors with the inverse of `Vehicle::effectiveness`. Excitation: doublets
@@ -13,18 +13,15 @@
 
 use nalgebra::{Matrix3, Vector3, Vector4};
 use quadcart_core::cart::CartProfile;
-use quadcart_core::dynamics::{Dynamics, Input, State};
+use quadcart_core::dynamics::{Dynamics, State};
 use quadcart_core::sensors::{Imu, ImuConfig};
 use quadcart_core::vehicle::{Body, Rotor};
-use quadcart_core::{GRAVITY, Quaternion, Vehicle, integrate, math};
+use quadcart_core::{GRAVITY, Quaternion, Vehicle, math};
 use quadcart_estimator::{EkfConfig, Identification, Parameters, Recording, identify};
+pub use quadcart_test_support::plant::RATE;
+use quadcart_test_support::plant::{DT, Plant, SUBSTEPS, ticks};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
-
-/// Control and IMU rate, Hz.
-pub const RATE: f64 = 222.0;
-/// Physics substeps per control tick.
-pub const SUBSTEPS: usize = 5;
 
 /// What to fly.
 #[derive(Debug, Clone, Copy)]
@@ -159,64 +156,56 @@ pub struct Sample {
 
 /// The simulator as a stream of samples.
 pub struct Simulator {
-    dynamics: Dynamics,
+    plant: Plant,
     imu: Imu,
     rng: ChaCha8Rng,
-    state: State,
     held: Vector4<f64>,
     spec: FlightSpec,
-    substeps: usize,
     k: u64,
 }
 
 impl Simulator {
+    /// Starts `vehicle` at hover, with `substeps` physics steps per tick.
     pub fn new(vehicle: &Vehicle, spec: &FlightSpec, substeps: usize) -> Self {
-        let dynamics = Dynamics::new(*vehicle);
-        let state = State::hover(&dynamics, spec.cart.angle(0.0)).unwrap();
+        let plant = Plant::hover(vehicle, spec.cart).with_substeps(substeps);
         Self {
-            dynamics,
             imu: Imu::new(spec.imu).unwrap(),
             rng: ChaCha8Rng::seed_from_u64(spec.seed),
-            held: state.motor,
-            state,
+            held: plant.state.motor,
+            plant,
             spec: *spec,
-            substeps,
             k: 0,
         }
     }
 
     /// Samples the IMU at the current tick, then flies to the next one.
     pub fn next_sample(&mut self) -> Sample {
-        let dt = 1.0 / RATE;
-        let t = self.k as f64 * dt;
+        let t = self.k as f64 * DT;
         self.k += 1;
         let spec = &self.spec;
-        self.state.time = t;
-        self.state.cart_angle = spec.cart.angle(t);
-        let frame = self.dynamics.frame(&spec.cart.at(t));
+        let plant = &mut self.plant;
+        plant.state.time = t;
+        plant.state.cart_angle = spec.cart.angle(t);
+        let frame = plant.dynamics().frame(&spec.cart.at(t));
         let s = self
             .imu
-            .sample(&self.dynamics, &self.state, &frame, &mut self.rng);
+            .sample(plant.dynamics(), &plant.state, &frame, &mut self.rng);
         let sample = Sample {
             t,
             gyro: s.gyro,
             accel_z: s.accel.z,
             u_in: self.held,
-            cart_angle: self.state.cart_angle,
+            cart_angle: plant.state.cart_angle,
             cart_rate: spec.cart.rate(t),
             cart_acceleration: spec.cart.acceleration(t),
-            omega: self.state.omega,
+            omega: plant.state.omega,
         };
-        let mut u = control(&self.dynamics, &self.state, t, spec.excitation);
+        let mut u = control(plant.dynamics(), &plant.state, t, spec.excitation);
         if t < spec.violent_start {
             u[0] = 0.0;
             u[1] = 0.0;
         }
-        let input = Input::new(u, spec.cart);
-        let h = dt / self.substeps as f64;
-        for _ in 0..self.substeps {
-            integrate::step(&self.dynamics, &mut self.state, &input, h).unwrap();
-        }
+        plant.hold(&u);
         self.held = u;
         sample
     }
@@ -225,7 +214,7 @@ impl Simulator {
 /// Flies `vehicle` as `spec` says.
 pub fn fly(vehicle: &Vehicle, spec: &FlightSpec) -> Flight {
     let mut sim = Simulator::new(vehicle, spec, SUBSTEPS);
-    let n = (spec.duration * RATE).round() as usize + 1;
+    let n = ticks(spec.duration) + 1;
     let mut flight = Flight::default();
     let violent = spec.violent_start > 0.0;
     for _ in 0..n {
