@@ -4,6 +4,7 @@
 mod api;
 mod bad_input;
 mod consistency;
+mod covariance;
 mod frozen;
 mod identification;
 mod jacobians;
