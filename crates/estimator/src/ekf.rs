@@ -50,7 +50,7 @@
 //! [`Gating`]: crate::Gating
 //! [`Bounds`]: crate::Bounds
 
-use nalgebra::{SMatrix, Vector3, Vector4};
+use nalgebra::{Cholesky, SMatrix, Vector3, Vector4};
 use quadcart_core::cart::CartKinematics;
 use quadcart_core::{ROTOR_COUNT, Vehicle, math};
 
@@ -754,7 +754,7 @@ impl ParameterEkf {
         let z = Vector4::new(gyro.x, gyro.y, gyro.z, accel_z);
         let innovation = z - meas.predicted;
         // An innovation so large that its NIS overflows counts as infinite.
-        let nis = linalg::forward4(&inn.l, &innovation).norm_squared();
+        let nis = inn.whiten(&innovation).norm_squared();
         let nis = if nis.is_nan() { f64::INFINITY } else { nis };
 
         // Robust weighting: the motor and parameter rows of the gain shrink by
@@ -960,8 +960,10 @@ fn check_cheap(x: &StateVector, p: &Covariance) -> Result<(), Divergence> {
     linalg::cheap_check(&p.data.0)
 }
 
+/// Positive definite: nalgebra's Cholesky factorisation succeeds (on a
+/// covariance [`check_cheap`] found finite, so no pivot is infinite).
 fn check_cholesky(p: &Covariance) -> Result<(), Divergence> {
-    if linalg::positive_definite(&p.data.0) {
+    if Cholesky::new(*p).is_some() {
         Ok(())
     } else {
         Err(Divergence::Covariance)

@@ -8,7 +8,7 @@
 // Index loops mirror the formulas (and the blocks of F and H) one to one.
 #![allow(clippy::needless_range_loop)]
 
-use nalgebra::{Matrix4, Vector4};
+use nalgebra::{Cholesky, Matrix4, U4, Vector4};
 
 use crate::model::Transition;
 use crate::parameters::{STATE_DIM, index};
@@ -120,11 +120,19 @@ pub(crate) struct Innovation {
     pub hp: [[f64; N]; 4],
     /// `S = H P Hᵀ + R`.
     pub s: Matrix4<f64>,
-    /// Lower Cholesky factor of `S`.
-    pub l: Matrix4<f64>,
+    /// `S = L Lᵀ`.
+    pub cholesky: Cholesky<f64, U4>,
 }
 
-/// `H P`, `S` and its Cholesky factor; `None` if `S` is not positive definite.
+impl Innovation {
+    /// `L⁻¹ v`, whose squared norm is `vᵀ S⁻¹ v`.
+    pub fn whiten(&self, v: &Vector4<f64>) -> Vector4<f64> {
+        self.cholesky.l_dirty().solve_lower_triangular_unchecked(v)
+    }
+}
+
+/// `H P`, `S` and its Cholesky factor; `None` if `S` is not positive definite
+/// (or a pivot is infinite).
 pub(crate) fn innovation(p: &Sym, h: &[f64; N], r: &Vector4<f64>) -> Option<Innovation> {
     // Rows of P are its columns (symmetric).
     let mut hp = [p[W], p[W + 1], p[W + 2], [0.0; N]];
@@ -153,61 +161,25 @@ pub(crate) fn innovation(p: &Sym, h: &[f64; N], r: &Vector4<f64>) -> Option<Inno
         }
         s[(a, a)] += r[a];
     }
-    let l = cholesky4(&s)?;
-    Some(Innovation { hp, s, l })
-}
-
-/// The lower Cholesky factor of a symmetric 4 × 4 matrix, `None` unless
-/// positive definite.
-fn cholesky4(s: &Matrix4<f64>) -> Option<Matrix4<f64>> {
-    let mut l = Matrix4::zeros();
-    for j in 0..4 {
-        let mut d = s[(j, j)];
-        for k in 0..j {
-            d -= l[(j, k)] * l[(j, k)];
-        }
-        if !(d > 0.0 && d.is_finite()) {
-            return None;
-        }
-        let ljj = quadcart_core::math::sqrt(d);
-        l[(j, j)] = ljj;
-        for i in (j + 1)..4 {
-            let mut v = s[(i, j)];
-            for k in 0..j {
-                v -= l[(i, k)] * l[(j, k)];
-            }
-            l[(i, j)] = v / ljj;
-        }
+    // nalgebra accepts an infinite pivot (from an overflowing `P⁻`), which
+    // is divergence here.
+    let cholesky = Cholesky::new(s)?;
+    if !cholesky.l_dirty().diagonal().iter().all(|d| d.is_finite()) {
+        return None;
     }
-    Some(l)
-}
-
-/// `L⁻¹ v` for a lower-triangular 4 × 4 `L` with a positive diagonal.
-pub(crate) fn forward4(l: &Matrix4<f64>, v: &Vector4<f64>) -> Vector4<f64> {
-    let mut y = Vector4::zeros();
-    for i in 0..4 {
-        let mut s = v[i];
-        for k in 0..i {
-            s -= l[(i, k)] * y[k];
-        }
-        y[i] = s / l[(i, i)];
-    }
-    y
-}
-
-/// `S⁻¹ = L⁻ᵀ L⁻¹`.
-fn inverse_from_cholesky(l: &Matrix4<f64>) -> Matrix4<f64> {
-    let mut linv = Matrix4::zeros();
-    for c in 0..4 {
-        let e = Vector4::from_fn(|i, _| if i == c { 1.0 } else { 0.0 });
-        linv.set_column(c, &forward4(l, &e));
-    }
-    linv.transpose() * linv
+    Some(Innovation { hp, s, cholesky })
 }
 
 /// The gain `Kᵀ = S⁻¹ H P` (4 × 15, by rows).
 pub(crate) fn gain(inn: &Innovation) -> [[f64; N]; 4] {
-    let s_inv = inverse_from_cholesky(&inn.l);
+    // `S⁻¹ = L⁻ᵀ L⁻¹` as `L⁻¹` times its transpose: nalgebra's
+    // `Cholesky::inverse` (two triangular solves) rounds otherwise and
+    // changes every later step of the default simulation.
+    let l_inv = inn
+        .cholesky
+        .l_dirty()
+        .solve_lower_triangular_unchecked(&Matrix4::identity());
+    let s_inv = l_inv.transpose() * l_inv;
     let mut kt = [[0.0; N]; 4];
     for m in 0..4 {
         for n in 0..4 {
@@ -289,30 +261,4 @@ pub(crate) fn cheap_check(a: &Sym) -> Result<(), crate::error::Divergence> {
     } else {
         Ok(())
     }
-}
-
-/// Whether `a` is positive definite: a Cholesky factorisation into a
-/// row-major lower factor (about 560 multiply-adds).
-pub(crate) fn positive_definite(a: &Sym) -> bool {
-    let mut l = [[0.0; N]; N];
-    for j in 0..N {
-        let mut d = a[j][j];
-        for k in 0..j {
-            d -= l[j][k] * l[j][k];
-        }
-        if !(d > 0.0 && d.is_finite()) {
-            return false;
-        }
-        let ljj = quadcart_core::math::sqrt(d);
-        l[j][j] = ljj;
-        let inv = 1.0 / ljj;
-        for i in (j + 1)..N {
-            let mut v = a[j][i];
-            for k in 0..j {
-                v -= l[i][k] * l[j][k];
-            }
-            l[i][j] = v * inv;
-        }
-    }
-    true
 }
