@@ -13,20 +13,15 @@ use quadcart_core::cart::CartKinematics;
 use quadcart_core::dynamics::{Dynamics, State};
 use quadcart_core::flatness::FlatOutput;
 use quadcart_core::{Parameters, Quaternion, Vehicle};
-use quadcart_test_support::heap::{Counting, counted};
+use quadcart_test_support::heap::{Counting, counted, installed};
 
 #[global_allocator]
 static GLOBAL: Counting = Counting;
 
 #[test]
-fn the_counter_sees_allocations() {
-    let (v, n) = counted(|| vec![1.0_f64; 100]);
-    assert_eq!(v.len(), 100);
-    assert!(n >= 1);
-}
-
-#[test]
 fn controller_steps_do_not_allocate() {
+    // Else "no allocation" could come from a counter that never counts.
+    assert!(installed(), "the counting allocator is not installed");
     let vehicle = Vehicle::prometheus();
     let dynamics = Dynamics::new(vehicle);
     let dt = 1.0 / 222.0;

@@ -8,20 +8,15 @@
 use nalgebra::{Vector3, Vector4};
 use quadcart_core::Vehicle;
 use quadcart_estimator::{CartKinematics, EkfConfig, MotorModel, ParameterEkf};
-use quadcart_test_support::heap::{Counting, counted};
+use quadcart_test_support::heap::{Counting, counted, installed};
 
 #[global_allocator]
 static GLOBAL: Counting = Counting;
 
 #[test]
-fn the_counter_sees_allocations() {
-    let (v, n) = counted(|| vec![1.0_f64; 100]);
-    assert_eq!(v.len(), 100);
-    assert!(n >= 1);
-}
-
-#[test]
 fn predict_correct_and_update_do_not_allocate() {
+    // Else "no allocation" could come from a counter that never counts.
+    assert!(installed(), "the counting allocator is not installed");
     let vehicle = Vehicle::prometheus();
     let dt = 1.0 / 222.0;
     for config in [

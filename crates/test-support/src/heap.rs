@@ -3,14 +3,13 @@
 //! thread.
 //!
 //! ```
-//! use quadcart_test_support::heap::{Counting, counted};
+//! use quadcart_test_support::heap::{Counting, counted, installed};
 //!
 //! #[global_allocator]
 //! static GLOBAL: Counting = Counting;
 //!
-//! let (v, n) = counted(|| vec![1.0_f64; 100]);
-//! assert_eq!(v.len(), 100);
-//! assert!(n >= 1);
+//! assert!(installed());
+//! let v = vec![1.0_f64; 100];
 //! let (sum, n) = counted(|| v.iter().sum::<f64>());
 //! assert_eq!((sum, n), (100.0, 0));
 //! ```
@@ -73,4 +72,12 @@ pub fn counted<R>(f: impl FnOnce() -> R) -> (R, usize) {
     let before = ALLOCATIONS.with(Cell::get);
     let r = f();
     (r, ALLOCATIONS.with(Cell::get) - before)
+}
+
+/// Whether [`Counting`] is this binary's global allocator: [`counted`] sees
+/// a fresh allocation.
+#[must_use]
+pub fn installed() -> bool {
+    let (v, n) = counted(|| std::hint::black_box(vec![1.0_f64; 100]));
+    v.len() == 100 && n >= 1
 }
