@@ -223,7 +223,7 @@ impl ParameterEkf {
     /// A filter for `vehicle` starting from the guesses `initial`.
     ///
     /// # Errors
-    /// As [`EkfConfig::validate`], and as [`to_coordinates`](crate::parameters::to_coordinates) for the
+    /// As [`EkfConfig::validate`], and as [`to_coordinates`] for the
     /// guesses (non-finite, non-positive, or an offset beyond the arm length).
     pub fn with_initial(
         vehicle: &Vehicle,
