@@ -287,16 +287,18 @@ fn the_one_off_function_matches_the_allocator_and_bad_inputs_are_errors() {
 /// How far the produced wrench may be from a feasible demand, N and N·m, per
 /// component: `B (B⁻¹ w)` rounds twice. Over 100 000 cases drawn as the
 /// property below draws them (measured once with this file's `Rng`, seed 99)
-/// the worst error was 2.4e-14; the tolerance leaves a factor of 40.
+/// the worst error was 1.4e-14; the tolerance leaves a factor of 70.
 const WRENCH_TOLERANCE: f64 = 1e-12;
 
-/// The *Prometheus* upright or with its rotors tilted by 6-20° (near 3.6°
-/// the tilt's yaw cancels the reaction torque and `B` is singular), their
+/// The *Prometheus* upright or with its rotors tilted by 8-20°, their
 /// maximum thrusts scaled by 0.5-1.5 each, and a cart angle anywhere on the
-/// ring.
+/// ring. (A rotor's yaw torque per newton is `d (κ cos t − L sin t)`, with
+/// `κ = max_torque / max_thrust` and `L` the arm: for these rotors it
+/// vanishes somewhere between 2.4° and 7.1°, at 3.6° for all four of the
+/// preset's, where `B` is singular.)
 fn vehicle_and_angle() -> impl Strategy<Value = (Vehicle, f64)> {
     (
-        prop_oneof![Just(0.0), 6f64.to_radians()..20f64.to_radians()],
+        prop_oneof![Just(0.0), 8f64.to_radians()..20f64.to_radians()],
         proptest::array::uniform4(0.5..1.5f64),
         -PI..PI,
     )
