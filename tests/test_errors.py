@@ -83,3 +83,14 @@ def test_plan_estimator_and_controller_errors_name_their_argument(prometheus: qu
     with pytest.raises(quadcart.ControlError) as control:
         quadcart.Controller(prometheus, gains={"position": {"natural_frequency": 2.0, "damping": -1.0}})
     assert control.value.field == "gains.position.damping"
+
+
+def test_dict_fields_are_named_by_field_also_after_narrowing(prometheus: quadcart.Vehicle) -> None:
+    with pytest.raises(quadcart.ControlError, match="missing field `natural_frequency`") as gains:
+        quadcart.Controller(prometheus, gains={"position": {"damping": 1.0}})
+    assert gains.value.field == "position"
+    d: dict[str, Any] = quadcart.Scenario.default().to_dict()
+    d["imu"]["gyro_noise_density"] = True
+    with pytest.raises(quadcart.QuadcartError, match="got a boolean") as flag:
+        quadcart.Scenario.from_dict(d)
+    assert flag.value.field == "imu.gyro_noise_density"

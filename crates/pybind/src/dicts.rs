@@ -6,7 +6,7 @@ use pyo3::types::{PyBool, PyDict, PyList, PyTuple};
 use serde::Serialize;
 use serde::de::DeserializeOwned;
 
-use crate::errors::invalid;
+use crate::errors::{invalid, invalid_field};
 
 /// How deep a dict argument may nest. The deepest schema (a scenario's
 /// controller gains) is 4 levels; a deeper argument, or one that contains
@@ -80,7 +80,7 @@ pub(crate) fn from_dict<T: DeserializeOwned + Serialize>(
         if path == "." {
             invalid(format!("{what} dict: {inner}"))
         } else {
-            invalid(format!("{what} dict: `{path}`: {inner}"))
+            invalid_field(&path, format!("{what} dict: `{path}`: {inner}"))
         }
     })?;
     // The deserializer reads `True` as 1.0 for a number field and any truthy
@@ -88,12 +88,14 @@ pub(crate) fn from_dict<T: DeserializeOwned + Serialize>(
     // one was given, and only there.
     let read = to_dict(d.py(), &value)?;
     match boolean_mismatch(&plain, &read, &mut Vec::new())? {
-        Some((path, Mismatch::BooleanForNumber)) => Err(invalid(format!(
-            "{what} dict: `{path}`: expected a number, got a boolean"
-        ))),
-        Some((path, Mismatch::OtherForBoolean(got))) => Err(invalid(format!(
-            "{what} dict: `{path}`: expected True or False, got {got}"
-        ))),
+        Some((path, Mismatch::BooleanForNumber)) => Err(invalid_field(
+            &path,
+            format!("{what} dict: `{path}`: expected a number, got a boolean"),
+        )),
+        Some((path, Mismatch::OtherForBoolean(got))) => Err(invalid_field(
+            &path,
+            format!("{what} dict: `{path}`: expected True or False, got {got}"),
+        )),
         None => Ok(value),
     }
 }

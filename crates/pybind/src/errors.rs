@@ -346,13 +346,29 @@ pub(crate) fn invalid(message: impl Into<String>) -> PyErr {
     QuadcartError::new_err(message.into())
 }
 
+/// As [`invalid`], with `.field` set to the dotted `field` the message names
+/// (`controller.gains.position`).
+pub(crate) fn invalid_field(field: &str, message: impl Into<String>) -> PyErr {
+    Details::field(Some(field)).attach(invalid(message))
+}
+
 /// Re-raises a plain [`QuadcartError`] (an argument the bindings rejected) as
 /// the subclass `T` of the function that raised it, message unchanged, so that
 /// every error of `plan` is a `PlanError` and every error of the estimator an
 /// `EstimatorError`.
 pub(crate) fn narrow<T: pyo3::PyTypeInfo>(py: Python<'_>, err: PyErr) -> PyErr {
     if err.get_type(py).is(py.get_type::<QuadcartError>()) {
-        PyErr::from_type(py.get_type::<T>(), err.value(py).to_string())
+        let value = err.value(py);
+        let attribute = |name: &str| value.getattr(name).ok().and_then(|v| v.extract().ok());
+        let details = Details {
+            field: attribute("field"),
+            path: attribute("path"),
+            segments: value
+                .getattr("segments")
+                .ok()
+                .and_then(|v| v.extract().ok()),
+        };
+        details.attach(PyErr::from_type(py.get_type::<T>(), value.to_string()))
     } else {
         err
     }
