@@ -63,8 +63,14 @@ impl MotorModel {
 
 /// The lever-arm terms of the specific force at an accelerometer that sits at
 /// `d = r_imu − c` from the centre of mass: `f_z = β_m Σ n_z f + [ω̇ × d]_z +
-/// [ω × (ω × d)]_z`.
+/// [ω × (ω × d)]_z`. With the `serde` feature it reads and writes as
+/// `"none"`, `"centripetal"` or `"full"`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[cfg_attr(
+    feature = "serde",
+    derive(serde::Serialize, serde::Deserialize),
+    serde(rename_all = "lowercase")
+)]
 pub enum LeverArm {
     /// The thesis' `β_m Σ f` only: right for an accelerometer at the centre of
     /// mass (simulators that report the specific force there).
@@ -126,6 +132,11 @@ impl LeverArm {
 /// and mapped to the logistic coordinate through its slope at the current
 /// estimate.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(
+    feature = "serde",
+    derive(serde::Serialize, serde::Deserialize),
+    serde(default, deny_unknown_fields)
+)]
 pub struct ProcessNoise {
     /// Unmodelled angular acceleration, rad/s/√s. Default `1e-4`.
     pub omega: f64,
@@ -161,6 +172,11 @@ impl Default for ProcessNoise {
 
 /// Measurement noise `R` (diagonal).
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(
+    feature = "serde",
+    derive(serde::Serialize, serde::Deserialize),
+    serde(default, deny_unknown_fields)
+)]
 pub struct MeasurementNoise {
     /// Standard deviation of one gyro sample per axis, rad/s. Default `3e-3`
     /// (the default IMU's 2.2e-3 rad/s plus model mismatch).
@@ -182,6 +198,11 @@ impl Default for MeasurementNoise {
 
 /// Initial standard deviations `P₀` (diagonal) around the initial state.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(
+    feature = "serde",
+    derive(serde::Serialize, serde::Deserialize),
+    serde(default, deny_unknown_fields)
+)]
 pub struct InitialStd {
     /// Body rates, rad/s. Default `0.1`.
     pub omega: f64,
@@ -230,6 +251,11 @@ impl Default for InitialStd {
 /// vehicle moves the estimates by a bounded amount per sample and never
 /// collapses the covariance.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(
+    feature = "serde",
+    derive(serde::Serialize, serde::Deserialize),
+    serde(default, deny_unknown_fields)
+)]
 pub struct Gating {
     /// NIS above which an update is downweighted. Default `30` (a consistent
     /// filter exceeds it with probability 5e-6); `f64::INFINITY` applies every
@@ -252,6 +278,11 @@ impl Default for Gating {
 /// their covariance stay at the guesses, so [`crate::ParameterEkf::estimate`]
 /// reports the guesses with their initial standard deviations.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(
+    feature = "serde",
+    derive(serde::Serialize, serde::Deserialize),
+    serde(default, deny_unknown_fields)
+)]
 pub struct WarmStart {
     /// Seconds of data the fit uses once the motors have settled. Default
     /// `2`; `0` disables the warm start (the filter starts from the guesses).
@@ -296,6 +327,11 @@ impl Default for WarmStart {
 /// is counted ([`crate::Counts::bounded`]). The offsets are bounded by the
 /// rotor disc already (their logistic coordinate).
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(
+    feature = "serde",
+    derive(serde::Serialize, serde::Deserialize),
+    serde(default, deny_unknown_fields)
+)]
 pub struct Bounds {
     /// Largest factor between an estimate and its guess. Default `10`.
     pub factor: f64,
@@ -316,7 +352,17 @@ impl Default for Bounds {
 }
 
 /// Everything that configures a [`crate::ParameterEkf`].
+///
+/// With the `serde` feature it reads and writes as a table of these fields,
+/// each optional (absent ones keep their defaults) and unknown ones an error;
+/// `frozen` is a list of parameter names and `imu_position` `[x, y, z]`. A
+/// deserialised configuration still wants [`EkfConfig::validate`].
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(
+    feature = "serde",
+    derive(serde::Serialize, serde::Deserialize),
+    serde(default, deny_unknown_fields)
+)]
 pub struct EkfConfig {
     /// Motor model, [`MotorModel::Exact`] by default.
     pub motor_model: MotorModel,
@@ -351,6 +397,7 @@ pub struct EkfConfig {
     /// cannot identify: from motor commands logged at 10 Hz (PX4) the motor
     /// time constant and the torque parameters are not identifiable, the
     /// hover balance `max_thrust_over_mass` is. Default: nothing frozen.
+    #[cfg_attr(feature = "serde", serde(with = "frozen_names"))]
     pub frozen: [bool; PARAMETER_COUNT],
     /// Lower bound on every diagonal element of the covariance, in the
     /// state's units squared (rad²/s², normalised speed², ln² and logistic
@@ -535,5 +582,79 @@ impl EkfConfig {
             });
         }
         Ok(())
+    }
+}
+
+/// `frozen` as the names of the frozen parameters, in [`PARAMETER_NAMES`]
+/// order (the same mask as [`EkfConfig::frozen_from_names`] builds).
+#[cfg(feature = "serde")]
+mod frozen_names {
+    use serde::de::{Deserializer, Error, SeqAccess, Visitor};
+    use serde::ser::{SerializeSeq, Serializer};
+
+    use super::{PARAMETER_COUNT, PARAMETER_NAMES};
+
+    pub(super) fn serialize<S: Serializer>(
+        frozen: &[bool; PARAMETER_COUNT],
+        serializer: S,
+    ) -> Result<S::Ok, S::Error> {
+        let count = frozen.iter().filter(|f| **f).count();
+        let mut seq = serializer.serialize_seq(Some(count))?;
+        for (name, _) in PARAMETER_NAMES.iter().zip(frozen).filter(|(_, f)| **f) {
+            seq.serialize_element(name)?;
+        }
+        seq.end()
+    }
+
+    struct Names;
+
+    impl<'de> Visitor<'de> for Names {
+        type Value = [bool; PARAMETER_COUNT];
+
+        fn expecting(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+            f.write_str("a list of parameter names")
+        }
+
+        fn visit_seq<A: SeqAccess<'de>>(self, mut seq: A) -> Result<Self::Value, A::Error> {
+            let mut frozen = [false; PARAMETER_COUNT];
+            while let Some(Index(k)) = seq.next_element()? {
+                frozen[k] = true;
+            }
+            Ok(frozen)
+        }
+    }
+
+    /// A parameter name read as its index in [`PARAMETER_NAMES`] (from a
+    /// borrowed or a transient string alike, so without `alloc`).
+    struct Index(usize);
+
+    impl<'de> serde::Deserialize<'de> for Index {
+        fn deserialize<D: Deserializer<'de>>(deserializer: D) -> Result<Self, D::Error> {
+            deserializer.deserialize_str(IndexVisitor)
+        }
+    }
+
+    struct IndexVisitor;
+
+    impl Visitor<'_> for IndexVisitor {
+        type Value = Index;
+
+        fn expecting(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+            f.write_str("a parameter name")
+        }
+
+        fn visit_str<E: Error>(self, name: &str) -> Result<Index, E> {
+            PARAMETER_NAMES
+                .iter()
+                .position(|n| *n == name)
+                .map(Index)
+                .ok_or_else(|| E::unknown_variant(name, &PARAMETER_NAMES))
+        }
+    }
+
+    pub(super) fn deserialize<'de, D: Deserializer<'de>>(
+        deserializer: D,
+    ) -> Result<[bool; PARAMETER_COUNT], D::Error> {
+        deserializer.deserialize_seq(Names)
     }
 }

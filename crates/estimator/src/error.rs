@@ -138,45 +138,56 @@ impl EstimatorError {
             Self::Diverged { .. } => None,
         }
     }
+
+    /// What is wrong with [`EstimatorError::field`], without naming it
+    /// (`must be positive, got -1`): for callers that name the field in
+    /// their own terms (the scenario's `estimator.process_noise.omega`).
+    #[must_use]
+    pub const fn reason(&self) -> Reason<'_> {
+        Reason(self)
+    }
 }
+
+/// What is wrong, without the field: the second half of the message
+/// ([`EstimatorError::reason`]).
+#[derive(Debug, Clone, Copy)]
+pub struct Reason<'a>(&'a EstimatorError);
 
 impl fmt::Display for EstimatorError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match *self {
-            Self::NonFinite { argument } => write!(f, "`{argument}`: must be finite"),
-            Self::InvalidTimeStep { dt } => {
-                write!(f, "`dt`: must be finite and positive, got {}", Sig(dt))
+        match self.field() {
+            Some(field) => write!(f, "`{field}`: {}", self.reason()),
+            None => write!(f, "{}", self.reason()),
+        }
+    }
+}
+
+impl fmt::Display for Reason<'_> {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match *self.0 {
+            EstimatorError::NonFinite { .. } => write!(f, "must be finite"),
+            EstimatorError::InvalidTimeStep { dt } => {
+                write!(f, "must be finite and positive, got {}", Sig(dt))
             }
-            Self::NonPositive { argument, value } => {
-                write!(f, "`{argument}`: must be positive, got {}", Sig(value))
+            EstimatorError::NonPositive { value, .. } => {
+                write!(f, "must be positive, got {}", Sig(value))
             }
-            Self::Negative { argument, value } => {
-                write!(f, "`{argument}`: must not be negative, got {}", Sig(value))
+            EstimatorError::Negative { value, .. } => {
+                write!(f, "must not be negative, got {}", Sig(value))
             }
-            Self::OffsetOutOfRange {
-                argument,
-                value,
-                bound,
-            } => write!(
+            EstimatorError::OffsetOutOfRange { value, bound, .. } => write!(
                 f,
-                "`{argument}`: must lie strictly within ±{} m (the largest arm length), got {}",
+                "must lie strictly within ±{} m (the largest arm length), got {}",
                 Sig(bound),
                 Sig(value)
             ),
-            Self::NotAbove {
-                argument,
-                value,
-                bound,
-            } => write!(
-                f,
-                "`{argument}`: must be greater than {}, got {}",
-                Sig(bound),
-                Sig(value)
-            ),
-            Self::UnknownParameter { argument, position } => {
+            EstimatorError::NotAbove { value, bound, .. } => {
+                write!(f, "must be greater than {}, got {}", Sig(bound), Sig(value))
+            }
+            EstimatorError::UnknownParameter { position, .. } => {
                 write!(
                     f,
-                    "`{argument}`: entry {position} is not a parameter name, expected one of "
+                    "entry {position} is not a parameter name, expected one of "
                 )?;
                 for (k, name) in PARAMETER_NAMES.iter().enumerate() {
                     let separator = if k == 0 { "" } else { ", " };
@@ -184,21 +195,16 @@ impl fmt::Display for EstimatorError {
                 }
                 Ok(())
             }
-            Self::MissingCartAngle => write!(
+            EstimatorError::MissingCartAngle => {
+                write!(f, "required in cart-aware mode for a vehicle with a cart")
+            }
+            EstimatorError::LengthMismatch { expected, got, .. } => write!(
                 f,
-                "`cart_angle`: required in cart-aware mode for a vehicle with a cart"
+                "expected {expected} samples (the length of `t`), got {got}"
             ),
-            Self::LengthMismatch {
-                argument,
-                expected,
-                got,
-            } => write!(
-                f,
-                "`{argument}`: expected {expected} samples (the length of `t`), got {got}"
-            ),
-            Self::NoSamples => write!(f, "`t`: needs at least one sample"),
-            Self::NotIncreasing => write!(f, "`t`: sample times must increase strictly"),
-            Self::Diverged { reason } => {
+            EstimatorError::NoSamples => write!(f, "needs at least one sample"),
+            EstimatorError::NotIncreasing => write!(f, "sample times must increase strictly"),
+            EstimatorError::Diverged { reason } => {
                 write!(f, "the filter diverged ({reason}); the update was undone")
             }
         }

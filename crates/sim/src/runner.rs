@@ -122,7 +122,7 @@ impl Simulation {
             // The filter knows where the IMU sits (its lever arm to the centre of mass).
             let config = EkfConfig {
                 imu_position: imu.position,
-                ..scenario.estimator.config()
+                ..scenario.estimator.filter
             };
             let initial = scenario
                 .estimator

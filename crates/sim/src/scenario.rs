@@ -18,7 +18,7 @@ use quadcart_core::dynamics::CartCoupling;
 use quadcart_core::error::Sig;
 use quadcart_core::sensors::ImuConfig;
 use quadcart_core::vehicle::{Body, Rotor, Vehicle, VehicleConfig, toml_error_line};
-use quadcart_estimator::{EkfConfig, MotorModel, PARAMETER_NAMES, Parameters};
+use quadcart_estimator::{EkfConfig, PARAMETER_NAMES, Parameters};
 use quadcart_planner::{CorridorMode, MAX_COORDINATE, MIN_CORRIDOR_WIDTH, PlanRequest};
 use serde::{Deserialize, Deserializer, Serialize};
 
@@ -467,16 +467,15 @@ impl ImuSpec {
     }
 }
 
-/// The parameter-identification EKF.
+/// The parameter-identification EKF: when it runs, how it is excited and
+/// where it starts; the filter itself is [`EkfConfig`], whose fields
+/// (`motor_model`, `process_noise.omega`, `frozen`, ...) stand in the same
+/// table.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
+#[serde(from = "EstimatorTable")]
 pub struct EstimatorSpec {
     /// Run the estimator (on every IMU sample).
     pub enabled: bool,
-    /// Apply the cart's known effect (the parameters then refer to the cart at angle 0).
-    pub cart_aware: bool,
-    /// `"exact"` (default) or `"squared"` (the thesis' motor model).
-    pub motor_model: MotorModel,
     /// Initial guesses as factors on the controller model's parameters, by
     /// name (`max_thrust_over_mass = 0.7`); absent names start at factor 1.
     pub initial_scale: BTreeMap<String, f64>,
@@ -488,32 +487,72 @@ pub struct EstimatorSpec {
     pub excitation: f64,
     /// Duration of each half of a doublet, s.
     pub excitation_period: f64,
+    /// The filter. Unlike [`EkfConfig::default`], a scenario's filter is
+    /// cart-aware unless it says `cart_aware = false`: the adaptive
+    /// controller needs the parameters of the vehicle with its cart at 0.
+    #[serde(flatten)]
+    pub filter: EkfConfig,
+}
+
+/// [`EstimatorSpec`] as the file spells it: `cart_aware` read apart so that
+/// its absence means the scenario's default (`true`), not the filter's.
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields, default)]
+struct EstimatorTable {
+    enabled: bool,
+    cart_aware: Option<bool>,
+    initial_scale: BTreeMap<String, f64>,
+    excitation: f64,
+    excitation_period: f64,
+    #[serde(flatten)]
+    filter: EkfConfig,
+}
+
+impl Default for EstimatorTable {
+    fn default() -> Self {
+        let spec = EstimatorSpec::default();
+        Self {
+            enabled: spec.enabled,
+            cart_aware: None,
+            initial_scale: spec.initial_scale,
+            excitation: spec.excitation,
+            excitation_period: spec.excitation_period,
+            filter: EkfConfig::default(),
+        }
+    }
+}
+
+impl From<EstimatorTable> for EstimatorSpec {
+    fn from(table: EstimatorTable) -> Self {
+        Self {
+            enabled: table.enabled,
+            initial_scale: table.initial_scale,
+            excitation: table.excitation,
+            excitation_period: table.excitation_period,
+            filter: EkfConfig {
+                cart_aware: table.cart_aware.unwrap_or(true),
+                ..table.filter
+            },
+        }
+    }
 }
 
 impl Default for EstimatorSpec {
     fn default() -> Self {
         Self {
             enabled: true,
-            cart_aware: true,
-            motor_model: MotorModel::default(),
             initial_scale: BTreeMap::new(),
             excitation: 0.0,
             excitation_period: 0.15,
+            filter: EkfConfig {
+                cart_aware: true,
+                ..EkfConfig::default()
+            },
         }
     }
 }
 
 impl EstimatorSpec {
-    /// The EKF configuration.
-    #[must_use]
-    pub fn config(&self) -> EkfConfig {
-        EkfConfig {
-            motor_model: self.motor_model,
-            cart_aware: self.cart_aware,
-            ..EkfConfig::default()
-        }
-    }
-
     /// The initial guess: `base` with the factors of `initial_scale` applied.
     ///
     /// # Errors
@@ -950,6 +989,18 @@ impl Scenario {
             return Err(SimError::scenario(
                 "estimator.excitation_period",
                 format!("must be positive, got {}", Sig(e.excitation_period)),
+            ));
+        }
+        e.filter.validate().map_err(|error| match error.field() {
+            Some(field) => {
+                SimError::scenario(format!("estimator.{field}"), error.reason().to_string())
+            }
+            None => SimError::scenario("estimator", error.to_string()),
+        })?;
+        if e.filter.imu_position != Vector3::zeros() {
+            return Err(SimError::scenario(
+                "estimator.imu_position",
+                "the filter takes the IMU's position from `imu.position`; set it there",
             ));
         }
         let r = self.controller.adapt_rate;

@@ -35,7 +35,7 @@ fn without_excitation() -> Scenario {
 #[test]
 fn the_default_mission_identifies_every_parameter_within_2_percent_and_3_sigma() {
     let scenario = Scenario::default_mission().unwrap();
-    assert!(scenario.estimator.cart_aware && scenario.estimator.excitation > 0.0);
+    assert!(scenario.estimator.filter.cart_aware && scenario.estimator.excitation > 0.0);
     let summary = fly(&scenario);
     let errors = errors(&summary);
     assert_eq!(errors.len(), 8);

@@ -269,3 +269,67 @@ fn absurd_values_are_named_by_the_field_that_holds_them() {
     let e = error_of(&format!("settle = 1e300\n{MINIMAL}")).to_string();
     assert!(e.contains("`settle`: the flight would last 1e300 s"), "{e}");
 }
+
+#[test]
+fn the_estimator_table_is_the_filters_config() {
+    let text = format!(
+        "{MINIMAL}[estimator]\nmotor_model = \"squared\"\nlever_arm = \"none\"\n\
+         frozen = [\"motor_time_constant\"]\nprocess_noise = {{ omega = 2e-4 }}\n\
+         warm_start = {{ duration = 0.0 }}\n"
+    );
+    let s = Scenario::from_toml_str(&text, "filter.toml").unwrap();
+    let f = &s.estimator.filter;
+    let defaults = quadcart_estimator::EkfConfig::default();
+    assert_eq!(f.motor_model, quadcart_estimator::MotorModel::Squared);
+    assert_eq!(f.lever_arm, quadcart_estimator::LeverArm::None);
+    assert_eq!(
+        f.frozen,
+        [false, false, false, false, false, false, true, false]
+    );
+    assert_eq!(f.process_noise.omega, 2e-4);
+    assert_eq!(f.process_noise.motor, defaults.process_noise.motor);
+    assert_eq!(f.warm_start.duration, 0.0);
+    assert_eq!(f.warm_start.span, defaults.warm_start.span);
+    // The scenario's filter is cart-aware unless it says otherwise.
+    assert!(f.cart_aware);
+    let back = Scenario::from_toml_str(&s.to_toml_string().unwrap(), "back").unwrap();
+    assert_eq!(back, s);
+    let off =
+        format!("{MINIMAL}[estimator]\ncart_aware = false\n[controller]\nmode = \"nominal\"\n");
+    assert!(
+        !Scenario::from_toml_str(&off, "off.toml")
+            .unwrap()
+            .estimator
+            .filter
+            .cart_aware
+    );
+}
+
+#[test]
+fn the_filters_fields_are_checked_by_the_filter_and_named() {
+    let cases = [
+        ("bogus = 1\n", "bogus"),
+        ("process_noise = { omegaa = 1.0 }\n", "omegaa"),
+        ("frozen = [\"nope\"]\n", "nope"),
+        ("lever_arm = \"sideways\"\n", "sideways"),
+        (
+            "process_noise = { omega = -1.0 }\n",
+            "`estimator.process_noise.omega`: must not be negative",
+        ),
+        (
+            "bounds = { factor = 0.5 }\n",
+            "`estimator.bounds.factor`: must be greater than 1",
+        ),
+        (
+            "imu_position = [0.0, 0.0, 0.1]\n",
+            "`estimator.imu_position`",
+        ),
+    ];
+    for (table, expected) in cases {
+        let e = error_of(&format!("{MINIMAL}[estimator]\n{table}")).to_string();
+        assert!(
+            e.contains(expected) && e.contains("estimator"),
+            "{table}: {e}"
+        );
+    }
+}
