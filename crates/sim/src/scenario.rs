@@ -19,7 +19,7 @@ use quadcart_core::error::Sig;
 use quadcart_core::sensors::ImuConfig;
 use quadcart_core::vehicle::{Body, Rotor, Vehicle, VehicleConfig, toml_error_line};
 use quadcart_estimator::{EkfConfig, PARAMETER_NAMES, Parameters};
-use quadcart_planner::{CorridorMode, MAX_COORDINATE, MIN_CORRIDOR_WIDTH, PlanRequest};
+use quadcart_planner::{CorridorMode, PlanError, PlanRequest};
 use serde::{Deserialize, Deserializer, Serialize};
 
 use crate::error::SimError;
@@ -256,90 +256,17 @@ impl TrajectorySpec {
     pub fn request(&self) -> Result<PlanRequest, SimError> {
         let waypoints: Vec<Vector3<f64>> =
             self.waypoints.iter().map(|w| Vector3::from(*w)).collect();
-        for (i, w) in waypoints.iter().enumerate() {
-            if !w.iter().all(|x| x.is_finite()) {
-                return Err(SimError::scenario(
-                    format!("trajectory.waypoints[{i}]"),
-                    format!(
-                        "must be finite, got [{}, {}, {}]",
-                        Sig(w.x),
-                        Sig(w.y),
-                        Sig(w.z)
-                    ),
-                ));
-            }
-        }
-        if waypoints.len() < 2 {
-            return Err(SimError::scenario(
-                "trajectory.waypoints",
-                format!("needs at least 2 waypoints, got {}", waypoints.len()),
-            ));
-        }
-        let segments = waypoints.len() - 1;
-        let corridor = if self.corridors.is_empty() {
-            None
-        } else {
-            let mut widths = vec![f64::INFINITY; segments];
-            for (i, c) in self.corridors.iter().enumerate() {
-                if c.segment >= segments {
-                    return Err(SimError::scenario(
-                        format!("trajectory.corridors[{i}].segment"),
-                        format!(
-                            "the {} `trajectory.waypoints` make {segments} segments (0 to {}), \
-                             got {}",
-                            segments + 1,
-                            segments - 1,
-                            c.segment
-                        ),
-                    ));
-                }
-                if !(c.width >= MIN_CORRIDOR_WIDTH && c.width <= MAX_COORDINATE) {
-                    return Err(SimError::scenario(
-                        format!("trajectory.corridors[{i}].width"),
-                        format!(
-                            "must be between {} m and {} m, got {}",
-                            Sig(MIN_CORRIDOR_WIDTH),
-                            Sig(MAX_COORDINATE),
-                            Sig(c.width)
-                        ),
-                    ));
-                }
-                if widths[c.segment].is_finite() {
-                    return Err(SimError::scenario(
-                        format!("trajectory.corridors[{i}].segment"),
-                        format!(
-                            "segment {} already has a corridor (one entry per segment)",
-                            c.segment
-                        ),
-                    ));
-                }
-                widths[c.segment] = c.width;
-            }
-            Some(widths)
-        };
         let yaw = match &self.yaw {
             YawSpec::Mode(YawMode::Zero) => vec![0.0; waypoints.len()],
             YawSpec::Mode(YawMode::Follow) => follow_yaw(&waypoints),
-            YawSpec::Angles(angles) => {
-                if angles.len() != waypoints.len() {
-                    return Err(SimError::scenario(
-                        "trajectory.yaw",
-                        format!(
-                            "needs one angle per waypoint ({}), got {}",
-                            waypoints.len(),
-                            angles.len()
-                        ),
-                    ));
-                }
-                angles.clone()
-            }
+            YawSpec::Angles(angles) => angles.clone(),
         };
         let mut request = PlanRequest {
+            corridor: self.corridor_widths(waypoints.len().saturating_sub(1))?,
             waypoints,
             durations: self.durations.clone(),
             derivative: self.derivative,
             degree: self.degree,
-            corridor,
             corridor_samples: self.corridor_samples,
             corridor_mode: self.corridor_mode,
             yaw: Some(yaw),
@@ -349,10 +276,63 @@ impl TrajectorySpec {
         };
         request.start = quadcart_planner::EndConditions::rest(self.derivative);
         request.end = quadcart_planner::EndConditions::rest(self.derivative);
-        request
-            .validate()
-            .map_err(|e| SimError::scenario("trajectory", e.to_string()))?;
+        request.validate().map_err(|e| self.planner_error(e))?;
         Ok(request)
+    }
+
+    /// The planner's per-segment widths from the list of corridors (`None`
+    /// without any): what only the list form can get wrong is checked here,
+    /// a segment that does not exist or that has two entries; the widths
+    /// themselves are [`PlanRequest::validate`]'s.
+    fn corridor_widths(&self, segments: usize) -> Result<Option<Vec<f64>>, SimError> {
+        if self.corridors.is_empty() || segments == 0 {
+            return Ok(None);
+        }
+        let mut widths = vec![f64::INFINITY; segments];
+        let mut given = vec![false; segments];
+        for (i, c) in self.corridors.iter().enumerate() {
+            if c.segment >= segments {
+                return Err(SimError::scenario(
+                    format!("trajectory.corridors[{i}].segment"),
+                    format!(
+                        "the {} `trajectory.waypoints` make {segments} segments (0 to {}), got {}",
+                        segments + 1,
+                        segments - 1,
+                        c.segment
+                    ),
+                ));
+            }
+            if given[c.segment] {
+                return Err(SimError::scenario(
+                    format!("trajectory.corridors[{i}].segment"),
+                    format!(
+                        "segment {} already has a corridor (one entry per segment)",
+                        c.segment
+                    ),
+                ));
+            }
+            given[c.segment] = true;
+            widths[c.segment] = c.width;
+        }
+        Ok(Some(widths))
+    }
+
+    /// A planner's validation error in the scenario's terms: `waypoints[3]`
+    /// is `trajectory.waypoints[3]`, the width of segment `s` (`corridor[s]`)
+    /// is that of the entry of `trajectory.corridors` that names `s`.
+    fn planner_error(&self, error: PlanError) -> SimError {
+        let PlanError::InvalidInput { field, reason } = error else {
+            return SimError::scenario("trajectory", error.to_string());
+        };
+        let entry = field
+            .strip_prefix("corridor[")
+            .and_then(|rest| rest.strip_suffix(']'))
+            .and_then(|segment| segment.parse::<usize>().ok())
+            .and_then(|segment| self.corridors.iter().position(|c| c.segment == segment));
+        match entry {
+            Some(k) => SimError::scenario(format!("trajectory.corridors[{k}].width"), reason),
+            None => SimError::scenario(format!("trajectory.{field}"), reason),
+        }
     }
 }
 
