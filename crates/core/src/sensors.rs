@@ -24,20 +24,55 @@ use crate::vehicle::{finite_vector, positive};
 pub const THESIS_RATE_HZ: f64 = 222.0;
 
 /// IMU parameters.
+///
+/// With `std` it reads and writes (serde) as a table of its fields but the
+/// rate, each optional and unknown ones an error: a scenario's `[imu]`, whose
+/// rate is `rates.imu`. The noise figures are checked while they are read
+/// (so a file's error has its line) by the same check as [`Self::validate`].
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(
+    feature = "std",
+    derive(serde::Serialize, serde::Deserialize),
+    serde(default, deny_unknown_fields)
+)]
 pub struct ImuConfig {
-    /// Sample rate, Hz.
+    /// Sample rate, Hz. Not part of the serde form (the caller's rate).
+    #[cfg_attr(feature = "std", serde(skip))]
     pub rate: f64,
     /// Mounting point in the body frame, m.
     pub position: Vector3<f64>,
     /// Gyro white noise, rad/s/√Hz.
+    #[cfg_attr(feature = "std", serde(deserialize_with = "density"))]
     pub gyro_noise_density: f64,
     /// Gyro bias random walk, rad/s/√s.
+    #[cfg_attr(feature = "std", serde(deserialize_with = "density"))]
     pub gyro_bias_random_walk: f64,
     /// Accelerometer white noise, m/s²/√Hz.
+    #[cfg_attr(feature = "std", serde(deserialize_with = "density"))]
     pub accel_noise_density: f64,
     /// Accelerometer bias random walk, m/s²/√s.
+    #[cfg_attr(feature = "std", serde(deserialize_with = "density"))]
     pub accel_bias_random_walk: f64,
+}
+
+/// A noise figure, `field`: finite and not negative.
+fn check_density(value: f64, field: Field) -> Result<(), CoreError> {
+    if !value.is_finite() {
+        return Err(CoreError::NonFinite { field });
+    }
+    if value < 0.0 {
+        return Err(CoreError::Negative { field, value });
+    }
+    Ok(())
+}
+
+/// Reads a noise figure through [`check_density`]; serde's path names it.
+#[cfg(feature = "std")]
+fn density<'de, D: serde::Deserializer<'de>>(deserializer: D) -> Result<f64, D::Error> {
+    let value = <f64 as serde::Deserialize>::deserialize(deserializer)?;
+    check_density(value, Field::new("density"))
+        .map_err(|e| <D::Error as serde::de::Error>::custom(e.reason()))?;
+    Ok(value)
 }
 
 impl Default for ImuConfig {
@@ -83,13 +118,7 @@ impl ImuConfig {
             (self.accel_noise_density, "imu.accel_noise_density"),
             (self.accel_bias_random_walk, "imu.accel_bias_random_walk"),
         ] {
-            let field = Field::new(name);
-            if !value.is_finite() {
-                return Err(CoreError::NonFinite { field });
-            }
-            if value < 0.0 {
-                return Err(CoreError::Negative { field, value });
-            }
+            check_density(value, Field::new(name))?;
         }
         Ok(())
     }

@@ -108,7 +108,7 @@ impl Simulation {
         trajectory: Trajectory,
     ) -> Result<Self, SimError> {
         let profile = crate::scenario::cart_profile(&scenario.cart)?;
-        let imu = scenario.imu.config(scenario.rates.imu)?;
+        let imu = crate::scenario::imu_config(&scenario.imu, scenario.rates.imu)?;
         let model = scenario.controller.model_error.apply(&truth)?;
         // Checks the gains and the model once, with the field names.
         Controller::new(&model, scenario.controller.config()).map_err(|e| match e.field() {

@@ -20,7 +20,7 @@ use quadcart_core::sensors::ImuConfig;
 use quadcart_core::vehicle::{Body, Rotor, Vehicle, VehicleConfig, toml_error_line};
 use quadcart_estimator::{EkfConfig, PARAMETER_NAMES, Parameters};
 use quadcart_planner::{CorridorMode, PlanError, PlanRequest};
-use serde::{Deserialize, Deserializer, Serialize};
+use serde::{Deserialize, Serialize};
 
 use crate::error::SimError;
 
@@ -56,7 +56,7 @@ pub struct Scenario {
     pub cart: CartProfile,
     /// The IMU.
     #[serde(default)]
-    pub imu: ImuSpec,
+    pub imu: ImuConfig,
     /// The parameter-identification EKF.
     #[serde(default)]
     pub estimator: EstimatorSpec,
@@ -368,83 +368,25 @@ pub fn cart_profile(profile: &CartProfile) -> Result<CartProfile, SimError> {
     Ok(*profile)
 }
 
-/// IMU noise and mounting (`quadcart_core::sensors::ImuConfig`; its rate is
-/// [`Rates::imu`]).
+/// The IMU at `rate` (Hz, [`Rates::imu`]): the scenario's `[imu]` is
+/// [`ImuConfig`] without its rate.
 ///
-/// The four noise figures must be finite and not negative; that is checked
-/// while the TOML file or the dict is read, so the error names the field.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct ImuSpec {
-    /// Gyro white-noise density, rad/s/√Hz.
-    #[serde(deserialize_with = "non_negative")]
-    pub gyro_noise_density: f64,
-    /// Accelerometer white-noise density, m/s²/√Hz.
-    #[serde(deserialize_with = "non_negative")]
-    pub accel_noise_density: f64,
-    /// Gyro bias random walk, rad/s/√s.
-    #[serde(deserialize_with = "non_negative")]
-    pub gyro_bias_random_walk: f64,
-    /// Accelerometer bias random walk, m/s²/√s.
-    #[serde(deserialize_with = "non_negative")]
-    pub accel_bias_random_walk: f64,
-    /// Mounting point in the body frame, m.
-    pub position: [f64; 3],
-}
-
-impl Default for ImuSpec {
-    fn default() -> Self {
-        let c = ImuConfig::default();
-        Self {
-            gyro_noise_density: c.gyro_noise_density,
-            accel_noise_density: c.accel_noise_density,
-            gyro_bias_random_walk: c.gyro_bias_random_walk,
-            accel_bias_random_walk: c.accel_bias_random_walk,
-            position: c.position.into(),
+/// # Errors
+/// [`SimError::Scenario`] naming `imu.<field>` for negative or non-finite
+/// values, `rates.imu` for a bad rate.
+pub fn imu_config(imu: &ImuConfig, rate: f64) -> Result<ImuConfig, SimError> {
+    let config = ImuConfig { rate, ..*imu };
+    config.validate().map_err(|e| match e {
+        quadcart_core::CoreError::NonFinite { field }
+        | quadcart_core::CoreError::NonPositive { field, .. }
+            if field.path == "imu.rate" =>
+        {
+            SimError::scenario("rates.imu", format!("must be positive, got {}", Sig(rate)))
         }
-    }
-}
-
-/// Reads a number that must be finite and not negative (a noise figure).
-fn non_negative<'de, D: Deserializer<'de>>(deserializer: D) -> Result<f64, D::Error> {
-    let x = f64::deserialize(deserializer)?;
-    if x.is_finite() && x >= 0.0 {
-        Ok(x)
-    } else {
-        Err(serde::de::Error::custom(format!(
-            "must be finite and not negative, got {}",
-            Sig(x)
-        )))
-    }
-}
-
-impl ImuSpec {
-    /// The IMU configuration at `rate` (Hz).
-    ///
-    /// # Errors
-    /// [`SimError::Scenario`] naming `imu.<field>` for negative or non-finite
-    /// values, `rates.imu` for a bad rate.
-    pub fn config(&self, rate: f64) -> Result<ImuConfig, SimError> {
-        let config = ImuConfig {
-            rate,
-            gyro_noise_density: self.gyro_noise_density,
-            accel_noise_density: self.accel_noise_density,
-            gyro_bias_random_walk: self.gyro_bias_random_walk,
-            accel_bias_random_walk: self.accel_bias_random_walk,
-            position: Vector3::from(self.position),
-        };
-        config.validate().map_err(|e| match e {
-            quadcart_core::CoreError::NonFinite { field }
-            | quadcart_core::CoreError::NonPositive { field, .. }
-                if field.path == "imu.rate" =>
-            {
-                SimError::scenario("rates.imu", format!("must be positive, got {}", Sig(rate)))
-            }
-            // Core names the IMU's fields `imu.*` already, as the scenario does.
-            other => SimError::scenario_core("", &other),
-        })?;
-        Ok(config)
-    }
+        // Core names the IMU's fields `imu.*` already, as the scenario does.
+        other => SimError::scenario_core("", &other),
+    })?;
+    Ok(config)
 }
 
 /// The parameter-identification EKF: when it runs, how it is excited and
@@ -894,7 +836,7 @@ impl Scenario {
                 degree: default_degree(),
             },
             cart: CartProfile::default(),
-            imu: ImuSpec::default(),
+            imu: ImuConfig::default(),
             estimator: EstimatorSpec::default(),
             controller: ControllerSpec::default(),
             rates: Rates::default(),

@@ -137,17 +137,14 @@ fn a_negative_noise_density_is_rejected_while_parsing_by_its_name() {
     assert!(matches!(e, SimError::Parse { .. }), "{e}");
     assert_eq!(
         e.to_string(),
-        "test.toml: line 5, column 22: `imu.gyro_noise_density`: must be finite and not negative, got -1"
+        "test.toml: line 5, column 22: `imu.gyro_noise_density`: must not be negative, got -1"
     );
     // The dict path (serde, as `Scenario.from_dict` reads it) names it too.
     let mut dict = serde_json::to_value(Scenario::default_mission().unwrap()).unwrap();
     dict["imu"]["accel_bias_random_walk"] = serde_json::json!(-1e300);
     let e = serde_path_to_error::deserialize::<_, Scenario>(dict).unwrap_err();
     assert_eq!(e.path().to_string(), "imu.accel_bias_random_walk");
-    assert_eq!(
-        e.inner().to_string(),
-        "must be finite and not negative, got -1e300"
-    );
+    assert_eq!(e.inner().to_string(), "must not be negative, got -1e300");
 }
 
 #[test]
@@ -157,7 +154,7 @@ fn imu_errors_name_the_field_once() {
     let e = Simulation::new(&s).unwrap_err();
     assert_eq!(e.field(), Some("imu.gyro_noise_density"), "{e}");
     s.imu.gyro_noise_density = 0.0;
-    s.imu.position = [f64::NAN, 0.0, 0.0];
+    s.imu.position = nalgebra::Vector3::new(f64::NAN, 0.0, 0.0);
     let e = Simulation::new(&s).unwrap_err();
     assert_eq!(e.to_string(), "`imu.position`: must be finite");
 }
