@@ -119,22 +119,54 @@ fn setup() -> (Controller, Observation, FlatOutput, CartKinematics) {
     (c, Observation::from(&state), reference, cart)
 }
 
-#[test]
-fn bad_steps_observations_references_and_setpoints_are_errors_that_change_nothing() {
-    let (mut c, obs, reference, cart) = setup();
-    // Give the controller some memory (integral, lag lead) first.
-    for _ in 0..10 {
-        c.track(&obs, &reference, &cart, 1.0 / 222.0).unwrap();
-    }
-    let before = c.clone();
-    let nan = f64::NAN;
-    let dt = 1.0 / 222.0;
-    let level = AttitudeSetpoint::level(0.0, 16.0);
-    let still = RateSetpoint {
-        omega: Vector3::zeros(),
-        thrust: 16.0,
-    };
+/// A controller with memory (integral, lag lead) from ten steps, its inputs,
+/// and setpoints for the attitude and rate loops.
+struct Primed {
+    c: Controller,
+    before: Controller,
+    obs: Observation,
+    reference: FlatOutput,
+    cart: CartKinematics,
+    level: AttitudeSetpoint,
+    still: RateSetpoint,
+}
 
+const DT: f64 = 1.0 / 222.0;
+
+fn primed() -> Primed {
+    let (mut c, obs, reference, cart) = setup();
+    for _ in 0..10 {
+        c.track(&obs, &reference, &cart, DT).unwrap();
+    }
+    Primed {
+        before: c.clone(),
+        c,
+        obs,
+        reference,
+        cart,
+        level: AttitudeSetpoint::level(0.0, 16.0),
+        still: RateSetpoint {
+            omega: Vector3::zeros(),
+            thrust: 16.0,
+        },
+    }
+}
+
+impl Drop for Primed {
+    /// Every test below ends here: no error changed the controller.
+    fn drop(&mut self) {
+        if !std::thread::panicking() {
+            assert_eq!(self.c, self.before, "an error changed the controller");
+        }
+    }
+}
+
+#[test]
+fn bad_time_steps_are_errors_that_change_nothing() {
+    let mut p = primed();
+    let (obs, reference, cart, level, still) = (p.obs, p.reference, p.cart, p.level, p.still);
+    let c = &mut p.c;
+    let nan = f64::NAN;
     for bad in [0.0, -0.01, nan, f64::INFINITY] {
         let expected = ControlError::InvalidTimeStep { dt: bad };
         assert_eq!(
@@ -158,7 +190,14 @@ fn bad_steps_observations_references_and_setpoints_are_errors_that_change_nothin
             .to_string(),
         "`dt`: must be finite and positive, got 0"
     );
+}
 
+#[test]
+fn bad_observations_are_errors_of_every_loop_that_change_nothing() {
+    let mut p = primed();
+    let (obs, reference, cart, level, still) = (p.obs, p.reference, p.cart, p.level, p.still);
+    let c = &mut p.c;
+    let nan = f64::NAN;
     let observations = [
         (
             Observation {
@@ -198,19 +237,26 @@ fn bad_steps_observations_references_and_setpoints_are_errors_that_change_nothin
     ];
     for (o, message) in observations {
         assert_eq!(
-            c.track(&o, &reference, &cart, dt).unwrap_err().to_string(),
+            c.track(&o, &reference, &cart, DT).unwrap_err().to_string(),
             message
         );
         assert_eq!(
-            c.attitude(&o, &level, &cart, dt).unwrap_err().to_string(),
+            c.attitude(&o, &level, &cart, DT).unwrap_err().to_string(),
             message
         );
         assert_eq!(
-            c.rate(&o, &still, &cart, dt).unwrap_err().to_string(),
+            c.rate(&o, &still, &cart, DT).unwrap_err().to_string(),
             message
         );
     }
+}
 
+#[test]
+fn bad_references_are_errors_that_change_nothing() {
+    let mut p = primed();
+    let (obs, reference, cart) = (p.obs, p.reference, p.cart);
+    let c = &mut p.c;
+    let nan = f64::NAN;
     let v = Vector3::new(nan, 0.0, 0.0);
     let references = [
         (
@@ -271,14 +317,21 @@ fn bad_steps_observations_references_and_setpoints_are_errors_that_change_nothin
         ),
     ];
     for (r, field) in references {
-        let err = c.track(&obs, &r, &cart, dt).unwrap_err();
+        let err = c.track(&obs, &r, &cart, DT).unwrap_err();
         assert!(matches!(err, ControlError::NonFinite { .. }));
         assert_eq!(
             err.to_string(),
             format!("`reference.{field}`: must be finite")
         );
     }
+}
 
+#[test]
+fn bad_cart_kinematics_are_errors_that_change_nothing() {
+    let mut p = primed();
+    let (obs, reference, cart, still) = (p.obs, p.reference, p.cart, p.still);
+    let c = &mut p.c;
+    let nan = f64::NAN;
     for (k, field) in [
         (
             CartKinematics { angle: nan, ..cart },
@@ -297,12 +350,19 @@ fn bad_steps_observations_references_and_setpoints_are_errors_that_change_nothin
         ),
     ] {
         assert_eq!(
-            c.track(&obs, &reference, &k, dt).unwrap_err().to_string(),
+            c.track(&obs, &reference, &k, DT).unwrap_err().to_string(),
             field
         );
-        assert_eq!(c.rate(&obs, &still, &k, dt).unwrap_err().to_string(), field);
+        assert_eq!(c.rate(&obs, &still, &k, DT).unwrap_err().to_string(), field);
     }
+}
 
+#[test]
+fn bad_setpoints_are_errors_that_change_nothing() {
+    let mut p = primed();
+    let (obs, cart, level) = (p.obs, p.cart, p.level);
+    let c = &mut p.c;
+    let nan = f64::NAN;
     let setpoints = [
         (
             AttitudeSetpoint {
@@ -335,7 +395,7 @@ fn bad_steps_observations_references_and_setpoints_are_errors_that_change_nothin
     ];
     for (s, message) in setpoints {
         assert_eq!(
-            c.attitude(&obs, &s, &cart, dt).unwrap_err().to_string(),
+            c.attitude(&obs, &s, &cart, DT).unwrap_err().to_string(),
             message
         );
     }
@@ -343,11 +403,11 @@ fn bad_steps_observations_references_and_setpoints_are_errors_that_change_nothin
         c.rate(
             &obs,
             &RateSetpoint {
-                omega: v,
+                omega: Vector3::new(nan, 0.0, 0.0),
                 thrust: 1.0
             },
             &cart,
-            dt
+            DT
         )
         .unwrap_err()
         .to_string(),
@@ -361,15 +421,18 @@ fn bad_steps_observations_references_and_setpoints_are_errors_that_change_nothin
                 thrust: -2.0
             },
             &cart,
-            dt
+            DT
         )
         .unwrap_err()
         .to_string(),
         "`setpoint.thrust`: must not be negative, got -2"
     );
-    assert_eq!(c, before, "an error changed the controller");
+}
 
-    // A non-unit attitude is normalised, not rejected.
+#[test]
+fn a_non_unit_attitude_is_normalised_and_reset_clears_the_memory() {
+    let p = primed();
+    let (before, obs, reference, cart, dt) = (p.before.clone(), p.obs, p.reference, p.cart, DT);
     let scaled = Observation {
         attitude: obs.attitude * 3.0,
         ..obs
