@@ -419,7 +419,7 @@ pub struct EkfConfig {
     /// the predicted specific force includes. Default [`LeverArm::Full`].
     pub lever_arm: LeverArm,
     /// Every this many updates the whole covariance is checked by a Cholesky
-    /// factorisation (about 0.2 µs). Every update already checks, in
+    /// factorisation (its cost: `docs/benchmarks.md`). Every update already checks, in
     /// `O(n²)`, that the covariance is finite with positive variances and
     /// correlations within ±1, and factorises the innovation covariance `S`;
     /// and in exact arithmetic the Joseph update of a positive definite `P⁻`

@@ -643,7 +643,7 @@ pub struct ControllerSpec {
     /// model's value in adaptive mode.
     pub adapt_std: f64,
     /// How often the controller's model takes the estimates in adaptive
-    /// mode, Hz (the model changes slowly; rebuilding it costs a few µs).
+    /// mode, Hz (the model changes slowly, and each rebuild costs time).
     pub adapt_rate: f64,
     /// Gains in physical terms; absent entries keep
     /// [`quadcart_control::Gains::default`].
