@@ -1,23 +1,95 @@
 //! `ParameterEkf` and `identify`: quadcart-estimator's online identification.
 //!
-//! Settings are dictionaries keyed like the Rust structs' fields
-//! (`process_noise={"omega": 0.05}`); unknown keys are errors. `frozen` is a
-//! list or tuple of parameter names. The GIL is released while `identify`
-//! runs. Errors are `quadcart.EstimatorError`.
+//! The filter's settings are one dict, `filter=`, in the schema of
+//! [`EkfConfig`] (the scenario file's `[estimator]` table): every key
+//! optional, unknown keys errors, read by [`filter_config`]. The keywords that
+//! spelled its parts before (`process_noise=`, ...) are merged into it by
+//! `quadcart._identification._merged_filter`, which warns. `initial` (the
+//! guesses) is a dict of parameter values. The GIL is released while
+//! `identify` runs. Errors are `quadcart.EstimatorError`.
 
 use nalgebra::{Vector3, Vector4};
 use pyo3::prelude::*;
-use pyo3::types::{PyDict, PyList, PyTuple};
+use pyo3::types::{PyDict, PyList};
 use quadcart_estimator::{
-    CartKinematics, CommandTiming, EkfConfig, Estimates, GateDecision, InitialStd, LeverArm,
-    MeasurementNoise, MotorModel, PARAMETER_NAMES, ParameterEkf, Parameters, Phase, ProcessNoise,
-    Recording, WarmStart,
+    CartKinematics, CommandTiming, EkfConfig, Estimates, GateDecision, Identification,
+    PARAMETER_NAMES, ParameterEkf, Parameters, Phase, Recording,
 };
 
 use crate::arrays::{NdArray, float_array, read_rows_any, read_scalar, shape_text, to_array};
-use crate::errors::{EstimatorError as PyEstimatorError, ResultExt, invalid, narrow};
+use crate::dicts::from_dict;
+use crate::errors::{
+    EstimatorError as PyEstimatorError, RaisePy, ResultExt, invalid, invalid_field, narrow,
+};
 use crate::simulate::check_keys;
 use crate::vehicle::PyVehicle;
+
+/// `commands=`: `"held"` or `"issued"`.
+pub(crate) fn command_timing(commands: &str) -> PyResult<CommandTiming> {
+    CommandTiming::from_name(commands).ok_or_else(|| {
+        invalid(format!(
+            "`commands`: must be \"held\" or \"issued\", got \"{commands}\""
+        ))
+    })
+}
+
+/// `filter=`: the dict of an [`EkfConfig`] (`None` is the default), read
+/// with [`from_dict`] and validated. Every error names the key as
+/// `filter.<path>` in its message and `.field`.
+pub(crate) fn filter_config(filter: Option<&Bound<'_, PyAny>>) -> PyResult<EkfConfig> {
+    let Some(filter) = filter else {
+        return Ok(EkfConfig::default());
+    };
+    let config: EkfConfig = from_dict("filter", "filter", filter).map_err(|err| {
+        Python::attach(|py| {
+            let field: Option<String> = err
+                .value(py)
+                .getattr("field")
+                .ok()
+                .and_then(|f| f.extract().ok());
+            let Some(field) = field else {
+                return err;
+            };
+            let message = err.value(py).to_string();
+            let prefix = format!("filter dict: `{field}`: ");
+            let reason = message.strip_prefix(&prefix).unwrap_or(&message);
+            invalid_field(
+                &format!("filter.{field}"),
+                format!("`filter.{field}`: {reason}"),
+            )
+        })
+    })?;
+    config.validate().map_err(|e| match e.field() {
+        Some(field) => {
+            let field = format!("filter.{field}");
+            invalid_field(&field, format!("`{field}`: {}", e.reason()))
+        }
+        None => e.into_py_err(),
+    })?;
+    Ok(config)
+}
+
+/// `filter` with the deprecated keywords of `function` (`deprecated`, the
+/// `**kwargs` of a pyo3 signature) merged in, through
+/// `quadcart._identification._merged_filter`, which warns for each and
+/// refuses one that `filter` also sets.
+pub(crate) fn merged_filter<'py>(
+    py: Python<'py>,
+    function: &str,
+    filter: Option<&Bound<'py, PyAny>>,
+    deprecated: Option<&Bound<'py, PyDict>>,
+) -> PyResult<Option<Bound<'py, PyAny>>> {
+    match deprecated {
+        Some(deprecated) if !deprecated.is_empty() => {
+            let merged = py
+                .import("quadcart._identification")?
+                .getattr("_merged_filter")?
+                .call1((function, filter, deprecated, 3))?;
+            Ok((!merged.is_none()).then_some(merged))
+        }
+        _ => Ok(filter.cloned()),
+    }
+}
 
 /// Overwrites the fields of a settings struct named in `dict`.
 macro_rules! settings {
@@ -36,145 +108,8 @@ macro_rules! settings {
     }};
 }
 
-/// The filter settings the Python keywords give.
-pub(crate) struct Settings<'a, 'py> {
-    pub(crate) motor_model: &'a str,
-    pub(crate) cart_aware: bool,
-    pub(crate) process_noise: Option<&'a Bound<'py, PyAny>>,
-    pub(crate) measurement_noise: Option<&'a Bound<'py, PyAny>>,
-    pub(crate) initial_std: Option<&'a Bound<'py, PyAny>>,
-    pub(crate) warm_start: Option<&'a Bound<'py, PyAny>>,
-    pub(crate) imu_position: Option<&'a Bound<'py, PyAny>>,
-    pub(crate) lever_arm: &'a str,
-    pub(crate) frozen: Option<&'a Bound<'py, PyAny>>,
-}
-
-/// `commands=`: `"held"` or `"issued"`.
-pub(crate) fn command_timing(commands: &str) -> PyResult<CommandTiming> {
-    CommandTiming::from_name(commands).ok_or_else(|| {
-        invalid(format!(
-            "`commands`: must be \"held\" or \"issued\", got \"{commands}\""
-        ))
-    })
-}
-
-/// The filter settings from the Python keywords.
-pub(crate) fn config(settings: &Settings<'_, '_>) -> PyResult<EkfConfig> {
-    let Settings {
-        motor_model,
-        cart_aware,
-        process_noise,
-        measurement_noise,
-        initial_std,
-        warm_start,
-        imu_position,
-        lever_arm,
-        frozen,
-    } = *settings;
-    let mut c = EkfConfig {
-        motor_model: MotorModel::from_name(motor_model).ok_or_else(|| {
-            invalid(format!(
-                "`motor_model`: must be \"exact\" or \"squared\", got \"{motor_model}\""
-            ))
-        })?,
-        cart_aware,
-        ..EkfConfig::default()
-    };
-    c.lever_arm = LeverArm::from_name(lever_arm).ok_or_else(|| {
-        invalid(format!(
-            "`lever_arm`: must be \"full\", \"centripetal\" or \"none\", got \"{lever_arm}\""
-        ))
-    })?;
-    if let Some(position) = imu_position {
-        c.imu_position = Vector3::from(single_row::<3>("imu_position", position)?);
-    }
-    if let Some(names) = frozen {
-        let names = names_of("frozen", names)?;
-        let names: Vec<&str> = names.iter().map(String::as_str).collect();
-        c.frozen = EkfConfig::frozen_from_names(&names).py()?;
-    }
-    let mut pn = ProcessNoise::default();
-    settings!(
-        "process_noise",
-        process_noise,
-        pn,
-        [
-            omega,
-            motor,
-            max_thrust_over_mass,
-            max_thrust_over_inertia,
-            max_torque_over_izz,
-            cog_offset,
-            motor_time_constant,
-        ]
-    );
-    let mut mn = MeasurementNoise::default();
-    settings!(
-        "measurement_noise",
-        measurement_noise,
-        mn,
-        [gyro_std, accel_std]
-    );
-    let mut st = InitialStd::default();
-    settings!(
-        "initial_std",
-        initial_std,
-        st,
-        [
-            omega,
-            motor,
-            max_thrust_over_mass,
-            max_thrust_over_inertia,
-            max_torque_over_izz,
-            cog_offset,
-            motor_time_constant,
-        ]
-    );
-    let mut ws = WarmStart::default();
-    settings!(
-        "warm_start",
-        warm_start,
-        ws,
-        [
-            duration,
-            settle,
-            span,
-            inflation,
-            relative_floor,
-            offset_floor,
-        ]
-    );
-    c.process_noise = pn;
-    c.measurement_noise = mn;
-    c.initial_std = st;
-    c.warm_start = ws;
-    c.validate().py()?;
-    Ok(c)
-}
-
-/// The strings of a list or tuple (a lone string is not taken as a list of
-/// its characters).
-fn names_of(name: &str, obj: &Bound<'_, PyAny>) -> PyResult<Vec<String>> {
-    let expected = || {
-        invalid(format!(
-            "`{name}`: expected a list or tuple of parameter names"
-        ))
-    };
-    let items = if let Ok(list) = obj.cast::<PyList>() {
-        list.iter().collect::<Vec<_>>()
-    } else if let Ok(tuple) = obj.cast::<PyTuple>() {
-        tuple.iter().collect()
-    } else {
-        return Err(expected());
-    };
-    items
-        .iter()
-        .map(|item| item.extract::<String>().map_err(|_| expected()))
-        .collect()
-}
-
 /// The names of the parameters `frozen` marks, in `PARAMETER_NAMES` order.
-fn frozen_names(frozen: &[bool]) -> Vec<&'static str> {
+pub(crate) fn frozen_names(frozen: &[bool]) -> Vec<&'static str> {
     PARAMETER_NAMES
         .iter()
         .zip(frozen)
@@ -232,50 +167,18 @@ pub struct PyParameterEkf {
 #[pymethods]
 impl PyParameterEkf {
     #[new]
-    #[pyo3(signature = (
-        vehicle,
-        *,
-        motor_model = "exact".to_owned(),
-        cart_aware = false,
-        process_noise = None,
-        measurement_noise = None,
-        initial_std = None,
-        initial = None,
-        warm_start = None,
-        imu_position = None,
-        lever_arm = "full".to_owned(),
-        frozen = None,
-    ))]
-    #[allow(clippy::too_many_arguments)]
-    #[pyo3(
-        text_signature = "(vehicle, *, motor_model=\"exact\", cart_aware=False, process_noise=None, measurement_noise=None, initial_std=None, initial=None, warm_start=None, imu_position=None, lever_arm=\"full\", frozen=None)"
-    )]
+    #[pyo3(signature = (vehicle, *, filter = None, initial = None, **deprecated))]
     fn new(
         #[pyo3(from_py_with = crate::scalars::vehicle)] vehicle: Bound<'_, PyVehicle>,
-        #[pyo3(from_py_with = crate::scalars::text::motor_model)] motor_model: String,
-        #[pyo3(from_py_with = crate::scalars::flag::cart_aware)] cart_aware: bool,
-        process_noise: Option<&Bound<'_, PyAny>>,
-        measurement_noise: Option<&Bound<'_, PyAny>>,
-        initial_std: Option<&Bound<'_, PyAny>>,
+        filter: Option<&Bound<'_, PyAny>>,
         initial: Option<&Bound<'_, PyAny>>,
-        warm_start: Option<&Bound<'_, PyAny>>,
-        imu_position: Option<&Bound<'_, PyAny>>,
-        #[pyo3(from_py_with = crate::scalars::text::lever_arm)] lever_arm: String,
-        frozen: Option<&Bound<'_, PyAny>>,
+        deprecated: Option<&Bound<'_, PyDict>>,
     ) -> PyResult<Self> {
+        let py = vehicle.py();
         let v = vehicle.get().inner();
         let build = || -> PyResult<Self> {
-            let c = config(&Settings {
-                motor_model: &motor_model,
-                cart_aware,
-                process_noise,
-                measurement_noise,
-                initial_std,
-                warm_start,
-                imu_position,
-                lever_arm: &lever_arm,
-                frozen,
-            })?;
+            let filter = merged_filter(py, "ParameterEkf", filter, deprecated)?;
+            let c = filter_config(filter.as_ref())?;
             let inner = match initial_parameters(v, initial)? {
                 Some(p) => ParameterEkf::with_initial(v, c, &p),
                 None => ParameterEkf::new(v, c),
@@ -283,7 +186,7 @@ impl PyParameterEkf {
             .py()?;
             Ok(Self { inner })
         };
-        build().map_err(|e| narrow::<PyEstimatorError>(vehicle.py(), e))
+        build().map_err(|e| narrow::<PyEstimatorError>(py, e))
     }
 
     /// One step: predict over the `dt` s that just ended with the commands `u_in`
@@ -367,70 +270,46 @@ impl PyParameterEkf {
     }
 }
 
-/// Runs the filter over a recorded flight; `frozen` names parameters held at
-/// their guesses, listed again in the result's `frozen`.
+/// Runs the filter over a recorded flight (`quadcart.identify`, which
+/// reorders the deprecated argument order, merges the deprecated keywords
+/// into `filter` and wraps the dict in an `Identification`).
 #[pyfunction]
+#[pyo3(name = "_identify")]
 #[pyo3(signature = (
+    vehicle,
     t,
     gyro,
     accel,
     u_in,
-    vehicle,
     *,
     commands = "held".to_owned(),
     cart_angle = None,
     cart_rate = None,
     cart_acceleration = None,
-    motor_model = "exact".to_owned(),
-    cart_aware = false,
-    process_noise = None,
-    measurement_noise = None,
-    initial_std = None,
+    filter = None,
     initial = None,
-    warm_start = None,
-    imu_position = None,
-    lever_arm = "full".to_owned(),
-    frozen = None,
 ))]
 #[allow(clippy::too_many_arguments)]
 #[pyo3(
-    text_signature = "(t, gyro, accel, u_in, vehicle, *, commands=\"held\", cart_angle=None, cart_rate=None, cart_acceleration=None, motor_model=\"exact\", cart_aware=False, process_noise=None, measurement_noise=None, initial_std=None, initial=None, warm_start=None, imu_position=None, lever_arm=\"full\", frozen=None)"
+    text_signature = "(vehicle, t, gyro, accel, u_in, *, commands=\"held\", cart_angle=None, cart_rate=None, cart_acceleration=None, filter=None, initial=None)"
 )]
 pub fn identify<'py>(
     py: Python<'py>,
+    #[pyo3(from_py_with = crate::scalars::vehicle)] vehicle: Bound<'py, PyVehicle>,
     t: &Bound<'py, PyAny>,
     gyro: &Bound<'py, PyAny>,
     accel: &Bound<'py, PyAny>,
     u_in: &Bound<'py, PyAny>,
-    #[pyo3(from_py_with = crate::scalars::vehicle)] vehicle: Bound<'py, PyVehicle>,
     #[pyo3(from_py_with = crate::scalars::text::commands)] commands: String,
     cart_angle: Option<&Bound<'py, PyAny>>,
     cart_rate: Option<&Bound<'py, PyAny>>,
     cart_acceleration: Option<&Bound<'py, PyAny>>,
-    #[pyo3(from_py_with = crate::scalars::text::motor_model)] motor_model: String,
-    #[pyo3(from_py_with = crate::scalars::flag::cart_aware)] cart_aware: bool,
-    process_noise: Option<&Bound<'py, PyAny>>,
-    measurement_noise: Option<&Bound<'py, PyAny>>,
-    initial_std: Option<&Bound<'py, PyAny>>,
+    filter: Option<&Bound<'py, PyAny>>,
     initial: Option<&Bound<'py, PyAny>>,
-    warm_start: Option<&Bound<'py, PyAny>>,
-    imu_position: Option<&Bound<'py, PyAny>>,
-    #[pyo3(from_py_with = crate::scalars::text::lever_arm)] lever_arm: String,
-    frozen: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let run = || -> PyResult<Bound<'py, PyDict>> {
         let v = *vehicle.get().inner();
-        let c = config(&Settings {
-            motor_model: &motor_model,
-            cart_aware,
-            process_noise,
-            measurement_noise,
-            initial_std,
-            warm_start,
-            imu_position,
-            lever_arm: &lever_arm,
-            frozen,
-        })?;
+        let c = filter_config(filter)?;
         let timing = command_timing(&commands)?;
         let guesses = initial_parameters(&v, initial)?;
         let times = column("t", t)?;
@@ -448,8 +327,9 @@ pub fn identify<'py>(
             ];
             if let Some((argument, _)) = given.iter().find(|(_, g)| *g) {
                 return Err(invalid(format!(
-                    "`{argument}`: given without cart_aware=True, where the filter would ignore \
-                     it (the vehicle is taken as rigid); pass cart_aware=True or leave it out"
+                    "`{argument}`: given without filter={{\"cart_aware\": True}}, where the filter \
+                     would ignore it (the vehicle is taken as rigid); set cart_aware in `filter` or \
+                     leave it out"
                 )));
             }
         }
@@ -470,23 +350,40 @@ pub fn identify<'py>(
                 quadcart_estimator::identify(&recording, &v, &c, guesses.as_ref())
             })
             .py()?;
-        let n = result.len();
-        let p = result.names.len();
-        let d = PyDict::new(py);
-        d.set_item("names", PyList::new(py, &result.names)?)?;
-        d.set_item("parameters", to_array(py, &[n, p], result.parameters)?)?;
-        d.set_item("std", to_array(py, &[n, p], result.std)?)?;
-        let omega: Vec<f64> = result.omega.iter().flatten().copied().collect();
-        d.set_item("omega", to_array(py, &[n, 3], omega)?)?;
-        d.set_item("nis", to_array(py, &[n], result.nis)?)?;
-        d.set_item("final", estimates_dict(py, &result.final_estimate)?)?;
-        d.set_item("frozen", PyList::new(py, frozen_names(&result.frozen))?)?;
-        d.set_item("downweighted", result.counts.downweighted)?;
-        d.set_item("bounded", result.counts.bounded)?;
-        d.set_item("warm_up", result.counts.warm_up)?;
+        let d = identification_dict(py, &result)?;
+        d.set_item("t", to_array(py, &[times.len()], times)?)?;
+        let gyro: Vec<f64> = gyro.iter().flatten().copied().collect();
+        d.set_item("gyro", to_array(py, &[gyro.len() / 3, 3], gyro)?)?;
         Ok(d)
     };
     run().map_err(|e| narrow::<PyEstimatorError>(py, e))
+}
+
+/// The fields of an `Identification` that every identification has:
+/// `names`, per-sample `parameters`, `std` (N, P), `omega` (N, 3) and `nis`
+/// (N,), `final`, `frozen` and the counts.
+pub(crate) fn identification_dict<'py>(
+    py: Python<'py>,
+    result: &Identification,
+) -> PyResult<Bound<'py, PyDict>> {
+    let n = result.len();
+    let p = result.names.len();
+    let d = PyDict::new(py);
+    d.set_item("names", PyList::new(py, &result.names)?)?;
+    d.set_item(
+        "parameters",
+        to_array(py, &[n, p], result.parameters.clone())?,
+    )?;
+    d.set_item("std", to_array(py, &[n, p], result.std.clone())?)?;
+    let omega: Vec<f64> = result.omega.iter().flatten().copied().collect();
+    d.set_item("omega", to_array(py, &[n, 3], omega)?)?;
+    d.set_item("nis", to_array(py, &[n], result.nis.clone())?)?;
+    d.set_item("final", estimates_dict(py, &result.final_estimate)?)?;
+    d.set_item("frozen", PyList::new(py, frozen_names(&result.frozen))?)?;
+    d.set_item("downweighted", result.counts.downweighted)?;
+    d.set_item("bounded", result.counts.bounded)?;
+    d.set_item("warm_up", result.counts.warm_up)?;
+    Ok(d)
 }
 
 /// One row of `W` numbers, non-finite values included: the filter rejects them

@@ -19,7 +19,7 @@ use std::path::PathBuf;
 
 use numpy::{PyArrayDescrMethods, PyReadonlyArrayDyn, PyUntypedArray, PyUntypedArrayMethods};
 use pyo3::prelude::*;
-use pyo3::types::{PyDict, PyList, PyString, PyTuple};
+use pyo3::types::{PyDict, PyString, PyTuple};
 use quadcart_core::ROTOR_COUNT;
 use quadcart_estimator::PARAMETER_NAMES;
 use quadcart_px4::commands::CommandSource;
@@ -32,7 +32,7 @@ use quadcart_px4::{
 use crate::arrays::{check_finite, read_rows_any, to_array};
 use crate::errors::{Px4Error as PyPx4Error, ResultExt, invalid, narrow};
 use crate::estimator::{
-    Settings, column, command_timing, config, estimates_dict, initial_parameters,
+    column, command_timing, filter_config, identification_dict, initial_parameters,
 };
 use crate::vehicle::PyVehicle;
 
@@ -220,23 +220,13 @@ fn log_dict<'py>(py: Python<'py>, log: &Px4Log) -> PyResult<Bound<'py, PyDict>> 
 }
 
 /// An identification as `quadcart.px4.identify` returns it.
-fn identification_dict<'py>(
+fn px4_identification_dict<'py>(
     py: Python<'py>,
     r: &Px4Identification,
 ) -> PyResult<Bound<'py, PyDict>> {
     let e = &r.estimates;
     let a = &r.assessment;
-    let (n, p) = (e.len(), e.names.len());
-    let d = PyDict::new(py);
-    d.set_item("names", PyList::new(py, &e.names)?)?;
-    d.set_item("parameters", to_array(py, &[n, p], e.parameters.clone())?)?;
-    d.set_item("std", to_array(py, &[n, p], e.std.clone())?)?;
-    d.set_item("omega", rows_array(py, &e.omega)?)?;
-    d.set_item("nis", to_array(py, &[n], e.nis.clone())?)?;
-    d.set_item("final", estimates_dict(py, &e.final_estimate)?)?;
-    d.set_item("downweighted", e.counts.downweighted)?;
-    d.set_item("bounded", e.counts.bounded)?;
-    d.set_item("warm_up", e.counts.warm_up)?;
+    let d = identification_dict(py, e)?;
     let log = &r.log;
     let t = &log.t[r.rows.clone()];
     d.set_item("t", to_array(py, &[t.len()], t.to_vec())?)?;
@@ -284,12 +274,6 @@ fn identification_dict<'py>(
 
     d.set_item("vehicle", Bound::new(py, PyVehicle::from_inner(r.vehicle))?)?;
     d.set_item("guess", by_name(py, &r.guess.to_array())?)?;
-    let frozen: Vec<&str> = PARAMETER_NAMES
-        .iter()
-        .zip(e.frozen)
-        .filter_map(|(name, f)| f.then_some(*name))
-        .collect();
-    d.set_item("frozen", PyList::new(py, frozen)?)?;
     d.set_item("geometry_source", log.geometry.source.to_string())?;
     d.set_item("px4_version", log.ulog.px4_version())?;
     Ok(d)
@@ -368,8 +352,8 @@ fn window<'py>(
 #[pyo3(name = "_px4_identify")]
 #[pyo3(signature = (
     path,
-    vehicle = None,
     *,
+    vehicle = None,
     window,
     min_command = 0.25,
     hover_fraction = 0.95,
@@ -383,20 +367,12 @@ fn window<'py>(
     time_constant = None,
     frame = None,
     estimate_all = false,
-    motor_model = "exact".to_owned(),
-    cart_aware = false,
-    process_noise = None,
-    measurement_noise = None,
-    initial_std = None,
+    filter = None,
     initial = None,
-    warm_start = None,
-    imu_position = None,
-    lever_arm = "full".to_owned(),
-    frozen = None,
 ))]
 #[allow(clippy::too_many_arguments)]
 #[pyo3(
-    text_signature = "(path, vehicle=None, *, window, min_command=0.25, hover_fraction=0.95, source=\"auto\", motor_order=None, pwm_limits=None, command_delay=0.0, commands=\"held\", cart_angle=None, mass=None, time_constant=None, frame=None, estimate_all=False, motor_model=\"exact\", cart_aware=False, process_noise=None, measurement_noise=None, initial_std=None, initial=None, warm_start=None, imu_position=None, lever_arm=\"full\", frozen=None)"
+    text_signature = "(path, *, vehicle=None, window, min_command=0.25, hover_fraction=0.95, source=\"auto\", motor_order=None, pwm_limits=None, command_delay=0.0, commands=\"held\", cart_angle=None, mass=None, time_constant=None, frame=None, estimate_all=False, filter=None, initial=None)"
 )]
 fn identify<'py>(
     py: Python<'py>,
@@ -415,16 +391,8 @@ fn identify<'py>(
     #[pyo3(from_py_with = crate::scalars::optional_real::time_constant)] time_constant: Option<f64>,
     #[pyo3(from_py_with = crate::scalars::optional_text::frame)] frame: Option<String>,
     #[pyo3(from_py_with = crate::scalars::flag::estimate_all)] estimate_all: bool,
-    #[pyo3(from_py_with = crate::scalars::text::motor_model)] motor_model: String,
-    #[pyo3(from_py_with = crate::scalars::flag::cart_aware)] cart_aware: bool,
-    process_noise: Option<&Bound<'py, PyAny>>,
-    measurement_noise: Option<&Bound<'py, PyAny>>,
-    initial_std: Option<&Bound<'py, PyAny>>,
+    filter: Option<&Bound<'py, PyAny>>,
     initial: Option<&Bound<'py, PyAny>>,
-    warm_start: Option<&Bound<'py, PyAny>>,
-    imu_position: Option<&Bound<'py, PyAny>>,
-    #[pyo3(from_py_with = crate::scalars::text::lever_arm)] lever_arm: String,
-    frozen: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<(Bound<'py, PyDict>, String)> {
     let run = || -> PyResult<(Bound<'py, PyDict>, String)> {
         let load = LoadArgs {
@@ -436,24 +404,17 @@ fn identify<'py>(
         }
         .options()?;
         let timing = command_timing(&commands)?;
-        let config = config(&Settings {
-            motor_model: &motor_model,
-            cart_aware,
-            process_noise,
-            measurement_noise,
-            initial_std,
-            warm_start,
-            imu_position,
-            lever_arm: &lever_arm,
-            frozen,
-        })?;
+        let config = filter_config(filter)?;
+        // `None` lets the log's EKF2_IMU_POS_X/Y/Z decide.
+        let imu_position_given = match filter.map(|f| f.cast::<PyDict>()) {
+            Some(Ok(d)) => d.contains("imu_position")?,
+            _ => false,
+        };
+        let imu_position = imu_position_given.then_some(config.imu_position);
         let cart_angle = cart_angle
             .map(|a| check_finite("cart_angle", a))
             .transpose()?;
         let vehicle = vehicle.map(|v| *v.get().inner());
-        // Parsed with the other filter settings; `None` lets the log's
-        // EKF2_IMU_POS_X/Y/Z decide.
-        let imu_position = imu_position.map(|_| config.imu_position);
         let mut options = IdentifyOptions {
             load,
             window: window_choice(window, min_command, hover_fraction)?,
@@ -482,7 +443,7 @@ fn identify<'py>(
             }
             (None, _) => py.detach(|| quadcart_px4::identify(&path, &options)).py()?,
         };
-        Ok((identification_dict(py, &result)?, result.to_string()))
+        Ok((px4_identification_dict(py, &result)?, result.to_string()))
     };
     run().map_err(|e| narrow::<PyPx4Error>(py, e))
 }

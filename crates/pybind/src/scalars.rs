@@ -175,7 +175,7 @@ pub(crate) mod integer {
 /// Readers of the string arguments.
 pub(crate) mod text {
     readers!(text -> String:
-        motor_model, lever_arm, commands, corridor_mode, coupling, source, text,
+        commands, corridor_mode, coupling, source, text,
     );
 }
 

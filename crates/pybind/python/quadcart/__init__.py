@@ -30,7 +30,6 @@ from ._core import (
     __version__,
     euler_to_quat,
     hover_command,
-    identify,
     plan,
     quat_multiply,
     quat_to_euler,
@@ -39,6 +38,7 @@ from ._core import (
     simulate,
     simulate_open_loop,
 )
+from ._identification import FilterConfig, Identification, identify
 
 __all__ = [
     "PARAMETER_NAMES",
@@ -46,7 +46,9 @@ __all__ = [
     "ControlError",
     "Controller",
     "EstimatorError",
+    "FilterConfig",
     "FlightResult",
+    "Identification",
     "InfeasibleWarning",
     "LogError",
     "ParameterEkf",

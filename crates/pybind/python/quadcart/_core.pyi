@@ -10,6 +10,9 @@ from typing import Any, ClassVar, Literal, TypedDict, final
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+from typing_extensions import Unpack
+
+from ._identification import FilterConfig, _DeprecatedFilterKeywords, _InitialParameters
 
 __all__ = [
     "PARAMETER_NAMES",
@@ -31,12 +34,12 @@ __all__ = [
     "Vehicle",
     "__version__",
     "_px4_airborne_window",
+    "_identify",
     "_px4_identify",
     "_px4_load_ulog",
     "_px4_write_ulog",
     "euler_to_quat",
     "hover_command",
-    "identify",
     "plan",
     "quat_multiply",
     "quat_to_euler",
@@ -379,49 +382,6 @@ def plan(
 
 PARAMETER_NAMES: list[str]
 
-class _ProcessNoise(TypedDict, total=False):
-    omega: float
-    motor: float
-    max_thrust_over_mass: float
-    max_thrust_over_inertia: float
-    max_torque_over_izz: float
-    cog_offset: float
-    motor_time_constant: float
-
-class _MeasurementNoise(TypedDict, total=False):
-    gyro_std: float
-    accel_std: float
-
-class _InitialParameters(TypedDict, total=False):
-    max_thrust_over_mass: float
-    max_thrust_over_ixx: float
-    max_thrust_over_iyy: float
-    max_torque_over_izz: float
-    cog_offset_x: float
-    cog_offset_y: float
-    motor_time_constant: float
-    max_thrust_over_izz: float
-
-class _WarmStart(TypedDict, total=False):
-    duration: float
-    settle: float
-    span: float
-    inflation: float
-    relative_floor: float
-    offset_floor: float
-
-class _Identification(TypedDict):
-    names: list[str]
-    parameters: NDArray[np.float64]
-    std: NDArray[np.float64]
-    omega: NDArray[np.float64]
-    nis: NDArray[np.float64]
-    final: dict[str, tuple[float, float]]
-    frozen: list[str]
-    downweighted: int
-    bounded: int
-    warm_up: int
-
 @final
 class ParameterEkf:
     """The online parameter-identification EKF (thesis 3.3): body rates, motor
@@ -429,30 +389,28 @@ class ParameterEkf:
     the motor time constant, from gyro and body-z accelerometer samples.
 
     It starts with a warm start (an equation-error fit over the first seconds,
-    ``warm_start``): until :attr:`phase` is ``"tracking"`` the estimates are
-    the guesses. ``imu_position`` (3,) m is the accelerometer in the body
-    frame; ``lever_arm`` ``"none"`` for an accelerometer at the centre of mass.
-    ``frozen``: a list or tuple of names from :data:`PARAMETER_NAMES` that are
-    not estimated: each keeps its guess and exactly its initial standard
-    deviation for the whole run (a Schmidt consider state, whose uncertainty
-    still widens the others'), e.g. the motor time constant and the torque
-    parameters from commands logged at 10 Hz; an unknown name raises
-    :class:`EstimatorError` naming ``frozen``."""
+    ``filter["warm_start"]``): until :attr:`phase` is ``"tracking"`` the
+    estimates are the guesses (the vehicle's, or ``initial``'s).
+
+    ``filter``: the settings (:class:`quadcart.FilterConfig`), e.g.
+    ``imu_position`` (3,) m, the accelerometer in the body frame;
+    ``lever_arm`` ``"none"`` for an accelerometer at the centre of mass;
+    ``frozen``, names from :data:`PARAMETER_NAMES` that are not estimated:
+    each keeps its guess and exactly its initial standard deviation for the
+    whole run (a Schmidt consider state, whose uncertainty still widens the
+    others'), e.g. the motor time constant and the torque parameters from
+    commands logged at 10 Hz. An invalid setting raises
+    :class:`EstimatorError` naming it (``filter.frozen[0]``). The settings'
+    keys as keywords (``process_noise=...``) are deprecated (a
+    :class:`FutureWarning`; removed in 0.2)."""
 
     def __new__(
         cls,
         vehicle: Vehicle,
         *,
-        motor_model: Literal["exact", "squared"] = "exact",
-        cart_aware: bool = False,
-        process_noise: _ProcessNoise | None = None,
-        measurement_noise: _MeasurementNoise | None = None,
-        initial_std: _ProcessNoise | None = None,
+        filter: FilterConfig | None = None,
         initial: _InitialParameters | None = None,
-        warm_start: _WarmStart | None = None,
-        imu_position: ArrayLike | None = None,
-        lever_arm: Literal["full", "centripetal", "none"] = "full",
-        frozen: list[str] | tuple[str, ...] | None = None,
+        **deprecated: Unpack[_DeprecatedFilterKeywords],
     ) -> ParameterEkf: ...
     def update(
         self,
@@ -489,39 +447,22 @@ class ParameterEkf:
     def parameter_names(self) -> list[str]:
         """Names of the estimated parameters."""
 
-def identify(
+def _identify(
+    vehicle: Vehicle,
     t: ArrayLike,
     gyro: ArrayLike,
     accel: ArrayLike,
     u_in: ArrayLike,
-    vehicle: Vehicle,
     *,
     commands: Literal["held", "issued"] = "held",
     cart_angle: ArrayLike | None = None,
     cart_rate: ArrayLike | None = None,
     cart_acceleration: ArrayLike | None = None,
-    motor_model: Literal["exact", "squared"] = "exact",
-    cart_aware: bool = False,
-    process_noise: _ProcessNoise | None = None,
-    measurement_noise: _MeasurementNoise | None = None,
-    initial_std: _ProcessNoise | None = None,
+    filter: object = None,
     initial: _InitialParameters | None = None,
-    warm_start: _WarmStart | None = None,
-    imu_position: ArrayLike | None = None,
-    lever_arm: Literal["full", "centripetal", "none"] = "full",
-    frozen: list[str] | tuple[str, ...] | None = None,
-) -> _Identification:
-    """Runs :class:`ParameterEkf` over a recording: ``t`` (N,) s, ``gyro`` (N, 3)
-    rad/s, ``accel`` (N, 3) or (N,) body z m/s², ``u_in`` (N, 4): with
-    ``commands="held"`` row k was held over ``(t[k-1], t[k]]``, with
-    ``"issued"`` it was issued at ``t[k]`` and held until ``t[k+1]``. The cart's
-    ``cart_rate`` and ``cart_acceleration`` (N,) are the derivatives of
-    ``cart_angle`` when not given; all three need ``cart_aware=True`` (without
-    it the vehicle is taken as rigid and giving them is an error). Returns per-sample ``parameters`` and ``std``
-    (N, P) in the order of ``names``, ``omega`` (N, 3), ``nis`` (N,), ``final``,
-    ``frozen`` (the names of the parameters ``frozen`` held at their guesses, in
-    :data:`PARAMETER_NAMES` order; see :class:`ParameterEkf`), and the counts
-    ``downweighted``, ``bounded`` and ``warm_up``."""
+) -> dict[str, Any]:
+    """The engine of :func:`quadcart.identify`: the fields of its
+    :class:`quadcart.Identification` as a dict."""
 
 # ---- closed loop: controller, scenario, simulate --------------------------------
 
@@ -739,8 +680,8 @@ def _px4_airborne_window(
 
 def _px4_identify(
     path: str | os.PathLike[str],
-    vehicle: Vehicle | None = None,
     *,
+    vehicle: Vehicle | None = None,
     window: tuple[float, float] | str | None,
     min_command: float = 0.25,
     hover_fraction: float = 0.95,
@@ -754,19 +695,11 @@ def _px4_identify(
     time_constant: float | None = None,
     frame: str | None = None,
     estimate_all: bool = False,
-    motor_model: Literal["exact", "squared"] = "exact",
-    cart_aware: bool = False,
-    process_noise: _ProcessNoise | None = None,
-    measurement_noise: _MeasurementNoise | None = None,
-    initial_std: _ProcessNoise | None = None,
+    filter: object = None,
     initial: _InitialParameters | None = None,
-    warm_start: _WarmStart | None = None,
-    imu_position: ArrayLike | None = None,
-    lever_arm: Literal["full", "centripetal", "none"] = "full",
-    frozen: list[str] | tuple[str, ...] | None = None,
-) -> tuple[Any, str]:
-    """``quadcart.px4.identify``'s dict and the report text; ``window`` is
-    required (``None`` is the whole log)."""
+) -> tuple[dict[str, Any], str]:
+    """``quadcart.px4.identify``'s fields of a :class:`quadcart.Identification`
+    and the report text; ``window`` is required (``None`` is the whole log)."""
 
 def _px4_write_ulog(
     path: str | os.PathLike[str],

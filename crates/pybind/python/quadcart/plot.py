@@ -39,6 +39,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from ._checks import _array, _is_integer, _is_real, _is_sequence, _names, _times, _type_name
 from ._core import ParameterEkf, QuadcartError, Trajectory, Vehicle
+from ._identification import Identification
 
 if TYPE_CHECKING:
     # matplotlib is optional: without it these are Any, so that type-checking
@@ -90,12 +91,15 @@ class IdentifiedFlight(Protocol):
     """What :func:`identification` reads from a flight (a
     :class:`quadcart.FlightResult`): ``t`` (N,) s, ``imu_gyro`` and ``omega``
     (N, 3) rad/s, ``estimate`` and ``estimate_std`` (N, P) in the order of
-    ``parameter_names``, and ``summary["parameters"][name]["truth"]``."""
+    ``parameter_names``, ``nis`` (N,), and ``summary["parameters"][name]["truth"]``
+    (see :meth:`quadcart.Identification.from_flight`)."""
 
     @property
     def t(self) -> _Array: ...
     @property
     def imu_gyro(self) -> _Array: ...
+    @property
+    def nis(self) -> _Array: ...
     @property
     def omega(self) -> _Array: ...
     @property
@@ -385,31 +389,28 @@ class _Px4Marks:
     the guesses, which parameters were not identifiable or frozen, and PX4's
     ``max_thrust_over_mass`` from its hover thrust estimate (NaN without)."""
 
-    def __init__(self, result: Mapping[str, Any] | IdentifiedFlight) -> None:
+    def __init__(self, result: Identification) -> None:
         self.guess: dict[str, float] = {}
         self.unsupported: set[str] = set()
         self.frozen: set[str] = set()
         self.hover_thrust = math.nan
-        if not isinstance(result, Mapping) or "identifiable" not in result:
+        if result.identifiable is None:
             return
-        guess = result.get("guess")
-        self.guess = _numbers("result['guess']", {} if guess is None else guess, "a mapping of parameter name → number")
-        identifiable = result["identifiable"]
+        guess = result.guess
+        self.guess = _numbers("result.guess", {} if guess is None else guess, "a mapping of parameter name → number")
+        identifiable = result.identifiable
         if not isinstance(identifiable, Mapping) or not all(
             isinstance(ok, (bool, np.bool_)) for ok in identifiable.values()
         ):
             raise QuadcartError(
-                "`result['identifiable']`: expected a mapping of parameter name → bool, "
-                f"got {_type_name(identifiable)}"
+                f"`result.identifiable`: expected a mapping of parameter name → bool, got {_type_name(identifiable)}"
             )
         self.unsupported = {str(n) for n, ok in identifiable.items() if not ok}
-        frozen = result.get("frozen")
-        self.frozen = set(_names("result['frozen']", [] if frozen is None else frozen))
-        px4 = result.get("px4")
-        px4 = {} if px4 is None else px4
+        self.frozen = set(_names("result.frozen", result.frozen))
+        px4: object = {} if result.px4 is None else result.px4
         if not isinstance(px4, Mapping):
-            raise QuadcartError(f"`result['px4']`: expected a mapping (PX4's own figures), got {_type_name(px4)}")
-        self.hover_thrust = _number(px4.get("max_thrust_over_mass"), "result['px4']", "max_thrust_over_mass")
+            raise QuadcartError(f"`result.px4`: expected a mapping (PX4's own figures), got {_type_name(px4)}")
+        self.hover_thrust = _number(px4.get("max_thrust_over_mass"), "result.px4", "max_thrust_over_mass")
 
     def note(self, name: str) -> str | None:
         """``"not identifiable"``, ``"frozen"`` (held at the guess on request) or None."""
@@ -420,21 +421,19 @@ class _Px4Marks:
         return None
 
 
-_RESULT_KEYS = ("names", "parameters", "std", "omega")
-_RESULT = (
-    "the dict of quadcart.identify() or quadcart.px4.identify() (with names, parameters, std and omega), "
-    "or a quadcart.FlightResult"
-)
-
-
-def _summary_truths(summary: object) -> dict[str, float]:
-    """A flight's truths: ``summary["parameters"][name]["truth"]``."""
-    if not isinstance(summary, Mapping):
-        raise QuadcartError(f"`result`: its summary must be a mapping, got {_type_name(summary)}")
-    parameters = summary.get("parameters", {})
-    if not isinstance(parameters, Mapping) or not all(isinstance(e, Mapping) for e in parameters.values()):
-        raise QuadcartError("`result`: its summary['parameters'] must map each parameter name to a mapping")
-    return _numbers("result", {name: entry.get("truth") for name, entry in parameters.items()}, "a flight's summary")
+def _identification(result: object) -> Identification:
+    """The one conversion of what :func:`identification` draws: an
+    :class:`quadcart.Identification` as it is, a flight through
+    :meth:`quadcart.Identification.from_flight`."""
+    if isinstance(result, Identification):
+        return result
+    if isinstance(result, Mapping):
+        raise QuadcartError(
+            f"`result`: expected a quadcart.Identification or a quadcart.FlightResult, got a {_type_name(result)} "
+            "(quadcart.identify and quadcart.px4.identify return an Identification since 0.1)"
+        )
+    _attributes("result", result, IdentifiedFlight, "a quadcart.Identification or a quadcart.FlightResult")
+    return Identification.from_flight(cast(Any, result))
 
 
 def _vehicle_truth(vehicle: Vehicle) -> dict[str, float]:
@@ -442,7 +441,7 @@ def _vehicle_truth(vehicle: Vehicle) -> dict[str, float]:
 
 
 def identification(
-    result: Mapping[str, Any] | IdentifiedFlight,
+    result: Identification | IdentifiedFlight,
     *,
     t: ArrayLike | None = None,
     gyro: ArrayLike | None = None,
@@ -471,28 +470,23 @@ def identification(
     Parameters
     ----------
     result
-        Either the dict returned by :func:`quadcart.identify` (``names``,
-        ``parameters`` and ``std`` (N, P), ``omega`` (N, 3)), or by
-        :func:`quadcart.px4.identify` (which adds ``t``, ``gyro``,
-        ``identifiable``, ``frozen``, ``guess`` and ``px4``), or a
-        :class:`quadcart.FlightResult`. A flight records no rate estimate: its
-        rate axes show the gyro (``imu_gyro``) against the true body rates
-        (``omega``, line ``"true"``), and its truths come from
-        ``summary["parameters"]``.
+        A :class:`quadcart.Identification` (of :func:`quadcart.identify` or
+        :func:`quadcart.px4.identify`), or a :class:`quadcart.FlightResult`,
+        drawn as :meth:`quadcart.Identification.from_flight` converts it: a
+        flight records no rate estimate, so its rate axes show the gyro
+        (``imu_gyro``) against the true body rates (``omega``, line
+        ``"true"``), and its truths come from ``summary["parameters"]``.
     t
-        Sample times (N,) s. Required for a :func:`quadcart.identify` result,
-        which has none; by default ``result["t"]`` or the flight's ``t``.
+        Sample times (N,) s instead of ``result.t``.
     gyro
-        The measured body rates (N, 3) rad/s that were identified from, as
-        passed to :func:`quadcart.identify`. Without it (and without
-        ``result["gyro"]``) the rate axes show only the estimate; a flight's
-        default is its ``imu_gyro``.
+        The measured body rates (N, 3) rad/s instead of ``result.gyro``; with
+        neither, the rate axes show only the estimate.
     truth
         The true parameter values, ``{name: value}`` (names of the result;
         a non-finite value counts as unknown), or a :class:`quadcart.Vehicle`
         whose parameters are taken as the filter defines them
         (``ParameterEkf(vehicle).estimate()``: rotor averages, the cart at
-        angle 0). Default: none for a dict, the summary's for a flight.
+        angle 0). Default: ``result.truth`` (a flight's summary), else none.
     names
         The parameters to draw, in order; default all of the result's.
 
@@ -505,39 +499,25 @@ def identification(
     ImportError
         matplotlib is not installed.
     quadcart.QuadcartError
-        A ``result`` that is neither (a dict without its keys, an object
-        without the attributes of :class:`IdentifiedFlight`); missing ``t``;
+        A ``result`` that is neither (an object without the attributes of
+        :class:`IdentifiedFlight`);
         ``t`` not finite and strictly increasing, ``gyro`` not finite; arrays
         of the wrong shape or not real numbers; a ``truth`` that is neither a
         mapping of names to numbers nor a Vehicle; unknown parameter names; a
         flight without an estimator.
     """
-    rate_label = "estimated"
-    fields = ("parameters", "std", "omega")  # what the arrays are called in the result
-    if isinstance(result, Mapping):
-        missing = [key for key in _RESULT_KEYS if key not in result]
-        if missing:
-            raise QuadcartError(f"`result`: expected {_RESULT}, got a mapping without {', '.join(missing)}")
-        if t is None:
-            t = result.get("t")
-            if t is None:
-                raise QuadcartError("`t`: required with a quadcart.identify() result, which has no sample times")
-        if gyro is None:
-            gyro = result.get("gyro")
-        all_names = _names("result['names']", result["names"])
-        estimate, std, rates = result["parameters"], result["std"], result["omega"]
-        known: Mapping[str, float] = {}
-    else:
-        _attributes("result", result, IdentifiedFlight, _RESULT)
-        t = result.t if t is None else t
-        gyro = result.imu_gyro if gyro is None else gyro
-        all_names = _names("result.parameter_names", result.parameter_names)
-        if not all_names:
-            raise QuadcartError("`result`: the flight has no estimator (no parameter_names)")
-        estimate, std, rates = result.estimate, result.estimate_std, result.omega
-        fields = ("estimate", "estimate_std", "omega")
-        rate_label = "true"
-        known = _summary_truths(result.summary)
+    ident = _identification(result)
+    flight = ident.omega_source == "truth"
+    rate_label = "true" if flight else "estimated"
+    # What the arrays are called where they came from.
+    fields = ("estimate", "estimate_std", "omega") if flight else ("result.parameters", "result.std", "result.omega")
+    t = ident.t if t is None else t
+    gyro = ident.gyro if gyro is None else gyro
+    all_names = _names("result.names", ident.names)
+    if not all_names:
+        raise QuadcartError("`result`: no parameter was estimated (no names)")
+    estimate, std, rates = ident.parameters, ident.std, ident.omega
+    known: Mapping[str, float] = {} if ident.truth is None else ident.truth
     times = _times("t", t)
     if len(times) == 0:
         raise QuadcartError("`t`: no samples")
@@ -585,7 +565,7 @@ def identification(
         if axis == 2:
             ax.set_xlabel("t (s)")
 
-    marks = _Px4Marks(result)
+    marks = _Px4Marks(ident)
     for n, name in enumerate(drawn):
         column = all_names.index(name)
         ax = fig.add_subplot(right[n // 2, n % 2], label=name, sharex=first)

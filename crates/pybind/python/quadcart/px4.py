@@ -11,9 +11,11 @@ arrays. It needs no ULog package (pyulog is not used).
   attitude body FLU to world ENU), with the geometry and parameters.
 - :func:`airborne_window`: when the vehicle flew, from the commands alone.
 - :func:`identify`: what the log supports, estimated with the EKF of
-  :func:`quadcart.identify`; the rest flagged and held at its guess; every
-  estimate checked for plausibility and compared with PX4's own figures. The
-  vehicle is optional: by default it is built from the log's rotor geometry.
+  :func:`quadcart.identify` (the same ``filter=`` settings, the same
+  :class:`quadcart.Identification` result); the rest flagged and held at its
+  guess; every estimate checked for plausibility and compared with PX4's own
+  figures. The vehicle is optional (``vehicle=``): by default it is built from
+  the log's rotor geometry.
 - :func:`report`: the same as text (what ``quadcart identify flight.ulg``
   prints) and as a figure (:func:`quadcart.plot.identification`).
 - :func:`write_ulog`: a ULog file from numpy arrays, for tests and for
@@ -35,10 +37,15 @@ from numpy.typing import ArrayLike, NDArray
 
 from . import _core
 from ._core import Px4Error
-from ._checks import _array, _is_integer, _is_real, _is_sequence, _names, _times, _type_name
+from ._checks import _array, _is_integer, _is_real, _is_sequence, _times, _type_name
+
+from ._deprecation import renamed
+from ._identification import _DEPRECATED_FILTER_KEYWORDS, Identification, _merged_filter
 
 if TYPE_CHECKING:
-    from ._core import _InitialParameters, _MeasurementNoise, _ProcessNoise, _WarmStart
+    from typing_extensions import Unpack
+
+    from ._identification import FilterConfig, _DeprecatedFilterKeywords, _InitialParameters
 
     _Source = Literal[
         "auto", "actuator_motors", "actuator_outputs", "actuator_controls_0", "vehicle_thrust_setpoint"
@@ -49,14 +56,11 @@ if TYPE_CHECKING:
 # The values of the Literal types of the arguments, for the checks at run time.
 _SOURCES = ("auto", "actuator_motors", "actuator_outputs", "actuator_controls_0", "vehicle_thrust_setpoint")
 _COMMANDS = ("held", "issued")
-_MOTOR_MODELS = ("exact", "squared")
-_LEVER_ARMS = ("full", "centripetal", "none")
 
 __all__ = [
     "PX4_QUAD_X",
     "Px4Assessment",
     "Px4Figures",
-    "Px4Identification",
     "Px4Log",
     "Px4Report",
     "airborne_window",
@@ -119,42 +123,11 @@ class Px4Assessment(TypedDict):
     airborne: float
 
 
-class Px4Identification(TypedDict):
-    """The identification of a PX4 log (see :func:`identify`)."""
-
-    names: list[str]
-    parameters: NDArray[np.float64]
-    std: NDArray[np.float64]
-    omega: NDArray[np.float64]
-    nis: NDArray[np.float64]
-    final: dict[str, tuple[float, float]]
-    downweighted: int
-    bounded: int
-    warm_up: int
-    t: NDArray[np.float64]
-    gyro: NDArray[np.float64]
-    window: tuple[float, float]
-    source: str
-    motor_order: tuple[int, ...]
-    identifiable: dict[str, bool]
-    reasons: dict[str, str]
-    plausible: dict[str, bool]
-    plausibility: dict[str, str]
-    hover_balance: float
-    px4: Px4Figures
-    assessment: Px4Assessment
-    vehicle: _core.Vehicle
-    guess: dict[str, float]
-    frozen: list[str]
-    geometry_source: str
-    px4_version: str | None
-
-
 class Px4Report(TypedDict):
     """:func:`report`'s text, result and figure."""
 
     text: str
-    result: Px4Identification
+    result: Identification
     figure: Any  # matplotlib.figure.Figure, or None without matplotlib
 
 
@@ -262,14 +235,16 @@ def _mapping(name: str, value: object, kinds: tuple[type, ...], entries: str) ->
 
 
 def _load_options(options: dict[str, Any]) -> dict[str, Any]:
-    """The checked arguments that :func:`load_ulog` and :func:`identify` share."""
+    """The checked arguments that :func:`load_ulog` and :func:`identify` share (those given)."""
     options = dict(options)
-    options["source"] = _choice("source", options["source"], _SOURCES)
+    if "source" in options:
+        options["source"] = _choice("source", options["source"], _SOURCES)
     # PX4's own spellings ("X", "quad x", "plus") are the Rust reader's to accept.
-    if options["frame"] is not None and not isinstance(options["frame"], str):
+    if options.get("frame") is not None and not isinstance(options["frame"], str):
         raise Px4Error(f"`frame`: expected a string or None, got {_type_name(options['frame'])}")
-    options["motor_order"] = _motor_order(options["motor_order"])
-    if options["pwm_limits"] is not None:
+    if "motor_order" in options:
+        options["motor_order"] = _motor_order(options["motor_order"])
+    if options.get("pwm_limits") is not None:
         options["pwm_limits"] = _pair("pwm_limits", options["pwm_limits"], "(min, max) output values")
     return options
 
@@ -447,8 +422,8 @@ def airborne_window(log: Px4Log, *, min_command: float = 0.25, hover_fraction: f
 
 def identify(
     path: str | os.PathLike[str],
+    *positional: _core.Vehicle | None,
     vehicle: _core.Vehicle | None = None,
-    *,
     window: _Window = "airborne",
     min_command: float = 0.25,
     hover_fraction: float = 0.95,
@@ -462,17 +437,10 @@ def identify(
     time_constant: float | None = None,
     frame: _Frame | None = None,
     estimate_all: bool = False,
-    motor_model: Literal["exact", "squared"] = "exact",
-    cart_aware: bool = False,
-    process_noise: _ProcessNoise | None = None,
-    measurement_noise: _MeasurementNoise | None = None,
-    initial_std: _ProcessNoise | None = None,
+    filter: FilterConfig | None = None,
     initial: _InitialParameters | None = None,
-    warm_start: _WarmStart | None = None,
-    imu_position: ArrayLike | None = None,
-    lever_arm: Literal["full", "centripetal", "none"] = "full",
-    frozen: Sequence[str] | None = None,
-) -> Px4Identification:
+    **deprecated: Unpack[_DeprecatedFilterKeywords],
+) -> Identification:
     """Identifies what a PX4 log supports, and says what it does not.
 
     1. The log is read (:func:`load_ulog`) and the window selected.
@@ -500,7 +468,11 @@ def identify(
     vehicle
         The vehicle whose parameters are the guesses and whose rotor order
         the commands follow (``motor_order`` matched to it); ``None`` builds
-        one from the log (in PX4's motor order).
+        one from the log (in PX4's motor order). Keyword-only, unlike
+        :func:`quadcart.identify`, where the vehicle comes first: here it is
+        optional, and ``path`` is what every call names. Passing it second,
+        ``identify(path, vehicle)``, is deprecated (a :class:`FutureWarning`;
+        removed in 0.2).
     window
         ``"airborne"`` (default, :func:`airborne_window` with
         ``min_command`` and ``hover_fraction``), ``(t_start, t_end)`` s from
@@ -524,20 +496,22 @@ def identify(
     estimate_all
         Estimate every parameter whatever the assessment says (for studies of
         the filter; ``identifiable`` still says what the log supports).
-    motor_model, cart_aware, process_noise, measurement_noise, initial_std, initial, warm_start, lever_arm
-        As in :func:`quadcart.identify`; ``initial`` amends the guesses of
-        the vehicle (built from the log or given).
-    imu_position
-        The accelerometer's position (3,) in body FLU, m; by default PX4's
-        ``EKF2_IMU_POS_X/Y/Z`` from the log (turned from FRD), else the origin.
-    frozen
-        Names of parameters to hold at their guesses besides those the log
-        cannot support (as :func:`quadcart.identify`'s ``frozen``).
+    filter
+        The filter's settings (:class:`quadcart.FilterConfig`), as for
+        :func:`quadcart.identify`. Its ``imu_position`` (3,) in body FLU, m, is
+        by default PX4's ``EKF2_IMU_POS_X/Y/Z`` from the log (turned from
+        FRD), else the origin; its ``frozen`` names parameters to hold at
+        their guesses besides those the log cannot support. Its keys as
+        keywords (``process_noise=...``) are deprecated (a
+        :class:`FutureWarning`; removed in 0.2).
+    initial
+        As in :func:`quadcart.identify`: amends the guesses of the vehicle
+        (built from the log or given).
 
     Returns
     -------
-    Px4Identification
-        :func:`quadcart.identify`'s keys (``names``, per-sample
+    quadcart.Identification
+        :func:`quadcart.identify`'s attributes (``names``, per-sample
         ``parameters`` and ``std`` (N, P), ``omega`` (N, 3), ``nis`` (N,),
         ``final`` ``{name: (value, std)}``, ``downweighted``, ``bounded``,
         ``warm_up``), the samples used (``t`` (N,), ``gyro`` (N, 3)),
@@ -579,11 +553,13 @@ def identify(
     Examples
     --------
     >>> result = quadcart.px4.identify("flight.ulg")                    # doctest: +SKIP
-    >>> result["final"]["max_thrust_over_mass"], result["identifiable"]  # doctest: +SKIP
+    >>> result.final["max_thrust_over_mass"], result.identifiable        # doctest: +SKIP
     """
     result, _ = _identify(
+        "px4.identify",
         path,
-        vehicle,
+        positional,
+        vehicle=vehicle,
         window=window,
         min_command=min_command,
         hover_fraction=hover_fraction,
@@ -597,72 +573,50 @@ def identify(
         time_constant=time_constant,
         frame=frame,
         estimate_all=estimate_all,
-        motor_model=motor_model,
-        cart_aware=cart_aware,
-        process_noise=process_noise,
-        measurement_noise=measurement_noise,
-        initial_std=initial_std,
+        filter=filter,
         initial=initial,
-        warm_start=warm_start,
-        imu_position=imu_position,
-        lever_arm=lever_arm,
-        frozen=frozen,
+        **deprecated,
     )
     return result
 
 
 def _identify(
-    path: str | os.PathLike[str], vehicle: _core.Vehicle | None, **options: Any
-) -> tuple[Px4Identification, str]:
-    """The result dict and the report text of one identification, the arguments checked."""
+    function: str, path: str | os.PathLike[str], positional: tuple[Any, ...], **options: Any
+) -> tuple[Identification, str]:
+    """The result and the report text of one identification (by ``function``), the
+    arguments checked. The warnings of deprecated spellings point at the caller of
+    ``function``."""
+    if positional:
+        if len(positional) > 1:
+            raise TypeError(f"{function}() takes 1 positional argument (path) but {1 + len(positional)} were given")
+        if options.get("vehicle") is not None:
+            raise TypeError(f"{function}() got multiple values for argument 'vehicle'")
+        renamed(f"{function}(path, vehicle)", f"{function}(path, vehicle=vehicle)", stacklevel=4)
+        options["vehicle"] = positional[0]
+    vehicle = options.get("vehicle")
     if vehicle is not None and not isinstance(vehicle, _core.Vehicle):
         raise Px4Error(f"`vehicle`: expected a quadcart.Vehicle or None, got {_type_name(vehicle)}")
+    deprecated = {key: options.pop(key) for key in list(options) if key in _DEPRECATED_FILTER_KEYWORDS}
+    options["filter"] = _merged_filter(function, options.get("filter"), deprecated, 5, Px4Error)
     options = _load_options(options)
-    options["window"] = _window(options["window"])
-    options["commands"] = _choice("commands", options["commands"], _COMMANDS)
-    options["motor_model"] = _choice("motor_model", options["motor_model"], _MOTOR_MODELS)
-    options["lever_arm"] = _choice("lever_arm", options["lever_arm"], _LEVER_ARMS)
-    options["mass"] = _positive("mass", options["mass"], "kg")
-    options["time_constant"] = _positive("time_constant", options["time_constant"], "s")
-    for name in ("estimate_all", "cart_aware"):
-        options[name] = _flag(name, options[name])
-    if options["frozen"] is not None:
-        options["frozen"] = _names("frozen", options["frozen"])
-    result, text = _core._px4_identify(_path("path", path), vehicle, **options)
-    return result, text
+    options["window"] = _window(options.get("window", "airborne"))
+    if "commands" in options:
+        options["commands"] = _choice("commands", options["commands"], _COMMANDS)
+    for name, unit in (("mass", "kg"), ("time_constant", "s")):
+        if name in options:
+            options[name] = _positive(name, options[name], unit)
+    if "estimate_all" in options:
+        options["estimate_all"] = _flag("estimate_all", options["estimate_all"])
+    result, text = _core._px4_identify(_path("path", path), **options)
+    return Identification(**result), text
 
 
 def report(
-    path: str | os.PathLike[str],
-    vehicle: _core.Vehicle | None = None,
-    *,
-    window: _Window = "airborne",
-    min_command: float = 0.25,
-    hover_fraction: float = 0.95,
-    source: _Source = "auto",
-    motor_order: Sequence[int] | None = None,
-    pwm_limits: tuple[float, float] | None = None,
-    command_delay: float = 0.0,
-    commands: Literal["held", "issued"] = "held",
-    cart_angle: float | None = None,
-    mass: float | None = None,
-    time_constant: float | None = None,
-    frame: _Frame | None = None,
-    estimate_all: bool = False,
-    motor_model: Literal["exact", "squared"] = "exact",
-    cart_aware: bool = False,
-    process_noise: _ProcessNoise | None = None,
-    measurement_noise: _MeasurementNoise | None = None,
-    initial_std: _ProcessNoise | None = None,
-    initial: _InitialParameters | None = None,
-    warm_start: _WarmStart | None = None,
-    imu_position: ArrayLike | None = None,
-    lever_arm: Literal["full", "centripetal", "none"] = "full",
-    frozen: Sequence[str] | None = None,
+    path: str | os.PathLike[str], *positional: _core.Vehicle | None, **options: Any
 ) -> Px4Report:
     """:func:`identify`, as a report a person reads.
 
-    Takes the arguments of :func:`identify`. ``print(report(path)["text"])``
+    Takes the arguments of :func:`identify`. ``print(report(path).text)``
     shows what ``quadcart identify flight.ulg`` prints: the PX4 version and
     hardware, the vehicle (rotors, where the geometry came from,
     ``SYS_AUTOSTART``), the command source and the topics with their rates,
@@ -674,7 +628,8 @@ def report(
     Returns
     -------
     Px4Report
-        ``text`` (str), ``result`` (:func:`identify`'s dict) and ``figure``:
+        ``text`` (str), ``result`` (:func:`identify`'s
+        :class:`quadcart.Identification`) and ``figure``:
         :func:`quadcart.plot.identification` of the result, or None when
         matplotlib is not installed.
 
@@ -682,33 +637,7 @@ def report(
     ------
     As :func:`identify`.
     """
-    result, text = _identify(
-        path,
-        vehicle,
-        window=window,
-        min_command=min_command,
-        hover_fraction=hover_fraction,
-        source=source,
-        motor_order=motor_order,
-        pwm_limits=pwm_limits,
-        command_delay=command_delay,
-        commands=commands,
-        cart_angle=cart_angle,
-        mass=mass,
-        time_constant=time_constant,
-        frame=frame,
-        estimate_all=estimate_all,
-        motor_model=motor_model,
-        cart_aware=cart_aware,
-        process_noise=process_noise,
-        measurement_noise=measurement_noise,
-        initial_std=initial_std,
-        initial=initial,
-        warm_start=warm_start,
-        imu_position=imu_position,
-        lever_arm=lever_arm,
-        frozen=frozen,
-    )
+    result, text = _identify("px4.report", path, positional, **options)
     from . import plot
 
     try:
@@ -811,3 +740,13 @@ def write_ulog(
         info=_mapping("info", info, (str, int, np.integer), "a str or an int"),
         start_timestamp_us=start_timestamp_us,
     )
+
+
+if not TYPE_CHECKING:
+
+    def __getattr__(name: str) -> Any:
+        """``Px4Identification``, the TypedDict of quadcart 0.1: deprecated, :class:`quadcart.Identification`."""
+        if name == "Px4Identification":
+            renamed("quadcart.px4.Px4Identification", "quadcart.Identification", stacklevel=3)
+            return Identification
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
