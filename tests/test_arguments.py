@@ -98,9 +98,6 @@ def test_numpy_scalars_are_numbers(name: str, call: Callable[..., Any], valid: f
 WRONG_TYPES: list[tuple[Callable[..., Any], str, object, str]] = [
     (lambda **kw: quadcart.Controller(**kw), "vehicle", "prometheus", "a quadcart.Vehicle, got str"),
     (lambda **kw: quadcart.hover_command(**kw), "vehicle", None, "a quadcart.Vehicle, got NoneType"),
-    (lambda **kw: quadcart.ParameterEkf(VEHICLE, **kw), "motor_model", 1, "a string, got int"),
-    (lambda **kw: quadcart.ParameterEkf(VEHICLE, **kw), "lever_arm", b"full", "a string, got bytes"),
-    (lambda **kw: quadcart.ParameterEkf(VEHICLE, **kw), "cart_aware", 1, "True or False, got int"),
     (lambda **kw: quadcart.Controller(VEHICLE, **kw), "motor_lag_compensation", "yes", "True or False, got str"),
     (lambda **kw: quadcart.plan(LINE, [1.0, 1.0], **kw), "corridor_mode", None, "a string, got NoneType"),
     (lambda **kw: quadcart.simulate_open_loop(VEHICLE, [0.5] * 4, 0.01, **kw), "coupling", 0, "a string, got int"),

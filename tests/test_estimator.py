@@ -58,27 +58,27 @@ def test_identify_recovers_thrust_inertia_and_lag_from_guesses_off_by_half(
     true = truth(prometheus)
     guesses = {name: 0.6 * value for name, value in true.items()}
     result = quadcart.identify(
-        flight["t"], flight["gyro"], flight["accel_z"], flight["u_in"], prometheus, initial=guesses,
-        lever_arm="none",
+        prometheus, flight["t"], flight["gyro"], flight["accel_z"], flight["u_in"], initial=guesses,
+        filter={"lever_arm": "none"},
     )
     n = len(flight["t"])
-    p = len(result["names"])
-    assert result["parameters"].shape == (n, p) and result["std"].shape == (n, p)
-    assert result["omega"].shape == (n, 3) and result["nis"].shape == (n,)
-    final = result["final"]
+    p = len(result.names)
+    assert result.parameters.shape == (n, p) and result.std.shape == (n, p)
+    assert result.omega.shape == (n, 3) and result.nis.shape == (n,)
+    final = result.final
     for name, value in true.items():
         estimate, std = final[name]
         assert abs(estimate / value - 1.0) < 0.05, (name, estimate, value)
         assert std > 0.0
         # The estimate moved from the guess towards the truth.
         assert abs(estimate - value) < 0.2 * abs(guesses[name] - value)
-    assert np.all(np.isfinite(result["parameters"]))
+    assert np.all(np.isfinite(result.parameters))
 
 
 def test_step_by_step_filter_matches_identify(prometheus: quadcart.Vehicle, flight: dict[str, Any]) -> None:
     ekf = quadcart.ParameterEkf(prometheus)
-    result = quadcart.identify(flight["t"][:200], flight["gyro"][:200], flight["accel_z"][:200],
-                               flight["u_in"][:200], prometheus)
+    result = quadcart.identify(prometheus, flight["t"][:200], flight["gyro"][:200], flight["accel_z"][:200],
+                               flight["u_in"][:200])
     ekf_two = quadcart.ParameterEkf(prometheus)
     assert ekf_two.estimate() == ekf.estimate()
     assert set(ekf.parameter_names) <= set(quadcart.PARAMETER_NAMES)
@@ -88,16 +88,16 @@ def test_step_by_step_filter_matches_identify(prometheus: quadcart.Vehicle, flig
     for k in range(1, 200):
         ekf.update(flight["gyro"][k], float(flight["accel_z"][k]), flight["u_in"][k], DT)
     assert ekf.nis is not None and ekf.innovation is not None
-    assert result["parameters"].shape[1] == len(ekf.parameter_names)
+    assert result.parameters.shape[1] == len(ekf.parameter_names)
     assert np.all(np.isfinite(ekf.omega))
 
 
 def test_three_axis_accel_uses_its_z_column(prometheus: quadcart.Vehicle, flight: dict[str, Any]) -> None:
     n = 300
     accel3 = np.column_stack([np.zeros(n), np.zeros(n), flight["accel_z"][:n]])
-    a = quadcart.identify(flight["t"][:n], flight["gyro"][:n], accel3, flight["u_in"][:n], prometheus)
-    b = quadcart.identify(flight["t"][:n], flight["gyro"][:n], flight["accel_z"][:n], flight["u_in"][:n], prometheus)
-    np.testing.assert_array_equal(a["parameters"], b["parameters"])
+    a = quadcart.identify(prometheus, flight["t"][:n], flight["gyro"][:n], accel3, flight["u_in"][:n])
+    b = quadcart.identify(prometheus, flight["t"][:n], flight["gyro"][:n], flight["accel_z"][:n], flight["u_in"][:n])
+    np.testing.assert_array_equal(a.parameters, b.parameters)
 
 
 def test_bad_input_raises_estimator_errors_and_leaves_the_filter(prometheus: quadcart.Vehicle) -> None:
@@ -111,19 +111,28 @@ def test_bad_input_raises_estimator_errors_and_leaves_the_filter(prometheus: qua
     with pytest.raises(quadcart.EstimatorError, match="dt"):
         ekf.update([0, 0, 0], 9.81, hover, -DT)
     assert ekf.estimate() == before
-    with pytest.raises(quadcart.QuadcartError, match="motor_model"):
-        quadcart.ParameterEkf(prometheus, motor_model="linear")
-    with pytest.raises(quadcart.QuadcartError, match="process_noise"):
-        quadcart.ParameterEkf(prometheus, process_noise={"omegaa": 1.0})
-    with pytest.raises(quadcart.EstimatorError, match="measurement_noise.gyro_std"):
-        quadcart.ParameterEkf(prometheus, measurement_noise={"gyro_std": -1.0})
+    with pytest.raises(quadcart.EstimatorError, match="`filter.motor_model`: unknown variant `linear`") as e:
+        quadcart.ParameterEkf(prometheus, filter={"motor_model": "linear"})
+    assert e.value.field == "filter.motor_model"
+    with pytest.raises(quadcart.EstimatorError, match="`filter.process_noise.omegaa`: unknown field") as e:
+        quadcart.ParameterEkf(prometheus, filter={"process_noise": {"omegaa": 1.0}})
+    assert e.value.field == "filter.process_noise.omegaa"
+    with pytest.raises(quadcart.EstimatorError, match="`filter.measurement_noise.gyro_std`: must be positive") as e:
+        quadcart.ParameterEkf(prometheus, filter={"measurement_noise": {"gyro_std": -1.0}})
+    assert e.value.field == "filter.measurement_noise.gyro_std"
+    with pytest.raises(quadcart.EstimatorError, match="`filter.cart_aware`: expected True or False, got int"):
+        quadcart.ParameterEkf(prometheus, filter={"cart_aware": 1})
+    with pytest.raises(quadcart.EstimatorError, match="`filter.gating.nis_threshold`: expected a number, got a bool"):
+        quadcart.ParameterEkf(prometheus, filter={"gating": {"nis_threshold": True}})
+    with pytest.raises(quadcart.EstimatorError, match="`filter`: expected a dict, got str"):
+        quadcart.ParameterEkf(prometheus, filter="exact")  # type: ignore[arg-type]
     with pytest.raises(quadcart.QuadcartError, match="gyro"):
-        quadcart.identify([0.0, DT], np.zeros((3, 3)), [9.81, 9.81], np.tile(hover, (2, 1)), prometheus)
+        quadcart.identify(prometheus, [0.0, DT], np.zeros((3, 3)), [9.81, 9.81], np.tile(hover, (2, 1)))
     assert issubclass(quadcart.EstimatorError, quadcart.QuadcartError)
 
 
 def test_cart_aware_filter_needs_the_cart_angle(prometheus: quadcart.Vehicle) -> None:
-    ekf = quadcart.ParameterEkf(prometheus, cart_aware=True)
+    ekf = quadcart.ParameterEkf(prometheus, filter={"cart_aware": True})
     hover = quadcart.hover_command(prometheus)
     with pytest.raises(quadcart.EstimatorError, match="cart_angle"):
         ekf.update([0, 0, 0], 9.81, hover, DT)
@@ -136,7 +145,7 @@ def test_cart_aware_filter_needs_the_cart_angle(prometheus: quadcart.Vehicle) ->
 
 
 def test_the_warm_start_hands_over_to_tracking(prometheus: quadcart.Vehicle, flight: dict[str, Any]) -> None:
-    ekf = quadcart.ParameterEkf(prometheus, lever_arm="none", warm_start={"duration": 0.5})
+    ekf = quadcart.ParameterEkf(prometheus, filter={"lever_arm": "none", "warm_start": {"duration": 0.5}})
     guesses = ekf.estimate()
     phases = []
     for k in range(1, len(flight["t"])):
@@ -146,29 +155,33 @@ def test_the_warm_start_hands_over_to_tracking(prometheus: quadcart.Vehicle, fli
     switch = phases.index("tracking")
     assert 0.5 < switch * DT < 1.0, switch * DT
     assert ekf.estimate() != guesses
-    with pytest.raises(quadcart.EstimatorError, match="`warm_start.span`: must be greater than 1"):
-        quadcart.ParameterEkf(prometheus, warm_start={"span": 0.5})
-    with pytest.raises(quadcart.QuadcartError, match="warm_start"):
-        quadcart.ParameterEkf(prometheus, warm_start={"lenght": 1.0})
-    with pytest.raises(quadcart.QuadcartError, match="`lever_arm`"):
-        quadcart.ParameterEkf(prometheus, lever_arm="tangential")
-    with pytest.raises(quadcart.QuadcartError, match="imu_position"):
-        quadcart.ParameterEkf(prometheus, imu_position=[0.0, 0.0])
+    with pytest.raises(quadcart.EstimatorError, match="`filter.warm_start.span`: must be greater than 1"):
+        quadcart.ParameterEkf(prometheus, filter={"warm_start": {"span": 0.5}})
+    with pytest.raises(quadcart.EstimatorError, match="`filter.warm_start.lenght`: unknown field"):
+        quadcart.ParameterEkf(prometheus, filter={"warm_start": {"lenght": 1.0}})  # type: ignore[typeddict-unknown-key]
+    with pytest.raises(quadcart.EstimatorError, match="`filter.lever_arm`: unknown variant `tangential`"):
+        quadcart.ParameterEkf(prometheus, filter={"lever_arm": "tangential"})  # type: ignore[typeddict-item]
+    with pytest.raises(quadcart.EstimatorError, match="`filter.imu_position`: expected sequence of length 3"):
+        quadcart.ParameterEkf(prometheus, filter={"imu_position": [0.0, 0.0]})
+    with pytest.raises(quadcart.EstimatorError, match="`filter.imu_position`: must be finite"):
+        quadcart.ParameterEkf(prometheus, filter={"imu_position": np.array([0.0, 0.0, np.nan])})
 
 
 def test_issued_commands_are_the_held_ones_one_row_later(prometheus: quadcart.Vehicle, flight: dict[str, Any]) -> None:
     held = flight["u_in"]
     issued = np.vstack([held[1:], held[-1:]])  # row k issued at t[k]: held over (t[k], t[k+1]]
-    a = quadcart.identify(flight["t"], flight["gyro"], flight["accel_z"], held, prometheus, lever_arm="none")
-    b = quadcart.identify(flight["t"], flight["gyro"], flight["accel_z"], issued, prometheus,
-                          commands="issued", lever_arm="none")
+    rigid: quadcart.FilterConfig = {"lever_arm": "none"}
+    a = quadcart.identify(prometheus, flight["t"], flight["gyro"], flight["accel_z"], held, filter=rigid)
+    b = quadcart.identify(prometheus, flight["t"], flight["gyro"], flight["accel_z"], issued,
+                          commands="issued", filter=rigid)
     # Row 0 differs: the held recording assumes the motors settled at u_in[0].
-    c = quadcart.identify(flight["t"], flight["gyro"], flight["accel_z"], np.vstack([issued[:1], held[1:]]),
-                          prometheus, lever_arm="none")
-    np.testing.assert_array_equal(b["parameters"], c["parameters"])
-    assert a["final"].keys() == b["final"].keys()
+    c = quadcart.identify(prometheus, flight["t"], flight["gyro"], flight["accel_z"],
+                          np.vstack([issued[:1], held[1:]]), filter=rigid)
+    np.testing.assert_array_equal(b.parameters, c.parameters)
+    assert a.final.keys() == b.final.keys()
     with pytest.raises(quadcart.QuadcartError, match='`commands`: must be "held" or "issued", got "late"'):
-        quadcart.identify(flight["t"], flight["gyro"], flight["accel_z"], held, prometheus, commands="late")
+        quadcart.identify(prometheus, flight["t"], flight["gyro"], flight["accel_z"], held,
+                          commands="late")  # type: ignore[arg-type]
 
 
 def test_frozen_parameters_keep_their_guess_and_initial_std(
@@ -176,54 +189,55 @@ def test_frozen_parameters_keep_their_guess_and_initial_std(
 ) -> None:
     true = truth(prometheus)
     guesses = {"max_thrust_over_mass": 0.6 * true["max_thrust_over_mass"], "motor_time_constant": 0.05}
-    args = (flight["t"], flight["gyro"], flight["accel_z"], flight["u_in"], prometheus)
+    args = (prometheus, flight["t"], flight["gyro"], flight["accel_z"], flight["u_in"])
     # Given in any order; reported in PARAMETER_NAMES order.
     frozen = ("motor_time_constant", "max_torque_over_izz")
-    result = quadcart.identify(*args, initial=guesses, lever_arm="none", frozen=frozen)
-    assert result["frozen"] == ["max_torque_over_izz", "motor_time_constant"]
-    ekf = quadcart.ParameterEkf(prometheus, initial=guesses, lever_arm="none", frozen=list(frozen))
+    result = quadcart.identify(*args, initial=guesses, filter={"lever_arm": "none", "frozen": frozen})
+    assert result.frozen == ["max_torque_over_izz", "motor_time_constant"]
+    ekf = quadcart.ParameterEkf(prometheus, initial=guesses, filter={"lever_arm": "none", "frozen": list(frozen)})
     prior = ekf.estimate()
     assert prior["motor_time_constant"] == pytest.approx((0.05, 0.7 * 0.05), rel=1e-12)
     for name in frozen:
-        j = result["names"].index(name)
+        j = result.names.index(name)
         # Every sample, bit for bit: the guess with the initial standard deviation.
-        np.testing.assert_array_equal(result["parameters"][:, j], prior[name][0])
-        np.testing.assert_array_equal(result["std"][:, j], prior[name][1])
+        np.testing.assert_array_equal(result.parameters[:, j], prior[name][0])
+        np.testing.assert_array_equal(result.std[:, j], prior[name][1])
     # The step-by-step filter holds them too, and the hover balance is still identified.
     for k in range(1, len(flight["t"])):
         ekf.update(flight["gyro"][k], float(flight["accel_z"][k]), flight["u_in"][k], DT)
         if k % 100 == 0:
             assert all(ekf.estimate()[name] == prior[name] for name in frozen)
     assert ekf.phase == "tracking"
-    for final in (ekf.estimate(), result["final"]):
+    for final in (ekf.estimate(), result.final):
         assert all(final[name] == prior[name] for name in frozen)
         mass, _ = final["max_thrust_over_mass"]
         assert abs(mass / true["max_thrust_over_mass"] - 1.0) < 0.05, mass
-    assert quadcart.identify(*args, lever_arm="none")["frozen"] == []
-    assert quadcart.identify(*args, lever_arm="none", frozen=[])["frozen"] == []
+    assert quadcart.identify(*args, filter={"lever_arm": "none"}).frozen == []
+    assert quadcart.identify(*args, filter={"lever_arm": "none", "frozen": []}).frozen == []
 
 
 def test_an_unknown_frozen_name_raises_an_estimator_error_naming_frozen(prometheus: quadcart.Vehicle) -> None:
     hover = quadcart.hover_command(prometheus)
     t, gyro, accel, u = [0.0, DT], np.zeros((2, 3)), [9.81, 9.81], np.tile(hover, (2, 1))
-    with pytest.raises(quadcart.EstimatorError, match="`frozen`: entry 1 is not a parameter name"):
-        quadcart.identify(t, gyro, accel, u, prometheus, frozen=["motor_time_constant", "tau"])
-    with pytest.raises(quadcart.EstimatorError, match="`frozen`: entry 0 is not a parameter name"):
-        quadcart.ParameterEkf(prometheus, frozen=("Motor_time_constant",))
+    with pytest.raises(quadcart.EstimatorError, match="`filter.frozen\\[1\\]`: unknown variant `tau`") as e:
+        quadcart.identify(prometheus, t, gyro, accel, u, filter={"frozen": ["motor_time_constant", "tau"]})
+    assert e.value.field == "filter.frozen[1]"
+    with pytest.raises(quadcart.EstimatorError, match="`filter.frozen\\[0\\]`: unknown variant `Motor_time_constant`"):
+        quadcart.ParameterEkf(prometheus, filter={"frozen": ("Motor_time_constant",)})
     # A lone string is not a list of names.
-    with pytest.raises(quadcart.EstimatorError, match="`frozen`: expected a list or tuple of parameter names"):
-        quadcart.ParameterEkf(prometheus, frozen="motor_time_constant")
-    with pytest.raises(quadcart.EstimatorError, match="`frozen`: expected a list or tuple"):
-        quadcart.ParameterEkf(prometheus, frozen=[1])
+    with pytest.raises(quadcart.EstimatorError, match="`filter.frozen`: expected a list of parameter names, got a str"):
+        quadcart.ParameterEkf(prometheus, filter={"frozen": "motor_time_constant"})  # type: ignore[typeddict-item]
+    with pytest.raises(quadcart.EstimatorError, match="`filter.frozen\\[0\\]`"):
+        quadcart.ParameterEkf(prometheus, filter={"frozen": [1]})  # type: ignore[list-item]
 
 
 def test_cart_kinematics_without_cart_aware_are_an_error_not_ignored(
     prometheus: quadcart.Vehicle, flight: dict[str, Any]
 ) -> None:
     n = 50
-    args = (flight["t"][:n], flight["gyro"][:n], flight["accel_z"][:n], flight["u_in"][:n], prometheus)
+    args = (prometheus, flight["t"][:n], flight["gyro"][:n], flight["accel_z"][:n], flight["u_in"][:n])
     for keyword in ("cart_angle", "cart_rate", "cart_acceleration"):
-        with pytest.raises(quadcart.QuadcartError, match=f"`{keyword}`: given without cart_aware=True"):
-            quadcart.identify(*args, **{keyword: np.zeros(n)})
-    result = quadcart.identify(*args, cart_aware=True, cart_angle=np.zeros(n))
-    assert np.isfinite(result["parameters"]).all()
+        with pytest.raises(quadcart.EstimatorError, match=f'`{keyword}`: given without filter={{"cart_aware": True}}'):
+            quadcart.identify(*args, **{keyword: np.zeros(n)})  # type: ignore[arg-type]
+    result = quadcart.identify(*args, filter={"cart_aware": True}, cart_angle=np.zeros(n))
+    assert np.isfinite(result.parameters).all()

@@ -43,16 +43,16 @@ def test_each_shared_flight_from_its_guesses(flights: dict[str, Any], name: str)
     f = flights[name]
     vehicle = quadcart.Vehicle.from_dict(f["vehicle_guess"])
     result = quadcart.identify(
-        np.array(f["t"]), np.array(f["gyro"]), np.array(f["accel"]), np.array(f["u_in"]), vehicle,
-        commands="issued", lever_arm="none",
+        vehicle, np.array(f["t"]), np.array(f["gyro"]), np.array(f["accel"]), np.array(f["u_in"]),
+        commands="issued", filter={"lever_arm": "none"},
     )
-    assert result["names"] == quadcart.PARAMETER_NAMES
+    assert result.names == quadcart.PARAMETER_NAMES
     for parameter, truth in f["truth"].items():
-        value, std = result["final"][parameter]
+        value, std = result.final[parameter]
         e = error(parameter, value, truth)
         print(f"{name}: {parameter} {value:.6g} ± {std:.2g} (truth {truth:.6g}, error {e:+.2e})")
         assert abs(value - truth) <= 3.0 * std, (parameter, value, truth, std)
         if name != "heavy_hover":  # no excitation there: σ covers the error (above)
             assert abs(e) <= BOUNDS[parameter], (parameter, e)
-    assert result["downweighted"] < 0.05 * len(f["t"])
-    assert result["bounded"] == 0 and result["warm_up"] > 0
+    assert result.downweighted is not None and result.downweighted < 0.05 * len(f["t"])
+    assert result.bounded == 0 and result.warm_up is not None and result.warm_up > 0

@@ -14,7 +14,7 @@ import re
 import struct
 import subprocess
 import sys
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, fields, replace
 from pathlib import Path
 from typing import Any, cast
 
@@ -136,10 +136,10 @@ def recording(vehicle: quadcart.Vehicle) -> dict[str, Any]:
 
 
 @pytest.fixture(scope="module")
-def identified(vehicle: quadcart.Vehicle, recording: dict[str, Any]) -> dict[str, Any]:
-    guesses = {name: 0.6 * value for name, value in truth(vehicle).items()}
+def identified(vehicle: quadcart.Vehicle, recording: dict[str, Any]) -> quadcart.Identification:
+    guesses: Any = {name: 0.6 * value for name, value in truth(vehicle).items()}
     r = recording
-    return dict(quadcart.identify(r["t"], r["gyro"], r["accel_z"], r["u_in"], vehicle, initial=guesses))
+    return quadcart.identify(vehicle, r["t"], r["gyro"], r["accel_z"], r["u_in"], initial=guesses)
 
 
 @pytest.fixture(scope="module")
@@ -213,7 +213,7 @@ def stand_in(vehicle: quadcart.Vehicle, constrained: quadcart.Trajectory) -> Sta
 
 
 def test_identification_draws_measured_and_estimated_rates_per_axis(
-    identified: dict[str, Any], recording: dict[str, Any]
+    identified: quadcart.Identification, recording: dict[str, Any]
 ) -> None:
     fig = qp.identification(identified, t=recording["t"], gyro=recording["gyro"])
     for axis, name in enumerate("xyz"):
@@ -221,17 +221,17 @@ def test_identification_draws_measured_and_estimated_rates_per_axis(
         x, y = xy(line(ax, "measured"))
         np.testing.assert_array_equal(x, recording["t"])
         np.testing.assert_array_equal(y, recording["gyro"][:, axis])
-        np.testing.assert_array_equal(xy(line(ax, "estimated"))[1], identified["omega"][:, axis])
+        np.testing.assert_array_equal(xy(line(ax, "estimated"))[1], identified.omega[:, axis])
         assert "rad/s" in ax.get_ylabel()
     assert axes(fig, "omega_z").get_xlabel() == "t (s)"
 
 
 def test_identification_draws_every_parameter_with_its_3_sigma_band_and_the_truth(
-    vehicle: quadcart.Vehicle, identified: dict[str, Any], recording: dict[str, Any]
+    vehicle: quadcart.Vehicle, identified: quadcart.Identification, recording: dict[str, Any]
 ) -> None:
     t = recording["t"]
     fig = qp.identification(identified, t=t, gyro=recording["gyro"], truth=vehicle)
-    names = identified["names"]
+    names = identified.names
     assert len(fig.axes) == 3 + len(names)
     independent = truth(vehicle)  # thrust / mass, thrust / inertia, from the vehicle's own numbers
     units = {"max_thrust_over_mass": "m/s²", "max_thrust_over_ixx": "1/(m·s²)", "max_torque_over_izz": "1/s²",
@@ -241,7 +241,7 @@ def test_identification_draws_every_parameter_with_its_3_sigma_band_and_the_trut
         assert len(ax.get_lines()) == 2  # estimate, truth
         x, y = xy(line(ax, "estimate"))
         np.testing.assert_array_equal(x, t)
-        np.testing.assert_array_equal(y, identified["parameters"][:, p])
+        np.testing.assert_array_equal(y, identified.parameters[:, p])
         truth_y = xy(line(ax, "truth"))[1]
         assert np.ptp(truth_y) == 0.0  # horizontal
         if name in independent:
@@ -249,7 +249,7 @@ def test_identification_draws_every_parameter_with_its_3_sigma_band_and_the_trut
         bands = [c for c in ax.collections if isinstance(c, PolyCollection)]
         assert len(bands) == 1 and bands[0].get_label() == "±3σ"
         band = outline(bands[0])
-        value, sigma = identified["parameters"][:, p], identified["std"][:, p]
+        value, sigma = identified.parameters[:, p], identified.std[:, p]
         for k in (0, 1, len(t) // 2, len(t) - 1):
             at_k = band[band[:, 0] == t[k], 1]
             np.testing.assert_allclose(
@@ -263,10 +263,10 @@ def test_identification_draws_every_parameter_with_its_3_sigma_band_and_the_trut
 
 
 def test_identification_draws_a_truth_line_only_where_the_truth_is_known(
-    identified: dict[str, Any], recording: dict[str, Any]
+    identified: quadcart.Identification, recording: dict[str, Any]
 ) -> None:
     fig = qp.identification(
-        identified, t=recording["t"], truth={"motor_time_constant": 0.04, "cog_offset_y": math.nan},
+        replace(identified, gyro=None), t=recording["t"], truth={"motor_time_constant": 0.04, "cog_offset_y": math.nan},
         names=["motor_time_constant", "cog_offset_y", "max_thrust_over_mass"],
     )
     assert [ax.get_label() for ax in fig.axes[3:]] == ["motor_time_constant", "cog_offset_y", "max_thrust_over_mass"]
@@ -277,9 +277,10 @@ def test_identification_draws_a_truth_line_only_where_the_truth_is_known(
 
 
 def test_identification_takes_times_and_gyro_from_the_result_when_it_has_them(
-    identified: dict[str, Any], recording: dict[str, Any]
+    identified: quadcart.Identification, recording: dict[str, Any]
 ) -> None:
-    fig = qp.identification({**identified, "t": recording["t"], "gyro": recording["gyro"]})
+    fig = qp.identification(identified)
+    np.testing.assert_array_equal(xy(line(axes(fig, "omega_x"), "measured"))[0], recording["t"])
     np.testing.assert_array_equal(xy(line(axes(fig, "omega_x"), "measured"))[1], recording["gyro"][:, 0])
 
 
@@ -302,10 +303,8 @@ def test_identification_of_a_flight_draws_its_gyro_estimates_and_summary_truths(
         assert top == pytest.approx(np.max(flight.estimate[:, p] + 3 * flight.estimate_std[:, p]), rel=1e-12)
 
 
-def test_identification_rejects_what_it_cannot_draw(identified: dict[str, Any], recording: dict[str, Any]) -> None:
+def test_identification_rejects_what_it_cannot_draw(identified: quadcart.Identification, recording: dict[str, Any]) -> None:
     t = recording["t"]
-    with pytest.raises(quadcart.QuadcartError, match="`t`"):
-        qp.identification(identified)
     with pytest.raises(quadcart.QuadcartError, match="`t`"):
         qp.identification(identified, t=t[:-1])
     with pytest.raises(quadcart.QuadcartError, match="`gyro`"):
@@ -518,7 +517,7 @@ def test_tracking_rejects_arrays_of_the_wrong_length(stand_in: StandInFlight) ->
 
 
 def test_every_figure_saves_as_a_png_without_pyplot(
-    tmp_path: Path, identified: dict[str, Any], recording: dict[str, Any], constrained: quadcart.Trajectory,
+    tmp_path: Path, identified: quadcart.Identification, recording: dict[str, Any], constrained: quadcart.Trajectory,
     free: quadcart.Trajectory, flight: Any,
 ) -> None:
     figures = {
@@ -556,14 +555,14 @@ def test_the_module_imports_without_matplotlib_and_says_how_to_install_it() -> N
 
 
 @pytest.fixture(scope="module")
-def px4_result(shared: Path) -> dict[str, Any]:
+def px4_result(shared: Path) -> quadcart.Identification:
     """quadcart.px4.identify on the real flight, no vehicle: only the hover balance is identifiable."""
     path = shared / "reference" / "px4_real_quad.ulg"
     if not path.is_file():
         pytest.skip(f"reference log {path} not found")
     import quadcart.px4
 
-    return dict(quadcart.px4.identify(path))
+    return quadcart.px4.identify(path)
 
 
 def is_grey(artist_colour: Any) -> bool:
@@ -573,27 +572,28 @@ def is_grey(artist_colour: Any) -> bool:
     return r == g == b
 
 
-def test_identification_of_a_px4_log_greys_what_was_not_identifiable(px4_result: dict[str, Any]) -> None:
+def test_identification_of_a_px4_log_greys_what_was_not_identifiable(px4_result: quadcart.Identification) -> None:
     result = px4_result
     fig = qp.identification(result)
-    names = result["names"]
+    names = result.names
     assert [ax.get_label() for ax in fig.axes] == ["omega_x", "omega_y", "omega_z", *names]
     for axis, name in enumerate("xyz"):
         ax = axes(fig, f"omega_{name}")
-        np.testing.assert_array_equal(xy(line(ax, "measured")), (result["t"], result["gyro"][:, axis]))
-        np.testing.assert_array_equal(xy(line(ax, "estimated"))[1], result["omega"][:, axis])
-    assert not all(result["identifiable"].values()) and any(result["identifiable"].values())
+        np.testing.assert_array_equal(xy(line(ax, "measured")), (result.t, result.gyro[:, axis]))
+        np.testing.assert_array_equal(xy(line(ax, "estimated"))[1], result.omega[:, axis])
+    assert result.identifiable is not None and result.guess is not None and result.px4 is not None
+    assert not all(result.identifiable.values()) and any(result.identifiable.values())
     for p, name in enumerate(names):
         ax = axes(fig, name)
         estimate = line(ax, "estimate")
-        np.testing.assert_array_equal(xy(estimate), (result["t"], result["parameters"][:, p]))
+        np.testing.assert_array_equal(xy(estimate), (result.t, result.parameters[:, p]))
         guess = xy(line(ax, "guess"))[1]
-        assert np.ptp(guess) == 0.0 and guess[0] == result["guess"][name]
+        assert np.ptp(guess) == 0.0 and guess[0] == result.guess[name]
         (band,) = [c for c in ax.collections if isinstance(c, PolyCollection)]
         top = outline(band)[:, 1].max()
-        assert top == pytest.approx(np.max(result["parameters"][:, p] + 3 * result["std"][:, p]), rel=1e-12)
+        assert top == pytest.approx(np.max(result.parameters[:, p] + 3 * result.std[:, p]), rel=1e-12)
         notes = [text for text in ax.texts if text.get_gid() == "not identifiable"]
-        if result["identifiable"][name]:
+        if result.identifiable[name]:
             assert notes == [] and not is_grey(estimate.get_color()), name
             assert ax.get_facecolor()[:3] == (1.0, 1.0, 1.0)
         else:
@@ -602,27 +602,28 @@ def test_identification_of_a_px4_log_greys_what_was_not_identifiable(px4_result:
             assert is_grey(ax.get_facecolor()) and ax.get_facecolor()[0] < 1.0
             assert "not identifiable" in ax.get_title()
             # Held at the guess (through the filter's coordinates: to the last bit or so).
-            np.testing.assert_allclose(xy(estimate)[1], result["guess"][name], rtol=1e-12, atol=1e-15)
+            np.testing.assert_allclose(xy(estimate)[1], result.guess[name], rtol=1e-12, atol=1e-15)
         px4_lines = [ln for ln in ax.get_lines() if ln.get_label() == "PX4 hover_thrust_estimate"]
         if name == "max_thrust_over_mass":
             (px4_line,) = px4_lines
-            assert xy(px4_line)[1][0] == result["px4"]["max_thrust_over_mass"]
+            assert xy(px4_line)[1][0] == result.px4["max_thrust_over_mass"]
             lo, hi = ax.get_ylim()
-            assert lo <= min(result["px4"]["max_thrust_over_mass"], result["guess"][name])
-            assert hi >= result["final"][name][0]
+            assert lo <= min(result.px4["max_thrust_over_mass"], result.guess[name])
+            assert hi >= result.final[name][0]
         else:
             assert px4_lines == []
 
 
-def test_identification_of_a_px4_log_marks_what_was_frozen_on_request(px4_result: dict[str, Any]) -> None:
+def test_identification_of_a_px4_log_marks_what_was_frozen_on_request(px4_result: quadcart.Identification) -> None:
     # As quadcart.px4.identify(..., frozen=["max_thrust_over_mass"]) reports it: supported, but held.
-    result = {**px4_result, "frozen": ["max_thrust_over_mass", *px4_result["frozen"]]}
+    result = replace(px4_result, frozen=["max_thrust_over_mass", *px4_result.frozen])
     fig = qp.identification(result, names=["max_thrust_over_mass", "motor_time_constant"])
     ax = axes(fig, "max_thrust_over_mass")
     assert [text.get_text() for text in ax.texts if text.get_gid() == "frozen"] == ["frozen"]
     assert [text.get_gid() for text in axes(fig, "motor_time_constant").texts] == ["not identifiable"]
     # Without PX4's figure (a log without hover_thrust_estimate) there is no line for it.
-    bare = {**px4_result, "px4": {**px4_result["px4"], "max_thrust_over_mass": None}}
+    assert px4_result.px4 is not None
+    bare = replace(px4_result, px4={**px4_result.px4, "max_thrust_over_mass": None})
     fig = qp.identification(bare, names=["max_thrust_over_mass"])
     assert [ln.get_label() for ln in axes(fig, "max_thrust_over_mass").get_lines()] == ["estimate", "guess"]
 
@@ -734,34 +735,33 @@ def test_tracking_refuses_arrays_that_are_not_finite_real_numbers(
 
 @pytest.mark.parametrize("result", [1, "result", None, [1.0], DEEP], ids=["int", "str", "None", "list", "deep"])
 def test_identification_refuses_what_is_neither_a_result_nor_a_flight(result: Any) -> None:
-    with pytest.raises(quadcart.QuadcartError, match=r"^`result`: expected the dict of quadcart.identify\(\)"):
+    with pytest.raises(
+        quadcart.QuadcartError, match=r"^`result`: expected a quadcart.Identification or a quadcart.FlightResult"
+    ):
         qp.identification(result, t=[0.0, 1.0])
 
 
-@pytest.mark.parametrize("missing", ["names", "parameters", "std", "omega"])
-def test_identification_names_the_key_a_result_lacks(
-    identified: dict[str, Any], recording: dict[str, Any], missing: str
-) -> None:
-    result = {key: value for key, value in identified.items() if key != missing}
-    with pytest.raises(quadcart.QuadcartError, match=rf"^`result`: .*got a mapping without {missing}"):
-        qp.identification(result, t=recording["t"])
+def test_identification_refuses_the_dicts_of_old_with_what_to_pass(identified: quadcart.Identification) -> None:
+    old = {field.name: getattr(identified, field.name) for field in fields(identified)}
+    with pytest.raises(quadcart.QuadcartError, match=r"got a dict \(quadcart.identify and quadcart.px4.identify"):
+        qp.identification(old)  # type: ignore[arg-type]
 
 
 @pytest.mark.parametrize(
     ("key", "value", "name"),
     [
-        ("names", 3, "result['names']"),
-        ("names", "max_thrust_over_mass", "result['names']"),
-        ("guess", [1.0], "result['guess']"),
-        ("frozen", 3, "result['frozen']"),
-        ("px4", [1.0], "result['px4']"),
-        ("identifiable", [True], "result['identifiable']"),
+        ("names", 3, "result.names"),
+        ("names", "max_thrust_over_mass", "result.names"),
+        ("guess", [1.0], "result.guess"),
+        ("frozen", 3, "result.frozen"),
+        ("px4", [1.0], "result.px4"),
+        ("identifiable", [True], "result.identifiable"),
     ],
 )
 def test_identification_refuses_a_result_with_entries_of_the_wrong_type(
-    identified: dict[str, Any], recording: dict[str, Any], key: str, value: Any, name: str
+    identified: quadcart.Identification, recording: dict[str, Any], key: str, value: Any, name: str
 ) -> None:
-    result = {"identifiable": {}, **identified, key: value}
+    result = replace(identified, **{"identifiable": {}, key: value})
     with pytest.raises(quadcart.QuadcartError, match="^" + re.escape(f"`{name}`: expected ")):
         qp.identification(result, t=recording["t"])
 
@@ -787,7 +787,7 @@ def nan_at(array: NDArray[np.float64], value: float = math.nan) -> NDArray[np.fl
     ids=["nan", "inf", "decreasing", "repeated", "bool", "str", "complex", "deep"],
 )
 def test_identification_refuses_times_that_are_not_finite_and_increasing(
-    identified: dict[str, Any], recording: dict[str, Any], change: Any, match: str
+    identified: quadcart.Identification, recording: dict[str, Any], change: Any, match: str
 ) -> None:
     with pytest.raises(quadcart.QuadcartError, match=match):
         qp.identification(identified, t=change(recording["t"]))
@@ -805,7 +805,7 @@ def test_identification_refuses_times_that_are_not_finite_and_increasing(
     ids=["nan", "inf", "bool", "str", "complex"],
 )
 def test_identification_refuses_gyro_samples_that_are_not_finite_real_numbers(
-    identified: dict[str, Any], recording: dict[str, Any], change: Any, match: str
+    identified: quadcart.Identification, recording: dict[str, Any], change: Any, match: str
 ) -> None:
     with pytest.raises(quadcart.QuadcartError, match=match):
         qp.identification(identified, t=recording["t"], gyro=change(recording["gyro"]))
@@ -825,7 +825,7 @@ def test_identification_refuses_gyro_samples_that_are_not_finite_real_numbers(
     ids=["deep", "list", "int", "deep value", "bool value", "str value", "int key"],
 )
 def test_identification_refuses_truths_that_are_not_numbers_by_name(
-    identified: dict[str, Any], recording: dict[str, Any], truth: Any, match: str
+    identified: quadcart.Identification, recording: dict[str, Any], truth: Any, match: str
 ) -> None:
     with pytest.raises(quadcart.QuadcartError, match=match):
         qp.identification(identified, t=recording["t"], truth=truth)
@@ -833,7 +833,7 @@ def test_identification_refuses_truths_that_are_not_numbers_by_name(
 
 @pytest.mark.parametrize("names", [3, "max_thrust_over_mass", [1], DEEP], ids=["int", "str", "int entry", "deep"])
 def test_identification_refuses_names_that_are_not_a_list_of_names(
-    identified: dict[str, Any], recording: dict[str, Any], names: Any
+    identified: quadcart.Identification, recording: dict[str, Any], names: Any
 ) -> None:
     with pytest.raises(quadcart.QuadcartError, match=r"^`names`: expected "):
         qp.identification(identified, t=recording["t"], names=names)

@@ -403,16 +403,16 @@ def test_airborne_window_brackets_the_flight(log: Any) -> None:
 def test_identify_returns_finite_positive_estimates_consistent_with_hover(
     log_path: Path, log: Any, prometheus: quadcart.Vehicle
 ) -> None:
-    result = px4.identify(log_path, prometheus)
-    t_start, t_end = result["window"]
+    result = px4.identify(log_path, vehicle=prometheus)
+    t_start, t_end = result.window
     assert (t_start, t_end) == px4.airborne_window(log)
     rows = (log["t"] >= t_start) & (log["t"] <= t_end)
-    np.testing.assert_array_equal(result["t"], log["t"][rows])
-    n, p = result["parameters"].shape
-    assert n == rows.sum() and p == len(result["names"]) == result["std"].shape[1]
-    assert result["motor_order"] == QUAD_X and result["source"] == "actuator_motors"
-    assert np.all(np.isfinite(result["parameters"])) and np.all(np.isfinite(result["std"]))
-    for name, (value, std) in result["final"].items():
+    np.testing.assert_array_equal(result.t, log["t"][rows])
+    n, p = result.parameters.shape
+    assert n == rows.sum() and p == len(result.names) == result.std.shape[1]
+    assert result.motor_order == QUAD_X and result.source == "actuator_motors"
+    assert np.all(np.isfinite(result.parameters)) and np.all(np.isfinite(result.std))
+    for name, (value, std) in result.final.items():
         assert math.isfinite(value) and math.isfinite(std) and std > 0.0, name
         if not name.startswith("cog_offset"):
             assert value > 0.0, name
@@ -420,21 +420,21 @@ def test_identify_returns_finite_positive_estimates_consistent_with_hover(
     # here); the filter moved there from the Prometheus' 9 N / 1.65 kg = 5.45.
     u_squared = (log["u_in"][rows] ** 2).sum(axis=1)
     balance = log["accel"][rows, 2].mean() / u_squared.mean()
-    estimate = result["final"]["max_thrust_over_mass"][0]
+    estimate = result.final["max_thrust_over_mass"][0]
     assert estimate == pytest.approx(balance, rel=0.1)
     prior = prometheus.rotors[0].max_thrust / prometheus.mass
     assert abs(estimate - balance) < 0.1 * abs(prior - balance)
 
 
 def test_identify_windows(log_path: Path, prometheus: quadcart.Vehicle) -> None:
-    part = px4.identify(log_path, prometheus, window=(19.0, 21.0))
-    assert part["t"][0] >= 19.0 and part["t"][-1] <= 21.0 and len(part["t"]) == 501
-    whole = px4.identify(log_path, prometheus, window=None, motor_order=QUAD_X)
-    assert len(whole["t"]) == 7783
+    part = px4.identify(log_path, vehicle=prometheus, window=(19.0, 21.0))
+    assert part.t[0] >= 19.0 and part.t[-1] <= 21.0 and len(part.t) == 501
+    whole = px4.identify(log_path, vehicle=prometheus, window=None, motor_order=QUAD_X)
+    assert len(whole.t) == 7783
     with pytest.raises(quadcart.QuadcartError, match="window"):
-        px4.identify(log_path, prometheus, window=(40.0, 50.0))
+        px4.identify(log_path, vehicle=prometheus, window=(40.0, 50.0))
     with pytest.raises(quadcart.QuadcartError, match="window"):
-        px4.identify(log_path, prometheus, window="flying")  # type: ignore[arg-type]
+        px4.identify(log_path, vehicle=prometheus, window="flying")  # type: ignore[arg-type]
 
 
 def test_identify_refuses_a_vehicle_whose_rotors_turn_the_other_way(
@@ -445,9 +445,9 @@ def test_identify_refuses_a_vehicle_whose_rotors_turn_the_other_way(
         rotor["direction"] = -rotor["direction"]
     mirrored = quadcart.Vehicle.from_dict(spec)
     with pytest.raises(quadcart.QuadcartError, match="other way"):
-        px4.identify(log_path, mirrored)
+        px4.identify(log_path, vehicle=mirrored)
     # An explicit order is the caller's decision.
-    assert px4.identify(log_path, mirrored, motor_order=QUAD_X)["motor_order"] == QUAD_X
+    assert px4.identify(log_path, vehicle=mirrored, motor_order=QUAD_X).motor_order == QUAD_X
 
 
 # ---- the reference logs identified without a vehicle ----------------------------------
@@ -508,19 +508,19 @@ def test_the_hover_balance_is_identified_and_agrees_with_the_log_and_with_px4(
     identified: tuple[Path, Any, Any],
 ) -> None:
     path, raw, result = identified
-    window = result["window"]
+    window = result.window
     balance = hover_balance(raw, window)
     hover, px4_figure = px4_hover_figure(raw, window)
-    estimate, std = result["final"]["max_thrust_over_mass"]
-    assert result["identifiable"]["max_thrust_over_mass"], result["reasons"]["max_thrust_over_mass"]
-    assert "max_thrust_over_mass" not in result["frozen"]
+    estimate, std = result.final["max_thrust_over_mass"]
+    assert result.identifiable["max_thrust_over_mass"], result.reasons["max_thrust_over_mass"]
+    assert "max_thrust_over_mass" not in result.frozen
     assert estimate == pytest.approx(balance, rel=0.10), (estimate, balance)
     assert estimate == pytest.approx(px4_figure, rel=0.15), (estimate, px4_figure)
     assert 0.0 < std < 0.1 * estimate
     # The figures the result reports are those computed here.
-    assert result["hover_balance"] == pytest.approx(balance, rel=1e-3)
-    assert result["px4"]["hover_thrust"] == pytest.approx(hover, rel=1e-6)
-    assert result["px4"]["max_thrust_over_mass"] == pytest.approx(px4_figure, rel=1e-3)
+    assert result.hover_balance == pytest.approx(balance, rel=1e-3)
+    assert result.px4["hover_thrust"] == pytest.approx(hover, rel=1e-6)
+    assert result.px4["max_thrust_over_mass"] == pytest.approx(px4_figure, rel=1e-3)
 
 
 def test_what_10_hz_commands_cannot_support_keeps_its_guess_and_prior(identified: tuple[Path, Any, Any]) -> None:
@@ -528,69 +528,69 @@ def test_what_10_hz_commands_cannot_support_keeps_its_guess_and_prior(identified
     motors_t = seconds(raw, topic(raw, "actuator_motors")["timestamp"])
     command_rate = 1.0 / float(np.median(np.diff(np.sort(motors_t))))
     assert 9.0 < command_rate < 11.0
-    assessment = result["assessment"]
+    assessment = result.assessment
     assert assessment["command_rate_hz"] == pytest.approx(command_rate, rel=1e-6)
     assert assessment["commands_resolve"] is False
     # The prior: the filter's own estimate before any update, from the guesses.
-    guess = result["guess"]
-    prior = quadcart.ParameterEkf(result["vehicle"], initial=guess).estimate()
-    names = result["names"]
+    guess = result.guess
+    prior = quadcart.ParameterEkf(result.vehicle, initial=guess).estimate()
+    names = result.names
     for name in NOT_FROM_10_HZ:
-        assert result["identifiable"][name] is False, name
-        assert name in result["frozen"], name
-        assert "Hz" in result["reasons"][name], result["reasons"][name]
-        value, std = result["final"][name]
+        assert result.identifiable[name] is False, name
+        assert name in result.frozen, name
+        assert "Hz" in result.reasons[name], result.reasons[name]
+        value, std = result.final[name]
         assert value == pytest.approx(guess[name], rel=1e-12, abs=1e-15), name
         assert std == pytest.approx(prior[name][1], rel=1e-9), name
         column = names.index(name)
-        np.testing.assert_allclose(result["parameters"][:, column], guess[name], rtol=1e-12, atol=1e-15)
-        np.testing.assert_allclose(result["std"][:, column], prior[name][1], rtol=1e-9)
+        np.testing.assert_allclose(result.parameters[:, column], guess[name], rtol=1e-12, atol=1e-15)
+        np.testing.assert_allclose(result.std[:, column], prior[name][1], rtol=1e-9)
 
 
 def test_no_identifiable_estimate_is_implausible(identified: tuple[Path, Any, Any]) -> None:
     _, _, result = identified
-    assert set(result["plausible"]) == set(result["names"]) == set(result["identifiable"])
-    for name, ok in result["identifiable"].items():
+    assert set(result.plausible) == set(result.names) == set(result.identifiable)
+    for name, ok in result.identifiable.items():
         if ok:
-            assert result["plausible"][name], (name, result["plausibility"][name])
-        assert result["plausibility"][name]  # a rule or a reason, always
+            assert result.plausible[name], (name, result.plausibility[name])
+        assert result.plausibility[name]  # a rule or a reason, always
 
 
 def test_a_vehicle_built_from_the_log_has_its_ca_rotor_geometry(identified: tuple[Path, Any, Any]) -> None:
     _, raw, result = identified
     params = raw.initial_parameters
-    assert result["motor_order"] == PX4_ORDER  # the vehicle is in PX4's motor order
-    assert "CA_ROTOR" in result["geometry_source"]
-    assert result["px4_version"] == px4_release(raw) == "1.15.0-dev"
-    for j, rotor in enumerate(result["vehicle"].rotors):
+    assert result.motor_order == PX4_ORDER  # the vehicle is in PX4's motor order
+    assert "CA_ROTOR" in result.geometry_source
+    assert result.px4_version == px4_release(raw) == "1.15.0-dev"
+    for j, rotor in enumerate(result.vehicle.rotors):
         frd = np.array([params[f"CA_ROTOR{j}_P{axis}"] for axis in "XYZ"], dtype=np.float64)
         np.testing.assert_allclose(rotor.position, FRD_TO_FLU @ frd, atol=1e-12)
         assert rotor.direction == -math.copysign(1.0, params[f"CA_ROTOR{j}_KM"])
     # The guess of the hover balance is the log's (the filter starts where the data is).
-    assert result["guess"]["max_thrust_over_mass"] == pytest.approx(result["hover_balance"], rel=1e-9)
+    assert result.guess["max_thrust_over_mass"] == pytest.approx(result.hover_balance, rel=1e-9)
 
 
 def test_the_real_log_is_a_px4_1_15_flight_of_a_quad_x_airborne_inside_its_known_flight(real_path: Path) -> None:
     raw = pyulog.ULog(str(real_path), ["sensor_combined"])
     assert raw.initial_parameters["SYS_AUTOSTART"] == 4001
     result = px4.identify(real_path)
-    t_start, t_end = result["window"]
+    t_start, t_end = result.window
     assert 1.7 <= t_start < t_end <= 29.9  # armed and airborne from about 1.7 s to 29.9 s
-    assert result["source"] == "actuator_motors"
-    assert result["px4"]["esc_rpm_correlation"] is None and result["px4"]["esc_matches"] is None
+    assert result.source == "actuator_motors"
+    assert result.px4["esc_rpm_correlation"] is None and result.px4["esc_matches"] is None
 
 
 def test_esc_rpm_follows_the_commands_in_the_simulated_flight(log_path: Path, raw: Any) -> None:
     result = px4.identify(log_path)
     esc = topic(raw, "esc_status")
     t = seconds(raw, esc["timestamp"])
-    rows = (t >= result["window"][0]) & (t <= result["window"][1])
+    rows = (t >= result.window[0]) & (t <= result.window[1])
     commands = held_commands(raw, t[rows])
     functions = [int(esc[f"esc[{i}].actuator_function"][0]) for i in range(4)]
     assert functions == [101, 102, 103, 104]  # ESC i drives Motor(i+1)
     expected = [np.corrcoef(commands[:, j], esc[f"esc[{j}].esc_rpm"][rows].astype(float))[0, 1] for j in range(4)]
-    np.testing.assert_allclose(result["px4"]["esc_rpm_correlation"], expected, rtol=1e-9)
-    assert min(expected) > 0.9 and result["px4"]["esc_matches"] is True
+    np.testing.assert_allclose(result.px4["esc_rpm_correlation"], expected, rtol=1e-9)
+    assert min(expected) > 0.9 and result.px4["esc_matches"] is True
 
 
 def test_esc_rpm_that_does_not_follow_its_motor_is_flagged(
@@ -614,34 +614,34 @@ def test_esc_rpm_that_does_not_follow_its_motor_is_flagged(
     result = px4.identify(path)
     esc = topic(raw, "esc_status")
     t = seconds(raw, esc["timestamp"])
-    rows = (t >= result["window"][0]) & (t <= result["window"][1])
+    rows = (t >= result.window[0]) & (t <= result.window[1])
     commands = held_commands(raw, t[rows])
     assert sawtooth is not None
     rpm_of_motor = [esc["esc[1].esc_rpm"], sawtooth, esc["esc[2].esc_rpm"], esc["esc[3].esc_rpm"]]
     expected = [np.corrcoef(commands[:, j], rpm_of_motor[j][rows].astype(float))[0, 1] for j in range(4)]
-    np.testing.assert_allclose(result["px4"]["esc_rpm_correlation"], expected, rtol=1e-9)
-    assert abs(expected[1]) < 0.5 and result["px4"]["esc_matches"] is False
+    np.testing.assert_allclose(result.px4["esc_rpm_correlation"], expected, rtol=1e-9)
+    assert abs(expected[1]) < 0.5 and result.px4["esc_matches"] is False
 
 
 def test_initial_amends_the_guesses_of_the_vehicle_built_from_the_log(log_path: Path) -> None:
     plain = px4.identify(log_path)
     slow = px4.identify(log_path, initial={"motor_time_constant": 0.08})
-    assert slow["guess"]["motor_time_constant"] == 0.08
-    assert slow["assessment"]["time_constant"] == 0.08
-    for name, value in plain["guess"].items():
+    assert slow.guess["motor_time_constant"] == 0.08
+    assert slow.assessment["time_constant"] == 0.08
+    for name, value in plain.guess.items():
         if name != "motor_time_constant":
-            assert slow["guess"][name] == pytest.approx(value, rel=1e-12), name
-    assert slow["final"]["motor_time_constant"][0] == pytest.approx(0.08, rel=1e-12)  # still frozen
+            assert slow.guess[name] == pytest.approx(value, rel=1e-12), name
+    assert slow.final["motor_time_constant"][0] == pytest.approx(0.08, rel=1e-12)  # still frozen
 
 
 def test_frozen_adds_to_what_the_log_cannot_support(log_path: Path) -> None:
-    result = px4.identify(log_path, frozen=["max_thrust_over_mass"])
-    assert set(result["frozen"]) == {"max_thrust_over_mass", *NOT_FROM_10_HZ}
-    assert result["identifiable"]["max_thrust_over_mass"] is True  # what the log supports
-    assert result["final"]["max_thrust_over_mass"][0] == pytest.approx(result["guess"]["max_thrust_over_mass"])
+    result = px4.identify(log_path, filter={"frozen": ["max_thrust_over_mass"]})
+    assert set(result.frozen) == {"max_thrust_over_mass", *NOT_FROM_10_HZ}
+    assert result.identifiable["max_thrust_over_mass"] is True  # what the log supports
+    assert result.final["max_thrust_over_mass"][0] == pytest.approx(result.guess["max_thrust_over_mass"])
     everything = px4.identify(log_path, estimate_all=True)
-    assert everything["frozen"] == []
-    assert everything["identifiable"]["motor_time_constant"] is False  # estimated anyway, still flagged
+    assert everything.frozen == []
+    assert everything.identifiable["motor_time_constant"] is False  # estimated anyway, still flagged
 
 
 # ---- the report -------------------------------------------------------------------
@@ -651,7 +651,7 @@ def test_the_report_says_what_was_found_and_why(real_path: Path) -> None:
     raw = pyulog.ULog(str(real_path))
     report = px4.report(real_path)
     text, result = report["text"], report["result"]
-    assert result["final"] == px4.identify(real_path)["final"]
+    assert result.final == px4.identify(real_path).final
     assert f"PX4 {px4_release(raw)}" in text and raw.msg_info_dict["ver_hw"] in text
     assert "SYS_AUTOSTART 4001" in text and "CA_ROTOR" in text
     imu_t = np.sort(seconds(raw, topic(raw, "sensor_combined")["timestamp"]))
@@ -661,20 +661,20 @@ def test_the_report_says_what_was_found_and_why(real_path: Path) -> None:
         rate = 1.0 / float(np.median(steps[steps > 0]))
         assert name in text and f"{rate:.1f} Hz" in text, (name, rate)
     assert "hover_thrust_estimate" in text
-    t_start, t_end = result["window"]
+    t_start, t_end = result.window
     assert f"{t_start:.3f} to {t_end:.3f} s" in text
-    for name, (value, std) in result["final"].items():
+    for name, (value, std) in result.final.items():
         line = next(line for line in text.splitlines() if line.startswith(name + " "))
         shown_value, shown_std = (float(word) for word in line.split()[1:3])
         assert shown_value == pytest.approx(value, abs=6e-6) and shown_std == pytest.approx(std, rel=6e-3), line
-        assert line.split()[3] == ("yes" if result["identifiable"][name] else "no"), line
+        assert line.split()[3] == ("yes" if result.identifiable[name] else "no"), line
     why = text.split("\nwhy:\n")[1].split("\n\n")[0].splitlines()
     for name in NOT_FROM_10_HZ:  # each with its reason (parameters of one reason on one line)
         assert any(
-            name in line.split(": not identifiable: ")[0] and line.endswith(f": not identifiable: {result['reasons'][name]}")
+            name in line.split(": not identifiable: ")[0] and line.endswith(f": not identifiable: {result.reasons[name]}")
             for line in why
         ), name
-    _, px4_figure = px4_hover_figure(raw, result["window"])
+    _, px4_figure = px4_hover_figure(raw, result.window)
     assert f"max_thrust_over_mass {px4_figure:.3f}" in text
     assert "esc_status" in text
 
@@ -1052,16 +1052,16 @@ def test_a_log_without_ca_rotor_is_identified_without_a_vehicle(
     beta = 9.0
     path = hover_flight(tmp_path, rng, {"SYS_AUTOSTART": autostart}, beta=beta, tau=0.04)
     result = px4.identify(path)
-    assert result["final"]["max_thrust_over_mass"][0] == pytest.approx(beta, rel=0.01)
-    assert result["identifiable"]["max_thrust_over_mass"] and result["plausible"]["max_thrust_over_mass"]
-    assert result["assessment"]["commands_resolve"] is True  # per motor, at the IMU's rate
+    assert result.final["max_thrust_over_mass"][0] == pytest.approx(beta, rel=0.01)
+    assert result.identifiable["max_thrust_over_mass"] and result.plausible["max_thrust_over_mass"]
+    assert result.assessment["commands_resolve"] is True  # per motor, at the IMU's rate
     for name in ("max_thrust_over_ixx", "max_thrust_over_iyy", "cog_offset_x", "cog_offset_y"):
-        assert result["identifiable"][name] is False and "assumed" in result["reasons"][name], name
-    for name, ok in result["identifiable"].items():
-        assert ok or name in result["frozen"], name
-    vehicle = result["vehicle"]
+        assert result.identifiable[name] is False and "assumed" in result.reasons[name], name
+    for name, ok in result.identifiable.items():
+        assert ok or name in result.frozen, name
+    vehicle = result.vehicle
     check_layout(np.array([r.position for r in vehicle.rotors]), [r.direction for r in vehicle.rotors], autostart)
-    assert f"SYS_AUTOSTART {autostart}" in result["geometry_source"]
+    assert f"SYS_AUTOSTART {autostart}" in result.geometry_source
 
 
 # ---- write_ulog ------------------------------------------------------------------------
@@ -1215,13 +1215,13 @@ def test_bad_arguments_of_load_ulog_name_the_argument(log_path: Path, arguments:
         ({"min_command": 0.9}, "min_command"),
         ({"hover_fraction": 0.0}, "hover_fraction"),
         ({"commands": "later"}, "commands"),
-        ({"motor_model": "linear"}, "motor_model"),
+        ({"filter": {"motor_model": "linear"}}, "filter.motor_model"),
         ({"mass": -1.0}, "mass"),
         ({"time_constant": 0.0}, "time_constant"),
         ({"cart_angle": math.nan}, "cart_angle"),
-        ({"process_noise": {"omega_": 0.1}}, "process_noise"),
+        ({"filter": {"process_noise": {"omega_": 0.1}}}, "filter.process_noise.omega_"),
         ({"initial": {"mass": 1.5}}, "initial"),
-        ({"frozen": ["max_thrust_over_mas"]}, "frozen"),
+        ({"filter": {"frozen": ["max_thrust_over_mas"]}}, r"filter.frozen\[0\]"),
         ({"source": "actuator_controls_0"}, "actuator_controls_0"),
     ],
 )
@@ -1349,7 +1349,7 @@ def test_identify_refuses_guesses_that_are_not_finite_and_positive(
 ) -> None:
     for vehicle in (None, prometheus):  # with a vehicle too, where they are not used
         with pytest.raises(quadcart.Px4Error, match=rf"^`{argument}`: must be finite and positive, got "):
-            px4.identify(tmp_path / "nowhere.ulg", vehicle, **{argument: value})
+            px4.identify(tmp_path / "nowhere.ulg", vehicle=vehicle, **{argument: value})
 
 
 @pytest.mark.parametrize("argument", ["mass", "time_constant"])
@@ -1385,9 +1385,9 @@ def test_identify_refuses_windows_that_are_not_airborne_none_or_an_interval(
 
 
 def test_identify_takes_a_window_as_a_list_or_an_array(log_path: Path, prometheus: quadcart.Vehicle) -> None:
-    expected = px4.identify(log_path, prometheus, window=(19.0, 21.0))["window"]
-    assert px4.identify(log_path, prometheus, window=[19.0, 21.0])["window"] == expected
-    assert px4.identify(log_path, prometheus, window=np.array([19, 21]))["window"] == expected
+    expected = px4.identify(log_path, vehicle=prometheus, window=(19.0, 21.0)).window
+    assert px4.identify(log_path, vehicle=prometheus, window=[19.0, 21.0]).window == expected
+    assert px4.identify(log_path, vehicle=prometheus, window=np.array([19, 21])).window == expected
 
 
 @pytest.mark.parametrize(
@@ -1397,13 +1397,14 @@ def test_identify_takes_a_window_as_a_list_or_an_array(log_path: Path, prometheu
         ({"source": 1}, r'^`source`: expected one of "auto", .* got int$'),
         ({"frame": True}, r'^`frame`: expected a string or None, got bool$'),
         ({"commands": None}, r'^`commands`: expected one of "held", "issued", got NoneType$'),
-        ({"motor_model": b"exact"}, r"^`motor_model`: expected one of .* got bytes$"),
-        ({"lever_arm": DEEP}, r"^`lever_arm`: expected one of .* got list$"),
+        ({"filter": {"motor_model": b"exact"}}, r"^`filter.motor_model`: "),
+        ({"filter": {"lever_arm": DEEP}}, r"^`filter`: nested deeper than 32 levels at `lever_arm\.0"),
         ({"estimate_all": 1}, r"^`estimate_all`: expected True or False, got int$"),
-        ({"cart_aware": "yes"}, r"^`cart_aware`: expected True or False, got str$"),
-        ({"frozen": 3}, r"^`frozen`: expected a list of parameter names, got int$"),
-        ({"frozen": "motor_time_constant"}, r"^`frozen`: expected a list of parameter names, got str$"),
-        ({"frozen": DEEP}, r"^`frozen`: expected parameter names \(str\), got list$"),
+        ({"filter": {"cart_aware": "yes"}}, r"^`filter.cart_aware`: expected True or False, got str$"),
+        ({"filter": {"frozen": 3}}, r"^`filter.frozen`: unexpected type: 'int' object is not an instance of 'Sequence'$"),
+        ({"filter": {"frozen": "motor_time_constant"}}, r"^`filter.frozen`: expected a list of parameter names, got a string$"),
+        ({"filter": {"frozen": DEEP}}, r"^`filter`: nested deeper than 32 levels at `frozen\.0"),
+        ({"filter": "exact"}, r"^`filter`: expected a dict, got str$"),
         ({"motor_order": [True, False, 2, 3]}, r"^`motor_order`: expected 4 PX4 motor indices .* got 4 of bool, int$"),
         ({"motor_order": DEEP}, r"^`motor_order`: expected 4 PX4 motor indices .* got 1 of list$"),
         ({"pwm_limits": (math.nan, 2000.0)}, r"^`pwm_limits`: .* must be finite, got \(nan, 2000\)$"),

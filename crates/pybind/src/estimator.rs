@@ -10,7 +10,7 @@
 
 use nalgebra::{Vector3, Vector4};
 use pyo3::prelude::*;
-use pyo3::types::{PyDict, PyList};
+use pyo3::types::{PyDict, PyList, PyString};
 use quadcart_estimator::{
     CartKinematics, CommandTiming, EkfConfig, Estimates, GateDecision, Identification,
     PARAMETER_NAMES, ParameterEkf, Parameters, Phase, Recording,
@@ -40,6 +40,16 @@ pub(crate) fn filter_config(filter: Option<&Bound<'_, PyAny>>) -> PyResult<EkfCo
     let Some(filter) = filter else {
         return Ok(EkfConfig::default());
     };
+    // A lone string would be read as a list of its characters.
+    if let Ok(dict) = filter.cast::<PyDict>()
+        && let Some(frozen) = dict.get_item("frozen")?
+        && frozen.is_instance_of::<PyString>()
+    {
+        return Err(invalid_field(
+            "filter.frozen",
+            "`filter.frozen`: expected a list of parameter names, got a string",
+        ));
+    }
     let config: EkfConfig = from_dict("filter", "filter", filter).map_err(|err| {
         Python::attach(|py| {
             let field: Option<String> = err
