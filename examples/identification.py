@@ -90,7 +90,7 @@ def main() -> None:
     # The filter, from guesses 30 % off (the offsets start at the geometric centre).
     truth = {name: value for name, (value, _) in quadcart.ParameterEkf(vehicle).estimate().items()}
     result = quadcart.identify(
-        t, gyro, accel_z, u_in, vehicle,
+        vehicle, t, gyro, accel_z, u_in,
         initial={
             "max_thrust_over_mass": 1.3 * truth["max_thrust_over_mass"],
             "max_thrust_over_ixx": 0.7 * truth["max_thrust_over_ixx"],
@@ -104,10 +104,10 @@ def main() -> None:
 
     print(f"{len(t)} IMU samples over {t[-1]:.1f} s; final estimates:")
     print(f"  {'parameter':<22} {'estimate':>12} {'± std':>10} {'truth':>12}")
-    for name, (value, std) in result["final"].items():
+    for name, (value, std) in result.final.items():
         print(f"  {name:<22} {value:12.5g} {std:10.2g} {truth[name]:12.5g}")
 
-    fig = quadcart.plot.identification(result, t=t, gyro=gyro, truth=vehicle)
+    fig = quadcart.plot.identification(result, truth=vehicle)
     fig.suptitle(f"Identification from a simulated {t[-1]:.0f} s excitation flight (thesis Figs. 3.1, 3.2)")
     fig.savefig(args.out, dpi=args.dpi, pil_kwargs={"optimize": True})
     print(f"wrote {args.out}")
