@@ -106,9 +106,8 @@ def px4_targets(vehicle: quadcart.Vehicle) -> Iterator[Target]:
         "mass": Float("positive", optional=True),
         "time_constant": Float("positive", optional=True),
         "estimate_all": Flag(),
-        "imu_position": Array([0.0, 0.0, 0.0], optional=True),
-        "lever_arm": Choice(("full", "centripetal", "none")),
-        "process_noise": Dict({"omega": 0.1}, optional=True),
+        "filter": Dict({"process_noise": {"omega": 0.1}, "lever_arm": "full", "imu_position": [0.0, 0.0, 0.0]},
+                       optional=True),
     }
     yield Target("px4", "px4.identify", quadcart.px4.identify, {"path": ULOG, "vehicle": vehicle}, identify_kinds,
                  timeout=15.0, allow_nonfinite=PX4_NONFINITE, diverges=DIVERGES)
@@ -178,7 +177,7 @@ class _Topics:
         ]
 
 
-def plot_targets(traj: quadcart.Trajectory, flight: Any, identified: Mapping[str, Any],
+def plot_targets(traj: quadcart.Trajectory, flight: Any, identified: quadcart.Identification,
                  recording: Mapping[str, Any]) -> Iterator[Target]:
     waypoints = traj.waypoints
     kinds: dict[str, Kind] = {"traj": Object(), "waypoints": Array(waypoints, ndims=(2,), optional=True),
@@ -217,7 +216,7 @@ def cases(vehicle: quadcart.Vehicle, files: Files) -> Iterator[Case]:
     yield from px4_cases(files, mcap)
     recording = load_recording(3.0)
     flight = quadcart.simulate(short_scenario())
-    identified = dict(quadcart.identify(**recording))
+    identified = quadcart.identify(**recording)
     _warm_up_matplotlib(flight)
     for target in (*px4_targets(vehicle), *plot_targets(flight.trajectory, flight, identified, recording)):
         yield from mutate(target)

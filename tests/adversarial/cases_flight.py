@@ -45,44 +45,22 @@ REFERENCE_POINT = {"position": [0.0, 0.0, 1.0], "velocity": [0.1, 0.0, 0.0], "ac
 GAINS = {"position": {"natural_frequency": 4.0, "damping": 0.9}, "max_tilt": 0.6, "integral_limit": 2.0}
 
 
+FILTER = {"motor_model": "exact", "cart_aware": False, "process_noise": PROCESS_NOISE,
+          "measurement_noise": MEASUREMENT_NOISE, "initial_std": INITIAL_STD, "warm_start": WARM_START,
+          "imu_position": [0.0, 0.0, 0.02], "lever_arm": "full", "frozen": ["motor_time_constant"]}
+"""A valid ``filter=`` (quadcart.FilterConfig): its fields are mutated one by one in ``estimator_extra``."""
+
+
 def _ekf_kinds() -> dict[str, Any]:
     return {
         "vehicle": Object(),
-        "motor_model": Choice(("exact", "squared")),
-        "cart_aware": Flag(),
-        "process_noise": Dict(PROCESS_NOISE, optional=True),
-        "measurement_noise": Dict(MEASUREMENT_NOISE, optional=True),
-        "initial_std": Dict(INITIAL_STD, optional=True),
+        "filter": Dict(FILTER, optional=True),
         "initial": Dict(INITIAL, optional=True),
-        "warm_start": Dict(WARM_START, optional=True),
-        "imu_position": Array([0.0, 0.0, 0.02], optional=True),
-        "lever_arm": Choice(("full", "centripetal", "none")),
-        "frozen": _FrozenNames(),
     }
 
 
 def _ekf_good(vehicle: quadcart.Vehicle) -> dict[str, Any]:
-    return {"vehicle": vehicle, "process_noise": PROCESS_NOISE, "measurement_noise": MEASUREMENT_NOISE,
-            "initial_std": INITIAL_STD, "initial": INITIAL, "warm_start": WARM_START,
-            "imu_position": [0.0, 0.0, 0.02], "frozen": ["motor_time_constant"]}
-
-
-class _FrozenNames:
-    """``frozen``: a list of parameter names."""
-
-    optional = True
-
-    def bads(self) -> list[Any]:
-        from .values import SELF_LIST, Bad
-
-        return [
-            Bad("unknown_name", ["bogus"]),
-            Bad("bare_string", "motor_time_constant", type_error_ok=True),
-            Bad("numbers", [1, 2], type_error_ok=True),
-            Bad("self_list", SELF_LIST, type_error_ok=True),
-            Bad("every_parameter", list(quadcart.PARAMETER_NAMES), "either"),
-            Bad("duplicate", ["motor_time_constant", "motor_time_constant"], "either"),
-        ]
+    return {"vehicle": vehicle, "filter": FILTER, "initial": INITIAL}
 
 
 def estimator_targets(vehicle: quadcart.Vehicle, recording: Mapping[str, Any]) -> Iterator[Target]:
@@ -121,7 +99,8 @@ def estimator_extra(vehicle: quadcart.Vehicle, recording: Mapping[str, Any]) -> 
         "identify/time_backwards": lambda: quadcart.identify(**{**rigid, "t": t[::-1].copy()}),
         "identify/time_repeated": lambda: quadcart.identify(**{**rigid, "t": np.zeros_like(t)}),
         "identify/cart_angle_without_cart_aware": lambda: quadcart.identify(**rigid, cart_angle=np.zeros_like(t)),
-        "identify/cart_angle_wrong_length": lambda: quadcart.identify(**rigid, cart_aware=True, cart_angle=np.zeros(3)),
+        "identify/cart_angle_wrong_length": lambda: quadcart.identify(**rigid, filter={"cart_aware": True},
+                                                                      cart_angle=np.zeros(3)),
         "identify/single_sample": lambda: quadcart.identify(**{k: np.asarray(v)[:1] if k != "vehicle" else v
                                                               for k, v in rigid.items()}),
     }
@@ -131,15 +110,15 @@ def estimator_extra(vehicle: quadcart.Vehicle, recording: Mapping[str, Any]) -> 
     for name, run in calls.items():
         expect: Expect = "either" if name.endswith("single_sample") else "error"
         yield Case(name, "estimator", run, expect, names=names[name])
-    for label, good in (("process_noise", PROCESS_NOISE), ("measurement_noise", MEASUREMENT_NOISE),
-                        ("warm_start", WARM_START), ("initial", INITIAL)):
-        yield from field_cases(f"ParameterEkf({label})", "estimator", _ekf_with(vehicle, label), good,
-                               root=(label,))
+    # Every field of filter= (their paths are the scenario's [estimator] table's), and initial=.
+    yield from field_cases("ParameterEkf(filter)", "estimator", _ekf_with(vehicle, "filter"), FILTER)
+    yield from field_cases("ParameterEkf(initial)", "estimator", _ekf_with(vehicle, "initial"), INITIAL,
+                           root=("initial",))
     # Rule 3: a warm start of duration 0 is documented (it disables the warm start).
     yield Case("ParameterEkf/warm_start={duration: 0}", "estimator",
-               lambda: quadcart.ParameterEkf(vehicle, warm_start={"duration": 0}), "finite")
+               lambda: quadcart.ParameterEkf(vehicle, filter={"warm_start": {"duration": 0}}), "finite")
     yield Case("identify/warm_start={duration: 0}", "estimator",
-               lambda: quadcart.identify(**rigid, warm_start={"duration": 0}), "finite", timeout=15.0)
+               lambda: quadcart.identify(**rigid, filter={"warm_start": {"duration": 0}}), "finite", timeout=15.0)
 
 
 def _ekf_with(vehicle: Any, keyword: str) -> Callable[[Any], Any]:

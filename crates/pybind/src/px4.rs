@@ -621,58 +621,67 @@ fn topic_data(index: usize, entry: &Bound<'_, PyAny>) -> PyResult<TopicData> {
     Ok(out)
 }
 
+/// The entries of the dict argument `arg` (`parameters`, `info`), each value
+/// read by `read(name, value)`; a key that is not a string is an error calling
+/// the keys `keys`.
+fn named_values<T>(
+    arg: &str,
+    keys: &str,
+    obj: &Bound<'_, PyDict>,
+    read: impl Fn(&str, &Bound<'_, PyAny>) -> PyResult<T>,
+) -> PyResult<Vec<(String, T)>> {
+    obj.iter()
+        .map(|(key, value)| {
+            let name: String = key
+                .extract()
+                .map_err(|_| invalid(format!("`{arg}`: {keys} must be strings, got {key}")))?;
+            let read = read(&name, &value)?;
+            Ok((name, read))
+        })
+        .collect()
+}
+
 /// `parameters`: `{name: int | float}`.
 fn parameter_values(obj: &Bound<'_, PyDict>) -> PyResult<Vec<(String, ParameterValue)>> {
-    let mut out = Vec::with_capacity(obj.len());
-    for (key, value) in obj.iter() {
-        let name: String = key
-            .extract()
-            .map_err(|_| invalid(format!("`parameters`: names must be strings, got {key}")))?;
-        let parameter = if let Ok(integer) = value.extract::<i64>() {
-            ParameterValue::Int(i32::try_from(integer).map_err(|_| {
+    named_values("parameters", "names", obj, |name, value| {
+        if let Ok(integer) = value.extract::<i64>() {
+            let integer = i32::try_from(integer).map_err(|_| {
                 invalid(format!(
                     "`parameters`: {name} = {integer} does not fit an int32 parameter"
                 ))
-            })?)
-        } else if let Ok(float) = value.extract::<f64>() {
+            })?;
+            return Ok(ParameterValue::Int(integer));
+        }
+        if let Ok(float) = value.extract::<f64>() {
             let single = float as f32;
             if float.is_finite() && !single.is_finite() {
                 return Err(invalid(format!(
                     "`parameters`: {name} = {float} does not fit a float parameter (float32)"
                 )));
             }
-            ParameterValue::Float(single)
-        } else {
-            return Err(invalid(format!(
-                "`parameters`: {name}: expected an int (int32) or a float (float32), got {}",
-                value.repr()?
-            )));
-        };
-        out.push((name, parameter));
-    }
-    Ok(out)
+            return Ok(ParameterValue::Float(single));
+        }
+        Err(invalid(format!(
+            "`parameters`: {name}: expected an int (int32) or a float (float32), got {}",
+            value.repr()?
+        )))
+    })
 }
 
 /// `info`: `{key: str | int}`.
 fn info_values(obj: &Bound<'_, PyDict>) -> PyResult<Vec<(String, InfoData)>> {
-    let mut out = Vec::with_capacity(obj.len());
-    for (key, value) in obj.iter() {
-        let name: String = key
-            .extract()
-            .map_err(|_| invalid(format!("`info`: keys must be strings, got {key}")))?;
-        let data = if let Ok(text) = value.extract::<String>() {
-            InfoData::Text(text)
-        } else if let Ok(integer) = value.extract::<u32>() {
-            InfoData::Integer(integer)
-        } else {
-            return Err(invalid(format!(
-                "`info`: {name}: expected a str or an int 0 to 2^32 - 1 (uint32_t), got {}",
-                value.repr()?
-            )));
-        };
-        out.push((name, data));
-    }
-    Ok(out)
+    named_values("info", "keys", obj, |name, value| {
+        if let Ok(text) = value.extract::<String>() {
+            return Ok(InfoData::Text(text));
+        }
+        if let Ok(integer) = value.extract::<u32>() {
+            return Ok(InfoData::Integer(integer));
+        }
+        Err(invalid(format!(
+            "`info`: {name}: expected a str or an int 0 to 2^32 - 1 (uint32_t), got {}",
+            value.repr()?
+        )))
+    })
 }
 
 /// Writes a ULog file (`quadcart.px4.write_ulog`).

@@ -5,7 +5,7 @@ world z up; SI units; radians.
 """
 
 import os
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from typing import Any, ClassVar, Literal, TypedDict, final
 
 import numpy as np
@@ -447,22 +447,10 @@ class ParameterEkf:
     def parameter_names(self) -> list[str]:
         """Names of the estimated parameters."""
 
-def _identify(
-    vehicle: Vehicle,
-    t: ArrayLike,
-    gyro: ArrayLike,
-    accel: ArrayLike,
-    u_in: ArrayLike,
-    *,
-    commands: Literal["held", "issued"] = "held",
-    cart_angle: ArrayLike | None = None,
-    cart_rate: ArrayLike | None = None,
-    cart_acceleration: ArrayLike | None = None,
-    filter: object = None,
-    initial: _InitialParameters | None = None,
-) -> dict[str, Any]:
-    """The engine of :func:`quadcart.identify`: the fields of its
-    :class:`quadcart.Identification` as a dict."""
+_identify: Callable[..., dict[str, Any]]
+"""The engine of :func:`quadcart.identify` (``_identify(vehicle, t, gyro, accel, u_in, *, commands,
+cart_angle, cart_rate, cart_acceleration, filter, initial)``), whose signature that documents and
+checks: the fields of its :class:`quadcart.Identification` as a dict."""
 
 # ---- closed loop: controller, scenario, simulate --------------------------------
 
@@ -678,28 +666,10 @@ def _px4_airborne_window(
 ) -> tuple[float, float]:
     """``quadcart.px4.airborne_window`` over a loaded log's ``t`` (N,) and ``u_in`` (N, 4)."""
 
-def _px4_identify(
-    path: str | os.PathLike[str],
-    *,
-    vehicle: Vehicle | None = None,
-    window: tuple[float, float] | str | None,
-    min_command: float = 0.25,
-    hover_fraction: float = 0.95,
-    source: str = "auto",
-    motor_order: Sequence[int] | None = None,
-    pwm_limits: tuple[float, float] | None = None,
-    command_delay: float = 0.0,
-    commands: Literal["held", "issued"] = "held",
-    cart_angle: float | None = None,
-    mass: float | None = None,
-    time_constant: float | None = None,
-    frame: str | None = None,
-    estimate_all: bool = False,
-    filter: object = None,
-    initial: _InitialParameters | None = None,
-) -> tuple[dict[str, Any], str]:
-    """``quadcart.px4.identify``'s fields of a :class:`quadcart.Identification`
-    and the report text; ``window`` is required (``None`` is the whole log)."""
+_px4_identify: Callable[..., tuple[dict[str, Any], str]]
+"""The engine of ``quadcart.px4.identify``, whose keywords that documents and checks (``window`` is
+required here: ``None`` is the whole log): the fields of a :class:`quadcart.Identification` and the
+report text."""
 
 def _px4_write_ulog(
     path: str | os.PathLike[str],
