@@ -19,7 +19,7 @@ use std::path::PathBuf;
 
 use numpy::{PyArrayDescrMethods, PyReadonlyArrayDyn, PyUntypedArray, PyUntypedArrayMethods};
 use pyo3::prelude::*;
-use pyo3::types::{PyDict, PyList, PyString, PyTuple};
+use pyo3::types::{PyDict, PyString, PyTuple};
 use quadcart_core::ROTOR_COUNT;
 use quadcart_estimator::PARAMETER_NAMES;
 use quadcart_px4::commands::CommandSource;
@@ -32,7 +32,7 @@ use quadcart_px4::{
 use crate::arrays::{check_finite, read_rows_any, to_array};
 use crate::errors::{Px4Error as PyPx4Error, ResultExt, invalid, narrow};
 use crate::estimator::{
-    Settings, column, command_timing, config, estimates_dict, initial_parameters,
+    column, command_timing, filter_config, identification_dict, initial_parameters,
 };
 use crate::vehicle::PyVehicle;
 
@@ -220,23 +220,13 @@ fn log_dict<'py>(py: Python<'py>, log: &Px4Log) -> PyResult<Bound<'py, PyDict>> 
 }
 
 /// An identification as `quadcart.px4.identify` returns it.
-fn identification_dict<'py>(
+fn px4_identification_dict<'py>(
     py: Python<'py>,
     r: &Px4Identification,
 ) -> PyResult<Bound<'py, PyDict>> {
     let e = &r.estimates;
     let a = &r.assessment;
-    let (n, p) = (e.len(), e.names.len());
-    let d = PyDict::new(py);
-    d.set_item("names", PyList::new(py, &e.names)?)?;
-    d.set_item("parameters", to_array(py, &[n, p], e.parameters.clone())?)?;
-    d.set_item("std", to_array(py, &[n, p], e.std.clone())?)?;
-    d.set_item("omega", rows_array(py, &e.omega)?)?;
-    d.set_item("nis", to_array(py, &[n], e.nis.clone())?)?;
-    d.set_item("final", estimates_dict(py, &e.final_estimate)?)?;
-    d.set_item("downweighted", e.counts.downweighted)?;
-    d.set_item("bounded", e.counts.bounded)?;
-    d.set_item("warm_up", e.counts.warm_up)?;
+    let d = identification_dict(py, e)?;
     let log = &r.log;
     let t = &log.t[r.rows.clone()];
     d.set_item("t", to_array(py, &[t.len()], t.to_vec())?)?;
@@ -284,12 +274,6 @@ fn identification_dict<'py>(
 
     d.set_item("vehicle", Bound::new(py, PyVehicle::from_inner(r.vehicle))?)?;
     d.set_item("guess", by_name(py, &r.guess.to_array())?)?;
-    let frozen: Vec<&str> = PARAMETER_NAMES
-        .iter()
-        .zip(e.frozen)
-        .filter_map(|(name, f)| f.then_some(*name))
-        .collect();
-    d.set_item("frozen", PyList::new(py, frozen)?)?;
     d.set_item("geometry_source", log.geometry.source.to_string())?;
     d.set_item("px4_version", log.ulog.px4_version())?;
     Ok(d)
@@ -368,8 +352,8 @@ fn window<'py>(
 #[pyo3(name = "_px4_identify")]
 #[pyo3(signature = (
     path,
-    vehicle = None,
     *,
+    vehicle = None,
     window,
     min_command = 0.25,
     hover_fraction = 0.95,
@@ -383,20 +367,12 @@ fn window<'py>(
     time_constant = None,
     frame = None,
     estimate_all = false,
-    motor_model = "exact".to_owned(),
-    cart_aware = false,
-    process_noise = None,
-    measurement_noise = None,
-    initial_std = None,
+    filter = None,
     initial = None,
-    warm_start = None,
-    imu_position = None,
-    lever_arm = "full".to_owned(),
-    frozen = None,
 ))]
 #[allow(clippy::too_many_arguments)]
 #[pyo3(
-    text_signature = "(path, vehicle=None, *, window, min_command=0.25, hover_fraction=0.95, source=\"auto\", motor_order=None, pwm_limits=None, command_delay=0.0, commands=\"held\", cart_angle=None, mass=None, time_constant=None, frame=None, estimate_all=False, motor_model=\"exact\", cart_aware=False, process_noise=None, measurement_noise=None, initial_std=None, initial=None, warm_start=None, imu_position=None, lever_arm=\"full\", frozen=None)"
+    text_signature = "(path, *, vehicle=None, window, min_command=0.25, hover_fraction=0.95, source=\"auto\", motor_order=None, pwm_limits=None, command_delay=0.0, commands=\"held\", cart_angle=None, mass=None, time_constant=None, frame=None, estimate_all=False, filter=None, initial=None)"
 )]
 fn identify<'py>(
     py: Python<'py>,
@@ -415,16 +391,8 @@ fn identify<'py>(
     #[pyo3(from_py_with = crate::scalars::optional_real::time_constant)] time_constant: Option<f64>,
     #[pyo3(from_py_with = crate::scalars::optional_text::frame)] frame: Option<String>,
     #[pyo3(from_py_with = crate::scalars::flag::estimate_all)] estimate_all: bool,
-    #[pyo3(from_py_with = crate::scalars::text::motor_model)] motor_model: String,
-    #[pyo3(from_py_with = crate::scalars::flag::cart_aware)] cart_aware: bool,
-    process_noise: Option<&Bound<'py, PyAny>>,
-    measurement_noise: Option<&Bound<'py, PyAny>>,
-    initial_std: Option<&Bound<'py, PyAny>>,
+    filter: Option<&Bound<'py, PyAny>>,
     initial: Option<&Bound<'py, PyAny>>,
-    warm_start: Option<&Bound<'py, PyAny>>,
-    imu_position: Option<&Bound<'py, PyAny>>,
-    #[pyo3(from_py_with = crate::scalars::text::lever_arm)] lever_arm: String,
-    frozen: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<(Bound<'py, PyDict>, String)> {
     let run = || -> PyResult<(Bound<'py, PyDict>, String)> {
         let load = LoadArgs {
@@ -436,24 +404,17 @@ fn identify<'py>(
         }
         .options()?;
         let timing = command_timing(&commands)?;
-        let config = config(&Settings {
-            motor_model: &motor_model,
-            cart_aware,
-            process_noise,
-            measurement_noise,
-            initial_std,
-            warm_start,
-            imu_position,
-            lever_arm: &lever_arm,
-            frozen,
-        })?;
+        let config = filter_config(filter)?;
+        // `None` lets the log's EKF2_IMU_POS_X/Y/Z decide.
+        let imu_position_given = match filter.map(|f| f.cast::<PyDict>()) {
+            Some(Ok(d)) => d.contains("imu_position")?,
+            _ => false,
+        };
+        let imu_position = imu_position_given.then_some(config.imu_position);
         let cart_angle = cart_angle
             .map(|a| check_finite("cart_angle", a))
             .transpose()?;
         let vehicle = vehicle.map(|v| *v.get().inner());
-        // Parsed with the other filter settings; `None` lets the log's
-        // EKF2_IMU_POS_X/Y/Z decide.
-        let imu_position = imu_position.map(|_| config.imu_position);
         let mut options = IdentifyOptions {
             load,
             window: window_choice(window, min_command, hover_fraction)?,
@@ -482,7 +443,7 @@ fn identify<'py>(
             }
             (None, _) => py.detach(|| quadcart_px4::identify(&path, &options)).py()?,
         };
-        Ok((identification_dict(py, &result)?, result.to_string()))
+        Ok((px4_identification_dict(py, &result)?, result.to_string()))
     };
     run().map_err(|e| narrow::<PyPx4Error>(py, e))
 }
@@ -660,58 +621,67 @@ fn topic_data(index: usize, entry: &Bound<'_, PyAny>) -> PyResult<TopicData> {
     Ok(out)
 }
 
+/// The entries of the dict argument `arg` (`parameters`, `info`), each value
+/// read by `read(name, value)`; a key that is not a string is an error calling
+/// the keys `keys`.
+fn named_values<T>(
+    arg: &str,
+    keys: &str,
+    obj: &Bound<'_, PyDict>,
+    read: impl Fn(&str, &Bound<'_, PyAny>) -> PyResult<T>,
+) -> PyResult<Vec<(String, T)>> {
+    obj.iter()
+        .map(|(key, value)| {
+            let name: String = key
+                .extract()
+                .map_err(|_| invalid(format!("`{arg}`: {keys} must be strings, got {key}")))?;
+            let read = read(&name, &value)?;
+            Ok((name, read))
+        })
+        .collect()
+}
+
 /// `parameters`: `{name: int | float}`.
 fn parameter_values(obj: &Bound<'_, PyDict>) -> PyResult<Vec<(String, ParameterValue)>> {
-    let mut out = Vec::with_capacity(obj.len());
-    for (key, value) in obj.iter() {
-        let name: String = key
-            .extract()
-            .map_err(|_| invalid(format!("`parameters`: names must be strings, got {key}")))?;
-        let parameter = if let Ok(integer) = value.extract::<i64>() {
-            ParameterValue::Int(i32::try_from(integer).map_err(|_| {
+    named_values("parameters", "names", obj, |name, value| {
+        if let Ok(integer) = value.extract::<i64>() {
+            let integer = i32::try_from(integer).map_err(|_| {
                 invalid(format!(
                     "`parameters`: {name} = {integer} does not fit an int32 parameter"
                 ))
-            })?)
-        } else if let Ok(float) = value.extract::<f64>() {
+            })?;
+            return Ok(ParameterValue::Int(integer));
+        }
+        if let Ok(float) = value.extract::<f64>() {
             let single = float as f32;
             if float.is_finite() && !single.is_finite() {
                 return Err(invalid(format!(
                     "`parameters`: {name} = {float} does not fit a float parameter (float32)"
                 )));
             }
-            ParameterValue::Float(single)
-        } else {
-            return Err(invalid(format!(
-                "`parameters`: {name}: expected an int (int32) or a float (float32), got {}",
-                value.repr()?
-            )));
-        };
-        out.push((name, parameter));
-    }
-    Ok(out)
+            return Ok(ParameterValue::Float(single));
+        }
+        Err(invalid(format!(
+            "`parameters`: {name}: expected an int (int32) or a float (float32), got {}",
+            value.repr()?
+        )))
+    })
 }
 
 /// `info`: `{key: str | int}`.
 fn info_values(obj: &Bound<'_, PyDict>) -> PyResult<Vec<(String, InfoData)>> {
-    let mut out = Vec::with_capacity(obj.len());
-    for (key, value) in obj.iter() {
-        let name: String = key
-            .extract()
-            .map_err(|_| invalid(format!("`info`: keys must be strings, got {key}")))?;
-        let data = if let Ok(text) = value.extract::<String>() {
-            InfoData::Text(text)
-        } else if let Ok(integer) = value.extract::<u32>() {
-            InfoData::Integer(integer)
-        } else {
-            return Err(invalid(format!(
-                "`info`: {name}: expected a str or an int 0 to 2^32 - 1 (uint32_t), got {}",
-                value.repr()?
-            )));
-        };
-        out.push((name, data));
-    }
-    Ok(out)
+    named_values("info", "keys", obj, |name, value| {
+        if let Ok(text) = value.extract::<String>() {
+            return Ok(InfoData::Text(text));
+        }
+        if let Ok(integer) = value.extract::<u32>() {
+            return Ok(InfoData::Integer(integer));
+        }
+        Err(invalid(format!(
+            "`info`: {name}: expected a str or an int 0 to 2^32 - 1 (uint32_t), got {}",
+            value.repr()?
+        )))
+    })
 }
 
 /// Writes a ULog file (`quadcart.px4.write_ulog`).
