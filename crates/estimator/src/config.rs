@@ -450,6 +450,24 @@ impl Default for EkfConfig {
     }
 }
 
+/// The largest noise density or standard deviation a configuration may give
+/// (in its field's units: rad/s, m/s², m, or the relative units of a
+/// parameter's logarithm). A standard deviation of `e^1000` on a logarithm
+/// is no statement about a vehicle, and far larger ones overflow the
+/// variance (`1e300` squared is infinite) and turn the covariance into NaN.
+pub const MAX_STD: f64 = 1e3;
+
+fn at_most(value: f64, argument: &'static str) -> Result<(), EstimatorError> {
+    if value > MAX_STD {
+        return Err(EstimatorError::AboveMaximum {
+            argument,
+            value,
+            bound: MAX_STD,
+        });
+    }
+    Ok(())
+}
+
 fn non_negative(value: f64, argument: &'static str) -> Result<(), EstimatorError> {
     if !value.is_finite() {
         return Err(EstimatorError::NonFinite { argument });
@@ -468,6 +486,18 @@ fn positive(value: f64, argument: &'static str) -> Result<(), EstimatorError> {
         return Err(EstimatorError::NonPositive { argument, value });
     }
     Ok(())
+}
+
+/// A noise density: finite, not negative, at most [`MAX_STD`].
+fn density(value: f64, argument: &'static str) -> Result<(), EstimatorError> {
+    non_negative(value, argument)?;
+    at_most(value, argument)
+}
+
+/// A standard deviation: finite, positive, at most [`MAX_STD`].
+fn std_dev(value: f64, argument: &'static str) -> Result<(), EstimatorError> {
+    positive(value, argument)?;
+    at_most(value, argument)
 }
 
 fn above(value: f64, bound: f64, argument: &'static str) -> Result<(), EstimatorError> {
@@ -517,37 +547,38 @@ impl EkfConfig {
     /// Checks every number.
     ///
     /// # Errors
-    /// [`EstimatorError::NonFinite`], [`EstimatorError::Negative`] or
-    /// [`EstimatorError::NonPositive`] naming the field: process noise must be
-    /// finite and non-negative, measurement noise and initial standard
-    /// deviations finite and positive, the NIS threshold positive (infinity
+    /// [`EstimatorError::NonFinite`], [`EstimatorError::Negative`],
+    /// [`EstimatorError::NonPositive`] or [`EstimatorError::AboveMaximum`]
+    /// naming the field: process noise must be finite and non-negative,
+    /// measurement noise and initial standard deviations finite and positive,
+    /// all of them at most [`MAX_STD`], the NIS threshold positive (infinity
     /// allowed), the floor finite and non-negative, the IMU position finite.
     pub fn validate(&self) -> Result<(), EstimatorError> {
         let q = &self.process_noise;
-        non_negative(q.omega, "process_noise.omega")?;
-        non_negative(q.motor, "process_noise.motor")?;
-        non_negative(q.max_thrust_over_mass, "process_noise.max_thrust_over_mass")?;
-        non_negative(
+        density(q.omega, "process_noise.omega")?;
+        density(q.motor, "process_noise.motor")?;
+        density(q.max_thrust_over_mass, "process_noise.max_thrust_over_mass")?;
+        density(
             q.max_thrust_over_inertia,
             "process_noise.max_thrust_over_inertia",
         )?;
-        non_negative(q.max_torque_over_izz, "process_noise.max_torque_over_izz")?;
-        non_negative(q.cog_offset, "process_noise.cog_offset")?;
-        non_negative(q.motor_time_constant, "process_noise.motor_time_constant")?;
+        density(q.max_torque_over_izz, "process_noise.max_torque_over_izz")?;
+        density(q.cog_offset, "process_noise.cog_offset")?;
+        density(q.motor_time_constant, "process_noise.motor_time_constant")?;
         let r = &self.measurement_noise;
-        positive(r.gyro_std, "measurement_noise.gyro_std")?;
-        positive(r.accel_std, "measurement_noise.accel_std")?;
+        std_dev(r.gyro_std, "measurement_noise.gyro_std")?;
+        std_dev(r.accel_std, "measurement_noise.accel_std")?;
         let p = &self.initial_std;
-        positive(p.omega, "initial_std.omega")?;
-        positive(p.motor, "initial_std.motor")?;
-        positive(p.max_thrust_over_mass, "initial_std.max_thrust_over_mass")?;
-        positive(
+        std_dev(p.omega, "initial_std.omega")?;
+        std_dev(p.motor, "initial_std.motor")?;
+        std_dev(p.max_thrust_over_mass, "initial_std.max_thrust_over_mass")?;
+        std_dev(
             p.max_thrust_over_inertia,
             "initial_std.max_thrust_over_inertia",
         )?;
-        positive(p.max_torque_over_izz, "initial_std.max_torque_over_izz")?;
-        positive(p.cog_offset, "initial_std.cog_offset")?;
-        positive(p.motor_time_constant, "initial_std.motor_time_constant")?;
+        std_dev(p.max_torque_over_izz, "initial_std.max_torque_over_izz")?;
+        std_dev(p.cog_offset, "initial_std.cog_offset")?;
+        std_dev(p.motor_time_constant, "initial_std.motor_time_constant")?;
         let threshold = self.gating.nis_threshold;
         if threshold.is_nan() {
             return Err(EstimatorError::NonFinite {

@@ -87,6 +87,15 @@ pub enum EstimatorError {
         /// The bound it must exceed.
         bound: f64,
     },
+    /// A setting above its largest meaningful value.
+    AboveMaximum {
+        /// The field, e.g. `initial_std.motor_time_constant`.
+        argument: &'static str,
+        /// The rejected value.
+        value: f64,
+        /// The largest value allowed.
+        bound: f64,
+    },
     /// A name that is not one of [`PARAMETER_NAMES`], in a list of
     /// parameter names.
     UnknownParameter {
@@ -130,6 +139,7 @@ impl EstimatorError {
             | Self::Negative { argument, .. }
             | Self::OffsetOutOfRange { argument, .. }
             | Self::NotAbove { argument, .. }
+            | Self::AboveMaximum { argument, .. }
             | Self::UnknownParameter { argument, .. }
             | Self::LengthMismatch { argument, .. } => Some(argument),
             Self::InvalidTimeStep { .. } => Some("dt"),
@@ -184,6 +194,12 @@ impl fmt::Display for Reason<'_> {
             EstimatorError::NotAbove { value, bound, .. } => {
                 write!(f, "must be greater than {}, got {}", Sig(bound), Sig(value))
             }
+            EstimatorError::AboveMaximum { value, bound, .. } => write!(
+                f,
+                "must be at most {} (docs/limits.md), got {}",
+                Sig(bound),
+                Sig(value)
+            ),
             EstimatorError::UnknownParameter { position, .. } => {
                 write!(
                     f,

@@ -91,8 +91,8 @@ pub mod parameters;
 pub mod warm_start;
 
 pub use config::{
-    Bounds, EkfConfig, Gating, InitialStd, LeverArm, MeasurementNoise, MotorModel, ProcessNoise,
-    WarmStart,
+    Bounds, EkfConfig, Gating, InitialStd, LeverArm, MAX_STD, MeasurementNoise, MotorModel,
+    ProcessNoise, WarmStart,
 };
 pub use ekf::{Counts, Covariance, GateDecision, ParameterEkf, Phase, UpdateReport};
 pub use error::{Divergence, EstimatorError};

@@ -4,7 +4,8 @@ use nalgebra::{Vector3, Vector4};
 use quadcart_core::vehicle::VehicleFileError;
 use quadcart_core::{CoreError, Vehicle};
 use quadcart_estimator::{
-    CartKinematics, Divergence, EkfConfig, EstimatorError, Gating, ParameterEkf, Parameters,
+    CartKinematics, Divergence, EkfConfig, EstimatorError, Gating, MAX_STD, ParameterEkf,
+    Parameters,
 };
 
 const DT: f64 = 1.0 / 222.0;
@@ -317,6 +318,72 @@ fn invalid_settings_and_guesses_are_rejected_naming_the_field() {
             .starts_with("`cog_offset_y`: must lie strictly within ±0.25"),
         "{e}"
     );
+}
+
+#[test]
+fn noise_figures_and_standard_deviations_have_a_ceiling_at_which_the_filter_still_works() {
+    let vehicle = Vehicle::prometheus();
+    let mut c = EkfConfig::default();
+    c.initial_std.motor_time_constant = 1e300;
+    let e = ParameterEkf::new(&vehicle, c).unwrap_err();
+    assert_eq!(e.field(), Some("initial_std.motor_time_constant"));
+    assert_eq!(
+        e.to_string(),
+        "`initial_std.motor_time_constant`: must be at most 1000 (docs/limits.md), got 1e300"
+    );
+    let mut c = EkfConfig::default();
+    c.process_noise.omega = 2.0 * MAX_STD;
+    assert!(matches!(
+        ParameterEkf::new(&vehicle, c),
+        Err(EstimatorError::AboveMaximum {
+            argument: "process_noise.omega",
+            ..
+        })
+    ));
+    // At the ceiling every figure at once: each update either keeps the
+    // state and covariance finite or is undone as a divergence, never NaN.
+    let mut c = EkfConfig::default();
+    let q = &mut c.process_noise;
+    for x in [
+        &mut q.omega,
+        &mut q.motor,
+        &mut q.max_thrust_over_mass,
+        &mut q.max_thrust_over_inertia,
+        &mut q.max_torque_over_izz,
+        &mut q.cog_offset,
+        &mut q.motor_time_constant,
+    ] {
+        *x = MAX_STD;
+    }
+    let p = &mut c.initial_std;
+    for x in [
+        &mut p.omega,
+        &mut p.motor,
+        &mut p.max_thrust_over_mass,
+        &mut p.max_thrust_over_inertia,
+        &mut p.max_torque_over_izz,
+        &mut p.cog_offset,
+        &mut p.motor_time_constant,
+    ] {
+        *x = MAX_STD;
+    }
+    c.measurement_noise.gyro_std = MAX_STD;
+    c.measurement_noise.accel_std = MAX_STD;
+    let mut ekf = ParameterEkf::new(&vehicle, c).unwrap();
+    let u = Vector4::new(0.75, 0.75, 0.58, 0.58);
+    for k in 0..2000 {
+        let g = Vector3::new(0.01 * f64::from(k % 7), -0.02, 0.01);
+        match ekf.update(&g, 9.8, &u, DT, None) {
+            Ok(_) | Err(EstimatorError::Diverged { .. }) => {}
+            Err(other) => panic!("step {k}: {other}"),
+        }
+        let estimate = format!("{:?}", ekf.estimate());
+        assert!(
+            !estimate.contains("NaN") && !estimate.contains("inf"),
+            "step {k}: {estimate}"
+        );
+        assert!(ekf.covariance().iter().all(|x| x.is_finite()), "step {k}");
+    }
 }
 
 #[test]
