@@ -38,6 +38,14 @@ _DOMAINS: tuple[tuple[str, str], ...] = (
     ("excitation", "unit"),
     # Rule 3: a warm start of duration 0 is documented: it disables the warm start.
     ("warm_start.duration", "off_at_zero"),
+    # The filter's settings (EkfConfig, docs/scenario.md): process noise may be
+    # zero, standard deviations may not; a NIS threshold of inf is documented
+    # (every update applied in full).
+    ("process_noise.", "nonneg"),
+    ("measurement_noise.", "positive"),
+    ("initial_std.", "positive"),
+    ("covariance_floor", "nonneg"),
+    ("gating.nis_threshold", "off_at_inf"),
     ("mass", "positive"),
     ("max_thrust", "positive"),
     ("max_torque", "positive"),
@@ -88,7 +96,8 @@ def field_parts(path: Path) -> tuple[str, ...]:
 
 def domain(path: Path) -> str:
     """The documented domain of a numeric field: any, positive, nonneg, unit,
-    or off_at_zero (nonneg, and 0 is a documented setting that must work)."""
+    off_at_zero (nonneg, and 0 is a documented setting that must work) or
+    off_at_inf (positive, and inf is a documented setting that must work)."""
     text = show(path)
     for pattern, dom in _DOMAINS:
         if pattern.endswith(".") and f"{pattern}" in f".{text}" or text.endswith(pattern):
@@ -98,10 +107,10 @@ def domain(path: Path) -> str:
 
 def _number_bads(path: Path) -> list[Bad]:
     dom = domain(path)
-    positive, signed = dom == "positive", dom == "any"
+    positive, signed = dom in ("positive", "off_at_inf"), dom == "any"
     return [
         Bad("nan", float("nan")),
-        Bad("inf", float("inf")),
+        Bad("inf", float("inf"), "finite" if dom == "off_at_inf" else "error"),
         Bad("-inf", float("-inf")),
         Bad("huge", 1e300, "error" if dom == "unit" else "either"),
         Bad("tiny", 1e-300, "either"),

@@ -373,16 +373,22 @@ pub struct EkfConfig {
     /// flies. Without a cart both modes are the same.
     pub cart_aware: bool,
     /// Process noise `Q`.
+    #[cfg_attr(feature = "serde", serde(deserialize_with = "table::deserialize"))]
     pub process_noise: ProcessNoise,
     /// Measurement noise `R`.
+    #[cfg_attr(feature = "serde", serde(deserialize_with = "table::deserialize"))]
     pub measurement_noise: MeasurementNoise,
     /// Initial standard deviations `P₀`.
+    #[cfg_attr(feature = "serde", serde(deserialize_with = "table::deserialize"))]
     pub initial_std: InitialStd,
     /// Robust weighting of large innovations.
+    #[cfg_attr(feature = "serde", serde(deserialize_with = "table::deserialize"))]
     pub gating: Gating,
     /// The warm start.
+    #[cfg_attr(feature = "serde", serde(deserialize_with = "table::deserialize"))]
     pub warm_start: WarmStart,
     /// Physical bounds on the estimates.
+    #[cfg_attr(feature = "serde", serde(deserialize_with = "table::deserialize"))]
     pub bounds: Bounds,
     /// The parameters the filter does not estimate, in [`PARAMETER_NAMES`]
     /// order ([`EkfConfig::frozen_from_names`] builds it from names). A
@@ -601,11 +607,19 @@ impl EkfConfig {
         let b = &self.bounds;
         above(b.factor, 1.0, "bounds.factor")?;
         positive(b.min_time_constant, "bounds.min_time_constant")?;
-        above(
-            b.max_time_constant,
-            b.min_time_constant,
-            "bounds.max_time_constant",
-        )?;
+        if !b.max_time_constant.is_finite() {
+            return Err(EstimatorError::NonFinite {
+                argument: "bounds.max_time_constant",
+            });
+        }
+        if b.max_time_constant <= b.min_time_constant {
+            return Err(EstimatorError::NotAboveField {
+                argument: "bounds.max_time_constant",
+                value: b.max_time_constant,
+                other: "bounds.min_time_constant",
+                bound: b.min_time_constant,
+            });
+        }
         non_negative(self.covariance_floor, "covariance_floor")?;
         if !self.imu_position.iter().all(|x| x.is_finite()) {
             return Err(EstimatorError::NonFinite {
@@ -687,5 +701,45 @@ mod frozen_names {
         deserializer: D,
     ) -> Result<[bool; PARAMETER_COUNT], D::Error> {
         deserializer.deserialize_seq(Names)
+    }
+}
+
+/// A nested table of [`EkfConfig`] (`process_noise = { omega = 1e-4 }`) read
+/// as a map only: serde's derive would also take a list, positionally
+/// (`process_noise = [1e-4]`), which neither a file nor a dict ever means.
+#[cfg(feature = "serde")]
+mod table {
+    use serde::de::{Deserialize, Deserializer, Visitor};
+
+    pub(super) fn deserialize<'de, D: Deserializer<'de>, T: Deserialize<'de>>(
+        deserializer: D,
+    ) -> Result<T, D::Error> {
+        T::deserialize(MapOnly(deserializer))
+    }
+
+    /// Forwards everything to the wrapped deserializer, a struct as a map.
+    struct MapOnly<D>(D);
+
+    impl<'de, D: Deserializer<'de>> Deserializer<'de> for MapOnly<D> {
+        type Error = D::Error;
+
+        fn deserialize_any<V: Visitor<'de>>(self, visitor: V) -> Result<V::Value, D::Error> {
+            self.0.deserialize_any(visitor)
+        }
+
+        fn deserialize_struct<V: Visitor<'de>>(
+            self,
+            _name: &'static str,
+            _fields: &'static [&'static str],
+            visitor: V,
+        ) -> Result<V::Value, D::Error> {
+            self.0.deserialize_map(visitor)
+        }
+
+        serde::forward_to_deserialize_any! {
+            bool i8 i16 i32 i64 i128 u8 u16 u32 u64 u128 f32 f64 char str string
+            bytes byte_buf option unit unit_struct newtype_struct seq tuple
+            tuple_struct map enum identifier ignored_any
+        }
     }
 }

@@ -87,6 +87,17 @@ pub enum EstimatorError {
         /// The bound it must exceed.
         bound: f64,
     },
+    /// A setting not greater than another one that it must exceed.
+    NotAboveField {
+        /// The field, e.g. `bounds.max_time_constant`.
+        argument: &'static str,
+        /// The rejected value.
+        value: f64,
+        /// The field it must exceed, e.g. `bounds.min_time_constant`.
+        other: &'static str,
+        /// That field's value.
+        bound: f64,
+    },
     /// A setting above its largest meaningful value.
     AboveMaximum {
         /// The field, e.g. `initial_std.motor_time_constant`.
@@ -140,6 +151,7 @@ impl EstimatorError {
             | Self::OffsetOutOfRange { argument, .. }
             | Self::NotAbove { argument, .. }
             | Self::AboveMaximum { argument, .. }
+            | Self::NotAboveField { argument, .. }
             | Self::UnknownParameter { argument, .. }
             | Self::LengthMismatch { argument, .. } => Some(argument),
             Self::InvalidTimeStep { .. } => Some("dt"),
@@ -194,6 +206,17 @@ impl fmt::Display for Reason<'_> {
             EstimatorError::NotAbove { value, bound, .. } => {
                 write!(f, "must be greater than {}, got {}", Sig(bound), Sig(value))
             }
+            EstimatorError::NotAboveField {
+                value,
+                other,
+                bound,
+                ..
+            } => write!(
+                f,
+                "must be greater than `{other}` ({}), got {}",
+                Sig(bound),
+                Sig(value)
+            ),
             EstimatorError::AboveMaximum { value, bound, .. } => write!(
                 f,
                 "must be at most {} (docs/limits.md), got {}",

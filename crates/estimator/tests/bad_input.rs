@@ -281,7 +281,7 @@ fn invalid_settings_and_guesses_are_rejected_naming_the_field() {
     c.bounds.max_time_constant = 1e-4;
     assert_eq!(
         ParameterEkf::new(&vehicle, c).unwrap_err().to_string(),
-        "`bounds.max_time_constant`: must be greater than 0.001, got 0.0001"
+        "`bounds.max_time_constant`: must be greater than `bounds.min_time_constant` (0.001), got 0.0001"
     );
     let mut c = EkfConfig::default();
     c.bounds.factor = 0.5;
