@@ -321,6 +321,12 @@ fn the_filters_fields_are_checked_by_the_filter_and_named() {
             "imu_position = [0.0, 0.0, 0.1]\n",
             "`estimator.imu_position`",
         ),
+        // A list where a table belongs is not read positionally.
+        ("process_noise = [1e-4]\n", "expected struct ProcessNoise"),
+        (
+            "bounds = { min_time_constant = 5.0 }\n",
+            "`bounds.min_time_constant` (5)",
+        ),
     ];
     for (table, expected) in cases {
         let e = error_of(&format!("{MINIMAL}[estimator]\n{table}")).to_string();
