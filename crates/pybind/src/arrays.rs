@@ -8,7 +8,7 @@
 //! refused by name rather than converted.
 
 use numpy::ndarray::{ArrayD, IxDyn};
-use numpy::{AllowTypeChange, IntoPyArray, PyArrayDyn, PyArrayLikeDyn};
+use numpy::{AllowTypeChange, Element, IntoPyArray, PyArrayDyn, PyArrayLikeDyn};
 use pyo3::prelude::*;
 use pyo3::types::{PyBool, PyFloat, PyInt};
 
@@ -193,12 +193,13 @@ pub(crate) fn check_finite(name: &str, value: f64) -> PyResult<f64> {
     }
 }
 
-/// A float64 array of the given shape holding `data` in row-major order.
-pub(crate) fn to_array<'py>(
+/// An array of the given shape holding `data` in row-major order: float64
+/// for numbers, numpy's bool for flags (a mask is a bool array everywhere).
+pub(crate) fn to_array<'py, T: Element>(
     py: Python<'py>,
     shape: &[usize],
-    data: Vec<f64>,
-) -> PyResult<NdArray<'py>> {
+    data: Vec<T>,
+) -> PyResult<Bound<'py, PyArrayDyn<T>>> {
     let array = ArrayD::from_shape_vec(IxDyn(shape), data)
         .map_err(|err| invalid(format!("internal error: result shape: {err}")))?;
     Ok(array.into_pyarray(py))
@@ -219,4 +220,16 @@ pub(crate) fn rows_to_array<'py>(
     }
     shape.extend_from_slice(trailing);
     to_array(py, &shape, data)
+}
+
+/// An instance of the named result `class` of `quadcart._results` (a
+/// `typing.NamedTuple`, so a tuple to old code) built from `fields`.
+pub(crate) fn named<'py>(
+    py: Python<'py>,
+    class: &str,
+    fields: impl pyo3::call::PyCallArgs<'py>,
+) -> PyResult<Bound<'py, PyAny>> {
+    py.import("quadcart._results")?
+        .getattr(class)?
+        .call1(fields)
 }

@@ -8,16 +8,14 @@
 use nalgebra::Vector3;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
-use quadcart_control::config::MAX_MAGNITUDE;
-use quadcart_control::{Command, Controller, ControllerConfig, Gains, Observation};
+use quadcart_control::{Command, ControlError, Controller, ControllerConfig, Gains, Observation};
 use quadcart_core::Quaternion;
 use quadcart_core::cart::CartKinematics;
-use quadcart_core::error::Sig;
 use quadcart_core::flatness::FlatOutput;
 
 use crate::arrays::{NdArray, read_scalar, read_vector, to_array};
 use crate::dicts::from_dict;
-use crate::errors::{ResultExt, invalid, narrow};
+use crate::errors::{RaisePy, ResultExt, invalid, invalid_field, narrow};
 use crate::simulate::check_keys;
 use crate::vehicle::PyVehicle;
 
@@ -100,18 +98,25 @@ fn read_reference(obj: &Bound<'_, PyAny>) -> PyResult<FlatOutput> {
     })
 }
 
-/// A cart argument of `Controller.command` within the controller's bound on
-/// its inputs ([`MAX_MAGNITUDE`]), named as Python spells it (the
-/// controller's own error would say `cart.angle`).
-fn cart_input(name: &str, value: f64) -> PyResult<f64> {
-    if value.abs() <= MAX_MAGNITUDE {
-        return Ok(value);
-    }
-    Err(invalid(format!(
-        "`{name}`: must be finite and within ±{} (docs/limits.md), got {}",
-        Sig(MAX_MAGNITUDE),
-        Sig(value)
-    )))
+/// The controller's error about an input of `Controller.command`, naming the
+/// input as Python spells it: its `cart.rate` is the argument `cart_rate`,
+/// `observation.velocity` is `state['velocity']`, `reference.jerk` is
+/// `reference['jerk']`. The bounds themselves are the controller's
+/// (`quadcart_control::config::MAX_MAGNITUDE`).
+fn command_error(error: ControlError) -> PyErr {
+    let Some(field) = error.field() else {
+        return error.into_py_err();
+    };
+    let name = if let Some(rest) = field.strip_prefix("cart.") {
+        format!("cart_{rest}")
+    } else if let Some(rest) = field.strip_prefix("observation.") {
+        format!("state['{rest}']")
+    } else if let Some(rest) = field.strip_prefix("reference.") {
+        format!("reference['{rest}']")
+    } else {
+        return error.into_py_err();
+    };
+    invalid_field(&name, format!("`{name}`: {}", error.reason()))
 }
 
 #[pymethods]
@@ -162,7 +167,7 @@ impl PyController {
     /// `acceleration`, `jerk`, `snap` and `yaw`, `yaw_rate`,
     /// `yaw_acceleration` (0 when absent); the cart's angle (rad),
     /// rate (rad/s) and acceleration (rad/s²).
-    #[pyo3(signature = (state, reference, cart_angle = 0.0, *, cart_rate = 0.0, cart_acceleration = 0.0))]
+    #[pyo3(signature = (state, reference, *, cart_angle = 0.0, cart_rate = 0.0, cart_acceleration = 0.0))]
     fn command<'py>(
         &mut self,
         py: Python<'py>,
@@ -176,14 +181,14 @@ impl PyController {
             let observation = read_state(state)?;
             let reference = read_reference(reference)?;
             let cart = CartKinematics {
-                angle: cart_input("cart_angle", cart_angle)?,
-                rate: cart_input("cart_rate", cart_rate)?,
-                acceleration: cart_input("cart_acceleration", cart_acceleration)?,
+                angle: cart_angle,
+                rate: cart_rate,
+                acceleration: cart_acceleration,
             };
             let command = self
                 .inner
                 .track(&observation, &reference, &cart, self.period)
-                .py()?;
+                .map_err(command_error)?;
             self.last = Some(command);
             to_array(py, &[4], command.u_in.iter().copied().collect())
         };

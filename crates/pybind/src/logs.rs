@@ -2,7 +2,8 @@
 //! through the Rust reader of `quadcart-sim` (no Python MCAP dependency).
 //!
 //! Each topic becomes a dict with `t` (log time, s) and one array per field
-//! of its JSON messages: numbers and booleans give `(N,)`, number lists
+//! of its JSON messages: numbers give float64 `(N,)` and booleans bool
+//! `(N,)` (as `FlightResult.saturated`), number lists
 //! `(N, k)`, `{x, y, z}` objects `(N, 3)`, quaternions `{x, y, z, w}` `(N, 4)`
 //! in quadcart's `[w, x, y, z]` order, `{roll, pitch, yaw}` `(N, 3)`; other
 //! objects and lists of objects are flattened with dotted keys
@@ -27,6 +28,8 @@ struct Column {
     data: Vec<f64>,
     rows: usize,
     consistent: bool,
+    /// Every value so far was a JSON boolean: the column is a bool array.
+    flags: bool,
 }
 
 /// The numbers of `value` if it is a vector-like leaf, in quadcart's order.
@@ -60,9 +63,9 @@ fn leaf(value: &Value) -> Option<Vec<f64>> {
 }
 
 /// Adds the fields of `value` under `prefix` to `out`.
-fn flatten(prefix: &str, value: &Value, out: &mut Vec<(String, Vec<f64>)>) {
+fn flatten(prefix: &str, value: &Value, out: &mut Vec<(String, Vec<f64>, bool)>) {
     if let Some(numbers) = leaf(value) {
-        out.push((prefix.to_owned(), numbers));
+        out.push((prefix.to_owned(), numbers, value.is_boolean()));
         return;
     }
     let join = |key: &str| {
@@ -126,13 +129,15 @@ fn read_log<'py>(
         times.push(m.time_s());
         let mut fields = Vec::new();
         flatten("", &json, &mut fields);
-        for (name, numbers) in fields {
+        for (name, numbers, flag) in fields {
             let column = columns.entry(name).or_insert_with(|| Column {
                 width: numbers.len(),
                 data: Vec::new(),
                 rows: row,
                 consistent: row == 0,
+                flags: true,
             });
+            column.flags &= flag;
             if column.rows != row || column.width != numbers.len() {
                 column.consistent = false;
             }
@@ -154,7 +159,12 @@ fn read_log<'py>(
             } else {
                 vec![n, c.width]
             };
-            d.set_item(name, to_array(py, &shape, c.data)?)?;
+            if c.flags {
+                let flags = c.data.iter().map(|x| *x != 0.0).collect();
+                d.set_item(name, to_array::<bool>(py, &shape, flags)?)?;
+            } else {
+                d.set_item(name, to_array(py, &shape, c.data)?)?;
+            }
         }
         out.set_item(topic, d)?;
     }

@@ -11,7 +11,7 @@ use quadcart_planner::{
 use pyo3::types::PyDict;
 use quadcart_planner::feasibility::{FeasibilityLimits, check_samples_per_segment};
 
-use crate::arrays::{NdArray, float_array, float_text, read_rows, shape_text, to_array};
+use crate::arrays::{NdArray, float_array, float_text, named, read_rows, shape_text, to_array};
 use crate::errors::{PlanError as PyPlanError, RaisePy, ResultExt, invalid, narrow};
 use crate::signals::SignalWatch;
 use crate::simulate::cart_profile;
@@ -173,13 +173,22 @@ impl From<Trajectory> for PyTrajectory {
 }
 
 impl PyTrajectory {
-    /// Times from a number or a 1-D array, and whether it was a number.
-    fn times(t: &Bound<'_, PyAny>) -> PyResult<(Vec<f64>, bool)> {
-        let (shape, data) = any_array("t", t)?;
-        if shape.is_empty() {
-            return Ok((data, true));
-        }
-        Ok((vector("t", t, None)?, false))
+    /// The arguments of `sample` and `sample_yaw`: times from a number or a
+    /// 1-D array, whether it was a number, and the derivative as a count.
+    fn times(
+        py: Python<'_>,
+        t: &Bound<'_, PyAny>,
+        derivative: i64,
+    ) -> PyResult<(Vec<f64>, bool, usize)> {
+        let read = || -> PyResult<(Vec<f64>, bool)> {
+            let (shape, data) = any_array("t", t)?;
+            if shape.is_empty() {
+                return Ok((data, true));
+            }
+            Ok((vector("t", t, None)?, false))
+        };
+        let (times, single) = read().map_err(|e| narrow::<PyPlanError>(py, e))?;
+        Ok((times, single, count("derivative", derivative)?))
     }
 }
 
@@ -187,15 +196,14 @@ impl PyTrajectory {
 impl PyTrajectory {
     /// Derivative `derivative` of the position at times `t` (s): `(N, 3)`, or
     /// `(3,)` for a single number.
-    #[pyo3(signature = (t, derivative = 0))]
+    #[pyo3(signature = (t, *, derivative = 0))]
     fn sample<'py>(
         &self,
         py: Python<'py>,
         t: &Bound<'py, PyAny>,
         #[pyo3(from_py_with = crate::scalars::integer::derivative)] derivative: i64,
     ) -> PyResult<NdArray<'py>> {
-        let (times, single) = Self::times(t).map_err(|e| narrow::<PyPlanError>(py, e))?;
-        let derivative = count("derivative", derivative)?;
+        let (times, single, derivative) = Self::times(py, t, derivative)?;
         let points = py.detach(|| self.inner.sample(&times, derivative)).py()?;
         let data: Vec<f64> = points.iter().flat_map(|p| p.iter().copied()).collect();
         if single {
@@ -207,15 +215,14 @@ impl PyTrajectory {
 
     /// Derivative `derivative` of yaw at times `t` (rad/sʳ): `(N,)`, or `(1,)` for
     /// a number. Zero when no yaw was planned.
-    #[pyo3(signature = (t, derivative = 0))]
+    #[pyo3(signature = (t, *, derivative = 0))]
     fn sample_yaw<'py>(
         &self,
         py: Python<'py>,
         t: &Bound<'py, PyAny>,
         #[pyo3(from_py_with = crate::scalars::integer::derivative)] derivative: i64,
     ) -> PyResult<NdArray<'py>> {
-        let (times, _) = Self::times(t).map_err(|e| narrow::<PyPlanError>(py, e))?;
-        let derivative = count("derivative", derivative)?;
+        let (times, _, derivative) = Self::times(py, t, derivative)?;
         let values = times
             .iter()
             .map(|t| self.inner.yaw(*t, derivative))
@@ -310,7 +317,7 @@ impl PyTrajectory {
 
     /// How far the trajectory leaves its corridors on a grid of
     /// `samples_per_segment` points per segment, m (0 when inside).
-    #[pyo3(signature = (samples_per_segment = 1000))]
+    #[pyo3(signature = (*, samples_per_segment = 1000))]
     fn max_corridor_violation(
         &self,
         py: Python<'_>,
@@ -326,7 +333,7 @@ impl PyTrajectory {
     /// per-rotor thrust within `[0, max_thrust]` (through the flatness map, with the
     /// cart following `cart`) and `|ω|` within `max_body_rate` (rad/s), checked on
     /// `samples_per_segment` samples per segment with the worst violation refined.
-    #[pyo3(signature = (vehicle, cart = None, *, max_body_rate = 6.0, samples_per_segment = 100))]
+    #[pyo3(signature = (vehicle, *, cart = None, max_body_rate = 6.0, samples_per_segment = 100))]
     fn check_feasibility<'py>(
         &self,
         py: Python<'py>,
@@ -362,9 +369,13 @@ impl PyTrajectory {
             }
         };
         d.set_item("worst", worst)?;
-        d.set_item("min_rotor_thrust", report.min_rotor_thrust)?;
-        d.set_item("max_rotor_thrust", report.max_rotor_thrust)?;
-        d.set_item("max_body_rate", report.max_body_rate)?;
+        for (key, extreme) in [
+            ("min_rotor_thrust", report.min_rotor_thrust),
+            ("max_rotor_thrust", report.max_rotor_thrust),
+        ] {
+            d.set_item(key, named(py, "RotorExtreme", extreme)?)?;
+        }
+        d.set_item("max_body_rate", named(py, "Extreme", report.max_body_rate)?)?;
         let mins: Vec<f64> = report.rotor_thrusts.iter().map(|r| r.min.0).collect();
         let maxs: Vec<f64> = report.rotor_thrusts.iter().map(|r| r.max.0).collect();
         d.set_item("rotor_thrust_min", to_array(py, &[mins.len()], mins)?)?;

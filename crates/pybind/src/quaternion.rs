@@ -87,6 +87,21 @@ pub fn quat_multiply<'py>(
     rows_to_array(py, single, n, &[4], data.map_err(invalid)?)
 }
 
+/// `f` of every quaternion of the argument `q` (`(4,)` or `(N, 4)`, each
+/// normalised first, a zero one an error), `W` numbers each of shape
+/// `trailing`; computed without the GIL.
+fn map_unit<'py, const W: usize>(
+    py: Python<'py>,
+    q: &Bound<'py, PyAny>,
+    trailing: &[usize],
+    f: impl Fn(&Quaternion) -> [f64; W] + Send + Sync,
+) -> PyResult<NdArray<'py>> {
+    let rows = read_rows::<4>("q", q)?;
+    let unit = unit_rows("q", &rows)?;
+    let data = py.detach(|| unit.iter().flat_map(&f).collect());
+    rows_to_array(py, rows.single, unit.len(), trailing, data)
+}
+
 /// Body-to-world rotation matrices `R(q)`, `(N, 3, 3)`: `v_world = R v_body`.
 ///
 /// Each quaternion is normalised first; a zero quaternion is an error.
@@ -95,21 +110,10 @@ pub fn quat_to_rotation_matrix<'py>(
     py: Python<'py>,
     q: &Bound<'py, PyAny>,
 ) -> PyResult<NdArray<'py>> {
-    let rows = read_rows::<4>("q", q)?;
-    let unit = unit_rows("q", &rows)?;
-    let data = py.detach(|| {
-        let mut out = Vec::with_capacity(9 * unit.len());
-        for q in &unit {
-            let r = q.rotation_matrix();
-            for i in 0..3 {
-                for j in 0..3 {
-                    out.push(r[(i, j)]);
-                }
-            }
-        }
-        out
-    });
-    rows_to_array(py, rows.single, unit.len(), &[3, 3], data)
+    map_unit::<9>(py, q, &[3, 3], |q| {
+        let r = q.rotation_matrix();
+        core::array::from_fn(|k| r[(k / 3, k % 3)])
+    })
 }
 
 /// Quaternions from ZYX Euler angles `[roll, pitch, yaw]` (radians), `(N, 4)`.
@@ -131,17 +135,10 @@ pub fn euler_to_quat<'py>(py: Python<'py>, euler: &Bound<'py, PyAny>) -> PyResul
 /// Each quaternion is normalised first; a zero quaternion is an error.
 #[pyfunction]
 pub fn quat_to_euler<'py>(py: Python<'py>, q: &Bound<'py, PyAny>) -> PyResult<NdArray<'py>> {
-    let rows = read_rows::<4>("q", q)?;
-    let unit = unit_rows("q", &rows)?;
-    let data = py.detach(|| {
-        let mut out = Vec::with_capacity(3 * unit.len());
-        for q in &unit {
-            let e = q.to_euler_zyx();
-            out.extend_from_slice(&[e[0], e[1], e[2]]);
-        }
-        out
-    });
-    rows_to_array(py, rows.single, unit.len(), &[3], data)
+    map_unit(py, q, &[3], |q| {
+        let e = q.to_euler_zyx();
+        [e[0], e[1], e[2]]
+    })
 }
 
 /// Adds the quaternion helpers to the module.

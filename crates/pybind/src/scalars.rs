@@ -39,6 +39,17 @@ fn has_dtype_kind(obj: &Bound<'_, PyAny>, kinds: &[char]) -> bool {
         .is_ok_and(|kind| kinds.contains(&kind))
 }
 
+/// `Ok` if `accepted`, else a `QuadcartError` `` `name`: expected {what}, got {type} ``.
+fn expect(accepted: bool, name: &str, what: &str, obj: &Bound<'_, PyAny>) -> PyResult<()> {
+    if accepted {
+        return Ok(());
+    }
+    Err(invalid(format!(
+        "`{name}`: expected {what}, got {}",
+        type_name(obj)
+    )))
+}
+
 /// Reads a real number: a Python `float` or `int`, or a numpy float or
 /// integer scalar. Booleans and everything else are a `QuadcartError` naming
 /// `name`.
@@ -46,12 +57,7 @@ pub(crate) fn real(name: &str, obj: &Bound<'_, PyAny>) -> PyResult<f64> {
     let numeric = obj.is_instance_of::<PyFloat>()
         || (obj.is_instance_of::<PyInt>() && !obj.is_instance_of::<PyBool>())
         || has_dtype_kind(obj, &['f', 'i', 'u']);
-    if !numeric {
-        return Err(invalid(format!(
-            "`{name}`: expected a real number (float or int), got {}",
-            type_name(obj)
-        )));
-    }
+    expect(numeric, name, "a real number (float or int)", obj)?;
     obj.extract::<f64>()
         .map_err(|err| invalid(format!("`{name}`: expected a real number ({err})")))
 }
@@ -62,47 +68,29 @@ pub(crate) fn real(name: &str, obj: &Bound<'_, PyAny>) -> PyResult<f64> {
 pub(crate) fn integer(name: &str, obj: &Bound<'_, PyAny>) -> PyResult<i64> {
     let integral = (obj.is_instance_of::<PyInt>() && !obj.is_instance_of::<PyBool>())
         || has_dtype_kind(obj, &['i', 'u']);
-    if !integral {
-        return Err(invalid(format!(
-            "`{name}`: expected an integer, got {}",
-            type_name(obj)
-        )));
-    }
+    expect(integral, name, "an integer", obj)?;
     obj.extract::<i64>()
         .map_err(|_| invalid(format!("`{name}`: {obj} does not fit in 64 bits")))
 }
 
 /// Reads a string (a Python `str`; bytes are refused, not decoded).
 pub(crate) fn text(name: &str, obj: &Bound<'_, PyAny>) -> PyResult<String> {
-    if !obj.is_instance_of::<PyString>() {
-        return Err(invalid(format!(
-            "`{name}`: expected a string, got {}",
-            type_name(obj)
-        )));
-    }
+    expect(obj.is_instance_of::<PyString>(), name, "a string", obj)?;
     obj.extract::<String>()
 }
 
 /// Reads a flag: `True` or `False` (or a numpy boolean), never 0, 1 or a string.
 pub(crate) fn flag(name: &str, obj: &Bound<'_, PyAny>) -> PyResult<bool> {
-    if obj.is_instance_of::<PyBool>() || has_dtype_kind(obj, &['b']) {
-        return obj.extract::<bool>();
-    }
-    Err(invalid(format!(
-        "`{name}`: expected True or False, got {}",
-        type_name(obj)
-    )))
+    let boolean = obj.is_instance_of::<PyBool>() || has_dtype_kind(obj, &['b']);
+    expect(boolean, name, "True or False", obj)?;
+    obj.extract::<bool>()
 }
 
 /// Reads a file path: a `str` or an `os.PathLike` (`pathlib.Path`).
 pub(crate) fn path(name: &str, obj: &Bound<'_, PyAny>) -> PyResult<PathBuf> {
-    if obj.is_instance_of::<PyString>() || obj.hasattr("__fspath__")? {
-        return obj.extract::<PathBuf>();
-    }
-    Err(invalid(format!(
-        "`{name}`: expected a path (str or os.PathLike), got {}",
-        type_name(obj)
-    )))
+    let path_like = obj.is_instance_of::<PyString>() || obj.hasattr("__fspath__")?;
+    expect(path_like, name, "a path (str or os.PathLike)", obj)?;
+    obj.extract::<PathBuf>()
 }
 
 /// Reads the argument `vehicle`: a `quadcart.Vehicle`.

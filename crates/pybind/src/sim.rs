@@ -241,12 +241,12 @@ impl PyFlightResult {
     }
 
     /// `(N,)` values of `f(sample)`.
-    fn scalar_column<'py>(
+    fn scalar_column<'py, T: numpy::Element>(
         &self,
         py: Python<'py>,
-        f: impl Fn(&quadcart_sim::Sample) -> f64,
-    ) -> PyResult<NdArray<'py>> {
-        let data: Vec<f64> = self.flight.samples.iter().map(f).collect();
+        f: impl Fn(&quadcart_sim::Sample) -> T,
+    ) -> PyResult<Bound<'py, numpy::PyArrayDyn<T>>> {
+        let data: Vec<T> = self.flight.samples.iter().map(f).collect();
         to_array(py, &[self.flight.len()], data)
     }
 
@@ -316,10 +316,10 @@ impl PyFlightResult {
         self.column(py, |s| s.command.u_in.into())
     }
 
-    /// Whether the allocation saturated at each step, `(N,)` of 0.0 / 1.0.
+    /// Whether the allocation saturated at each step, `(N,)` of bool.
     #[getter]
-    fn saturated<'py>(&self, py: Python<'py>) -> PyResult<NdArray<'py>> {
-        self.scalar_column(py, |s| f64::from(u8::from(s.command.saturated)))
+    fn saturated<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, numpy::PyArrayDyn<bool>>> {
+        self.scalar_column(py, |s| s.command.saturated)
     }
 
     /// Allocated rotor thrusts, N, `(N, 4)`.

@@ -2,8 +2,6 @@
 //! [`quadcart_core::integrate::step`] (RK4 at a fixed step).
 
 use nalgebra::{Vector3, Vector4};
-use numpy::IntoPyArray;
-use numpy::ndarray::Array2;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use quadcart_core::cart::CartProfile;
@@ -23,7 +21,7 @@ const MAX_STEPS: usize = 10_000_000;
 /// The motor commands `u_in` (one per rotor, in `[0, 1]`) that hold the vehicle
 /// still and level with the cart fixed at `cart_angle` (rad).
 #[pyfunction]
-#[pyo3(signature = (vehicle, cart_angle = 0.0))]
+#[pyo3(signature = (vehicle, *, cart_angle = 0.0))]
 pub fn hover_command<'py>(
     py: Python<'py>,
     #[pyo3(from_py_with = crate::scalars::vehicle)] vehicle: Bound<'py, PyVehicle>,
@@ -304,10 +302,10 @@ fn cart_coupling(name: &str) -> PyResult<CartCoupling> {
 /// Flies `vehicle` open loop for `duration` seconds in steps of `dt` and returns
 /// every sample as numpy arrays.
 #[pyfunction]
-#[pyo3(signature = (vehicle, u_in, duration, dt = 0.001, initial_state = None, cart = None, *, coupling = "full".to_owned()))]
+#[pyo3(signature = (vehicle, u_in, duration, *, dt = 0.001, initial_state = None, cart = None, coupling = "full".to_owned()))]
 #[allow(clippy::too_many_arguments)]
 #[pyo3(
-    text_signature = "(vehicle, u_in, duration, dt=0.001, initial_state=None, cart=None, *, coupling=\"full\")"
+    text_signature = "(vehicle, u_in, duration, *, dt=0.001, initial_state=None, cart=None, coupling=\"full\")"
 )]
 pub fn simulate_open_loop<'py>(
     py: Python<'py>,
@@ -348,9 +346,10 @@ pub fn simulate_open_loop<'py>(
     result.set_item("omega", to_array(py, &[n, 3], trajectory.omega)?)?;
     result.set_item("motor", to_array(py, &[n, 4], trajectory.motor)?)?;
     result.set_item("cart_angle", to_array(py, &[n], trajectory.cart_angle)?)?;
-    let saturated = Array2::from_shape_vec((steps, ROTOR_COUNT), trajectory.saturated)
-        .map_err(|err| invalid(format!("internal error: result shape: {err}")))?;
-    result.set_item("saturated", saturated.into_pyarray(py))?;
+    result.set_item(
+        "saturated",
+        to_array(py, &[steps, ROTOR_COUNT], trajectory.saturated)?,
+    )?;
     Ok(result)
 }
 

@@ -12,7 +12,7 @@ use quadcart_core::Vehicle;
 use quadcart_core::cart::Cart;
 use quadcart_core::vehicle::{Rotor, VehicleConfig};
 
-use crate::arrays::{NdArray, check_finite, to_array};
+use crate::arrays::{NdArray, check_finite, named, to_array};
 use crate::dicts::{from_dict, to_dict};
 use crate::errors::ResultExt;
 
@@ -131,22 +131,26 @@ impl PyVehicle {
         self.inner.cart().map(|c| PyCart { inner: *c })
     }
 
-    /// `(mass, centre_of_mass, inertia)` of the whole vehicle with the cart at
-    /// `cart_angle` (rad): kg, body-frame m (thesis 2.32), kg m² about that
-    /// centre of mass.
+    /// `MassProperties(mass, centre_of_mass, inertia)` of the whole vehicle
+    /// with the cart at `cart_angle` (rad): kg, body-frame m (thesis 2.32),
+    /// kg m² about that centre of mass.
     #[pyo3(signature = (cart_angle = 0.0))]
     fn mass_properties<'py>(
         &self,
         py: Python<'py>,
         #[pyo3(from_py_with = crate::scalars::real::cart_angle)] cart_angle: f64,
-    ) -> PyResult<(f64, NdArray<'py>, NdArray<'py>)> {
+    ) -> PyResult<Bound<'py, PyAny>> {
         check_finite("cart_angle", cart_angle)?;
         let mp = self.inner.mass_properties(cart_angle);
-        Ok((
-            mp.mass,
-            vector(py, &mp.centre_of_mass)?,
-            matrix(py, &mp.inertia)?,
-        ))
+        named(
+            py,
+            "MassProperties",
+            (
+                mp.mass,
+                vector(py, &mp.centre_of_mass)?,
+                matrix(py, &mp.inertia)?,
+            ),
+        )
     }
 
     fn __repr__(&self) -> String {

@@ -9,6 +9,7 @@ float64 numpy arrays; every error is a :class:`QuadcartError`, a ``ValueError``
 read or written raises its ``OSError`` (``FileNotFoundError``, ...).
 """
 
+from . import _core
 from ._core import (
     PARAMETER_NAMES,
     Cart,
@@ -29,7 +30,6 @@ from ._core import (
     Vehicle,
     __version__,
     euler_to_quat,
-    hover_command,
     identify,
     plan,
     quat_multiply,
@@ -37,8 +37,21 @@ from ._core import (
     quat_to_rotation_matrix,
     read_log,
     simulate,
-    simulate_open_loop,
 )
+from ._keywords import keyword_tail
+from ._results import Extreme, MassProperties, RotorExtreme
+
+# Options are keyword-only; passing one positionally, as before 0.1, warns
+# (FutureWarning) and is removed in 0.2.
+hover_command = keyword_tail(_core.hover_command, "cart_angle")
+simulate_open_loop = keyword_tail(_core.simulate_open_loop, "dt", "initial_state", "cart")
+Trajectory.sample = keyword_tail(Trajectory.sample, "derivative")  # type: ignore[method-assign]
+Trajectory.sample_yaw = keyword_tail(Trajectory.sample_yaw, "derivative")  # type: ignore[method-assign]
+Trajectory.max_corridor_violation = keyword_tail(  # type: ignore[method-assign]
+    Trajectory.max_corridor_violation, "samples_per_segment"
+)
+Trajectory.check_feasibility = keyword_tail(Trajectory.check_feasibility, "cart")  # type: ignore[method-assign]
+Controller.command = keyword_tail(Controller.command, "cart_angle")  # type: ignore[method-assign]
 
 __all__ = [
     "PARAMETER_NAMES",
@@ -46,14 +59,17 @@ __all__ = [
     "ControlError",
     "Controller",
     "EstimatorError",
+    "Extreme",
     "FlightResult",
     "InfeasibleWarning",
     "LogError",
+    "MassProperties",
     "ParameterEkf",
     "PlanError",
     "Px4Error",
     "QuadcartError",
     "Rotor",
+    "RotorExtreme",
     "Scenario",
     "SimError",
     "Trajectory",

@@ -11,6 +11,8 @@ from typing import Any, ClassVar, Literal, TypedDict, final
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ._results import Extreme, MassProperties, RotorExtreme
+
 __all__ = [
     "PARAMETER_NAMES",
     "Cart",
@@ -201,10 +203,9 @@ class Vehicle:
     @property
     def cart(self) -> Cart | None:
         """The cart, or ``None``."""
-    def mass_properties(
-        self, cart_angle: float = 0.0
-    ) -> tuple[float, NDArray[np.float64], NDArray[np.float64]]:
-        """``(mass, centre_of_mass, inertia)`` of the whole vehicle with the cart at ``cart_angle``."""
+    def mass_properties(self, cart_angle: float = 0.0) -> MassProperties:
+        """``MassProperties(mass, centre_of_mass, inertia)`` of the whole vehicle with the cart at
+        ``cart_angle``: kg, ``(3,)`` body-frame m, ``(3, 3)`` kg m² about that centre of mass."""
     def __eq__(self, value: object, /) -> bool: ...
 
 # ---- simulation ------------------------------------------------------------------
@@ -241,7 +242,7 @@ class _OpenLoopResult(TypedDict):
     cart_angle: NDArray[np.float64]
     saturated: NDArray[np.bool_]
 
-def hover_command(vehicle: Vehicle, cart_angle: float = 0.0) -> NDArray[np.float64]:
+def hover_command(vehicle: Vehicle, *, cart_angle: float = 0.0) -> NDArray[np.float64]:
     """Motor commands ``u_in`` ``(4,)`` in ``[0, 1]`` that hold ``vehicle`` still and
     level with the cart fixed at ``cart_angle`` (rad)."""
 
@@ -249,10 +250,10 @@ def simulate_open_loop(
     vehicle: Vehicle,
     u_in: ArrayLike,
     duration: float,
+    *,
     dt: float = 0.001,
     initial_state: _InitialState | Mapping[str, ArrayLike] | None = None,
     cart: _FixedCart | _ConstantRateCart | _SweepCart | None = None,
-    *,
     coupling: Literal["full", "quasi_static"] = "full",
 ) -> _OpenLoopResult:
     """Flies ``vehicle`` open loop for ``duration`` s in RK4 steps of ``dt`` s.
@@ -286,9 +287,9 @@ class _Feasibility(TypedDict):
     feasible: bool
     worst_violation: float
     worst: _Violation | None
-    min_rotor_thrust: tuple[float, float, int]
-    max_rotor_thrust: tuple[float, float, int]
-    max_body_rate: tuple[float, float]
+    min_rotor_thrust: RotorExtreme
+    max_rotor_thrust: RotorExtreme
+    max_body_rate: Extreme
     rotor_thrust_min: NDArray[np.float64]
     rotor_thrust_max: NDArray[np.float64]
     violating_samples: int
@@ -298,10 +299,10 @@ class _Feasibility(TypedDict):
 class Trajectory:
     """A planned trajectory: per segment and axis a polynomial in local seconds."""
 
-    def sample(self, t: ArrayLike, derivative: int = 0) -> NDArray[np.float64]:
+    def sample(self, t: ArrayLike, *, derivative: int = 0) -> NDArray[np.float64]:
         """Derivative ``derivative`` (0..degree) of the position at times ``t`` (s):
         ``(N, 3)`` for an array of times, ``(3,)`` for a number."""
-    def sample_yaw(self, t: ArrayLike, derivative: int = 0) -> NDArray[np.float64]:
+    def sample_yaw(self, t: ArrayLike, *, derivative: int = 0) -> NDArray[np.float64]:
         """Derivative ``derivative`` of yaw (rad/sʳ) at times ``t``: ``(N,)``; zeros without yaw."""
     @property
     def duration(self) -> float:
@@ -333,7 +334,7 @@ class Trajectory:
     @property
     def corridor(self) -> NDArray[np.float64] | None:
         """Corridor widths ``(m,)`` (m, ``inf`` = none), or ``None``."""
-    def max_corridor_violation(self, samples_per_segment: int = 1000) -> float:
+    def max_corridor_violation(self, *, samples_per_segment: int = 1000) -> float:
         """How far the trajectory leaves its corridors on a dense grid, m (0 inside).
 
         ``samples_per_segment`` in ``2..=100000`` (``docs/limits.md``), else a
@@ -341,14 +342,17 @@ class Trajectory:
     def check_feasibility(
         self,
         vehicle: Vehicle,
-        cart: _FixedCart | _ConstantRateCart | _SweepCart | None = None,
         *,
+        cart: _FixedCart | _ConstantRateCart | _SweepCart | None = None,
         max_body_rate: float = 6.0,
         samples_per_segment: int = 100,
     ) -> _Feasibility:
         """Per-rotor thrust within ``[0, max_thrust]`` and ``|ω| <= max_body_rate``
         along the trajectory (as the path of the centre of mass), with the worst
-        violation and when it happens. ``samples_per_segment`` in ``2..=100000``."""
+        violation and when it happens. ``samples_per_segment`` in ``2..=100000``.
+        The extremes are named tuples: ``min_rotor_thrust`` and ``max_rotor_thrust``
+        ``RotorExtreme(value, t, rotor)`` (N, s, rotor index), ``max_body_rate``
+        ``Extreme(value, t)`` (rad/s, s)."""
 
 def plan(
     waypoints: ArrayLike,
@@ -571,8 +575,8 @@ class Controller:
         self,
         state: _ControllerState,
         reference: _Reference,
-        cart_angle: float = 0.0,
         *,
+        cart_angle: float = 0.0,
         cart_rate: float = 0.0,
         cart_acceleration: float = 0.0,
     ) -> NDArray[np.float64]:
@@ -653,8 +657,8 @@ class FlightResult:
     def u_in(self) -> NDArray[np.float64]:
         """Motor commands ``(N, 4)`` in ``[0, 1]``."""
     @property
-    def saturated(self) -> NDArray[np.float64]:
-        """1.0 where the allocation saturated, ``(N,)``."""
+    def saturated(self) -> NDArray[np.bool_]:
+        """Where the allocation saturated, ``(N,)`` bool (as ``simulate_open_loop``'s ``saturated``)."""
     @property
     def thrusts(self) -> NDArray[np.float64]:
         """Allocated rotor thrusts ``(N, 4)``, N."""
@@ -713,9 +717,9 @@ def simulate(
     milliseconds, with the log finished. A plan the vehicle cannot fly is
     flown after an :class:`InfeasibleWarning`. Raises :class:`SimError`."""
 
-def read_log(path: str | os.PathLike[str]) -> dict[str, dict[str, NDArray[np.float64]]]:
+def read_log(path: str | os.PathLike[str]) -> dict[str, dict[str, NDArray[Any]]]:
     """Every topic of a quadcart MCAP log as arrays: ``{topic: {"t": (N,), field:
-    (N,) or (N, k)}}``; vectors ``(N, 3)``, quaternions ``(N, 4)`` ``[w, x, y, z]``,
+    (N,) or (N, k)}}``, float64, bool for flags (``saturated``); vectors ``(N, 3)``, quaternions ``(N, 4)`` ``[w, x, y, z]``,
     nested fields with dotted keys. A truncated log gives its intact prefix and a
     ``UserWarning``."""
 

@@ -39,6 +39,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from ._checks import _array, _is_integer, _is_real, _is_sequence, _names, _times, _type_name
 from ._core import ParameterEkf, QuadcartError, Trajectory, Vehicle
+from ._keywords import keyword_options
 
 if TYPE_CHECKING:
     # matplotlib is optional: without it these are Any, so that type-checking
@@ -112,7 +113,7 @@ class TrackedFlight(Protocol):
     """What :func:`tracking` reads from a flight (a :class:`quadcart.FlightResult`):
     ``t`` (N,) s, ``centre_of_mass`` and ``reference_position`` (N, 3) m,
     ``tracking_error`` (N,) m, ``attitude_error`` (N,) rad, ``u_in`` (N, 4),
-    ``saturated`` (N,) 0/1 and ``cart_angle`` (N,) rad. A ``trajectory``
+    ``saturated`` (N,) bool (or 0 and 1) and ``cart_angle`` (N,) rad. A ``trajectory``
     (:class:`quadcart.Trajectory`) and a ``summary`` dict are used when present."""
 
     @property
@@ -128,7 +129,7 @@ class TrackedFlight(Protocol):
     @property
     def u_in(self) -> _Array: ...
     @property
-    def saturated(self) -> _Array: ...
+    def saturated(self) -> NDArray[np.bool_]: ...
     @property
     def cart_angle(self) -> _Array: ...
 
@@ -662,11 +663,12 @@ def _trajectory_block(
     return ax3, axes, positions
 
 
+@keyword_options("waypoints", "corridor")
 def trajectory(
     traj: Trajectory,
+    *,
     waypoints: ArrayLike | None = None,
     corridor: _Corridor = None,
-    *,
     unconstrained: Trajectory | None = None,
     samples: int = 500,
 ) -> _Figure:
@@ -754,9 +756,23 @@ def trajectory(
 # ---- tracking -----------------------------------------------------------------------------
 
 
-def _stretches(flags: _Array) -> list[tuple[int, int]]:
-    """``(first, last)`` indices of each run of non-zero ``flags``."""
-    on = np.concatenate([[False], flags != 0, [False]])
+def _flags(name: str, value: Any) -> NDArray[np.bool_]:
+    """``value`` as a bool array ``(N,)``: booleans, or real numbers that are all 0 or 1."""
+    given = np.asarray(value)
+    if given.dtype.kind != "b":
+        numbers = _array(name, given, (None,), finite=True)
+        if not np.all((numbers == 0) | (numbers == 1)):
+            index = int(np.argmax((numbers != 0) & (numbers != 1)))
+            raise QuadcartError(f"`{name}`: expected booleans (or 0 and 1), got {numbers[index]:.6g} at [{index}]")
+        return numbers == 1
+    if given.ndim != 1:
+        raise QuadcartError(f"`{name}`: expected shape (N,), got {given.shape}")
+    return given
+
+
+def _stretches(flags: NDArray[np.bool_]) -> list[tuple[int, int]]:
+    """``(first, last)`` indices of each run of set ``flags``."""
+    on = np.concatenate([[False], flags, [False]])
     edges = np.flatnonzero(np.diff(on.astype(np.int8)))
     return [(int(a), int(b) - 1) for a, b in zip(edges[::2], edges[1::2])]
 
@@ -802,7 +818,7 @@ def tracking(flight: TrackedFlight) -> _Figure:
     error = _array("tracking_error", flight.tracking_error, (None,), finite=True)
     attitude = _array("attitude_error", flight.attitude_error, (None,), finite=True)
     u_in = _array("u_in", flight.u_in, (None, 4), finite=True)
-    saturated = _array("saturated", flight.saturated, (None,), finite=True)
+    saturated = _flags("saturated", flight.saturated)
     cart = _array("cart_angle", flight.cart_angle, (None,), finite=True)
     _same_length(
         t,
