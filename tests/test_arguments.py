@@ -172,7 +172,20 @@ def test_a_flag_in_a_dict_must_be_true_or_false(path: tuple[str, str], value: ob
         quadcart.Scenario.from_dict(d)
 
 
-def test_controller_cart_inputs_are_bounded_by_their_python_names() -> None:
+@pytest.mark.parametrize("keyword", ["cart_angle", "cart_rate", "cart_acceleration"])
+def test_controller_cart_inputs_are_bounded_by_their_python_names(keyword: str) -> None:
+    # The bound is the controller's (MAX_MAGNITUDE); its `cart.rate` is spelt as the argument.
     controller = quadcart.Controller(VEHICLE)
-    with pytest.raises(quadcart.QuadcartError, match=r"^`cart_rate`: must be finite and within ±1e9"):
-        controller.command(STATE, {"position": [0.0, 0.0, 0.0]}, cart_rate=1e300)
+    with pytest.raises(quadcart.ControlError, match=rf"^`{keyword}`: must be between -1e9 and 1e9 \(docs/limits.md\), got 1e300$") as caught:
+        controller.command(STATE, {"position": [0.0, 0.0, 0.0]}, **{keyword: 1e300})
+    assert caught.value.field == keyword
+
+
+@pytest.mark.parametrize(("argument", "key"), [("state", "position"), ("reference", "jerk")])
+def test_controller_state_and_reference_bounds_name_the_python_key(argument: str, key: str) -> None:
+    controller = quadcart.Controller(VEHICLE)
+    given = {"state": dict(STATE), "reference": {"position": [0.0, 0.0, 0.0]}}
+    given[argument][key] = [2e9, 0.0, 0.0]
+    with pytest.raises(quadcart.ControlError, match=rf"^`{argument}\['{key}'\]`: must be between -1e9 and 1e9") as caught:
+        controller.command(given["state"], given["reference"])
+    assert caught.value.field == f"{argument}['{key}']"

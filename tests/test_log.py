@@ -152,6 +152,9 @@ def test_read_log_matches_the_flight_result(flown: tuple[quadcart.FlightResult, 
     command = log["/command"]
     k = np.searchsorted(result.t, command["t"] - 1e-6)
     np.testing.assert_array_equal(command["u_in"], result.u_in[k])
+    # A flag is a bool array, as in the flight result.
+    assert command["saturated"].dtype == np.bool_
+    np.testing.assert_array_equal(command["saturated"], result.saturated[k])
     estimator = log["/estimator"]
     k = np.searchsorted(result.t, estimator["t"] - 1e-6)
     for j, name in enumerate(result.parameter_names):

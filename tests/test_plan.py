@@ -112,6 +112,17 @@ def test_feasibility_reports_the_worst_rotor(prometheus: quadcart.Vehicle) -> No
     assert 0.0 < worst["time"] < 0.8 and worst["excess"] > 0
     assert fast["max_rotor_thrust"][0] == pytest.approx(worst["value"])
     assert fast["max_rotor_thrust"][0] > thrust.max()
+    # The extremes are named tuples: by name, and unpacked as the plain tuples they were.
+    peak = fast["max_rotor_thrust"]
+    assert isinstance(peak, quadcart.RotorExtreme) and peak._fields == ("value", "t", "rotor")
+    value, t, rotor = peak
+    assert (peak.value, peak.t, peak.rotor) == (value, t, rotor) and rotor in (0, 1)
+    assert peak.t == pytest.approx(worst["time"])
+    low = fast["min_rotor_thrust"]
+    assert isinstance(low, quadcart.RotorExtreme) and low.value == pytest.approx(fast["rotor_thrust_min"].min())
+    rate = fast["max_body_rate"]
+    assert isinstance(rate, quadcart.Extreme) and rate._fields == ("value", "t")
+    assert rate.value == pytest.approx(0.0, abs=1e-9) and 0.0 <= rate.t <= 1.6  # a vertical climb: no turn
 
 
 def test_plan_errors_are_plan_errors_with_the_field() -> None:
@@ -170,15 +181,15 @@ def test_counts_are_bounded_and_never_clamped_or_overflowed(prometheus: quadcart
     traj = quadcart.plan(waypoints, [2.0, 2.0], corridor=[0.2, 0.2])
     for n in (0, 1, 10**11):
         with pytest.raises(quadcart.PlanError, match="`samples_per_segment`: must be between 2 and 100000"):
-            traj.max_corridor_violation(n)
+            traj.max_corridor_violation(samples_per_segment=n)
         with pytest.raises(quadcart.PlanError, match="`samples_per_segment`: must be between 2 and 100000"):
             traj.check_feasibility(prometheus, samples_per_segment=n)
     with pytest.raises(quadcart.PlanError, match="`samples_per_segment`: must not be negative"):
-        traj.max_corridor_violation(-5)
+        traj.max_corridor_violation(samples_per_segment=-5)
     for method in (traj.sample, traj.sample_yaw):
         with pytest.raises(quadcart.PlanError, match="`derivative`: must not be negative"):
             method(1.0, derivative=-1)
-    assert traj.max_corridor_violation(2) >= 0.0
+    assert traj.max_corridor_violation(samples_per_segment=2) >= 0.0
 
 
 def test_ctrl_c_stops_a_long_plan_promptly() -> None:
@@ -209,4 +220,4 @@ def test_the_size_of_one_plan_is_bounded() -> None:
         quadcart.plan(zigzag, np.ones(51), corridor=0.3, corridor_samples=1000)
     traj = quadcart.plan(zigzag[:3], np.ones(2))
     with pytest.raises(quadcart.PlanError, match=r"^`samples_per_segment`: must be between 2 and 100000"):
-        traj.max_corridor_violation(100_001)
+        traj.max_corridor_violation(samples_per_segment=100_001)

@@ -172,7 +172,7 @@ class StandInFlight:
     tracking_error: NDArray[np.float64]
     attitude_error: NDArray[np.float64]
     u_in: NDArray[np.float64]
-    saturated: NDArray[np.float64]
+    saturated: NDArray[np.bool_]
     cart_angle: NDArray[np.float64]
     trajectory: quadcart.Trajectory
 
@@ -203,7 +203,7 @@ def stand_in(vehicle: quadcart.Vehicle, constrained: quadcart.Trajectory) -> Sta
         tracking_error=np.linalg.norm(com - reference, axis=1),
         attitude_error=2.0 * np.arccos(w),
         u_in=held,
-        saturated=np.any(u != held, axis=1).astype(float),
+        saturated=np.any(u != held, axis=1),
         cart_angle=flight["cart_angle"],
         trajectory=constrained,
     )
@@ -508,6 +508,19 @@ def test_tracking_takes_any_object_with_the_flight_attributes(stand_in: StandInF
     check_tracking(qp.tracking(stand_in), stand_in)
 
 
+def test_tracking_takes_saturated_as_0_and_1_too(stand_in: StandInFlight) -> None:
+    # A flag column of numbers (a log another program wrote) draws the same stretches.
+    numbers = replace(stand_in, saturated=stand_in.saturated.astype(float))
+    spans = with_gid(axes(qp.tracking(numbers), "motor").patches, "saturated")
+    assert len(spans) == len(runs(stand_in.saturated)) == 3
+
+
+def test_trajectory_options_passed_positionally_warn_and_still_draw(constrained: quadcart.Trajectory) -> None:
+    with pytest.warns(FutureWarning, match=r"use trajectory\(traj, waypoints=\.\.\., corridor=\.\.\.\)$"):
+        fig = qp.trajectory(constrained, constrained.waypoints, 0.25)
+    assert len(with_gid(axes(fig, "x-y").patches, "corridor")) == len(constrained.durations)
+
+
 def test_tracking_rejects_arrays_of_the_wrong_length(stand_in: StandInFlight) -> None:
     short = replace(stand_in, cart_angle=stand_in.cart_angle[:-1])
     with pytest.raises(quadcart.QuadcartError, match="`cart_angle`"):
@@ -722,6 +735,8 @@ def test_tracking_names_the_attribute_a_stand_in_lacks(stand_in: StandInFlight) 
         ("centre_of_mass", lambda a: a + np.inf, r"^`centre_of_mass`: must be finite"),
         ("u_in", lambda a: a > 0.5, r"^`u_in`: expected an array of real numbers, got booleans"),
         ("saturated", lambda a: a.astype(str), r"^`saturated`: expected an array of real numbers, got strings"),
+        ("saturated", lambda a: 0.5 * a, r"^`saturated`: expected booleans \(or 0 and 1\), got 0.5 at \[200\]"),
+        ("saturated", lambda a: a[:, None], r"^`saturated`: expected shape \(N,\), got \(\d+, 1\)"),
         ("cart_angle", lambda a: a + 0j, r"^`cart_angle`: expected an array of real numbers, got complex"),
     ],
 )

@@ -147,10 +147,10 @@ def test_controller_hover_is_the_hover_command(
     prometheus: quadcart.Vehicle, cart_angle: float
 ) -> None:
     controller = quadcart.Controller(prometheus)
-    c = prometheus.mass_properties(cart_angle)[1]
+    c = prometheus.mass_properties(cart_angle).centre_of_mass
     # The reference is the centre of mass; the state is the body origin.
-    u = controller.command(hover_state([1.0, 2.0, 3.0]), {"position": [1.0, 2.0, 3.0] + c}, cart_angle)
-    np.testing.assert_allclose(u, quadcart.hover_command(prometheus, cart_angle), atol=1e-9)
+    u = controller.command(hover_state([1.0, 2.0, 3.0]), {"position": [1.0, 2.0, 3.0] + c}, cart_angle=cart_angle)
+    np.testing.assert_allclose(u, quadcart.hover_command(prometheus, cart_angle=cart_angle), atol=1e-9)
     last = controller.last
     assert last is not None and not last["saturated"]
     np.testing.assert_allclose(last["wrench"][0], prometheus.mass * 9.81, rtol=1e-12)
@@ -201,7 +201,9 @@ def test_an_infeasible_plan_is_flown_after_a_warning() -> None:
     fast = {"trajectory": {"waypoints": [[0, 0, 1], [4, 0, 1], [0, 0, 1]], "durations": [0.5, 0.5]}}
     with pytest.warns(quadcart.InfeasibleWarning, match="cannot fly the planned trajectory: rotor"):
         flight = quadcart.simulate(fast)
-    assert flight.saturated.max() > 0
+    # The same dtype as simulate_open_loop's saturated: a bool mask.
+    assert flight.saturated.dtype == np.bool_ and flight.saturated.shape == flight.t.shape
+    assert flight.saturated.any() and not flight.saturated.all()
     with warnings.catch_warnings():
         warnings.simplefilter("error", quadcart.InfeasibleWarning)
         with pytest.raises(quadcart.InfeasibleWarning):

@@ -62,7 +62,10 @@ def test_mass_properties_follow_the_centre_of_mass_and_parallel_axis_formulas(
     # The preset cart's own inertia is isotropic, so turning it with the cart
     # leaves it unchanged.
     inertia = prometheus.body_inertia + shift(mb, cb - com) + cart.inertia + shift(mc, r - com)
-    mass, centre, combined = prometheus.mass_properties(angle)
+    properties = prometheus.mass_properties(angle)
+    assert isinstance(properties, quadcart.MassProperties)
+    mass, centre, combined = properties  # still a tuple
+    assert (properties.mass, properties.centre_of_mass, properties.inertia) == (mass, centre, combined)
     assert mass == pytest.approx(1.65, abs=1e-15)
     np.testing.assert_allclose(centre, com, atol=1e-15)
     np.testing.assert_allclose(combined, inertia, atol=1e-15)
