@@ -177,6 +177,30 @@ def trajectory_plain() -> Iterator[Case]:
                lambda: quadcart.plan(WAYPOINTS, durations=[1.0, 1.0], yaw=[0.0, 0.5, 1.0]), "finite")
 
 
+def positional_options(vehicle: quadcart.Vehicle) -> Iterator[Case]:
+    """Options that became keyword-only (#16), passed positionally as before: they still
+    reach the function (with a FutureWarning), so a bad value is still an error naming it."""
+    traj = quadcart.plan(WAYPOINTS, durations=[1.0, 1.0], corridor=0.5)
+    hover = quadcart.hover_command(vehicle)
+    state = {"position": [0.0, 0.0, 0.0], "attitude": [1.0, 0.0, 0.0, 0.0]}
+    calls: dict[str, tuple[Any, str]] = {
+        "hover_command": (lambda: quadcart.hover_command(vehicle, "x"), "cart_angle"),
+        "simulate_open_loop": (lambda: quadcart.simulate_open_loop(vehicle, hover, 0.1, -1.0), "dt"),
+        "simulate_open_loop/cart": (lambda: quadcart.simulate_open_loop(vehicle, hover, 0.1, 0.01, None, 3), "cart"),
+        "Trajectory.sample": (lambda: traj.sample(1.0, -1), "derivative"),
+        "Trajectory.sample_yaw": (lambda: traj.sample_yaw(1.0, True), "derivative"),
+        "Trajectory.max_corridor_violation": (lambda: traj.max_corridor_violation(10**11), "samples_per_segment"),
+        "Trajectory.check_feasibility": (lambda: traj.check_feasibility(vehicle, {"profile": "spin"}), "cart"),
+        "Controller.command": (lambda: quadcart.Controller(vehicle).command(state, {"position": [0, 0, 0]}, 1e300),
+                               "cart_angle"),
+    }
+    areas = {"hover_command": "vehicle", "simulate_open_loop": "open_loop", "Trajectory": "trajectory",
+             "Controller": "controller"}
+    for name, (run, argument) in calls.items():
+        area = areas[name.split("/")[0].split(".")[0]]
+        yield Case(f"{name}/positional_option", area, run, "error", names=(argument,), type_error_ok=True)
+
+
 def cases(vehicle: quadcart.Vehicle) -> Iterator[Case]:
     """Every case of this module."""
     for target in (*quaternion_targets(), *vehicle_targets(vehicle), *open_loop_targets(vehicle),
@@ -188,3 +212,4 @@ def cases(vehicle: quadcart.Vehicle) -> Iterator[Case]:
     yield from open_loop_fields(vehicle)
     yield from planner_extra()
     yield from trajectory_plain()
+    yield from positional_options(vehicle)

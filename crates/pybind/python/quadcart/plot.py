@@ -175,7 +175,7 @@ def _axes2d(fig: _Figure, spec: _SubplotSpec, label: str, projection: tuple[int,
 # ---- input checking (the shared checks are in quadcart._checks) -------------------------
 
 
-def _same_length(t: _Array, **arrays: _Array) -> None:
+def _same_length(t: _Array, **arrays: NDArray[Any]) -> None:
     for name, array in arrays.items():
         if len(array) != len(t):
             raise QuadcartError(f"`{name}`: has {len(array)} rows, `t` has {len(t)}")
@@ -764,7 +764,7 @@ def _flags(name: str, value: Any) -> NDArray[np.bool_]:
         if not np.all((numbers == 0) | (numbers == 1)):
             index = int(np.argmax((numbers != 0) & (numbers != 1)))
             raise QuadcartError(f"`{name}`: expected booleans (or 0 and 1), got {numbers[index]:.6g} at [{index}]")
-        return numbers == 1
+        return np.asarray(numbers == 1, dtype=np.bool_)
     if given.ndim != 1:
         raise QuadcartError(f"`{name}`: expected shape (N,), got {given.shape}")
     return given
