@@ -39,7 +39,7 @@ import numpy as np
 
 import quadcart
 from common import Config, Section, optional_import
-from harness import Candidate, Timing, fmt_factor, fmt_timing, interleaved, table
+from harness import Candidate, Timing, fmt_factor, fmt_timing, interleaved
 
 DURATION = 10.0
 RADIUS = 1.0
@@ -226,23 +226,18 @@ def run(cfg: Config) -> Section:
         rows.append(["rotorpy", "–", "–", "not installed", "–", "–", "–"])
     if simulate is None:
         rows.append(["quadcart `simulate`", "–", "–", "not in this build of quadcart", "–", "–", "–"])
-    section = Section(
+    section = Section.compared(
         "Closed-loop simulation, 10 s tracking a circle",
-        table(
-            [
-                "simulator",
-                "control rate",
-                "integration",
-                "wall time per 10 s flight",
-                "real-time factor",
-                "quadcart's own (loop only)",
-                "tracking RMSE",
-            ],
-            rows,
-        ),
-        failures=failures,
-        unavailable=[f"rotorpy: {rotorpy_err}"] if q is None else [],
-        values=values,
+        [
+            "simulator",
+            "control rate",
+            "integration",
+            "wall time per 10 s flight",
+            "real-time factor",
+            "quadcart's own (loop only)",
+            "tracking RMSE",
+        ],
+        rows, failures, [f"rotorpy: {rotorpy_err}"] if q is None else [], values
     )
     ours_222, peer_100 = values.get("rtf quadcart 222 Hz"), values.get("rtf rotorpy 100 Hz")
     if ours_222 and peer_100 and np.isfinite(ours_222) and np.isfinite(peer_100):

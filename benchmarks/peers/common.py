@@ -6,6 +6,8 @@ import importlib
 from dataclasses import dataclass, field
 from types import ModuleType
 
+from harness import table
+
 
 @dataclass
 class Config:
@@ -37,6 +39,15 @@ class Section:
     failures: list[str] = field(default_factory=list)
     unavailable: list[str] = field(default_factory=list)
     values: dict[str, float] = field(default_factory=dict)  # for the targets
+
+    @classmethod
+    def compared(
+        cls, title: str, header: list[str], rows: list[list[str]], failures: list[str], unavailable: list[str],
+        values: dict[str, float],
+    ) -> Section:
+        """A comparison's section: the table of ``rows`` under ``header``, the checks that failed,
+        the peers that could not be imported (with why) and the figures for the targets."""
+        return cls(title, table(header, rows), failures=failures, unavailable=unavailable, values=values)
 
     def markdown(self, level: int = 3) -> str:
         out = ["#" * level + " " + self.title, "", self.table, ""]

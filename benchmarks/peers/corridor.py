@@ -27,7 +27,7 @@ import numpy as np
 
 import quadcart
 from common import Config, Section, optional_import
-from harness import Candidate, fmt_num, fmt_ratio, fmt_time, fmt_timing, interleaved, table
+from harness import Candidate, fmt_num, fmt_ratio, fmt_time, fmt_timing, interleaved
 from problems import (
     corridor_violation,
     cost,
@@ -222,24 +222,19 @@ def run(cfg: Config) -> Section:
         compare(m, cp, settings, rows, failures, values)
         if cp is None:
             rows.append([str(m), "cvxpy + Clarabel", "not installed", "–", "–", "–", "–", "–"])
-    section = Section(
+    section = Section.compared(
         "Corridor-constrained planning (sampled corridors, Clarabel)",
-        table(
-            [
-                "segments",
-                "implementation",
-                "time per plan",
-                "peer / quadcart",
-                "Clarabel solve alone",
-                "snap cost",
-                "relative cost difference",
-                "dense-grid corridor violation",
-            ],
-            rows,
-        ),
-        failures=failures,
-        unavailable=[f"cvxpy: {cp_err}"] if cp is None else [],
-        values=values,
+        [
+            "segments",
+            "implementation",
+            "time per plan",
+            "peer / quadcart",
+            "Clarabel solve alone",
+            "snap cost",
+            "relative cost difference",
+            "dense-grid corridor violation",
+        ],
+        rows, failures, [f"cvxpy: {cp_err}"] if cp is None else [], values
     )
     section.notes.append(
         f"Random unit steps, 1 s segments, degree 7, zero end derivatives, corridor half-width {WIDTH} m "

@@ -31,7 +31,7 @@ import numpy as np
 
 import quadcart
 from common import Config, Section, optional_import
-from harness import Candidate, fmt_ratio, fmt_timing, interleaved, table
+from harness import Candidate, fmt_ratio, fmt_timing, interleaved
 
 DT = 1.0 / 222.0
 GRAVITY = 9.81
@@ -347,20 +347,15 @@ def run(cfg: Config) -> Section:
         rows.append([c.name, fmt_timing(tm), ratio, diff])
     if filterpy_kalman is None:
         rows.append(["filterpy `ExtendedKalmanFilter` (numpy)", "not installed", "–", "–"])
-    section = Section(
+    section = Section.compared(
         "Parameter-identification EKF, one step (predict + update)",
-        table(
-            [
-                "implementation",
-                "time per step",
-                "vs `ParameterEkf.update`",
-                "largest relative difference of the estimates",
-            ],
-            rows,
-        ),
-        failures=failures,
-        unavailable=[f"filterpy: {err}"] if filterpy_kalman is None else [],
-        values=values,
+        [
+            "implementation",
+            "time per step",
+            "vs `ParameterEkf.update`",
+            "largest relative difference of the estimates",
+        ],
+        rows, failures, [f"filterpy: {err}"] if filterpy_kalman is None else [], values
     )
     section.notes.append(
         f"The *Prometheus*, the default filter configuration without the warm start and with the centripetal lever arm only, {steps} steps of a 222 Hz open-loop flight with "

@@ -29,7 +29,7 @@ import numpy as np
 
 import quadcart
 from common import Config, Section, optional_import
-from harness import Candidate, Timing, fmt_ratio, fmt_timing, interleaved, table
+from harness import Candidate, Timing, fmt_ratio, fmt_timing, interleaved
 from problems import dense_times, evaluate, unit_steps
 
 SIZES = (4, 19, 99, 999)
@@ -158,14 +158,10 @@ def run(cfg: Config) -> Section:
             rows.append([str(m), c.name, fmt_timing(tm), ratio, diff])
         for name in missing:
             rows.append([str(m), name, "not installed", "–", "–"])
-    section = Section(
+    section = Section.compared(
         "Minimum-snap planning (unconstrained)",
-        table(
-            ["segments", "implementation", "time per plan", "peer / quadcart", "max ‖Δp‖ vs quadcart"], rows
-        ),
-        failures=failures,
-        unavailable=[f"{k}: {v}" for k, v in unavailable.items()],
-        values=values,
+        ["segments", "implementation", "time per plan", "peer / quadcart", "max ‖Δp‖ vs quadcart"],
+        rows, failures, [f"{k}: {v}" for k, v in unavailable.items()], values
     )
     section.notes.append(
         "Random unit steps, 1 s segments, degree 7, zero end velocity, acceleration and jerk; "
