@@ -707,20 +707,13 @@ def trajectory(
     samples
         Number of sample times, 2 to :data:`MAX_SAMPLES`.
 
-    Returns
-    -------
-    matplotlib.figure.Figure
-
-    Raises
-    ------
-    ImportError
-        matplotlib is not installed.
-    quadcart.QuadcartError
-        ``traj`` or ``unconstrained`` not a :class:`quadcart.Trajectory`;
-        setpoints of the wrong shape, not real numbers or not finite; corridor
-        widths of the wrong shape, not numbers (booleans, strings...), zero,
-        negative or NaN (as for :func:`quadcart.plan`); ``samples`` not an
-        integer in range.
+    Returns a :class:`matplotlib.figure.Figure`; without matplotlib an
+    ``ImportError`` (as every function here). A ``quadcart.QuadcartError`` for
+    ``traj`` or ``unconstrained`` not a :class:`quadcart.Trajectory`;
+    setpoints of the wrong shape, not real numbers or not finite; corridor
+    widths of the wrong shape, not numbers (booleans, strings...), zero,
+    negative or NaN (as for :func:`quadcart.plan`); ``samples`` not an
+    integer in range.
     """
     traj = _trajectory("traj", traj)
     if unconstrained is not None:
@@ -798,18 +791,11 @@ def tracking(flight: TrackedFlight) -> _Figure:
         A :class:`quadcart.FlightResult` of :func:`quadcart.simulate`, or any
         object with the attributes of :class:`TrackedFlight`.
 
-    Returns
-    -------
-    matplotlib.figure.Figure
-
-    Raises
-    ------
-    ImportError
-        matplotlib is not installed.
-    quadcart.QuadcartError
-        ``flight`` without the attributes of :class:`TrackedFlight`; arrays of
-        the wrong shape or length, not real numbers, or not finite; ``t`` not
-        strictly increasing.
+    Returns a :class:`matplotlib.figure.Figure`; without matplotlib an
+    ``ImportError`` (as every function here). A ``quadcart.QuadcartError`` for
+    ``flight`` without the attributes of :class:`TrackedFlight`; arrays of
+    the wrong shape or length, not real numbers, or not finite; ``t`` not
+    strictly increasing.
     """
     _attributes("flight", flight, TrackedFlight, "a quadcart.FlightResult")
     t = _times("t", flight.t)
