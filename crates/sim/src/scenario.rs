@@ -282,8 +282,9 @@ impl TrajectorySpec {
 
     /// The planner's per-segment widths from the list of corridors (`None`
     /// without any): what only the list form can get wrong is checked here,
-    /// a segment that does not exist or that has two entries; the widths
-    /// themselves are [`PlanRequest::validate`]'s.
+    /// a segment that does not exist or that has two entries, an infinite
+    /// width (the planner's "no corridor"); the widths' range is
+    /// [`PlanRequest::validate`]'s.
     fn corridor_widths(&self, segments: usize) -> Result<Option<Vec<f64>>, SimError> {
         if self.corridors.is_empty() || segments == 0 {
             return Ok(None);
@@ -309,6 +310,12 @@ impl TrajectorySpec {
                         "segment {} already has a corridor (one entry per segment)",
                         c.segment
                     ),
+                ));
+            }
+            if c.width.is_infinite() {
+                return Err(SimError::scenario(
+                    format!("trajectory.corridors[{i}].width"),
+                    "must be finite (a segment without a corridor is left out of the list)",
                 ));
             }
             given[c.segment] = true;

@@ -250,6 +250,10 @@ fn absurd_values_are_named_by_the_field_that_holds_them() {
             "`trajectory.corridors[0].width`: must be between 1e-6 m and 1e9 m (inf for no corridor), got 1e-300",
         ),
         (
+            "[[trajectory.corridors]]\nsegment = 0\nwidth = inf\n",
+            "`trajectory.corridors[0].width`: must be finite",
+        ),
+        (
             "[[trajectory.corridors]]\nsegment = 1\nwidth = 0.5\n",
             "`trajectory.corridors[0].segment`: the 2 `trajectory.waypoints` make 1 segments",
         ),
