@@ -18,6 +18,22 @@ use nalgebra::Vector3;
 use crate::error::EstimatorError;
 use crate::parameters::{PARAMETER_COUNT, PARAMETER_NAMES};
 
+/// Declares a settings table: a plain `Copy` struct of numbers that, with
+/// the `serde` feature, reads and writes as a table whose fields are all
+/// optional (absent ones keep [`Default`]) and unknown ones an error.
+macro_rules! table {
+    ($(#[$meta:meta])* pub struct $name:ident { $($body:tt)* }) => {
+        $(#[$meta])*
+        #[derive(Debug, Clone, Copy, PartialEq)]
+        #[cfg_attr(
+            feature = "serde",
+            derive(serde::Serialize, serde::Deserialize),
+            serde(default, deny_unknown_fields)
+        )]
+        pub struct $name { $($body)* }
+    };
+}
+
 /// How the motor state and the rotor thrust relate (thesis (3.2) and (3.7)).
 /// With the `serde` feature it reads and writes as `"exact"` or `"squared"`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -114,46 +130,42 @@ impl LeverArm {
     }
 }
 
-/// Process noise `Q`: white-noise densities driving each state, per √s.
-///
-/// The filter is a direct (output-error) method: the body rates and the motor
-/// states are predicted through the model from the commands, and the noise on
-/// them is kept small on purpose. Any "fictitious" process noise on a state
-/// the model predicts (the rates, the motors, or a random walk of the
-/// centre-of-mass offset, which acts as an integrated torque noise) lets the
-/// filter follow the gyro instead of the model, which turns it into an
-/// equation-error estimator; in closed loop the commands react to the gyro
-/// noise and such an estimator is biased (`docs/estimator.md`).
-///
-/// The parameters are random walks (thesis (3.12)-(3.13) with noise): their
-/// densities are in the filter's coordinates, so for the positive parameters a
-/// density `σ` is a relative drift of `σ √t` (`σ = 1e-3` allows 0.1 % over a
-/// second, the order of a battery's sag). The offsets' density is in metres
-/// and mapped to the logistic coordinate through its slope at the current
-/// estimate.
-#[derive(Debug, Clone, Copy, PartialEq)]
-#[cfg_attr(
-    feature = "serde",
-    derive(serde::Serialize, serde::Deserialize),
-    serde(default, deny_unknown_fields)
-)]
-pub struct ProcessNoise {
-    /// Unmodelled angular acceleration, rad/s/√s. Default `1e-4`.
-    pub omega: f64,
-    /// Motor states, normalised speed (or its square for
-    /// [`MotorModel::Squared`]) per √s. Default `1e-5`.
-    pub motor: f64,
-    /// `ln max_thrust_over_mass`, 1/√s. Default `1e-3`.
-    pub max_thrust_over_mass: f64,
-    /// `ln max_thrust_over_ixx`, `ln max_thrust_over_iyy` and
-    /// `ln max_thrust_over_izz`, 1/√s. Default `1e-3`.
-    pub max_thrust_over_inertia: f64,
-    /// `ln max_torque_over_izz`, 1/√s. Default `1e-3`.
-    pub max_torque_over_izz: f64,
-    /// `cog_offset_x` and `cog_offset_y`, m/√s. Default `1e-7`.
-    pub cog_offset: f64,
-    /// `ln motor_time_constant`, 1/√s. Default `1e-3`.
-    pub motor_time_constant: f64,
+table! {
+    /// Process noise `Q`: white-noise densities driving each state, per √s.
+    ///
+    /// The filter is a direct (output-error) method: the body rates and the motor
+    /// states are predicted through the model from the commands, and the noise on
+    /// them is kept small on purpose. Any "fictitious" process noise on a state
+    /// the model predicts (the rates, the motors, or a random walk of the
+    /// centre-of-mass offset, which acts as an integrated torque noise) lets the
+    /// filter follow the gyro instead of the model, which turns it into an
+    /// equation-error estimator; in closed loop the commands react to the gyro
+    /// noise and such an estimator is biased (`docs/estimator.md`).
+    ///
+    /// The parameters are random walks (thesis (3.12)-(3.13) with noise): their
+    /// densities are in the filter's coordinates, so for the positive parameters a
+    /// density `σ` is a relative drift of `σ √t` (`σ = 1e-3` allows 0.1 % over a
+    /// second, the order of a battery's sag). The offsets' density is in metres
+    /// and mapped to the logistic coordinate through its slope at the current
+    /// estimate.
+    pub struct ProcessNoise {
+        /// Unmodelled angular acceleration, rad/s/√s. Default `1e-4`.
+        pub omega: f64,
+        /// Motor states, normalised speed (or its square for
+        /// [`MotorModel::Squared`]) per √s. Default `1e-5`.
+        pub motor: f64,
+        /// `ln max_thrust_over_mass`, 1/√s. Default `1e-3`.
+        pub max_thrust_over_mass: f64,
+        /// `ln max_thrust_over_ixx`, `ln max_thrust_over_iyy` and
+        /// `ln max_thrust_over_izz`, 1/√s. Default `1e-3`.
+        pub max_thrust_over_inertia: f64,
+        /// `ln max_torque_over_izz`, 1/√s. Default `1e-3`.
+        pub max_torque_over_izz: f64,
+        /// `cog_offset_x` and `cog_offset_y`, m/√s. Default `1e-7`.
+        pub cog_offset: f64,
+        /// `ln motor_time_constant`, 1/√s. Default `1e-3`.
+        pub motor_time_constant: f64,
+    }
 }
 
 impl Default for ProcessNoise {
@@ -170,21 +182,17 @@ impl Default for ProcessNoise {
     }
 }
 
-/// Measurement noise `R` (diagonal).
-#[derive(Debug, Clone, Copy, PartialEq)]
-#[cfg_attr(
-    feature = "serde",
-    derive(serde::Serialize, serde::Deserialize),
-    serde(default, deny_unknown_fields)
-)]
-pub struct MeasurementNoise {
-    /// Standard deviation of one gyro sample per axis, rad/s. Default `3e-3`
-    /// (the default IMU's 2.2e-3 rad/s plus model mismatch).
-    pub gyro_std: f64,
-    /// Standard deviation of one body-z accelerometer sample, m/s². Default
-    /// `0.1`: a MEMS accelerometer's 0.03–0.05 m/s² at 200 Hz plus margin for
-    /// vibration and unmodelled aerodynamics.
-    pub accel_std: f64,
+table! {
+    /// Measurement noise `R` (diagonal).
+    pub struct MeasurementNoise {
+        /// Standard deviation of one gyro sample per axis, rad/s. Default `3e-3`
+        /// (the default IMU's 2.2e-3 rad/s plus model mismatch).
+        pub gyro_std: f64,
+        /// Standard deviation of one body-z accelerometer sample, m/s². Default
+        /// `0.1`: a MEMS accelerometer's 0.03–0.05 m/s² at 200 Hz plus margin for
+        /// vibration and unmodelled aerodynamics.
+        pub accel_std: f64,
+    }
 }
 
 impl Default for MeasurementNoise {
@@ -196,31 +204,27 @@ impl Default for MeasurementNoise {
     }
 }
 
-/// Initial standard deviations `P₀` (diagonal) around the initial state.
-#[derive(Debug, Clone, Copy, PartialEq)]
-#[cfg_attr(
-    feature = "serde",
-    derive(serde::Serialize, serde::Deserialize),
-    serde(default, deny_unknown_fields)
-)]
-pub struct InitialStd {
-    /// Body rates, rad/s. Default `0.1`.
-    pub omega: f64,
-    /// Motor states, normalised. Default `0.05`.
-    pub motor: f64,
-    /// `ln max_thrust_over_mass` (relative). Default `0.7` (a factor of two is
-    /// one standard deviation).
-    pub max_thrust_over_mass: f64,
-    /// `ln max_thrust_over_ixx`, `ln max_thrust_over_iyy`,
-    /// `ln max_thrust_over_izz` (relative). Default `0.7`.
-    pub max_thrust_over_inertia: f64,
-    /// `ln max_torque_over_izz` (relative). Default `0.7`.
-    pub max_torque_over_izz: f64,
-    /// `cog_offset_x`, `cog_offset_y`, m, mapped to the logistic coordinate
-    /// through its slope at the initial guess. Default `0.03`.
-    pub cog_offset: f64,
-    /// `ln motor_time_constant` (relative). Default `0.7`.
-    pub motor_time_constant: f64,
+table! {
+    /// Initial standard deviations `P₀` (diagonal) around the initial state.
+    pub struct InitialStd {
+        /// Body rates, rad/s. Default `0.1`.
+        pub omega: f64,
+        /// Motor states, normalised. Default `0.05`.
+        pub motor: f64,
+        /// `ln max_thrust_over_mass` (relative). Default `0.7` (a factor of two is
+        /// one standard deviation).
+        pub max_thrust_over_mass: f64,
+        /// `ln max_thrust_over_ixx`, `ln max_thrust_over_iyy`,
+        /// `ln max_thrust_over_izz` (relative). Default `0.7`.
+        pub max_thrust_over_inertia: f64,
+        /// `ln max_torque_over_izz` (relative). Default `0.7`.
+        pub max_torque_over_izz: f64,
+        /// `cog_offset_x`, `cog_offset_y`, m, mapped to the logistic coordinate
+        /// through its slope at the initial guess. Default `0.03`.
+        pub cog_offset: f64,
+        /// `ln motor_time_constant` (relative). Default `0.7`.
+        pub motor_time_constant: f64,
+    }
 }
 
 impl Default for InitialStd {
@@ -237,30 +241,26 @@ impl Default for InitialStd {
     }
 }
 
-/// Robust weighting of large innovations on the normalised innovation squared
-/// `NIS = νᵀ S⁻¹ ν` (χ² with 4 degrees of freedom for a consistent filter).
-///
-/// An update whose NIS exceeds `nis_threshold` is not rejected but applied
-/// with the motor and parameter rows of its gain scaled by
-/// `nis_threshold / NIS` (a Huber-type weight; the body rates, which the gyro
-/// measures directly, keep their full gain so the filter never loses track of
-/// them). The step of the parameters is then at most `√nis_threshold`
-/// standard deviations, their covariance shrinks by less than a full update
-/// would (the Joseph form gives the covariance of any gain), and there is no
-/// lockout: a burst of outliers, a saturated stretch or a real change of the
-/// vehicle moves the estimates by a bounded amount per sample and never
-/// collapses the covariance.
-#[derive(Debug, Clone, Copy, PartialEq)]
-#[cfg_attr(
-    feature = "serde",
-    derive(serde::Serialize, serde::Deserialize),
-    serde(default, deny_unknown_fields)
-)]
-pub struct Gating {
-    /// NIS above which an update is downweighted. Default `30` (a consistent
-    /// filter exceeds it with probability 5e-6); `f64::INFINITY` applies every
-    /// update in full.
-    pub nis_threshold: f64,
+table! {
+    /// Robust weighting of large innovations on the normalised innovation squared
+    /// `NIS = νᵀ S⁻¹ ν` (χ² with 4 degrees of freedom for a consistent filter).
+    ///
+    /// An update whose NIS exceeds `nis_threshold` is not rejected but applied
+    /// with the motor and parameter rows of its gain scaled by
+    /// `nis_threshold / NIS` (a Huber-type weight; the body rates, which the gyro
+    /// measures directly, keep their full gain so the filter never loses track of
+    /// them). The step of the parameters is then at most `√nis_threshold`
+    /// standard deviations, their covariance shrinks by less than a full update
+    /// would (the Joseph form gives the covariance of any gain), and there is no
+    /// lockout: a burst of outliers, a saturated stretch or a real change of the
+    /// vehicle moves the estimates by a bounded amount per sample and never
+    /// collapses the covariance.
+    pub struct Gating {
+        /// NIS above which an update is downweighted. Default `30` (a consistent
+        /// filter exceeds it with probability 5e-6); `f64::INFINITY` applies every
+        /// update in full.
+        pub nis_threshold: f64,
+    }
 }
 
 impl Default for Gating {
@@ -271,41 +271,37 @@ impl Default for Gating {
     }
 }
 
-/// The warm start: an equation-error least-squares fit over the first seconds
-/// of data gives the filter its starting point (see [`crate::warm_start`]).
-///
-/// Until it is done the filter only tracks the body rates; the parameters and
-/// their covariance stay at the guesses, so [`crate::ParameterEkf::estimate`]
-/// reports the guesses with their initial standard deviations.
-#[derive(Debug, Clone, Copy, PartialEq)]
-#[cfg_attr(
-    feature = "serde",
-    derive(serde::Serialize, serde::Deserialize),
-    serde(default, deny_unknown_fields)
-)]
-pub struct WarmStart {
-    /// Seconds of data the fit uses once the motors have settled. Default
-    /// `2`; `0` disables the warm start (the filter starts from the guesses).
-    pub duration: f64,
-    /// Motor settling before the data count, in time constants of the slowest
-    /// `τ` candidate: the unknown initial motor state has decayed by
-    /// `e^{−settle}` for it and by `e^{−settle · span}` for the guess. Default
-    /// `2` (a longer wait loses the excitation of a start transient, which on
-    /// a hovering flight may be all there is).
-    pub settle: f64,
-    /// The `τ` candidates span `[τ₀/span, τ₀·span]` around the guess `τ₀`.
-    /// Default `3`.
-    pub span: f64,
-    /// Factor on the fit's variances when the filter takes them: the
-    /// equation error is biased in closed loop. Default `9` (3σ of the fit is
-    /// 1σ of the filter).
-    pub inflation: f64,
-    /// Smallest relative standard deviation the filter starts a positive
-    /// parameter with. Default `0.05`.
-    pub relative_floor: f64,
-    /// Smallest standard deviation the filter starts an offset with, m.
-    /// Default `0.003`.
-    pub offset_floor: f64,
+table! {
+    /// The warm start: an equation-error least-squares fit over the first seconds
+    /// of data gives the filter its starting point (see [`crate::warm_start`]).
+    ///
+    /// Until it is done the filter only tracks the body rates; the parameters and
+    /// their covariance stay at the guesses, so [`crate::ParameterEkf::estimate`]
+    /// reports the guesses with their initial standard deviations.
+    pub struct WarmStart {
+        /// Seconds of data the fit uses once the motors have settled. Default
+        /// `2`; `0` disables the warm start (the filter starts from the guesses).
+        pub duration: f64,
+        /// Motor settling before the data count, in time constants of the slowest
+        /// `τ` candidate: the unknown initial motor state has decayed by
+        /// `e^{−settle}` for it and by `e^{−settle · span}` for the guess. Default
+        /// `2` (a longer wait loses the excitation of a start transient, which on
+        /// a hovering flight may be all there is).
+        pub settle: f64,
+        /// The `τ` candidates span `[τ₀/span, τ₀·span]` around the guess `τ₀`.
+        /// Default `3`.
+        pub span: f64,
+        /// Factor on the fit's variances when the filter takes them: the
+        /// equation error is biased in closed loop. Default `9` (3σ of the fit is
+        /// 1σ of the filter).
+        pub inflation: f64,
+        /// Smallest relative standard deviation the filter starts a positive
+        /// parameter with. Default `0.05`.
+        pub relative_floor: f64,
+        /// Smallest standard deviation the filter starts an offset with, m.
+        /// Default `0.003`.
+        pub offset_floor: f64,
+    }
 }
 
 impl Default for WarmStart {
@@ -321,24 +317,20 @@ impl Default for WarmStart {
     }
 }
 
-/// Physical bounds on the estimates: after every update a positive parameter
-/// is kept within a factor `factor` of its guess and the motor time constant
-/// within `[min_time_constant, max_time_constant]`; each time a bound acts it
-/// is counted ([`crate::Counts::bounded`]). The offsets are bounded by the
-/// rotor disc already (their logistic coordinate).
-#[derive(Debug, Clone, Copy, PartialEq)]
-#[cfg_attr(
-    feature = "serde",
-    derive(serde::Serialize, serde::Deserialize),
-    serde(default, deny_unknown_fields)
-)]
-pub struct Bounds {
-    /// Largest factor between an estimate and its guess. Default `10`.
-    pub factor: f64,
-    /// s. Default `1e-3`.
-    pub min_time_constant: f64,
-    /// s. Default `2`.
-    pub max_time_constant: f64,
+table! {
+    /// Physical bounds on the estimates: after every update a positive parameter
+    /// is kept within a factor `factor` of its guess and the motor time constant
+    /// within `[min_time_constant, max_time_constant]`; each time a bound acts it
+    /// is counted ([`crate::Counts::bounded`]). The offsets are bounded by the
+    /// rotor disc already (their logistic coordinate).
+    pub struct Bounds {
+        /// Largest factor between an estimate and its guess. Default `10`.
+        pub factor: f64,
+        /// s. Default `1e-3`.
+        pub min_time_constant: f64,
+        /// s. Default `2`.
+        pub max_time_constant: f64,
+    }
 }
 
 impl Default for Bounds {
@@ -351,88 +343,84 @@ impl Default for Bounds {
     }
 }
 
-/// Everything that configures a [`crate::ParameterEkf`].
-///
-/// With the `serde` feature it reads and writes as a table of these fields,
-/// each optional (absent ones keep their defaults) and unknown ones an error;
-/// `frozen` is a list of parameter names and `imu_position` `[x, y, z]`. A
-/// deserialised configuration still wants [`EkfConfig::validate`].
-#[derive(Debug, Clone, Copy, PartialEq)]
-#[cfg_attr(
-    feature = "serde",
-    derive(serde::Serialize, serde::Deserialize),
-    serde(default, deny_unknown_fields)
-)]
-pub struct EkfConfig {
-    /// Motor model, [`MotorModel::Exact`] by default.
-    pub motor_model: MotorModel,
-    /// Cart-aware mode: the cart angle is an input, the parameters refer to
-    /// the vehicle with its cart at angle 0, and the known change of centre of
-    /// mass and inertia with the angle (from the vehicle description) is
-    /// applied. Off by default: the parameters are those of the vehicle as it
-    /// flies. Without a cart both modes are the same.
-    pub cart_aware: bool,
-    /// Process noise `Q`.
-    #[cfg_attr(feature = "serde", serde(deserialize_with = "table::deserialize"))]
-    pub process_noise: ProcessNoise,
-    /// Measurement noise `R`.
-    #[cfg_attr(feature = "serde", serde(deserialize_with = "table::deserialize"))]
-    pub measurement_noise: MeasurementNoise,
-    /// Initial standard deviations `P₀`.
-    #[cfg_attr(feature = "serde", serde(deserialize_with = "table::deserialize"))]
-    pub initial_std: InitialStd,
-    /// Robust weighting of large innovations.
-    #[cfg_attr(feature = "serde", serde(deserialize_with = "table::deserialize"))]
-    pub gating: Gating,
-    /// The warm start.
-    #[cfg_attr(feature = "serde", serde(deserialize_with = "table::deserialize"))]
-    pub warm_start: WarmStart,
-    /// Physical bounds on the estimates.
-    #[cfg_attr(feature = "serde", serde(deserialize_with = "table::deserialize"))]
-    pub bounds: Bounds,
-    /// The parameters the filter does not estimate, in [`PARAMETER_NAMES`]
-    /// order ([`EkfConfig::frozen_from_names`] builds it from names). A
-    /// frozen parameter is a Schmidt "consider" state: its rows of every
-    /// gain are zero and its process noise is zero, so it keeps its initial
-    /// guess and exactly its initial variance ([`InitialStd`], in the
-    /// filter's coordinates) for the whole run, and the Joseph form still
-    /// carries its cross-covariances, so its uncertainty widens the others'
-    /// instead of being taken as certainty. The warm start fits the others
-    /// with it held at the guess and leaves it there; no bound ever acts on
-    /// it; the covariance floor does not touch it. For parameters the data
-    /// cannot identify: from motor commands logged at 10 Hz (PX4) the motor
-    /// time constant and the torque parameters are not identifiable, the
-    /// hover balance `max_thrust_over_mass` is. Default: nothing frozen.
-    #[cfg_attr(feature = "serde", serde(with = "frozen_names"))]
-    pub frozen: [bool; PARAMETER_COUNT],
-    /// Lower bound on every diagonal element of the covariance, in the
-    /// state's units squared (rad²/s², normalised speed², ln² and logistic
-    /// units²). Keeps the filter from collapsing into overconfidence after a
-    /// long run. Default `1e-12`.
-    pub covariance_floor: f64,
-    /// Model the gyroscopic term `−I⁻¹ (ω × I ω)`, which the thesis
-    /// neglects (3.1). With the parameters it reads
-    /// `−C B (ω × B⁻¹ C⁻¹ ω)`, `B = diag(β_x, β_y, β_z)`, so it needs no
-    /// further parameter (with untilted rotors `β_z` stays at its guess). On
-    /// the *Prometheus*, whose cart makes `I_yy` twice `I_xx`, neglecting it
-    /// biases `max_torque_over_izz` by about 4 % (see `docs/estimator.md`).
-    /// Default `true`.
-    pub gyroscopic: bool,
-    /// Where the accelerometer sits in the body frame, m. Default the
-    /// frame's origin.
-    pub imu_position: Vector3<f64>,
-    /// Which lever-arm terms of an accelerometer away from the centre of mass
-    /// the predicted specific force includes. Default [`LeverArm::Full`].
-    pub lever_arm: LeverArm,
-    /// Every this many updates the whole covariance is checked by a Cholesky
-    /// factorisation (its cost: `docs/benchmarks.md`). Every update already checks, in
-    /// `O(n²)`, that the covariance is finite with positive variances and
-    /// correlations within ±1, and factorises the innovation covariance `S`;
-    /// and in exact arithmetic the Joseph update of a positive definite `P⁻`
-    /// with `R > 0` is positive definite, so the periodic factorisation only
-    /// guards against rounding. `1` checks every update, `0` never.
-    /// Default `16`.
-    pub full_check_interval: u32,
+table! {
+    /// Everything that configures a [`crate::ParameterEkf`].
+    ///
+    /// With the `serde` feature it reads and writes as a table of these fields,
+    /// each optional (absent ones keep their defaults) and unknown ones an error;
+    /// `frozen` is a list of parameter names and `imu_position` `[x, y, z]`. A
+    /// deserialised configuration still wants [`EkfConfig::validate`].
+    pub struct EkfConfig {
+        /// Motor model, [`MotorModel::Exact`] by default.
+        pub motor_model: MotorModel,
+        /// Cart-aware mode: the cart angle is an input, the parameters refer to
+        /// the vehicle with its cart at angle 0, and the known change of centre of
+        /// mass and inertia with the angle (from the vehicle description) is
+        /// applied. Off by default: the parameters are those of the vehicle as it
+        /// flies. Without a cart both modes are the same.
+        pub cart_aware: bool,
+        /// Process noise `Q`.
+        #[cfg_attr(feature = "serde", serde(deserialize_with = "table::deserialize"))]
+        pub process_noise: ProcessNoise,
+        /// Measurement noise `R`.
+        #[cfg_attr(feature = "serde", serde(deserialize_with = "table::deserialize"))]
+        pub measurement_noise: MeasurementNoise,
+        /// Initial standard deviations `P₀`.
+        #[cfg_attr(feature = "serde", serde(deserialize_with = "table::deserialize"))]
+        pub initial_std: InitialStd,
+        /// Robust weighting of large innovations.
+        #[cfg_attr(feature = "serde", serde(deserialize_with = "table::deserialize"))]
+        pub gating: Gating,
+        /// The warm start.
+        #[cfg_attr(feature = "serde", serde(deserialize_with = "table::deserialize"))]
+        pub warm_start: WarmStart,
+        /// Physical bounds on the estimates.
+        #[cfg_attr(feature = "serde", serde(deserialize_with = "table::deserialize"))]
+        pub bounds: Bounds,
+        /// The parameters the filter does not estimate, in [`PARAMETER_NAMES`]
+        /// order ([`EkfConfig::frozen_from_names`] builds it from names). A
+        /// frozen parameter is a Schmidt "consider" state: its rows of every
+        /// gain are zero and its process noise is zero, so it keeps its initial
+        /// guess and exactly its initial variance ([`InitialStd`], in the
+        /// filter's coordinates) for the whole run, and the Joseph form still
+        /// carries its cross-covariances, so its uncertainty widens the others'
+        /// instead of being taken as certainty. The warm start fits the others
+        /// with it held at the guess and leaves it there; no bound ever acts on
+        /// it; the covariance floor does not touch it. For parameters the data
+        /// cannot identify: from motor commands logged at 10 Hz (PX4) the motor
+        /// time constant and the torque parameters are not identifiable, the
+        /// hover balance `max_thrust_over_mass` is. Default: nothing frozen.
+        #[cfg_attr(feature = "serde", serde(with = "frozen_names"))]
+        pub frozen: [bool; PARAMETER_COUNT],
+        /// Lower bound on every diagonal element of the covariance, in the
+        /// state's units squared (rad²/s², normalised speed², ln² and logistic
+        /// units²). Keeps the filter from collapsing into overconfidence after a
+        /// long run. Default `1e-12`.
+        pub covariance_floor: f64,
+        /// Model the gyroscopic term `−I⁻¹ (ω × I ω)`, which the thesis
+        /// neglects (3.1). With the parameters it reads
+        /// `−C B (ω × B⁻¹ C⁻¹ ω)`, `B = diag(β_x, β_y, β_z)`, so it needs no
+        /// further parameter (with untilted rotors `β_z` stays at its guess). On
+        /// the *Prometheus*, whose cart makes `I_yy` twice `I_xx`, neglecting it
+        /// biases `max_torque_over_izz` by about 4 % (see `docs/estimator.md`).
+        /// Default `true`.
+        pub gyroscopic: bool,
+        /// Where the accelerometer sits in the body frame, m. Default the
+        /// frame's origin.
+        pub imu_position: Vector3<f64>,
+        /// Which lever-arm terms of an accelerometer away from the centre of mass
+        /// the predicted specific force includes. Default [`LeverArm::Full`].
+        pub lever_arm: LeverArm,
+        /// Every this many updates the whole covariance is checked by a Cholesky
+        /// factorisation (its cost: `docs/benchmarks.md`). Every update already checks, in
+        /// `O(n²)`, that the covariance is finite with positive variances and
+        /// correlations within ±1, and factorises the innovation covariance `S`;
+        /// and in exact arithmetic the Joseph update of a positive definite `P⁻`
+        /// with `R > 0` is positive definite, so the periodic factorisation only
+        /// guards against rounding. `1` checks every update, `0` never.
+        /// Default `16`.
+        pub full_check_interval: u32,
+    }
 }
 
 impl Default for EkfConfig {
