@@ -14,7 +14,7 @@
 use nalgebra::{SMatrix, SVector};
 
 use super::constants::Constants;
-use super::{EndFix, restore_fixed_ends};
+use super::{EndFix, Problem, restore_fixed_ends};
 use crate::request::MAX_DERIVATIVE;
 
 /// The Cholesky sweep is used while the longest segment is at most this many
@@ -184,15 +184,11 @@ fn fix_knot<const B: usize, const A: usize>(
 /// The block-tridiagonal normal equations by block Cholesky (block Thomas):
 /// the fast sweep. `None` when a pivot cancels (see [`PIVOT_TOLERANCE`]).
 pub(super) fn cholesky_sweep<const B: usize, const A: usize>(
-    constants: &Constants,
-    durations: &[f64],
-    inverse_time: f64,
-    position: &impl Fn(usize) -> SVector<f64, A>,
-    start: &EndFix<B, A>,
-    end: &EndFix<B, A>,
+    problem: &Problem<'_, B, A, impl Fn(usize) -> SVector<f64, A>>,
 ) -> Option<Vec<SMatrix<f64, B, A>>> {
-    let m = durations.len();
-    let gram = GramBlocks::<B>::new(constants);
+    let (start, end) = (&problem.start, &problem.end);
+    let m = problem.durations.len();
+    let gram = GramBlocks::<B>::new(problem.constants);
     // Forward sweep: W_j = D'_j⁻¹ U_j, y_j = D'_j⁻¹ r'_j.
     // Forward: L_j L_jᵀ = D_j − X_{j−1}ᵀ X_{j−1}, X_j = L_j⁻¹ U_j,
     // z_j = L_j⁻¹ (r_j − X_{j−1}ᵀ z_{j−1}).
@@ -203,7 +199,7 @@ pub(super) fn cholesky_sweep<const B: usize, const A: usize>(
     let mut carry_r = SMatrix::<f64, B, A>::zeros();
     let mut carry_x = SMatrix::<f64, B, B>::zeros();
     let mut carry_z = SMatrix::<f64, B, A>::zeros();
-    let mut p_prev = position(0);
+    let mut p_prev = (problem.position)(0);
     for j in 0..=m {
         let mut d = carry_d;
         let mut r = carry_r;
@@ -211,8 +207,8 @@ pub(super) fn cholesky_sweep<const B: usize, const A: usize>(
         let mut next_d = SMatrix::<f64, B, B>::zeros();
         let mut next_r = SMatrix::<f64, B, A>::zeros();
         if j < m {
-            let blocks = gram.segment(durations[j] * inverse_time);
-            let p_next = position(j + 1);
+            let blocks = gram.segment(problem.durations[j] * problem.inverse_time);
+            let p_next = (problem.position)(j + 1);
             let step = (p_next - p_prev).transpose();
             d += blocks.aa;
             r -= blocks.a_step * step;

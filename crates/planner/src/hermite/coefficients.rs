@@ -10,8 +10,8 @@
 use nalgebra::{SMatrix, SVector};
 use quadcart_core::error::Sig;
 
-use super::MAX_SWING;
-use super::constants::{Constants, MAX_PARAMETERS};
+use super::constants::MAX_PARAMETERS;
+use super::{MAX_SWING, Problem};
 use crate::PlanError;
 use crate::request::MAX_DERIVATIVE;
 use crate::scaling::Scaling;
@@ -35,13 +35,17 @@ pub(super) struct Output<'a, const A: usize> {
 /// seconds into `out` (`c_j = L c̃_j / Tᵢʲ` plus the origin on `c_0`, as
 /// [`Scaling::to_seconds`], with multiplications) and returns the scaled cost.
 pub(super) fn write_segments<const B: usize, const A: usize>(
-    constants: &Constants,
-    durations: &[f64],
-    inverse_time: f64,
-    position: &impl Fn(usize) -> SVector<f64, A>,
+    problem: &Problem<'_, B, A, impl Fn(usize) -> SVector<f64, A>>,
     knots: &[SMatrix<f64, B, A>],
     out: &mut Output<'_, A>,
 ) -> Result<f64, PlanError> {
+    let &Problem {
+        constants,
+        durations,
+        inverse_time,
+        ref position,
+        ..
+    } = problem;
     let k = B + 1;
     let h = 2 * k;
     let n1 = out.degree + 1;

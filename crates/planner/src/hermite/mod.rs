@@ -101,6 +101,22 @@ use crate::request::{MAX_DEGREE, MAX_DERIVATIVE, check_duration};
 use crate::scaling::Scaling;
 use crate::{PlanError, PlanRequest, Trajectory};
 
+/// Calls `function::<B>(arguments)` with the band `B` a constant equal to
+/// `band` (0 to 5; a larger value as 5, `MAX_DERIVATIVE - 1`): the one
+/// dispatch from a run-time derivative order to the const-generic solvers.
+macro_rules! with_band {
+    ($band:expr, $function:ident($($argument:expr),* $(,)?)) => {
+        match $band {
+            0 => $function::<0>($($argument),*),
+            1 => $function::<1>($($argument),*),
+            2 => $function::<2>($($argument),*),
+            3 => $function::<3>($($argument),*),
+            4 => $function::<4>($($argument),*),
+            _ => $function::<5>($($argument),*),
+        }
+    };
+}
+
 /// Largest allowed ratio of a segment's `Σ|c̃ⱼ|` (scaled `τ`-coefficients) to the
 /// spread of the waypoints: beyond it, evaluating the polynomial at the end of
 /// the segment could miss the waypoint by more than about `1e-9` of the spread
@@ -113,6 +129,18 @@ pub const MAX_SWING: f64 = 1e6;
 struct EndFix<const B: usize, const A: usize> {
     fixed: [bool; B],
     values: SMatrix<f64, B, A>,
+}
+
+/// One batch's banded problem in scaled units, as both sweeps and
+/// [`write_segments`] read it: `durations` in seconds, `inverse_time = 1 / T₀`,
+/// `position(j)` the scaled position of knot `j`, and the end conditions.
+struct Problem<'a, const B: usize, const A: usize, P> {
+    constants: &'a Constants,
+    durations: &'a [f64],
+    inverse_time: f64,
+    position: P,
+    start: EndFix<B, A>,
+    end: EndFix<B, A>,
 }
 
 /// Writes the fixed end derivatives back into the first and last knots: the
@@ -145,34 +173,29 @@ fn singular(knot: usize) -> PlanError {
 /// The core: derivatives `1..=B` at every knot for `A` axes at once, then the
 /// coefficients written to `out`; returns the scaled cost of the batch.
 ///
-/// `durations` are in seconds, `inverse_time = 1 / T₀`, `position(j)` is the
-/// scaled position of knot `j`. Chooses the sweep: Cholesky on the normal
-/// equations when the durations are close enough ([`CHOLESKY_MAX_RATIO`]) and
-/// its pivots do not cancel, the square-root (QR) sweep otherwise.
+/// Chooses the sweep: Cholesky on the normal equations when the durations are
+/// close enough ([`CHOLESKY_MAX_RATIO`]) and its pivots do not cancel, the
+/// square-root (QR) sweep otherwise.
 fn solve_batch<const B: usize, const A: usize>(
-    constants: &Constants,
-    durations: &[f64],
-    inverse_time: f64,
-    position: impl Fn(usize) -> SVector<f64, A>,
-    start: &EndFix<B, A>,
-    end: &EndFix<B, A>,
+    problem: &Problem<'_, B, A, impl Fn(usize) -> SVector<f64, A>>,
     out: &mut Output<'_, A>,
 ) -> Result<f64, PlanError> {
-    let (shortest, longest) = durations
+    let (shortest, longest) = problem
+        .durations
         .iter()
         .fold((f64::INFINITY, 0.0_f64), |(lo, hi), t| {
             (lo.min(*t), hi.max(*t))
         });
     let knots = if longest <= CHOLESKY_MAX_RATIO[B] * shortest {
-        cholesky_sweep(constants, durations, inverse_time, &position, start, end)
+        cholesky_sweep(problem)
     } else {
         None
     };
     let knots = match knots {
         Some(knots) => knots,
-        None => qr_sweep(constants, durations, inverse_time, &position, start, end)?,
+        None => qr_sweep(problem)?,
     };
-    write_segments(constants, durations, inverse_time, &position, &knots, out)
+    write_segments(problem, &knots, out)
 }
 
 /// Checks what [`solve`] and [`solve_scalar`] rely on, so that they never panic.
@@ -270,14 +293,10 @@ pub fn solve(request: &PlanRequest, durations: &[f64]) -> Result<Trajectory, Pla
     let m = durations.len();
     let scaling = Scaling::new(&request.waypoints, durations);
     let mut coefficients = vec![0.0; m * 3 * n1];
-    let scaled_cost = match k - 1 {
-        0 => solve_request::<0>(request, durations, &scaling, &mut coefficients),
-        1 => solve_request::<1>(request, durations, &scaling, &mut coefficients),
-        2 => solve_request::<2>(request, durations, &scaling, &mut coefficients),
-        3 => solve_request::<3>(request, durations, &scaling, &mut coefficients),
-        4 => solve_request::<4>(request, durations, &scaling, &mut coefficients),
-        _ => solve_request::<5>(request, durations, &scaling, &mut coefficients),
-    }?;
+    let scaled_cost = with_band!(
+        k - 1,
+        solve_request(request, durations, &scaling, &mut coefficients)
+    )?;
     Trajectory::new(
         request.waypoints.clone(),
         durations.to_vec(),
@@ -316,9 +335,6 @@ fn solve_request<const B: usize>(
     scaling: &Scaling,
     coefficients: &mut [f64],
 ) -> Result<f64, PlanError> {
-    let constants = constants(B + 1);
-    let n1 = request.degree + 1;
-    let inverse_time = 1.0 / scaling.time;
     let waypoints = &request.waypoints;
     let pattern = |ends: &crate::EndConditions, axis: usize| -> [bool; B] {
         std::array::from_fn(|c| ends.get(c + 1, axis).is_some())
@@ -327,51 +343,58 @@ fn solve_request<const B: usize>(
         pattern(&request.start, axis) == pattern(&request.start, 0)
             && pattern(&request.end, axis) == pattern(&request.end, 0)
     });
+    let batch = Batch {
+        request,
+        durations,
+        scaling,
+    };
     if shared {
-        let axes = [0, 1, 2];
-        let mut out = Output {
-            coefficients,
-            segment_stride: 3 * n1,
-            axis_offset: [0, n1, 2 * n1],
-            scaling_axis: axes,
-            degree: request.degree,
-            scaling,
-        };
-        solve_batch::<B, 3>(
-            constants,
-            durations,
-            inverse_time,
-            |j| scaling.position(&waypoints[j]),
-            &end_fix(&request.start, axes, scaling),
-            &end_fix(&request.end, axes, scaling),
-            &mut out,
-        )
+        batch.solve::<B, 3>(coefficients, [0, 1, 2], |j| scaling.position(&waypoints[j]))
     } else {
         let mut cost = 0.0;
         for axis in 0..3 {
-            let mut out = Output {
-                coefficients: &mut *coefficients,
-                segment_stride: 3 * n1,
-                axis_offset: [axis * n1],
-                scaling_axis: [axis],
-                degree: request.degree,
-                scaling,
-            };
-            cost += solve_batch::<B, 1>(
-                constants,
-                durations,
-                inverse_time,
-                |j| {
-                    SVector::<f64, 1>::new(
-                        (waypoints[j][axis] - scaling.origin[axis]) / scaling.length,
-                    )
-                },
-                &end_fix(&request.start, [axis], scaling),
-                &end_fix(&request.end, [axis], scaling),
-                &mut out,
-            )?;
+            cost += batch.solve::<B, 1>(&mut *coefficients, [axis], |j| {
+                SVector::<f64, 1>::new((waypoints[j][axis] - scaling.origin[axis]) / scaling.length)
+            })?;
         }
         Ok(cost)
+    }
+}
+
+/// What every batch of axes of one request shares.
+struct Batch<'a> {
+    request: &'a PlanRequest,
+    durations: &'a [f64],
+    scaling: &'a Scaling,
+}
+
+impl Batch<'_> {
+    /// Solves the axes `axes` together (knot `j` at the scaled `position(j)`),
+    /// writing their coefficients into `coefficients`; returns the scaled cost.
+    fn solve<const B: usize, const A: usize>(
+        &self,
+        coefficients: &mut [f64],
+        axes: [usize; A],
+        position: impl Fn(usize) -> SVector<f64, A>,
+    ) -> Result<f64, PlanError> {
+        let n1 = self.request.degree + 1;
+        let mut out = Output {
+            coefficients,
+            segment_stride: 3 * n1,
+            axis_offset: axes.map(|axis| axis * n1),
+            scaling_axis: axes,
+            degree: self.request.degree,
+            scaling: self.scaling,
+        };
+        let problem = Problem {
+            constants: constants(B + 1),
+            durations: self.durations,
+            inverse_time: 1.0 / self.scaling.time,
+            position,
+            start: end_fix(&self.request.start, axes, self.scaling),
+            end: end_fix(&self.request.end, axes, self.scaling),
+        };
+        solve_batch::<B, A>(&problem, &mut out)
     }
 }
 
@@ -421,8 +444,9 @@ pub fn solve_scalar(
         time,
     };
     let mut coefficients = vec![0.0; durations.len() * (degree + 1)];
-    let scaled_cost = match derivative - 1 {
-        0 => solve_scalar_with::<0>(
+    let scaled_cost = with_band!(
+        derivative - 1,
+        solve_scalar_with(
             values,
             durations,
             degree,
@@ -430,53 +454,8 @@ pub fn solve_scalar(
             end,
             &scaling,
             &mut coefficients,
-        ),
-        1 => solve_scalar_with::<1>(
-            values,
-            durations,
-            degree,
-            start,
-            end,
-            &scaling,
-            &mut coefficients,
-        ),
-        2 => solve_scalar_with::<2>(
-            values,
-            durations,
-            degree,
-            start,
-            end,
-            &scaling,
-            &mut coefficients,
-        ),
-        3 => solve_scalar_with::<3>(
-            values,
-            durations,
-            degree,
-            start,
-            end,
-            &scaling,
-            &mut coefficients,
-        ),
-        4 => solve_scalar_with::<4>(
-            values,
-            durations,
-            degree,
-            start,
-            end,
-            &scaling,
-            &mut coefficients,
-        ),
-        _ => solve_scalar_with::<5>(
-            values,
-            durations,
-            degree,
-            start,
-            end,
-            &scaling,
-            &mut coefficients,
-        ),
-    }?;
+        )
+    )?;
     let cost = scaling.cost(scaled_cost, derivative);
     if !cost.is_finite() || !coefficients.iter().all(|c| c.is_finite()) {
         return Err(PlanError::Singular {
@@ -507,15 +486,17 @@ fn solve_scalar_with<const B: usize>(
         degree,
         scaling,
     };
-    solve_batch::<B, 1>(
-        constants(B + 1),
+    let problem = Problem {
+        constants: constants(B + 1),
         durations,
-        1.0 / scaling.time,
-        |j| SVector::<f64, 1>::new((values[j] - scaling.origin[0]) / scaling.length),
-        &fix(start),
-        &fix(end),
-        &mut out,
-    )
+        inverse_time: 1.0 / scaling.time,
+        position: |j: usize| {
+            SVector::<f64, 1>::new((values[j] - scaling.origin[0]) / scaling.length)
+        },
+        start: fix(start),
+        end: fix(end),
+    };
+    solve_batch::<B, 1>(&problem, &mut out)
 }
 
 #[cfg(test)]
@@ -542,9 +523,16 @@ mod tests {
             fixed,
             values: SMatrix::from_fn(|r, a| 0.1 * (r + a) as f64),
         };
-        let position = |j: usize| positions[j];
-        let chol = cholesky_sweep(constants, durations, 1.0, &position, &fix, &fix).unwrap();
-        let qr = qr_sweep(constants, durations, 1.0, &position, &fix, &fix).unwrap();
+        let problem = Problem {
+            constants,
+            durations,
+            inverse_time: 1.0,
+            position: |j: usize| positions[j],
+            start: fix,
+            end: fix,
+        };
+        let chol = cholesky_sweep(&problem).unwrap();
+        let qr = qr_sweep(&problem).unwrap();
         (chol, qr)
     }
 

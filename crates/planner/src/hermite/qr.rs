@@ -10,8 +10,8 @@
 
 use nalgebra::{SMatrix, SVector};
 
-use super::constants::{Constants, MAX_PARAMETERS};
-use super::{EndFix, restore_fixed_ends, singular};
+use super::constants::MAX_PARAMETERS;
+use super::{Problem, restore_fixed_ends, singular};
 use crate::PlanError;
 use crate::request::MAX_DERIVATIVE;
 
@@ -43,19 +43,15 @@ struct Eliminated<const B: usize, const A: usize> {
 /// many digits: what disparate durations need, where a short segment between
 /// long ones makes the normal equations cancel.
 pub(super) fn qr_sweep<const B: usize, const A: usize>(
-    constants: &Constants,
-    durations: &[f64],
-    inverse_time: f64,
-    position: &impl Fn(usize) -> SVector<f64, A>,
-    start: &EndFix<B, A>,
-    end: &EndFix<B, A>,
+    problem: &Problem<'_, B, A, impl Fn(usize) -> SVector<f64, A>>,
 ) -> Result<Vec<SMatrix<f64, B, A>>, PlanError> {
+    let (start, end) = (&problem.start, &problem.end);
     let k = B + 1;
     let h = 2 * k;
-    let m = durations.len();
+    let m = problem.durations.len();
     let mut kth = [[0.0; MAX_PARAMETERS]; MAX_DERIVATIVE];
     for (q, row) in kth.iter_mut().enumerate().take(k) {
-        row[..h].copy_from_slice(&constants.kth_at_nodes[q * h..(q + 1) * h]);
+        row[..h].copy_from_slice(&problem.constants.kth_at_nodes[q * h..(q + 1) * h]);
     }
     let mut eliminated: Vec<Eliminated<B, A>> = Vec::with_capacity(m);
     // Carried information on the current knot, rows [R | g], column-major.
@@ -68,11 +64,11 @@ pub(super) fn qr_sweep<const B: usize, const A: usize>(
             }
         }
     }
-    let mut p_prev = position(0);
+    let mut p_prev = (problem.position)(0);
     for i in 0..m {
         let last = i + 1 == m;
-        let t = durations[i] * inverse_time;
-        let p_next = position(i + 1);
+        let t = problem.durations[i] * problem.inverse_time;
+        let p_next = (problem.position)(i + 1);
         let step = p_next - p_prev;
         p_prev = p_next;
         // √(t^−(2k−1)) t^r for derivative r.
