@@ -8,6 +8,7 @@ use std::process::{Command, Output, Stdio};
 use std::time::{Duration, Instant};
 
 use quadcart_log::{self as log, Topic};
+use quadcart_test_support::reference;
 
 fn bin() -> Command {
     Command::new(env!("CARGO_BIN_EXE_quadcart"))
@@ -361,21 +362,6 @@ fn identify_recovers_what_the_summary_reported() {
         "{}",
         text(&bad.stderr)
     );
-}
-
-/// `../shared/reference/<name>` (or `$QUADCART_REFERENCE/<name>`).
-fn reference(name: &str) -> PathBuf {
-    std::env::var_os("QUADCART_REFERENCE")
-        .map_or_else(
-            || {
-                PathBuf::from(concat!(
-                    env!("CARGO_MANIFEST_DIR"),
-                    "/../../../shared/reference"
-                ))
-            },
-            PathBuf::from,
-        )
-        .join(name)
 }
 
 #[test]

@@ -4,8 +4,6 @@
 //! tuned on. The commands are logged as issued (row k at `t[k]`, held until
 //! `t[k+1]`); the accelerometer reads the specific force at the centre of mass.
 
-use std::path::PathBuf;
-
 use quadcart_core::Vehicle;
 use quadcart_core::vehicle::VehicleConfig;
 use quadcart_estimator::{
@@ -40,8 +38,7 @@ fn rows<const N: usize>(v: &Value) -> Vec<[f64; N]> {
 
 /// The three flights, in the file's order.
 pub fn flights() -> Vec<Reference> {
-    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("../../../shared/reference/identification_rotorpy.json");
+    let path = quadcart_test_support::reference("identification_rotorpy.json");
     let text = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
     let json: Value = serde_json::from_str(&text).unwrap();
     json["flights"]

@@ -13,38 +13,7 @@ use rand_chacha::ChaCha8Rng;
 use serde_json::Value;
 
 use crate::problems::unit_steps;
-
-fn reference_case(name: &str) -> Value {
-    let path = concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../../../shared/reference/planner_cases.json"
-    );
-    let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{path}: {e}"));
-    let all: Value = serde_json::from_str(&text).unwrap();
-    all["cases"][name].clone()
-}
-
-fn vectors(v: &Value) -> Vec<Vector3<f64>> {
-    v.as_array()
-        .unwrap()
-        .iter()
-        .map(|p| {
-            Vector3::new(
-                p[0].as_f64().unwrap(),
-                p[1].as_f64().unwrap(),
-                p[2].as_f64().unwrap(),
-            )
-        })
-        .collect()
-}
-
-fn floats(v: &Value) -> Vec<f64> {
-    v.as_array()
-        .unwrap()
-        .iter()
-        .map(|x| x.as_f64().unwrap())
-        .collect()
-}
+use crate::unconstrained::{floats, reference_case, vectors};
 
 fn request_from(case: &Value) -> PlanRequest {
     PlanRequest::new(

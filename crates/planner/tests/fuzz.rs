@@ -6,44 +6,20 @@
 //!
 //! `PROPTEST_CASES` sets the number of cases (default [`CASES`], about 3 s in
 //! the test profile on two cores) and `PROPTEST_RNG_SEED` the seed (default
-//! [`SEED`], so CI runs the same cases every time). A failure prints the
+//! [`SEED`](quadcart_test_support::fuzz::SEED), so CI runs the same cases every time). A failure prints the
 //! minimal failing request.
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic, missing_docs)]
 
 use nalgebra::Vector3;
 use proptest::prelude::*;
-use proptest::test_runner::RngSeed;
 use quadcart_planner::{
     CorridorMode, EndConditions, MAX_SEGMENT_DURATION, MIN_SEGMENT_DURATION, Method, PlanRequest,
     plan_with,
 };
+use quadcart_test_support::fuzz::config;
 
 /// Cases per run without `PROPTEST_CASES`.
 const CASES: u32 = 5000;
-
-/// The seed without `PROPTEST_RNG_SEED`.
-const SEED: u64 = 15;
-
-/// `cases` and [`SEED`] unless the environment sets them; no failure files
-/// (the fixed seed reproduces a failure).
-fn config(cases: u32) -> ProptestConfig {
-    let default = ProptestConfig::default();
-    let set = |name: &str| std::env::var_os(name).is_some();
-    ProptestConfig {
-        cases: if set("PROPTEST_CASES") {
-            default.cases
-        } else {
-            cases
-        },
-        rng_seed: if set("PROPTEST_RNG_SEED") {
-            default.rng_seed
-        } else {
-            RngSeed::Fixed(SEED)
-        },
-        failure_persistence: None,
-        ..default
-    }
-}
 
 /// Numbers that break arithmetic.
 const SPECIAL: [f64; 12] = [

@@ -17,11 +17,8 @@ use crate::problems::random_walk;
 
 /// A case of `shared/reference/planner_cases.json`.
 pub(crate) fn reference_case(name: &str) -> Value {
-    let path = concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../../../shared/reference/planner_cases.json"
-    );
-    let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{path}: {e}"));
+    let path = quadcart_test_support::reference("planner_cases.json");
+    let text = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
     let all: Value = serde_json::from_str(&text).unwrap();
     let case = all["cases"][name].clone();
     assert!(case.is_object(), "no case {name}");
@@ -36,7 +33,7 @@ pub(crate) fn floats(v: &Value) -> Vec<f64> {
         .collect()
 }
 
-fn vectors(v: &Value) -> Vec<Vector3<f64>> {
+pub(crate) fn vectors(v: &Value) -> Vec<Vector3<f64>> {
     v.as_array()
         .unwrap()
         .iter()

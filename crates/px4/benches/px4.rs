@@ -5,28 +5,13 @@
 #![allow(missing_docs, clippy::unwrap_used, clippy::expect_used)]
 
 use std::hint::black_box;
-use std::path::PathBuf;
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use quadcart_px4::load::TOPICS;
 use quadcart_px4::{IdentifyOptions, LoadOptions, Px4Log, Ulog, identify};
 
-fn path() -> PathBuf {
-    std::env::var_os("QUADCART_REFERENCE")
-        .map_or_else(
-            || {
-                PathBuf::from(concat!(
-                    env!("CARGO_MANIFEST_DIR"),
-                    "/../../../shared/reference"
-                ))
-            },
-            PathBuf::from,
-        )
-        .join("px4_real_quad.ulg")
-}
-
 fn bench(c: &mut Criterion) {
-    let path = path();
+    let path = quadcart_test_support::reference("px4_real_quad.ulg");
     c.bench_function("px4/parse_real_quad_topics", |b| {
         b.iter(|| black_box(Ulog::read(&path, Some(&TOPICS)).unwrap()));
     });

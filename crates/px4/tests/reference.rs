@@ -6,24 +6,9 @@
 //! and the offsets flagged not identifiable with their guess and prior σ.
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic, missing_docs)]
 
-use std::path::PathBuf;
-
 use quadcart_estimator::{InitialStd, PARAMETER_NAMES};
 use quadcart_px4::{IdentifyOptions, Px4Identification, Ulog, identify};
-
-fn reference(name: &str) -> PathBuf {
-    std::env::var_os("QUADCART_REFERENCE")
-        .map_or_else(
-            || {
-                PathBuf::from(concat!(
-                    env!("CARGO_MANIFEST_DIR"),
-                    "/../../../shared/reference"
-                ))
-            },
-            PathBuf::from,
-        )
-        .join(name)
-}
+use quadcart_test_support::reference;
 
 /// `mean(−accel_z FRD) / mean(Σ u²)` over `[t0, t1]` (µs on PX4's clock),
 /// from the raw `sensor_combined` and `actuator_motors` (`THR_MDL_FAC` 0 in

@@ -9,24 +9,12 @@ use std::path::{Path, PathBuf};
 use quadcart_px4::{
     FieldKind, InfoValue, LoadOptions, Px4Error, Px4Log, TopicId, Ulog, UlogWriter,
 };
+use quadcart_test_support::reference;
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use yule_log::encode::Encode;
 use yule_log::model::msg::{self, UlogMessage};
 use yule_log::model::{CChar, def, inst};
-
-fn reference(name: &str) -> PathBuf {
-    let dir = std::env::var_os("QUADCART_REFERENCE").map_or_else(
-        || {
-            PathBuf::from(concat!(
-                env!("CARGO_MANIFEST_DIR"),
-                "/../../../shared/reference"
-            ))
-        },
-        PathBuf::from,
-    );
-    dir.join(name)
-}
 
 fn sitl() -> Ulog {
     Ulog::read(&reference("px4_sitl.ulg"), None).unwrap()

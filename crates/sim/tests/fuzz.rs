@@ -8,40 +8,16 @@
 //!
 //! `PROPTEST_CASES` sets the number of cases of each test (defaults below,
 //! about 2 s in all in the test profile on two cores) and
-//! `PROPTEST_RNG_SEED` the seed (default [`SEED`], so CI runs the same cases
+//! `PROPTEST_RNG_SEED` the seed (default [`SEED`](quadcart_test_support::fuzz::SEED), so CI runs the same cases
 //! every time). A failure prints the minimal failing input.
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic, missing_docs)]
 
 use nalgebra::SymmetricEigen;
 use proptest::prelude::*;
-use proptest::test_runner::RngSeed;
 use quadcart_core::Vehicle;
 use quadcart_sim::scenario::DEFAULT_SCENARIO;
 use quadcart_sim::{Scenario, Simulation};
-
-/// The seed without `PROPTEST_RNG_SEED`.
-const SEED: u64 = 15;
-
-/// `cases` and [`SEED`] unless the environment sets them; no failure files
-/// (the fixed seed reproduces a failure).
-fn config(cases: u32) -> ProptestConfig {
-    let default = ProptestConfig::default();
-    let set = |name: &str| std::env::var_os(name).is_some();
-    ProptestConfig {
-        cases: if set("PROPTEST_CASES") {
-            default.cases
-        } else {
-            cases
-        },
-        rng_seed: if set("PROPTEST_RNG_SEED") {
-            default.rng_seed
-        } else {
-            RngSeed::Fixed(SEED)
-        },
-        failure_persistence: None,
-        ..default
-    }
-}
+use quadcart_test_support::fuzz::config;
 
 /// What replaces a number: values that break arithmetic, and wrong types.
 const REPLACEMENTS: [&str; 16] = [

@@ -1,6 +1,9 @@
-//! What the integration tests of `quadcart-control` and `quadcart-estimator`
-//! share (a dev-dependency only, never published):
+//! What the integration tests (and benches) of the workspace share (a
+//! dev-dependency only, never published):
 //!
+//! - [`reference`]: a file of the reference data beside the checkout.
+//! - [`fuzz`]: the configuration of the fuzz tests (fixed seed, no failure
+//!   files).
 //! - [`heap`]: a counting global allocator, to show that a step function
 //!   does not allocate.
 //! - [`plant`]: the closed-loop plant: `quadcart_core`'s RK4 with the full
@@ -26,5 +29,25 @@
 //! assert!(plant.state.position.norm() < 1e-12);
 //! ```
 
+use std::path::PathBuf;
+
+pub mod fuzz;
 pub mod heap;
 pub mod plant;
+
+/// `../shared/reference/<name>` beside the checkout (or
+/// `$QUADCART_REFERENCE/<name>` where that is set).
+#[must_use]
+pub fn reference(name: &str) -> PathBuf {
+    std::env::var_os("QUADCART_REFERENCE")
+        .map_or_else(
+            || {
+                PathBuf::from(concat!(
+                    env!("CARGO_MANIFEST_DIR"),
+                    "/../../../shared/reference"
+                ))
+            },
+            PathBuf::from,
+        )
+        .join(name)
+}
