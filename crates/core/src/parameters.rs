@@ -23,30 +23,31 @@ pub const PARAMETER_NAMES: [&str; PARAMETER_COUNT] = [
 ];
 
 /// The parameters in physical units: initial guesses, a controller's model, or
-/// the values of an identification's estimates.
+/// the values of an identification's estimates (`T = f64`, the default), or
+/// one [`Estimate`] of each ([`Estimates`]).
 ///
 /// The thrust and torque at full speed are the rotor averages; with the cart
 /// the inertias and the centre of mass are those of the vehicle with its cart
 /// at one angle (angle 0 for a cart-aware filter).
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Parameters {
+pub struct Parameters<T = f64> {
     /// `A_F Ω_max² / m`, m/s².
-    pub max_thrust_over_mass: f64,
+    pub max_thrust_over_mass: T,
     /// `A_F Ω_max² / I_xx`, 1/(m·s²).
-    pub max_thrust_over_ixx: f64,
+    pub max_thrust_over_ixx: T,
     /// `A_F Ω_max² / I_yy`, 1/(m·s²).
-    pub max_thrust_over_iyy: f64,
+    pub max_thrust_over_iyy: T,
     /// `B_F Ω_max² / I_zz`, 1/s².
-    pub max_torque_over_izz: f64,
+    pub max_torque_over_izz: T,
     /// Centre of mass x in the body frame, m.
-    pub cog_offset_x: f64,
+    pub cog_offset_x: T,
     /// Centre of mass y in the body frame, m.
-    pub cog_offset_y: f64,
+    pub cog_offset_y: T,
     /// Motor time constant `τ`, s.
-    pub motor_time_constant: f64,
+    pub motor_time_constant: T,
     /// `A_F Ω_max² / I_zz`, 1/(m·s²): the yaw inertia, seen through the
     /// gyroscopic term, the cart's momentum exchange and tilted rotors.
-    pub max_thrust_over_izz: f64,
+    pub max_thrust_over_izz: T,
 }
 
 impl Parameters {
@@ -73,10 +74,12 @@ impl Parameters {
             max_thrust_over_izz: thrust / mp.inertia[(2, 2)],
         }
     }
+}
 
+impl<T: Copy> Parameters<T> {
     /// The values in [`PARAMETER_NAMES`] order.
     #[must_use]
-    pub fn to_array(&self) -> [f64; PARAMETER_COUNT] {
+    pub fn to_array(&self) -> [T; PARAMETER_COUNT] {
         [
             self.max_thrust_over_mass,
             self.max_thrust_over_ixx,
@@ -91,7 +94,7 @@ impl Parameters {
 
     /// The parameters from values in [`PARAMETER_NAMES`] order.
     #[must_use]
-    pub fn from_array(a: [f64; PARAMETER_COUNT]) -> Self {
+    pub fn from_array(a: [T; PARAMETER_COUNT]) -> Self {
         Self {
             max_thrust_over_mass: a[0],
             max_thrust_over_ixx: a[1],
@@ -106,8 +109,42 @@ impl Parameters {
 
     /// The value of the parameter called `name` (one of [`PARAMETER_NAMES`]).
     #[must_use]
-    pub fn get(&self, name: &str) -> Option<f64> {
+    pub fn get(&self, name: &str) -> Option<T> {
         let i = PARAMETER_NAMES.iter().position(|n| *n == name)?;
         Some(self.to_array()[i])
+    }
+
+    /// The parameters as `(name, value)` in [`PARAMETER_NAMES`] order.
+    pub fn iter(&self) -> impl Iterator<Item = (&'static str, T)> {
+        PARAMETER_NAMES.into_iter().zip(self.to_array())
+    }
+
+    /// `f` of every parameter.
+    #[must_use]
+    pub fn map<U: Copy>(&self, f: impl FnMut(T) -> U) -> Parameters<U> {
+        Parameters::from_array(self.to_array().map(f))
+    }
+}
+
+/// One estimated parameter: its value and standard deviation, physical units.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Estimate {
+    /// The estimate.
+    pub value: f64,
+    /// Its standard deviation, propagated through the reparametrisation to
+    /// first order (delta method): `value · σ_ln` for the positive parameters,
+    /// `(L/2)(1 − tanh²(ξ/2)) σ_ξ` for the offsets.
+    pub std: f64,
+}
+
+/// All estimated parameters with their standard deviations (the centre of
+/// mass with the cart at angle 0 in cart-aware mode).
+pub type Estimates = Parameters<Estimate>;
+
+impl Estimates {
+    /// The estimated values.
+    #[must_use]
+    pub fn values(&self) -> Parameters {
+        self.map(|e| e.value)
     }
 }

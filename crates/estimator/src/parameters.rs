@@ -29,7 +29,9 @@
 
 use nalgebra::SVector;
 use quadcart_core::math;
-pub use quadcart_core::parameters::{PARAMETER_COUNT, PARAMETER_NAMES, Parameters};
+pub use quadcart_core::parameters::{
+    Estimate, Estimates, PARAMETER_COUNT, PARAMETER_NAMES, Parameters,
+};
 
 use crate::error::EstimatorError;
 
@@ -103,75 +105,4 @@ pub fn to_coordinates(
         };
     }
     Ok(out)
-}
-
-/// One estimated parameter: its value and standard deviation, physical units.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Estimate {
-    /// The estimate.
-    pub value: f64,
-    /// Its standard deviation, propagated through the reparametrisation to
-    /// first order (delta method): `value · σ_ln` for the positive parameters,
-    /// `(L/2)(1 − tanh²(ξ/2)) σ_ξ` for the offsets.
-    pub std: f64,
-}
-
-/// All estimated parameters with their standard deviations.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Estimates {
-    /// `A_F Ω_max² / m`, m/s².
-    pub max_thrust_over_mass: Estimate,
-    /// `A_F Ω_max² / I_xx`, 1/(m·s²).
-    pub max_thrust_over_ixx: Estimate,
-    /// `A_F Ω_max² / I_yy`, 1/(m·s²).
-    pub max_thrust_over_iyy: Estimate,
-    /// `B_F Ω_max² / I_zz`, 1/s².
-    pub max_torque_over_izz: Estimate,
-    /// Centre of mass x, body frame, m (with the cart at angle 0 in cart-aware mode).
-    pub cog_offset_x: Estimate,
-    /// Centre of mass y, body frame, m (with the cart at angle 0 in cart-aware mode).
-    pub cog_offset_y: Estimate,
-    /// Motor time constant, s.
-    pub motor_time_constant: Estimate,
-    /// `A_F Ω_max² / I_zz`, 1/(m·s²).
-    pub max_thrust_over_izz: Estimate,
-}
-
-impl Estimates {
-    /// The estimated values.
-    #[must_use]
-    pub fn values(&self) -> Parameters {
-        Parameters {
-            max_thrust_over_mass: self.max_thrust_over_mass.value,
-            max_thrust_over_ixx: self.max_thrust_over_ixx.value,
-            max_thrust_over_iyy: self.max_thrust_over_iyy.value,
-            max_torque_over_izz: self.max_torque_over_izz.value,
-            cog_offset_x: self.cog_offset_x.value,
-            cog_offset_y: self.cog_offset_y.value,
-            motor_time_constant: self.motor_time_constant.value,
-            max_thrust_over_izz: self.max_thrust_over_izz.value,
-        }
-    }
-
-    /// The estimated parameters as `(name, estimate)` in [`PARAMETER_NAMES`]
-    /// order.
-    pub fn iter(&self) -> impl Iterator<Item = (&'static str, Estimate)> + '_ {
-        let all = [
-            self.max_thrust_over_mass,
-            self.max_thrust_over_ixx,
-            self.max_thrust_over_iyy,
-            self.max_torque_over_izz,
-            self.cog_offset_x,
-            self.cog_offset_y,
-            self.motor_time_constant,
-            self.max_thrust_over_izz,
-        ];
-        PARAMETER_NAMES.into_iter().zip(all)
-    }
-
-    /// The estimate of the parameter called `name`, if it is estimated.
-    #[must_use]
-    pub fn get(&self, name: &str) -> Option<Estimate> {
-        self.iter().find(|(n, _)| *n == name).map(|(_, e)| e)
-    }
 }

@@ -9,12 +9,11 @@ use quadcart_estimator::{
     MotorModel, PARAMETER_NAMES, ParameterEkf, Parameters, Phase, Recording, WarmStart, identify,
     parameter_names,
 };
+use quadcart_test_support::plant::DT;
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 use crate::sim::{FlightSpec, config, fly, tilted_vehicle};
-
-const DT: f64 = 1.0 / 222.0;
 
 /// The cart at `angle` (rad), moving at 0.3 rad/s and accelerating at 0.1 rad/s².
 fn moving(angle: f64) -> Option<CartKinematics> {
@@ -60,18 +59,19 @@ fn no_warm_start() -> EkfConfig {
 #[test]
 fn names_are_the_public_parameter_names_all_eight_for_every_vehicle() {
     assert_eq!(parameter_names(), &PARAMETER_NAMES);
+    // The names are the fields of `Parameters`, in order ...
+    let debug = format!("{:?}", Parameters::from_array([0.0; 8]));
+    let fields: Vec<&str> = debug
+        .split(['{', ','])
+        .skip(1)
+        .map(|field| field.split(':').next().unwrap().trim())
+        .collect();
+    assert_eq!(fields, PARAMETER_NAMES);
+    // ... and stay what they are.
     assert_eq!(
-        PARAMETER_NAMES,
-        [
-            "max_thrust_over_mass",
-            "max_thrust_over_ixx",
-            "max_thrust_over_iyy",
-            "max_torque_over_izz",
-            "cog_offset_x",
-            "cog_offset_y",
-            "motor_time_constant",
-            "max_thrust_over_izz",
-        ]
+        PARAMETER_NAMES.join(" "),
+        "max_thrust_over_mass max_thrust_over_ixx max_thrust_over_iyy max_torque_over_izz \
+         cog_offset_x cog_offset_y motor_time_constant max_thrust_over_izz"
     );
     for vehicle in [Vehicle::prometheus(), tilted_vehicle(0.1)] {
         let ekf = ParameterEkf::new(&vehicle, EkfConfig::default()).unwrap();

@@ -7,7 +7,8 @@
 use quadcart_core::Vehicle;
 use quadcart_core::vehicle::VehicleConfig;
 use quadcart_estimator::{
-    CommandTiming, EkfConfig, Identification, LeverArm, Parameters, Recording, identify,
+    CommandTiming, EkfConfig, Identification, LeverArm, PARAMETER_NAMES, Parameters, Recording,
+    identify,
 };
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -50,16 +51,14 @@ pub fn flights() -> Vec<Reference> {
             let config: VehicleConfig = serde_json::from_value(f["vehicle_guess"].clone()).unwrap();
             Reference {
                 name: name.clone(),
-                truth: Parameters {
-                    max_thrust_over_mass: g("max_thrust_over_mass"),
-                    max_thrust_over_ixx: g("max_thrust_over_ixx"),
-                    max_thrust_over_iyy: g("max_thrust_over_iyy"),
-                    max_torque_over_izz: g("max_torque_over_izz"),
-                    cog_offset_x: g("cog_offset_x"),
-                    cog_offset_y: g("cog_offset_y"),
-                    motor_time_constant: g("motor_time_constant"),
-                    max_thrust_over_izz: f64::NAN,
-                },
+                // The file gives no `max_thrust_over_izz`.
+                truth: Parameters::from_array(PARAMETER_NAMES.map(|k| {
+                    if k == "max_thrust_over_izz" {
+                        f64::NAN
+                    } else {
+                        g(k)
+                    }
+                })),
                 guess: Vehicle::try_from(&config).unwrap(),
                 t: f["t"]
                     .as_array()
