@@ -93,6 +93,21 @@ impl SimError {
         }
     }
 
+    /// A [`SimError::Scenario`] from the controller's check of the scenario's
+    /// `controller` section and model: the gains are the section's
+    /// `controller.gains` as they are (`gains.position.damping` becomes
+    /// `controller.gains.position.damping`); any other error names
+    /// `controller`, with the controller's whole message.
+    #[must_use]
+    pub fn scenario_control(error: &quadcart_control::ControlError) -> Self {
+        match error.field() {
+            Some(field) if field.starts_with("gains.") => {
+                Self::scenario(format!("controller.{field}"), error.reason().to_string())
+            }
+            _ => Self::scenario("controller", error.to_string()),
+        }
+    }
+
     /// The scenario field this error is about, if any.
     #[must_use]
     pub fn field(&self) -> Option<&str> {

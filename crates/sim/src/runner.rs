@@ -29,7 +29,7 @@ use quadcart_core::flatness::FlatOutput;
 use quadcart_core::integrate;
 use quadcart_core::sensors::{Imu, ImuConfig, ImuSample};
 use quadcart_core::vehicle::Vehicle;
-use quadcart_estimator::{EkfConfig, PARAMETER_COUNT, ParameterEkf, Parameters};
+use quadcart_estimator::{EkfConfig, PARAMETER_COUNT, PARAMETER_NAMES, ParameterEkf, Parameters};
 use quadcart_planner::Trajectory;
 use quadcart_planner::feasibility::{FeasibilityLimits, FeasibilityReport};
 use rand_chacha::ChaCha8Rng;
@@ -111,13 +111,8 @@ impl Simulation {
         let imu = scenario.imu.config(scenario.rates.imu)?;
         let model = scenario.controller.model_error.apply(&truth)?;
         // Checks the gains and the model once, with the field names.
-        Controller::new(&model, scenario.controller.config()).map_err(|e| match e.field() {
-            // The gains are the scenario's `controller.gains` as they are.
-            Some(field) if field.starts_with("gains.") => {
-                SimError::scenario(format!("controller.{field}"), e.reason().to_string())
-            }
-            _ => SimError::scenario("controller", e.to_string()),
-        })?;
+        Controller::new(&model, scenario.controller.config())
+            .map_err(|e| SimError::scenario_control(&e))?;
         let estimator = if scenario.estimator.enabled {
             // The filter knows where the IMU sits (its lever arm to the centre of mass).
             let config = EkfConfig {
@@ -711,14 +706,13 @@ fn adopt(model: &Parameters, ekf: &ParameterEkf, threshold: f64) -> Parameters {
             }
         })
     };
-    Parameters {
-        max_thrust_over_mass: pick(model.max_thrust_over_mass, "max_thrust_over_mass", false),
-        max_thrust_over_ixx: pick(model.max_thrust_over_ixx, "max_thrust_over_ixx", false),
-        max_thrust_over_iyy: pick(model.max_thrust_over_iyy, "max_thrust_over_iyy", false),
-        max_torque_over_izz: pick(model.max_torque_over_izz, "max_torque_over_izz", false),
-        cog_offset_x: pick(model.cog_offset_x, "cog_offset_x", true),
-        cog_offset_y: pick(model.cog_offset_y, "cog_offset_y", true),
-        motor_time_constant: pick(model.motor_time_constant, "motor_time_constant", false),
-        max_thrust_over_izz: pick(model.max_thrust_over_izz, "max_thrust_over_izz", false),
-    }
+    let values = model.to_array();
+    Parameters::from_array(core::array::from_fn(|k| {
+        let name = PARAMETER_NAMES[k];
+        pick(
+            values[k],
+            name,
+            matches!(name, "cog_offset_x" | "cog_offset_y"),
+        )
+    }))
 }
