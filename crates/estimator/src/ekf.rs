@@ -185,6 +185,23 @@ fn sq(x: f64) -> f64 {
     x * x
 }
 
+/// A diagonal of variances from standard deviations: `omega` on each body
+/// rate, `motor` on each motor and `parameters[k]` on parameter `k` (in
+/// [`PARAMETER_NAMES`] order, in the filter's coordinates).
+fn variances(omega: f64, motor: f64, parameters: [f64; PARAMETER_COUNT]) -> StateVector {
+    let mut v = StateVector::zeros();
+    for k in 0..3 {
+        v[index::OMEGA + k] = sq(omega);
+    }
+    for i in 0..ROTOR_COUNT {
+        v[index::MOTOR + i] = sq(motor);
+    }
+    for (k, sigma) in parameters.iter().enumerate() {
+        v[index::PARAMETERS + k] = sq(*sigma);
+    }
+    v
+}
+
 fn finite3(v: &Vector3<f64>, argument: &'static str) -> Result<(), EstimatorError> {
     if v.iter().all(|x| x.is_finite()) {
         Ok(())
@@ -198,6 +215,18 @@ fn finite4(v: &Vector4<f64>, argument: &'static str) -> Result<(), EstimatorErro
         Ok(())
     } else {
         Err(EstimatorError::NonFinite { argument })
+    }
+}
+
+/// Checks the samples of a measurement update: `gyro` and `accel_z` finite.
+fn check_samples(gyro: &Vector3<f64>, accel_z: f64) -> Result<(), EstimatorError> {
+    finite3(gyro, "gyro")?;
+    if accel_z.is_finite() {
+        Ok(())
+    } else {
+        Err(EstimatorError::NonFinite {
+            argument: "accel_z",
+        })
     }
 }
 
@@ -248,40 +277,37 @@ impl ParameterEkf {
         }
         let s = &config.initial_std;
         let l = model.arm_length();
-        let mut p0 = StateVector::zeros();
-        for k in 0..3 {
-            p0[index::OMEGA + k] = s.omega * s.omega;
-        }
-        for i in 0..ROTOR_COUNT {
-            p0[index::MOTOR + i] = s.motor * s.motor;
-        }
-        p0[index::LN_THRUST_OVER_MASS] = sq(s.max_thrust_over_mass);
-        p0[index::LN_THRUST_OVER_IXX] = sq(s.max_thrust_over_inertia);
-        p0[index::LN_THRUST_OVER_IYY] = sq(s.max_thrust_over_inertia);
-        p0[index::LN_TORQUE_OVER_IZZ] = sq(s.max_torque_over_izz);
-        for k in [index::OFFSET_X, index::OFFSET_Y] {
-            let slope = offset_slope(l, x[k]);
-            p0[k] = sq(s.cog_offset / slope);
-        }
-        p0[index::LN_TIME_CONSTANT] = sq(s.motor_time_constant);
-        p0[index::LN_THRUST_OVER_IZZ] = sq(s.max_thrust_over_inertia);
+        let offset = |k: usize| s.cog_offset / offset_slope(l, x[k]);
+        let p0 = variances(
+            s.omega,
+            s.motor,
+            [
+                s.max_thrust_over_mass,
+                s.max_thrust_over_inertia,
+                s.max_thrust_over_inertia,
+                s.max_torque_over_izz,
+                offset(index::OFFSET_X),
+                offset(index::OFFSET_Y),
+                s.motor_time_constant,
+                s.max_thrust_over_inertia,
+            ],
+        );
 
         let n = &config.process_noise;
-        let mut q = StateVector::zeros();
-        for k in 0..3 {
-            q[index::OMEGA + k] = n.omega * n.omega;
-        }
-        for i in 0..ROTOR_COUNT {
-            q[index::MOTOR + i] = n.motor * n.motor;
-        }
-        q[index::LN_THRUST_OVER_MASS] = sq(n.max_thrust_over_mass);
-        q[index::LN_THRUST_OVER_IXX] = sq(n.max_thrust_over_inertia);
-        q[index::LN_THRUST_OVER_IYY] = sq(n.max_thrust_over_inertia);
-        q[index::LN_TORQUE_OVER_IZZ] = sq(n.max_torque_over_izz);
-        q[index::OFFSET_X] = sq(n.cog_offset);
-        q[index::OFFSET_Y] = sq(n.cog_offset);
-        q[index::LN_TIME_CONSTANT] = sq(n.motor_time_constant);
-        q[index::LN_THRUST_OVER_IZZ] = sq(n.max_thrust_over_inertia);
+        let mut q = variances(
+            n.omega,
+            n.motor,
+            [
+                n.max_thrust_over_mass,
+                n.max_thrust_over_inertia,
+                n.max_thrust_over_inertia,
+                n.max_torque_over_izz,
+                n.cog_offset,
+                n.cog_offset,
+                n.motor_time_constant,
+                n.max_thrust_over_inertia,
+            ],
+        );
         // A frozen parameter does not drift: its variance stays the prior's.
         for (k, frozen) in config.frozen.iter().enumerate() {
             if *frozen {
@@ -629,12 +655,7 @@ impl ParameterEkf {
         accel_z: f64,
         cart: Option<CartKinematics>,
     ) -> Result<UpdateReport, EstimatorError> {
-        finite3(gyro, "gyro")?;
-        if !accel_z.is_finite() {
-            return Err(EstimatorError::NonFinite {
-                argument: "accel_z",
-            });
-        }
+        check_samples(gyro, accel_z)?;
         let cart = self.resolve_cart(cart)?;
         let x = self.x;
         let decoded = self.model.decode(&x);
@@ -662,12 +683,7 @@ impl ParameterEkf {
         dt: f64,
         cart: Option<CartKinematics>,
     ) -> Result<UpdateReport, EstimatorError> {
-        finite3(gyro, "gyro")?;
-        if !accel_z.is_finite() {
-            return Err(EstimatorError::NonFinite {
-                argument: "accel_z",
-            });
-        }
+        check_samples(gyro, accel_z)?;
         finite4(u_in, "u_in")?;
         check_dt(dt)?;
         let cart = self.resolve_cart(cart)?;

@@ -577,22 +577,10 @@ impl CandidateFit {
     /// The linear interpolation `(1 − a) self + a other` of every coefficient.
     fn lerp(&self, other: &Self, a: f64) -> Self {
         Self {
-            roll: (
-                mix(self.roll.0, other.roll.0, a),
-                mix(self.roll.1, other.roll.1, a),
-            ),
-            pitch: (
-                mix(self.pitch.0, other.pitch.0, a),
-                mix(self.pitch.1, other.pitch.1, a),
-            ),
-            yaw: (
-                mix(self.yaw.0, other.yaw.0, a),
-                mix(self.yaw.1, other.yaw.1, a),
-            ),
-            accel: (
-                mix(self.accel.0, other.accel.0, a),
-                mix(self.accel.1, other.accel.1, a),
-            ),
+            roll: mix_pair(self.roll, other.roll, a),
+            pitch: mix_pair(self.pitch, other.pitch, a),
+            yaw: mix_pair(self.yaw, other.yaw, a),
+            accel: mix_pair(self.accel, other.accel, a),
             cost: mix(self.cost, other.cost, a),
         }
     }
@@ -604,4 +592,13 @@ where
     T: core::ops::Mul<f64, Output = T> + core::ops::Add<Output = T>,
 {
     a * (1.0 - w) + b * w
+}
+
+/// [`mix`] of both members of a pair.
+fn mix_pair<T, U>(a: (T, U), b: (T, U), w: f64) -> (T, U)
+where
+    T: core::ops::Mul<f64, Output = T> + core::ops::Add<Output = T>,
+    U: core::ops::Mul<f64, Output = U> + core::ops::Add<Output = U>,
+{
+    (mix(a.0, b.0, w), mix(a.1, b.1, w))
 }
