@@ -7,8 +7,7 @@ use quadcart_estimator::{
     CartKinematics, Divergence, EkfConfig, EstimatorError, Gating, ParameterEkf, Parameters,
 };
 
-const DT: f64 = 1.0 / 222.0;
-
+use quadcart_test_support::plant::DT;
 /// The cart at `angle` (rad), moving at 0.2 rad/s.
 fn kin(angle: f64) -> Option<CartKinematics> {
     Some(CartKinematics {

@@ -1,7 +1,6 @@
 //! Consistency over seeds: the truth within three standard deviations.
 
 use quadcart_core::Vehicle;
-use quadcart_core::cart::CartProfile;
 use quadcart_estimator::{EkfConfig, Parameters};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -90,14 +89,7 @@ fn over_20_seeds_the_truth_is_within_3_sigma_in_at_least_95_percent_of_pairs() {
 
 #[test]
 fn cart_aware_over_10_seeds_with_the_cart_sweeping_is_consistent_and_accurate() {
-    let spec = |seed| FlightSpec {
-        cart: CartProfile::Sweep {
-            from: -1.2,
-            to: 1.2,
-            rate: 0.6,
-        },
-        ..FlightSpec::new(1000 + seed)
-    };
+    let spec = |seed| FlightSpec::sweeping(1000 + seed);
     let aware = EkfConfig {
         cart_aware: true,
         ..config()

@@ -12,9 +12,8 @@ use quadcart_estimator::{
     Parameters, Phase, WarmStart,
 };
 
-use crate::sim::{Flight, FlightSpec, RATE, config, error, fly, guesses, run, tolerance};
-
-const DT: f64 = 1.0 / RATE;
+use crate::sim::{Flight, FlightSpec, config, error, fly, guesses, run, tolerance};
+use quadcart_test_support::plant::{DT, RATE};
 
 /// What PX4 logs cannot identify from 10 Hz commands: the lag and the torque
 /// side (thrust and torque over the inertias).
@@ -265,6 +264,17 @@ fn an_unknown_name_is_an_error_naming_frozen_and_its_position() {
     );
 }
 
+/// Feeds sample `k` of a [`model_flight`] to `ekf`: the first starts it, the
+/// others update it.
+fn feed(ekf: &mut ParameterEkf, k: usize, (gyro, accel_z, u): &(Vector3<f64>, f64, Vector4<f64>)) {
+    if k == 0 {
+        ekf.start(gyro, *accel_z, u, None)
+    } else {
+        ekf.update(gyro, *accel_z, u, DT, None)
+    }
+    .unwrap();
+}
+
 /// Samples of the filter's own model started at `truth`, under roll, pitch
 /// and yaw doublets with a rate damper (as the crate example): `(gyro,
 /// accel_z, u_in)` for each step of `DT`, the first one the start.
@@ -343,13 +353,8 @@ fn a_frozen_parameter_keeps_its_state_and_variance_in_every_update_and_its_corre
     let p0 = ekf.covariance().diagonal();
     assert_eq!(p0[index::LN_TIME_CONSTANT], 1e-7 * 1e-7);
     let samples = model_flight(&vehicle, &truth, 1500);
-    for (k, (gyro, accel_z, u)) in samples.iter().enumerate() {
-        if k == 0 {
-            ekf.start(gyro, *accel_z, u, None)
-        } else {
-            ekf.update(gyro, *accel_z, u, DT, None)
-        }
-        .unwrap();
+    for (k, sample) in samples.iter().enumerate() {
+        feed(&mut ekf, k, sample);
         for i in frozen {
             assert_eq!(ekf.state()[i], x0[i], "state {i} at sample {k}");
             assert_eq!(
@@ -395,13 +400,8 @@ fn a_frozen_parameter_is_never_the_one_bounded() {
     let samples = model_flight(&vehicle, &truth, 200);
     let run = |config: EkfConfig| {
         let mut ekf = ParameterEkf::with_initial(&vehicle, config, &truth).unwrap();
-        for (k, (gyro, accel_z, u)) in samples.iter().enumerate() {
-            if k == 0 {
-                ekf.start(gyro, *accel_z, u, None)
-            } else {
-                ekf.update(gyro, *accel_z, u, DT, None)
-            }
-            .unwrap();
+        for (k, sample) in samples.iter().enumerate() {
+            feed(&mut ekf, k, sample);
         }
         ekf
     };

@@ -3,7 +3,6 @@
 //! between 0.5 and 2.
 
 use quadcart_core::Vehicle;
-use quadcart_core::cart::CartProfile;
 use quadcart_estimator::{EkfConfig, Identification, Parameters};
 
 use crate::sim::{FlightSpec, config, convergence_times, error, fly, guesses, run, tolerance};
@@ -60,14 +59,7 @@ fn identifies_the_prometheus_with_the_cart_fixed_within_tolerance_after_15_s() {
 #[test]
 fn identifies_the_prometheus_while_the_cart_sweeps_in_cart_aware_mode() {
     let vehicle = Vehicle::prometheus();
-    let spec = FlightSpec {
-        cart: CartProfile::Sweep {
-            from: -1.2,
-            to: 1.2,
-            rate: 0.6,
-        },
-        ..FlightSpec::new(12)
-    };
+    let spec = FlightSpec::sweeping(12);
     let flight = fly(&vehicle, &spec);
     let truth = Parameters::from_vehicle(&vehicle, 0.0);
     let config = EkfConfig {

@@ -2,7 +2,6 @@
 //! the simulator, convergence times, what cart awareness buys, tilted rotors.
 
 use quadcart_core::Vehicle;
-use quadcart_core::cart::CartProfile;
 use quadcart_estimator::{EkfConfig, LeverArm, MotorModel, Parameters};
 
 use crate::consistency::random_guesses;
@@ -128,14 +127,7 @@ fn every_parameter_converges_within_15_s_from_guesses_off_by_up_to_2() {
 fn without_cart_awareness_a_moving_cart_spoils_the_estimates() {
     let vehicle = Vehicle::prometheus();
     let truth = Parameters::from_vehicle(&vehicle, 0.0);
-    let spec = FlightSpec {
-        cart: CartProfile::Sweep {
-            from: -1.2,
-            to: 1.2,
-            rate: 0.6,
-        },
-        ..FlightSpec::new(12)
-    };
+    let spec = FlightSpec::sweeping(12);
     let flight = fly(&vehicle, &spec);
     let id = run(&flight, &vehicle, &config(), &truth);
     let failures = report(

@@ -54,6 +54,18 @@ impl FlightSpec {
             violent_start: 0.0,
         }
     }
+
+    /// As [`Self::new`], the cart sweeping ±1.2 rad at 0.6 rad/s.
+    pub fn sweeping(seed: u64) -> Self {
+        Self {
+            cart: CartProfile::Sweep {
+                from: -1.2,
+                to: 1.2,
+                rate: 0.6,
+            },
+            ..Self::new(seed)
+        }
+    }
 }
 
 /// A recorded flight in the filter's convention: `u_in[k]` was held over the
