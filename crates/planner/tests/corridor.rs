@@ -10,17 +10,9 @@ use quadcart_planner::{
 };
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use serde_json::Value;
 
 use crate::problems::unit_steps;
-use crate::unconstrained::{floats, reference_case, vectors};
-
-fn request_from(case: &Value) -> PlanRequest {
-    PlanRequest::new(
-        vectors(&case["waypoints"]),
-        floats(&case["segment_durations"]),
-    )
-}
+use crate::unconstrained::{floats, reference_case, request_from, vectors};
 
 /// `|a − b| ≤ tol · max(1, |b|)`.
 fn close(a: f64, b: f64, tol: f64) -> bool {

@@ -129,55 +129,54 @@ fn compare_coefficients(t: &Trajectory, case: &Value, tolerance: f64) {
     }
 }
 
-#[test]
-fn reference_wp5_nonuniform_durations() {
-    let case = reference_case("wp5_nonuniform_T");
-    let request = PlanRequest::new(
+/// The request of a reference case: its waypoints and durations.
+pub(crate) fn request_from(case: &Value) -> PlanRequest {
+    PlanRequest::new(
         vectors(&case["waypoints"]),
         floats(&case["segment_durations"]),
-    );
-    let t = plan(&request).unwrap();
-    // The README's tolerances (absolute); jerk and snap are not listed there: 1e-6, 1e-5.
-    let worst = compare_samples(&t, &case, [1e-9, 1e-8, 1e-7, 1e-6, 1e-5], false);
-    println!(
-        "wp5_nonuniform_T: worst pos..snap errors {:?}, cost {:.3e} relative",
-        worst.map(|w| format!("{w:.1e}")),
-        t.cost() / case["cost"].as_f64().unwrap() - 1.0
-    );
-    compare_coefficients(&t, &case, 1e-10);
+    )
+}
+
+/// `t` against the reference `case` (`label` in the printout): the samples
+/// within `[1e-9, 1e-8, 1e-7, 1e-6, 1e-5]` for position to snap (relative to
+/// each quantity's largest magnitude over the samples where `relative`), the
+/// coefficients within 1e-10 and the cost within 1e-9 of the reference's.
+fn check_reference(t: &Trajectory, case: &Value, label: &str, relative: bool) {
+    let worst = compare_samples(t, case, [1e-9, 1e-8, 1e-7, 1e-6, 1e-5], relative);
     let cost = case["cost"].as_f64().unwrap();
+    println!(
+        "{label}: worst {}pos..snap errors {:?}, cost {:.3e} relative",
+        if relative { "relative " } else { "" },
+        worst.map(|w| format!("{w:.1e}")),
+        t.cost() / cost - 1.0
+    );
+    compare_coefficients(t, case, 1e-10);
     assert!(
         (t.cost() - cost).abs() <= 1e-9 * cost,
         "{} vs {cost}",
         t.cost()
     );
+}
+
+#[test]
+fn reference_wp5_nonuniform_durations() {
+    let case = reference_case("wp5_nonuniform_T");
+    let t = plan(&request_from(&case)).unwrap();
+    // The README's tolerances (absolute); jerk and snap are not listed there: 1e-6, 1e-5.
+    check_reference(&t, &case, "wp5_nonuniform_T", false);
+    let cost = case["cost"].as_f64().unwrap();
     assert!((cost_from_coefficients(&t) - cost).abs() <= 1e-9 * cost);
 }
 
 #[test]
 fn reference_wp5_short_durations() {
     let case = reference_case("wp5_short_T_x0.05");
-    let request = PlanRequest::new(
-        vectors(&case["waypoints"]),
-        floats(&case["segment_durations"]),
-    );
+    let request = request_from(&case);
     let t = hermite::solve(&request, request.durations.as_deref().unwrap()).unwrap();
     // Durations × 0.05 make derivative r larger by 20^r (snap ~ 1e7, cost ~ 1.8e13):
     // absolute tolerances are meaningless there, so each quantity is compared
     // relative to its largest magnitude over the samples (positions stay O(1)).
-    let worst = compare_samples(&t, &case, [1e-9, 1e-8, 1e-7, 1e-6, 1e-5], true);
-    println!(
-        "wp5_short_T: worst relative pos..snap errors {:?}, cost {:.3e} relative",
-        worst.map(|w| format!("{w:.1e}")),
-        t.cost() / case["cost"].as_f64().unwrap() - 1.0
-    );
-    compare_coefficients(&t, &case, 1e-10);
-    let cost = case["cost"].as_f64().unwrap();
-    assert!(
-        (t.cost() - cost).abs() <= 1e-9 * cost,
-        "{} vs {cost}",
-        t.cost()
-    );
+    check_reference(&t, &case, "wp5_short_T", true);
 }
 
 #[test]
@@ -882,6 +881,21 @@ fn malformed_direct_calls_are_errors() {
     ));
 }
 
+/// From rest to rest along x through 0, 1, 3, 2, 4 with the second segment
+/// `short` seconds and the others 1 s, minimising derivative `k` with degree
+/// `2k − 1`.
+fn disparate(k: usize, short: f64) -> PlanRequest {
+    let waypoints = [0.0, 1.0, 3.0, 2.0, 4.0]
+        .map(|x| Vector3::new(x, 0.0, 0.0))
+        .to_vec();
+    let mut request = PlanRequest::new(waypoints, vec![1.0, short, 1.0, 1.0]);
+    request.derivative = k;
+    request.degree = 2 * k - 1;
+    request.start = EndConditions::rest(k);
+    request.end = EndConditions::rest(k);
+    request
+}
+
 #[test]
 #[allow(clippy::excessive_precision)] // the gold values, as printed
 fn disparate_durations_match_an_exact_rational_solve() {
@@ -922,15 +936,7 @@ fn disparate_durations_match_an_exact_rational_solve() {
         ),
     ];
     for (k, short, cost, derivatives) in cases {
-        let waypoints = [0.0, 1.0, 3.0, 2.0, 4.0]
-            .map(|x| Vector3::new(x, 0.0, 0.0))
-            .to_vec();
-        let mut request = PlanRequest::new(waypoints, vec![1.0, short, 1.0, 1.0]);
-        request.derivative = k;
-        request.degree = 2 * k - 1;
-        request.start = EndConditions::rest(k);
-        request.end = EndConditions::rest(k);
-        let t = plan(&request).unwrap();
+        let t = plan(&disparate(k, short)).unwrap();
         assert!(
             (t.cost() - cost).abs() <= 1e-7 * cost,
             "k={k}: {} vs {cost}",
@@ -951,15 +957,7 @@ fn disparate_durations_match_an_exact_rational_solve() {
 #[test]
 fn hopelessly_disparate_durations_are_refused() {
     for (k, short) in [(4, 1e-5), (5, 1e-4), (6, 1e-3)] {
-        let waypoints = [0.0, 1.0, 3.0, 2.0, 4.0]
-            .map(|x| Vector3::new(x, 0.0, 0.0))
-            .to_vec();
-        let mut request = PlanRequest::new(waypoints, vec![1.0, short, 1.0, 1.0]);
-        request.derivative = k;
-        request.degree = 2 * k - 1;
-        request.start = EndConditions::rest(k);
-        request.end = EndConditions::rest(k);
-        let result = plan(&request);
+        let result = plan(&disparate(k, short));
         assert!(
             matches!(result, Err(PlanError::Singular { .. })),
             "k={k}: {result:?}"

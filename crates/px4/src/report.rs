@@ -5,19 +5,12 @@
 use std::fmt::{self, Write as _};
 
 use crate::identify::Px4Identification;
+use crate::load::TOPICS;
 
-/// The topics the report lists when the log has them.
-const REPORTED_TOPICS: [&str; 9] = [
-    "sensor_combined",
-    "actuator_motors",
-    "actuator_outputs",
-    "actuator_controls_0",
-    "vehicle_thrust_setpoint",
-    "vehicle_torque_setpoint",
-    "vehicle_attitude",
-    "hover_thrust_estimate",
-    "esc_status",
-];
+/// The topics the report lists when the log has them: the first nine of
+/// those the crate reads (the IMU, the commands, the attitude, PX4's hover
+/// estimate and the ESCs).
+const REPORTED_TOPICS: &[&str] = TOPICS.split_at(9).0;
 
 impl fmt::Display for Px4Identification {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {

@@ -16,6 +16,14 @@ use yule_log::encode::Encode;
 use yule_log::model::msg::{self, UlogMessage};
 use yule_log::model::{CChar, def, inst};
 
+/// Each topic of `log` as `(name, multi_id, samples)`.
+fn topic_lengths(log: &Ulog) -> Vec<(&str, u8, usize)> {
+    log.topics
+        .iter()
+        .map(|t| (t.name.as_str(), t.multi_id, t.len()))
+        .collect()
+}
+
 fn sitl() -> Ulog {
     Ulog::read(&reference("px4_sitl.ulg"), None).unwrap()
 }
@@ -166,13 +174,8 @@ fn synthetic_log_reads_back_value_for_value() {
     assert!(log.changed_parameters.is_empty());
 
     // Instances stay apart; the silent topic is subscribed but has no data.
-    let names: Vec<(&str, u8, usize)> = log
-        .topics
-        .iter()
-        .map(|t| (t.name.as_str(), t.multi_id, t.len()))
-        .collect();
     assert_eq!(
-        names,
+        topic_lengths(&log),
         [
             ("actuator_outputs", 0, 50),
             ("actuator_outputs", 1, 25),
@@ -620,11 +623,7 @@ fn topic_filter_decodes_only_the_listed_topics() {
     let wanted = ["sensor_combined", "actuator_outputs", "no_such_topic"];
     let filtered = Ulog::read(&path, Some(&wanted)).unwrap();
     // Instance 0 of actuator_outputs is subscribed but never published.
-    let names: Vec<(&str, u8, usize)> = filtered
-        .topics
-        .iter()
-        .map(|t| (t.name.as_str(), t.multi_id, t.len()))
-        .collect();
+    let names = topic_lengths(&filtered);
     assert_eq!(
         names,
         [
