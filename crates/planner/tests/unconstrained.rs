@@ -777,11 +777,22 @@ fn free_ends(k: usize, knots: usize, durations: Vec<f64>) -> PlanRequest {
     let waypoints = (0..knots)
         .map(|j| Vector3::new(j as f64, (j * j) as f64, 0.5 * j as f64))
         .collect();
+    minimising(k, waypoints, durations, EndConditions::free(k))
+}
+
+/// A request minimising derivative `k` with degree `2k − 1`, `ends` at both
+/// ends.
+fn minimising(
+    k: usize,
+    waypoints: Vec<Vector3<f64>>,
+    durations: Vec<f64>,
+    ends: EndConditions,
+) -> PlanRequest {
     let mut request = PlanRequest::new(waypoints, durations);
     request.derivative = k;
     request.degree = 2 * k - 1;
-    request.start = EndConditions::free(k);
-    request.end = EndConditions::free(k);
+    request.start = ends.clone();
+    request.end = ends;
     request
 }
 
@@ -888,12 +899,12 @@ fn disparate(k: usize, short: f64) -> PlanRequest {
     let waypoints = [0.0, 1.0, 3.0, 2.0, 4.0]
         .map(|x| Vector3::new(x, 0.0, 0.0))
         .to_vec();
-    let mut request = PlanRequest::new(waypoints, vec![1.0, short, 1.0, 1.0]);
-    request.derivative = k;
-    request.degree = 2 * k - 1;
-    request.start = EndConditions::rest(k);
-    request.end = EndConditions::rest(k);
-    request
+    minimising(
+        k,
+        waypoints,
+        vec![1.0, short, 1.0, 1.0],
+        EndConditions::rest(k),
+    )
 }
 
 #[test]
