@@ -23,7 +23,7 @@ use nalgebra as na;
 use schemars::{JsonSchema, Schema, SchemaGenerator, json_schema};
 use serde::{Deserialize, Serialize};
 
-use super::topics::MessageSchema;
+use super::topics::schema_names;
 
 /// A point in time, `{sec, nsec}` (Foxglove's `time`); in a log, the
 /// simulated time since the start.
@@ -585,18 +585,9 @@ pub struct SceneUpdate {
     pub entities: Vec<SceneEntity>,
 }
 
-impl MessageSchema for FrameTransforms {
-    const SCHEMA_NAME: &'static str = "foxglove.FrameTransforms";
-}
-
-impl MessageSchema for PoseInFrame {
-    const SCHEMA_NAME: &'static str = "foxglove.PoseInFrame";
-}
-
-impl MessageSchema for PosesInFrame {
-    const SCHEMA_NAME: &'static str = "foxglove.PosesInFrame";
-}
-
-impl MessageSchema for SceneUpdate {
-    const SCHEMA_NAME: &'static str = "foxglove.SceneUpdate";
+schema_names! {
+    FrameTransforms => "foxglove.FrameTransforms",
+    PoseInFrame => "foxglove.PoseInFrame",
+    PosesInFrame => "foxglove.PosesInFrame",
+    SceneUpdate => "foxglove.SceneUpdate",
 }

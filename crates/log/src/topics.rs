@@ -59,6 +59,19 @@ pub trait MessageSchema: Serialize + JsonSchema {
     }
 }
 
+/// Implements [`MessageSchema`] for each message type with its schema name:
+/// `schema_names! { StateMsg => "quadcart.State" }`.
+macro_rules! schema_names {
+    ($($message:ty => $name:literal),* $(,)?) => {
+        $(
+            impl $crate::topics::MessageSchema for $message {
+                const SCHEMA_NAME: &'static str = $name;
+            }
+        )*
+    };
+}
+pub(crate) use schema_names;
+
 /// One topic of a flight log. [`Topic::ALL`] lists them all.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
 pub enum Topic {
@@ -296,22 +309,10 @@ pub struct MetricsMsg {
     pub corridor_violation: f64,
 }
 
-impl MessageSchema for StateMsg {
-    const SCHEMA_NAME: &'static str = "quadcart.State";
-}
-
-impl MessageSchema for ImuMsg {
-    const SCHEMA_NAME: &'static str = "quadcart.Imu";
-}
-
-impl MessageSchema for CommandMsg {
-    const SCHEMA_NAME: &'static str = "quadcart.Command";
-}
-
-impl MessageSchema for EstimatorMsg {
-    const SCHEMA_NAME: &'static str = "quadcart.Estimator";
-}
-
-impl MessageSchema for MetricsMsg {
-    const SCHEMA_NAME: &'static str = "quadcart.Metrics";
+schema_names! {
+    StateMsg => "quadcart.State",
+    ImuMsg => "quadcart.Imu",
+    CommandMsg => "quadcart.Command",
+    EstimatorMsg => "quadcart.Estimator",
+    MetricsMsg => "quadcart.Metrics",
 }
