@@ -488,7 +488,7 @@ impl EstimatorSpec {
     /// [`SimError::Scenario`] for an unknown name or a factor that is not
     /// positive and finite.
     pub fn initial(&self, base: &Parameters) -> Result<Parameters, SimError> {
-        let mut p = *base;
+        let mut p = base.to_array();
         for (name, factor) in &self.initial_scale {
             let field = format!("estimator.initial_scale.{name}");
             if !(factor.is_finite() && *factor > 0.0) {
@@ -497,28 +497,18 @@ impl EstimatorSpec {
                     format!("must be positive, got {}", Sig(*factor)),
                 ));
             }
-            let slot = match name.as_str() {
-                "max_thrust_over_mass" => &mut p.max_thrust_over_mass,
-                "max_thrust_over_ixx" => &mut p.max_thrust_over_ixx,
-                "max_thrust_over_iyy" => &mut p.max_thrust_over_iyy,
-                "max_torque_over_izz" => &mut p.max_torque_over_izz,
-                "cog_offset_x" => &mut p.cog_offset_x,
-                "cog_offset_y" => &mut p.cog_offset_y,
-                "motor_time_constant" => &mut p.motor_time_constant,
-                "max_thrust_over_izz" => &mut p.max_thrust_over_izz,
-                other => {
-                    return Err(SimError::scenario(
-                        field,
-                        format!(
-                            "unknown parameter \"{other}\", expected one of {}",
-                            PARAMETER_NAMES.join(", ")
-                        ),
-                    ));
-                }
+            let Some(k) = PARAMETER_NAMES.iter().position(|n| n == name) else {
+                return Err(SimError::scenario(
+                    field,
+                    format!(
+                        "unknown parameter \"{name}\", expected one of {}",
+                        PARAMETER_NAMES.join(", ")
+                    ),
+                ));
             };
-            *slot *= factor;
+            p[k] *= factor;
         }
-        Ok(p)
+        Ok(Parameters::from_array(p))
     }
 }
 
