@@ -14,6 +14,18 @@ const REPORTED_TOPICS: &[&str] = TOPICS.split_at(9).0;
 
 impl fmt::Display for Px4Identification {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        self.write_log(f)?;
+        writeln!(f)?;
+        self.write_estimates(f)?;
+        writeln!(f)?;
+        self.write_px4_figures(f)
+    }
+}
+
+impl Px4Identification {
+    /// The log: version, hardware, vehicle, commands, topics, window and
+    /// excitation.
+    fn write_log(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         let log = &self.log;
         let a = &self.assessment;
         writeln!(f, "PX4 log {}", log.path)?;
@@ -78,7 +90,12 @@ impl fmt::Display for Px4Identification {
             a.excitation_noise[1],
             a.excitation_noise[2]
         )?;
-        writeln!(f)?;
+        Ok(())
+    }
+
+    /// The estimates with σ, identifiability and plausibility, and why.
+    fn write_estimates(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let a = &self.assessment;
         writeln!(
             f,
             "{:<22} {:>12} {:>11}  {:<16} plausible",
@@ -131,7 +148,13 @@ impl fmt::Display for Px4Identification {
                 writeln!(f, "  {}: {}", c.name, c.reason)?;
             }
         }
-        writeln!(f)?;
+        Ok(())
+    }
+
+    /// PX4's own figures beside quadcart's: the hover balance, the hover
+    /// thrust estimate, the ESC speeds.
+    fn write_px4_figures(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let (log, a) = (&self.log, &self.assessment);
         writeln!(f, "beside PX4's own figures:")?;
         let ours = self.estimates.final_estimate.max_thrust_over_mass;
         writeln!(
