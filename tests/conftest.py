@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -34,3 +35,29 @@ def repo_root() -> Path:
 def shared() -> Path:
     """``../shared`` beside the repository (the specification and reference data)."""
     return REPO_ROOT.parent / "shared"
+
+
+def reference_file(shared: Path, name: str) -> Path:
+    """``../shared/reference/<name>``; the test is skipped (saying which file) where it is absent."""
+    path = shared / "reference" / name
+    if not path.is_file():
+        pytest.skip(f"reference log {path} not found")
+    return path
+
+
+@pytest.fixture(scope="session")
+def reference(shared: Path) -> Callable[[str], Path]:
+    """``reference(name)``: :func:`reference_file` of ``name``."""
+    return lambda name: reference_file(shared, name)
+
+
+@pytest.fixture(scope="session")
+def sitl_log_path(shared: Path) -> Path:
+    """The simulated PX4 flight, ``px4_sitl.ulg``."""
+    return reference_file(shared, "px4_sitl.ulg")
+
+
+@pytest.fixture(scope="session")
+def real_log_path(shared: Path) -> Path:
+    """The real PX4 flight, ``px4_real_quad.ulg``."""
+    return reference_file(shared, "px4_real_quad.ulg")

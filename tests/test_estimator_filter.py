@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import dataclasses
 import warnings
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 import pytest
@@ -27,18 +27,16 @@ OLD_KEYWORDS: dict[str, Any] = {
     "lever_arm": "centripetal",
     "frozen": ("max_torque_over_izz",),
 }
-# The same settings as one filter= dict, and the keys only filter= has.
-FILTER: quadcart.FilterConfig = {
-    "motor_model": "squared",
-    "cart_aware": False,
-    "process_noise": {"omega": 0.07, "motor_time_constant": 1e-3},
-    "measurement_noise": {"gyro_std": 3e-3},
-    "initial_std": {"motor": 0.2},
-    "warm_start": {"duration": 1.5},
-    "imu_position": [0.0, 0.0, 0.01],
-    "lever_arm": "centripetal",
-    "frozen": ["max_torque_over_izz"],
-}
+# The same settings as one filter= dict, spelled as JSON would (lists, not
+# arrays or tuples).
+FILTER = cast(
+    quadcart.FilterConfig,
+    {
+        **OLD_KEYWORDS,
+        "imu_position": OLD_KEYWORDS["imu_position"].tolist(),
+        "frozen": list(OLD_KEYWORDS["frozen"]),
+    },
+)
 
 
 @pytest.fixture(scope="module")

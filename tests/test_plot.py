@@ -568,14 +568,11 @@ def test_the_module_imports_without_matplotlib_and_says_how_to_install_it() -> N
 
 
 @pytest.fixture(scope="module")
-def px4_result(shared: Path) -> quadcart.Identification:
+def px4_result(real_log_path: Path) -> quadcart.Identification:
     """quadcart.px4.identify on the real flight, no vehicle: only the hover balance is identifiable."""
-    path = shared / "reference" / "px4_real_quad.ulg"
-    if not path.is_file():
-        pytest.skip(f"reference log {path} not found")
     import quadcart.px4
 
-    return quadcart.px4.identify(path)
+    return quadcart.px4.identify(real_log_path)
 
 
 def is_grey(artist_colour: Any) -> bool:

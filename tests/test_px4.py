@@ -73,29 +73,13 @@ LAYOUTS = {
 
 
 @pytest.fixture(scope="module")
-def log_path(shared: Path) -> Path:
-    path = shared / "reference" / "px4_sitl.ulg"
-    if not path.is_file():
-        pytest.skip(f"reference log {path} not found")
-    return path
+def log(sitl_log_path: Path) -> Any:
+    return px4.load_ulog(sitl_log_path)
 
 
 @pytest.fixture(scope="module")
-def real_path(shared: Path) -> Path:
-    path = shared / "reference" / "px4_real_quad.ulg"
-    if not path.is_file():
-        pytest.skip(f"reference log {path} not found")
-    return path
-
-
-@pytest.fixture(scope="module")
-def log(log_path: Path) -> Any:
-    return px4.load_ulog(log_path)
-
-
-@pytest.fixture(scope="module")
-def raw(log_path: Path) -> Any:
-    return pyulog.ULog(str(log_path))
+def raw(sitl_log_path: Path) -> Any:
+    return pyulog.ULog(str(sitl_log_path))
 
 
 def topic(ulog: Any, name: str, multi_id: int = 0) -> dict[str, np.ndarray]:
@@ -137,7 +121,7 @@ def px4_release(ulog: Any) -> str:
 
 
 @pytest.fixture
-def rewrite(log_path: Path, tmp_path: Path) -> Callable[..., Path]:
+def rewrite(sitl_log_path: Path, tmp_path: Path) -> Callable[..., Path]:
     """Writes a copy of the reference log without some topics and with some
     parameters changed (pyulog's writer), to reach the other code paths."""
 
@@ -147,7 +131,7 @@ def rewrite(log_path: Path, tmp_path: Path) -> Callable[..., Path]:
         source: Path | None = None,
         edit: Callable[[Any], None] | None = None,
     ) -> Path:
-        ulog = pyulog.ULog(str(source or log_path))
+        ulog = pyulog.ULog(str(source or sitl_log_path))
         ulog.data_list[:] = [d for d in ulog.data_list if d.name not in drop]
         ulog.initial_parameters.update(parameters or {})
         if edit is not None:
@@ -300,8 +284,8 @@ def test_a_command_change_appears_at_the_first_imu_sample_at_or_after_it(log: An
     assert changes > 250
 
 
-def test_command_delay_moves_every_change_one_sample_later(log_path: Path, log: Any) -> None:
-    late = px4.load_ulog(log_path, command_delay=0.004)
+def test_command_delay_moves_every_change_one_sample_later(sitl_log_path: Path, log: Any) -> None:
+    late = px4.load_ulog(sitl_log_path, command_delay=0.004)
     np.testing.assert_allclose(late["command_t"], log["command_t"] + 0.004)
     # The first IMU sample now precedes every command and is dropped.
     np.testing.assert_array_equal(late["t"], log["t"][1:])
@@ -319,19 +303,19 @@ def test_motor_order_puts_px4_quad_x_into_the_prometheus_rotor_order(
         assert np.array_equal(np.sign(vehicle_rotor.position[:2]), np.sign(px4_rotor[:2]))
 
 
-def test_explicit_motor_order_permutes_the_columns(log_path: Path, log: Any) -> None:
-    px4_order = px4.load_ulog(log_path, motor_order=[0, 1, 2, 3])
+def test_explicit_motor_order_permutes_the_columns(sitl_log_path: Path, log: Any) -> None:
+    px4_order = px4.load_ulog(sitl_log_path, motor_order=[0, 1, 2, 3])
     np.testing.assert_array_equal(px4_order["u_in"][:, [2, 0, 3, 1]], log["u_in"])
     with pytest.raises(quadcart.QuadcartError, match="motor_order"):
-        px4.load_ulog(log_path, motor_order=[0, 0, 1, 2])
+        px4.load_ulog(sitl_log_path, motor_order=[0, 0, 1, 2])
     with pytest.raises(quadcart.QuadcartError, match="motor_order"):
-        px4.load_ulog(log_path, motor_order=[0, 1, 2])
+        px4.load_ulog(sitl_log_path, motor_order=[0, 1, 2])
 
 
 def test_actuator_outputs_through_the_pwm_limits_agree_with_actuator_motors(
-    log_path: Path, log: Any, raw: Any
+    sitl_log_path: Path, log: Any, raw: Any
 ) -> None:
-    outputs = px4.load_ulog(log_path, source="actuator_outputs")
+    outputs = px4.load_ulog(sitl_log_path, source="actuator_outputs")
     assert outputs["source"] == "actuator_outputs"
     # The reference log has no PWM_MAIN_MINn/MAXn: PX4's SITL range 1000-2000 µs.
     np.testing.assert_array_equal(outputs["output_limits"], np.tile([1000.0, 2000.0], (4, 1)))
@@ -346,12 +330,12 @@ def test_actuator_outputs_through_the_pwm_limits_agree_with_actuator_motors(
     assert np.corrcoef(both[0].ravel(), both[1].ravel())[0, 1] > 0.9999
 
 
-def test_explicit_pwm_limits_rescale_the_outputs(log_path: Path, raw: Any) -> None:
-    scaled = px4.load_ulog(log_path, source="actuator_outputs", pwm_limits=(1100.0, 1900.0))
+def test_explicit_pwm_limits_rescale_the_outputs(sitl_log_path: Path, raw: Any) -> None:
+    scaled = px4.load_ulog(sitl_log_path, source="actuator_outputs", pwm_limits=(1100.0, 1900.0))
     pwm = columns(topic(raw, "actuator_outputs"), "output", QUAD_X)
     np.testing.assert_allclose(scaled["command"], np.clip((pwm - 1100.0) / 800.0, 0.0, 1.0))
     with pytest.raises(quadcart.QuadcartError, match="pwm_limits"):
-        px4.load_ulog(log_path, source="actuator_outputs", pwm_limits=(2000.0, 1000.0))
+        px4.load_ulog(sitl_log_path, source="actuator_outputs", pwm_limits=(2000.0, 1000.0))
 
 
 def test_without_actuator_motors_the_loader_falls_back_to_the_parameters_pwm_limits(
@@ -401,9 +385,9 @@ def test_airborne_window_brackets_the_flight(log: Any) -> None:
 
 
 def test_identify_returns_finite_positive_estimates_consistent_with_hover(
-    log_path: Path, log: Any, prometheus: quadcart.Vehicle
+    sitl_log_path: Path, log: Any, prometheus: quadcart.Vehicle
 ) -> None:
-    result = px4.identify(log_path, vehicle=prometheus)
+    result = px4.identify(sitl_log_path, vehicle=prometheus)
     t_start, t_end = result.window
     assert (t_start, t_end) == px4.airborne_window(log)
     rows = (log["t"] >= t_start) & (log["t"] <= t_end)
@@ -426,39 +410,37 @@ def test_identify_returns_finite_positive_estimates_consistent_with_hover(
     assert abs(estimate - balance) < 0.1 * abs(prior - balance)
 
 
-def test_identify_windows(log_path: Path, prometheus: quadcart.Vehicle) -> None:
-    part = px4.identify(log_path, vehicle=prometheus, window=(19.0, 21.0))
+def test_identify_windows(sitl_log_path: Path, prometheus: quadcart.Vehicle) -> None:
+    part = px4.identify(sitl_log_path, vehicle=prometheus, window=(19.0, 21.0))
     assert part.t[0] >= 19.0 and part.t[-1] <= 21.0 and len(part.t) == 501
-    whole = px4.identify(log_path, vehicle=prometheus, window=None, motor_order=QUAD_X)
+    whole = px4.identify(sitl_log_path, vehicle=prometheus, window=None, motor_order=QUAD_X)
     assert len(whole.t) == 7783
     with pytest.raises(quadcart.QuadcartError, match="window"):
-        px4.identify(log_path, vehicle=prometheus, window=(40.0, 50.0))
+        px4.identify(sitl_log_path, vehicle=prometheus, window=(40.0, 50.0))
     with pytest.raises(quadcart.QuadcartError, match="window"):
-        px4.identify(log_path, vehicle=prometheus, window="flying")  # type: ignore[arg-type]
+        px4.identify(sitl_log_path, vehicle=prometheus, window="flying")  # type: ignore[arg-type]
 
 
 def test_identify_refuses_a_vehicle_whose_rotors_turn_the_other_way(
-    log_path: Path, prometheus: quadcart.Vehicle
+    sitl_log_path: Path, prometheus: quadcart.Vehicle
 ) -> None:
     spec = prometheus.to_dict()
     for rotor in spec["rotor"]:
         rotor["direction"] = -rotor["direction"]
     mirrored = quadcart.Vehicle.from_dict(spec)
     with pytest.raises(quadcart.QuadcartError, match="other way"):
-        px4.identify(log_path, vehicle=mirrored)
+        px4.identify(sitl_log_path, vehicle=mirrored)
     # An explicit order is the caller's decision.
-    assert px4.identify(log_path, vehicle=mirrored, motor_order=QUAD_X).motor_order == QUAD_X
+    assert px4.identify(sitl_log_path, vehicle=mirrored, motor_order=QUAD_X).motor_order == QUAD_X
 
 
 # ---- the reference logs identified without a vehicle ----------------------------------
 
 
 @pytest.fixture(scope="module", params=["px4_real_quad.ulg", "px4_sitl.ulg"])
-def identified(request: pytest.FixtureRequest, shared: Path) -> tuple[Path, Any, Any]:
+def identified(request: pytest.FixtureRequest, reference: Callable[[str], Path]) -> tuple[Path, Any, Any]:
     """(path, pyulog's reading, quadcart.px4.identify(path) with no vehicle)."""
-    path = shared / "reference" / str(request.param)
-    if not path.is_file():
-        pytest.skip(f"reference log {path} not found")
+    path = reference(str(request.param))
     return path, pyulog.ULog(str(path)), px4.identify(path)
 
 
@@ -570,18 +552,18 @@ def test_a_vehicle_built_from_the_log_has_its_ca_rotor_geometry(identified: tupl
     assert result.guess["max_thrust_over_mass"] == pytest.approx(result.hover_balance, rel=1e-9)
 
 
-def test_the_real_log_is_a_px4_1_15_flight_of_a_quad_x_airborne_inside_its_known_flight(real_path: Path) -> None:
-    raw = pyulog.ULog(str(real_path), ["sensor_combined"])
+def test_the_real_log_is_a_px4_1_15_flight_of_a_quad_x_airborne_inside_its_known_flight(real_log_path: Path) -> None:
+    raw = pyulog.ULog(str(real_log_path), ["sensor_combined"])
     assert raw.initial_parameters["SYS_AUTOSTART"] == 4001
-    result = px4.identify(real_path)
+    result = px4.identify(real_log_path)
     t_start, t_end = result.window
     assert 1.7 <= t_start < t_end <= 29.9  # armed and airborne from about 1.7 s to 29.9 s
     assert result.source == "actuator_motors"
     assert result.px4["esc_rpm_correlation"] is None and result.px4["esc_matches"] is None
 
 
-def test_esc_rpm_follows_the_commands_in_the_simulated_flight(log_path: Path, raw: Any) -> None:
-    result = px4.identify(log_path)
+def test_esc_rpm_follows_the_commands_in_the_simulated_flight(sitl_log_path: Path, raw: Any) -> None:
+    result = px4.identify(sitl_log_path)
     esc = topic(raw, "esc_status")
     t = seconds(raw, esc["timestamp"])
     rows = (t >= result.window[0]) & (t <= result.window[1])
@@ -594,7 +576,7 @@ def test_esc_rpm_follows_the_commands_in_the_simulated_flight(log_path: Path, ra
 
 
 def test_esc_rpm_that_does_not_follow_its_motor_is_flagged(
-    rewrite: Callable[..., Path], log_path: Path, raw: Any
+    rewrite: Callable[..., Path], sitl_log_path: Path, raw: Any
 ) -> None:
     # ESC 0 now reports Motor2 and ESC 1 Motor1 (actuator_function), and ESC 0's
     # RPM is replaced by a sawtooth that follows no command.
@@ -623,9 +605,9 @@ def test_esc_rpm_that_does_not_follow_its_motor_is_flagged(
     assert abs(expected[1]) < 0.5 and result.px4["esc_matches"] is False
 
 
-def test_initial_amends_the_guesses_of_the_vehicle_built_from_the_log(log_path: Path) -> None:
-    plain = px4.identify(log_path)
-    slow = px4.identify(log_path, initial={"motor_time_constant": 0.08})
+def test_initial_amends_the_guesses_of_the_vehicle_built_from_the_log(sitl_log_path: Path) -> None:
+    plain = px4.identify(sitl_log_path)
+    slow = px4.identify(sitl_log_path, initial={"motor_time_constant": 0.08})
     assert slow.guess["motor_time_constant"] == 0.08
     assert slow.assessment["time_constant"] == 0.08
     for name, value in plain.guess.items():
@@ -634,12 +616,12 @@ def test_initial_amends_the_guesses_of_the_vehicle_built_from_the_log(log_path: 
     assert slow.final["motor_time_constant"][0] == pytest.approx(0.08, rel=1e-12)  # still frozen
 
 
-def test_frozen_adds_to_what_the_log_cannot_support(log_path: Path) -> None:
-    result = px4.identify(log_path, filter={"frozen": ["max_thrust_over_mass"]})
+def test_frozen_adds_to_what_the_log_cannot_support(sitl_log_path: Path) -> None:
+    result = px4.identify(sitl_log_path, filter={"frozen": ["max_thrust_over_mass"]})
     assert set(result.frozen) == {"max_thrust_over_mass", *NOT_FROM_10_HZ}
     assert result.identifiable["max_thrust_over_mass"] is True  # what the log supports
     assert result.final["max_thrust_over_mass"][0] == pytest.approx(result.guess["max_thrust_over_mass"])
-    everything = px4.identify(log_path, estimate_all=True)
+    everything = px4.identify(sitl_log_path, estimate_all=True)
     assert everything.frozen == []
     assert everything.identifiable["motor_time_constant"] is False  # estimated anyway, still flagged
 
@@ -647,11 +629,11 @@ def test_frozen_adds_to_what_the_log_cannot_support(log_path: Path) -> None:
 # ---- the report -------------------------------------------------------------------
 
 
-def test_the_report_says_what_was_found_and_why(real_path: Path) -> None:
-    raw = pyulog.ULog(str(real_path))
-    report = px4.report(real_path)
+def test_the_report_says_what_was_found_and_why(real_log_path: Path) -> None:
+    raw = pyulog.ULog(str(real_log_path))
+    report = px4.report(real_log_path)
     text, result = report["text"], report["result"]
-    assert result.final == px4.identify(real_path).final
+    assert result.final == px4.identify(real_log_path).final
     assert f"PX4 {px4_release(raw)}" in text and raw.msg_info_dict["ver_hw"] in text
     assert "SYS_AUTOSTART 4001" in text and "CA_ROTOR" in text
     imu_t = np.sort(seconds(raw, topic(raw, "sensor_combined")["timestamp"]))
@@ -679,9 +661,9 @@ def test_the_report_says_what_was_found_and_why(real_path: Path) -> None:
     assert "esc_status" in text
 
 
-def test_the_report_has_a_figure_with_matplotlib_and_none_without(real_path: Path) -> None:
+def test_the_report_has_a_figure_with_matplotlib_and_none_without(real_log_path: Path) -> None:
     pytest.importorskip("matplotlib")
-    figure = px4.report(real_path)["figure"]
+    figure = px4.report(real_log_path)["figure"]
     from matplotlib.figure import Figure
 
     assert isinstance(figure, Figure)
@@ -689,7 +671,7 @@ def test_the_report_has_a_figure_with_matplotlib_and_none_without(real_path: Pat
     code = (
         "import sys; sys.modules['matplotlib'] = None\n"
         "import quadcart.px4 as px4\n"
-        f"report = px4.report({str(real_path)!r})\n"
+        f"report = px4.report({str(real_log_path)!r})\n"
         "print(report['figure'] is None, 'max_thrust_over_mass' in report['text'])\n"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
@@ -812,12 +794,12 @@ def test_pwm_aux_functions_with_the_outputs_only_at_instance_1(tmp_path: Path, r
     np.testing.assert_allclose(log["command"], normalised(values[:, :4], 1100.0, 1900.0), rtol=0, atol=1e-12)
 
 
-def test_the_real_log_drives_its_motors_through_pwm_aux_at_instance_1(real_path: Path) -> None:
-    raw = pyulog.ULog(str(real_path), ["actuator_outputs", "actuator_motors"])
+def test_the_real_log_drives_its_motors_through_pwm_aux_at_instance_1(real_log_path: Path) -> None:
+    raw = pyulog.ULog(str(real_log_path), ["actuator_outputs", "actuator_motors"])
     p = raw.initial_parameters
     assert all(p[f"PWM_MAIN_FUNC{n}"] == 0 for n in range(1, 9))
     assert [p[f"PWM_AUX_FUNC{n}"] for n in range(1, 5)] == [101, 102, 103, 104]
-    log = px4.load_ulog(real_path, source="actuator_outputs", motor_order=PX4_ORDER)
+    log = px4.load_ulog(real_log_path, source="actuator_outputs", motor_order=PX4_ORDER)
     data = topic(raw, "actuator_outputs", 1)
     order = np.argsort(data["timestamp"], kind="stable")
     expected = np.column_stack(
@@ -825,7 +807,7 @@ def test_the_real_log_drives_its_motors_through_pwm_aux_at_instance_1(real_path:
     )
     np.testing.assert_allclose(log["command"], expected, rtol=0, atol=1e-12)
     # PX4 computed these outputs from actuator_motors: whole µs of an 800 µs range.
-    motors = px4.load_ulog(real_path, motor_order=PX4_ORDER)
+    motors = px4.load_ulog(real_log_path, motor_order=PX4_ORDER)
     common, a, b = np.intersect1d(log["t"], motors["t"], return_indices=True)
     powered = motors["u_in"][b].mean(axis=1) > 0.1
     assert powered.sum() > 3000
@@ -924,11 +906,11 @@ def test_thrust_and_torque_setpoints_are_allocated_as_px4_allocates_a_square_x(
     np.testing.assert_allclose(log["command"], expected, rtol=0, atol=1e-6)
 
 
-def test_setpoints_of_the_real_log_mix_into_its_actuator_motors(rewrite: Callable[..., Path], real_path: Path) -> None:
-    path = rewrite(drop=("actuator_motors", "actuator_outputs"), source=real_path)
+def test_setpoints_of_the_real_log_mix_into_its_actuator_motors(rewrite: Callable[..., Path], real_log_path: Path) -> None:
+    path = rewrite(drop=("actuator_motors", "actuator_outputs"), source=real_log_path)
     log = px4.load_ulog(path, motor_order=PX4_ORDER)
     assert log["source"] == "vehicle_thrust_setpoint"
-    raw = pyulog.ULog(str(real_path), ["actuator_motors", "vehicle_thrust_setpoint"])
+    raw = pyulog.ULog(str(real_log_path), ["actuator_motors", "vehicle_thrust_setpoint"])
     motors, thrust = topic(raw, "actuator_motors"), topic(raw, "vehicle_thrust_setpoint")
     # Each actuator_motors sample was allocated from the setpoints of its gyro sample.
     of_sample = {int(s): k for k, s in enumerate(thrust["timestamp_sample"])}
@@ -1201,9 +1183,9 @@ def test_a_log_without_motor_commands_is_a_quadcart_error(rewrite: Callable[...,
         ({"frame": "y"}, "frame"),
     ],
 )
-def test_bad_arguments_of_load_ulog_name_the_argument(log_path: Path, arguments: dict[str, Any], match: str) -> None:
+def test_bad_arguments_of_load_ulog_name_the_argument(sitl_log_path: Path, arguments: dict[str, Any], match: str) -> None:
     with pytest.raises(quadcart.QuadcartError, match=match):
-        px4.load_ulog(log_path, **arguments)
+        px4.load_ulog(sitl_log_path, **arguments)
 
 
 @pytest.mark.parametrize(
@@ -1225,16 +1207,16 @@ def test_bad_arguments_of_load_ulog_name_the_argument(log_path: Path, arguments:
         ({"source": "actuator_controls_0"}, "actuator_controls_0"),
     ],
 )
-def test_bad_arguments_of_identify_name_the_argument(log_path: Path, arguments: dict[str, Any], match: str) -> None:
+def test_bad_arguments_of_identify_name_the_argument(sitl_log_path: Path, arguments: dict[str, Any], match: str) -> None:
     with pytest.raises(quadcart.QuadcartError, match=match):
-        px4.identify(log_path, **arguments)
+        px4.identify(sitl_log_path, **arguments)
 
 
-def test_reading_needs_no_pyulog(log_path: Path) -> None:
+def test_reading_needs_no_pyulog(sitl_log_path: Path) -> None:
     code = (
         "import sys; sys.modules['pyulog'] = None\n"
         "import quadcart.px4 as px4\n"
-        f"log = px4.load_ulog({str(log_path)!r})\n"
+        f"log = px4.load_ulog({str(sitl_log_path)!r})\n"
         "print(len(log['t']), log['source'])\n"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
@@ -1384,10 +1366,10 @@ def test_identify_refuses_windows_that_are_not_airborne_none_or_an_interval(
         px4.identify(tmp_path / "nowhere.ulg", window=window)
 
 
-def test_identify_takes_a_window_as_a_list_or_an_array(log_path: Path, prometheus: quadcart.Vehicle) -> None:
-    expected = px4.identify(log_path, vehicle=prometheus, window=(19.0, 21.0)).window
-    assert px4.identify(log_path, vehicle=prometheus, window=[19.0, 21.0]).window == expected
-    assert px4.identify(log_path, vehicle=prometheus, window=np.array([19, 21])).window == expected
+def test_identify_takes_a_window_as_a_list_or_an_array(sitl_log_path: Path, prometheus: quadcart.Vehicle) -> None:
+    expected = px4.identify(sitl_log_path, vehicle=prometheus, window=(19.0, 21.0)).window
+    assert px4.identify(sitl_log_path, vehicle=prometheus, window=[19.0, 21.0]).window == expected
+    assert px4.identify(sitl_log_path, vehicle=prometheus, window=np.array([19, 21])).window == expected
 
 
 @pytest.mark.parametrize(

@@ -99,25 +99,22 @@ fn frame(name: &str) -> PyResult<Frame> {
     })
 }
 
-/// The keywords that say how to read a log.
-struct LoadArgs<'a, 'py> {
-    source: &'a str,
-    motor_order: Option<&'a Bound<'py, PyAny>>,
-    pwm_limits: Option<&'a Bound<'py, PyAny>>,
+/// The load options from the keywords that say how to read a log
+/// (`source`, `motor_order`, `pwm_limits`, `command_delay`, `frame`).
+fn load_options(
+    source: &str,
+    order: Option<&Bound<'_, PyAny>>,
+    limits: Option<&Bound<'_, PyAny>>,
     command_delay: f64,
-    frame: Option<&'a str>,
-}
-
-impl LoadArgs<'_, '_> {
-    fn options(&self) -> PyResult<LoadOptions> {
-        Ok(LoadOptions {
-            source: source_choice(self.source)?,
-            motor_order: self.motor_order.map(motor_order).transpose()?,
-            pwm_limits: self.pwm_limits.map(pwm_limits).transpose()?,
-            command_delay: self.command_delay,
-            frame: self.frame.map(frame).transpose()?,
-        })
-    }
+    frame_name: Option<&str>,
+) -> PyResult<LoadOptions> {
+    Ok(LoadOptions {
+        source: source_choice(source)?,
+        motor_order: order.map(motor_order).transpose()?,
+        pwm_limits: limits.map(pwm_limits).transpose()?,
+        command_delay,
+        frame: frame_name.map(frame).transpose()?,
+    })
 }
 
 /// `window=`: `"airborne"`, `None` (the whole log) or `(t_start, t_end)`.
@@ -299,14 +296,13 @@ fn load_ulog<'py>(
     #[pyo3(from_py_with = crate::scalars::optional_text::frame)] frame: Option<String>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let run = || -> PyResult<Bound<'py, PyDict>> {
-        let options = LoadArgs {
-            source: &source,
+        let options = load_options(
+            &source,
             motor_order,
             pwm_limits,
             command_delay,
-            frame: frame.as_deref(),
-        }
-        .options()?;
+            frame.as_deref(),
+        )?;
         let log = py.detach(|| Px4Log::read(&path, &options)).py()?;
         log_dict(py, &log)
     };
@@ -395,14 +391,13 @@ fn identify<'py>(
     initial: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<(Bound<'py, PyDict>, String)> {
     let run = || -> PyResult<(Bound<'py, PyDict>, String)> {
-        let load = LoadArgs {
-            source: &source,
+        let load = load_options(
+            &source,
             motor_order,
             pwm_limits,
             command_delay,
-            frame: frame.as_deref(),
-        }
-        .options()?;
+            frame.as_deref(),
+        )?;
         let timing = command_timing(&commands)?;
         let config = filter_config(filter)?;
         // `None` lets the log's EKF2_IMU_POS_X/Y/Z decide.

@@ -654,16 +654,10 @@ def read_log(path: str | os.PathLike[str]) -> dict[str, dict[str, NDArray[Any]]]
 
 # ---- PX4 logs (wrapped and documented by quadcart.px4) --------------------------
 
-def _px4_load_ulog(
-    path: str | os.PathLike[str],
-    *,
-    source: str = "auto",
-    motor_order: Sequence[int] | None = None,
-    pwm_limits: tuple[float, float] | None = None,
-    command_delay: float = 0.0,
-    frame: str | None = None,
-) -> Any:
-    """``quadcart.px4.load_ulog``; ``motor_order=None`` is PX4's own order here."""
+_px4_load_ulog: Callable[..., Any]
+"""The engine of ``quadcart.px4.load_ulog`` (``_px4_load_ulog(path, *, source, motor_order, pwm_limits,
+command_delay, frame)``), whose signature that documents and checks; ``motor_order=None`` is PX4's own
+order here."""
 
 def _px4_airborne_window(
     t: ArrayLike, u_in: ArrayLike, path: str, *, min_command: float = 0.25, hover_fraction: float = 0.95
