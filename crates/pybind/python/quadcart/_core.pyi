@@ -669,12 +669,6 @@ _px4_identify: Callable[..., tuple[dict[str, Any], str]]
 required here: ``None`` is the whole log): the fields of a :class:`quadcart.Identification` and the
 report text."""
 
-def _px4_write_ulog(
-    path: str | os.PathLike[str],
-    topics: Sequence[tuple[str, int, Mapping[str, ArrayLike]]],
-    *,
-    parameters: Mapping[str, int | float] | None = None,
-    info: Mapping[str, str | int] | None = None,
-    start_timestamp_us: int = 0,
-) -> None:
-    """``quadcart.px4.write_ulog``."""
+_px4_write_ulog: Callable[..., None]
+"""The engine of ``quadcart.px4.write_ulog`` (``_px4_write_ulog(path, topics, *, parameters, info,
+start_timestamp_us)``), whose signature that documents and checks."""
