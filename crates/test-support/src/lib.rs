@@ -1,7 +1,7 @@
 //! What the integration tests (and benches) of the workspace share (a
 //! dev-dependency only, never published):
 //!
-//! - [`reference`]: a file of the reference data beside the checkout.
+//! - [`reference()`]: a file of the reference data beside the checkout.
 //! - [`fuzz`]: the configuration of the fuzz tests (fixed seed, no failure
 //!   files).
 //! - [`heap`]: a counting global allocator, to show that a step function
