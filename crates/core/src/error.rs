@@ -251,12 +251,52 @@ pub enum CoreError {
         /// Which singularity.
         reason: &'static str,
     },
+    /// A trajectory has more segments than the onboard
+    /// [`Reference`](crate::reference::Reference) holds.
+    TooManySegments {
+        /// Segments given (at least; one more than fits when pushed one by one).
+        segments: usize,
+        /// The reference's capacity.
+        capacity: usize,
+    },
+    /// A polynomial degree above what the reference stores.
+    DegreeTooHigh {
+        /// `reference.degree` or `reference.yaw_degree`.
+        field: Field,
+        /// The rejected degree.
+        degree: usize,
+        /// The highest degree that fits.
+        max: usize,
+    },
+    /// A list of coefficients or times of the wrong length.
+    WrongLength {
+        /// The list, e.g. `reference.segment[3].yaw`.
+        field: Field,
+        /// The length it must have.
+        expected: usize,
+        /// The length given.
+        got: usize,
+    },
+    /// A segment of a reference ends no later than it starts: its duration
+    /// is lost in rounding against its start time, so the knot times would
+    /// not increase.
+    NonIncreasingTime {
+        /// Segment index, from 0.
+        segment: usize,
+        /// Its start time, s.
+        start: f64,
+        /// Its end time, start plus duration, s.
+        end: f64,
+    },
+    /// A reference without segments was evaluated.
+    EmptyReference,
 }
 
 impl CoreError {
     /// The input this error is about, where it names one: a vehicle field
-    /// (`body.mass`, `rotor[2].axis`, `cart`), or the argument `u_in[i]` or
-    /// `dt` of a step. `None` for errors about the vehicle as a whole
+    /// (`body.mass`, `rotor[2].axis`, `cart`), the argument `u_in[i]` or
+    /// `dt` of a step, a part of an onboard reference (`reference.degree`,
+    /// `reference.segment[3].duration`) or the time `t` it is evaluated at. `None` for errors about the vehicle as a whole
     /// (it cannot hover, the state became non-finite, ...).
     ///
     /// ```
@@ -285,6 +325,13 @@ impl CoreError {
             Self::NonFiniteCommand { rotor } => Some(Field::indexed("u_in", rotor)),
             Self::InvalidTimeStep { .. } => Some(Field::new("dt")),
             Self::InvalidCartProfile { .. } | Self::NoCart => Some(Field::new("cart")),
+            Self::DegreeTooHigh { field, .. } | Self::WrongLength { field, .. } => Some(field),
+            Self::TooManySegments { .. } | Self::EmptyReference => {
+                Some(Field::new("reference.segments"))
+            }
+            Self::NonIncreasingTime { segment, .. } => {
+                Some(Field::indexed("reference.segment.duration", segment))
+            }
             Self::ZeroQuaternion
             | Self::HoverInfeasible { .. }
             | Self::NotLevelHoverable { .. }
@@ -374,6 +421,26 @@ impl fmt::Display for Reason<'_> {
             CoreError::FlatnessSingular { reason } => {
                 write!(f, "flatness map is singular: {reason}")
             }
+            CoreError::TooManySegments { segments, capacity } => write!(
+                f,
+                "{segments} segments do not fit a reference of {capacity}"
+            ),
+            CoreError::DegreeTooHigh { degree, max, .. } => {
+                write!(
+                    f,
+                    "degree {degree} is above the reference's maximum of {max}"
+                )
+            }
+            CoreError::WrongLength { expected, got, .. } => {
+                write!(f, "expected {expected} values, got {got}")
+            }
+            CoreError::NonIncreasingTime { start, end, .. } => write!(
+                f,
+                "is lost in rounding: the segment starting at {} s ends at {} s",
+                Sig(start),
+                Sig(end)
+            ),
+            CoreError::EmptyReference => write!(f, "the reference has no segments"),
         }
     }
 }

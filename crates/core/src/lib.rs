@@ -28,6 +28,8 @@
 //! - [`integrate`]: fixed-step RK4 that keeps the attitude on the unit sphere.
 //! - [`sensors`]: an IMU model with noise from a seeded RNG.
 //! - [`parameters`]: the identified parameters (3.8), shared by estimator and controller.
+//! - [`polynomial`]: evaluating polynomials and their derivatives (the planner's evaluator).
+//! - [`reference`]: the onboard reference, a planned trajectory in fixed storage.
 //! - [`math`]: float functions that work with and without `std`.
 //!
 //! ## Example
@@ -54,7 +56,9 @@ pub mod flatness;
 pub mod integrate;
 pub mod math;
 pub mod parameters;
+pub mod polynomial;
 pub mod quaternion;
+pub mod reference;
 pub mod sensors;
 pub mod vehicle;
 

@@ -4,6 +4,7 @@
 mod common;
 mod dynamics;
 mod flatness;
+mod onboard_reference;
 mod quaternion;
 mod reference;
 mod sensors;
