@@ -73,6 +73,14 @@ pub enum PlanError {
         /// What the map reported.
         error: quadcart_core::CoreError,
     },
+    /// The trajectory does not fit an onboard
+    /// [`Reference`](quadcart_core::reference::Reference): more segments than
+    /// its capacity, a degree above its maximum.
+    #[error("the trajectory does not fit the onboard reference: {error}")]
+    Onboard {
+        /// What the reference reported.
+        error: quadcart_core::CoreError,
+    },
     /// A derivative order the trajectory does not have.
     #[error("`derivative`: {order} is above the trajectory's maximum of {max}")]
     DerivativeOutOfRange {

@@ -3,60 +3,14 @@
 //!
 //! Coefficients are `c[0] + c[1] x + … + c[n] xⁿ` (ascending, unlike the thesis'
 //! descending `c = [c_n … c_0]`, which only reverses rows and columns of (4.9)).
+//!
+//! Evaluation ([`evaluate`], [`evaluate_derivatives`], [`falling`]) lives in
+//! [`quadcart_core::polynomial`], re-exported here, so that the onboard
+//! [`quadcart_core::reference::Reference`] evaluates with the same arithmetic.
 
 use nalgebra::DMatrix;
 
-/// The falling factorial `j (j−1) … (j−r+1) = j! / (j−r)!`, 0 when `r > j`.
-#[must_use]
-pub fn falling(j: usize, r: usize) -> f64 {
-    if r > j {
-        return 0.0;
-    }
-    ((j - r + 1)..=j).fold(1.0, |acc, f| acc * f as f64)
-}
-
-/// The `r`-th derivative of `Σ c_j x^j` at `x` (Horner).
-#[must_use]
-pub fn evaluate(coefficients: &[f64], x: f64, r: usize) -> f64 {
-    let n = coefficients.len();
-    if r >= n {
-        return 0.0;
-    }
-    let mut acc = 0.0;
-    for j in (r..n).rev() {
-        acc = acc * x + coefficients[j] * falling(j, r);
-    }
-    acc
-}
-
-/// The derivatives `0, 1, …, out.len() − 1` of `Σ c_j x^j` at `x` at once
-/// (repeated synthetic division: pass `r` leaves the `r`-th Taylor coefficient
-/// at `x`, which times `r!` is the derivative); orders above the degree are 0.
-pub fn evaluate_derivatives(coefficients: &[f64], x: f64, out: &mut [f64]) {
-    let n = coefficients.len();
-    let mut b = [0.0; crate::request::MAX_DEGREE + 1];
-    if n > b.len() {
-        for (r, o) in out.iter_mut().enumerate() {
-            *o = evaluate(coefficients, x, r);
-        }
-        return;
-    }
-    b[..n].copy_from_slice(coefficients);
-    let mut factorial = 1.0;
-    for (r, o) in out.iter_mut().enumerate() {
-        if r >= n {
-            *o = 0.0;
-            continue;
-        }
-        for j in (r..n - 1).rev() {
-            b[j] += x * b[j + 1];
-        }
-        if r > 0 {
-            factorial *= r as f64;
-        }
-        *o = b[r] * factorial;
-    }
-}
+pub use quadcart_core::polynomial::{evaluate, evaluate_derivatives, falling};
 
 /// `H[i][j] = ∫₀¹ (dᵏ τⁱ/dτᵏ)(dᵏ τʲ/dτᵏ) dτ` for degree `n` (thesis (4.9) on
 /// `[0, 1]`, ascending order): the cost of one segment in nondimensional time is

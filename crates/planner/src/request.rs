@@ -169,8 +169,8 @@ pub struct PlanRequest {
 
 /// Highest supported minimised derivative.
 pub const MAX_DERIVATIVE: usize = 6;
-/// Highest supported polynomial degree.
-pub const MAX_DEGREE: usize = 15;
+/// Highest supported polynomial degree (the evaluator's, in `quadcart-core`).
+pub const MAX_DEGREE: usize = quadcart_core::polynomial::MAX_DEGREE;
 
 impl PlanRequest {
     /// A minimum-snap, degree-7 request through `waypoints` with the given

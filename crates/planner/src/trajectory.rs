@@ -5,6 +5,7 @@
 //! degree and yaw derivatives up to its degree can be evaluated anywhere.
 
 use nalgebra::Vector3;
+use quadcart_core::reference::Reference;
 
 use crate::error::PlanError;
 use crate::polynomial;
@@ -294,6 +295,31 @@ impl Trajectory {
         Ok(out)
     }
 
+    /// The onboard [`Reference`] of up to `S` segments of degree 15 that
+    /// evaluates as [`Self::derivatives::<5>`](Self::derivatives) and
+    /// [`Self::yaw_derivatives::<3>`](Self::yaw_derivatives) do, bit for bit;
+    /// `Reference::<S, C>::try_from(&trajectory)` chooses the coefficient
+    /// capacity `C` too.
+    ///
+    /// ```
+    /// # use quadcart_planner::{plan, PlanRequest};
+    /// # use nalgebra::Vector3;
+    /// let waypoints = [Vector3::zeros(), Vector3::new(1.0, 0.0, 0.0), Vector3::new(1.0, 1.0, 0.5)];
+    /// let trajectory = plan(&PlanRequest::new(waypoints.to_vec(), vec![1.0, 1.5]))?;
+    /// let onboard = trajectory.to_onboard::<8>()?;
+    /// let flat = onboard.evaluate(0.7).expect("a finite time");
+    /// assert_eq!(flat.snap, trajectory.derivatives::<5>(0.7)?[4]);
+    /// assert!(trajectory.to_onboard::<1>().is_err()); // two segments do not fit one
+    /// # Ok::<(), quadcart_planner::PlanError>(())
+    /// ```
+    ///
+    /// # Errors
+    /// [`PlanError::Onboard`] with [`CoreError::TooManySegments`](quadcart_core::CoreError::TooManySegments)
+    /// for more than `S` segments.
+    pub fn to_onboard<const S: usize>(&self) -> Result<Reference<S>, PlanError> {
+        self.try_into()
+    }
+
     /// How far `point` (m) lies outside the corridor of `segment`: the
     /// ∞-norm of its offset from the segment's line minus the width, m; 0
     /// inside, without a corridor on that segment, or for a segment that does
@@ -337,5 +363,29 @@ impl Trajectory {
             }
         }
         worst
+    }
+}
+
+impl<const S: usize, const C: usize> TryFrom<&Trajectory> for Reference<S, C> {
+    type Error = PlanError;
+
+    /// The onboard reference of a trajectory ([`Trajectory::to_onboard`]).
+    ///
+    /// # Errors
+    /// [`PlanError::Onboard`] when it has more than `S` segments or a degree
+    /// (of position or yaw) above `C − 1`.
+    fn try_from(trajectory: &Trajectory) -> Result<Self, PlanError> {
+        let (yaw_degree, yaw): (_, &[f64]) = match &trajectory.yaw {
+            Some(track) => (Some(track.degree), &track.coefficients),
+            None => (None, &[]),
+        };
+        Self::from_parts(
+            trajectory.degree,
+            yaw_degree,
+            &trajectory.durations,
+            &trajectory.coefficients,
+            yaw,
+        )
+        .map_err(|error| PlanError::Onboard { error })
     }
 }

@@ -4,6 +4,7 @@ mod bad_input;
 mod corridor;
 mod feasibility;
 mod limits;
+mod onboard;
 mod problems;
 mod properties;
 mod timing;
