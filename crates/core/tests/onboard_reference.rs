@@ -49,6 +49,10 @@ fn knots_belong_to_the_segment_they_start_and_times_outside_clamp() {
     assert_eq!(r.evaluate(9.0).unwrap(), r.evaluate(3.5).unwrap());
 }
 
+/// A segment `push` refuses: duration, position and yaw coefficients, the
+/// error and its message.
+type Refused<'a> = (f64, [&'a [f64]; 3], &'a [f64], CoreError, &'a str);
+
 #[test]
 fn capacity_degree_and_times_are_typed_errors_with_their_field() {
     let e = Reference::<4, 8>::new(8, None).unwrap_err();
@@ -68,7 +72,7 @@ fn capacity_degree_and_times_are_typed_errors_with_their_field() {
     assert_eq!(e.field(), Some(Field::new("reference.yaw_degree")));
 
     let mut r = Reference::<1>::new(3, Some(1)).unwrap();
-    let cases: [(f64, [&[f64]; 3], &[f64], CoreError, &str); 6] = [
+    let cases: [Refused; 6] = [
         (
             f64::NAN,
             [&CUBIC; 3],
