@@ -29,7 +29,7 @@
 //! - [`sensors`]: an IMU model with noise from a seeded RNG.
 //! - [`parameters`]: the identified parameters (3.8), shared by estimator and controller.
 //! - [`polynomial`]: evaluating polynomials and their derivatives (the planner's evaluator).
-//! - [`reference`]: the onboard reference, a planned trajectory in fixed storage.
+//! - [`reference`](mod@reference): the onboard reference, a planned trajectory in fixed storage.
 //! - [`math`]: float functions that work with and without `std`.
 //!
 //! ## Example
