@@ -161,6 +161,25 @@ impl FlatOutput {
         }
     }
 
+    /// From the position and its first four derivatives `[p, v, a, j, s]`
+    /// (m, m/s, m/s², m/s³, m/s⁴) and the yaw with its first two
+    /// `[ψ, ψ̇, ψ̈]` (rad, rad/s, rad/s²), as a trajectory evaluates them.
+    #[must_use]
+    pub fn from_derivatives(position: [Vector3<f64>; 5], yaw: [f64; 3]) -> Self {
+        let [position, velocity, acceleration, jerk, snap] = position;
+        let [yaw, yaw_rate, yaw_acceleration] = yaw;
+        Self {
+            position,
+            velocity,
+            acceleration,
+            jerk,
+            snap,
+            yaw,
+            yaw_rate,
+            yaw_acceleration,
+        }
+    }
+
     /// Checks that every component is finite.
     ///
     /// # Errors

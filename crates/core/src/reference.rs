@@ -321,17 +321,6 @@ impl<const S: usize, const C: usize> Reference<S, C> {
         }
         let mut yaw = [0.0; 3];
         polynomial::evaluate_derivatives(&self.yaw[i][..self.yaw_coefficients], s, &mut yaw);
-        let [position, velocity, acceleration, jerk, snap] = p;
-        let [yaw, yaw_rate, yaw_acceleration] = yaw;
-        Ok(FlatOutput {
-            position,
-            velocity,
-            acceleration,
-            jerk,
-            snap,
-            yaw,
-            yaw_rate,
-            yaw_acceleration,
-        })
+        Ok(FlatOutput::from_derivatives(p, yaw))
     }
 }

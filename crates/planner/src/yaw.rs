@@ -26,6 +26,8 @@
 
 use std::f64::consts::PI;
 
+use nalgebra::Vector3;
+
 use crate::{PlanError, YawTrack, hermite};
 
 /// Minimised derivative of yaw, `k_ψ`.
@@ -106,6 +108,33 @@ pub fn plan(angles: &[f64], durations: &[f64]) -> Result<YawTrack, PlanError> {
         coefficients,
         cost,
     })
+}
+
+/// Yaw setpoints that follow the path, rad: the heading of each segment's
+/// chord at its first waypoint, the last waypoint keeping the last segment's
+/// heading; a vertical segment (horizontal extent below 1 µm) keeps the
+/// heading before it (0 at the start). A scenario's `yaw = "follow"`.
+///
+/// ```
+/// use nalgebra::Vector3;
+/// use quadcart_planner::yaw;
+///
+/// let path = [Vector3::zeros(), Vector3::new(0.0, 1.0, 0.0), Vector3::new(0.0, 1.0, 2.0)];
+/// assert_eq!(yaw::follow(&path), vec![std::f64::consts::FRAC_PI_2; 3]);
+/// ```
+#[must_use]
+pub fn follow(waypoints: &[Vector3<f64>]) -> Vec<f64> {
+    let mut yaw = Vec::with_capacity(waypoints.len());
+    let mut last = 0.0;
+    for pair in waypoints.windows(2) {
+        let d = pair[1] - pair[0];
+        if d.xy().norm() > 1e-6 {
+            last = d.y.atan2(d.x);
+        }
+        yaw.push(last);
+    }
+    yaw.push(last);
+    yaw
 }
 
 #[cfg(test)]

@@ -18,22 +18,6 @@ use quadcart_planner::{EndConditions, PlanError, PlanRequest, Trajectory, plan};
 /// here as `quadcart-sim` plans it (`TrajectorySpec::request`).
 const DEFAULT_SCENARIO: &str = include_str!("../../sim/scenarios/default.toml");
 
-/// Yaw along each segment's horizontal direction, the last one held where a
-/// segment is vertical (`quadcart-sim`'s `yaw = "follow"`).
-fn follow_yaw(waypoints: &[Vector3<f64>]) -> Vec<f64> {
-    let mut yaw = Vec::with_capacity(waypoints.len());
-    let mut last = 0.0;
-    for pair in waypoints.windows(2) {
-        let d = pair[1] - pair[0];
-        if d.xy().norm() > 1e-6 {
-            last = d.y.atan2(d.x);
-        }
-        yaw.push(last);
-    }
-    yaw.push(last);
-    yaw
-}
-
 /// The default mission's request: its waypoints, yaw following the path, its
 /// speed and acceleration limits, its corridors; minimum snap of degree 7 at
 /// rest at both ends.
@@ -53,7 +37,7 @@ fn default_mission() -> PlanRequest {
         corridor[c["segment"].as_integer().unwrap() as usize] = number(&c["width"]);
     }
     PlanRequest {
-        yaw: Some(follow_yaw(&waypoints)),
+        yaw: Some(quadcart_planner::yaw::follow(&waypoints)),
         waypoints,
         corridor: Some(corridor),
         max_speed: Some(number(&spec["max_speed"])),
@@ -65,18 +49,10 @@ fn default_mission() -> PlanRequest {
 /// The planner's flat outputs at `t`, `t` clamped to `[0, duration]`.
 fn planned(trajectory: &Trajectory, t: f64) -> FlatOutput {
     let t = t.clamp(0.0, trajectory.duration());
-    let [position, velocity, acceleration, jerk, snap] = trajectory.derivatives::<5>(t).unwrap();
-    let [yaw, yaw_rate, yaw_acceleration] = trajectory.yaw_derivatives::<3>(t).unwrap();
-    FlatOutput {
-        position,
-        velocity,
-        acceleration,
-        jerk,
-        snap,
-        yaw,
-        yaw_rate,
-        yaw_acceleration,
-    }
+    FlatOutput::from_derivatives(
+        trajectory.derivatives::<5>(t).unwrap(),
+        trajectory.yaw_derivatives::<3>(t).unwrap(),
+    )
 }
 
 /// The largest absolute difference of any component.

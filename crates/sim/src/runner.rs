@@ -260,18 +260,10 @@ impl Simulation {
             return Ok(FlatOutput::hover(traj.evaluate(end, 0)?, yaw));
         }
         let t = t.max(0.0);
-        let [position, velocity, acceleration, jerk, snap] = traj.derivatives::<5>(t)?;
-        let [yaw, yaw_rate, yaw_acceleration] = traj.yaw_derivatives::<3>(t)?;
-        Ok(FlatOutput {
-            position,
-            velocity,
-            acceleration,
-            jerk,
-            snap,
-            yaw,
-            yaw_rate,
-            yaw_acceleration,
-        })
+        Ok(FlatOutput::from_derivatives(
+            traj.derivatives::<5>(t)?,
+            traj.yaw_derivatives::<3>(t)?,
+        ))
     }
 
     /// The initial state: hovering with the centre of mass at the reference's

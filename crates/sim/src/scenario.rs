@@ -258,7 +258,7 @@ impl TrajectorySpec {
             self.waypoints.iter().map(|w| Vector3::from(*w)).collect();
         let yaw = match &self.yaw {
             YawSpec::Mode(YawMode::Zero) => vec![0.0; waypoints.len()],
-            YawSpec::Mode(YawMode::Follow) => follow_yaw(&waypoints),
+            YawSpec::Mode(YawMode::Follow) => quadcart_planner::yaw::follow(&waypoints),
             YawSpec::Angles(angles) => angles.clone(),
         };
         let mut request = PlanRequest {
@@ -341,23 +341,6 @@ impl TrajectorySpec {
             None => SimError::scenario(format!("trajectory.{field}"), reason),
         }
     }
-}
-
-/// The heading of each segment's chord at its first waypoint; the last
-/// waypoint keeps the last segment's heading. A vertical segment keeps the
-/// heading before it.
-fn follow_yaw(waypoints: &[Vector3<f64>]) -> Vec<f64> {
-    let mut yaw = Vec::with_capacity(waypoints.len());
-    let mut last = 0.0;
-    for pair in waypoints.windows(2) {
-        let d = pair[1] - pair[0];
-        if d.xy().norm() > 1e-6 {
-            last = d.y.atan2(d.x);
-        }
-        yaw.push(last);
-    }
-    yaw.push(last);
-    yaw
 }
 
 /// Checks the cart's profile, naming the `cart` section.
