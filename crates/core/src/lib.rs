@@ -31,6 +31,7 @@
 //! - [`polynomial`]: evaluating polynomials and their derivatives (the planner's evaluator).
 //! - [`reference`](mod@reference): the onboard reference, a planned trajectory in fixed storage.
 //! - [`math`]: float functions that work with and without `std`.
+//! - [`real`]: the float type ([`Real`]: `f64` by default, `f32` onboard) the onboard crates are generic over.
 //!
 //! ## Example
 //! ```
@@ -58,6 +59,7 @@ pub mod math;
 pub mod parameters;
 pub mod polynomial;
 pub mod quaternion;
+pub mod real;
 pub mod reference;
 pub mod sensors;
 pub mod vehicle;
@@ -65,6 +67,7 @@ pub mod vehicle;
 pub use error::CoreError;
 pub use parameters::Parameters;
 pub use quaternion::Quaternion;
+pub use real::Real;
 pub use vehicle::Vehicle;
 
 /// Standard gravity used throughout, m/s².
