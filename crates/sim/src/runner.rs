@@ -20,7 +20,7 @@
 use std::path::Path;
 use std::time::Instant;
 
-use nalgebra::{Vector3, Vector4};
+use nalgebra::Vector3;
 use quadcart_control::{Command, Controller, Observation};
 use quadcart_core::cart::CartProfile;
 use quadcart_core::dynamics::{CartFrame, Dynamics, Input, State};
@@ -29,7 +29,8 @@ use quadcart_core::flatness::FlatOutput;
 use quadcart_core::integrate;
 use quadcart_core::sensors::{Imu, ImuConfig, ImuSample};
 use quadcart_core::vehicle::Vehicle;
-use quadcart_estimator::{EkfConfig, PARAMETER_COUNT, PARAMETER_NAMES, ParameterEkf, Parameters};
+use quadcart_estimator::{EkfConfig, PARAMETER_COUNT, ParameterEkf, Parameters};
+use quadcart_onboard::{Adaptation, Excitation, Onboard, OnboardConfig, OnboardError};
 use quadcart_planner::Trajectory;
 use quadcart_planner::feasibility::{FeasibilityLimits, FeasibilityReport};
 use rand_chacha::ChaCha8Rng;
@@ -415,21 +416,15 @@ pub fn simulate(scenario: &Scenario) -> Result<(Flight, Summary), SimError> {
     Simulation::new(scenario)?.run()
 }
 
-/// The mutable state of one run.
+/// The mutable state of one run: the plant and its sensors here, the
+/// onboard loop in [`Onboard`].
 struct Run {
     state: State,
     imu: Imu,
     rng: ChaCha8Rng,
     last_imu: ImuSample,
-    last_imu_time: Option<f64>,
-    ekf: Option<ParameterEkf>,
-    nis: Option<f64>,
     frame: CartFrame,
-    next_adaptation: f64,
-    controller: Controller,
-    base_parameters: Parameters,
-    u_in: Vector4<f64>,
-    last_control_time: Option<f64>,
+    onboard: Onboard,
     flight: Flight,
     saturated_s: f64,
 }
@@ -454,12 +449,19 @@ impl Run {
         let parameter_names = ekf
             .as_ref()
             .map_or_else(Vec::new, |e| e.parameter_names().to_vec());
+        let onboard = Onboard::new(
+            controller,
+            &sim.model,
+            ekf,
+            sim.onboard_config()?,
+            state.motor,
+        )
+        .map_err(|error| onboard_error(0.0, error))?;
         // Reserved up front for the flight's first minute at most; it grows after.
         let expected = ((sim.duration.min(60.0) * sim.scenario.rates.control).ceil() as usize)
             .min(1 << 16)
             + 2;
         Ok(Self {
-            u_in: state.motor,
             state,
             imu,
             rng: ChaCha8Rng::seed_from_u64(sim.scenario.seed),
@@ -468,14 +470,8 @@ impl Run {
                 gyro: state.omega,
                 accel: Vector3::zeros(),
             },
-            last_imu_time: None,
-            ekf,
-            nis: None,
             frame: sim.dynamics.frame(&sim.profile.at(0.0)),
-            next_adaptation: 0.0,
-            controller,
-            base_parameters: Parameters::from_vehicle(&sim.model, 0.0),
-            last_control_time: None,
+            onboard,
             flight: Flight {
                 samples: Vec::with_capacity(expected),
                 parameter_names,
@@ -488,7 +484,7 @@ impl Run {
     /// Integrates the physics to `target` (s) with the held commands.
     fn advance(&mut self, sim: &Simulation, target: f64) -> Result<(), SimError> {
         let dt = target - self.state.time;
-        let input = Input::new(self.u_in, sim.profile);
+        let input = Input::new(*self.onboard.held_command(), sim.profile);
         integrate::step_from(&sim.dynamics, &mut self.state, &input, dt, &mut self.frame).map_err(
             |error| SimError::Physics {
                 time: self.state.time,
@@ -499,7 +495,7 @@ impl Run {
         Ok(())
     }
 
-    /// An IMU tick: sample, then update the estimator.
+    /// An IMU tick: sample, then the onboard loop's estimator update.
     fn sense(&mut self, sim: &Simulation, now: f64) -> Result<(), SimError> {
         // The frame at the end of the last step is the cart's frame now.
         let kin = self.frame.kinematics;
@@ -507,53 +503,25 @@ impl Run {
             .imu
             .sample(&sim.dynamics, &self.state, &self.frame, &mut self.rng);
         self.last_imu.time = now;
-        if let Some(ekf) = &mut self.ekf {
-            let (gyro, accel_z) = (&self.last_imu.gyro, self.last_imu.accel.z);
-            let report = match self.last_imu_time {
-                // The first sample: the motors have settled at their state.
-                None => ekf.start(gyro, accel_z, &self.state.motor, Some(kin)),
-                Some(previous) => ekf.update(gyro, accel_z, &self.u_in, now - previous, Some(kin)),
-            }
-            .map_err(|error| SimError::Estimator { time: now, error })?;
-            self.nis = Some(report.nis);
-        }
-        self.last_imu_time = Some(now);
+        self.onboard
+            .sense(now, &self.last_imu.gyro, self.last_imu.accel.z, &kin)
+            .map_err(|error| onboard_error(now, error))?;
         Ok(())
     }
 
-    /// A controller tick: adapt, command, record.
+    /// A controller tick: the onboard loop's step, then the record.
     fn control(&mut self, sim: &Simulation, now: f64, period: f64) -> Result<Sample, SimError> {
-        let control_error = |error| SimError::Control { time: now, error };
         let kin = self.frame.kinematics;
-        let adapt_due = now + SIMULTANEOUS >= self.next_adaptation;
-        if let (ControlMode::Adaptive, Some(ekf), true) =
-            (sim.scenario.controller.mode, &self.ekf, adapt_due)
-        {
-            self.next_adaptation = now + 1.0 / sim.scenario.controller.adapt_rate;
-            let adopted = adopt(
-                &self.base_parameters,
-                ekf,
-                sim.scenario.controller.adapt_std,
-            );
-            // A combination the estimator has not settled yet can describe no
-            // physical vehicle; the controller then keeps its last model.
-            if self.controller.adapt(&adopted).is_err() {
-                self.flight.rejected_adaptations += 1;
-            }
-        }
         let reference = sim.reference(now)?;
         let observation = Observation {
             omega: self.last_imu.gyro,
             ..Observation::from(&self.state)
         };
-        let dt = self.last_control_time.map_or(period, |t| now - t);
-        let mut command = self
-            .controller
-            .track(&observation, &reference, &kin, dt)
-            .map_err(control_error)?;
-        self.last_control_time = Some(now);
-        command.u_in = sim.excite(now, &command.u_in);
-        self.u_in = command.u_in;
+        let command = self
+            .onboard
+            .control(now, &observation, &reference, &kin)
+            .map_err(|error| onboard_error(now, error))?;
+        self.flight.rejected_adaptations = self.onboard.rejected_adaptations() as usize;
         if command.saturated {
             self.saturated_s += period;
         }
@@ -574,8 +542,8 @@ impl Run {
         let centre_of_mass =
             state.position + state.attitude.rotate(&frame.mass_properties.centre_of_mass);
         let (estimate, estimate_std) = self
-            .ekf
-            .as_ref()
+            .onboard
+            .ekf()
             .map_or(([0.0; PARAMETER_COUNT], [0.0; PARAMETER_COUNT]), |e| {
                 e.estimate_arrays()
             });
@@ -588,7 +556,7 @@ impl Run {
             command,
             estimate,
             estimate_std,
-            nis: self.nis,
+            nis: self.onboard.nis(),
             tracking_error: (centre_of_mass - reference.position).norm(),
             corridor_violation: sim.corridor_violation(now, &centre_of_mass),
         }
@@ -601,7 +569,7 @@ impl Run {
         let max = |f: &dyn Fn(&Sample) -> f64| samples.iter().map(f).fold(0.0_f64, f64::max);
         let sim_s = samples.last().map_or(0.0, |s| s.state.time);
         let mut parameters = std::collections::BTreeMap::new();
-        if let Some(ekf) = &self.ekf {
+        if let Some(ekf) = self.onboard.ekf() {
             let truth_angle = if ekf.model().cart_aware() {
                 0.0
             } else {
@@ -646,27 +614,29 @@ impl Run {
 }
 
 impl Simulation {
-    /// The commands with the identification excitation added (doublets on
-    /// roll, pitch and yaw in turn, `estimator.excitation` of the rotor
-    /// speed), kept in `[0, 1]`; unchanged without excitation.
-    fn excite(&self, t: f64, u_in: &Vector4<f64>) -> Vector4<f64> {
+    /// The onboard loop's settings: the control rate, the adaptive mode and
+    /// the identification excitation (mixed by the true rotors' geometry).
+    fn onboard_config(&self) -> Result<OnboardConfig, SimError> {
+        let controller = &self.scenario.controller;
         let spec = &self.scenario.estimator;
-        if spec.excitation <= 0.0 || !spec.enabled {
-            return *u_in;
-        }
-        // Each axis gets a doublet (+, −) of two half-periods, then the next.
-        let half = (t / spec.excitation_period).floor() as u64;
-        let sign = if half.is_multiple_of(2) { 1.0 } else { -1.0 };
-        let axis = (half / 2) % 3;
-        let rotors = self.truth.rotors();
-        Vector4::from_fn(|i, _| {
-            let r = &rotors[i];
-            let mix = match axis {
-                0 => r.position.y.signum(),
-                1 => -r.position.x.signum(),
-                _ => r.direction.signum(),
-            };
-            (u_in[i] + spec.excitation * sign * mix).clamp(0.0, 1.0)
+        let setting = |error| onboard_error(0.0, error);
+        Ok(OnboardConfig {
+            control_rate: self.scenario.rates.control,
+            adaptation: match controller.mode {
+                ControlMode::Adaptive => Some(
+                    Adaptation::new(controller.adapt_rate, controller.adapt_std)
+                        .map_err(setting)?,
+                ),
+                ControlMode::Nominal => None,
+            },
+            excitation: if spec.enabled && spec.excitation > 0.0 {
+                Some(
+                    Excitation::new(spec.excitation, spec.excitation_period, self.truth.rotors())
+                        .map_err(setting)?,
+                )
+            } else {
+                None
+            },
         })
     }
 
@@ -682,29 +652,11 @@ impl Simulation {
     }
 }
 
-/// The parameters the controller adopts: every estimate whose standard
-/// deviation is below `threshold` relative to its value (for the offsets:
-/// relative to the rotor arm length), else the model's own value.
-fn adopt(model: &Parameters, ekf: &ParameterEkf, threshold: f64) -> Parameters {
-    let estimates = ekf.estimate();
-    let arm = ekf.model().arm_length();
-    let pick = |model_value: f64, name: &str, offset: bool| {
-        estimates.get(name).map_or(model_value, |e| {
-            let scale = if offset { arm } else { e.value.abs() };
-            if e.std < threshold * scale {
-                e.value
-            } else {
-                model_value
-            }
-        })
-    };
-    let values = model.to_array();
-    Parameters::from_array(core::array::from_fn(|k| {
-        let name = PARAMETER_NAMES[k];
-        pick(
-            values[k],
-            name,
-            matches!(name, "cog_offset_x" | "cog_offset_y"),
-        )
-    }))
+/// The onboard loop's error at `time` (s) as the simulator's.
+fn onboard_error(time: f64, error: OnboardError) -> SimError {
+    match error {
+        OnboardError::Estimator(error) => SimError::Estimator { time, error },
+        OnboardError::Control(error) => SimError::Control { time, error },
+        other => SimError::scenario("onboard", other.to_string()),
+    }
 }

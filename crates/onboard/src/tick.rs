@@ -1,0 +1,236 @@
+//! [`Onboard`]: the state of the onboard loop and its two entry points, one
+//! per interrupt of a flight controller.
+//!
+//! - [`Onboard::sense`], at each IMU sample: the EKF's first correction on the
+//!   first sample (the motors settled at the held command), then a prediction
+//!   over the time since the last sample with the command held over it, and a
+//!   correction, with the cart's kinematics from its encoder.
+//! - [`Onboard::control`] (or [`Onboard::control_along`] with the uploaded
+//!   [`Reference`]), at each control tick: the adaptation when due,
+//!   then [`Controller::track`] against the reference's setpoint with the
+//!   navigation solution, the excitation on top, and the result held until
+//!   the next tick.
+//!
+//! An IMU sample and a control tick due at the same time are handled in that
+//! order, sense then control, as the simulator does.
+
+use nalgebra::{Vector3, Vector4};
+use quadcart_control::{Command, Controller, Observation};
+use quadcart_core::cart::CartKinematics;
+use quadcart_core::flatness::FlatOutput;
+use quadcart_core::reference::Reference;
+use quadcart_core::{Parameters, Vehicle};
+use quadcart_estimator::{ParameterEkf, UpdateReport};
+
+use crate::adaptation::Adaptation;
+use crate::error::{OnboardError, positive};
+use crate::excitation::Excitation;
+
+/// Two events closer than this (s) are simultaneous.
+const SIMULTANEOUS: f64 = 1e-12;
+
+/// The setpoint of `reference` at `t` (s): the trajectory, then hovering at
+/// its end (position and yaw of the end, every derivative zero). Before the
+/// start it is the start.
+///
+/// # Errors
+/// As [`Reference::evaluate`]: an empty reference or a non-finite time.
+pub fn setpoint<const N: usize, const C: usize>(
+    reference: &Reference<N, C>,
+    t: f64,
+) -> Result<FlatOutput, quadcart_core::CoreError> {
+    let end = reference.duration();
+    if t >= end {
+        let last = reference.evaluate(end)?;
+        return Ok(FlatOutput::hover(last.position, last.yaw));
+    }
+    reference.evaluate(t)
+}
+
+/// The loop's settings.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct OnboardConfig {
+    /// The control rate, Hz: the time step of the first control tick.
+    pub control_rate: f64,
+    /// The adaptive mode, or `None` for a controller that keeps its model.
+    pub adaptation: Option<Adaptation>,
+    /// The identification excitation, or `None`.
+    pub excitation: Option<Excitation>,
+}
+
+/// The onboard loop: estimator, controller and what they share between
+/// ticks (module docs).
+#[derive(Debug, Clone)]
+pub struct Onboard {
+    controller: Controller,
+    ekf: Option<ParameterEkf>,
+    /// The controller's own model's parameters, cart at angle 0: the values
+    /// it keeps where an estimate is not certain enough.
+    base: Parameters,
+    config: OnboardConfig,
+    u_in: Vector4<f64>,
+    last_imu_time: Option<f64>,
+    last_control_time: Option<f64>,
+    next_adaptation: f64,
+    nis: Option<f64>,
+    rejected_adaptations: u32,
+}
+
+impl Onboard {
+    /// The loop of `controller` (built on the model `model`) and, for
+    /// identification or adaptation, `ekf`, with the motors settled at
+    /// `u_in` (normalised rotor speeds).
+    ///
+    /// # Errors
+    /// [`OnboardError::Setting`] for a control rate that is not finite and
+    /// positive, or for an adaptation without an estimator
+    /// (`adaptation`, value 0).
+    pub fn new(
+        controller: Controller,
+        model: &Vehicle,
+        ekf: Option<ParameterEkf>,
+        config: OnboardConfig,
+        u_in: Vector4<f64>,
+    ) -> Result<Self, OnboardError> {
+        positive("control_rate", config.control_rate)?;
+        if config.adaptation.is_some() && ekf.is_none() {
+            return Err(OnboardError::Setting {
+                field: "adaptation",
+                reason: "needs an estimator",
+                value: 0.0,
+            });
+        }
+        Ok(Self {
+            controller,
+            ekf,
+            base: Parameters::from_vehicle(model, 0.0),
+            config,
+            u_in,
+            last_imu_time: None,
+            last_control_time: None,
+            next_adaptation: 0.0,
+            nis: None,
+            rejected_adaptations: 0,
+        })
+    }
+
+    /// An IMU sample at `now` (s): body rates `gyro` (rad/s), specific force
+    /// along body z `accel_z` (m/s²), the cart at `cart`. Returns the
+    /// estimator's report, or `None` without an estimator.
+    ///
+    /// # Errors
+    /// [`OnboardError::Estimator`] as [`ParameterEkf::start`] and
+    /// [`ParameterEkf::update`]; the filter is then unchanged.
+    pub fn sense(
+        &mut self,
+        now: f64,
+        gyro: &Vector3<f64>,
+        accel_z: f64,
+        cart: &CartKinematics,
+    ) -> Result<Option<UpdateReport>, OnboardError> {
+        let report = match &mut self.ekf {
+            Some(ekf) => Some(match self.last_imu_time {
+                // The first sample: the motors have settled at the held command.
+                None => ekf.start(gyro, accel_z, &self.u_in, Some(*cart))?,
+                Some(previous) => {
+                    ekf.update(gyro, accel_z, &self.u_in, now - previous, Some(*cart))?
+                }
+            }),
+            None => None,
+        };
+        if let Some(report) = &report {
+            self.nis = Some(report.nis);
+        }
+        self.last_imu_time = Some(now);
+        Ok(report)
+    }
+
+    /// A control tick at `now` (s): adapt if due, then track `reference` (the
+    /// setpoint at `now`) from the navigation solution `observation` with the
+    /// cart at `cart`, add the excitation, and hold the result.
+    ///
+    /// # Errors
+    /// [`OnboardError::Control`] as [`Controller::track`]; the held command
+    /// and the controller are then unchanged (an adaptation due this tick has
+    /// happened).
+    pub fn control(
+        &mut self,
+        now: f64,
+        observation: &Observation,
+        reference: &FlatOutput,
+        cart: &CartKinematics,
+    ) -> Result<Command, OnboardError> {
+        self.adapt_if_due(now);
+        let dt = self
+            .last_control_time
+            .map_or(1.0 / self.config.control_rate, |t| now - t);
+        let mut command = self.controller.track(observation, reference, cart, dt)?;
+        self.last_control_time = Some(now);
+        if let Some(excitation) = &self.config.excitation {
+            command.u_in = excitation.apply(now, &command.u_in);
+        }
+        self.u_in = command.u_in;
+        Ok(command)
+    }
+
+    /// [`Self::control`] against the onboard reference's [`setpoint`] at `now`.
+    ///
+    /// # Errors
+    /// [`OnboardError::Reference`] for an empty reference, else as
+    /// [`Self::control`].
+    pub fn control_along<const N: usize, const C: usize>(
+        &mut self,
+        now: f64,
+        observation: &Observation,
+        reference: &Reference<N, C>,
+        cart: &CartKinematics,
+    ) -> Result<Command, OnboardError> {
+        let setpoint = setpoint(reference, now).map_err(OnboardError::Reference)?;
+        self.control(now, observation, &setpoint, cart)
+    }
+
+    fn adapt_if_due(&mut self, now: f64) {
+        let (Some(adaptation), Some(ekf)) = (&self.config.adaptation, &self.ekf) else {
+            return;
+        };
+        if now + SIMULTANEOUS < self.next_adaptation {
+            return;
+        }
+        self.next_adaptation = now + adaptation.period();
+        let adopted = adaptation.adopted(&self.base, ekf);
+        if self.controller.adapt(&adopted).is_err() {
+            self.rejected_adaptations += 1;
+        }
+    }
+
+    /// The command held since the last control tick.
+    #[must_use]
+    pub fn held_command(&self) -> &Vector4<f64> {
+        &self.u_in
+    }
+
+    /// The estimator, if the loop has one.
+    #[must_use]
+    pub fn ekf(&self) -> Option<&ParameterEkf> {
+        self.ekf.as_ref()
+    }
+
+    /// The controller.
+    #[must_use]
+    pub fn controller(&self) -> &Controller {
+        &self.controller
+    }
+
+    /// The normalised innovation squared of the last estimator update.
+    #[must_use]
+    pub fn nis(&self) -> Option<f64> {
+        self.nis
+    }
+
+    /// How many adaptations the controller refused (module docs of
+    /// [`crate::adaptation`]).
+    #[must_use]
+    pub fn rejected_adaptations(&self) -> u32 {
+        self.rejected_adaptations
+    }
+}
