@@ -37,6 +37,18 @@ impl Adaptation {
         })
     }
 
+    /// The adaptation rate, Hz.
+    #[must_use]
+    pub fn rate(&self) -> f64 {
+        self.rate
+    }
+
+    /// The relative standard deviation below which an estimate is adopted.
+    #[must_use]
+    pub fn threshold(&self) -> f64 {
+        self.threshold
+    }
+
     /// The time between adaptations, s.
     #[must_use]
     pub fn period(&self) -> f64 {

@@ -17,6 +17,11 @@ pub enum OnboardError {
     /// The onboard reference cannot be evaluated (it is empty, or the time is
     /// not finite).
     Reference(quadcart_core::CoreError),
+    /// A recording ([`crate::recording`]) is malformed.
+    Recording {
+        /// What is wrong with it.
+        reason: &'static str,
+    },
     /// A setting of the loop is out of its range.
     Setting {
         /// The field, e.g. `adaptation.rate`.
@@ -34,6 +39,7 @@ impl fmt::Display for OnboardError {
             Self::Estimator(error) => error.fmt(f),
             Self::Control(error) => error.fmt(f),
             Self::Reference(error) => write!(f, "reference: {error}"),
+            Self::Recording { reason } => write!(f, "recording: {reason}"),
             Self::Setting {
                 field,
                 reason,

@@ -50,6 +50,18 @@ impl Excitation {
         })
     }
 
+    /// The amplitude, of the normalised rotor speed.
+    #[must_use]
+    pub fn amplitude(&self) -> f64 {
+        self.amplitude
+    }
+
+    /// The half-period, s.
+    #[must_use]
+    pub fn period(&self) -> f64 {
+        self.period
+    }
+
     /// `u_in` with the doublet due at `t` (s) added, kept in `[0, 1]`.
     #[must_use]
     #[allow(

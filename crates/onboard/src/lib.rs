@@ -19,12 +19,14 @@
 //! - [`tick`]: [`Onboard`], the loop's state and its two entry points.
 //! - [`adaptation`]: when the controller's model takes the estimates, and which.
 //! - [`excitation`]: the doublets that make the parameters observable.
+//! - [`recording`]: a recorded input sequence, for a firmware to replay.
 //! - [`error`]: [`OnboardError`].
 #![cfg_attr(not(feature = "std"), no_std)]
 
 pub mod adaptation;
 pub mod error;
 pub mod excitation;
+pub mod recording;
 pub mod tick;
 
 pub use adaptation::Adaptation;

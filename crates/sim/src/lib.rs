@@ -20,6 +20,7 @@
 //! - [`flight`]: what a run records.
 //! - [`summary`]: tracking, attitude, corridor, saturation, identification, speed.
 //! - [`observer`]: the observer interface.
+//! - [`onboard`]: a flight's onboard inputs, recorded for a firmware to replay.
 //! - [`recorder`]: the observer that writes a run to an MCAP log
 //!   (`quadcart-log`) that opens in Foxglove.
 //! - [`replay`]: the estimator run again over a log.
@@ -43,6 +44,7 @@ pub mod error;
 pub mod flight;
 pub mod locate;
 pub mod observer;
+pub mod onboard;
 pub mod recorder;
 pub mod replay;
 pub mod runner;

@@ -1,7 +1,9 @@
 //! Watching a run without touching it: the runner calls an [`Observer`] at
-//! the start, after every controller step and at the end, so logs and
+//! the start, after every IMU sample and controller step and at the end, so logs and
 //! progress bars plug in from outside.
 
+use quadcart_core::cart::CartKinematics;
+use quadcart_core::sensors::ImuSample;
 use quadcart_planner::Trajectory;
 
 use crate::error::SimError;
@@ -23,6 +25,16 @@ pub trait Observer {
         duration: f64,
     ) -> Result<(), SimError> {
         let _ = (scenario, trajectory, duration);
+        Ok(())
+    }
+
+    /// After every IMU sample, with the cart's kinematics the onboard loop
+    /// was given with it (what [`quadcart_onboard::Onboard::sense`] saw).
+    ///
+    /// # Errors
+    /// Stops the run with this error.
+    fn imu(&mut self, sample: &ImuSample, cart: &CartKinematics) -> Result<(), SimError> {
+        let _ = (sample, cart);
         Ok(())
     }
 

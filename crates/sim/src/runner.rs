@@ -20,7 +20,7 @@
 use std::path::Path;
 use std::time::Instant;
 
-use nalgebra::Vector3;
+use nalgebra::{Vector3, Vector4};
 use quadcart_control::{Command, Controller, Observation};
 use quadcart_core::cart::CartProfile;
 use quadcart_core::dynamics::{CartFrame, Dynamics, Input, State};
@@ -209,6 +209,12 @@ impl Simulation {
         self.estimator
     }
 
+    /// The IMU's configuration (its rate and noise, where it sits).
+    #[must_use]
+    pub fn imu_config(&self) -> &ImuConfig {
+        &self.imu
+    }
+
     /// The cart's profile.
     #[must_use]
     pub fn cart_profile(&self) -> &CartProfile {
@@ -372,6 +378,7 @@ impl Simulation {
             }
             if due[0] {
                 run.sense(self, now)?;
+                observer.imu(&run.last_imu, &run.frame.kinematics)?;
             }
             if due[1] {
                 let sample = run.control(self, now, 1.0 / rates.control)?;
@@ -437,26 +444,10 @@ impl Run {
             ..initial
         };
         let imu = Imu::new(sim.imu).map_err(|error| SimError::Physics { time: 0.0, error })?;
-        let ekf = match &sim.estimator {
-            Some((config, initial)) => Some(
-                ParameterEkf::with_initial(&sim.model, *config, initial)
-                    .map_err(|error| SimError::Estimator { time: 0.0, error })?,
-            ),
-            None => None,
-        };
-        let controller = Controller::new(&sim.model, sim.scenario.controller.config())
-            .map_err(|error| SimError::Control { time: 0.0, error })?;
-        let parameter_names = ekf
-            .as_ref()
+        let onboard = sim.onboard(state.motor)?;
+        let parameter_names = onboard
+            .ekf()
             .map_or_else(Vec::new, |e| e.parameter_names().to_vec());
-        let onboard = Onboard::new(
-            controller,
-            &sim.model,
-            ekf,
-            sim.onboard_config()?,
-            state.motor,
-        )
-        .map_err(|error| onboard_error(0.0, error))?;
         // Reserved up front for the flight's first minute at most; it grows after.
         let expected = ((sim.duration.min(60.0) * sim.scenario.rates.control).ceil() as usize)
             .min(1 << 16)
@@ -614,9 +605,30 @@ impl Run {
 }
 
 impl Simulation {
+    /// The onboard loop a run starts with, the motors settled at `u_in`
+    /// (normalised rotor speeds): the controller on the model, the estimator
+    /// if enabled, the adaptive mode and the excitation of the scenario.
+    ///
+    /// # Errors
+    /// [`SimError::Estimator`] or [`SimError::Control`] (at time 0) if the
+    /// estimator or the controller refuse their set-up.
+    pub fn onboard(&self, u_in: Vector4<f64>) -> Result<Onboard, SimError> {
+        let ekf = match &self.estimator {
+            Some((config, initial)) => Some(
+                ParameterEkf::with_initial(&self.model, *config, initial)
+                    .map_err(|error| SimError::Estimator { time: 0.0, error })?,
+            ),
+            None => None,
+        };
+        let controller = Controller::new(&self.model, self.scenario.controller.config())
+            .map_err(|error| SimError::Control { time: 0.0, error })?;
+        Onboard::new(controller, &self.model, ekf, self.onboard_config()?, u_in)
+            .map_err(|error| onboard_error(0.0, error))
+    }
+
     /// The onboard loop's settings: the control rate, the adaptive mode and
     /// the identification excitation (mixed by the true rotors' geometry).
-    fn onboard_config(&self) -> Result<OnboardConfig, SimError> {
+    pub(crate) fn onboard_config(&self) -> Result<OnboardConfig, SimError> {
         let controller = &self.scenario.controller;
         let spec = &self.scenario.estimator;
         let setting = |error| onboard_error(0.0, error);

@@ -5,6 +5,7 @@ mod closed_loop;
 mod common;
 mod determinism;
 mod identification;
+mod onboard;
 mod px4;
 mod robustness;
 mod scenario;

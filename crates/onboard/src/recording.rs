@@ -1,0 +1,400 @@
+//! A recorded input sequence of the onboard loop, in a flat binary form that
+//! a firmware image embeds and reads without an allocator: the uploaded
+//! reference, then every IMU sample and control tick in the order the loop
+//! saw them.
+//!
+//! The simulator writes one from a flight ([`encode`], with `std`); a
+//! firmware reads it back ([`Recording::parse`]) and feeds the same loop, so
+//! the embedded and the host run can be compared input for input.
+//!
+//! Layout, little-endian, every number in the recording's scalar (`f32` or
+//! `f64`, [`Wire`]):
+//! - `b"QCRC"`, `u16` version 1, `u16` scalar size in bytes;
+//! - `u32` position degree, `u32` yaw coefficients (0 without yaw),
+//!   `u32` segments, `u32` events;
+//! - the [`Setup`], [`SETUP_SCALARS`] numbers in its field order;
+//! - per segment: its duration (s), the `3 (degree + 1)` position
+//!   coefficients (x, y, z, lowest power first), the yaw coefficients;
+//! - per event: `u32` kind (0 IMU, 1 control) and [`EVENT_SCALARS`] numbers:
+//!   - IMU: time (s), gyro (rad/s, 3), specific force along body z (m/s²),
+//!     cart angle (rad), rate (rad/s), acceleration (rad/s²), zeros;
+//!   - control: time (s), position (m, 3), velocity (m/s, 3), attitude
+//!     (`[w, x, y, z]`), body rates (rad/s, 3), cart angle, rate, acceleration.
+
+use quadcart_core::reference::Reference;
+
+use crate::error::OnboardError;
+
+/// How the loop was set up for the recorded flight, beyond the vehicle model
+/// and the filter's and controller's defaults that the replaying program
+/// compiles in. A rate or an amplitude of 0 means "off".
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Setup<S> {
+    /// The estimator's initial parameters, in `PARAMETER_NAMES` order.
+    pub initial: [S; 8],
+    /// The command the motors had settled at, normalised rotor speeds.
+    pub initial_command: [S; 4],
+    /// The control rate, Hz.
+    pub control_rate: S,
+    /// The adaptation rate, Hz (0: the controller keeps its model).
+    pub adaptation_rate: S,
+    /// The adaptation's relative standard deviation threshold.
+    pub adaptation_threshold: S,
+    /// The excitation's amplitude (0: no excitation).
+    pub excitation_amplitude: S,
+    /// The excitation's half-period, s.
+    pub excitation_period: S,
+    /// Where the IMU sits in the body frame, m.
+    pub imu_position: [S; 3],
+}
+
+/// The numbers of a [`Setup`].
+pub const SETUP_SCALARS: usize = 8 + 4 + 5 + 3;
+
+impl<S: Copy> Setup<S> {
+    fn to_array(&self) -> [S; SETUP_SCALARS] {
+        let mut v = [self.control_rate; SETUP_SCALARS];
+        v[..8].copy_from_slice(&self.initial);
+        v[8..12].copy_from_slice(&self.initial_command);
+        v[12..17].copy_from_slice(&[
+            self.control_rate,
+            self.adaptation_rate,
+            self.adaptation_threshold,
+            self.excitation_amplitude,
+            self.excitation_period,
+        ]);
+        v[17..].copy_from_slice(&self.imu_position);
+        v
+    }
+
+    fn from_array(v: &[S; SETUP_SCALARS]) -> Self {
+        Self {
+            initial: core::array::from_fn(|k| v[k]),
+            initial_command: core::array::from_fn(|k| v[8 + k]),
+            control_rate: v[12],
+            adaptation_rate: v[13],
+            adaptation_threshold: v[14],
+            excitation_amplitude: v[15],
+            excitation_period: v[16],
+            imu_position: [v[17], v[18], v[19]],
+        }
+    }
+}
+
+/// The numbers after an event's kind.
+pub const EVENT_SCALARS: usize = 17;
+
+const MAGIC: &[u8; 4] = b"QCRC";
+const VERSION: u16 = 1;
+/// Magic, version, scalar size, then four `u32`.
+const COUNTS_BYTES: usize = 4 + 2 + 2 + 4 * 4;
+
+/// A scalar a recording can hold.
+pub trait Wire: Copy {
+    /// Its size in bytes.
+    const BYTES: usize;
+    /// Reads one from the first [`Self::BYTES`] of `bytes` (little-endian).
+    fn read(bytes: &[u8]) -> Self;
+    /// Its little-endian bytes, appended to `out`.
+    #[cfg(feature = "std")]
+    fn write(self, out: &mut Vec<u8>);
+    /// `x` rounded to this type.
+    fn narrow(x: f64) -> Self;
+}
+
+impl Wire for f64 {
+    const BYTES: usize = 8;
+    fn read(bytes: &[u8]) -> Self {
+        let mut b = [0; 8];
+        b.copy_from_slice(&bytes[..8]);
+        f64::from_le_bytes(b)
+    }
+    #[cfg(feature = "std")]
+    fn write(self, out: &mut Vec<u8>) {
+        out.extend_from_slice(&self.to_le_bytes());
+    }
+    fn narrow(x: f64) -> Self {
+        x
+    }
+}
+
+impl Wire for f32 {
+    const BYTES: usize = 4;
+    fn read(bytes: &[u8]) -> Self {
+        let mut b = [0; 4];
+        b.copy_from_slice(&bytes[..4]);
+        f32::from_le_bytes(b)
+    }
+    #[cfg(feature = "std")]
+    fn write(self, out: &mut Vec<u8>) {
+        out.extend_from_slice(&self.to_le_bytes());
+    }
+    #[allow(
+        clippy::cast_possible_truncation,
+        reason = "rounding to f32 is the point"
+    )]
+    fn narrow(x: f64) -> Self {
+        x as f32
+    }
+}
+
+/// One input of the loop.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Event<S> {
+    /// An IMU sample, for [`crate::Onboard::sense`].
+    Imu {
+        /// s.
+        time: S,
+        /// Body rates, rad/s.
+        gyro: [S; 3],
+        /// Specific force along body z, m/s².
+        accel_z: S,
+        /// Cart angle (rad), rate (rad/s), acceleration (rad/s²).
+        cart: [S; 3],
+    },
+    /// A control tick, for [`crate::Onboard::control`].
+    Control {
+        /// s.
+        time: S,
+        /// Position of the body origin, m.
+        position: [S; 3],
+        /// Its velocity, m/s.
+        velocity: [S; 3],
+        /// Attitude `[w, x, y, z]`, body to world.
+        attitude: [S; 4],
+        /// Body rates, rad/s.
+        omega: [S; 3],
+        /// Cart angle (rad), rate (rad/s), acceleration (rad/s²).
+        cart: [S; 3],
+    },
+}
+
+impl<S: Wire> Event<S> {
+    fn from_record(kind: u32, v: &[S; EVENT_SCALARS]) -> Result<Self, OnboardError> {
+        let three = |i: usize| [v[i], v[i + 1], v[i + 2]];
+        match kind {
+            0 => Ok(Self::Imu {
+                time: v[0],
+                gyro: three(1),
+                accel_z: v[4],
+                cart: three(5),
+            }),
+            1 => Ok(Self::Control {
+                time: v[0],
+                position: three(1),
+                velocity: three(4),
+                attitude: [v[7], v[8], v[9], v[10]],
+                omega: three(11),
+                cart: three(14),
+            }),
+            _ => Err(malformed("an event kind other than 0 (IMU) or 1 (control)")),
+        }
+    }
+}
+
+fn malformed(reason: &'static str) -> OnboardError {
+    OnboardError::Recording { reason }
+}
+
+fn u32_at(bytes: &[u8], at: usize) -> u32 {
+    u32::from_le_bytes([bytes[at], bytes[at + 1], bytes[at + 2], bytes[at + 3]])
+}
+
+/// A recording read in place from its bytes.
+#[derive(Debug, Clone, Copy)]
+pub struct Recording<'a, S> {
+    degree: usize,
+    yaw_coefficients: usize,
+    setup: Setup<S>,
+    segments: &'a [u8],
+    segment_count: usize,
+    events: &'a [u8],
+    event_count: usize,
+    scalar: core::marker::PhantomData<S>,
+}
+
+impl<'a, S: Wire> Recording<'a, S> {
+    /// Checks the header and the length of `bytes` (module docs).
+    ///
+    /// # Errors
+    /// [`OnboardError::Recording`] for a wrong magic, version or scalar size,
+    /// or a length that does not match the header.
+    pub fn parse(bytes: &'a [u8]) -> Result<Self, OnboardError> {
+        if bytes.len() < COUNTS_BYTES || &bytes[..4] != MAGIC {
+            return Err(malformed(
+                "not a quadcart onboard recording (no QCRC header)",
+            ));
+        }
+        if u16::from_le_bytes([bytes[4], bytes[5]]) != VERSION {
+            return Err(malformed("a recording version other than 1"));
+        }
+        if usize::from(u16::from_le_bytes([bytes[6], bytes[7]])) != S::BYTES {
+            return Err(malformed("its scalar size is not this loop's"));
+        }
+        let field = |k: usize| u32_at(bytes, 8 + 4 * k) as usize;
+        let (degree, yaw_coefficients, segment_count, event_count) =
+            (field(0), field(1), field(2), field(3));
+        let segment_bytes = (1 + 3 * (degree + 1) + yaw_coefficients) * S::BYTES;
+        let event_bytes = 4 + EVENT_SCALARS * S::BYTES;
+        let header = COUNTS_BYTES + SETUP_SCALARS * S::BYTES;
+        let segments_end = header + segment_count * segment_bytes;
+        if bytes.len() != segments_end + event_count * event_bytes {
+            return Err(malformed("its length does not match its header"));
+        }
+        let setup = Setup::from_array(&core::array::from_fn(|k| {
+            S::read(&bytes[COUNTS_BYTES + k * S::BYTES..])
+        }));
+        Ok(Self {
+            degree,
+            yaw_coefficients,
+            setup,
+            segments: &bytes[header..segments_end],
+            segment_count,
+            events: &bytes[segments_end..],
+            event_count,
+            scalar: core::marker::PhantomData,
+        })
+    }
+
+    /// How the loop was set up.
+    #[must_use]
+    pub fn setup(&self) -> &Setup<S> {
+        &self.setup
+    }
+
+    /// The number of events.
+    #[must_use]
+    pub fn len(&self) -> usize {
+        self.event_count
+    }
+
+    /// Whether there are no events.
+    #[must_use]
+    pub fn is_empty(&self) -> bool {
+        self.event_count == 0
+    }
+
+    /// The events in order.
+    pub fn events(&self) -> impl Iterator<Item = Result<Event<S>, OnboardError>> + 'a {
+        self.events
+            .chunks_exact(4 + EVENT_SCALARS * S::BYTES)
+            .map(|record| {
+                let values = core::array::from_fn(|k| S::read(&record[4 + k * S::BYTES..]));
+                Event::from_record(u32_at(record, 0), &values)
+            })
+    }
+}
+
+impl<S: Wire> Recording<'_, S> {
+    /// The uploaded reference, in fixed storage of `N` segments.
+    ///
+    /// # Errors
+    /// [`OnboardError::Reference`] as [`Reference::push`] (too many segments,
+    /// a degree above `C − 1`, a bad duration or coefficient).
+    pub fn reference<const N: usize, const C: usize>(&self) -> Result<Reference<N, C>, OnboardError>
+    where
+        S: Into<f64>,
+    {
+        let yaw_degree = self.yaw_coefficients.checked_sub(1);
+        let mut reference =
+            Reference::new(self.degree, yaw_degree).map_err(OnboardError::Reference)?;
+        let n = self.degree + 1;
+        let per_segment = 1 + 3 * n + self.yaw_coefficients;
+        for segment in self.segments.chunks_exact(per_segment * S::BYTES) {
+            let value = |k: usize| S::read(&segment[k * S::BYTES..]).into();
+            let mut axes = [[0.0; C]; 3];
+            for (axis, row) in axes.iter_mut().enumerate() {
+                for (j, c) in row.iter_mut().take(n).enumerate() {
+                    *c = value(1 + axis * n + j);
+                }
+            }
+            let mut yaw = [0.0; C];
+            for (j, c) in yaw.iter_mut().take(self.yaw_coefficients).enumerate() {
+                *c = value(1 + 3 * n + j);
+            }
+            let n = n.min(C);
+            reference
+                .push(
+                    value(0),
+                    [&axes[0][..n], &axes[1][..n], &axes[2][..n]],
+                    &yaw[..self.yaw_coefficients.min(C)],
+                )
+                .map_err(OnboardError::Reference)?;
+        }
+        debug_assert_eq!(reference.segment_count(), self.segment_count);
+        Ok(reference)
+    }
+}
+
+/// A recording of `setup`, the reference (as [`Reference::from_parts`] takes
+/// it: the position degree, the yaw degree, the durations, and the position
+/// and yaw coefficients flat) and `events`, in the scalar `S`.
+#[cfg(feature = "std")]
+#[must_use]
+#[allow(clippy::cast_possible_truncation, reason = "counts checked below u32")]
+pub fn encode<S: Wire>(
+    setup: &Setup<f64>,
+    degree: usize,
+    yaw_degree: Option<usize>,
+    durations: &[f64],
+    position: &[f64],
+    yaw: &[f64],
+    events: &[Event<f64>],
+) -> Vec<u8> {
+    let yaw_coefficients = yaw_degree.map_or(0, |d| d + 1);
+    let n = degree + 1;
+    let mut out = Vec::new();
+    out.extend_from_slice(MAGIC);
+    out.extend_from_slice(&VERSION.to_le_bytes());
+    out.extend_from_slice(&(S::BYTES as u16).to_le_bytes());
+    for count in [degree, yaw_coefficients, durations.len(), events.len()] {
+        out.extend_from_slice(&u32::try_from(count).unwrap_or(u32::MAX).to_le_bytes());
+    }
+    for value in setup.to_array() {
+        S::narrow(value).write(&mut out);
+    }
+    for (i, duration) in durations.iter().enumerate() {
+        S::narrow(*duration).write(&mut out);
+        for c in &position[i * 3 * n..(i + 1) * 3 * n] {
+            S::narrow(*c).write(&mut out);
+        }
+        for c in &yaw[i * yaw_coefficients..(i + 1) * yaw_coefficients] {
+            S::narrow(*c).write(&mut out);
+        }
+    }
+    for event in events {
+        let (kind, values): (u32, Vec<f64>) = match event {
+            Event::Imu {
+                time,
+                gyro,
+                accel_z,
+                cart,
+            } => {
+                let mut v = vec![*time];
+                v.extend_from_slice(gyro);
+                v.push(*accel_z);
+                v.extend_from_slice(cart);
+                (0, v)
+            }
+            Event::Control {
+                time,
+                position,
+                velocity,
+                attitude,
+                omega,
+                cart,
+            } => {
+                let mut v = vec![*time];
+                for part in [&position[..], velocity, attitude, omega, cart] {
+                    v.extend_from_slice(part);
+                }
+                (1, v)
+            }
+        };
+        out.extend_from_slice(&kind.to_le_bytes());
+        for k in 0..EVENT_SCALARS {
+            S::narrow(values.get(k).copied().unwrap_or(0.0)).write(&mut out);
+        }
+    }
+    out
+}
