@@ -52,6 +52,7 @@ pub struct Setup<S> {
 pub const SETUP_SCALARS: usize = 8 + 4 + 5 + 3;
 
 impl<S: Copy> Setup<S> {
+    #[cfg(feature = "std")]
     fn to_array(&self) -> [S; SETUP_SCALARS] {
         let mut v = [self.control_rate; SETUP_SCALARS];
         v[..8].copy_from_slice(&self.initial);

@@ -1,11 +1,13 @@
-//! quadcart on a bare-metal Cortex-M4F: the loop of `quadcart-firmware-loop`
-//! (controller, EKF and a simulated hover with the cart moving, 444 ticks at
-//! 222 Hz) on QEMU's `mps2-an386`, printing its results and the instructions
-//! each part took over semihosting, then exiting with success.
+//! quadcart on a bare-metal Cortex-M4F: `quadcart-onboard`'s loop replaying
+//! the default mission's recorded inputs (embedded in the image, see
+//! `build.rs`) on QEMU's `mps2-an386`, printing every command, the final
+//! estimates, the instructions each part took and the peak stack of a tick
+//! over semihosting, then exiting with success.
 //!
 //! ```sh
+//! cargo run --release -p quadcart-sim --example onboard_recording -- target/firmware
 //! cd examples/firmware
-//! cargo build --release
+//! QUADCART_RECORDING=../../target/firmware/mission-f64.bin cargo build --release
 //! qemu-system-arm -machine mps2-an386 -cpu cortex-m4 -nographic \
 //!     -semihosting-config enable=on,target=native -icount shift=0 \
 //!     -kernel target/thumbv7em-none-eabihf/release/quadcart-firmware
@@ -37,7 +39,7 @@
 extern crate alloc;
 
 use core::arch::asm;
-use core::fmt::Write;
+use core::fmt::{self, Write};
 
 use cortex_m::peripheral::SYST;
 use cortex_m::peripheral::syst::SystClkSource;
@@ -50,6 +52,41 @@ const RELOAD: u32 = 0x00ff_ffff;
 
 /// Iterations of the calibration loop (two instructions each).
 const CALIBRATION_LOOPS: u32 = 1_000_000;
+
+/// The default mission's onboard inputs.
+static RECORDING: &[u8] = include_bytes!(concat!(env!("OUT_DIR"), "/recording.bin"));
+
+/// The stack below the current frame that is painted before the loop and
+/// searched after it, bytes: far more than a tick takes, far less than the
+/// 4 MB of RAM above the program's statics.
+const PAINTED: usize = 64 * 1024;
+
+/// The paint.
+const PAINT: u32 = 0xC0FF_EE00;
+
+/// Paints the `PAINTED` bytes below `below` (an address inside the caller's
+/// frame, minus a margin for this call's own frame).
+///
+/// # Safety
+/// `below - PAINTED .. below` must be unused stack: below every live frame.
+#[inline(never)]
+unsafe fn paint(below: usize) {
+    let start = (below - PAINTED) as *mut u32;
+    for k in 0..PAINTED / 4 {
+        // SAFETY: inside the unused stack the caller names.
+        unsafe { start.add(k).write_volatile(PAINT) };
+    }
+}
+
+/// The lowest address in `below - PAINTED .. below` whose paint was
+/// overwritten, or `below` if none was.
+fn lowest_used(below: usize) -> usize {
+    let start = (below - PAINTED) as *const u32;
+    (0..PAINTED / 4)
+        // SAFETY: reading the painted region, all of which is RAM.
+        .find(|&k| unsafe { start.add(k).read_volatile() } != PAINT)
+        .map_or(below, |k| below - PAINTED + 4 * k)
+}
 
 /// A 64-bit count of SysTick's down-counting 24-bit counter. Read at least
 /// once per wrap (2^24 counts, 671 million instructions under
@@ -108,45 +145,88 @@ fn main() -> ! {
     let calibration = c1 - c0;
     let known = 2 * u64::from(CALIBRATION_LOOPS);
 
-    let summary = match firmware_loop::run(firmware_loop::TICKS, &mut || clock.now()) {
-        Ok(summary) => summary,
-        Err(e) => {
-            let _ = writeln!(out, "error: the loop failed: {e:?}");
-            debug::exit(debug::EXIT_FAILURE);
-            fail("exit returned")
-        }
+    let (recording, reference) = match firmware_loop::load(RECORDING) {
+        Ok(loaded) => loaded,
+        Err(e) => fail_with(&mut out, "the recording", &e),
     };
-    if firmware_loop::write_results(&summary, &mut out).is_err() {
-        fail("cannot write the results");
+    let mut onboard = match firmware_loop::onboard(recording.setup()) {
+        Ok(onboard) => onboard,
+        Err(e) => fail_with(&mut out, "the set-up", &e),
+    };
+    let mut timing = firmware_loop::Timing::default();
+    // Every tick runs below this frame: paint under it, 256 bytes down for
+    // the calls that do the painting.
+    let frame = cortex_m::register::msp::read() as usize - 256;
+    // SAFETY: nothing lives below the current frame's stack pointer.
+    unsafe { paint(frame) };
+    for event in recording.events() {
+        let stepped = event
+            .map_err(firmware_loop::LoopError::Onboard)
+            .and_then(|event| {
+                firmware_loop::step(
+                    &mut onboard,
+                    &reference,
+                    &event,
+                    &mut || clock.now(),
+                    &mut timing,
+                    &mut out,
+                )
+            });
+        if let Err(e) = stepped {
+            fail_with(&mut out, "the loop", &e);
+        }
     }
+    let stack = frame - lowest_used(frame);
+    if let Err(e) = firmware_loop::finish(&onboard, &mut out) {
+        fail_with(&mut out, "the estimates", &e);
+    }
+    report(&mut out, &timing, calibration, known, stack);
+    let _ = writeln!(out, "firmware done");
+    debug::exit(debug::EXIT_SUCCESS);
+    fail("exit returned")
+}
+
+/// Prints the instructions per call of each part and per tick, and the peak
+/// stack of a tick.
+fn report(
+    out: &mut impl Write,
+    timing: &firmware_loop::Timing,
+    calibration: u64,
+    known: u64,
+    stack: usize,
+) {
     let _ = writeln!(
         out,
         "timing calibration {known} instructions = {calibration} SysTick counts"
     );
-    if calibration > 0 {
-        let ticks = u64::from(summary.ticks);
-        // Instructions per tick, rounded to the nearest.
-        let per_tick =
-            |counts: u64| (counts * known + calibration * ticks / 2) / (calibration * ticks);
-        let t = summary.timing;
-        let _ = writeln!(
-            out,
-            "timing controller_step {} instructions",
-            per_tick(t.controller)
-        );
-        let _ = writeln!(out, "timing ekf_update {} instructions", per_tick(t.ekf));
-        let _ = writeln!(
-            out,
-            "timing onboard_tick {} instructions",
-            per_tick(t.controller + t.ekf)
-        );
-        let _ = writeln!(out, "timing plant_step {} instructions", per_tick(t.plant));
-    } else {
-        let _ = writeln!(out, "timing: SysTick did not run");
+    let _ = writeln!(out, "stack tick_peak {stack} bytes");
+    if calibration == 0 || timing.imu_events == 0 || timing.control_events == 0 {
+        let _ = writeln!(out, "timing: SysTick did not run, or no events");
+        return;
     }
-    let _ = writeln!(out, "firmware done");
-    debug::exit(debug::EXIT_SUCCESS);
-    fail("exit returned")
+    // Instructions per call, rounded to the nearest.
+    let per = |counts: u64, calls: u64| {
+        (counts * known + calibration * calls / 2) / (calibration * calls)
+    };
+    let (imu, control) = (timing.imu_events, timing.control_events);
+    let lines = [
+        ("ekf_update", per(timing.sense, imu)),
+        ("reference_evaluation", per(timing.reference, control)),
+        ("controller_step", per(timing.control, control)),
+        (
+            "onboard_tick",
+            per(timing.sense, imu) + per(timing.reference + timing.control, control),
+        ),
+    ];
+    for (part, instructions) in lines {
+        let _ = writeln!(out, "timing {part} {instructions} instructions");
+    }
+}
+
+/// Reports what failed, and `error`, then exits with failure.
+fn fail_with(out: &mut impl Write, what: &str, error: &dyn fmt::Debug) -> ! {
+    let _ = writeln!(out, "error: {what} failed: {error:?}");
+    fail("the loop failed")
 }
 
 /// Reports `why` over semihosting and exits with failure.

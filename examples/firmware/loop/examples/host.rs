@@ -1,20 +1,33 @@
-//! The firmware's loop on the build machine: prints the same `result` lines
-//! as the firmware under QEMU, which `scripts/test` compares with them.
+//! The firmware's loop on the build machine: replays the recording given as
+//! the first argument and prints the same `command` and `estimate` lines as
+//! the firmware under QEMU, which `scripts/test` compares with them.
 //!
 //! ```sh
 //! cd examples/firmware
-//! cargo run --release -p quadcart-firmware-loop --example host --target x86_64-unknown-linux-gnu
+//! cargo run --release -p quadcart-firmware-loop --example host \
+//!     --target x86_64-unknown-linux-gnu -- mission-f64.bin
 //! ```
 
 use std::process::ExitCode;
 
 fn main() -> ExitCode {
-    match firmware_loop::run(firmware_loop::TICKS, &mut || 0) {
-        Ok(summary) => {
-            let mut text = String::new();
-            if firmware_loop::write_results(&summary, &mut text).is_err() {
-                return ExitCode::FAILURE;
-            }
+    let Some(path) = std::env::args_os().nth(1) else {
+        eprintln!("usage: host <recording>");
+        return ExitCode::FAILURE;
+    };
+    let bytes = match std::fs::read(&path) {
+        Ok(bytes) => bytes,
+        Err(e) => {
+            eprintln!("cannot read {}: {e}", path.to_string_lossy());
+            return ExitCode::FAILURE;
+        }
+    };
+    let mut text = String::new();
+    let replayed = firmware_loop::load(&bytes).and_then(|(recording, reference)| {
+        firmware_loop::replay(&recording, &reference, &mut || 0, &mut text)
+    });
+    match replayed {
+        Ok(_) => {
             print!("{text}");
             ExitCode::SUCCESS
         }

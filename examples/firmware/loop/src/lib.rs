@@ -2,13 +2,13 @@
 //! `examples/host.rs` runs on the build machine: one code, so that the two
 //! runs can be compared bit for bit.
 //!
-//! Hover of the Prometheus with the cart running round its ring at 90°/s, at
-//! 222 Hz: each tick the [`Controller`] tracks a hover [`FlatOutput`] from the
-//! true state, one RK4 step of `quadcart-core`'s model (the command held over
-//! the tick) moves the vehicle, and the [`ParameterEkf`] is updated with the
-//! noiseless gyro and body-z accelerometer of an ideal IMU, from guesses of
-//! `max_thrust_over_mass` and `max_thrust_over_ixx` 10 % low. Deterministic
-//! and cheap: no noise, no allocation, no `std`.
+//! It replays a recording of the default mission (`quadcart-onboard`'s
+//! [`recording`] format, written by `quadcart-sim`'s `onboard_recording`
+//! example) through [`Onboard`]: the loop is set up from the recording's
+//! [`Setup`] and what a flight controller compiles in (the Prometheus model,
+//! the default controller and a cart-aware filter), the uploaded reference is
+//! read into fixed storage, and every IMU sample and control tick is fed in
+//! order. It prints every command and the final estimates.
 //!
 //! Like the crates it uses it has no `std` and no `alloc`; its dependencies are
 //! built with `default-features = false` on the host too, so that both runs
@@ -18,35 +18,34 @@
 
 use core::fmt;
 
-use nalgebra::Vector4;
+use nalgebra::{Vector3, Vector4};
 use quadcart_control::{ControlError, Controller, ControllerConfig, Observation};
-use quadcart_core::cart::CartProfile;
-use quadcart_core::dynamics::{Dynamics, Input, State};
-use quadcart_core::flatness::FlatOutput;
-use quadcart_core::sensors::{Imu, ImuConfig};
-use quadcart_core::{CoreError, Vehicle, integrate};
-use quadcart_estimator::{
-    EkfConfig, Estimates, EstimatorError, PARAMETER_NAMES, ParameterEkf, WarmStart,
-};
+use quadcart_core::cart::CartKinematics;
+use quadcart_core::reference::Reference;
+use quadcart_core::{CoreError, Parameters, Quaternion, Vehicle};
+use quadcart_estimator::{EkfConfig, EstimatorError, PARAMETER_NAMES, ParameterEkf};
+use quadcart_onboard::recording::{Event, Recording, Setup};
+use quadcart_onboard::{Adaptation, Excitation, Onboard, OnboardConfig, OnboardError};
 
-/// The control and IMU rate, Hz (the thesis' flight controller).
-pub const RATE_HZ: f64 = 222.0;
+/// Segments the uploaded reference may have.
+pub const SEGMENTS: usize = 16;
 
-/// The ticks the firmware runs: 2 s at [`RATE_HZ`].
-pub const TICKS: u32 = 444;
+/// The uploaded reference.
+pub type UploadedReference = Reference<SEGMENTS>;
 
-/// The cart's rate round its ring, rad/s (90°/s).
-pub const CART_RATE: f64 = core::f64::consts::FRAC_PI_2;
-
-/// What failed in a tick.
+/// What failed.
 #[derive(Debug, Clone, Copy)]
 pub enum LoopError {
-    /// The model or its integration (`quadcart-core`).
+    /// The model (`quadcart-core`).
     Core(CoreError),
-    /// The controller.
+    /// The controller's set-up.
     Control(ControlError),
-    /// The estimator.
+    /// The estimator's set-up.
     Estimator(EstimatorError),
+    /// The onboard loop or the recording.
+    Onboard(OnboardError),
+    /// The output could not be written.
+    Output,
 }
 
 impl From<CoreError> for LoopError {
@@ -67,121 +66,201 @@ impl From<EstimatorError> for LoopError {
     }
 }
 
-/// Clock counts spent in each part of the loop, summed over the ticks (zero
+impl From<OnboardError> for LoopError {
+    fn from(e: OnboardError) -> Self {
+        Self::Onboard(e)
+    }
+}
+
+/// Clock counts spent in each part of the loop, summed over the events (zero
 /// with a clock that does not run, as on the host).
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
 pub struct Timing {
-    /// `Controller::track`.
-    pub controller: u64,
-    /// `ParameterEkf::update`.
-    pub ekf: u64,
-    /// The simulated vehicle: one RK4 step and the IMU (not onboard work).
-    pub plant: u64,
+    /// IMU samples fed to [`Onboard::sense`].
+    pub imu_events: u64,
+    /// Control ticks fed to [`Onboard::control`].
+    pub control_events: u64,
+    /// [`Onboard::sense`]: the EKF update.
+    pub sense: u64,
+    /// Evaluating the uploaded reference.
+    pub reference: u64,
+    /// [`Onboard::control`]: adaptation when due, the controller step.
+    pub control: u64,
 }
 
-/// The results of a run.
-#[derive(Debug, Clone, Copy)]
-pub struct Summary {
-    /// Ticks run.
-    pub ticks: u32,
-    /// The last motor command `u_in`.
-    pub u_in: Vector4<f64>,
-    /// The final estimates.
-    pub estimates: Estimates,
-    /// The final distance of the combined centre of mass from the hover
-    /// point, m.
-    pub drift: f64,
-    /// Where the time went.
-    pub timing: Timing,
-}
-
-/// Runs `ticks` ticks of the loop. `clock` is read before and after each part
-/// of a tick: a monotonic counter (the firmware's SysTick), or `|| 0`.
+/// The onboard loop as the recording's setup and the compiled-in defaults
+/// make it.
 ///
 /// # Errors
-/// The first error of the model, the controller or the estimator.
-pub fn run(ticks: u32, clock: &mut impl FnMut() -> u64) -> Result<Summary, LoopError> {
+/// The first error of the set-up.
+pub fn onboard(setup: &Setup<f64>) -> Result<Onboard, LoopError> {
     let vehicle = Vehicle::prometheus();
-    let dynamics = Dynamics::new(vehicle);
-    let dt = 1.0 / RATE_HZ;
-    let cart = CartProfile::ConstantRate {
-        initial_angle: 0.0,
-        rate: CART_RATE,
-    };
-    let mut state = State::hover(&dynamics, 0.0)?;
-    let hover = FlatOutput::hover(dynamics.centre_of_mass_world(&state), 0.0);
-    let imu = Imu::new(ImuConfig::ideal(RATE_HZ))?;
-    let mut controller = Controller::new(&vehicle, ControllerConfig::default())?;
-    let truth = quadcart_estimator::Parameters::from_vehicle(&vehicle, 0.0);
-    let guess = quadcart_estimator::Parameters {
-        max_thrust_over_mass: 0.9 * truth.max_thrust_over_mass,
-        max_thrust_over_ixx: 0.9 * truth.max_thrust_over_ixx,
-        ..truth
-    };
-    // No warm start (its fit needs the first 2 s and more): the filter
-    // proper updates from the first tick, which is what an onboard loop
-    // spends its time on once flying.
+    let controller = Controller::new(&vehicle, ControllerConfig::default())?;
     let config = EkfConfig {
         cart_aware: true,
-        warm_start: WarmStart {
-            duration: 0.0,
-            ..WarmStart::default()
-        },
+        imu_position: Vector3::from(setup.imu_position),
         ..EkfConfig::default()
     };
-    let mut ekf = ParameterEkf::with_initial(&vehicle, config, &guess)?;
-
-    let mut timing = Timing::default();
-    let mut u_in = Vector4::zeros();
-    for _ in 0..ticks {
-        let t0 = clock();
-        let command =
-            controller.track(&Observation::from(&state), &hover, &cart.at(state.time), dt)?;
-        let t1 = clock();
-        integrate::step(&dynamics, &mut state, &Input::new(command.u_in, cart), dt)?;
-        let kinematics = cart.at(state.time);
-        let (gyro, accel) = imu.truth(&dynamics, &state, &dynamics.frame(&kinematics));
-        let t2 = clock();
-        ekf.update(&gyro, accel.z, &command.u_in, dt, Some(kinematics))?;
-        let t3 = clock();
-        timing.controller += t1 - t0;
-        timing.plant += t2 - t1;
-        timing.ekf += t3 - t2;
-        u_in = command.u_in;
-    }
-    Ok(Summary {
-        ticks,
-        u_in,
-        estimates: ekf.estimate(),
-        drift: (dynamics.centre_of_mass_world(&state) - hover.position).norm(),
-        timing,
-    })
+    let initial = Parameters::from_array(setup.initial);
+    let ekf = ParameterEkf::with_initial(&vehicle, config, &initial)?;
+    let adaptation = if setup.adaptation_rate > 0.0 {
+        Some(Adaptation::new(
+            setup.adaptation_rate,
+            setup.adaptation_threshold,
+        )?)
+    } else {
+        None
+    };
+    let excitation = if setup.excitation_amplitude > 0.0 {
+        Some(Excitation::new(
+            setup.excitation_amplitude,
+            setup.excitation_period,
+            vehicle.rotors(),
+        )?)
+    } else {
+        None
+    };
+    let config = OnboardConfig {
+        control_rate: setup.control_rate,
+        adaptation,
+        excitation,
+    };
+    Ok(Onboard::new(
+        controller,
+        &vehicle,
+        Some(ekf),
+        config,
+        Vector4::from(setup.initial_command),
+    )?)
 }
 
-/// An f64 as the firmware and the host print it: `{:e}` (shortest exact
-/// round trip) and its bits in hex, so that equal lines mean equal bits.
-struct Exact(f64);
-
-impl fmt::Display for Exact {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(f, "{:e} ({:#018x})", self.0, self.0.to_bits())
+fn cart(c: [f64; 3]) -> CartKinematics {
+    CartKinematics {
+        angle: c[0],
+        rate: c[1],
+        acceleration: c[2],
     }
 }
 
-/// Writes the results, one `result ` line each (the lines the host and the
-/// firmware must print identically): the ticks, the last `u_in`, the drift and
-/// every estimate with its standard deviation.
+/// The recording in `bytes` and its uploaded reference.
 ///
 /// # Errors
-/// As `out`.
-pub fn write_results(summary: &Summary, out: &mut impl fmt::Write) -> fmt::Result {
-    writeln!(out, "result ticks {}", summary.ticks)?;
-    for (i, u) in summary.u_in.iter().enumerate() {
-        writeln!(out, "result u_in[{i}] {}", Exact(*u))?;
+/// As [`Recording::parse`] and [`Recording::reference`].
+pub fn load(bytes: &[u8]) -> Result<(Recording<'_, f64>, UploadedReference), LoopError> {
+    let recording = Recording::<f64>::parse(bytes)?;
+    let reference = recording.reference()?;
+    Ok((recording, reference))
+}
+
+/// Replays `recording` with its uploaded `reference` through the loop,
+/// writing a `command` line per control tick and an `estimate` line per
+/// parameter at the end to `out`. `clock` is read before and after each
+/// part: a monotonic counter (the firmware's SysTick), or `|| 0`.
+///
+/// # Errors
+/// The first error of the recording, the set-up or the loop;
+/// [`LoopError::Output`] if `out` fails.
+pub fn replay(
+    recording: &Recording<'_, f64>,
+    reference: &UploadedReference,
+    clock: &mut impl FnMut() -> u64,
+    out: &mut impl fmt::Write,
+) -> Result<Timing, LoopError> {
+    let mut onboard = onboard(recording.setup())?;
+    let mut timing = Timing::default();
+    for event in recording.events() {
+        step(&mut onboard, reference, &event?, clock, &mut timing, out)?;
     }
-    writeln!(out, "result drift_m {}", Exact(summary.drift))?;
-    for (name, e) in PARAMETER_NAMES.iter().zip(summary.estimates.to_array()) {
-        writeln!(out, "result {name} {} std {}", Exact(e.value), Exact(e.std))?;
+    finish(&onboard, out)?;
+    Ok(timing)
+}
+
+/// Feeds one event to `onboard`: an IMU sample to [`Onboard::sense`], a
+/// control tick to [`Onboard::control`] against `reference`'s setpoint, whose
+/// command goes to `out` as a `command` line. The clock counts go to `timing`.
+///
+/// # Errors
+/// The loop's error, [`LoopError::Output`] if `out` fails.
+pub fn step(
+    onboard: &mut Onboard,
+    reference: &UploadedReference,
+    event: &Event<f64>,
+    clock: &mut impl FnMut() -> u64,
+    timing: &mut Timing,
+    out: &mut impl fmt::Write,
+) -> Result<(), LoopError> {
+    match *event {
+        Event::Imu {
+            time,
+            gyro,
+            accel_z,
+            cart: c,
+        } => {
+            let t0 = clock();
+            onboard.sense(time, &Vector3::from(gyro), accel_z, &cart(c))?;
+            timing.sense += clock() - t0;
+            timing.imu_events += 1;
+        }
+        Event::Control {
+            time,
+            position,
+            velocity,
+            attitude,
+            omega,
+            cart: c,
+        } => {
+            let observation = Observation {
+                position: position.into(),
+                velocity: velocity.into(),
+                attitude: Quaternion::from_vector(&attitude.into()),
+                omega: omega.into(),
+            };
+            let t0 = clock();
+            let setpoint =
+                quadcart_onboard::setpoint(reference, time).map_err(OnboardError::Reference)?;
+            let t1 = clock();
+            let command = onboard.control(time, &observation, &setpoint, &cart(c))?;
+            let t2 = clock();
+            timing.reference += t1 - t0;
+            timing.control += t2 - t1;
+            write_command(out, timing.control_events, &command.u_in)
+                .map_err(|_| LoopError::Output)?;
+            timing.control_events += 1;
+        }
+    }
+    Ok(())
+}
+
+/// Writes the final estimates, an `estimate` line per parameter.
+///
+/// # Errors
+/// [`LoopError::Output`] if `out` fails.
+pub fn finish(onboard: &Onboard, out: &mut impl fmt::Write) -> Result<(), LoopError> {
+    match onboard.ekf() {
+        Some(ekf) => write_estimates(out, ekf).map_err(|_| LoopError::Output),
+        None => Ok(()),
+    }
+}
+
+/// `command <tick> <u_in bits in hex, 4 times>`.
+fn write_command(out: &mut impl fmt::Write, tick: u64, u_in: &Vector4<f64>) -> fmt::Result {
+    write!(out, "command {tick}")?;
+    for u in u_in.iter() {
+        write!(out, " {:016x}", u.to_bits())?;
+    }
+    writeln!(out)
+}
+
+/// `estimate <name> <value bits> <std bits>` per parameter.
+fn write_estimates(out: &mut impl fmt::Write, ekf: &ParameterEkf) -> fmt::Result {
+    let (values, stds) = ekf.estimate_arrays();
+    for ((name, value), std) in PARAMETER_NAMES.iter().zip(values).zip(stds) {
+        writeln!(
+            out,
+            "estimate {name} {:016x} {:016x}",
+            value.to_bits(),
+            std.to_bits()
+        )?;
     }
     Ok(())
 }
