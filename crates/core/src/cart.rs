@@ -11,11 +11,15 @@
 //!
 //! [`CartProfile`] describes how the cart moves over time: fixed, at a constant
 //! rate, or sweeping back and forth (smoothly, so that its acceleration is finite).
+//!
+//! Everything here is generic over the scalar `S` (`f64` by default, `f32`
+//! onboard); a profile read from a scenario file is `f64`, and
+//! [`CartProfile::cast`] rounds it for an `f32` loop.
 
 use nalgebra::{Matrix3, Vector3};
 
+use crate::Real;
 use crate::error::{CoreError, Field};
-use crate::math;
 use crate::quaternion::skew;
 use crate::vehicle::{Body, finite_vector, positive, validate_inertia};
 
@@ -24,13 +28,13 @@ pub const MAX_INERTIA_ROWS: usize = 32;
 
 /// Mass, centre of mass and inertia of the vehicle at one cart angle.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct MassProperties {
+pub struct MassProperties<S: Real = f64> {
     /// Total mass, kg.
-    pub mass: f64,
+    pub mass: S,
     /// Combined centre of mass in the body frame (2.32), m.
-    pub centre_of_mass: Vector3<f64>,
+    pub centre_of_mass: Vector3<S>,
     /// Inertia about the combined centre of mass, body axes, kg·m².
-    pub inertia: Matrix3<f64>,
+    pub inertia: Matrix3<S>,
 }
 
 /// A table of combined inertias `I(γ)` about the combined centre of mass, from CAD.
@@ -38,33 +42,33 @@ pub struct MassProperties {
 /// Angles are in `[0, 2π)`, strictly increasing; interpolation is linear and wraps
 /// around the turn.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct InertiaTable {
-    angles: [f64; MAX_INERTIA_ROWS],
-    inertias: [Matrix3<f64>; MAX_INERTIA_ROWS],
+pub struct InertiaTable<S: Real = f64> {
+    angles: [S; MAX_INERTIA_ROWS],
+    inertias: [Matrix3<S>; MAX_INERTIA_ROWS],
     len: usize,
 }
 
-impl InertiaTable {
+impl<S: Real> InertiaTable<S> {
     /// Builds a table from `(angle, inertia)` rows.
     ///
     /// # Errors
     /// [`CoreError::InvalidInertiaTable`] for fewer than 2 or more than
     /// [`MAX_INERTIA_ROWS`] rows or angles not strictly increasing within
     /// `[0, 2π)`; an inertia error for any row that is not a physical inertia.
-    pub fn new(rows: &[(f64, Matrix3<f64>)]) -> Result<Self, CoreError> {
+    pub fn new(rows: &[(S, Matrix3<S>)]) -> Result<Self, CoreError> {
         if rows.len() < 2 || rows.len() > MAX_INERTIA_ROWS {
             return Err(CoreError::InvalidInertiaTable);
         }
         let mut table = Self {
-            angles: [0.0; MAX_INERTIA_ROWS],
+            angles: [S::zero(); MAX_INERTIA_ROWS],
             inertias: [Matrix3::zeros(); MAX_INERTIA_ROWS],
             len: rows.len(),
         };
-        let mut previous = -1.0;
+        let mut previous = -S::one();
         for (i, (angle, inertia)) in rows.iter().enumerate() {
             if !angle.is_finite()
-                || *angle < 0.0
-                || *angle >= 2.0 * core::f64::consts::PI
+                || *angle < S::zero()
+                || *angle >= S::two_pi()
                 || *angle <= previous
             {
                 return Err(CoreError::InvalidInertiaTable);
@@ -78,7 +82,7 @@ impl InertiaTable {
     }
 
     /// The rows as `(angle, inertia)`.
-    pub fn rows(&self) -> impl Iterator<Item = (f64, Matrix3<f64>)> + '_ {
+    pub fn rows(&self) -> impl Iterator<Item = (S, Matrix3<S>)> + '_ {
         self.angles[..self.len]
             .iter()
             .copied()
@@ -87,9 +91,9 @@ impl InertiaTable {
 
     /// The interpolated inertia at `angle` (any real angle, rad).
     #[must_use]
-    pub fn at(&self, angle: f64) -> Matrix3<f64> {
-        let two_pi = 2.0 * core::f64::consts::PI;
-        let a = angle - two_pi * math::floor(angle / two_pi);
+    pub fn at(&self, angle: S) -> Matrix3<S> {
+        let two_pi = S::two_pi();
+        let a = angle - two_pi * (angle / two_pi).floor();
         let n = self.len;
         let upper = self.angles[..n].iter().position(|&x| x > a).unwrap_or(n);
         let (lo, hi) = if upper == 0 || upper == n {
@@ -99,37 +103,47 @@ impl InertiaTable {
         };
         let mut span = self.angles[hi] - self.angles[lo];
         let mut offset = a - self.angles[lo];
-        if span <= 0.0 {
+        if span <= S::zero() {
             span += two_pi;
         }
-        if offset < 0.0 {
+        if offset < S::zero() {
             offset += two_pi;
         }
         let w = offset / span;
-        self.inertias[lo] * (1.0 - w) + self.inertias[hi] * w
+        self.inertias[lo] * (S::one() - w) + self.inertias[hi] * w
+    }
+
+    /// The same table in another scalar type (rounded to `f32`, exact to `f64`).
+    #[must_use]
+    pub fn cast<T: Real>(&self) -> InertiaTable<T> {
+        InertiaTable {
+            angles: self.angles.map(Real::cast),
+            inertias: self.inertias.map(|m| m.map(Real::cast)),
+            len: self.len,
+        }
     }
 }
 
 /// The cart and its ring.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Cart {
+pub struct Cart<S: Real = f64> {
     /// Cart mass (with the lidar), kg.
-    pub mass: f64,
+    pub mass: S,
     /// Inertia about the cart's own centre of mass at `γ = 0`, body axes, kg·m²;
     /// all zeros for a point mass.
-    pub inertia: Matrix3<f64>,
+    pub inertia: Matrix3<S>,
     /// Centre of the ring in the body frame, m.
-    pub ring_centre: Vector3<f64>,
+    pub ring_centre: Vector3<S>,
     /// Orthonormal pair `[a₁, a₂]` spanning the ring's plane; `γ = 0` is along `a₁`.
-    pub ring_axes: [Vector3<f64>; 2],
+    pub ring_axes: [Vector3<S>; 2],
     /// Ring radius to the cart's centre of mass, m.
-    pub radius: f64,
+    pub radius: S,
     /// CAD inertias of the whole vehicle `I(γ)`; when present they replace the
     /// parallel-axis inertia.
-    pub inertia_table: Option<InertiaTable>,
+    pub inertia_table: Option<InertiaTable<S>>,
 }
 
-impl Cart {
+impl<S: Real> Cart<S> {
     /// Checks every field; called by [`crate::Vehicle::new`].
     ///
     /// # Errors
@@ -143,9 +157,10 @@ impl Cart {
         finite_vector(&self.ring_axes[0], Field::new("cart.ring_axes"))?;
         finite_vector(&self.ring_axes[1], Field::new("cart.ring_axes"))?;
         let [a1, a2] = self.ring_axes;
-        if (a1.norm() - 1.0).abs() > 1e-6
-            || (a2.norm() - 1.0).abs() > 1e-6
-            || a1.dot(&a2).abs() > 1e-6
+        let tolerance = S::lit(1e-6);
+        if (a1.norm() - S::one()).abs() > tolerance
+            || (a2.norm() - S::one()).abs() > tolerance
+            || a1.dot(&a2).abs() > tolerance
         {
             return Err(CoreError::RingAxesNotOrthonormal);
         }
@@ -153,44 +168,57 @@ impl Cart {
         Ok(())
     }
 
+    /// The same cart in another scalar type (rounded to `f32`, exact to `f64`).
+    #[must_use]
+    pub fn cast<T: Real>(&self) -> Cart<T> {
+        Cart {
+            mass: self.mass.cast(),
+            inertia: self.inertia.map(Real::cast),
+            ring_centre: self.ring_centre.map(Real::cast),
+            ring_axes: self.ring_axes.map(|a| a.map(Real::cast)),
+            radius: self.radius.cast(),
+            inertia_table: self.inertia_table.map(|t| t.cast()),
+        }
+    }
+
     /// The ring normal `n = a₁ × a₂` (the axis the cart turns about).
     #[must_use]
-    pub fn normal(&self) -> Vector3<f64> {
+    pub fn normal(&self) -> Vector3<S> {
         self.ring_axes[0].cross(&self.ring_axes[1])
     }
 
     /// The cart's centre of mass at angle `γ`, body frame, m.
     #[must_use]
-    pub fn position(&self, angle: f64) -> Vector3<f64> {
+    pub fn position(&self, angle: S) -> Vector3<S> {
         let [a1, a2] = self.ring_axes;
-        self.ring_centre + (a1 * math::cos(angle) + a2 * math::sin(angle)) * self.radius
+        self.ring_centre + (a1 * angle.cos() + a2 * angle.sin()) * self.radius
     }
 
     /// `∂p/∂γ`, m/rad.
     #[must_use]
-    pub fn position_tangent(&self, angle: f64) -> Vector3<f64> {
+    pub fn position_tangent(&self, angle: S) -> Vector3<S> {
         let [a1, a2] = self.ring_axes;
-        (a2 * math::cos(angle) - a1 * math::sin(angle)) * self.radius
+        (a2 * angle.cos() - a1 * angle.sin()) * self.radius
     }
 
     /// The cart's own inertia about its centre of mass at angle `γ`, body axes:
     /// `R_n(γ) I₀ R_n(γ)ᵀ`.
     #[must_use]
-    pub fn own_inertia(&self, angle: f64) -> Matrix3<f64> {
+    pub fn own_inertia(&self, angle: S) -> Matrix3<S> {
         self.pose(angle).own_inertia
     }
 
     /// Everything about the cart at angle `γ` at once, with one sine and one
     /// cosine (the simulator's inner loop asks for all of it at every stage).
     #[must_use]
-    pub fn pose(&self, angle: f64) -> CartPose {
-        let (s, c) = (math::sin(angle), math::cos(angle));
+    pub fn pose(&self, angle: S) -> CartPose<S> {
+        let (s, c) = (angle.sin(), angle.cos());
         let [a1, a2] = self.ring_axes;
         let own_inertia = if self.has_isotropic_inertia() {
             self.inertia
         } else {
             let k = skew(&self.normal());
-            let r = Matrix3::identity() + k * s + k * k * (1.0 - c);
+            let r = Matrix3::identity() + k * s + k * k * (S::one() - c);
             r * self.inertia * r.transpose()
         };
         CartPose {
@@ -206,12 +234,13 @@ impl Cart {
     #[must_use]
     pub fn has_isotropic_inertia(&self) -> bool {
         let i = &self.inertia;
-        i.m12 == 0.0
-            && i.m13 == 0.0
-            && i.m23 == 0.0
-            && i.m21 == 0.0
-            && i.m31 == 0.0
-            && i.m32 == 0.0
+        let zero = S::zero();
+        i.m12 == zero
+            && i.m13 == zero
+            && i.m23 == zero
+            && i.m21 == zero
+            && i.m31 == zero
+            && i.m32 == zero
             && i.m11 == i.m22
             && i.m22 == i.m33
     }
@@ -219,7 +248,7 @@ impl Cart {
     /// The combined mass properties of `body` and this cart at `pose`
     /// ([`Self::pose`] of the cart angle `γ`).
     #[must_use]
-    pub fn combined_with(&self, body: &Body, pose: &CartPose) -> MassProperties {
+    pub fn combined_with(&self, body: &Body<S>, pose: &CartPose<S>) -> MassProperties<S> {
         let mass = body.mass + self.mass;
         let p = pose.position;
         let com = (body.centre_of_mass * body.mass + p * self.mass) / mass;
@@ -245,9 +274,9 @@ impl Cart {
     #[must_use]
     pub fn relative_motion(
         &self,
-        pose: &CartPose,
-        k: &CartKinematics,
-    ) -> (Vector3<f64>, Vector3<f64>) {
+        pose: &CartPose<S>,
+        k: &CartKinematics<S>,
+    ) -> (Vector3<S>, Vector3<S>) {
         let centripetal = self.ring_centre - pose.position;
         (
             pose.tangent * k.rate,
@@ -258,32 +287,54 @@ impl Cart {
 
 /// The cart at one angle: where it is, where it moves, how it is turned.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct CartPose {
+pub struct CartPose<S: Real = f64> {
     /// `γ`, rad.
-    pub angle: f64,
+    pub angle: S,
     /// Centre of mass, body frame, m.
-    pub position: Vector3<f64>,
+    pub position: Vector3<S>,
     /// `∂position/∂γ`, m/rad.
-    pub tangent: Vector3<f64>,
+    pub tangent: Vector3<S>,
     /// Own inertia about its centre of mass, body axes, kg·m².
-    pub own_inertia: Matrix3<f64>,
+    pub own_inertia: Matrix3<S>,
 }
 
 /// The parallel-axis term `m (|d|² 1 - d dᵀ)`, kg·m².
 #[must_use]
-pub fn inertia_shift(mass: f64, d: &Vector3<f64>) -> Matrix3<f64> {
+pub fn inertia_shift<S: Real>(mass: S, d: &Vector3<S>) -> Matrix3<S> {
     (Matrix3::identity() * d.norm_squared() - d * d.transpose()) * mass
 }
 
 /// Cart angle, rate and acceleration at one instant.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct CartKinematics {
+pub struct CartKinematics<S = f64> {
     /// Angle on the ring `γ`, rad.
-    pub angle: f64,
+    pub angle: S,
     /// `γ̇`, rad/s.
-    pub rate: f64,
+    pub rate: S,
     /// `γ̈`, rad/s².
-    pub acceleration: f64,
+    pub acceleration: S,
+}
+
+impl<S: Real> CartKinematics<S> {
+    /// Held at `angle` (rad): rate and acceleration zero.
+    #[must_use]
+    pub fn held(angle: S) -> Self {
+        Self {
+            angle,
+            rate: S::zero(),
+            acceleration: S::zero(),
+        }
+    }
+
+    /// The same kinematics in another scalar type (rounded to `f32`, exact to `f64`).
+    #[must_use]
+    pub fn cast<T: Real>(&self) -> CartKinematics<T> {
+        CartKinematics {
+            angle: self.angle.cast(),
+            rate: self.rate.cast(),
+            acceleration: self.acceleration.cast(),
+        }
+    }
 }
 
 /// The fastest cart a [`CartProfile`] may drive, rad/s: sixteen turns a
@@ -303,18 +354,18 @@ pub const MAX_CART_RATE: f64 = 100.0;
     derive(serde::Serialize, serde::Deserialize),
     serde(tag = "profile", rename_all = "snake_case", deny_unknown_fields)
 )]
-pub enum CartProfile {
+pub enum CartProfile<S = f64> {
     /// Held at `angle` (rad).
     Fixed {
         /// Angle, rad.
-        angle: f64,
+        angle: S,
     },
     /// `γ(t) = initial_angle + rate · t`.
     ConstantRate {
         /// Angle at `t = 0`, rad.
-        initial_angle: f64,
+        initial_angle: S,
         /// Rate, rad/s (either sign).
-        rate: f64,
+        rate: S,
     },
     /// Back and forth between `from` and `to`, starting at `from` at rest:
     /// `γ(t) = m - a cos(ω t)` with `m` the mid angle, `a` the half range and
@@ -322,21 +373,21 @@ pub enum CartProfile {
     /// is smooth (finite acceleration `rate²/a` at the ends).
     Sweep {
         /// Start (and one end) of the sweep, rad.
-        from: f64,
+        from: S,
         /// The other end, rad.
-        to: f64,
+        to: S,
         /// Peak rate, rad/s.
-        rate: f64,
+        rate: S,
     },
 }
 
-impl Default for CartProfile {
+impl<S: Real> Default for CartProfile<S> {
     fn default() -> Self {
-        Self::Fixed { angle: 0.0 }
+        Self::Fixed { angle: S::zero() }
     }
 }
 
-impl CartProfile {
+impl<S: Real> CartProfile<S> {
     /// Checks the profile's numbers.
     ///
     /// # Errors
@@ -358,7 +409,7 @@ impl CartProfile {
             });
         }
         if let Self::ConstantRate { rate, .. } | Self::Sweep { rate, .. } = *self
-            && rate.abs() > MAX_CART_RATE
+            && rate.abs() > S::lit(MAX_CART_RATE)
         {
             return Err(CoreError::InvalidCartProfile {
                 reason: "the rate must be within ±100 rad/s (MAX_CART_RATE, docs/limits.md)",
@@ -370,7 +421,7 @@ impl CartProfile {
                     reason: "a sweep needs `to` different from `from`",
                 });
             }
-            if rate <= 0.0 {
+            if rate <= S::zero() {
                 return Err(CoreError::InvalidCartProfile {
                     reason: "a sweep needs a positive rate",
                 });
@@ -381,26 +432,22 @@ impl CartProfile {
 
     /// Angle, rate and acceleration at time `t` (s).
     #[must_use]
-    pub fn at(&self, t: f64) -> CartKinematics {
+    pub fn at(&self, t: S) -> CartKinematics<S> {
         match *self {
-            Self::Fixed { angle } => CartKinematics {
-                angle,
-                rate: 0.0,
-                acceleration: 0.0,
-            },
+            Self::Fixed { angle } => CartKinematics::held(angle),
             Self::ConstantRate {
                 initial_angle,
                 rate,
             } => CartKinematics {
                 angle: initial_angle + rate * t,
                 rate,
-                acceleration: 0.0,
+                acceleration: S::zero(),
             },
             Self::Sweep { from, to, rate } => {
-                let mid = 0.5 * (from + to);
-                let half = 0.5 * (to - from);
+                let mid = S::lit(0.5) * (from + to);
+                let half = S::lit(0.5) * (to - from);
                 let w = rate / half.abs();
-                let (s, c) = (math::sin(w * t), math::cos(w * t));
+                let (s, c) = ((w * t).sin(), (w * t).cos());
                 CartKinematics {
                     angle: mid - half * c,
                     rate: half * w * s,
@@ -412,19 +459,41 @@ impl CartProfile {
 
     /// The angle at time `t`, rad.
     #[must_use]
-    pub fn angle(&self, t: f64) -> f64 {
+    pub fn angle(&self, t: S) -> S {
         self.at(t).angle
     }
 
     /// The rate at time `t`, rad/s.
     #[must_use]
-    pub fn rate(&self, t: f64) -> f64 {
+    pub fn rate(&self, t: S) -> S {
         self.at(t).rate
     }
 
     /// The acceleration at time `t`, rad/s².
     #[must_use]
-    pub fn acceleration(&self, t: f64) -> f64 {
+    pub fn acceleration(&self, t: S) -> S {
         self.at(t).acceleration
+    }
+
+    /// The same profile in another scalar type (rounded to `f32`, exact to `f64`).
+    #[must_use]
+    pub fn cast<T: Real>(&self) -> CartProfile<T> {
+        match *self {
+            Self::Fixed { angle } => CartProfile::Fixed {
+                angle: angle.cast(),
+            },
+            Self::ConstantRate {
+                initial_angle,
+                rate,
+            } => CartProfile::ConstantRate {
+                initial_angle: initial_angle.cast(),
+                rate: rate.cast(),
+            },
+            Self::Sweep { from, to, rate } => CartProfile::Sweep {
+                from: from.cast(),
+                to: to.cast(),
+                rate: rate.cast(),
+            },
+        }
     }
 }

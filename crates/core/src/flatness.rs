@@ -87,7 +87,10 @@
 //!   ±90°): the yaw no longer fixes the attitude, [`CoreError::FlatnessSingular`].
 //!   Pitching through ±90° (`z_B ∥ x_C`) is regular.
 //!
-//! Everything is fixed-size and allocation-free, and works without `std`.
+//! Everything is fixed-size and allocation-free, works without `std`, and is
+//! generic over the scalar `S` (`f64` by default, `f32` onboard). In `f32` the
+//! two singularity tests use [`Real::tolerance`] (`7.6e-6` rather than `1e-9`),
+//! so that rounding alone does not pass for a defined attitude.
 //!
 //! # Example
 //! ```
@@ -114,9 +117,9 @@
 
 use nalgebra::{Matrix3, Vector3, Vector4};
 
+use crate::Real;
 use crate::cart::CartKinematics;
 use crate::error::{CoreError, Field};
-use crate::math;
 use crate::quaternion::{Quaternion, skew};
 use crate::vehicle::Vehicle;
 
@@ -131,29 +134,29 @@ const HEADING_RATIO: f64 = 1e-9;
 ///
 /// `Default` is at rest at the origin with zero yaw.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct FlatOutput {
+pub struct FlatOutput<S: Real = f64> {
     /// Position of the combined centre of mass, m.
-    pub position: Vector3<f64>,
+    pub position: Vector3<S>,
     /// Its velocity, m/s.
-    pub velocity: Vector3<f64>,
+    pub velocity: Vector3<S>,
     /// Its acceleration, m/s².
-    pub acceleration: Vector3<f64>,
+    pub acceleration: Vector3<S>,
     /// Its jerk, m/s³.
-    pub jerk: Vector3<f64>,
+    pub jerk: Vector3<S>,
     /// Its snap, m/s⁴.
-    pub snap: Vector3<f64>,
+    pub snap: Vector3<S>,
     /// Yaw `ψ` (ZYX), rad.
-    pub yaw: f64,
+    pub yaw: S,
     /// `ψ̇`, rad/s.
-    pub yaw_rate: f64,
+    pub yaw_rate: S,
     /// `ψ̈`, rad/s².
-    pub yaw_acceleration: f64,
+    pub yaw_acceleration: S,
 }
 
-impl FlatOutput {
+impl<S: Real> FlatOutput<S> {
     /// At rest at `position` with yaw `yaw`, all derivatives zero.
     #[must_use]
-    pub fn hover(position: Vector3<f64>, yaw: f64) -> Self {
+    pub fn hover(position: Vector3<S>, yaw: S) -> Self {
         Self {
             position,
             yaw,
@@ -165,7 +168,7 @@ impl FlatOutput {
     /// (m, m/s, m/s², m/s³, m/s⁴) and the yaw with its first two
     /// `[ψ, ψ̇, ψ̈]` (rad, rad/s, rad/s²), as a trajectory evaluates them.
     #[must_use]
-    pub fn from_derivatives(position: [Vector3<f64>; 5], yaw: [f64; 3]) -> Self {
+    pub fn from_derivatives(position: [Vector3<S>; 5], yaw: [S; 3]) -> Self {
         let [position, velocity, acceleration, jerk, snap] = position;
         let [yaw, yaw_rate, yaw_acceleration] = yaw;
         Self {
@@ -213,22 +216,37 @@ impl FlatOutput {
         }
         Ok(())
     }
+
+    /// The same flat outputs in another scalar type (rounded to `f32`, exact to `f64`).
+    #[must_use]
+    pub fn cast<T: Real>(&self) -> FlatOutput<T> {
+        FlatOutput {
+            position: self.position.map(Real::cast),
+            velocity: self.velocity.map(Real::cast),
+            acceleration: self.acceleration.map(Real::cast),
+            jerk: self.jerk.map(Real::cast),
+            snap: self.snap.map(Real::cast),
+            yaw: self.yaw.cast(),
+            yaw_rate: self.yaw_rate.cast(),
+            yaw_acceleration: self.yaw_acceleration.cast(),
+        }
+    }
 }
 
 /// The rotational part of the map, which depends on neither mass nor inertia:
 /// attitude, rates and angular acceleration, and the thrust per unit mass.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct FlatAttitude {
+pub struct FlatAttitude<S: Real = f64> {
     /// Attitude, body to world (scalar first, `w ≥ 0`).
-    pub attitude: Quaternion,
+    pub attitude: Quaternion<S>,
     /// The same attitude as the body-to-world matrix `[x_B y_B z_B]`.
-    pub rotation: Matrix3<f64>,
+    pub rotation: Matrix3<S>,
     /// Body rates `ω`, body axes, rad/s.
-    pub omega: Vector3<f64>,
+    pub omega: Vector3<S>,
     /// Angular acceleration `ω̇` (the derivative of the body-axes components), rad/s².
-    pub omega_dot: Vector3<f64>,
+    pub omega_dot: Vector3<S>,
     /// `|p̈ + g e₃|`, the collective thrust divided by the total mass, m/s².
-    pub specific_thrust: f64,
+    pub specific_thrust: S,
 }
 
 /// Attitude, body rates and angular acceleration from the flat outputs, for
@@ -250,7 +268,10 @@ pub struct FlatAttitude {
 /// assert!((a.omega - Vector3::new(0.0, 0.0, 0.5)).norm() < 1e-15);
 /// # Ok::<(), quadcart_core::CoreError>(())
 /// ```
-pub fn flat_attitude(gravity: f64, flat: &FlatOutput) -> Result<FlatAttitude, CoreError> {
+pub fn flat_attitude<S: Real>(
+    gravity: S,
+    flat: &FlatOutput<S>,
+) -> Result<FlatAttitude<S>, CoreError> {
     flat.validate()?;
     if !gravity.is_finite() {
         return Err(CoreError::NonFinite {
@@ -265,18 +286,20 @@ pub fn flat_attitude(gravity: f64, flat: &FlatOutput) -> Result<FlatAttitude, Co
             quantity: "the specific thrust",
         });
     }
-    if f_norm <= FREE_FALL_RATIO * (flat.acceleration.norm() + gravity.abs()) || f_norm == 0.0 {
+    if f_norm <= S::tolerance(FREE_FALL_RATIO) * (flat.acceleration.norm() + gravity.abs())
+        || f_norm == S::zero()
+    {
         return Err(CoreError::FlatnessSingular {
             reason: "free fall: the trajectory asks for zero thrust, so the attitude is undefined",
         });
     }
     let z_b = f / f_norm;
-    let (sin_yaw, cos_yaw) = (math::sin(flat.yaw), math::cos(flat.yaw));
-    let x_c = Vector3::new(cos_yaw, sin_yaw, 0.0);
-    let y_c = Vector3::new(-sin_yaw, cos_yaw, 0.0);
+    let (sin_yaw, cos_yaw) = (flat.yaw.sin(), flat.yaw.cos());
+    let x_c = Vector3::new(cos_yaw, sin_yaw, S::zero());
+    let y_c = Vector3::new(-sin_yaw, cos_yaw, S::zero());
     let normal = y_c.cross(&z_b);
     let s = normal.norm();
-    if s <= HEADING_RATIO {
+    if s <= S::tolerance(HEADING_RATIO) {
         return Err(CoreError::FlatnessSingular {
             reason: "the thrust direction is horizontal and perpendicular to the heading (rolled ±90°), so the yaw does not fix the attitude",
         });
@@ -302,12 +325,13 @@ pub fn flat_attitude(gravity: f64, flat: &FlatOutput) -> Result<FlatAttitude, Co
     // Second derivative.
     let snap = flat.snap;
     let f_norm_ddot = z_dot.dot(&jerk) + z_b.dot(&snap);
-    let z_ddot = (snap - z_dot * (2.0 * f_norm_dot) - z_b * f_norm_ddot) / f_norm;
+    let two = S::lit(2.0);
+    let z_ddot = (snap - z_dot * (two * f_norm_dot) - z_b * f_norm_ddot) / f_norm;
     let wx_dot = -z_ddot.dot(&y_b) + wy * wz;
     let wy_dot = z_ddot.dot(&x_b) - wx * wz;
     let wz_dot = (-wx * wy * s
         + (wy_dot - wx * wz) * zy
-        + 2.0 * yaw_rate * (wz * yx - wy * zx)
+        + two * yaw_rate * (wz * yx - wy * zx)
         + yaw_acc * xx)
         / s;
     let omega_dot = Vector3::new(wx_dot, wy_dot, wz_dot);
@@ -341,37 +365,37 @@ pub fn flat_attitude(gravity: f64, flat: &FlatOutput) -> Result<FlatAttitude, Co
 
 /// Everything the vehicle does while it flies a flat output.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct FlatState {
+pub struct FlatState<S: Real = f64> {
     /// Attitude, body to world (scalar first, `w ≥ 0`).
-    pub attitude: Quaternion,
+    pub attitude: Quaternion<S>,
     /// Body rates, body axes, rad/s.
-    pub omega: Vector3<f64>,
+    pub omega: Vector3<S>,
     /// Angular acceleration, body axes, rad/s².
-    pub omega_dot: Vector3<f64>,
+    pub omega_dot: Vector3<S>,
     /// Collective thrust along body z, N (never negative).
-    pub thrust: f64,
+    pub thrust: S,
     /// Torque about the combined centre of mass, body axes, N·m.
-    pub torque: Vector3<f64>,
+    pub torque: Vector3<S>,
     /// Rotor thrusts `B(γ)⁻¹ [thrust, torque]`, N. They may lie outside
     /// `[0, max_thrust]`: checking that is the caller's business (the planner's
     /// feasibility check does it).
-    pub rotor_thrusts: Vector4<f64>,
+    pub rotor_thrusts: Vector4<S>,
     /// World position of the body-frame origin, `position − R c(γ)`, m.
-    pub body_origin: Vector3<f64>,
+    pub body_origin: Vector3<S>,
     /// World velocity of the body-frame origin, `velocity − R (ω × c + ċ)`, m/s
     /// (`ċ` the centre of mass's motion in the body from a moving cart).
-    pub body_velocity: Vector3<f64>,
+    pub body_velocity: Vector3<S>,
     /// The body x-y force (z component 0) the rotor thrusts produce besides the
     /// thrust along body z, N: zero for rotors along body z; for tilted rotors the
     /// part of the force the map cannot account for (see the module docs).
-    pub residual_force: Vector3<f64>,
+    pub residual_force: Vector3<S>,
 }
 
-impl FlatState {
+impl<S: Real> FlatState<S> {
     /// Motor commands `u_in = sqrt(T_i / max_thrust_i)` for the rotor thrusts
     /// (negative thrusts give 0; values above 1 are left for the caller to saturate).
     #[must_use]
-    pub fn motor_commands(&self, vehicle: &Vehicle) -> Vector4<f64> {
+    pub fn motor_commands(&self, vehicle: &Vehicle<S>) -> Vector4<S> {
         let rotors = vehicle.rotors();
         Vector4::from_fn(|i, _| rotors[i].speed_for_thrust(self.rotor_thrusts[i]))
     }
@@ -381,10 +405,10 @@ impl FlatState {
     #[must_use]
     pub fn to_state(
         &self,
-        vehicle: &Vehicle,
-        time: f64,
-        cart_angle: f64,
-    ) -> crate::dynamics::State {
+        vehicle: &Vehicle<S>,
+        time: S,
+        cart_angle: S,
+    ) -> crate::dynamics::State<S> {
         crate::dynamics::State {
             time,
             position: self.body_origin,
@@ -408,18 +432,13 @@ impl FlatState {
 /// As [`flat_attitude`]; also [`CoreError::NonFinite`] for a non-finite
 /// `cart_angle` and [`CoreError::RotorsNotControllable`] if the effectiveness
 /// matrix cannot be inverted.
-pub fn flat_to_state(
-    vehicle: &Vehicle,
-    cart_angle: f64,
-    gravity: f64,
-    flat: &FlatOutput,
-) -> Result<FlatState, CoreError> {
-    let held = CartKinematics {
-        angle: cart_angle,
-        rate: 0.0,
-        acceleration: 0.0,
-    };
-    flat_to_state_with_cart(vehicle, &held, gravity, flat)
+pub fn flat_to_state<S: Real>(
+    vehicle: &Vehicle<S>,
+    cart_angle: S,
+    gravity: S,
+    flat: &FlatOutput<S>,
+) -> Result<FlatState<S>, CoreError> {
+    flat_to_state_with_cart(vehicle, &CartKinematics::held(cart_angle), gravity, flat)
 }
 
 /// The flatness map with the cart moving: as [`flat_to_state`], plus the reaction
@@ -430,12 +449,12 @@ pub fn flat_to_state(
 ///
 /// # Errors
 /// As [`flat_to_state`], for any non-finite cart kinematics too.
-pub fn flat_to_state_with_cart(
-    vehicle: &Vehicle,
-    cart: &CartKinematics,
-    gravity: f64,
-    flat: &FlatOutput,
-) -> Result<FlatState, CoreError> {
+pub fn flat_to_state_with_cart<S: Real>(
+    vehicle: &Vehicle<S>,
+    cart: &CartKinematics<S>,
+    gravity: S,
+    flat: &FlatOutput<S>,
+) -> Result<FlatState<S>, CoreError> {
     for (x, name) in [
         (cart.angle, "cart_angle"),
         (cart.rate, "cart_rate"),
@@ -458,7 +477,7 @@ pub fn flat_to_state_with_cart(
         // The torque the body must apply on top of Euler's to keep the cart moving
         // as prescribed (the terms Dynamics::accelerations subtracts under Full).
         let (rel_v, rel_a) = c.relative_motion(&c.pose(cart.angle), cart);
-        let push = (w.cross(&rel_v) * 2.0 + rel_a) * c.mass;
+        let push = (w.cross(&rel_v) * S::lit(2.0) + rel_a) * c.mass;
         let n = c.normal();
         let own = c.own_inertia(cart.angle);
         let spin = n * cart.rate;
@@ -479,7 +498,7 @@ pub fn flat_to_state_with_cart(
         .ok_or(CoreError::RotorsNotControllable)?;
     let mut residual_force = Vector3::zeros();
     for (rotor, t) in vehicle.rotors().iter().zip(rotor_thrusts.iter()) {
-        residual_force += Vector3::new(rotor.axis.x, rotor.axis.y, 0.0) * *t;
+        residual_force += Vector3::new(rotor.axis.x, rotor.axis.y, S::zero()) * *t;
     }
 
     let r = kin.rotation;

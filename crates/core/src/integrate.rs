@@ -4,11 +4,12 @@
 //! commands held (zero-order hold, as a flight controller outputs them) and the
 //! cart following its profile at each stage time; the attitude is then
 //! projected back onto the unit sphere. Allocation-free and deterministic: the
-//! same state, input and step always give the same bits.
+//! same state, input and step always give the same bits. Generic over the
+//! scalar `S` (`f64` by default, `f32` onboard) like the model it steps.
 
 use nalgebra::{SVector, Vector3, Vector4};
 
-use crate::ROTOR_COUNT;
+use crate::{ROTOR_COUNT, Real};
 
 use crate::dynamics::{CartFrame, Dynamics, Input, STATE_DIM, State};
 use crate::error::CoreError;
@@ -33,16 +34,16 @@ impl StepReport {
 ///
 /// # Errors
 /// [`CoreError::NonFiniteCommand`] for a NaN or infinite command.
-pub fn saturate(u_in: &Vector4<f64>) -> Result<(Vector4<f64>, StepReport), CoreError> {
+pub fn saturate<S: Real>(u_in: &Vector4<S>) -> Result<(Vector4<S>, StepReport), CoreError> {
     let mut report = StepReport::default();
     let mut u = *u_in;
     for i in 0..ROTOR_COUNT {
         if !u[i].is_finite() {
             return Err(CoreError::NonFiniteCommand { rotor: i });
         }
-        if u[i] < 0.0 || u[i] > 1.0 {
+        if u[i] < S::zero() || u[i] > S::one() {
             report.saturated[i] = true;
-            u[i] = u[i].clamp(0.0, 1.0);
+            u[i] = u[i].clamp(S::zero(), S::one());
         }
     }
     Ok((u, report))
@@ -66,11 +67,11 @@ pub fn saturate(u_in: &Vector4<f64>) -> Result<(Vector4<f64>, StepReport), CoreE
 /// assert!((state.velocity.z + 0.981).abs() < 1e-12); // free fall
 /// # Ok::<(), quadcart_core::CoreError>(())
 /// ```
-pub fn step(
-    dynamics: &Dynamics,
-    state: &mut State,
-    input: &Input,
-    dt: f64,
+pub fn step<S: Real>(
+    dynamics: &Dynamics<S>,
+    state: &mut State<S>,
+    input: &Input<S>,
+    dt: S,
 ) -> Result<StepReport, CoreError> {
     let mut frame = dynamics.frame(&input.cart.at(state.time));
     step_from(dynamics, state, input, dt, &mut frame)
@@ -85,15 +86,15 @@ pub fn step(
 ///
 /// # Errors
 /// As [`step`].
-pub fn step_from(
-    dynamics: &Dynamics,
-    state: &mut State,
-    input: &Input,
-    dt: f64,
-    frame: &mut CartFrame,
+pub fn step_from<S: Real>(
+    dynamics: &Dynamics<S>,
+    state: &mut State<S>,
+    input: &Input<S>,
+    dt: S,
+    frame: &mut CartFrame<S>,
 ) -> Result<StepReport, CoreError> {
-    if !(dt.is_finite() && dt > 0.0) {
-        return Err(CoreError::InvalidTimeStep { dt });
+    if !(dt.is_finite() && dt > S::zero()) {
+        return Err(CoreError::InvalidTimeStep { dt: dt.to_f64() });
     }
     input.cart.validate()?;
     let (u_in, report) = saturate(&input.u_in)?;
@@ -101,17 +102,18 @@ pub fn step_from(
     let x0 = pack(state);
     // The cart's frame at the three instants RK4 visits (the midpoint twice).
     let f0 = &*frame;
-    let fh = dynamics.frame(&input.cart.at(t0 + 0.5 * dt));
+    let (half, two) = (S::lit(0.5), S::lit(2.0));
+    let fh = dynamics.frame(&input.cart.at(t0 + half * dt));
     let f1 = dynamics.frame(&input.cart.at(t0 + dt));
-    let eval = |t: f64, frame: &CartFrame, x: &SVector<f64, STATE_DIM>| {
+    let eval = |t: S, frame: &CartFrame<S>, x: &SVector<S, STATE_DIM>| {
         let s = unpack(x, t, frame.kinematics.angle);
         dynamics.derivative(&s, &u_in, frame)
     };
     let k1 = eval(t0, f0, &x0);
-    let k2 = eval(t0 + 0.5 * dt, &fh, &(x0 + k1 * (0.5 * dt)));
-    let k3 = eval(t0 + 0.5 * dt, &fh, &(x0 + k2 * (0.5 * dt)));
+    let k2 = eval(t0 + half * dt, &fh, &(x0 + k1 * (half * dt)));
+    let k3 = eval(t0 + half * dt, &fh, &(x0 + k2 * (half * dt)));
     let k4 = eval(t0 + dt, &f1, &(x0 + k3 * dt));
-    let x1 = x0 + (k1 + k2 * 2.0 + k3 * 2.0 + k4) * (dt / 6.0);
+    let x1 = x0 + (k1 + k2 * two + k3 * two + k4) * (dt / S::lit(6.0));
     let mut next = unpack(&x1, t0 + dt, f1.kinematics.angle);
     next.attitude = next
         .attitude
@@ -125,8 +127,8 @@ pub fn step_from(
     Ok(report)
 }
 
-fn pack(s: &State) -> SVector<f64, STATE_DIM> {
-    let mut x = SVector::<f64, STATE_DIM>::zeros();
+fn pack<S: Real>(s: &State<S>) -> SVector<S, STATE_DIM> {
+    let mut x = SVector::<S, STATE_DIM>::zeros();
     x.fixed_rows_mut::<3>(0).copy_from(&s.position);
     x.fixed_rows_mut::<3>(3).copy_from(&s.velocity);
     x.fixed_rows_mut::<4>(6).copy_from(&s.attitude.to_vector());
@@ -135,7 +137,7 @@ fn pack(s: &State) -> SVector<f64, STATE_DIM> {
     x
 }
 
-fn unpack(x: &SVector<f64, STATE_DIM>, time: f64, cart_angle: f64) -> State {
+fn unpack<S: Real>(x: &SVector<S, STATE_DIM>, time: S, cart_angle: S) -> State<S> {
     State {
         time,
         position: Vector3::new(x[0], x[1], x[2]),

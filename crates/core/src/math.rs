@@ -1,9 +1,13 @@
 //! Scalar float functions that build with and without `std`.
 //!
 //! With the `std` feature these call the platform's `f64` methods; without it they
-//! route to [`libm`], so the same code runs on a flight controller. Every crate of
-//! the workspace that must build `no_std` (core, estimator, control) uses these
-//! instead of the inherent `f64` methods.
+//! route to [`libm`], so the same code runs on a flight controller. `f64`-only code
+//! of the crates that must build `no_std` (core, estimator, control) uses these
+//! instead of the inherent `f64` methods; code generic over the scalar `S`
+//! ([`Real`]) calls `S`'s own methods (`x.sqrt()`, which route the same way), and
+//! finds here what nalgebra has no method for ([`wrap_angle`]).
+
+use crate::Real;
 
 macro_rules! unary {
     ($($(#[$doc:meta])* $name:ident),* $(,)?) => {$(
@@ -102,12 +106,13 @@ pub fn powi(x: f64, n: i32) -> f64 {
     }
 }
 
-/// Wraps an angle in radians into `(-π, π]`.
+/// Wraps an angle in radians into `(-π, π]`, in any scalar `S`.
 #[must_use]
-pub fn wrap_angle(angle: f64) -> f64 {
-    let two_pi = 2.0 * core::f64::consts::PI;
-    let wrapped = angle - two_pi * floor((angle + core::f64::consts::PI) / two_pi);
-    if wrapped <= -core::f64::consts::PI {
+pub fn wrap_angle<S: Real>(angle: S) -> S {
+    let pi = S::pi();
+    let two_pi = S::lit(2.0) * pi;
+    let wrapped = angle - two_pi * ((angle + pi) / two_pi).floor();
+    if wrapped <= -pi {
         wrapped + two_pi
     } else {
         wrapped

@@ -4,8 +4,10 @@
 //!
 //! They live here, beside [`Vehicle`], because the estimator identifies them and
 //! the controller adapts to them: neither needs the other to name them.
+//! [`Parameters`] holds any value type: the scalar `S` (`f64` by default, `f32`
+//! onboard) or an [`Estimate`].
 
-use crate::Vehicle;
+use crate::{Real, Vehicle};
 
 /// Number of parameters, including `max_thrust_over_izz`.
 pub const PARAMETER_COUNT: usize = 8;
@@ -50,18 +52,22 @@ pub struct Parameters<T = f64> {
     pub max_thrust_over_izz: T,
 }
 
-impl Parameters {
+impl<S: Real> Parameters<S> {
     /// The parameters a vehicle description implies with its cart at
     /// `cart_angle` (rad): mean rotor `max_thrust`, `max_torque` and
     /// `time_constant` over the total mass, the diagonal of the inertia about
     /// the combined centre of mass, and that centre's x and y.
     #[must_use]
-    pub fn from_vehicle(vehicle: &Vehicle, cart_angle: f64) -> Self {
+    pub fn from_vehicle(vehicle: &Vehicle<S>, cart_angle: S) -> Self {
         let rotors = vehicle.rotors();
-        let n = rotors.len() as f64;
-        let thrust = rotors.iter().map(|r| r.max_thrust).sum::<f64>() / n;
-        let torque = rotors.iter().map(|r| r.max_torque).sum::<f64>() / n;
-        let tau = rotors.iter().map(|r| r.time_constant).sum::<f64>() / n;
+        let n = S::lit(rotors.len() as f64);
+        // Summed from -0, as `Iterator::sum` sums floats.
+        let mean = |value: fn(&crate::vehicle::Rotor<S>) -> S| {
+            rotors.iter().map(value).fold(-S::zero(), |a, b| a + b) / n
+        };
+        let thrust = mean(|r| r.max_thrust);
+        let torque = mean(|r| r.max_torque);
+        let tau = mean(|r| r.time_constant);
         let mp = vehicle.mass_properties(cart_angle);
         Self {
             max_thrust_over_mass: thrust / mp.mass,

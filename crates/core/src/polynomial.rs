@@ -4,7 +4,8 @@
 //! One evaluator for the whole project: the planner's
 //! `Trajectory::derivatives` and the onboard [`Reference`](crate::reference::Reference)
 //! both call [`evaluate_derivatives`], so a trajectory evaluated on the flight
-//! controller gives the companion computer's numbers bit for bit.
+//! controller gives the companion computer's numbers bit for bit (in `f64`; the
+//! functions are generic over the scalar `S`, and run in `f32` onboard).
 //!
 //! ```
 //! use quadcart_core::polynomial::{evaluate, evaluate_derivatives};
@@ -17,6 +18,8 @@
 //! assert_eq!(evaluate(&c, 2.0, 1), 34.0);
 //! ```
 
+use crate::Real;
+
 /// Highest polynomial degree the planner plans and [`evaluate_derivatives`]
 /// handles with one pass of synthetic division (higher degrees fall back to
 /// [`evaluate`] per order).
@@ -25,24 +28,24 @@ pub const MAX_DEGREE: usize = 15;
 /// The falling factorial `j (j−1) … (j−r+1) = j! / (j−r)!`, 0 when `r > j`.
 #[inline]
 #[must_use]
-pub fn falling(j: usize, r: usize) -> f64 {
+pub fn falling<S: Real>(j: usize, r: usize) -> S {
     if r > j {
-        return 0.0;
+        return S::zero();
     }
-    ((j - r + 1)..=j).fold(1.0, |acc, f| acc * f as f64)
+    ((j - r + 1)..=j).fold(S::one(), |acc, f| acc * S::lit(f as f64))
 }
 
 /// The `r`-th derivative of `Σ c_j x^j` at `x` (Horner).
 #[inline]
 #[must_use]
-pub fn evaluate(coefficients: &[f64], x: f64, r: usize) -> f64 {
+pub fn evaluate<S: Real>(coefficients: &[S], x: S, r: usize) -> S {
     let n = coefficients.len();
     if r >= n {
-        return 0.0;
+        return S::zero();
     }
-    let mut acc = 0.0;
+    let mut acc = S::zero();
     for j in (r..n).rev() {
-        acc = acc * x + coefficients[j] * falling(j, r);
+        acc = acc * x + coefficients[j] * falling::<S>(j, r);
     }
     acc
 }
@@ -51,9 +54,9 @@ pub fn evaluate(coefficients: &[f64], x: f64, r: usize) -> f64 {
 /// (repeated synthetic division: pass `r` leaves the `r`-th Taylor coefficient
 /// at `x`, which times `r!` is the derivative); orders above the degree are 0.
 #[inline]
-pub fn evaluate_derivatives(coefficients: &[f64], x: f64, out: &mut [f64]) {
+pub fn evaluate_derivatives<S: Real>(coefficients: &[S], x: S, out: &mut [S]) {
     let n = coefficients.len();
-    let mut b = [0.0; MAX_DEGREE + 1];
+    let mut b = [S::zero(); MAX_DEGREE + 1];
     if n > b.len() {
         for (r, o) in out.iter_mut().enumerate() {
             *o = evaluate(coefficients, x, r);
@@ -61,17 +64,17 @@ pub fn evaluate_derivatives(coefficients: &[f64], x: f64, out: &mut [f64]) {
         return;
     }
     b[..n].copy_from_slice(coefficients);
-    let mut factorial = 1.0;
+    let mut factorial = S::one();
     for (r, o) in out.iter_mut().enumerate() {
         if r >= n {
-            *o = 0.0;
+            *o = S::zero();
             continue;
         }
         for j in (r..n - 1).rev() {
             b[j] += x * b[j + 1];
         }
         if r > 0 {
-            factorial *= r as f64;
+            factorial *= S::lit(r as f64);
         }
         *o = b[r] * factorial;
     }

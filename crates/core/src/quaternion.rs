@@ -4,8 +4,10 @@
 //! `[q0, q1, q2, q3]`, (2.1)), and multiplied with the Hamilton product (`i j = k`).
 //! A unit quaternion `q` is the attitude of the body: it maps body-frame vectors to
 //! the world frame (z up), `v_world = q ⊗ [0, v_body] ⊗ q*`. Angles are radians.
-//! The type is a plain `Copy` struct built on nalgebra's fixed-size vectors, and all
-//! float functions go through [`crate::math`], so it works without `std`.
+//! The type is a plain `Copy` struct built on nalgebra's fixed-size vectors,
+//! generic over the scalar `S` ([`Real`]: `f64` by default, `f32` onboard), and
+//! its float functions are `S`'s own (std on the host, `libm` without it), so it
+//! works without `std`.
 //!
 //! It covers the products and their matrices (2.2)-(2.4), norm, conjugate and
 //! inverse (2.5)-(2.7), the rate kinematics (2.8)-(2.9), rotation of vectors and
@@ -59,17 +61,17 @@
 //! assert!((q.rotation_matrix() * Vector3::x() - v_world).norm() < 1e-15);
 //! ```
 
-use core::f64::consts::{FRAC_PI_2, PI};
 use core::ops::{Add, Mul, Neg, Sub};
 
 use nalgebra::{Matrix3, Matrix4, Vector3, Vector4};
 
-use crate::CoreError;
-use crate::math::{atan2, cos, exp, ln, sin, sqrt, wrap_angle};
+use crate::math::wrap_angle;
+use crate::{CoreError, Real};
 
 /// [`Quaternion::to_euler_zyx`] treats the attitude as gimbal locked when
 /// `|cos b ∓ sin b| <= ratio · |cos b ± sin b|` (`b` half the pitch), i.e. when
-/// `tan(π/4 - |pitch|/2) <= ratio`, `|pitch|` within `2e-10` rad of `π/2`.
+/// `tan(π/4 - |pitch|/2) <= ratio`, `|pitch|` within `2e-10` rad of `π/2` (in
+/// `f32` the ratio is [`Real::tolerance`]'s `7.6e-6`, `1.5e-5` rad).
 const GIMBAL_LOCK_RATIO: f64 = 1e-10;
 
 /// Below this argument the series of `sin(x)/x` is used (its error is below `x⁶/5040`).
@@ -79,12 +81,16 @@ const SINC_SERIES_BELOW: f64 = 1e-4;
 const ATAN_SERIES_BELOW: f64 = 1e-6;
 
 /// Above this `|q|²` (and below infinity) no square of a component has lost digits to
-/// underflow: a square rounded as a subnormal is off by at most `2⁻¹⁰⁷⁵`, which is
-/// below `2⁻¹⁰⁵ |q|²`. Outside `[SQUARES_EXACT_ABOVE, ∞)` the norm and everything
-/// divided by it are computed on a copy rescaled by a power of two (see
-/// [`Quaternion::well_scaled`]), which is exact, so they agree with the direct
-/// formula wherever that one does not over- or underflow.
-const SQUARES_EXACT_ABOVE: f64 = f64::MIN_POSITIVE / f64::EPSILON;
+/// underflow: in `f64` a square rounded as a subnormal is off by at most `2⁻¹⁰⁷⁵`,
+/// which is below `2⁻¹⁰⁵ |q|²` (in `f32`, `2⁻¹⁵⁰` below `2⁻⁴⁸ |q|²`). Outside
+/// `[squares_exact_above(), ∞)` the norm and everything divided by it are computed
+/// on a copy rescaled by a power of two (see [`Quaternion::well_scaled`]), which is
+/// exact, so they agree with the direct formula wherever that one does not over- or
+/// underflow.
+#[inline]
+fn squares_exact_above<S: Real>() -> S {
+    S::MIN_POSITIVE / S::EPS
+}
 
 /// A quaternion `w + x i + y j + z k`, scalar first, Hamilton product.
 ///
@@ -93,34 +99,53 @@ const SQUARES_EXACT_ABOVE: f64 = f64::MIN_POSITIVE / f64::EPSILON;
 /// Methods that treat `self` as a rotation say so and assume `|q| = 1` (they do not
 /// normalise); the algebra (products, norm, inverse, `exp`, `log`) works for any
 /// quaternion.
+///
+/// The components are of type `S` (`f64` by default, `f32` onboard).
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Quaternion {
+pub struct Quaternion<S = f64> {
     /// Scalar part (the thesis' `q0`).
-    pub w: f64,
+    pub w: S,
     /// Coefficient of `i` (the thesis' `q1`).
-    pub x: f64,
+    pub x: S,
     /// Coefficient of `j` (the thesis' `q2`).
-    pub y: f64,
+    pub y: S,
     /// Coefficient of `k` (the thesis' `q3`).
-    pub z: f64,
+    pub z: S,
 }
 
-impl Default for Quaternion {
-    /// The identity rotation, [`Quaternion::IDENTITY`].
+impl<S: Real> Default for Quaternion<S> {
+    /// The identity rotation, [`Quaternion::identity`].
     fn default() -> Self {
-        Self::IDENTITY
+        Self::identity()
     }
 }
 
 impl Quaternion {
-    /// The identity `[1, 0, 0, 0]`: no rotation, body axes aligned with the world's.
+    /// The identity `[1, 0, 0, 0]` in `f64`: no rotation, body axes aligned with
+    /// the world's ([`Quaternion::identity`] for any `S`).
     pub const IDENTITY: Self = Self::new(1.0, 0.0, 0.0, 0.0);
+}
 
+impl<S: Real> Quaternion<S> {
     /// Builds `w + x i + y j + z k` (scalar first, as everywhere in this crate).
     #[inline]
     #[must_use]
-    pub const fn new(w: f64, x: f64, y: f64, z: f64) -> Self {
+    pub const fn new(w: S, x: S, y: S, z: S) -> Self {
         Self { w, x, y, z }
+    }
+
+    /// The identity `[1, 0, 0, 0]`: no rotation, body axes aligned with the world's.
+    #[inline]
+    #[must_use]
+    pub fn identity() -> Self {
+        Self::new(S::one(), S::zero(), S::zero(), S::zero())
+    }
+
+    /// The same quaternion in another scalar type (rounded to `f32`, exact to `f64`).
+    #[inline]
+    #[must_use]
+    pub fn cast<T: Real>(&self) -> Quaternion<T> {
+        Quaternion::new(self.w.cast(), self.x.cast(), self.y.cast(), self.z.cast())
     }
 
     /// Builds a quaternion from a vector `[w, x, y, z]` (scalar first, (2.1)).
@@ -128,35 +153,35 @@ impl Quaternion {
     /// Note that nalgebra's `Quaternion::coords` is ordered `[x, y, z, w]`; this is not.
     #[inline]
     #[must_use]
-    pub fn from_vector(v: &Vector4<f64>) -> Self {
+    pub fn from_vector(v: &Vector4<S>) -> Self {
         Self::new(v[0], v[1], v[2], v[3])
     }
 
     /// The components as a vector `[w, x, y, z]` (scalar first, (2.1)).
     #[inline]
     #[must_use]
-    pub fn to_vector(&self) -> Vector4<f64> {
+    pub fn to_vector(&self) -> Vector4<S> {
         Vector4::new(self.w, self.x, self.y, self.z)
     }
 
     /// The pure quaternion `[0, v]` that embeds a 3-vector, as in (2.8)-(2.11).
     #[inline]
     #[must_use]
-    pub fn pure(v: &Vector3<f64>) -> Self {
-        Self::new(0.0, v.x, v.y, v.z)
+    pub fn pure(v: &Vector3<S>) -> Self {
+        Self::new(S::zero(), v.x, v.y, v.z)
     }
 
     /// The scalar part `w` (`q0`).
     #[inline]
     #[must_use]
-    pub fn scalar(&self) -> f64 {
+    pub fn scalar(&self) -> S {
         self.w
     }
 
     /// The vector part `[x, y, z]` (`q1..q3`).
     #[inline]
     #[must_use]
-    pub fn vector(&self) -> Vector3<f64> {
+    pub fn vector(&self) -> Vector3<S> {
         Vector3::new(self.x, self.y, self.z)
     }
 
@@ -199,7 +224,7 @@ impl Quaternion {
             (Some((p, ep)), Some((q, eq))) => {
                 // Beyond these bounds the rescaled product, of components at most 4,
                 // overflows or underflows to zero anyway.
-                let e = (ep + eq).clamp(-2044, 2046);
+                let e = (ep + eq).clamp(2 * S::MIN_EXPONENT, 2 * S::MAX_EXPONENT);
                 hamilton(&p, &q).map(|c| times_pow2(c, e))
             }
             // A non-finite factor: the direct result is the IEEE answer.
@@ -216,7 +241,7 @@ impl Quaternion {
 
     /// Every component mapped by `f`.
     #[inline]
-    fn map(&self, f: impl Fn(f64) -> f64) -> Self {
+    fn map(&self, f: impl Fn(S) -> S) -> Self {
         Self::new(f(self.w), f(self.x), f(self.y), f(self.z))
     }
 
@@ -233,10 +258,10 @@ impl Quaternion {
             .max(self.x.abs())
             .max(self.y.abs())
             .max(self.z.abs());
-        if m == 0.0 {
+        if m == S::zero() {
             return None;
         }
-        let e = exponent(m);
+        let e = m.exponent();
         Some((self.map(|c| times_pow2(c, -e)), e))
     }
 
@@ -245,7 +270,7 @@ impl Quaternion {
     /// `[1, 2)`, with the binary exponent `e` it was divided by (`self = 2ᵉ q`).
     fn well_scaled(&self) -> (Self, i32) {
         let n2 = self.norm_squared();
-        if n2.is_finite() && n2 >= SQUARES_EXACT_ABOVE {
+        if n2.is_finite() && n2 >= squares_exact_above() {
             return (*self, 0);
         }
         self.split_exponent().unwrap_or((*self, 0))
@@ -254,7 +279,7 @@ impl Quaternion {
     /// The left-multiplication matrix `Q(p)` of (2.3), with `p = self`:
     /// `(p ⊗ q).to_vector() == Q(p) * q.to_vector()`.
     #[must_use]
-    pub fn left_matrix(&self) -> Matrix4<f64> {
+    pub fn left_matrix(&self) -> Matrix4<S> {
         let Self { w, x, y, z } = *self;
         #[rustfmt::skip]
         let m = Matrix4::new(
@@ -269,7 +294,7 @@ impl Quaternion {
     /// The right-multiplication matrix `Q̄(q)` of (2.4), with `q = self`:
     /// `(p ⊗ q).to_vector() == Q̄(q) * p.to_vector()`.
     #[must_use]
-    pub fn right_matrix(&self) -> Matrix4<f64> {
+    pub fn right_matrix(&self) -> Matrix4<S> {
         let Self { w, x, y, z } = *self;
         #[rustfmt::skip]
         let m = Matrix4::new(
@@ -295,9 +320,9 @@ impl Quaternion {
     /// `√2 · 1e300` and `|[1e-300, 0, 0, 0]|` is `1e-300`.
     #[inline]
     #[must_use]
-    pub fn norm(&self) -> f64 {
+    pub fn norm(&self) -> S {
         let (q, e) = self.well_scaled();
-        times_pow2(sqrt(q.norm_squared()), e)
+        times_pow2(q.norm_squared().sqrt(), e)
     }
 
     /// The squared norm `w² + x² + y² + z²`, computed directly: it overflows for
@@ -305,7 +330,7 @@ impl Quaternion {
     /// functions that divide by it rescale first).
     #[inline]
     #[must_use]
-    pub fn norm_squared(&self) -> f64 {
+    pub fn norm_squared(&self) -> S {
         self.dot(self)
     }
 
@@ -328,7 +353,7 @@ impl Quaternion {
         // self = 2ᵉ q, so self⁻¹ = 2⁻ᵉ q* / |q|².
         let (q, e) = self.well_scaled();
         let n2 = q.norm_squared();
-        if n2 <= 0.0 {
+        if n2 <= S::zero() {
             return Err(CoreError::ZeroQuaternion);
         }
         let c = q.conjugate();
@@ -352,17 +377,17 @@ impl Quaternion {
     /// ```
     pub fn normalize(&self) -> Result<Self, CoreError> {
         let (q, _) = self.well_scaled();
-        let n = sqrt(q.norm_squared());
-        if n <= 0.0 {
+        let n = q.norm_squared().sqrt();
+        if n <= S::zero() {
             return Err(CoreError::ZeroQuaternion);
         }
-        Ok(q.scale(1.0 / n))
+        Ok(q.scale(S::one() / n))
     }
 
     /// Every component multiplied by `s`. Also available as `q * s` and `s * q`.
     #[inline]
     #[must_use]
-    pub fn scale(&self, s: f64) -> Self {
+    pub fn scale(&self, s: S) -> Self {
         Self::new(self.w * s, self.x * s, self.y * s, self.z * s)
     }
 
@@ -377,7 +402,7 @@ impl Quaternion {
     /// is `±cos(θ/2)`, with `θ` the angle between the two rotations.
     #[inline]
     #[must_use]
-    pub fn dot(&self, o: &Self) -> f64 {
+    pub fn dot(&self, o: &Self) -> S {
         self.w * o.w + self.x * o.x + self.y * o.y + self.z * o.z
     }
 
@@ -388,9 +413,9 @@ impl Quaternion {
     /// instead of two full products). Assumes `|q| = 1`.
     #[inline]
     #[must_use]
-    pub fn rotate(&self, v: &Vector3<f64>) -> Vector3<f64> {
+    pub fn rotate(&self, v: &Vector3<S>) -> Vector3<S> {
         let u = self.vector();
-        let t = u.cross(v) * 2.0;
+        let t = u.cross(v) * S::lit(2.0);
         v + t * self.w + u.cross(&t)
     }
 
@@ -410,14 +435,14 @@ impl Quaternion {
     /// ```
     #[inline]
     #[must_use]
-    pub fn rotate_non_unit(&self, v: &Vector3<f64>) -> Vector3<f64> {
+    pub fn rotate_non_unit(&self, v: &Vector3<S>) -> Vector3<S> {
         let (q, _) = self.well_scaled();
         let n2 = q.norm_squared();
-        if n2.is_nan() || n2 <= 0.0 {
+        if n2.is_nan() || n2 <= S::zero() {
             return *v;
         }
         let u = q.vector();
-        let t = u.cross(v) * (2.0 / n2);
+        let t = u.cross(v) * (S::lit(2.0) / n2);
         v + t * q.w + u.cross(&t)
     }
 
@@ -425,7 +450,7 @@ impl Quaternion {
     /// `R(q)ᵀ v`. Assumes `|q| = 1`.
     #[inline]
     #[must_use]
-    pub fn inverse_rotate(&self, v: &Vector3<f64>) -> Vector3<f64> {
+    pub fn inverse_rotate(&self, v: &Vector3<S>) -> Vector3<S> {
         self.conjugate().rotate(v)
     }
 
@@ -436,20 +461,21 @@ impl Quaternion {
     /// other quaternion call [`Quaternion::normalize`] first, which neither overflows
     /// nor underflows.
     #[must_use]
-    pub fn rotation_matrix(&self) -> Matrix3<f64> {
+    pub fn rotation_matrix(&self) -> Matrix3<S> {
         let Self { w, x, y, z } = *self;
         let (ww, xx, yy, zz) = (w * w, x * x, y * y, z * z);
         let (xy, xz, yz) = (x * y, x * z, y * z);
         let (wx, wy, wz) = (w * x, w * y, w * z);
+        let two = S::lit(2.0);
         Matrix3::new(
             ww + xx - yy - zz,
-            2.0 * (xy - wz),
-            2.0 * (xz + wy),
-            2.0 * (xy + wz),
+            two * (xy - wz),
+            two * (xz + wy),
+            two * (xy + wz),
             ww - xx + yy - zz,
-            2.0 * (yz - wx),
-            2.0 * (xz - wy),
-            2.0 * (yz + wx),
+            two * (yz - wx),
+            two * (xz - wy),
+            two * (yz + wx),
             ww - xx - yy + zz,
         )
     }
@@ -457,7 +483,7 @@ impl Quaternion {
     /// The world-to-body matrix `R(q)ᵀ`, `v_body = R(q)ᵀ v_world`: this is the matrix
     /// printed in (2.14) and used in (2.15). Assumes `|q| = 1`.
     #[must_use]
-    pub fn world_to_body_matrix(&self) -> Matrix3<f64> {
+    pub fn world_to_body_matrix(&self) -> Matrix3<S> {
         self.rotation_matrix().transpose()
     }
 
@@ -471,49 +497,50 @@ impl Quaternion {
     /// rotation (`mᵀ m = 1`, `det m = 1`); for other matrices the result is a unit
     /// quaternion with no particular meaning.
     #[must_use]
-    pub fn from_rotation_matrix(m: &Matrix3<f64>) -> Self {
+    pub fn from_rotation_matrix(m: &Matrix3<S>) -> Self {
         let (m00, m11, m22) = (m[(0, 0)], m[(1, 1)], m[(2, 2)]);
         let trace = m00 + m11 + m22;
+        let (half, one, two) = (S::lit(0.5), S::one(), S::lit(2.0));
         // 4w² = 1 + tr, 4x² = 1 + 2 m00 - tr, ...; these four sum to 4, so the
         // largest is at least 1 and its square root at least 1.
         let q = if trace >= m00 && trace >= m11 && trace >= m22 {
-            let s = sqrt(1.0 + trace);
-            let f = 0.5 / s;
+            let s = (one + trace).sqrt();
+            let f = half / s;
             Self::new(
-                0.5 * s,
+                half * s,
                 (m[(2, 1)] - m[(1, 2)]) * f,
                 (m[(0, 2)] - m[(2, 0)]) * f,
                 (m[(1, 0)] - m[(0, 1)]) * f,
             )
         } else if m00 >= m11 && m00 >= m22 {
-            let s = sqrt(1.0 + 2.0 * m00 - trace);
-            let f = 0.5 / s;
+            let s = (one + two * m00 - trace).sqrt();
+            let f = half / s;
             Self::new(
                 (m[(2, 1)] - m[(1, 2)]) * f,
-                0.5 * s,
+                half * s,
                 (m[(1, 0)] + m[(0, 1)]) * f,
                 (m[(0, 2)] + m[(2, 0)]) * f,
             )
         } else if m11 >= m22 {
-            let s = sqrt(1.0 + 2.0 * m11 - trace);
-            let f = 0.5 / s;
+            let s = (one + two * m11 - trace).sqrt();
+            let f = half / s;
             Self::new(
                 (m[(0, 2)] - m[(2, 0)]) * f,
                 (m[(1, 0)] + m[(0, 1)]) * f,
-                0.5 * s,
+                half * s,
                 (m[(2, 1)] + m[(1, 2)]) * f,
             )
         } else {
-            let s = sqrt(1.0 + 2.0 * m22 - trace);
-            let f = 0.5 / s;
+            let s = (one + two * m22 - trace).sqrt();
+            let f = half / s;
             Self::new(
                 (m[(1, 0)] - m[(0, 1)]) * f,
                 (m[(0, 2)] + m[(2, 0)]) * f,
                 (m[(2, 1)] + m[(1, 2)]) * f,
-                0.5 * s,
+                half * s,
             )
         };
-        let q = if q.w < 0.0 { -q } else { q };
+        let q = if q.w < S::zero() { -q } else { q };
         // The chosen component is at least 1/2, so the norm is not zero (NaN input
         // propagates as NaN).
         let n = q.norm();
@@ -525,8 +552,8 @@ impl Quaternion {
     /// world-frame case; see the module docs).
     #[inline]
     #[must_use]
-    pub fn derivative_from_body_rate(&self, omega_body: &Vector3<f64>) -> Self {
-        self.multiply(&Self::pure(omega_body)).scale(0.5)
+    pub fn derivative_from_body_rate(&self, omega_body: &Vector3<S>) -> Self {
+        self.multiply(&Self::pure(omega_body)).scale(S::lit(0.5))
     }
 
     /// The quaternion rate `q̇ = ½ [0, ω_world] ⊗ q = ½ Q̄(q) [0, ω_world]` for the
@@ -534,8 +561,8 @@ impl Quaternion {
     /// the body-frame case; see the module docs).
     #[inline]
     #[must_use]
-    pub fn derivative_from_world_rate(&self, omega_world: &Vector3<f64>) -> Self {
-        Self::pure(omega_world).multiply(self).scale(0.5)
+    pub fn derivative_from_world_rate(&self, omega_world: &Vector3<S>) -> Self {
+        Self::pure(omega_world).multiply(self).scale(S::lit(0.5))
     }
 
     /// The body-frame angular velocity `ω_body = 2 vec(q* ⊗ q̇)` from a quaternion rate,
@@ -543,8 +570,8 @@ impl Quaternion {
     /// the component of `q̇` along `q` (a change of norm) is ignored.
     #[inline]
     #[must_use]
-    pub fn body_rate_from_derivative(&self, q_dot: &Self) -> Vector3<f64> {
-        self.conjugate().multiply(q_dot).vector() * 2.0
+    pub fn body_rate_from_derivative(&self, q_dot: &Self) -> Vector3<S> {
+        self.conjugate().multiply(q_dot).vector() * S::lit(2.0)
     }
 
     /// The world-frame angular velocity `ω_world = 2 vec(q̇ ⊗ q*)` from a quaternion
@@ -552,8 +579,8 @@ impl Quaternion {
     /// `|q| = 1`. Equals `R(q) ω_body`.
     #[inline]
     #[must_use]
-    pub fn world_rate_from_derivative(&self, q_dot: &Self) -> Vector3<f64> {
-        q_dot.multiply(&self.conjugate()).vector() * 2.0
+    pub fn world_rate_from_derivative(&self, q_dot: &Self) -> Vector3<S> {
+        q_dot.multiply(&self.conjugate()).vector() * S::lit(2.0)
     }
 
     /// The attitude of ZYX (yaw-pitch-roll) Euler angles, (2.18):
@@ -568,10 +595,11 @@ impl Quaternion {
     /// assert!((rpy - nalgebra::Vector3::new(0.1, -0.2, 3.0)).norm() < 1e-14);
     /// ```
     #[must_use]
-    pub fn from_euler_zyx(roll: f64, pitch: f64, yaw: f64) -> Self {
-        let (sr, cr) = (sin(0.5 * roll), cos(0.5 * roll));
-        let (sp, cp) = (sin(0.5 * pitch), cos(0.5 * pitch));
-        let (sy, cy) = (sin(0.5 * yaw), cos(0.5 * yaw));
+    pub fn from_euler_zyx(roll: S, pitch: S, yaw: S) -> Self {
+        let half = S::lit(0.5);
+        let (sr, cr) = ((half * roll).sin(), (half * roll).cos());
+        let (sp, cp) = ((half * pitch).sin(), (half * pitch).cos());
+        let (sy, cy) = ((half * yaw).sin(), (half * yaw).cos());
         Self::new(
             cr * cp * cy + sr * sp * sy,
             sr * cp * cy - cr * sp * sy,
@@ -607,23 +635,24 @@ impl Quaternion {
     /// assert!(q.angle_to(&Quaternion::from_euler_zyx(rpy.x, rpy.y, rpy.z)) < 1e-12);
     /// ```
     #[must_use]
-    pub fn to_euler_zyx(&self) -> Vector3<f64> {
+    pub fn to_euler_zyx(&self) -> Vector3<S> {
         let Self { w, x, y, z } = *self;
         let (plus_cos, plus_sin) = (w + y, z - x);
         let (minus_cos, minus_sin) = (w - y, z + x);
         // |q| |cos b + sin b| and |q| |cos b - sin b|.
-        let r_plus = sqrt(plus_cos * plus_cos + plus_sin * plus_sin);
-        let r_minus = sqrt(minus_cos * minus_cos + minus_sin * minus_sin);
+        let r_plus = (plus_cos * plus_cos + plus_sin * plus_sin).sqrt();
+        let r_minus = (minus_cos * minus_cos + minus_sin * minus_sin).sqrt();
         // c - a and c + a, each up to a multiple of π (the sign of q).
-        let half_diff = atan2(plus_sin, plus_cos);
-        let half_sum = atan2(minus_sin, minus_cos);
-        if r_minus <= GIMBAL_LOCK_RATIO * r_plus {
-            Vector3::new(0.0, FRAC_PI_2, wrap_angle(2.0 * half_diff))
-        } else if r_plus <= GIMBAL_LOCK_RATIO * r_minus {
-            Vector3::new(0.0, -FRAC_PI_2, wrap_angle(2.0 * half_sum))
+        let half_diff = plus_sin.atan2(plus_cos);
+        let half_sum = minus_sin.atan2(minus_cos);
+        let (ratio, two) = (S::tolerance(GIMBAL_LOCK_RATIO), S::lit(2.0));
+        if r_minus <= ratio * r_plus {
+            Vector3::new(S::zero(), S::frac_pi_2(), wrap_angle(two * half_diff))
+        } else if r_plus <= ratio * r_minus {
+            Vector3::new(S::zero(), -S::frac_pi_2(), wrap_angle(two * half_sum))
         } else {
             // |q|² sin(pitch) = 2 (w y - x z), |q|² cos(pitch) = r_plus r_minus.
-            let pitch = atan2(2.0 * (w * y - x * z), r_plus * r_minus);
+            let pitch = (two * (w * y - x * z)).atan2(r_plus * r_minus);
             Vector3::new(
                 wrap_angle(half_sum - half_diff),
                 pitch,
@@ -637,14 +666,15 @@ impl Quaternion {
     ///
     /// # Errors
     /// [`CoreError::ZeroQuaternion`] if `axis` is the zero vector.
-    pub fn from_axis_angle(axis: &Vector3<f64>, angle: f64) -> Result<Self, CoreError> {
-        let n = sqrt(axis.dot(axis));
-        if n <= 0.0 {
+    pub fn from_axis_angle(axis: &Vector3<S>, angle: S) -> Result<Self, CoreError> {
+        let n = axis.dot(axis).sqrt();
+        if n <= S::zero() {
             return Err(CoreError::ZeroQuaternion);
         }
-        let s = sin(0.5 * angle) / n;
+        let half = S::lit(0.5);
+        let s = (half * angle).sin() / n;
         Ok(Self::new(
-            cos(0.5 * angle),
+            (half * angle).cos(),
             axis.x * s,
             axis.y * s,
             axis.z * s,
@@ -658,10 +688,10 @@ impl Quaternion {
     #[must_use]
     pub fn exp(&self) -> Self {
         let v = self.vector();
-        let angle = sqrt(v.dot(&v));
-        let e = exp(self.w);
+        let angle = v.dot(&v).sqrt();
+        let e = self.w.exp();
         let s = e * sinc(angle);
-        Self::new(e * cos(angle), v.x * s, v.y * s, v.z * s)
+        Self::new(e * angle.cos(), v.x * s, v.y * s, v.z * s)
     }
 
     /// The quaternion logarithm, principal branch:
@@ -675,14 +705,14 @@ impl Quaternion {
     #[must_use]
     pub fn log(&self) -> Self {
         let v = self.vector();
-        let vn = sqrt(v.dot(&v));
-        let scalar = ln(self.norm());
-        let f = if self.w >= 0.0 {
+        let vn = v.dot(&v).sqrt();
+        let scalar = self.norm().ln();
+        let f = if self.w >= S::zero() {
             atan2_over(vn, self.w)
-        } else if vn > 0.0 {
-            atan2(vn, self.w) / vn
+        } else if vn > S::zero() {
+            vn.atan2(self.w) / vn
         } else {
-            return Self::new(scalar, PI, 0.0, 0.0);
+            return Self::new(scalar, S::pi(), S::zero(), S::zero());
         };
         Self::new(scalar, v.x * f, v.y * f, v.z * f)
     }
@@ -699,11 +729,11 @@ impl Quaternion {
     /// assert!((q.to_rotation_vector() - theta).norm() < 1e-24);
     /// ```
     #[must_use]
-    pub fn from_rotation_vector(theta: &Vector3<f64>) -> Self {
-        let half = 0.5 * sqrt(theta.dot(theta));
+    pub fn from_rotation_vector(theta: &Vector3<S>) -> Self {
+        let half = S::lit(0.5) * theta.dot(theta).sqrt();
         // sin(|θ|/2) / |θ| = ½ sinc(|θ|/2).
-        let s = 0.5 * sinc(half);
-        Self::new(cos(half), theta.x * s, theta.y * s, theta.z * s)
+        let s = S::lit(0.5) * sinc(half);
+        Self::new(half.cos(), theta.x * s, theta.y * s, theta.z * s)
     }
 
     /// The logarithmic map: the rotation vector (axis times angle) of the attitude,
@@ -712,11 +742,11 @@ impl Quaternion {
     /// `acos`). The inverse of [`Quaternion::from_rotation_vector`] for `|θ| < π`.
     /// `q` need not be normalised; the zero quaternion gives the zero vector.
     #[must_use]
-    pub fn to_rotation_vector(&self) -> Vector3<f64> {
-        let q = if self.w < 0.0 { -*self } else { *self };
+    pub fn to_rotation_vector(&self) -> Vector3<S> {
+        let q = if self.w < S::zero() { -*self } else { *self };
         let v = q.vector();
-        let vn = sqrt(v.dot(&v));
-        v * (2.0 * atan2_over(vn, q.w))
+        let vn = v.dot(&v).sqrt();
+        v * (S::lit(2.0) * atan2_over(vn, q.w))
     }
 
     /// Propagates the attitude over `dt` at the constant body rate `ω_body`:
@@ -733,7 +763,7 @@ impl Quaternion {
     /// assert!((q.rotate(&Vector3::x()) + Vector3::x()).norm() < 1e-15);
     /// ```
     #[must_use]
-    pub fn integrate_body_rate(&self, omega_body: &Vector3<f64>, dt: f64) -> Self {
+    pub fn integrate_body_rate(&self, omega_body: &Vector3<S>, dt: S) -> Self {
         self.multiply(&Self::from_rotation_vector(&(omega_body * dt)))
     }
 
@@ -742,16 +772,16 @@ impl Quaternion {
     /// `atan2`, so accurate for small angles. Assumes unit quaternions (else it is the
     /// angle between `self/|self|` and `other/|other|`).
     #[must_use]
-    pub fn angle_to(&self, other: &Self) -> f64 {
+    pub fn angle_to(&self, other: &Self) -> S {
         let d = self.conjugate().multiply(other);
         let v = d.vector();
-        2.0 * atan2(sqrt(v.dot(&v)), d.w.abs())
+        S::lit(2.0) * v.dot(&v).sqrt().atan2(d.w.abs())
     }
 }
 
 /// The Hamilton product of (2.2), computed directly.
 #[inline]
-fn hamilton(p: &Quaternion, q: &Quaternion) -> Quaternion {
+fn hamilton<S: Real>(p: &Quaternion<S>, q: &Quaternion<S>) -> Quaternion<S> {
     Quaternion::new(
         p.w * q.w - p.x * q.x - p.y * q.y - p.z * q.z,
         p.w * q.x + p.x * q.w + p.y * q.z - p.z * q.y,
@@ -760,56 +790,35 @@ fn hamilton(p: &Quaternion, q: &Quaternion) -> Quaternion {
     )
 }
 
-/// `2ᵏ` for `k` in `[-1022, 1023]`, the range of normal floats (exact).
+/// `x · 2ᵏ` for `k` in `[2 MIN_EXPONENT, 2 MAX_EXPONENT]` (`[-2044, 2046]` in
+/// `f64`), in two steps of at most `2^MAX_EXPONENT` each ([`Real::pow2`]), so exact
+/// unless the result itself overflows or underflows.
 #[inline]
-fn pow2(k: i32) -> f64 {
-    debug_assert!((-1022..=1023).contains(&k));
-    // The biased exponent `k + 1023` is in [1, 2046]; the mantissa is zero.
-    f64::from_bits(u64::from((k + 1023).unsigned_abs()) << 52)
-}
-
-/// `x · 2ᵏ` for `k` in `[-2044, 2046]`, in two steps of at most `2¹⁰²³` each, so
-/// exact unless the result itself overflows or underflows.
-#[inline]
-fn times_pow2(x: f64, k: i32) -> f64 {
+fn times_pow2<S: Real>(x: S, k: i32) -> S {
     let half = k / 2;
-    x * pow2(half) * pow2(k - half)
-}
-
-/// The binary exponent `e` of a finite non-zero `x`, `2ᵉ <= |x| < 2ᵉ⁺¹`, read from
-/// its bits (subnormals included), so it needs neither `std` nor `libm`.
-fn exponent(x: f64) -> i32 {
-    let bits = x.abs().to_bits();
-    // At most 0x7ff, and a highest set bit at most 51: both fit an i32.
-    let biased = i32::from(u16::try_from(bits >> 52).unwrap_or(0));
-    if biased == 0 {
-        let highest = 63 - i32::try_from(bits.leading_zeros()).unwrap_or(0);
-        highest - 1074
-    } else {
-        biased - 1023
-    }
+    x * S::pow2(half) * S::pow2(k - half)
 }
 
 /// `sin(x) / x`, with its Taylor series for small `|x|` (finite at 0).
-fn sinc(x: f64) -> f64 {
-    if x.abs() < SINC_SERIES_BELOW {
+fn sinc<S: Real>(x: S) -> S {
+    if x.abs() < S::lit(SINC_SERIES_BELOW) {
         let x2 = x * x;
-        1.0 - x2 / 6.0 * (1.0 - x2 / 20.0)
+        S::one() - x2 / S::lit(6.0) * (S::one() - x2 / S::lit(20.0))
     } else {
-        sin(x) / x
+        x.sin() / x
     }
 }
 
 /// `atan2(s, c) / s` for `s >= 0` and `c >= 0`, with the series of `atan(r)/r` when
 /// `s` is small against `c`; 0 when both are 0.
-fn atan2_over(s: f64, c: f64) -> f64 {
-    if s > ATAN_SERIES_BELOW * c {
-        atan2(s, c) / s
-    } else if c > 0.0 {
+fn atan2_over<S: Real>(s: S, c: S) -> S {
+    if s > S::lit(ATAN_SERIES_BELOW) * c {
+        s.atan2(c) / s
+    } else if c > S::zero() {
         let r = s / c;
-        (1.0 - r * r / 3.0) / c
+        (S::one() - r * r / S::lit(3.0)) / c
     } else {
-        0.0
+        S::zero()
     }
 }
 
@@ -822,49 +831,50 @@ fn atan2_over(s: f64, c: f64) -> f64 {
 /// assert_eq!(skew(&a) * b, a.cross(&b));
 /// ```
 #[must_use]
-pub fn skew(v: &Vector3<f64>) -> Matrix3<f64> {
+pub fn skew<S: Real>(v: &Vector3<S>) -> Matrix3<S> {
+    let o = S::zero();
     #[rustfmt::skip]
     let m = Matrix3::new(
-        0.0, -v.z, v.y,
-        v.z, 0.0, -v.x,
-        -v.y, v.x, 0.0,
+        o, -v.z, v.y,
+        v.z, o, -v.x,
+        -v.y, v.x, o,
     );
     m
 }
 
 /// Implements a binary operator for the four owned/borrowed operand combinations
-/// by calling `$f(&Quaternion, &Quaternion) -> Quaternion`.
+/// by calling `$f(&Quaternion<S>, &Quaternion<S>) -> Quaternion<S>`.
 macro_rules! binary_op {
     ($trait:ident, $method:ident, $f:path, $doc:literal) => {
-        impl $trait<Quaternion> for Quaternion {
-            type Output = Quaternion;
+        impl<S: Real> $trait<Quaternion<S>> for Quaternion<S> {
+            type Output = Quaternion<S>;
             #[doc = $doc]
             #[inline]
-            fn $method(self, rhs: Quaternion) -> Quaternion {
+            fn $method(self, rhs: Quaternion<S>) -> Quaternion<S> {
                 $f(&self, &rhs)
             }
         }
-        impl $trait<&Quaternion> for Quaternion {
-            type Output = Quaternion;
+        impl<S: Real> $trait<&Quaternion<S>> for Quaternion<S> {
+            type Output = Quaternion<S>;
             #[doc = $doc]
             #[inline]
-            fn $method(self, rhs: &Quaternion) -> Quaternion {
+            fn $method(self, rhs: &Quaternion<S>) -> Quaternion<S> {
                 $f(&self, rhs)
             }
         }
-        impl $trait<Quaternion> for &Quaternion {
-            type Output = Quaternion;
+        impl<S: Real> $trait<Quaternion<S>> for &Quaternion<S> {
+            type Output = Quaternion<S>;
             #[doc = $doc]
             #[inline]
-            fn $method(self, rhs: Quaternion) -> Quaternion {
+            fn $method(self, rhs: Quaternion<S>) -> Quaternion<S> {
                 $f(self, &rhs)
             }
         }
-        impl $trait<&Quaternion> for &Quaternion {
-            type Output = Quaternion;
+        impl<S: Real> $trait<&Quaternion<S>> for &Quaternion<S> {
+            type Output = Quaternion<S>;
             #[doc = $doc]
             #[inline]
-            fn $method(self, rhs: &Quaternion) -> Quaternion {
+            fn $method(self, rhs: &Quaternion<S>) -> Quaternion<S> {
                 $f(self, rhs)
             }
         }
@@ -873,7 +883,7 @@ macro_rules! binary_op {
 
 /// The component-wise difference `a - b`.
 #[inline]
-fn difference(a: &Quaternion, b: &Quaternion) -> Quaternion {
+fn difference<S: Real>(a: &Quaternion<S>, b: &Quaternion<S>) -> Quaternion<S> {
     Quaternion::new(a.w - b.w, a.x - b.x, a.y - b.y, a.z - b.z)
 }
 
@@ -891,53 +901,59 @@ binary_op!(
 );
 binary_op!(Sub, sub, difference, "The component-wise difference.");
 
-impl Mul<f64> for Quaternion {
-    type Output = Quaternion;
+impl<S: Real> Mul<S> for Quaternion<S> {
+    type Output = Quaternion<S>;
     /// Every component times `s`, [`Quaternion::scale`].
     #[inline]
-    fn mul(self, s: f64) -> Quaternion {
+    fn mul(self, s: S) -> Quaternion<S> {
         self.scale(s)
     }
 }
 
-impl Mul<Quaternion> for f64 {
-    type Output = Quaternion;
-    /// Every component times `self`, [`Quaternion::scale`].
-    #[inline]
-    fn mul(self, q: Quaternion) -> Quaternion {
-        q.scale(self)
-    }
+/// `s * q` for each scalar type (a foreign type on the left cannot be generic).
+macro_rules! scalar_times_quaternion {
+    ($($s:ty),*) => {$(
+        impl Mul<Quaternion<$s>> for $s {
+            type Output = Quaternion<$s>;
+            /// Every component times `self`, [`Quaternion::scale`].
+            #[inline]
+            fn mul(self, q: Quaternion<$s>) -> Quaternion<$s> {
+                q.scale(self)
+            }
+        }
+    )*};
 }
+scalar_times_quaternion!(f32, f64);
 
-impl Neg for Quaternion {
-    type Output = Quaternion;
+impl<S: Real> Neg for Quaternion<S> {
+    type Output = Quaternion<S>;
     /// Every component negated: the same rotation as `self`.
     #[inline]
-    fn neg(self) -> Quaternion {
+    fn neg(self) -> Quaternion<S> {
         Quaternion::new(-self.w, -self.x, -self.y, -self.z)
     }
 }
 
-impl Neg for &Quaternion {
-    type Output = Quaternion;
+impl<S: Real> Neg for &Quaternion<S> {
+    type Output = Quaternion<S>;
     /// Every component negated: the same rotation as `self`.
     #[inline]
-    fn neg(self) -> Quaternion {
+    fn neg(self) -> Quaternion<S> {
         -*self
     }
 }
 
-impl From<nalgebra::UnitQuaternion<f64>> for Quaternion {
+impl<S: Real> From<nalgebra::UnitQuaternion<S>> for Quaternion<S> {
     /// Converts from nalgebra, whose storage order is `[x, y, z, w]`; the rotation is
     /// the same (nalgebra is also Hamilton, and `transform_vector` is `q v q*`).
-    fn from(q: nalgebra::UnitQuaternion<f64>) -> Self {
+    fn from(q: nalgebra::UnitQuaternion<S>) -> Self {
         Self::new(q.w, q.i, q.j, q.k)
     }
 }
 
-impl From<Quaternion> for nalgebra::Quaternion<f64> {
+impl<S: Real> From<Quaternion<S>> for nalgebra::Quaternion<S> {
     /// Converts to nalgebra's quaternion (not renormalised).
-    fn from(q: Quaternion) -> Self {
+    fn from(q: Quaternion<S>) -> Self {
         nalgebra::Quaternion::new(q.w, q.x, q.y, q.z)
     }
 }

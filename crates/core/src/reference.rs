@@ -3,7 +3,7 @@
 //!
 //! A trajectory is planned on a companion computer (`quadcart-planner`'s
 //! `Trajectory`, which lives in `Vec`s) and uploaded to the flight controller,
-//! which has no heap. [`Reference<S, C>`] holds up to `S` segments of up to `C`
+//! which has no heap. [`Reference<N, S, C>`] holds up to `N` segments of up to `C`
 //! coefficients per axis (degree `C − 1`, by default [`MAX_DEGREE`] = 15, the
 //! planner's highest). Segment `i` covers `t ∈ [tᵢ, tᵢ + Tᵢ]` with
 //! `pᵢ(s) = Σ_j c[i][axis][j] sʲ` and `ψᵢ(s) = Σ_j y[i][j] sʲ` in local seconds
@@ -17,9 +17,14 @@
 //! for bit. Unlike the planner, it also clamps times beyond its rounding
 //! slack: a controller that runs past the end holds the final state.
 //!
-//! `size_of::<Reference<S, C>>()` is about `8 (4C + 2) S` bytes (8.4 kB for 16
-//! segments of degree 15); on a flight controller keep it in a `static`
-//! rather than on the stack.
+//! The numbers are of the scalar `S` (`f64` by default, `f32` onboard):
+//! [`Reference::cast`] turns the companion computer's `f64` reference into the
+//! `f32` one a flight controller evaluates (`Reference<16, f32>`).
+//!
+//! `size_of::<Reference<N, S, C>>()` is about `b (4C + 2) N` bytes, `b` the
+//! scalar's size (8.4 kB for 16 segments of degree 15 in `f64`, half that in
+//! `f32`); on a flight controller keep it in a `static` rather than on the
+//! stack.
 //!
 //! ```
 //! use quadcart_core::reference::Reference;
@@ -39,27 +44,29 @@
 
 use nalgebra::Vector3;
 
+use crate::Real;
 use crate::error::{CoreError, Field};
 use crate::flatness::FlatOutput;
 use crate::polynomial::{self, MAX_DEGREE};
 
-/// A piecewise-polynomial trajectory of position and yaw with room for `S`
-/// segments of `C` coefficients per axis (degree at most `C − 1`).
+/// A piecewise-polynomial trajectory of position and yaw with room for `N`
+/// segments of `C` coefficients per axis (degree at most `C − 1`), in the
+/// scalar `S` (`f64` by default).
 ///
 /// Every segment has the same position degree and the same yaw degree (or no
 /// yaw, which evaluates to 0 rad), as the planner's trajectories do.
 #[derive(Debug, Clone, PartialEq)]
-pub struct Reference<const S: usize, const C: usize = { MAX_DEGREE + 1 }> {
+pub struct Reference<const N: usize, S = f64, const C: usize = { MAX_DEGREE + 1 }> {
     /// Segment start times `tᵢ`, s; the first `len` are used.
-    starts: [f64; S],
+    starts: [S; N],
     /// Segment durations `Tᵢ`, s.
-    durations: [f64; S],
+    durations: [S; N],
     /// The end time `t_{m−1} + T_{m−1}`, s (0 when empty).
-    end: f64,
+    end: S,
     /// Position coefficients `[segment][axis][power]`, m/sʲ.
-    position: [[[f64; C]; 3]; S],
+    position: [[[S; C]; 3]; N],
     /// Yaw coefficients `[segment][power]`, rad/sʲ.
-    yaw: [[f64; C]; S],
+    yaw: [[S; C]; N],
     /// Segments in use.
     len: usize,
     /// Position coefficients per axis, `degree + 1`.
@@ -68,7 +75,7 @@ pub struct Reference<const S: usize, const C: usize = { MAX_DEGREE + 1 }> {
     yaw_coefficients: usize,
 }
 
-impl<const S: usize, const C: usize> Reference<S, C> {
+impl<const N: usize, S: Real, const C: usize> Reference<N, S, C> {
     /// An empty reference for position polynomials of degree `degree` and yaw
     /// polynomials of degree `yaw_degree` (`None`: no yaw track, yaw 0 rad).
     ///
@@ -92,11 +99,11 @@ impl<const S: usize, const C: usize> Reference<S, C> {
             None => 0,
         };
         Ok(Self {
-            starts: [0.0; S],
-            durations: [0.0; S],
-            end: 0.0,
-            position: [[[0.0; C]; 3]; S],
-            yaw: [[0.0; C]; S],
+            starts: [S::zero(); N],
+            durations: [S::zero(); N],
+            end: S::zero(),
+            position: [[[S::zero(); C]; 3]; N],
+            yaw: [[S::zero(); C]; N],
             len: 0,
             coefficients,
             yaw_coefficients,
@@ -110,22 +117,22 @@ impl<const S: usize, const C: usize> Reference<S, C> {
     /// summed as the planner sums them.
     ///
     /// # Errors
-    /// As [`Self::new`]; [`CoreError::TooManySegments`] for `m > S`;
+    /// As [`Self::new`]; [`CoreError::TooManySegments`] for `m > N`;
     /// [`CoreError::WrongLength`] when `position` or `yaw` does not hold `m`
     /// rows; then as [`Self::push`] for the first bad segment.
     pub fn from_parts(
         degree: usize,
         yaw_degree: Option<usize>,
-        durations: &[f64],
-        position: &[f64],
-        yaw: &[f64],
+        durations: &[S],
+        position: &[S],
+        yaw: &[S],
     ) -> Result<Self, CoreError> {
         let mut reference = Self::new(degree, yaw_degree)?;
         let m = durations.len();
-        if m > S {
+        if m > N {
             return Err(CoreError::TooManySegments {
                 segments: m,
-                capacity: S,
+                capacity: N,
             });
         }
         let (n, ny) = (reference.coefficients, reference.yaw_coefficients);
@@ -159,23 +166,18 @@ impl<const S: usize, const C: usize> Reference<S, C> {
     /// empty without yaw). On an error the reference is unchanged.
     ///
     /// # Errors
-    /// [`CoreError::TooManySegments`] when all `S` segments are in use;
+    /// [`CoreError::TooManySegments`] when all `N` segments are in use;
     /// [`CoreError::NonFinite`] or [`CoreError::NonPositive`] for the duration;
     /// [`CoreError::WrongLength`] or [`CoreError::NonFinite`] for the
     /// coefficients; [`CoreError::NonIncreasingTime`] when the duration is lost
     /// in rounding against the start time; [`CoreError::Overflow`] when the end
     /// time overflows.
-    pub fn push(
-        &mut self,
-        duration: f64,
-        position: [&[f64]; 3],
-        yaw: &[f64],
-    ) -> Result<(), CoreError> {
+    pub fn push(&mut self, duration: S, position: [&[S]; 3], yaw: &[S]) -> Result<(), CoreError> {
         let i = self.len;
-        if i >= S {
+        if i >= N {
             return Err(CoreError::TooManySegments {
                 segments: i + 1,
-                capacity: S,
+                capacity: N,
             });
         }
         let field = |path| Field::indexed(path, i);
@@ -184,13 +186,13 @@ impl<const S: usize, const C: usize> Reference<S, C> {
                 field: field("reference.segment.duration"),
             });
         }
-        if duration <= 0.0 {
+        if duration <= S::zero() {
             return Err(CoreError::NonPositive {
                 field: field("reference.segment.duration"),
-                value: duration,
+                value: duration.to_f64(),
             });
         }
-        let coefficients = |path, values: &[f64], expected: usize| {
+        let coefficients = |path, values: &[S], expected: usize| {
             if values.len() != expected {
                 Err(CoreError::WrongLength {
                     field: field(path),
@@ -218,8 +220,8 @@ impl<const S: usize, const C: usize> Reference<S, C> {
         if end <= start {
             return Err(CoreError::NonIncreasingTime {
                 segment: i,
-                start,
-                end,
+                start: start.to_f64(),
+                end: end.to_f64(),
             });
         }
         self.starts[i] = start;
@@ -236,13 +238,13 @@ impl<const S: usize, const C: usize> Reference<S, C> {
     /// Removes every segment (to upload another trajectory of the same degrees).
     pub fn clear(&mut self) {
         self.len = 0;
-        self.end = 0.0;
+        self.end = S::zero();
     }
 
-    /// The number of segments it can hold, `S`.
+    /// The number of segments it can hold, `N`.
     #[must_use]
     pub const fn capacity(&self) -> usize {
-        S
+        N
     }
 
     /// Segments in use.
@@ -265,19 +267,19 @@ impl<const S: usize, const C: usize> Reference<S, C> {
 
     /// Total duration, s (0 when empty).
     #[must_use]
-    pub const fn duration(&self) -> f64 {
+    pub const fn duration(&self) -> S {
         self.end
     }
 
     /// Segment start times `t₀ = 0, t₁, …, t_{m−1}`, s.
     #[must_use]
-    pub fn start_times(&self) -> &[f64] {
+    pub fn start_times(&self) -> &[S] {
         &self.starts[..self.len]
     }
 
     /// Segment durations, s.
     #[must_use]
-    pub fn durations(&self) -> &[f64] {
+    pub fn durations(&self) -> &[S] {
         &self.durations[..self.len]
     }
 
@@ -288,7 +290,7 @@ impl<const S: usize, const C: usize> Reference<S, C> {
     /// # Errors
     /// [`CoreError::EmptyReference`] without segments,
     /// [`CoreError::NonFinite`] (`t`) for a NaN or infinite time.
-    pub fn locate(&self, t: f64) -> Result<(usize, f64), CoreError> {
+    pub fn locate(&self, t: S) -> Result<(usize, S), CoreError> {
         let m = self.len;
         if m == 0 {
             return Err(CoreError::EmptyReference);
@@ -298,7 +300,7 @@ impl<const S: usize, const C: usize> Reference<S, C> {
                 field: Field::new("t"),
             });
         }
-        let t = t.clamp(0.0, self.end);
+        let t = t.clamp(S::zero(), self.end);
         let i = self.starts[1..m].partition_point(|&s| s <= t);
         Ok((i, (t - self.starts[i]).min(self.durations[i])))
     }
@@ -309,18 +311,42 @@ impl<const S: usize, const C: usize> Reference<S, C> {
     ///
     /// # Errors
     /// As [`Self::locate`].
-    pub fn evaluate(&self, t: f64) -> Result<FlatOutput, CoreError> {
+    pub fn evaluate(&self, t: S) -> Result<FlatOutput<S>, CoreError> {
         let (i, s) = self.locate(t)?;
         let mut p = [Vector3::zeros(); 5];
-        let mut values = [0.0; 5];
+        let mut values = [S::zero(); 5];
         for (axis, coefficients) in self.position[i].iter().enumerate() {
             polynomial::evaluate_derivatives(&coefficients[..self.coefficients], s, &mut values);
             for (o, v) in p.iter_mut().zip(values.iter()) {
                 o[axis] = *v;
             }
         }
-        let mut yaw = [0.0; 3];
+        let mut yaw = [S::zero(); 3];
         polynomial::evaluate_derivatives(&self.yaw[i][..self.yaw_coefficients], s, &mut yaw);
         Ok(FlatOutput::from_derivatives(p, yaw))
+    }
+
+    /// The same reference in another scalar type, every coefficient and
+    /// duration rounded to `T` and the segments pushed again in order, so that
+    /// the start times are `T`'s running sums (exact for `f64`, where the
+    /// result equals `self`).
+    ///
+    /// # Errors
+    /// As [`Self::push`], for a segment that `T` cannot hold: a duration lost in
+    /// rounding against its start time, a coefficient beyond `T`'s range.
+    pub fn cast<T: Real>(&self) -> Result<Reference<N, T, C>, CoreError> {
+        let mut cast = Reference::new(self.degree(), self.yaw_degree())?;
+        let (n, ny) = (self.coefficients, self.yaw_coefficients);
+        for i in 0..self.len {
+            let axis = |a: usize| -> [T; C] { self.position[i][a].map(Real::cast) };
+            let (x, y, z) = (axis(0), axis(1), axis(2));
+            let yaw = self.yaw[i].map(Real::cast);
+            cast.push(
+                self.durations[i].cast(),
+                [&x[..n], &y[..n], &z[..n]],
+                &yaw[..ny],
+            )?;
+        }
+        Ok(cast)
     }
 }

@@ -6,6 +6,11 @@
 //! with the cart). [`Vehicle::new`] rejects anything unphysical with a
 //! [`CoreError`] naming the field, so every `Vehicle` that exists is valid.
 //!
+//! The numbers are of the scalar `S` (`f64` by default, `f32` onboard). A
+//! description is `f64` (the [`Vehicle::prometheus`] preset, the TOML files);
+//! [`Vehicle::cast`] rounds it once into the `f32` model a flight controller
+//! steps, so the per-step path does no double-precision arithmetic.
+//!
 //! With `std`, vehicles load from TOML (see `docs/vehicle.md`) through
 //! [`VehicleConfig`], the serde mirror of the schema.
 
@@ -13,7 +18,7 @@ use nalgebra::{Matrix3, Matrix3x4, Matrix4, SymmetricEigen, Vector3, Vector4};
 
 use crate::cart::{Cart, MassProperties, inertia_shift};
 use crate::error::{CoreError, Field};
-use crate::{ROTOR_COUNT, math};
+use crate::{ROTOR_COUNT, Real};
 
 #[cfg(feature = "std")]
 mod config;
@@ -25,50 +30,75 @@ pub use config::{
 
 /// The rigid frame without the cart.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Body {
+pub struct Body<S: Real = f64> {
     /// Mass without the cart, kg.
-    pub mass: f64,
+    pub mass: S,
     /// Inertia about the body's own centre of mass, body axes, kg·m².
-    pub inertia: Matrix3<f64>,
+    pub inertia: Matrix3<S>,
     /// The body's centre of mass in the body frame, m.
-    pub centre_of_mass: Vector3<f64>,
+    pub centre_of_mass: Vector3<S>,
+}
+
+impl<S: Real> Body<S> {
+    /// The same body in another scalar type (rounded to `f32`, exact to `f64`).
+    #[must_use]
+    pub fn cast<T: Real>(&self) -> Body<T> {
+        Body {
+            mass: self.mass.cast(),
+            inertia: self.inertia.map(Real::cast),
+            centre_of_mass: self.centre_of_mass.map(Real::cast),
+        }
+    }
 }
 
 /// One motor-propeller pair (thesis (2.21)-(2.25)).
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Rotor {
+pub struct Rotor<S: Real = f64> {
     /// Hub position in the body frame, m.
-    pub position: Vector3<f64>,
+    pub position: Vector3<S>,
     /// Unit thrust direction `n_i` in the body frame (2.24); may be tilted.
-    pub axis: Vector3<f64>,
+    pub axis: Vector3<S>,
     /// `+1` or `-1`: the reaction torque is `direction · max_torque · u²` along `+axis`.
-    pub direction: f64,
+    pub direction: S,
     /// Thrust at full speed `A_F Ω_max²`, N.
-    pub max_thrust: f64,
+    pub max_thrust: S,
     /// Reaction torque at full speed `B_F Ω_max²`, N·m.
-    pub max_torque: f64,
+    pub max_torque: S,
     /// Motor time constant `τ_i` of the first-order lag (2.22), s.
-    pub time_constant: f64,
+    pub time_constant: S,
 }
 
-impl Rotor {
+impl<S: Real> Rotor<S> {
     /// Thrust magnitude at normalised speed `u`, `max_thrust · u²` (2.21), N.
     #[must_use]
-    pub fn thrust(&self, u: f64) -> f64 {
+    pub fn thrust(&self, u: S) -> S {
         self.max_thrust * u * u
     }
 
     /// Reaction torque along `+axis` at normalised speed `u`,
     /// `direction · max_torque · u²` (2.25), N·m.
     #[must_use]
-    pub fn reaction_torque(&self, u: f64) -> f64 {
+    pub fn reaction_torque(&self, u: S) -> S {
         self.direction * self.max_torque * u * u
     }
 
     /// The normalised speed that gives `thrust` newtons, `sqrt(T / max_thrust)`.
     #[must_use]
-    pub fn speed_for_thrust(&self, thrust: f64) -> f64 {
-        math::sqrt(thrust.max(0.0) / self.max_thrust)
+    pub fn speed_for_thrust(&self, thrust: S) -> S {
+        (thrust.max(S::zero()) / self.max_thrust).sqrt()
+    }
+
+    /// The same rotor in another scalar type (rounded to `f32`, exact to `f64`).
+    #[must_use]
+    pub fn cast<T: Real>(&self) -> Rotor<T> {
+        Rotor {
+            position: self.position.map(Real::cast),
+            axis: self.axis.map(Real::cast),
+            direction: self.direction.cast(),
+            max_thrust: self.max_thrust.cast(),
+            max_torque: self.max_torque.cast(),
+            time_constant: self.time_constant.cast(),
+        }
     }
 }
 
@@ -81,51 +111,18 @@ impl Rotor {
 /// assert_eq!(v.rotors().len(), 4);
 /// ```
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Vehicle {
-    body: Body,
-    rotors: [Rotor; ROTOR_COUNT],
-    cart: Option<Cart>,
-    rotor_force: Matrix3x4<f64>,
-    rotor_torque: Matrix3x4<f64>,
+pub struct Vehicle<S: Real = f64> {
+    body: Body<S>,
+    rotors: [Rotor<S>; ROTOR_COUNT],
+    cart: Option<Cart<S>>,
+    rotor_force: Matrix3x4<S>,
+    rotor_torque: Matrix3x4<S>,
 }
 
 /// Relative tolerance for symmetry and unit-norm checks.
 const TOLERANCE: f64 = 1e-6;
 
 impl Vehicle {
-    /// Validates and builds a vehicle.
-    ///
-    /// # Errors
-    /// A [`CoreError`] naming the first invalid field: non-finite numbers,
-    /// non-positive mass, thrust, torque or time constant, an inertia that is not
-    /// symmetric positive definite, a zero or non-unit rotor axis, a direction
-    /// other than ±1, an invalid cart, finite inputs so large that a derived
-    /// quantity (the rotor wrench matrices, the mass properties at the cart's
-    /// angles, the effectiveness) overflows ([`CoreError::Overflow`], naming the
-    /// input), a cart so far out that the combined inertia loses its smallest
-    /// principal moment in rounding ([`CoreError::IllConditioned`]), or rotors
-    /// that cannot produce collective thrust plus three independent torques.
-    pub fn new(
-        body: Body,
-        rotors: [Rotor; ROTOR_COUNT],
-        cart: Option<Cart>,
-    ) -> Result<Self, CoreError> {
-        positive(body.mass, Field::new("body.mass"))?;
-        validate_inertia(&body.inertia, Field::new("body.inertia"))?;
-        finite_vector(&body.centre_of_mass, Field::new("body.centre_of_mass"))?;
-        for (i, rotor) in rotors.iter().enumerate() {
-            validate_rotor(rotor, i)?;
-        }
-        if let Some(cart) = &cart {
-            cart.validate()?;
-        }
-        let vehicle = Self::assemble(body, rotors, cart);
-        vehicle.check_finite()?;
-        vehicle.check_conditioning()?;
-        vehicle.check_controllable()?;
-        Ok(vehicle)
-    }
-
     /// The *Prometheus* preset: a 1.45 kg quad X with 0.25 m arms, 9 N rotors and a
     /// 0.2 kg lidar cart on a 0.35 m ring in the body x-z plane.
     ///
@@ -165,9 +162,61 @@ impl Vehicle {
             }),
         )
     }
+}
+
+impl<S: Real> Vehicle<S> {
+    /// Validates and builds a vehicle (in the scalar of its parts).
+    ///
+    /// # Errors
+    /// A [`CoreError`] naming the first invalid field: non-finite numbers,
+    /// non-positive mass, thrust, torque or time constant, an inertia that is not
+    /// symmetric positive definite, a zero or non-unit rotor axis, a direction
+    /// other than ±1, an invalid cart, finite inputs so large that a derived
+    /// quantity (the rotor wrench matrices, the mass properties at the cart's
+    /// angles, the effectiveness) overflows ([`CoreError::Overflow`], naming the
+    /// input), a cart so far out that the combined inertia loses its smallest
+    /// principal moment in rounding ([`CoreError::IllConditioned`]), or rotors
+    /// that cannot produce collective thrust plus three independent torques.
+    pub fn new(
+        body: Body<S>,
+        rotors: [Rotor<S>; ROTOR_COUNT],
+        cart: Option<Cart<S>>,
+    ) -> Result<Self, CoreError> {
+        positive(body.mass, Field::new("body.mass"))?;
+        validate_inertia(&body.inertia, Field::new("body.inertia"))?;
+        finite_vector(&body.centre_of_mass, Field::new("body.centre_of_mass"))?;
+        for (i, rotor) in rotors.iter().enumerate() {
+            validate_rotor(rotor, i)?;
+        }
+        if let Some(cart) = &cart {
+            cart.validate()?;
+        }
+        let vehicle = Self::assemble(body, rotors, cart);
+        vehicle.check_finite()?;
+        vehicle.check_conditioning()?;
+        vehicle.check_controllable()?;
+        Ok(vehicle)
+    }
+
+    /// The same vehicle in another scalar type: every number rounded to `T`
+    /// (exact for `f64`), how a flight controller's `f32` model is made from an
+    /// `f64` description. A vehicle validated in `f64` stays valid in `f32`
+    /// unless its numbers are beyond `f32`'s range or its checks were passed
+    /// by less than `f32`'s rounding; to validate in `T`, pass the cast parts
+    /// to [`Vehicle::new`].
+    #[must_use]
+    pub fn cast<T: Real>(&self) -> Vehicle<T> {
+        Vehicle {
+            body: self.body.cast(),
+            rotors: self.rotors.map(|r| r.cast()),
+            cart: self.cart.map(|c| c.cast()),
+            rotor_force: self.rotor_force.map(Real::cast),
+            rotor_torque: self.rotor_torque.map(Real::cast),
+        }
+    }
 
     /// The vehicle of already validated parts, with its rotor matrices.
-    fn assemble(body: Body, rotors: [Rotor; ROTOR_COUNT], cart: Option<Cart>) -> Self {
+    fn assemble(body: Body<S>, rotors: [Rotor<S>; ROTOR_COUNT], cart: Option<Cart<S>>) -> Self {
         let mut rotor_force = Matrix3x4::zeros();
         let mut rotor_torque = Matrix3x4::zeros();
         for (i, r) in rotors.iter().enumerate() {
@@ -189,32 +238,32 @@ impl Vehicle {
 
     /// The body without the cart.
     #[must_use]
-    pub fn body(&self) -> &Body {
+    pub fn body(&self) -> &Body<S> {
         &self.body
     }
 
     /// The four rotors.
     #[must_use]
-    pub fn rotors(&self) -> &[Rotor; ROTOR_COUNT] {
+    pub fn rotors(&self) -> &[Rotor<S>; ROTOR_COUNT] {
         &self.rotors
     }
 
     /// The cart, if the vehicle has one.
     #[must_use]
-    pub fn cart(&self) -> Option<&Cart> {
+    pub fn cart(&self) -> Option<&Cart<S>> {
         self.cart.as_ref()
     }
 
     /// Body plus cart mass, kg.
     #[must_use]
-    pub fn total_mass(&self) -> f64 {
-        self.body.mass + self.cart.map_or(0.0, |c| c.mass)
+    pub fn total_mass(&self) -> S {
+        self.body.mass + self.cart.map_or(S::zero(), |c| c.mass)
     }
 
     /// Mass, combined centre of mass (2.32) and inertia about it with the cart at
     /// angle `cart_angle` (rad). Without a cart the angle is ignored.
     #[must_use]
-    pub fn mass_properties(&self, cart_angle: f64) -> MassProperties {
+    pub fn mass_properties(&self, cart_angle: S) -> MassProperties<S> {
         match &self.cart {
             None => MassProperties {
                 mass: self.body.mass,
@@ -229,14 +278,14 @@ impl Vehicle {
     /// and reaction) per unit `u_i²`, body axes, N and N·m: `F = A u²` and
     /// `τ_O = B u²` (2.25)-(2.26); about a centre of mass `c`, `τ_c = τ_O − c × F`.
     #[must_use]
-    pub fn rotor_wrench_matrices(&self) -> (&Matrix3x4<f64>, &Matrix3x4<f64>) {
+    pub fn rotor_wrench_matrices(&self) -> (&Matrix3x4<S>, &Matrix3x4<S>) {
         (&self.rotor_force, &self.rotor_torque)
     }
 
     /// Arm vectors `l_i(γ)` from the combined centre of mass to each rotor hub
     /// (thesis 2.2.3), body frame, m.
     #[must_use]
-    pub fn arm_vectors(&self, cart_angle: f64) -> [Vector3<f64>; ROTOR_COUNT] {
+    pub fn arm_vectors(&self, cart_angle: S) -> [Vector3<S>; ROTOR_COUNT] {
         let c = self.mass_properties(cart_angle).centre_of_mass;
         self.rotors.map(|r| r.position - c)
     }
@@ -245,14 +294,14 @@ impl Vehicle {
     /// thrust (N) to `[force along body z, torque x, y, z about the combined centre of mass]`.
     /// Tilted axes contribute their z component to the first row.
     #[must_use]
-    pub fn effectiveness(&self, cart_angle: f64) -> Matrix4<f64> {
+    pub fn effectiveness(&self, cart_angle: S) -> Matrix4<S> {
         self.effectiveness_about(&self.mass_properties(cart_angle).centre_of_mass)
     }
 
     /// [`Self::effectiveness`] about the point `com` (body frame, m), for a
     /// caller that already has the centre of mass.
     #[must_use]
-    pub fn effectiveness_about(&self, com: &Vector3<f64>) -> Matrix4<f64> {
+    pub fn effectiveness_about(&self, com: &Vector3<S>) -> Matrix4<S> {
         let mut b = Matrix4::zeros();
         for (i, rotor) in self.rotors.iter().enumerate() {
             let torque = (rotor.position - com).cross(&rotor.axis)
@@ -273,10 +322,11 @@ impl Vehicle {
         let Some(cart) = &self.cart else {
             return Ok(());
         };
+        let ratio = min_inertia_ratio::<S>();
         for k in 0..8 {
-            let angle = f64::from(k) * core::f64::consts::FRAC_PI_4;
+            let angle = S::lit(f64::from(k)) * S::frac_pi_4();
             let moments = SymmetricEigen::new(self.mass_properties(angle).inertia).eigenvalues;
-            if moments.min().is_nan() || moments.min() <= MIN_INERTIA_RATIO * moments.max() {
+            if moments.min().is_nan() || moments.min() <= ratio * moments.max() {
                 return Err(CoreError::IllConditioned {
                     field: blame_lengths(&self.body, cart),
                     quantity: "the smallest principal moment of the combined inertia",
@@ -314,12 +364,12 @@ impl Vehicle {
                 return Err(overflow(field, "the rotor torque matrix"));
             }
             if !(r.max_torque / r.max_thrust).is_finite() {
-                let field = product_blame(torque, (1.0 / r.max_thrust, thrust.1));
+                let field = product_blame(torque, (S::one() / r.max_thrust, thrust.1));
                 return Err(overflow(field, "the effectiveness matrix"));
             }
         }
         for k in 0..4 {
-            let angle = f64::from(k) * core::f64::consts::FRAC_PI_2;
+            let angle = S::lit(f64::from(k)) * S::frac_pi_2();
             let mp = self.mass_properties(angle);
             let finite_mp = mp.mass.is_finite()
                 && all_finite(mp.centre_of_mass.iter())
@@ -362,13 +412,13 @@ impl Vehicle {
             .rotors
             .iter()
             .map(|r| (r.position - c).norm())
-            .fold(0.0, f64::max)
-            .max(1e-3);
+            .fold(S::zero(), S::max)
+            .max(S::lit(1e-3));
         let mut direction = Vector3::zeros();
         for r in &self.rotors {
             direction += r.axis * r.max_thrust;
         }
-        let Some(direction) = direction.try_normalize(1e-9) else {
+        let Some(direction) = direction.try_normalize(S::lit(1e-9)) else {
             return Err(CoreError::RotorsNotControllable);
         };
         let mut b = Matrix4::zeros();
@@ -383,7 +433,7 @@ impl Vehicle {
         }
         let sv = b.singular_values();
         let (lo, hi) = (sv.min(), sv.max());
-        if sv.iter().any(|x| x.is_nan()) || hi <= 0.0 || lo / hi <= 1e-6 {
+        if sv.iter().any(|x| x.is_nan()) || hi <= S::zero() || lo / hi <= S::lit(1e-6) {
             return Err(CoreError::RotorsNotControllable);
         }
         Ok(())
@@ -391,29 +441,29 @@ impl Vehicle {
 }
 
 /// A value paired with the input field that dominates its size.
-type Blamed = (f64, Field);
+type Blamed<S> = (S, Field);
 
 fn overflow(field: Field, quantity: &'static str) -> CoreError {
     CoreError::Overflow { field, quantity }
 }
 
-fn all_finite<'a>(mut values: impl Iterator<Item = &'a f64>) -> bool {
+fn all_finite<'a, S: Real>(mut values: impl Iterator<Item = &'a S>) -> bool {
     values.all(|x| x.is_finite())
 }
 
-fn max_abs<'a>(values: impl Iterator<Item = &'a f64>) -> f64 {
-    values.fold(0.0, |m, x| m.max(x.abs()))
+fn max_abs<'a, S: Real>(values: impl Iterator<Item = &'a S>) -> S {
+    values.fold(S::zero(), |m, x| m.max(x.abs()))
 }
 
 /// The culprit of an overflowing sum: the larger term.
-fn sum_blame(a: Blamed, b: Blamed) -> Field {
+fn sum_blame<S: Real>(a: Blamed<S>, b: Blamed<S>) -> Field {
     if a.0.abs() >= b.0.abs() { a.1 } else { b.1 }
 }
 
 /// The culprit of an overflowing product: the factor farther from 1 on a log
 /// scale (masses, lengths and inertias of a vehicle are all near 1 in SI units).
-fn product_blame(a: Blamed, b: Blamed) -> Field {
-    let log_size = |x: f64| x.abs().max(1.0 / x.abs());
+fn product_blame<S: Real>(a: Blamed<S>, b: Blamed<S>) -> Field {
+    let log_size = |x: S| x.abs().max(S::one() / x.abs());
     if log_size(a.0) >= log_size(b.0) {
         a.1
     } else {
@@ -422,14 +472,21 @@ fn product_blame(a: Blamed, b: Blamed) -> Field {
 }
 
 /// The smallest accepted ratio of the smallest to the largest principal moment
-/// of the combined inertia: rounding perturbs the moments by about `1e-16` of
-/// the largest, so `1e-12` keeps four digits of the smallest. A 1 km ring on
-/// the Prometheus has `1e-7`.
+/// of the combined inertia in `f64`: rounding perturbs the moments by about
+/// `1e-16` of the largest, so `1e-12` keeps four digits of the smallest. A 1 km
+/// ring on the Prometheus has `1e-7`. A vehicle in another scalar type needs the
+/// same four digits: the ratio scales with its epsilon (`5.4e-4` in `f32`).
 pub const MIN_INERTIA_RATIO: f64 = 1e-12;
+
+/// [`MIN_INERTIA_RATIO`] for the scalar `S`: times `S::EPS / f64::EPSILON`, a
+/// power of two, so exactly `1e-12` in `f64`.
+fn min_inertia_ratio<S: Real>() -> S {
+    S::lit(MIN_INERTIA_RATIO * (S::EPS.to_f64() / f64::EPSILON))
+}
 
 /// The longest of the lengths that place the cart relative to the body's centre of
 /// mass: the cart's radius, its ring centre and the body's centre of mass.
-fn blame_lengths(body: &Body, cart: &Cart) -> Field {
+fn blame_lengths<S: Real>(body: &Body<S>, cart: &Cart<S>) -> Field {
     let centre = (
         max_abs(cart.ring_centre.iter()),
         Field::new("cart.ring_centre"),
@@ -447,7 +504,7 @@ fn blame_lengths(body: &Body, cart: &Cart) -> Field {
 
 /// The input that makes [`Cart::combined_with`] overflow at `angle`, found by
 /// retracing its steps (2.32) and the parallel-axis shift.
-fn blame_mass_properties(body: &Body, cart: &Cart, angle: f64) -> Field {
+fn blame_mass_properties<S: Real>(body: &Body<S>, cart: &Cart<S>, angle: S) -> Field {
     let body_mass = (body.mass, Field::new("body.mass"));
     let cart_mass = (cart.mass, Field::new("cart.mass"));
     let total = body.mass + cart.mass;
@@ -504,8 +561,8 @@ fn blame_mass_properties(body: &Body, cart: &Cart, angle: f64) -> Field {
     let reduced = (
         product / total,
         sum_blame(
-            (1.0 / body.mass, body_mass.1),
-            (1.0 / cart.mass, cart_mass.1),
+            (S::one() / body.mass, body_mass.1),
+            (S::one() / cart.mass, cart_mass.1),
         ),
     );
     let d2 = d.norm_squared();
@@ -526,7 +583,7 @@ fn blame_mass_properties(body: &Body, cart: &Cart, angle: f64) -> Field {
     sum_blame(largest, shift)
 }
 
-fn finite(x: f64, field: Field) -> Result<(), CoreError> {
+fn finite<S: Real>(x: S, field: Field) -> Result<(), CoreError> {
     if x.is_finite() {
         Ok(())
     } else {
@@ -534,16 +591,19 @@ fn finite(x: f64, field: Field) -> Result<(), CoreError> {
     }
 }
 
-pub(crate) fn positive(x: f64, field: Field) -> Result<(), CoreError> {
+pub(crate) fn positive<S: Real>(x: S, field: Field) -> Result<(), CoreError> {
     finite(x, field)?;
-    if x > 0.0 {
+    if x > S::zero() {
         Ok(())
     } else {
-        Err(CoreError::NonPositive { field, value: x })
+        Err(CoreError::NonPositive {
+            field,
+            value: x.to_f64(),
+        })
     }
 }
 
-pub(crate) fn finite_vector(v: &Vector3<f64>, field: Field) -> Result<(), CoreError> {
+pub(crate) fn finite_vector<S: Real>(v: &Vector3<S>, field: Field) -> Result<(), CoreError> {
     if v.iter().all(|x| x.is_finite()) {
         Ok(())
     } else {
@@ -553,37 +613,41 @@ pub(crate) fn finite_vector(v: &Vector3<f64>, field: Field) -> Result<(), CoreEr
 
 /// Checks that `m` is a physical inertia: finite, symmetric, positive definite,
 /// and its principal moments obey the triangle inequality `I1 + I2 ≥ I3`.
-pub(crate) fn validate_inertia(m: &Matrix3<f64>, field: Field) -> Result<(), CoreError> {
+pub(crate) fn validate_inertia<S: Real>(m: &Matrix3<S>, field: Field) -> Result<(), CoreError> {
     if !m.iter().all(|x| x.is_finite()) {
         return Err(CoreError::NonFinite { field });
     }
+    let tolerance = S::lit(TOLERANCE);
     let scale = m.abs().max();
-    if (m - m.transpose()).abs().max() > TOLERANCE * scale {
+    if (m - m.transpose()).abs().max() > tolerance * scale {
         return Err(CoreError::InertiaNotSymmetric { field });
     }
     let eig = SymmetricEigen::new(*m).eigenvalues;
     let (lo, sum) = (eig.min(), eig.sum());
     let hi = eig.max();
-    if lo.is_nan() || lo <= 0.0 || hi > sum - hi + TOLERANCE * scale {
+    if lo.is_nan() || lo <= S::zero() || hi > sum - hi + tolerance * scale {
         return Err(CoreError::InertiaNotPositiveDefinite { field });
     }
     Ok(())
 }
 
-fn validate_rotor(r: &Rotor, i: usize) -> Result<(), CoreError> {
+fn validate_rotor<S: Real>(r: &Rotor<S>, i: usize) -> Result<(), CoreError> {
     finite_vector(&r.position, Field::indexed("rotor.position", i))?;
     finite_vector(&r.axis, Field::indexed("rotor.axis", i))?;
     let norm = r.axis.norm();
-    if norm == 0.0 {
+    if norm == S::zero() {
         return Err(CoreError::ZeroAxis { rotor: i });
     }
-    if (norm - 1.0).abs() > TOLERANCE {
-        return Err(CoreError::NonUnitAxis { rotor: i, norm });
+    if (norm - S::one()).abs() > S::lit(TOLERANCE) {
+        return Err(CoreError::NonUnitAxis {
+            rotor: i,
+            norm: norm.to_f64(),
+        });
     }
-    if r.direction != 1.0 && r.direction != -1.0 {
+    if r.direction != S::one() && r.direction != -S::one() {
         return Err(CoreError::InvalidDirection {
             rotor: i,
-            value: r.direction,
+            value: r.direction.to_f64(),
         });
     }
     positive(r.max_thrust, Field::indexed("rotor.max_thrust", i))?;
@@ -595,6 +659,6 @@ fn validate_rotor(r: &Rotor, i: usize) -> Result<(), CoreError> {
 /// The inertia of a rigid body about a point offset by `d` from its centre of
 /// mass: `I + m (|d|² 1 - d dᵀ)` (parallel-axis theorem).
 #[must_use]
-pub fn parallel_axis(inertia: &Matrix3<f64>, mass: f64, d: &Vector3<f64>) -> Matrix3<f64> {
+pub fn parallel_axis<S: Real>(inertia: &Matrix3<S>, mass: S, d: &Vector3<S>) -> Matrix3<S> {
     inertia + inertia_shift(mass, d)
 }

@@ -13,7 +13,7 @@ const CUBIC: [f64; 4] = [1.0, 1.0, 1.0, 1.0];
 
 #[test]
 fn derivatives_are_the_closed_forms_through_snap() {
-    let mut r = Reference::<2, 8>::new(3, Some(1)).unwrap();
+    let mut r = Reference::<2, f64, 8>::new(3, Some(1)).unwrap();
     r.push(2.0, [&CUBIC; 3], &[0.5, 1.0]).unwrap();
     let s: f64 = 0.5;
     let flat = r.evaluate(s).unwrap();
@@ -55,7 +55,7 @@ type Refused<'a> = (f64, [&'a [f64]; 3], &'a [f64], CoreError, &'a str);
 
 #[test]
 fn capacity_degree_and_times_are_typed_errors_with_their_field() {
-    let e = Reference::<4, 8>::new(8, None).unwrap_err();
+    let e = Reference::<4, f64, 8>::new(8, None).unwrap_err();
     assert_eq!(
         e,
         CoreError::DegreeTooHigh {
@@ -185,8 +185,8 @@ fn capacity_degree_and_times_are_typed_errors_with_their_field() {
 #[test]
 fn from_parts_takes_the_planners_row_major_layout() {
     let position: Vec<f64> = (0..2 * 3 * 2).map(f64::from).collect();
-    let r =
-        Reference::<2, 2>::from_parts(1, Some(0), &[1.0, 2.0], &position, &[0.5, 0.25]).unwrap();
+    let r = Reference::<2, f64, 2>::from_parts(1, Some(0), &[1.0, 2.0], &position, &[0.5, 0.25])
+        .unwrap();
     let flat = r.evaluate(1.5).unwrap();
     // Segment 1 at s = 0.5: axis a is (6 + 2a) + (7 + 2a) s.
     assert_eq!(flat.position.x, 6.0 + 7.0 * 0.5);
@@ -194,14 +194,14 @@ fn from_parts_takes_the_planners_row_major_layout() {
     assert_eq!(flat.velocity.y, 9.0);
     assert_eq!(flat.yaw, 0.25);
     assert_eq!(
-        Reference::<1, 2>::from_parts(1, None, &[1.0, 2.0], &position, &[]),
+        Reference::<1, f64, 2>::from_parts(1, None, &[1.0, 2.0], &position, &[]),
         Err(CoreError::TooManySegments {
             segments: 2,
             capacity: 1
         })
     );
     assert_eq!(
-        Reference::<2, 2>::from_parts(1, None, &[1.0, 2.0], &position[1..], &[]),
+        Reference::<2, f64, 2>::from_parts(1, None, &[1.0, 2.0], &position[1..], &[]),
         Err(CoreError::WrongLength {
             field: Field::new("reference.position"),
             expected: 12,
@@ -209,7 +209,7 @@ fn from_parts_takes_the_planners_row_major_layout() {
         })
     );
     assert_eq!(
-        Reference::<2, 2>::from_parts(1, None, &[1.0, 2.0], &position, &[0.0]),
+        Reference::<2, f64, 2>::from_parts(1, None, &[1.0, 2.0], &position, &[0.0]),
         Err(CoreError::WrongLength {
             field: Field::new("reference.yaw"),
             expected: 0,

@@ -819,7 +819,7 @@ fn products_overflow_only_where_the_true_product_does() {
     assert_eq!(pp, Quaternion::new(0.0, f64::INFINITY, 0.0, 0.0));
     // w = k² (0.75 + 0.75 - 0.8): its first two terms sum to 2.16e308, beyond
     // f64::MAX, yet w itself is 1.008e308; y and z, 1.55 k², truly overflow.
-    let k = 1.2e154;
+    let k: f64 = 1.2e154;
     let a = Quaternion::new(1.0, 1.0, 1.0, 0.0).scale(k);
     let b = Quaternion::new(0.75, -0.75, 0.8, 0.0).scale(k);
     let ab = a.multiply(&b);

@@ -21,7 +21,7 @@ pub fn hessian(degree: usize, k: usize) -> DMatrix<f64> {
         if i < k || j < k {
             0.0
         } else {
-            falling(i, k) * falling(j, k) / (i + j + 1 - 2 * k) as f64
+            falling::<f64>(i, k) * falling::<f64>(j, k) / (i + j + 1 - 2 * k) as f64
         }
     })
 }
@@ -83,7 +83,7 @@ pub fn binomial(n: usize, k: usize) -> f64 {
     if k > n {
         return 0.0;
     }
-    falling(n, k) / falling(k, k)
+    falling::<f64>(n, k) / falling::<f64>(k, k)
 }
 
 #[cfg(test)]
@@ -93,7 +93,7 @@ mod tests {
     #[test]
     fn horner_derivatives_match_the_closed_form() {
         let c = [1.0, -2.0, 0.5, 3.0];
-        let x = 0.7;
+        let x: f64 = 0.7;
         assert!(
             (evaluate(&c, x, 0) - (1.0 - 2.0 * x + 0.5 * x * x + 3.0 * x.powi(3))).abs() < 1e-15
         );

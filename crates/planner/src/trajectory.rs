@@ -295,11 +295,12 @@ impl Trajectory {
         Ok(out)
     }
 
-    /// The onboard [`Reference`] of up to `S` segments of degree 15 that
+    /// The onboard [`Reference`] of up to `N` segments of degree 15 that
     /// evaluates as [`Self::derivatives::<5>`](Self::derivatives) and
     /// [`Self::yaw_derivatives::<3>`](Self::yaw_derivatives) do, bit for bit;
-    /// `Reference::<S, C>::try_from(&trajectory)` chooses the coefficient
-    /// capacity `C` too.
+    /// `Reference::<N, f64, C>::try_from(&trajectory)` chooses the coefficient
+    /// capacity `C` too, and [`Reference::cast`] rounds it to `f32` for a
+    /// flight controller.
     ///
     /// ```
     /// # use quadcart_planner::{plan, PlanRequest};
@@ -315,8 +316,8 @@ impl Trajectory {
     ///
     /// # Errors
     /// [`PlanError::Onboard`] with [`CoreError::TooManySegments`](quadcart_core::CoreError::TooManySegments)
-    /// for more than `S` segments.
-    pub fn to_onboard<const S: usize>(&self) -> Result<Reference<S>, PlanError> {
+    /// for more than `N` segments.
+    pub fn to_onboard<const N: usize>(&self) -> Result<Reference<N>, PlanError> {
         self.try_into()
     }
 
@@ -366,13 +367,13 @@ impl Trajectory {
     }
 }
 
-impl<const S: usize, const C: usize> TryFrom<&Trajectory> for Reference<S, C> {
+impl<const N: usize, const C: usize> TryFrom<&Trajectory> for Reference<N, f64, C> {
     type Error = PlanError;
 
     /// The onboard reference of a trajectory ([`Trajectory::to_onboard`]).
     ///
     /// # Errors
-    /// [`PlanError::Onboard`] when it has more than `S` segments or a degree
+    /// [`PlanError::Onboard`] when it has more than `N` segments or a degree
     /// (of position or yaw) above `C − 1`.
     fn try_from(trajectory: &Trajectory) -> Result<Self, PlanError> {
         let (yaw_degree, yaw): (_, &[f64]) = match &trajectory.yaw {

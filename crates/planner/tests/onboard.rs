@@ -230,7 +230,7 @@ fn a_plan_that_does_not_fit_is_an_onboard_error() {
          not fit a reference of 8"
     );
     // Degree 7 needs 8 coefficients per axis.
-    let error = Reference::<16, 7>::try_from(&trajectory).unwrap_err();
+    let error = Reference::<16, f64, 7>::try_from(&trajectory).unwrap_err();
     assert_eq!(
         error,
         PlanError::Onboard {
@@ -241,7 +241,7 @@ fn a_plan_that_does_not_fit_is_an_onboard_error() {
             }
         }
     );
-    assert!(Reference::<9, 8>::try_from(&trajectory).is_ok());
+    assert!(Reference::<9, f64, 8>::try_from(&trajectory).is_ok());
     // The yaw track is cubic: three coefficients are one too few.
     let mut request = PlanRequest::new(trajectory.waypoints().to_vec(), vec![1.0; 9]);
     request.degree = 2;
@@ -252,7 +252,7 @@ fn a_plan_that_does_not_fit_is_an_onboard_error() {
     let low = plan(&request).unwrap();
     assert_eq!(low.yaw_track().unwrap().degree, 3);
     assert_eq!(
-        Reference::<9, 3>::try_from(&low).unwrap_err(),
+        Reference::<9, f64, 3>::try_from(&low).unwrap_err(),
         PlanError::Onboard {
             error: CoreError::DegreeTooHigh {
                 field: Field::new("reference.yaw_degree"),

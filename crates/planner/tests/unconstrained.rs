@@ -248,7 +248,7 @@ fn dense_kkt(request: &PlanRequest, durations: &[f64], axis: usize) -> (Vec<f64>
                 if j < r {
                     0.0
                 } else {
-                    polynomial::falling(j, r) * s.powi((j - r) as i32)
+                    polynomial::falling::<f64>(j, r) * s.powi((j - r) as i32)
                 }
             })
             .collect()
@@ -282,9 +282,11 @@ fn dense_kkt(request: &PlanRequest, durations: &[f64], axis: usize) -> (Vec<f64>
         for a in k..n1 {
             for b in k..n1 {
                 let e = (a + b + 1 - 2 * k) as i32;
-                kkt[(i * n1 + a, i * n1 + b)] =
-                    2.0 * polynomial::falling(a, k) * polynomial::falling(b, k) * duration.powi(e)
-                        / e as f64;
+                kkt[(i * n1 + a, i * n1 + b)] = 2.0
+                    * polynomial::falling::<f64>(a, k)
+                    * polynomial::falling::<f64>(b, k)
+                    * duration.powi(e)
+                    / e as f64;
             }
         }
     }

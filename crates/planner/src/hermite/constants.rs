@@ -37,7 +37,7 @@ impl Constants {
         let basis = hermite_basis(k);
         // Column a of M is the basis polynomial of Hermite parameter a, whose
         // derivative order is r = a mod k; `basis` holds r! times it.
-        let order_factorial = |a: usize| polynomial::falling(a % k, a % k);
+        let order_factorial = |a: usize| polynomial::falling::<f64>(a % k, a % k);
         let mut to_power = vec![0.0; h * h];
         for (a, p) in basis.iter().enumerate() {
             for (j, c) in p.iter().enumerate() {
@@ -49,7 +49,7 @@ impl Constants {
             .iter()
             .map(|p| {
                 (k..h)
-                    .map(|j| p[j] * polynomial::falling(j, k) as i128)
+                    .map(|j| p[j] * polynomial::falling::<f64>(j, k) as i128)
                     .collect()
             })
             .collect();
