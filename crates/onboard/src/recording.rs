@@ -21,6 +21,7 @@
 //!   - control: time (s), position (m, 3), velocity (m/s, 3), attitude
 //!     (`[w, x, y, z]`), body rates (rad/s, 3), cart angle, rate, acceleration.
 
+use quadcart_core::Real;
 use quadcart_core::reference::Reference;
 
 use crate::error::OnboardError;
@@ -90,8 +91,8 @@ const VERSION: u16 = 1;
 /// Magic, version, scalar size, then four `u32`.
 const COUNTS_BYTES: usize = 4 + 2 + 2 + 4 * 4;
 
-/// A scalar a recording can hold.
-pub trait Wire: Copy {
+/// A scalar a recording can hold: [`Real`] with its little-endian bytes.
+pub trait Wire: Real {
     /// Its size in bytes.
     const BYTES: usize;
     /// Reads one from the first [`Self::BYTES`] of `bytes` (little-endian).
@@ -99,8 +100,6 @@ pub trait Wire: Copy {
     /// Its little-endian bytes, appended to `out`.
     #[cfg(feature = "std")]
     fn write(self, out: &mut Vec<u8>);
-    /// `x` rounded to this type.
-    fn narrow(x: f64) -> Self;
 }
 
 impl Wire for f64 {
@@ -114,9 +113,6 @@ impl Wire for f64 {
     fn write(self, out: &mut Vec<u8>) {
         out.extend_from_slice(&self.to_le_bytes());
     }
-    fn narrow(x: f64) -> Self {
-        x
-    }
 }
 
 impl Wire for f32 {
@@ -129,13 +125,6 @@ impl Wire for f32 {
     #[cfg(feature = "std")]
     fn write(self, out: &mut Vec<u8>) {
         out.extend_from_slice(&self.to_le_bytes());
-    }
-    #[allow(
-        clippy::cast_possible_truncation,
-        reason = "rounding to f32 is the point"
-    )]
-    fn narrow(x: f64) -> Self {
-        x as f32
     }
 }
 
@@ -292,24 +281,23 @@ impl<S: Wire> Recording<'_, S> {
     /// # Errors
     /// [`OnboardError::Reference`] as [`Reference::push`] (too many segments,
     /// a degree above `C − 1`, a bad duration or coefficient).
-    pub fn reference<const N: usize, const C: usize>(&self) -> Result<Reference<N, C>, OnboardError>
-    where
-        S: Into<f64>,
-    {
+    pub fn reference<const N: usize, const C: usize>(
+        &self,
+    ) -> Result<Reference<N, S, C>, OnboardError> {
         let yaw_degree = self.yaw_coefficients.checked_sub(1);
         let mut reference =
             Reference::new(self.degree, yaw_degree).map_err(OnboardError::Reference)?;
         let n = self.degree + 1;
         let per_segment = 1 + 3 * n + self.yaw_coefficients;
         for segment in self.segments.chunks_exact(per_segment * S::BYTES) {
-            let value = |k: usize| S::read(&segment[k * S::BYTES..]).into();
-            let mut axes = [[0.0; C]; 3];
+            let value = |k: usize| S::read(&segment[k * S::BYTES..]);
+            let mut axes = [[S::zero(); C]; 3];
             for (axis, row) in axes.iter_mut().enumerate() {
                 for (j, c) in row.iter_mut().take(n).enumerate() {
                     *c = value(1 + axis * n + j);
                 }
             }
-            let mut yaw = [0.0; C];
+            let mut yaw = [S::zero(); C];
             for (j, c) in yaw.iter_mut().take(self.yaw_coefficients).enumerate() {
                 *c = value(1 + 3 * n + j);
             }
@@ -352,15 +340,15 @@ pub fn encode<S: Wire>(
         out.extend_from_slice(&u32::try_from(count).unwrap_or(u32::MAX).to_le_bytes());
     }
     for value in setup.to_array() {
-        S::narrow(value).write(&mut out);
+        S::lit(value).write(&mut out);
     }
     for (i, duration) in durations.iter().enumerate() {
-        S::narrow(*duration).write(&mut out);
+        S::lit(*duration).write(&mut out);
         for c in &position[i * 3 * n..(i + 1) * 3 * n] {
-            S::narrow(*c).write(&mut out);
+            S::lit(*c).write(&mut out);
         }
         for c in &yaw[i * yaw_coefficients..(i + 1) * yaw_coefficients] {
-            S::narrow(*c).write(&mut out);
+            S::lit(*c).write(&mut out);
         }
     }
     for event in events {
@@ -394,7 +382,7 @@ pub fn encode<S: Wire>(
         };
         out.extend_from_slice(&kind.to_le_bytes());
         for k in 0..EVENT_SCALARS {
-            S::narrow(values.get(k).copied().unwrap_or(0.0)).write(&mut out);
+            S::lit(values.get(k).copied().unwrap_or(0.0)).write(&mut out);
         }
     }
     out

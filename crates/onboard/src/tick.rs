@@ -36,7 +36,7 @@ const SIMULTANEOUS: f64 = 1e-12;
 /// # Errors
 /// As [`Reference::evaluate`]: an empty reference or a non-finite time.
 pub fn setpoint<const N: usize, const C: usize>(
-    reference: &Reference<N, C>,
+    reference: &Reference<N, f64, C>,
     t: f64,
 ) -> Result<FlatOutput, quadcart_core::CoreError> {
     let end = reference.duration();
@@ -182,7 +182,7 @@ impl Onboard {
         &mut self,
         now: f64,
         observation: &Observation,
-        reference: &Reference<N, C>,
+        reference: &Reference<N, f64, C>,
         cart: &CartKinematics,
     ) -> Result<Command, OnboardError> {
         let setpoint = setpoint(reference, now).map_err(OnboardError::Reference)?;
