@@ -163,11 +163,11 @@ fn main() -> ! {
         let stepped = event
             .map_err(firmware_loop::LoopError::Onboard)
             .and_then(|event| {
-                firmware_loop::step(
+                quadcart_tick(
                     &mut onboard,
                     &reference,
                     &event,
-                    &mut || clock.now(),
+                    &mut clock,
                     &mut timing,
                     &mut out,
                 )
@@ -184,6 +184,22 @@ fn main() -> ! {
     let _ = writeln!(out, "firmware done");
     debug::exit(debug::EXIT_SUCCESS);
     fail("exit returned")
+}
+
+/// One event through the loop: what an IMU or control interrupt would run.
+/// Never inlined and under a fixed symbol, so that scripts/test can find it
+/// in the image and list what it calls (`scripts/fpu-check`).
+#[inline(never)]
+#[unsafe(no_mangle)]
+fn quadcart_tick(
+    onboard: &mut firmware_loop::LoopOnboard,
+    reference: &firmware_loop::UploadedReference,
+    event: &firmware_loop::LoopEvent,
+    clock: &mut Clock,
+    timing: &mut firmware_loop::Timing,
+    out: &mut hio::HostStream,
+) -> Result<(), firmware_loop::LoopError> {
+    firmware_loop::step(onboard, reference, event, &mut || clock.now(), timing, out)
 }
 
 /// Prints the instructions per call of each part and per tick, and the peak

@@ -33,6 +33,12 @@ pub const SEGMENTS: usize = 16;
 /// The uploaded reference.
 pub type UploadedReference = Reference<SEGMENTS>;
 
+/// The onboard loop this program runs.
+pub type LoopOnboard = Onboard;
+
+/// One recorded input.
+pub type LoopEvent = Event<f64>;
+
 /// What failed.
 #[derive(Debug, Clone, Copy)]
 pub enum LoopError {
