@@ -21,8 +21,10 @@
 //!   - control: time (s), position (m, 3), velocity (m/s, 3), attitude
 //!     (`[w, x, y, z]`), body rates (rad/s, 3), cart angle, rate, acceleration.
 
-use quadcart_core::Real;
+use quadcart_control::Observation;
+use quadcart_core::cart::CartKinematics;
 use quadcart_core::reference::Reference;
+use quadcart_core::{Quaternion, Real};
 
 use crate::error::OnboardError;
 
@@ -157,6 +159,59 @@ pub enum Event<S> {
         /// Cart angle (rad), rate (rad/s), acceleration (rad/s²).
         cart: [S; 3],
     },
+}
+
+impl Event<f64> {
+    /// The event's time, s.
+    #[must_use]
+    pub fn time(&self) -> f64 {
+        match *self {
+            Self::Imu { time, .. } | Self::Control { time, .. } => time,
+        }
+    }
+
+    /// The cart's kinematics given with the event.
+    #[must_use]
+    pub fn cart(&self) -> CartKinematics {
+        let (Self::Imu { cart, .. } | Self::Control { cart, .. }) = *self;
+        CartKinematics {
+            angle: cart[0],
+            rate: cart[1],
+            acceleration: cart[2],
+        }
+    }
+
+    /// A control tick's navigation solution (`None` for an IMU sample).
+    #[must_use]
+    pub fn observation(&self) -> Option<Observation> {
+        match *self {
+            Self::Control {
+                position,
+                velocity,
+                attitude,
+                omega,
+                ..
+            } => Some(navigation(position, velocity, attitude, omega)),
+            Self::Imu { .. } => None,
+        }
+    }
+}
+
+/// The navigation solution of a control event's fields (position m,
+/// velocity m/s, attitude `[w, x, y, z]`, body rates rad/s).
+#[must_use]
+pub fn navigation(
+    position: [f64; 3],
+    velocity: [f64; 3],
+    attitude: [f64; 4],
+    omega: [f64; 3],
+) -> Observation {
+    Observation {
+        position: position.into(),
+        velocity: velocity.into(),
+        attitude: Quaternion::from_vector(&attitude.into()),
+        omega: omega.into(),
+    }
 }
 
 impl<S: Wire> Event<S> {

@@ -25,6 +25,7 @@ use quadcart_estimator::{ParameterEkf, UpdateReport};
 use crate::adaptation::Adaptation;
 use crate::error::{OnboardError, positive};
 use crate::excitation::Excitation;
+use crate::recording::{Event, navigation};
 
 /// Two events closer than this (s) are simultaneous.
 const SIMULTANEOUS: f64 = 1e-12;
@@ -187,6 +188,37 @@ impl Onboard {
     ) -> Result<Command, OnboardError> {
         let setpoint = setpoint(reference, now).map_err(OnboardError::Reference)?;
         self.control(now, observation, &setpoint, cart)
+    }
+
+    /// One recorded input ([`crate::recording`]): an IMU sample to
+    /// [`Self::sense`], a control tick to [`Self::control_along`] `reference`,
+    /// whose command it returns.
+    ///
+    /// # Errors
+    /// As [`Self::sense`] and [`Self::control_along`].
+    pub fn feed<const N: usize, const C: usize>(
+        &mut self,
+        event: &Event<f64>,
+        reference: &Reference<N, f64, C>,
+    ) -> Result<Option<Command>, OnboardError> {
+        let (time, cart) = (event.time(), event.cart());
+        match *event {
+            Event::Imu { gyro, accel_z, .. } => {
+                self.sense(time, &Vector3::from(gyro), accel_z, &cart)?;
+                Ok(None)
+            }
+            Event::Control {
+                position,
+                velocity,
+                attitude,
+                omega,
+                ..
+            } => {
+                let observation = navigation(position, velocity, attitude, omega);
+                self.control_along(time, &observation, reference, &cart)
+                    .map(Some)
+            }
+        }
     }
 
     fn adapt_if_due(&mut self, now: f64) {

@@ -3,21 +3,10 @@
 //! commands and estimates bit for bit, and the uploaded reference gives the
 //! runner's setpoints bit for bit.
 
-use nalgebra::{Vector3, Vector4};
-use quadcart_control::Observation;
-use quadcart_core::Quaternion;
-use quadcart_core::cart::CartKinematics;
-use quadcart_onboard::recording::{Event, Recording};
+use nalgebra::Vector4;
+use quadcart_onboard::recording::Recording;
 use quadcart_onboard::setpoint;
 use quadcart_sim::{Scenario, Simulation};
-
-fn cart(c: [f64; 3]) -> CartKinematics {
-    CartKinematics {
-        angle: c[0],
-        rate: c[1],
-        acceleration: c[2],
-    }
-}
 
 #[test]
 fn the_recorded_default_mission_replays_bit_for_bit() {
@@ -32,42 +21,19 @@ fn the_recorded_default_mission_replays_bit_for_bit() {
 
     let mut onboard = sim.onboard(Vector4::from(setup.initial_command)).unwrap();
     let mut samples = recorded.flight.samples.iter();
-    let (mut imu_events, mut control_events) = (0, 0);
+    let mut imu_events = 0;
     for (event, original) in recording.events().zip(&recorded.events) {
         let event = event.unwrap();
         assert_eq!(event, *original, "an event changed in the recording");
-        match event {
-            Event::Imu {
-                time,
-                gyro,
-                accel_z,
-                cart: c,
-            } => {
-                onboard
-                    .sense(time, &Vector3::from(gyro), accel_z, &cart(c))
-                    .unwrap();
-                imu_events += 1;
-            }
-            Event::Control {
-                time,
-                position,
-                velocity,
-                attitude,
-                omega,
-                cart: c,
-            } => {
-                let observation = Observation {
-                    position: position.into(),
-                    velocity: velocity.into(),
-                    attitude: Quaternion::from_vector(&attitude.into()),
-                    omega: omega.into(),
-                };
+        let time = event.time();
+        match onboard.feed(&event, &reference).unwrap() {
+            None => imu_events += 1,
+            Some(command) => {
                 let sample = samples.next().unwrap();
-                let wanted = sim.reference(time).unwrap();
-                assert_eq!(setpoint(&reference, time).unwrap(), wanted, "t = {time}");
-                let command = onboard
-                    .control_along(time, &observation, &reference, &cart(c))
-                    .unwrap();
+                assert_eq!(
+                    setpoint(&reference, time).unwrap(),
+                    sim.reference(time).unwrap()
+                );
                 assert_eq!(command, sample.command, "t = {time}");
                 let estimate = onboard.ekf().unwrap().estimate_arrays();
                 assert_eq!(
@@ -75,10 +41,10 @@ fn the_recorded_default_mission_replays_bit_for_bit() {
                     (sample.estimate, sample.estimate_std),
                     "t = {time}"
                 );
-                control_events += 1;
             }
         }
     }
+    let control_events = recorded.flight.samples.len();
     assert!(samples.next().is_none());
     // The default mission: IMU and control at 222 Hz over more than 10 s.
     assert!(imu_events > 2220 && control_events > 2220);

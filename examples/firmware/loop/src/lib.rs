@@ -19,12 +19,11 @@
 use core::fmt;
 
 use nalgebra::{Vector3, Vector4};
-use quadcart_control::{ControlError, Controller, ControllerConfig, Observation};
-use quadcart_core::cart::CartKinematics;
+use quadcart_control::{ControlError, Controller, ControllerConfig};
 use quadcart_core::reference::Reference;
-use quadcart_core::{CoreError, Parameters, Quaternion, Vehicle};
+use quadcart_core::{CoreError, Parameters, Vehicle};
 use quadcart_estimator::{EkfConfig, EstimatorError, PARAMETER_NAMES, ParameterEkf};
-use quadcart_onboard::recording::{Event, Recording, Setup};
+use quadcart_onboard::recording::{Event, Recording, Setup, navigation};
 use quadcart_onboard::{Adaptation, Excitation, Onboard, OnboardConfig, OnboardError};
 
 /// Segments the uploaded reference may have.
@@ -140,14 +139,6 @@ pub fn onboard(setup: &Setup<f64>) -> Result<Onboard, LoopError> {
     )?)
 }
 
-fn cart(c: [f64; 3]) -> CartKinematics {
-    CartKinematics {
-        angle: c[0],
-        rate: c[1],
-        acceleration: c[2],
-    }
-}
-
 /// The recording in `bytes` and its uploaded reference.
 ///
 /// # Errors
@@ -195,37 +186,27 @@ pub fn step(
     timing: &mut Timing,
     out: &mut impl fmt::Write,
 ) -> Result<(), LoopError> {
+    let (time, cart) = (event.time(), event.cart());
     match *event {
-        Event::Imu {
-            time,
-            gyro,
-            accel_z,
-            cart: c,
-        } => {
+        Event::Imu { gyro, accel_z, .. } => {
             let t0 = clock();
-            onboard.sense(time, &Vector3::from(gyro), accel_z, &cart(c))?;
+            onboard.sense(time, &Vector3::from(gyro), accel_z, &cart)?;
             timing.sense += clock() - t0;
             timing.imu_events += 1;
         }
         Event::Control {
-            time,
             position,
             velocity,
             attitude,
             omega,
-            cart: c,
+            ..
         } => {
-            let observation = Observation {
-                position: position.into(),
-                velocity: velocity.into(),
-                attitude: Quaternion::from_vector(&attitude.into()),
-                omega: omega.into(),
-            };
+            let observation = navigation(position, velocity, attitude, omega);
             let t0 = clock();
             let setpoint =
                 quadcart_onboard::setpoint(reference, time).map_err(OnboardError::Reference)?;
             let t1 = clock();
-            let command = onboard.control(time, &observation, &setpoint, &cart(c))?;
+            let command = onboard.control(time, &observation, &setpoint, &cart)?;
             let t2 = clock();
             timing.reference += t1 - t0;
             timing.control += t2 - t1;
