@@ -20,7 +20,7 @@
 //! - [`adaptation`]: when the controller's model takes the estimates, and which.
 //! - [`excitation`]: the doublets that make the parameters observable.
 //! - [`recording`]: a recorded input sequence, for a firmware to replay.
-//! - [`error`]: [`OnboardError`].
+//! - [`error`]: the error type, [`OnboardError`].
 #![cfg_attr(not(feature = "std"), no_std)]
 
 pub mod adaptation;

@@ -56,7 +56,7 @@ pub const SETUP_SCALARS: usize = 8 + 4 + 5 + 3;
 
 impl<S: Copy> Setup<S> {
     #[cfg(feature = "std")]
-    fn to_array(&self) -> [S; SETUP_SCALARS] {
+    fn to_array(self) -> [S; SETUP_SCALARS] {
         let mut v = [self.control_rate; SETUP_SCALARS];
         v[..8].copy_from_slice(&self.initial);
         v[8..12].copy_from_slice(&self.initial_command);
