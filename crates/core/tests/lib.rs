@@ -8,4 +8,5 @@ mod onboard_reference;
 mod quaternion;
 mod reference;
 mod sensors;
+mod single_precision;
 mod vehicle;
