@@ -19,6 +19,14 @@
 //! The printed thesis mixes two quaternion conventions; where this crate departs
 //! from a printed equation, the item's documentation says so and why.
 //!
+//! ## The scalar
+//! The model is generic over its float type `S` ([`Real`]): `f64` by default,
+//! so host code never names it, and `f32` on a flight controller, whose FPU is
+//! single precision. Descriptions stay `f64` ([`Vehicle::prometheus`], the
+//! TOML files, scenario profiles); `cast::<f32>()` rounds them once, so that
+//! stepping the `f32` model does no double-precision arithmetic. Only the
+//! simulator's IMU model ([`sensors`]) is `f64` alone.
+//!
 //! ## Modules
 //! - [`quaternion`]: the algebra of (2.1)-(2.19).
 //! - [`vehicle`]: validated vehicle parameters and the [`Vehicle::prometheus`] preset.

@@ -16,7 +16,9 @@
 //! The trait also carries what nalgebra has no generic form of: the range of
 //! normal numbers and exact scaling by powers of two, read from the bits
 //! (the quaternion norm rescales through them so that it neither overflows nor
-//! underflows), and [`Real::cast`] between the two widths.
+//! underflows), a NaN test, [`Real::cast`] between the two widths, and
+//! [`Real::tolerance`], which keeps an `f64` threshold above a narrower type's
+//! rounding.
 
 use nalgebra::RealField;
 
@@ -61,10 +63,11 @@ pub trait Real: RealField + Copy + Default + core::fmt::Debug + 'static {
     /// read from its bits (subnormals included).
     fn exponent(self) -> i32;
 
-    /// A tolerance written for `f64`, `x`, in this type: `x` itself, or
-    /// `64 EPS` where that is larger (`7.6e-6` in `f32`), so that a test for a
-    /// singular case does not trip on this type's rounding alone. In `f64` it is
-    /// `x` for every `x >= 1.5e-14`.
+    /// A relative tolerance written for `f64`, `x`, in this type: `x` itself,
+    /// or `64 EPS` where that is larger (`7.6e-6` in `f32`), so that the
+    /// threshold of a singular case lies above what this type's rounding alone
+    /// produces: rounding noise neither passes for a defined quantity nor trips
+    /// an error. In `f64` it is `x` for every `x >= 1.5e-14`.
     #[inline]
     fn tolerance(x: f64) -> Self {
         Self::lit(x).max(Self::EPS * Self::lit(64.0))

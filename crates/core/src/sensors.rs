@@ -10,6 +10,9 @@
 //! Noise densities follow the usual datasheet units: white noise in
 //! `unit/√Hz` (discrete standard deviation `density · √rate`) and bias random
 //! walks in `unit/√s` (a step of `density · √dt` per sample).
+//!
+//! This is the simulator's sensor, so it stays `f64` (the default scalar of
+//! the model it samples); a flight controller reads a real IMU instead.
 
 use nalgebra::Vector3;
 use rand::Rng;
