@@ -52,7 +52,7 @@
 
 use nalgebra::{Cholesky, SMatrix, Vector3, Vector4};
 use quadcart_core::cart::CartKinematics;
-use quadcart_core::{ROTOR_COUNT, Vehicle, math};
+use quadcart_core::{ROTOR_COUNT, Real, Vehicle};
 
 use crate::config::{EkfConfig, MotorModel};
 use crate::error::{Divergence, EstimatorError};
@@ -64,8 +64,8 @@ use crate::parameters::{
 };
 use crate::warm_start::{Fit, Solution, Step};
 
-/// The filter covariance.
-pub type Covariance = SMatrix<f64, STATE_DIM, STATE_DIM>;
+/// The filter covariance, in the scalar `S` (`f64` by default).
+pub type Covariance<S = f64> = SMatrix<S, STATE_DIM, STATE_DIM>;
 
 /// The standard deviation of the motor states when the warm start hands over
 /// (they come from the commands through the chosen `τ`), normalised speed.
@@ -83,11 +83,11 @@ pub enum GateDecision {
 
 /// The outcome of one measurement update.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct UpdateReport {
+pub struct UpdateReport<S = f64> {
     /// Innovation `ν = z − h(x⁻)`: `[gyro x, y, z (rad/s), accel z (m/s²)]`.
-    pub innovation: Vector4<f64>,
+    pub innovation: Vector4<S>,
     /// Normalised innovation squared `νᵀ S⁻¹ ν` (χ² with 4 dof when consistent).
-    pub nis: f64,
+    pub nis: S,
     /// How the update was weighted.
     pub decision: GateDecision,
 }
@@ -137,37 +137,42 @@ pub enum Phase {
 /// # Ok::<(), quadcart_estimator::EstimatorError>(())
 /// ```
 #[derive(Debug, Clone)]
-pub struct ParameterEkf {
-    model: Model,
+pub struct ParameterEkf<S: Real = f64> {
+    model: Model<S>,
     config: EkfConfig,
-    x: StateVector,
+    x: StateVector<S>,
     /// Three covariance buffers: the committed one is `p[current]`, the
     /// others hold intermediate results, so a step that fails is undone by
     /// not moving `current` (no copies).
-    p: [Covariance; 3],
+    p: [Covariance<S>; 3],
     current: usize,
     /// Process-noise densities squared (per second), in state coordinates;
     /// the offsets' entries are in m²/s and mapped at each step.
-    q: StateVector,
-    r: Vector4<f64>,
-    fixed_correction: CartCorrection,
-    cached: Option<([u64; 3], CartCorrection)>,
-    cart: Option<CartKinematics>,
-    previous_correction: Option<CartCorrection>,
+    q: StateVector<S>,
+    r: Vector4<S>,
+    /// [`Gating::nis_threshold`](crate::Gating::nis_threshold).
+    threshold: S,
+    /// [`EkfConfig::covariance_floor`].
+    floor: S,
+    fixed_correction: CartCorrection<S>,
+    /// The last cart correction computed, with the cart motion it is for.
+    cached: Option<(CartKinematics<S>, CartCorrection<S>)>,
+    cart: Option<CartKinematics<S>>,
+    previous_correction: Option<CartCorrection<S>>,
     /// `[lower, upper]` of each parameter coordinate.
-    bounds: [[f64; 2]; PARAMETER_COUNT],
-    last: Option<UpdateReport>,
+    bounds: [[S; 2]; PARAMETER_COUNT],
+    last: Option<UpdateReport<S>>,
     counts: Counts,
     /// The warm start while it runs.
-    warm: Option<Fit>,
+    warm: Option<Fit<S>>,
     /// The step of the last prediction, until its measurement update (the
     /// warm start needs it).
-    pending: Option<Step>,
+    pending: Option<Step<S>>,
 }
 
 /// Filters are equal when everything observable is: configuration, model,
 /// state, covariance, cart, warm start and counts (not the scratch buffers).
-impl PartialEq for ParameterEkf {
+impl<S: Real> PartialEq for ParameterEkf<S> {
     fn eq(&self, other: &Self) -> bool {
         self.model == other.model
             && self.config == other.config
@@ -181,14 +186,14 @@ impl PartialEq for ParameterEkf {
     }
 }
 
-fn sq(x: f64) -> f64 {
+fn sq<S: Real>(x: S) -> S {
     x * x
 }
 
 /// A diagonal of variances from standard deviations: `omega` on each body
 /// rate, `motor` on each motor and `parameters[k]` on parameter `k` (in
 /// [`PARAMETER_NAMES`] order, in the filter's coordinates).
-fn variances(omega: f64, motor: f64, parameters: [f64; PARAMETER_COUNT]) -> StateVector {
+fn variances<S: Real>(omega: S, motor: S, parameters: [S; PARAMETER_COUNT]) -> StateVector<S> {
     let mut v = StateVector::zeros();
     for k in 0..3 {
         v[index::OMEGA + k] = sq(omega);
@@ -202,7 +207,7 @@ fn variances(omega: f64, motor: f64, parameters: [f64; PARAMETER_COUNT]) -> Stat
     v
 }
 
-fn finite3(v: &Vector3<f64>, argument: &'static str) -> Result<(), EstimatorError> {
+fn finite3<S: Real>(v: &Vector3<S>, argument: &'static str) -> Result<(), EstimatorError> {
     if v.iter().all(|x| x.is_finite()) {
         Ok(())
     } else {
@@ -210,7 +215,7 @@ fn finite3(v: &Vector3<f64>, argument: &'static str) -> Result<(), EstimatorErro
     }
 }
 
-fn finite4(v: &Vector4<f64>, argument: &'static str) -> Result<(), EstimatorError> {
+fn finite4<S: Real>(v: &Vector4<S>, argument: &'static str) -> Result<(), EstimatorError> {
     if v.iter().all(|x| x.is_finite()) {
         Ok(())
     } else {
@@ -219,7 +224,7 @@ fn finite4(v: &Vector4<f64>, argument: &'static str) -> Result<(), EstimatorErro
 }
 
 /// Checks the samples of a measurement update: `gyro` and `accel_z` finite.
-fn check_samples(gyro: &Vector3<f64>, accel_z: f64) -> Result<(), EstimatorError> {
+fn check_samples<S: Real>(gyro: &Vector3<S>, accel_z: S) -> Result<(), EstimatorError> {
     finite3(gyro, "gyro")?;
     if accel_z.is_finite() {
         Ok(())
@@ -230,23 +235,34 @@ fn check_samples(gyro: &Vector3<f64>, accel_z: f64) -> Result<(), EstimatorError
     }
 }
 
-fn check_dt(dt: f64) -> Result<(), EstimatorError> {
-    if dt.is_finite() && dt > 0.0 {
+fn check_dt<S: Real>(dt: S) -> Result<(), EstimatorError> {
+    if dt.is_finite() && dt > S::zero() {
         Ok(())
     } else {
-        Err(EstimatorError::InvalidTimeStep { dt })
+        Err(EstimatorError::InvalidTimeStep { dt: dt.to_f64() })
     }
 }
 
-impl ParameterEkf {
+/// Whether two cart motions are the same bit for bit (for finite values: the
+/// same numbers with the same signs of zero).
+fn same_cart<S: Real>(a: &CartKinematics<S>, b: &CartKinematics<S>) -> bool {
+    let same = |x: S, y: S| x == y && x.is_sign_negative() == y.is_sign_negative();
+    same(a.angle, b.angle) && same(a.rate, b.rate) && same(a.acceleration, b.acceleration)
+}
+
+impl<S: Real> ParameterEkf<S> {
     /// A filter for `vehicle` with the initial guesses the vehicle implies
     /// ([`Parameters::from_vehicle`] at cart angle 0), body rates zero and the
     /// motors at the hover command.
     ///
     /// # Errors
     /// As [`EkfConfig::validate`].
-    pub fn new(vehicle: &Vehicle, config: EkfConfig) -> Result<Self, EstimatorError> {
-        Self::with_initial(vehicle, config, &Parameters::from_vehicle(vehicle, 0.0))
+    pub fn new(vehicle: &Vehicle<S>, config: EkfConfig) -> Result<Self, EstimatorError> {
+        Self::with_initial(
+            vehicle,
+            config,
+            &Parameters::from_vehicle(vehicle, S::zero()),
+        )
     }
 
     /// A filter for `vehicle` starting from the guesses `initial`.
@@ -255,9 +271,9 @@ impl ParameterEkf {
     /// As [`EkfConfig::validate`], and as [`to_coordinates`] for the
     /// guesses (non-finite, non-positive, or an offset beyond the arm length).
     pub fn with_initial(
-        vehicle: &Vehicle,
+        vehicle: &Vehicle<S>,
         config: EkfConfig,
-        initial: &Parameters,
+        initial: &Parameters<S>,
     ) -> Result<Self, EstimatorError> {
         config.validate()?;
         let model = Model::new(vehicle, &config);
@@ -267,9 +283,10 @@ impl ParameterEkf {
             x[index::PARAMETERS + k] = *t;
         }
         // Motors at the hover command of the guesses: Σ f = g / β_m, shared equally.
-        let f_hover = (quadcart_core::GRAVITY / initial.max_thrust_over_mass / 4.0).clamp(0.0, 1.0);
+        let f_hover = (S::lit(quadcart_core::GRAVITY) / initial.max_thrust_over_mass / S::lit(4.0))
+            .clamp(S::zero(), S::one());
         let motor = match config.motor_model {
-            MotorModel::Exact => math::sqrt(f_hover),
+            MotorModel::Exact => f_hover.sqrt(),
             MotorModel::Squared => f_hover,
         };
         for i in 0..ROTOR_COUNT {
@@ -277,26 +294,26 @@ impl ParameterEkf {
         }
         let s = &config.initial_std;
         let l = model.arm_length();
-        let offset = |k: usize| s.cog_offset / offset_slope(l, x[k]);
+        let offset = |k: usize| S::lit(s.cog_offset) / offset_slope(l, x[k]);
         let p0 = variances(
-            s.omega,
-            s.motor,
+            S::lit(s.omega),
+            S::lit(s.motor),
             [
-                s.max_thrust_over_mass,
-                s.max_thrust_over_inertia,
-                s.max_thrust_over_inertia,
-                s.max_torque_over_izz,
+                S::lit(s.max_thrust_over_mass),
+                S::lit(s.max_thrust_over_inertia),
+                S::lit(s.max_thrust_over_inertia),
+                S::lit(s.max_torque_over_izz),
                 offset(index::OFFSET_X),
                 offset(index::OFFSET_Y),
-                s.motor_time_constant,
-                s.max_thrust_over_inertia,
+                S::lit(s.motor_time_constant),
+                S::lit(s.max_thrust_over_inertia),
             ],
         );
 
         let n = &config.process_noise;
         let mut q = variances(
-            n.omega,
-            n.motor,
+            S::lit(n.omega),
+            S::lit(n.motor),
             [
                 n.max_thrust_over_mass,
                 n.max_thrust_over_inertia,
@@ -306,23 +323,21 @@ impl ParameterEkf {
                 n.cog_offset,
                 n.motor_time_constant,
                 n.max_thrust_over_inertia,
-            ],
+            ]
+            .map(S::lit),
         );
         // A frozen parameter does not drift: its variance stays the prior's.
         for (k, frozen) in config.frozen.iter().enumerate() {
             if *frozen {
-                q[index::PARAMETERS + k] = 0.0;
+                q[index::PARAMETERS + k] = S::zero();
             }
         }
         let m = &config.measurement_noise;
-        let r = Vector4::new(
-            sq(m.gyro_std),
-            sq(m.gyro_std),
-            sq(m.gyro_std),
-            sq(m.accel_std),
-        );
+        let (gyro_std, accel_std) = (S::lit(m.gyro_std), S::lit(m.accel_std));
+        let r = Vector4::new(sq(gyro_std), sq(gyro_std), sq(gyro_std), sq(accel_std));
         let b = &config.bounds;
-        let span = math::ln(b.factor);
+        let span = S::lit(b.factor).ln();
+        let infinity = S::lit(f64::INFINITY);
         // A frozen parameter never moves, so no bound may act on it (a guess
         // of τ outside the time-constant bounds stays as it is).
         let bounds = core::array::from_fn(|k| {
@@ -331,19 +346,19 @@ impl ParameterEkf {
                 || k == index::OFFSET_X - index::PARAMETERS
                 || k == index::OFFSET_Y - index::PARAMETERS
             {
-                [f64::NEG_INFINITY, f64::INFINITY]
+                [-infinity, infinity]
             } else if k == index::LN_TIME_CONSTANT - index::PARAMETERS {
                 [
-                    (t - span).max(math::ln(b.min_time_constant)),
-                    (t + span).min(math::ln(b.max_time_constant)),
+                    (t - span).max(S::lit(b.min_time_constant).ln()),
+                    (t + span).min(S::lit(b.max_time_constant).ln()),
                 ]
             } else {
                 [t - span, t + span]
             }
         });
         let warm = (config.warm_start.duration > 0.0).then(|| {
-            let prior: [f64; PARAMETER_COUNT] =
-                core::array::from_fn(|k| math::sqrt(p0[index::PARAMETERS + k]));
+            let prior: [S; PARAMETER_COUNT] =
+                core::array::from_fn(|k| p0[index::PARAMETERS + k].sqrt());
             Fit::new(
                 &model,
                 config.warm_start,
@@ -351,7 +366,7 @@ impl ParameterEkf {
                 prior,
                 config.frozen,
                 Vector4::repeat(motor),
-                (m.gyro_std, m.accel_std),
+                (gyro_std, accel_std),
             )
         });
         let fixed_correction = model.correction(&CartKinematics::default());
@@ -363,6 +378,8 @@ impl ParameterEkf {
             current: 0,
             q,
             r,
+            threshold: S::lit(config.gating.nis_threshold),
+            floor: S::lit(config.covariance_floor),
             fixed_correction,
             cached: None,
             cart: None,
@@ -384,8 +401,8 @@ impl ParameterEkf {
     /// [`EstimatorError::NonFinite`] naming `omega` or `motor`.
     pub fn set_rates_and_motors(
         &mut self,
-        omega: &Vector3<f64>,
-        motor: &Vector4<f64>,
+        omega: &Vector3<S>,
+        motor: &Vector4<S>,
     ) -> Result<(), EstimatorError> {
         finite3(omega, "omega")?;
         finite4(motor, "motor")?;
@@ -411,13 +428,13 @@ impl ParameterEkf {
     /// As [`Self::set_rates_and_motors`] and [`Self::correct`].
     pub fn start(
         &mut self,
-        gyro: &Vector3<f64>,
-        accel_z: f64,
-        settled_u_in: &Vector4<f64>,
-        cart: Option<CartKinematics>,
-    ) -> Result<UpdateReport, EstimatorError> {
+        gyro: &Vector3<S>,
+        accel_z: S,
+        settled_u_in: &Vector4<S>,
+        cart: Option<CartKinematics<S>>,
+    ) -> Result<UpdateReport<S>, EstimatorError> {
         finite4(settled_u_in, "u_in")?;
-        let u = settled_u_in.map(|u| u.clamp(0.0, 1.0));
+        let u = settled_u_in.map(|u| u.clamp(S::zero(), S::one()));
         let motor = match self.config.motor_model {
             MotorModel::Exact => u,
             MotorModel::Squared => u.component_mul(&u),
@@ -434,25 +451,25 @@ impl ParameterEkf {
 
     /// The model (rotor geometry, motor model, cart correction).
     #[must_use]
-    pub fn model(&self) -> &Model {
+    pub fn model(&self) -> &Model<S> {
         &self.model
     }
 
     /// The state vector (see [`crate::parameters`] for its layout).
     #[must_use]
-    pub fn state(&self) -> &StateVector {
+    pub fn state(&self) -> &StateVector<S> {
         &self.x
     }
 
     /// The state covariance, in the state's coordinates.
     #[must_use]
-    pub fn covariance(&self) -> &Covariance {
+    pub fn covariance(&self) -> &Covariance<S> {
         &self.p[self.current]
     }
 
     /// The estimated body rates, rad/s.
     #[must_use]
-    pub fn omega(&self) -> Vector3<f64> {
+    pub fn omega(&self) -> Vector3<S> {
         Vector3::new(
             self.x[index::OMEGA],
             self.x[index::OMEGA + 1],
@@ -463,25 +480,25 @@ impl ParameterEkf {
     /// The estimated motor states (normalised speed, or its square for
     /// [`MotorModel::Squared`]).
     #[must_use]
-    pub fn motor(&self) -> Vector4<f64> {
+    pub fn motor(&self) -> Vector4<S> {
         self.x.fixed_rows::<4>(index::MOTOR).into_owned()
     }
 
     /// The last measurement update, if any.
     #[must_use]
-    pub fn last_update(&self) -> Option<&UpdateReport> {
+    pub fn last_update(&self) -> Option<&UpdateReport<S>> {
         self.last.as_ref()
     }
 
     /// The innovation of the last measurement update.
     #[must_use]
-    pub fn innovation(&self) -> Option<Vector4<f64>> {
+    pub fn innovation(&self) -> Option<Vector4<S>> {
         self.last.map(|r| r.innovation)
     }
 
     /// The NIS of the last measurement update.
     #[must_use]
-    pub fn nis(&self) -> Option<f64> {
+    pub fn nis(&self) -> Option<S> {
         self.last.map(|r| r.nis)
     }
 
@@ -513,16 +530,16 @@ impl ParameterEkf {
     #[must_use]
     pub fn estimate(&self) -> Estimates {
         let positive = |k: usize| {
-            let value = math::exp(self.x[k]);
+            let value = self.x[k].exp();
             Estimate {
-                value,
-                std: value * math::sqrt(self.covariance()[(k, k)]),
+                value: value.to_f64(),
+                std: (value * self.covariance()[(k, k)].sqrt()).to_f64(),
             }
         };
         let l = self.model.arm_length();
         let offset = |k: usize| Estimate {
-            value: l * math::tanh(0.5 * self.x[k]),
-            std: offset_slope(l, self.x[k]) * math::sqrt(self.covariance()[(k, k)]),
+            value: (l * (S::lit(0.5) * self.x[k]).tanh()).to_f64(),
+            std: (offset_slope(l, self.x[k]) * self.covariance()[(k, k)].sqrt()).to_f64(),
         };
         Estimates {
             max_thrust_over_mass: positive(index::LN_THRUST_OVER_MASS),
@@ -570,8 +587,8 @@ impl ParameterEkf {
     /// cart-aware mode on a vehicle with a cart.
     fn resolve_cart(
         &self,
-        cart: Option<CartKinematics>,
-    ) -> Result<Option<CartKinematics>, EstimatorError> {
+        cart: Option<CartKinematics<S>>,
+    ) -> Result<Option<CartKinematics<S>>, EstimatorError> {
         if let Some(k) = &cart {
             for (value, argument) in [
                 (k.angle, "cart_angle"),
@@ -590,22 +607,17 @@ impl ParameterEkf {
         }
     }
 
-    fn correction(&mut self, cart: Option<CartKinematics>) -> CartCorrection {
+    fn correction(&mut self, cart: Option<CartKinematics<S>>) -> CartCorrection<S> {
         let Some(k) = cart else {
             return self.fixed_correction;
         };
-        let key = [
-            k.angle.to_bits(),
-            k.rate.to_bits(),
-            k.acceleration.to_bits(),
-        ];
         if let Some((cached, c)) = &self.cached
-            && *cached == key
+            && same_cart(cached, &k)
         {
             return *c;
         }
         let c = self.model.correction(&k);
-        self.cached = Some((key, c));
+        self.cached = Some((k, c));
         c
     }
 
@@ -622,9 +634,9 @@ impl ParameterEkf {
     /// step is undone).
     pub fn predict(
         &mut self,
-        u_in: &Vector4<f64>,
-        dt: f64,
-        cart: Option<CartKinematics>,
+        u_in: &Vector4<S>,
+        dt: S,
+        cart: Option<CartKinematics<S>>,
     ) -> Result<(), EstimatorError> {
         finite4(u_in, "u_in")?;
         check_dt(dt)?;
@@ -651,10 +663,10 @@ impl ParameterEkf {
     /// update is undone).
     pub fn correct(
         &mut self,
-        gyro: &Vector3<f64>,
-        accel_z: f64,
-        cart: Option<CartKinematics>,
-    ) -> Result<UpdateReport, EstimatorError> {
+        gyro: &Vector3<S>,
+        accel_z: S,
+        cart: Option<CartKinematics<S>>,
+    ) -> Result<UpdateReport<S>, EstimatorError> {
         check_samples(gyro, accel_z)?;
         let cart = self.resolve_cart(cart)?;
         let x = self.x;
@@ -677,12 +689,12 @@ impl ParameterEkf {
     /// changes. [`EstimatorError::Diverged`]: the whole step is undone.
     pub fn update(
         &mut self,
-        gyro: &Vector3<f64>,
-        accel_z: f64,
-        u_in: &Vector4<f64>,
-        dt: f64,
-        cart: Option<CartKinematics>,
-    ) -> Result<UpdateReport, EstimatorError> {
+        gyro: &Vector3<S>,
+        accel_z: S,
+        u_in: &Vector4<S>,
+        dt: S,
+        cart: Option<CartKinematics<S>>,
+    ) -> Result<UpdateReport<S>, EstimatorError> {
         check_samples(gyro, accel_z)?;
         finite4(u_in, "u_in")?;
         check_dt(dt)?;
@@ -693,7 +705,7 @@ impl ParameterEkf {
         Ok(report)
     }
 
-    fn set_cart(&mut self, cart: Option<CartKinematics>) {
+    fn set_cart(&mut self, cart: Option<CartKinematics<S>>) {
         if cart.is_some() {
             self.cart = cart;
             self.previous_correction = Some(self.correction(cart));
@@ -706,10 +718,10 @@ impl ParameterEkf {
     /// the innovation covariance or in the checks after the correction.)
     fn predicted(
         &mut self,
-        u_in: &Vector4<f64>,
-        dt: f64,
-        cart: Option<CartKinematics>,
-    ) -> (StateVector, usize, Decoded, Step) {
+        u_in: &Vector4<S>,
+        dt: S,
+        cart: Option<CartKinematics<S>>,
+    ) -> (StateVector<S>, usize, Decoded<S>, Step<S>) {
         // The cart terms at the middle of the step: the mean of their ends.
         let end = self.correction(cart);
         let mid = match (cart, self.previous_correction) {
@@ -747,17 +759,17 @@ impl ParameterEkf {
     #[allow(clippy::too_many_arguments)]
     fn corrected(
         &mut self,
-        x: StateVector,
-        decoded: &Decoded,
+        x: StateVector<S>,
+        decoded: &Decoded<S>,
         src: usize,
-        gyro: &Vector3<f64>,
-        accel_z: f64,
-        cart: Option<CartKinematics>,
-        step: Option<Step>,
-    ) -> Result<UpdateReport, EstimatorError> {
+        gyro: &Vector3<S>,
+        accel_z: S,
+        cart: Option<CartKinematics<S>>,
+        step: Option<Step<S>>,
+    ) -> Result<UpdateReport<S>, EstimatorError> {
         let corr = self.correction(cart);
         let meas = self.model.measurement_decoded(&x, decoded, &corr);
-        let mut h = [0.0; STATE_DIM];
+        let mut h = [S::zero(); STATE_DIM];
         for (k, v) in h.iter_mut().enumerate() {
             *v = meas.accel_row[k];
         }
@@ -771,23 +783,27 @@ impl ParameterEkf {
         let innovation = z - meas.predicted;
         // An innovation so large that its NIS overflows counts as infinite.
         let nis = inn.whiten(&innovation).norm_squared();
-        let nis = if nis.is_nan() { f64::INFINITY } else { nis };
+        let nis = if nis.is_nan() {
+            S::lit(f64::INFINITY)
+        } else {
+            nis
+        };
 
         // Robust weighting: the motor and parameter rows of the gain shrink by
         // threshold/NIS; the body rates, which the gyro measures directly,
         // keep their full gain. The Joseph form gives the covariance of any gain.
-        let threshold = self.config.gating.nis_threshold;
+        let threshold = self.threshold;
         let (decision, weight) = if nis > threshold {
             (GateDecision::Downweighted, threshold / nis)
         } else {
-            (GateDecision::Accepted, 1.0)
+            (GateDecision::Accepted, S::one())
         };
         let mut kt = linalg::gain(&inn);
         let warming = self.warm.is_some();
         // Schmidt update while warming up: the motors and parameters are
         // "considered", not updated.
-        let weight = if warming { 0.0 } else { weight };
-        if weight < 1.0 {
+        let weight = if warming { S::zero() } else { weight };
+        if weight < S::one() {
             for row in &mut kt {
                 for v in &mut row[index::MOTOR..] {
                     *v *= weight;
@@ -800,7 +816,7 @@ impl ParameterEkf {
         for (k, frozen) in self.config.frozen.iter().enumerate() {
             if *frozen {
                 for row in &mut kt {
-                    row[index::PARAMETERS + k] = 0.0;
+                    row[index::PARAMETERS + k] = S::zero();
                 }
             }
         }
@@ -820,7 +836,7 @@ impl ParameterEkf {
         linalg::joseph(&p.data.0, &inn, &kt, &mut out.data.0);
         // The floor spares the frozen parameters: their variance is the
         // prior's, whatever its size.
-        let floor = self.config.covariance_floor;
+        let floor = self.floor;
         for i in 0..STATE_DIM {
             let frozen = i >= index::PARAMETERS && self.config.frozen[i - index::PARAMETERS];
             if out[(i, i)] < floor && !frozen {
@@ -869,12 +885,12 @@ impl ParameterEkf {
     /// full filter once it is done.
     fn warm_up(
         &mut self,
-        gyro: &Vector3<f64>,
-        accel_z: f64,
-        x: &StateVector,
-        decoded: &Decoded,
-        predicted_accel: f64,
-        step: Option<Step>,
+        gyro: &Vector3<S>,
+        accel_z: S,
+        x: &StateVector<S>,
+        decoded: &Decoded<S>,
+        predicted_accel: S,
+        step: Option<Step<S>>,
     ) {
         let Some(fit) = &mut self.warm else {
             return;
@@ -901,18 +917,18 @@ impl ParameterEkf {
     /// and variances (within the bounds), its motor states, the body rates as
     /// they are; no correlations. Frozen parameters keep their guess and
     /// their prior variance exactly.
-    fn hand_over(&mut self, solution: &Solution) {
+    fn hand_over(&mut self, solution: &Solution<S>) {
         let p = &mut self.p[self.current];
         let omega = p
             .fixed_view::<3, 3>(index::OMEGA, index::OMEGA)
             .into_owned();
         let diagonal = p.diagonal();
-        p.fill(0.0);
+        p.fill(S::zero());
         p.fixed_view_mut::<3, 3>(index::OMEGA, index::OMEGA)
             .copy_from(&omega);
         for i in 0..ROTOR_COUNT {
             self.x[index::MOTOR + i] = solution.motor[i];
-            p[(index::MOTOR + i, index::MOTOR + i)] = sq(MOTOR_STD_AFTER_WARM_START);
+            p[(index::MOTOR + i, index::MOTOR + i)] = sq(S::lit(MOTOR_STD_AFTER_WARM_START));
         }
         for k in 0..PARAMETER_COUNT {
             let i = index::PARAMETERS + k;
@@ -929,7 +945,7 @@ impl ParameterEkf {
     }
 
     /// Keeps every parameter coordinate within its bounds; whether one acted.
-    fn bound(&self, x: &mut StateVector) -> bool {
+    fn bound(&self, x: &mut StateVector<S>) -> bool {
         let mut acted = false;
         for (k, [lo, hi]) in self.bounds.iter().enumerate() {
             let v = &mut x[index::PARAMETERS + k];
@@ -946,7 +962,11 @@ impl ParameterEkf {
 }
 
 /// A shared and a mutable reference to two different covariance slots.
-fn slots(p: &mut [Covariance; 3], src: usize, dst: usize) -> (&Covariance, &mut Covariance) {
+fn slots<S: Real>(
+    p: &mut [Covariance<S>; 3],
+    src: usize,
+    dst: usize,
+) -> (&Covariance<S>, &mut Covariance<S>) {
     if src < dst {
         let (a, b) = p.split_at_mut(dst);
         (&a[src], &mut b[0])
@@ -957,19 +977,20 @@ fn slots(p: &mut [Covariance; 3], src: usize, dst: usize) -> (&Covariance, &mut 
 }
 
 /// `∂(L tanh(ξ/2))/∂ξ`, never below `1e-9 L` so variances stay finite.
-fn offset_slope(arm_length: f64, xi: f64) -> f64 {
-    let t = math::tanh(0.5 * xi);
-    floored_slope(arm_length, 0.5 * arm_length * (1.0 - t * t))
+fn offset_slope<S: Real>(arm_length: S, xi: S) -> S {
+    let half = S::lit(0.5);
+    let t = (half * xi).tanh();
+    floored_slope(arm_length, half * arm_length * (S::one() - t * t))
 }
 
 /// A slope of the offset logistic, never below `1e-9 L`.
-fn floored_slope(arm_length: f64, slope: f64) -> f64 {
-    slope.max(1e-9 * arm_length)
+fn floored_slope<S: Real>(arm_length: S, slope: S) -> S {
+    slope.max(S::lit(1e-9) * arm_length)
 }
 
 /// Finite state; finite covariance with positive variances and correlations
 /// within ±1.
-fn check_cheap(x: &StateVector, p: &Covariance) -> Result<(), Divergence> {
+fn check_cheap<S: Real>(x: &StateVector<S>, p: &Covariance<S>) -> Result<(), Divergence> {
     if !x.iter().fold(true, |ok, v| ok & v.is_finite()) {
         return Err(Divergence::NonFinite);
     }
@@ -978,7 +999,7 @@ fn check_cheap(x: &StateVector, p: &Covariance) -> Result<(), Divergence> {
 
 /// Positive definite: nalgebra's Cholesky factorisation succeeds (on a
 /// covariance [`check_cheap`] found finite, so no pivot is infinite).
-fn check_cholesky(p: &Covariance) -> Result<(), Divergence> {
+fn check_cholesky<S: Real>(p: &Covariance<S>) -> Result<(), Divergence> {
     if Cholesky::new(*p).is_some() {
         Ok(())
     } else {

@@ -30,6 +30,16 @@
 //! [`ParameterEkf::correct`] and [`ParameterEkf::update`]; the `std` feature (on by
 //! default) adds std float math and [`identify`] over recorded arrays.
 //!
+//! The filter, its model and its warm start are generic over the scalar
+//! `S` ([`quadcart_core::Real`]): `f64` by default (the host, the simulator,
+//! Python), `f32` on a flight controller with a single-precision FPU, built
+//! from the same `f64` vehicle description with
+//! `ParameterEkf::new(&vehicle.cast::<f32>(), config)`. The configuration
+//! ([`EkfConfig`]) stays `f64` (files, serde, Python): the filter converts what
+//! it needs once at construction, so an update in `f32` does no `f64`
+//! arithmetic. The estimates ([`Estimates`]) are reported in `f64`;
+//! [`identify`] runs in `f64`.
+//!
 //! ## Modules
 //! - [`parameters`]: the state layout (3.14), the parameters (3.8) and their estimates.
 //! - [`model`]: the model (3.6)-(3.13) for general rotor geometry and its analytic Jacobians.

@@ -2,19 +2,21 @@
 //! on plain arrays so that they exploit the structure of `F` and `H` and
 //! compile to tight loops.
 //!
-//! Storage is nalgebra's column-major `[[f64; 15]; 15]` (`a[column][row]`);
+//! Storage is nalgebra's column-major `[[S; 15]; 15]` (`a[column][row]`);
 //! every matrix handled here is symmetric, so `a[i][j]` reads either way.
+//! The scalar `S` is the filter's (`f64` by default, `f32` onboard).
 
 // Index loops mirror the formulas (and the blocks of F and H) one to one.
 #![allow(clippy::needless_range_loop)]
 
 use nalgebra::{Cholesky, Matrix4, U4, Vector4};
+use quadcart_core::Real;
 
 use crate::model::Transition;
 use crate::parameters::{STATE_DIM, index};
 
 /// A symmetric 15 × 15 matrix as arrays.
-pub(crate) type Sym = [[f64; STATE_DIM]; STATE_DIM];
+pub(crate) type Sym<S> = [[S; STATE_DIM]; STATE_DIM];
 
 const N: usize = STATE_DIM;
 const W: usize = index::OMEGA;
@@ -26,9 +28,10 @@ const TAU: usize = index::LN_TIME_CONSTANT;
 /// motor rows are a diagonal scaling plus the `ln τ` row, and only the three
 /// `ω` rows need the dense `∂ω/∂(u, θ)` block. About 800 multiply-adds
 /// instead of the 6750 of two dense products.
-pub(crate) fn propagate(p: &Sym, jac: &Transition, out: &mut Sym) {
+pub(crate) fn propagate<S: Real>(p: &Sym<S>, jac: &Transition<S>, out: &mut Sym<S>) {
+    let zero = S::zero();
     // A = ∂ω_k/∂x_{k−1} on the states 3..15.
-    let mut a = [[0.0; N - 3]; 3];
+    let mut a = [[zero; N - 3]; 3];
     for (w, row) in a.iter_mut().enumerate() {
         for k in 0..4 {
             row[k] = jac.omega_motor[(w, k)];
@@ -42,9 +45,9 @@ pub(crate) fn propagate(p: &Sym, jac: &Transition, out: &mut Sym) {
     // M = F P: rows ω and motors (the parameter rows are those of P). With P
     // symmetric, row k of P is its (contiguous) column k.
     let o = &jac.omega_omega;
-    let mut m_w = [[0.0; N]; 3];
+    let mut m_w = [[zero; N]; 3];
     for w in 0..3 {
-        let mut row = [0.0; N];
+        let mut row = [zero; N];
         for v in 0..3 {
             let c = o[(w, v)];
             let src = &p[W + v];
@@ -61,7 +64,7 @@ pub(crate) fn propagate(p: &Sym, jac: &Transition, out: &mut Sym) {
         }
         m_w[w] = row;
     }
-    let mut m_u = [[0.0; N]; 4];
+    let mut m_u = [[zero; N]; 4];
     for i in 0..4 {
         let (pu, pt) = (&p[U + i], &p[TAU]);
         for j in 0..N {
@@ -92,7 +95,7 @@ pub(crate) fn propagate(p: &Sym, jac: &Transition, out: &mut Sym) {
     }
     for w in 0..3 {
         for v in 0..3 {
-            let mut s = 0.0;
+            let mut s = zero;
             for u in 0..3 {
                 s += o[(v, u)] * m_w[w][W + u];
             }
@@ -106,7 +109,7 @@ pub(crate) fn propagate(p: &Sym, jac: &Transition, out: &mut Sym) {
     for (lo, n) in [(W, 3), (U, 4)] {
         for i in lo..lo + n {
             for j in (i + 1)..lo + n {
-                let m = 0.5 * (out[i][j] + out[j][i]);
+                let m = S::lit(0.5) * (out[i][j] + out[j][i]);
                 out[i][j] = m;
                 out[j][i] = m;
             }
@@ -115,27 +118,27 @@ pub(crate) fn propagate(p: &Sym, jac: &Transition, out: &mut Sym) {
 }
 
 /// The measurement update's linear algebra for `H = [[I₃, 0], [h]]`.
-pub(crate) struct Innovation {
+pub(crate) struct Innovation<S: Real> {
     /// `H P` by rows.
-    pub hp: [[f64; N]; 4],
+    pub hp: [[S; N]; 4],
     /// `S = H P Hᵀ + R`.
-    pub s: Matrix4<f64>,
+    pub s: Matrix4<S>,
     /// `S = L Lᵀ`.
-    pub cholesky: Cholesky<f64, U4>,
+    pub cholesky: Cholesky<S, U4>,
 }
 
-impl Innovation {
+impl<S: Real> Innovation<S> {
     /// `L⁻¹ v`, whose squared norm is `vᵀ S⁻¹ v`.
-    pub fn whiten(&self, v: &Vector4<f64>) -> Vector4<f64> {
+    pub fn whiten(&self, v: &Vector4<S>) -> Vector4<S> {
         self.cholesky.l_dirty().solve_lower_triangular_unchecked(v)
     }
 }
 
 /// `H P`, `S` and its Cholesky factor; `None` if `S` is not positive definite
 /// (or a pivot is infinite).
-pub(crate) fn innovation(p: &Sym, h: &[f64; N], r: &Vector4<f64>) -> Option<Innovation> {
+pub(crate) fn innovation<S: Real>(p: &Sym<S>, h: &[S; N], r: &Vector4<S>) -> Option<Innovation<S>> {
     // Rows of P are its columns (symmetric).
-    let mut hp = [p[W], p[W + 1], p[W + 2], [0.0; N]];
+    let mut hp = [p[W], p[W + 1], p[W + 2], [S::zero(); N]];
     for i in 0..N {
         let c = h[i];
         let src = &p[i];
@@ -148,7 +151,7 @@ pub(crate) fn innovation(p: &Sym, h: &[f64; N], r: &Vector4<f64>) -> Option<Inno
         for b in 0..3 {
             s[(a, b)] = hp[a][W + b];
         }
-        let mut v = 0.0;
+        let mut v = S::zero();
         for j in 0..N {
             v += hp[a][j] * h[j];
         }
@@ -171,7 +174,7 @@ pub(crate) fn innovation(p: &Sym, h: &[f64; N], r: &Vector4<f64>) -> Option<Inno
 }
 
 /// The gain `Kᵀ = S⁻¹ H P` (4 × 15, by rows).
-pub(crate) fn gain(inn: &Innovation) -> [[f64; N]; 4] {
+pub(crate) fn gain<S: Real>(inn: &Innovation<S>) -> [[S; N]; 4] {
     // `S⁻¹ = L⁻ᵀ L⁻¹` as `L⁻¹` times its transpose: nalgebra's
     // `Cholesky::inverse` (two triangular solves) rounds otherwise and
     // changes every later step of the default simulation.
@@ -180,7 +183,7 @@ pub(crate) fn gain(inn: &Innovation) -> [[f64; N]; 4] {
         .l_dirty()
         .solve_lower_triangular_unchecked(&Matrix4::identity());
     let s_inv = l_inv.transpose() * l_inv;
-    let mut kt = [[0.0; N]; 4];
+    let mut kt = [[S::zero(); N]; 4];
     for m in 0..4 {
         for n in 0..4 {
             let c = s_inv[(m, n)];
@@ -198,7 +201,7 @@ pub(crate) fn gain(inn: &Innovation) -> [[f64; N]; 4] {
 /// `E` is the residual of the gain equation, zero in exact arithmetic), about
 /// 1000 multiply-adds in vectorisable loops on the upper triangle, mirrored
 /// (exactly symmetric).
-pub(crate) fn joseph(p: &Sym, inn: &Innovation, kt: &[[f64; N]; 4], out: &mut Sym) {
+pub(crate) fn joseph<S: Real>(p: &Sym<S>, inn: &Innovation<S>, kt: &[[S; N]; 4], out: &mut Sym<S>) {
     let hp = &inn.hp;
     let mut e = *hp;
     for m in 0..4 {
@@ -232,11 +235,11 @@ pub(crate) fn joseph(p: &Sym, inn: &Innovation, kt: &[[f64; N]; 4], out: &mut Sy
 
 /// The cheap checks of every step, in one pass over the columns: every
 /// element finite, every variance positive, every correlation
-/// `P_ij / √(P_ii P_jj)` within `±(1 + 1e-9)` (every 2 × 2 principal minor
+/// `P_ij / √(P_ii P_jj)` within `±(1 + 1e-9)` (`1 + 64 ε` in `f32`, [`Real::tolerance`]) (every 2 × 2 principal minor
 /// non-negative). No early exit, so the loops vectorise.
-pub(crate) fn cheap_check(a: &Sym) -> Result<(), crate::error::Divergence> {
+pub(crate) fn cheap_check<S: Real>(a: &Sym<S>) -> Result<(), crate::error::Divergence> {
     use crate::error::Divergence;
-    let mut diag = [0.0; N];
+    let mut diag = [S::zero(); N];
     for i in 0..N {
         diag[i] = a[i][i];
     }
@@ -245,16 +248,16 @@ pub(crate) fn cheap_check(a: &Sym) -> Result<(), crate::error::Divergence> {
     let mut correlation = [false; N];
     for j in 0..N {
         let col = &a[j];
-        let dj = diag[j] * (1.0 + 1e-9);
+        let dj = diag[j] * (S::one() + S::tolerance(1e-9));
         for i in 0..N {
             let c = col[i];
-            non_finite[i] |= c.is_nan() | c.is_infinite();
+            non_finite[i] |= !c.is_finite();
             correlation[i] |= c * c > diag[i] * dj;
         }
     }
     if non_finite.iter().any(|b| *b) {
         Err(Divergence::NonFinite)
-    } else if diag.iter().any(|d| *d <= 0.0) {
+    } else if diag.iter().any(|d| *d <= S::zero()) {
         Err(Divergence::NonPositiveVariance)
     } else if correlation.iter().any(|b| *b) {
         Err(Divergence::Correlation)

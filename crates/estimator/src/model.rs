@@ -62,7 +62,7 @@ use nalgebra::{Matrix3, RowSVector, SMatrix, Vector3, Vector4};
 use quadcart_core::cart::CartKinematics;
 use quadcart_core::dynamics::Dynamics;
 use quadcart_core::quaternion::skew;
-use quadcart_core::{ROTOR_COUNT, Vehicle, math};
+use quadcart_core::{ROTOR_COUNT, Real, Vehicle};
 
 use crate::config::{EkfConfig, LeverArm, MotorModel};
 use crate::parameters::{PARAMETER_COUNT, STATE_DIM, StateVector, index};
@@ -78,52 +78,53 @@ const BETA_COLUMNS: [(usize, usize); 3] = [
 ];
 
 /// An angular acceleration with its Jacobians (see [`Model::drift`]).
-struct Drift {
+struct Drift<S> {
     /// rad/s².
-    value: Vector3<f64>,
+    value: Vector3<S>,
     /// `∂/∂ω`.
-    omega: Matrix3<f64>,
+    omega: Matrix3<S>,
     /// `∂/∂θ` for the 8 parameter coordinates.
-    parameters: SMatrix<f64, 3, PARAMETER_COUNT>,
+    parameters: SMatrix<S, 3, PARAMETER_COUNT>,
 }
 
 /// What the vehicle description says about the cart at one angle.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct CartCorrection {
+pub struct CartCorrection<S = f64> {
     /// `c₀(γ)`: the centre of mass without the identified offset, body frame, m.
     /// Cart-aware: `[0, 0, c_z(0)] + c(γ) − c(0)`; otherwise `[0, 0, c_z(0)]`.
-    pub centre: Vector3<f64>,
+    pub centre: Vector3<S>,
     /// `C(γ) = I(γ)⁻¹ diag(I(0))`: the known change of the inverse inertia
     /// relative to the diagonal inertia at angle 0 (with its products of
     /// inertia); the identity when not cart-aware.
-    pub inertia: Matrix3<f64>,
+    pub inertia: Matrix3<S>,
     /// `C(γ)⁻¹ = diag(I(0))⁻¹ I(γ)`, for the gyroscopic term.
-    pub inertia_inverse: Matrix3<f64>,
+    pub inertia_inverse: Matrix3<S>,
     /// `K`: the torque of the cart's motion relative to the body that is
     /// linear in the body rates, `2 m_c [r − c]× [ṙ]× + [I_c γ̇ n]× − İ_c`,
     /// N·m per rad/s (zero with the cart still or not cart-aware).
-    pub torque_rate: Matrix3<f64>,
+    pub torque_rate: Matrix3<S>,
     /// `k₀`: the rest of that torque, `−m_c (r − c) × r̈ − İ_c γ̇ n − I_c γ̈ n`, N·m.
-    pub torque: Vector3<f64>,
+    pub torque: Vector3<S>,
     /// `l`: the specific force the cart's motion adds along body z that is
     /// linear in the body rates, `−(2 m_c / M) [ṙ_y, −ṙ_x, 0]`, m/s² per rad/s.
-    pub accel_rate: Vector3<f64>,
+    pub accel_rate: Vector3<S>,
     /// `l₀`: the rest of it, `−(m_c / M) r̈_z`, m/s².
-    pub accel: f64,
+    pub accel: S,
 }
 
-impl CartCorrection {
+impl<S: Real> CartCorrection<S> {
     /// The mean of two corrections (the middle of a step, from its ends).
     #[must_use]
     pub fn midpoint(&self, other: &Self) -> Self {
+        let half = S::lit(0.5);
         Self {
-            centre: (self.centre + other.centre) * 0.5,
-            inertia: (self.inertia + other.inertia) * 0.5,
-            inertia_inverse: (self.inertia_inverse + other.inertia_inverse) * 0.5,
-            torque_rate: (self.torque_rate + other.torque_rate) * 0.5,
-            torque: (self.torque + other.torque) * 0.5,
-            accel_rate: (self.accel_rate + other.accel_rate) * 0.5,
-            accel: 0.5 * (self.accel + other.accel),
+            centre: (self.centre + other.centre) * half,
+            inertia: (self.inertia + other.inertia) * half,
+            inertia_inverse: (self.inertia_inverse + other.inertia_inverse) * half,
+            torque_rate: (self.torque_rate + other.torque_rate) * half,
+            torque: (self.torque + other.torque) * half,
+            accel_rate: (self.accel_rate + other.accel_rate) * half,
+            accel: half * (self.accel + other.accel),
         }
     }
 
@@ -133,31 +134,31 @@ impl CartCorrection {
         self.torque_rate != Matrix3::zeros()
             || self.torque != Vector3::zeros()
             || self.accel_rate != Vector3::zeros()
-            || self.accel != 0.0
+            || self.accel != S::zero()
     }
 }
 
 /// The Jacobian of one prediction step, by blocks (the rest of `F` is the
 /// identity or zero, see [`Transition::dense`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Transition {
+pub struct Transition<S = f64> {
     /// `∂ω_k/∂ω_{k−1}`: the identity plus the gyroscopic term's Jacobian.
-    pub omega_omega: Matrix3<f64>,
+    pub omega_omega: Matrix3<S>,
     /// `∂ω_k/∂x_{k−1}` for the motor states.
-    pub omega_motor: SMatrix<f64, 3, ROTOR_COUNT>,
+    pub omega_motor: SMatrix<S, 3, ROTOR_COUNT>,
     /// `∂ω_k/∂θ` for the 8 parameter coordinates.
-    pub omega_parameters: SMatrix<f64, 3, PARAMETER_COUNT>,
+    pub omega_parameters: SMatrix<S, 3, PARAMETER_COUNT>,
     /// `∂x_k/∂x_{k−1}` for each motor: `e^{−Δt/τ}`.
-    pub motor_motor: Vector4<f64>,
+    pub motor_motor: Vector4<S>,
     /// `∂x_k/∂ln τ` for each motor: `δ e Δt/τ`.
-    pub motor_time_constant: Vector4<f64>,
+    pub motor_time_constant: Vector4<S>,
 }
 
-impl Transition {
+impl<S: Real> Transition<S> {
     /// The full 15 × 15 state-transition Jacobian `F`.
     #[must_use]
-    pub fn dense(&self) -> SMatrix<f64, STATE_DIM, STATE_DIM> {
-        let mut f = SMatrix::<f64, STATE_DIM, STATE_DIM>::identity();
+    pub fn dense(&self) -> SMatrix<S, STATE_DIM, STATE_DIM> {
+        let mut f = SMatrix::<S, STATE_DIM, STATE_DIM>::identity();
         f.fixed_view_mut::<3, 3>(index::OMEGA, index::OMEGA)
             .copy_from(&self.omega_omega);
         f.fixed_view_mut::<3, 4>(index::OMEGA, index::MOTOR)
@@ -174,20 +175,20 @@ impl Transition {
 
 /// The predicted measurement and its Jacobian.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Measurement {
+pub struct Measurement<S = f64> {
     /// `[ω_x, ω_y, ω_z, specific force z]` predicted from the state.
-    pub predicted: Vector4<f64>,
+    pub predicted: Vector4<S>,
     /// The accelerometer row of `H`; the gyro rows are `[I₃ 0]`.
-    pub accel_row: RowSVector<f64, STATE_DIM>,
+    pub accel_row: RowSVector<S, STATE_DIM>,
 }
 
-impl Measurement {
+impl<S: Real> Measurement<S> {
     /// The full 4 × 15 measurement Jacobian `H`.
     #[must_use]
-    pub fn dense(&self) -> SMatrix<f64, 4, STATE_DIM> {
-        let mut h = SMatrix::<f64, 4, STATE_DIM>::zeros();
+    pub fn dense(&self) -> SMatrix<S, 4, STATE_DIM> {
+        let mut h = SMatrix::<S, 4, STATE_DIM>::zeros();
         for i in 0..3 {
-            h[(i, index::OMEGA + i)] = 1.0;
+            h[(i, index::OMEGA + i)] = S::one();
         }
         h.set_row(3, &self.accel_row);
         h
@@ -196,25 +197,25 @@ impl Measurement {
 
 /// The parameters decoded from the state, with what their derivatives need.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub(crate) struct Decoded {
-    pub(crate) beta_m: f64,
+pub(crate) struct Decoded<S> {
+    pub(crate) beta_m: S,
     /// `[β_x, β_y, β_z]`.
-    pub(crate) beta: Vector3<f64>,
+    pub(crate) beta: Vector3<S>,
     /// The diagonal of `G`.
-    pub(crate) g: Vector3<f64>,
+    pub(crate) g: Vector3<S>,
     /// `[Δl_x, Δl_y, 0]`.
-    pub(crate) offset: Vector3<f64>,
+    pub(crate) offset: Vector3<S>,
     /// The centre of mass `c` (set by [`Decoded::at`]).
-    pub(crate) centre: Vector3<f64>,
+    pub(crate) centre: Vector3<S>,
     /// `∂c_x/∂ξ_x`, `∂c_y/∂ξ_y`.
-    pub(crate) slope: [f64; 2],
+    pub(crate) slope: [S; 2],
     /// `τ`.
-    pub(crate) tau: f64,
+    pub(crate) tau: S,
 }
 
-impl Decoded {
+impl<S: Real> Decoded<S> {
     /// The same parameters with the centre of mass of the cart correction `corr`.
-    fn at(&self, corr: &CartCorrection) -> Self {
+    fn at(&self, corr: &CartCorrection<S>) -> Self {
         Self {
             centre: corr.centre + self.offset,
             ..*self
@@ -223,80 +224,79 @@ impl Decoded {
 }
 
 /// The motors over one step ([`Model::motors`]).
-pub(crate) struct Motors {
+pub(crate) struct Motors<S> {
     /// `e = exp(−Δt/τ)`.
-    pub decay: f64,
+    pub decay: S,
     /// The motor states at the end of the step.
-    pub next: Vector4<f64>,
+    pub next: Vector4<S>,
     /// `J_i = ∫ f_i dt` over the step, s.
-    pub integral: Vector4<f64>,
+    pub integral: Vector4<S>,
     /// `∂J_i/∂x_i`.
-    pub d_integral: Vector4<f64>,
+    pub d_integral: Vector4<S>,
     /// `∂J_i/∂ln τ`.
-    pub tau_integral: Vector4<f64>,
+    pub tau_integral: Vector4<S>,
     /// `∂x_i/∂ln τ` at the end of the step.
-    pub next_tau: Vector4<f64>,
+    pub next_tau: Vector4<S>,
 }
 
 /// Per-rotor weighted sums `Σ T_i w_i`, `Σ R_i w_i`, `Σ n_i w_i`.
-pub(crate) struct Sums {
+pub(crate) struct Sums<S> {
     /// `Σ w_i (p_i − c) × n_i`.
-    pub t: Vector3<f64>,
+    pub t: Vector3<S>,
     /// `Σ w_i d_i n_i`.
-    pub r: Vector3<f64>,
+    pub r: Vector3<S>,
     /// `Σ w_i n_i`.
-    pub n: Vector3<f64>,
+    pub n: Vector3<S>,
 }
 
 /// The identification model of one vehicle.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Model {
-    positions: [Vector3<f64>; ROTOR_COUNT],
-    axes: [Vector3<f64>; ROTOR_COUNT],
-    directions: [f64; ROTOR_COUNT],
-    arm_length: f64,
+pub struct Model<S: Real = f64> {
+    positions: [Vector3<S>; ROTOR_COUNT],
+    axes: [Vector3<S>; ROTOR_COUNT],
+    directions: [S; ROTOR_COUNT],
+    arm_length: S,
     tilted: bool,
     motor_model: MotorModel,
     cart_aware: bool,
     gyroscopic: bool,
     lever_arm: LeverArm,
-    imu_position: Vector3<f64>,
-    reference_centre: Vector3<f64>,
-    reference_diagonal: Vector3<f64>,
-    fixed: CartCorrection,
+    imu_position: Vector3<S>,
+    reference_centre: Vector3<S>,
+    reference_diagonal: Vector3<S>,
+    fixed: CartCorrection<S>,
     /// The vehicle description, with `quadcart_core`'s model of its cart.
-    dynamics: Dynamics,
+    dynamics: Dynamics<S>,
 }
 
-impl Model {
+impl<S: Real> Model<S> {
     /// The model of `vehicle`'s rotor geometry with the options of `config`:
     /// motor model, cart awareness (ignored without a cart), gyroscopic term,
     /// and the IMU position for the accelerometer's lever-arm terms.
     #[must_use]
-    pub fn new(vehicle: &Vehicle, config: &EkfConfig) -> Self {
+    pub fn new(vehicle: &Vehicle<S>, config: &EkfConfig) -> Self {
         let motor_model = config.motor_model;
         let cart_aware = config.cart_aware;
-        let imu_position = config.imu_position;
+        let imu_position = config.imu_position.map(S::lit);
         let rotors = vehicle.rotors();
         let positions = rotors.map(|r| r.position);
         let axes = rotors.map(|r| r.axis);
         let directions = rotors.map(|r| r.direction);
         let arm_length = positions
             .iter()
-            .map(|p| math::sqrt(p.x * p.x + p.y * p.y))
-            .fold(0.0, f64::max);
-        let tilted = axes
-            .iter()
-            .any(|n| n.x.abs() > TILT_TOLERANCE || n.y.abs() > TILT_TOLERANCE);
-        let reference = vehicle.mass_properties(0.0);
+            .map(|p| (p.x * p.x + p.y * p.y).sqrt())
+            .fold(S::zero(), S::max);
+        let tilt = S::lit(TILT_TOLERANCE);
+        let tilted = axes.iter().any(|n| n.x.abs() > tilt || n.y.abs() > tilt);
+        let reference = vehicle.mass_properties(S::zero());
         let fixed = CartCorrection {
-            centre: Vector3::new(0.0, 0.0, reference.centre_of_mass.z),
+            centre: Vector3::new(S::zero(), S::zero(), reference.centre_of_mass.z),
             inertia: Matrix3::identity(),
             inertia_inverse: Matrix3::identity(),
             torque_rate: Matrix3::zeros(),
             torque: Vector3::zeros(),
             accel_rate: Vector3::zeros(),
-            accel: 0.0,
+            accel: S::zero(),
         };
         Self {
             positions,
@@ -319,7 +319,7 @@ impl Model {
     /// `L`, the largest horizontal distance of a rotor hub from the frame
     /// origin, m: the bound of the offset logistic.
     #[must_use]
-    pub fn arm_length(&self) -> f64 {
+    pub fn arm_length(&self) -> S {
         self.arm_length
     }
 
@@ -351,23 +351,23 @@ impl Model {
 
     /// The vehicle description.
     #[must_use]
-    pub fn vehicle(&self) -> &Vehicle {
+    pub fn vehicle(&self) -> &Vehicle<S> {
         &self.dynamics.vehicle
     }
 
     /// The description's total mass `M`, kg (it scales the cart's momentum
     /// terms).
     #[must_use]
-    pub fn mass(&self) -> f64 {
+    pub fn mass(&self) -> S {
         self.dynamics.vehicle.total_mass()
     }
 
     /// `Σ n_{z,i} f_i` for the motor states `motor`: the normalised thrust
     /// along body z.
-    pub(crate) fn thrust_z(&self, motor: &Vector4<f64>) -> f64 {
+    pub(crate) fn thrust_z(&self, motor: &Vector4<S>) -> S {
         (0..ROTOR_COUNT)
             .map(|i| self.axes[i].z * self.thrust(motor[i]).0)
-            .sum()
+            .fold(-S::zero(), |a, b| a + b)
     }
 
     /// The cart correction with the cart moving as `cart` (angle rad, rate
@@ -375,7 +375,7 @@ impl Model {
     /// momentum terms are those of `quadcart_core`'s full cart coupling
     /// ([`Dynamics::frame`]), about the description's centre of mass.
     #[must_use]
-    pub fn correction(&self, cart: &CartKinematics) -> CartCorrection {
+    pub fn correction(&self, cart: &CartKinematics<S>) -> CartCorrection<S> {
         if !self.cart_aware {
             return self.fixed;
         }
@@ -383,7 +383,7 @@ impl Model {
         let mp = &frame.mass_properties;
         let shift = mp.centre_of_mass - self.reference_centre;
         let d0 = Matrix3::from_diagonal(&self.reference_diagonal);
-        let d0_inv = Matrix3::from_diagonal(&self.reference_diagonal.map(|v| 1.0 / v));
+        let d0_inv = Matrix3::from_diagonal(&self.reference_diagonal.map(|v| S::one() / v));
         // The frame carries the inverse inertia already (a validated vehicle's
         // inertia is never singular).
         let mut correction = CartCorrection {
@@ -396,18 +396,18 @@ impl Model {
             let m = t.cart_mass;
             let v = t.relative_velocity;
             correction.torque_rate =
-                skew(&t.arm) * skew(&v) * (2.0 * m) + skew(&t.spin_momentum) - t.own_dot;
+                skew(&t.arm) * skew(&v) * (S::lit(2.0) * m) + skew(&t.spin_momentum) - t.own_dot;
             correction.torque = -(t.arm.cross(&t.relative_acceleration) * m) - t.fixed_torque;
             let ratio = m / mp.mass;
-            correction.accel_rate = Vector3::new(v.y, -v.x, 0.0) * (-2.0 * ratio);
+            correction.accel_rate = Vector3::new(v.y, -v.x, S::zero()) * (S::lit(-2.0) * ratio);
             correction.accel = -ratio * t.relative_acceleration.z;
         }
         correction
     }
 
     /// The command target of the motor lag: `u_in` or `u_in²`, saturated.
-    fn target(&self, u_in: f64) -> f64 {
-        let u = u_in.clamp(0.0, 1.0);
+    fn target(&self, u_in: S) -> S {
+        let u = u_in.clamp(S::zero(), S::one());
         match self.motor_model {
             MotorModel::Exact => u,
             MotorModel::Squared => u * u,
@@ -415,38 +415,39 @@ impl Model {
     }
 
     /// Normalised thrust `f` of a motor state and `df/dx`.
-    fn thrust(&self, x: f64) -> (f64, f64) {
+    fn thrust(&self, x: S) -> (S, S) {
         match self.motor_model {
-            MotorModel::Exact => (x * x, 2.0 * x),
-            MotorModel::Squared => (x, 1.0),
+            MotorModel::Exact => (x * x, S::lit(2.0) * x),
+            MotorModel::Squared => (x, S::one()),
         }
     }
 
     /// Decodes the parameters of `x` (the transcendental functions), once for a
     /// prediction and the update that follows it (a prediction does not change
     /// them).
-    pub(crate) fn decode(&self, x: &StateVector) -> Decoded {
-        let beta_m = math::exp(x[index::LN_THRUST_OVER_MASS]);
-        let bx = math::exp(x[index::LN_THRUST_OVER_IXX]);
-        let by = math::exp(x[index::LN_THRUST_OVER_IYY]);
-        let bpsi = math::exp(x[index::LN_TORQUE_OVER_IZZ]);
-        let bz = math::exp(x[index::LN_THRUST_OVER_IZZ]);
-        let tx = math::tanh(0.5 * x[index::OFFSET_X]);
-        let ty = math::tanh(0.5 * x[index::OFFSET_Y]);
+    pub(crate) fn decode(&self, x: &StateVector<S>) -> Decoded<S> {
+        let (zero, one, half) = (S::zero(), S::one(), S::lit(0.5));
+        let beta_m = x[index::LN_THRUST_OVER_MASS].exp();
+        let bx = x[index::LN_THRUST_OVER_IXX].exp();
+        let by = x[index::LN_THRUST_OVER_IYY].exp();
+        let bpsi = x[index::LN_TORQUE_OVER_IZZ].exp();
+        let bz = x[index::LN_THRUST_OVER_IZZ].exp();
+        let tx = (half * x[index::OFFSET_X]).tanh();
+        let ty = (half * x[index::OFFSET_Y]).tanh();
         let l = self.arm_length;
         Decoded {
             beta_m,
             beta: Vector3::new(bx, by, bz),
             g: Vector3::new(bpsi * bx / bz, bpsi * by / bz, bpsi),
-            offset: Vector3::new(l * tx, l * ty, 0.0),
-            centre: Vector3::new(l * tx, l * ty, 0.0),
-            slope: [0.5 * l * (1.0 - tx * tx), 0.5 * l * (1.0 - ty * ty)],
-            tau: math::exp(x[index::LN_TIME_CONSTANT]),
+            offset: Vector3::new(l * tx, l * ty, zero),
+            centre: Vector3::new(l * tx, l * ty, zero),
+            slope: [half * l * (one - tx * tx), half * l * (one - ty * ty)],
+            tau: x[index::LN_TIME_CONSTANT].exp(),
         }
     }
 
     /// `v_i = B (p_i − c) × n_i + G d_i n_i` for each rotor.
-    fn rotor_vectors(&self, d: &Decoded) -> [Vector3<f64>; ROTOR_COUNT] {
+    fn rotor_vectors(&self, d: &Decoded<S>) -> [Vector3<S>; ROTOR_COUNT] {
         core::array::from_fn(|i| {
             let n = self.axes[i];
             let t = (self.positions[i] - d.centre).cross(&n);
@@ -455,7 +456,7 @@ impl Model {
     }
 
     /// The weighted sums about the centre of mass `centre`.
-    pub(crate) fn sums(&self, centre: &Vector3<f64>, w: &Vector4<f64>) -> Sums {
+    pub(crate) fn sums(&self, centre: &Vector3<S>, w: &Vector4<S>) -> Sums<S> {
         let mut s = Sums {
             t: Vector3::zeros(),
             r: Vector3::zeros(),
@@ -471,20 +472,20 @@ impl Model {
     }
 
     /// `C (B T + G R)` for weighted sums.
-    fn rate(d: &Decoded, s: &Sums, corr: &CartCorrection) -> Vector3<f64> {
+    fn rate(d: &Decoded<S>, s: &Sums<S>, corr: &CartCorrection<S>) -> Vector3<S> {
         corr.inertia * (d.beta.component_mul(&s.t) + d.g.component_mul(&s.r))
     }
 
     /// `∂[C (B T + G R)]/∂θ`; the `ln β_m` and `ln τ` columns are zero.
     fn rate_parameters(
         &self,
-        d: &Decoded,
-        s: &Sums,
-        corr: &CartCorrection,
-    ) -> SMatrix<f64, 3, PARAMETER_COUNT> {
+        d: &Decoded<S>,
+        s: &Sums<S>,
+        corr: &CartCorrection<S>,
+    ) -> SMatrix<S, 3, PARAMETER_COUNT> {
         let c = &corr.inertia;
         let (b, g) = (&d.beta, &d.g);
-        let mut j = SMatrix::<f64, 3, PARAMETER_COUNT>::zeros();
+        let mut j = SMatrix::<S, 3, PARAMETER_COUNT>::zeros();
         j.set_column(1, &(c.column(0) * (b.x * s.t.x + g.x * s.r.x)));
         j.set_column(2, &(c.column(1) * (b.y * s.t.y + g.y * s.r.y)));
         j.set_column(3, &(c * g.component_mul(&s.r)));
@@ -512,7 +513,7 @@ impl Model {
     ///
     /// Both depend on `ln β_x`, `ln β_y`, `ln β_z` (and the cart term on
     /// `ln β_m`); `None` when neither applies.
-    fn drift(&self, d: &Decoded, w: &Vector3<f64>, corr: &CartCorrection) -> Option<Drift> {
+    fn drift(&self, d: &Decoded<S>, w: &Vector3<S>, corr: &CartCorrection<S>) -> Option<Drift<S>> {
         let moving = corr.moving();
         if !self.gyroscopic && !moving {
             return None;
@@ -525,20 +526,20 @@ impl Model {
             parameters: SMatrix::zeros(),
         };
         if self.gyroscopic {
-            let b_inv = b.map(|v| 1.0 / v);
+            let b_inv = b.map(|v| S::one() / v);
             let v = (corr.inertia_inverse * w).component_mul(&b_inv);
             let h = w.cross(&v);
             out.value -= cb * h;
             out.omega +=
                 cb * (skew(&v) - skew(w) * Matrix3::from_diagonal(&b_inv) * corr.inertia_inverse);
             for (a, col) in BETA_COLUMNS {
-                let e = Vector3::ith(a, 1.0);
+                let e = Vector3::ith(a, S::one());
                 let c = -(corr.inertia.column(a) * (b[a] * h[a])) + cb * w.cross(&e) * v[a];
                 out.parameters.set_column(col, &c);
             }
         }
         if moving {
-            let scale = 1.0 / (d.beta_m * self.mass());
+            let scale = S::one() / (d.beta_m * self.mass());
             let v = corr.torque_rate * w + corr.torque;
             let a = cb * v * scale;
             out.value += a;
@@ -559,16 +560,11 @@ impl Model {
     /// The motor lag (3.7), (3.11) over one step of `dt` seconds with the
     /// commands `u_in` held, exactly: the next motor states, the interval
     /// integrals `J_i` of the normalised thrust and their derivatives.
-    pub(crate) fn motors(
-        &self,
-        motor: &Vector4<f64>,
-        u_in: &Vector4<f64>,
-        dt: f64,
-        tau: f64,
-    ) -> Motors {
-        let e = math::exp(-dt / tau);
-        let one_e = 1.0 - e;
-        let one_e2 = 1.0 - e * e;
+    pub(crate) fn motors(&self, motor: &Vector4<S>, u_in: &Vector4<S>, dt: S, tau: S) -> Motors<S> {
+        let (half, two) = (S::lit(0.5), S::lit(2.0));
+        let e = (-dt / tau).exp();
+        let one_e = S::one() - e;
+        let one_e2 = S::one() - e * e;
         let mut out = Motors {
             decay: e,
             next: Vector4::zeros(),
@@ -586,11 +582,11 @@ impl Model {
             match self.motor_model {
                 MotorModel::Exact => {
                     out.integral[i] = s * s * dt
-                        + 2.0 * s * delta * tau * one_e
-                        + delta * delta * 0.5 * tau * one_e2;
-                    out.d_integral[i] = 2.0 * s * tau * one_e + delta * tau * one_e2;
+                        + two * s * delta * tau * one_e
+                        + delta * delta * half * tau * one_e2;
+                    out.d_integral[i] = two * s * tau * one_e + delta * tau * one_e2;
                     out.tau_integral[i] =
-                        2.0 * s * delta * a + delta * delta * (0.5 * tau * one_e2 - e * e * dt);
+                        two * s * delta * a + delta * delta * (half * tau * one_e2 - e * e * dt);
                 }
                 MotorModel::Squared => {
                     out.integral[i] = s * dt + delta * tau * one_e;
@@ -607,23 +603,23 @@ impl Model {
     #[must_use]
     pub fn transition(
         &self,
-        x: &StateVector,
-        u_in: &Vector4<f64>,
-        dt: f64,
-        corr: &CartCorrection,
-    ) -> (StateVector, Transition) {
+        x: &StateVector<S>,
+        u_in: &Vector4<S>,
+        dt: S,
+        corr: &CartCorrection<S>,
+    ) -> (StateVector<S>, Transition<S>) {
         self.transition_decoded(x, &self.decode(x), u_in, dt, corr)
     }
 
     /// [`Self::transition`] with the parameters of `x` already decoded.
     pub(crate) fn transition_decoded(
         &self,
-        x: &StateVector,
-        decoded: &Decoded,
-        u_in: &Vector4<f64>,
-        dt: f64,
-        corr: &CartCorrection,
-    ) -> (StateVector, Transition) {
+        x: &StateVector<S>,
+        decoded: &Decoded<S>,
+        u_in: &Vector4<S>,
+        dt: S,
+        corr: &CartCorrection<S>,
+    ) -> (StateVector<S>, Transition<S>) {
         let tau = decoded.tau;
         let motor = x.fixed_rows::<4>(index::MOTOR).into_owned();
         let m = self.motors(&motor, u_in, dt, tau);
@@ -646,7 +642,7 @@ impl Model {
         for k in 0..3 {
             next[index::OMEGA + k] += dw[k];
         }
-        let mut omega_motor = SMatrix::<f64, 3, ROTOR_COUNT>::zeros();
+        let mut omega_motor = SMatrix::<S, 3, ROTOR_COUNT>::zeros();
         let mut tau_column = Vector3::zeros();
         for i in 0..ROTOR_COUNT {
             let m = corr.inertia * v[i];
@@ -674,25 +670,25 @@ impl Model {
 
     /// The predicted measurement `[ω, specific force z]` and its Jacobian.
     #[must_use]
-    pub fn measurement(&self, x: &StateVector, corr: &CartCorrection) -> Measurement {
+    pub fn measurement(&self, x: &StateVector<S>, corr: &CartCorrection<S>) -> Measurement<S> {
         self.measurement_decoded(x, &self.decode(x), corr)
     }
 
     /// [`Self::measurement`] with the parameters of `x` already decoded.
     pub(crate) fn measurement_decoded(
         &self,
-        x: &StateVector,
-        decoded: &Decoded,
-        corr: &CartCorrection,
-    ) -> Measurement {
+        x: &StateVector<S>,
+        decoded: &Decoded<S>,
+        corr: &CartCorrection<S>,
+    ) -> Measurement<S> {
         let d = decoded.at(corr);
         let mut f = Vector4::zeros();
         let mut df = Vector4::zeros();
         for i in 0..ROTOR_COUNT {
             (f[i], df[i]) = self.thrust(x[index::MOTOR + i]);
         }
-        let mut row = RowSVector::<f64, STATE_DIM>::zeros();
-        let mut thrust_z = 0.0;
+        let mut row = RowSVector::<S, STATE_DIM>::zeros();
+        let mut thrust_z = S::zero();
         for i in 0..ROTOR_COUNT {
             let nz = self.axes[i].z;
             thrust_z += nz * f[i];
@@ -711,7 +707,7 @@ impl Model {
             // Centripetal: [ω × (ω × d)]_z = ω_z (ω·d) − |ω|² d_z.
             let wd = w.dot(&lever);
             accel += w.z * wd - w.norm_squared() * lever.z;
-            let d_omega = lever * w.z + Vector3::z() * wd - w * (2.0 * lever.z);
+            let d_omega = lever * w.z + Vector3::z() * wd - w * (S::lit(2.0) * lever.z);
             for k in 0..3 {
                 row[index::OMEGA + k] += d_omega[k];
             }
@@ -751,6 +747,6 @@ impl Model {
 }
 
 /// The z component of `a × b`.
-fn cross_z(a: &Vector3<f64>, b: &Vector3<f64>) -> f64 {
+fn cross_z<S: Real>(a: &Vector3<S>, b: &Vector3<S>) -> S {
     a.x * b.y - a.y * b.x
 }

@@ -24,11 +24,13 @@
 //! momentum exchange (`I_zz⁻¹ = β_z / A_F`), and tilted rotors turn thrust
 //! into yaw torque, so it is estimated too and comes last.
 //!
+//! The state is in the filter's scalar `S` (`f64` by default, `f32` onboard).
+//!
 //! [`MotorModel::Exact`]: crate::MotorModel::Exact
 //! [`MotorModel::Squared`]: crate::MotorModel::Squared
 
 use nalgebra::SVector;
-use quadcart_core::math;
+use quadcart_core::Real;
 pub use quadcart_core::parameters::{
     Estimate, Estimates, PARAMETER_COUNT, PARAMETER_NAMES, Parameters,
 };
@@ -38,8 +40,8 @@ use crate::error::EstimatorError;
 /// Dimension of the augmented state (3.14).
 pub const STATE_DIM: usize = 15;
 
-/// The filter state vector.
-pub type StateVector = SVector<f64, STATE_DIM>;
+/// The filter state vector, in the scalar `S` (`f64` by default).
+pub type StateVector<S = f64> = SVector<S, STATE_DIM>;
 
 /// Indices into the state vector.
 pub mod index {
@@ -74,12 +76,12 @@ pub mod index {
 /// [`EstimatorError::NonFinite`] or [`EstimatorError::NonPositive`] naming the
 /// parameter, [`EstimatorError::OffsetOutOfRange`] for an offset with
 /// `|offset| ≥ arm_length`.
-pub fn to_coordinates(
-    parameters: &Parameters,
-    arm_length: f64,
-) -> Result<[f64; PARAMETER_COUNT], EstimatorError> {
+pub fn to_coordinates<S: Real>(
+    parameters: &Parameters<S>,
+    arm_length: S,
+) -> Result<[S; PARAMETER_COUNT], EstimatorError> {
     let values = parameters.to_array();
-    let mut out = [0.0; PARAMETER_COUNT];
+    let mut out = [S::zero(); PARAMETER_COUNT];
     for (i, (value, name)) in values.iter().zip(PARAMETER_NAMES).enumerate() {
         if !value.is_finite() {
             return Err(EstimatorError::NonFinite { argument: name });
@@ -88,20 +90,20 @@ pub fn to_coordinates(
             if value.abs() >= arm_length {
                 return Err(EstimatorError::OffsetOutOfRange {
                     argument: name,
-                    value: *value,
-                    bound: arm_length,
+                    value: value.to_f64(),
+                    bound: arm_length.to_f64(),
                 });
             }
-            let r = value / arm_length;
-            math::ln((1.0 + r) / (1.0 - r))
+            let r = *value / arm_length;
+            ((S::one() + r) / (S::one() - r)).ln()
         } else {
-            if *value <= 0.0 {
+            if *value <= S::zero() {
                 return Err(EstimatorError::NonPositive {
                     argument: name,
-                    value: *value,
+                    value: value.to_f64(),
                 });
             }
-            math::ln(*value)
+            value.ln()
         };
     }
     Ok(out)

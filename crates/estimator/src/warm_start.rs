@@ -47,10 +47,11 @@
 //! result is only a start: the filter takes it with its standard deviations
 //! inflated ([`WarmStart::inflation`], with floors) and refines it.
 //!
-//! Fixed-size, allocation-free and `no_std` like the filter.
+//! Fixed-size, allocation-free, `no_std` and in the filter's scalar `S` like
+//! the filter.
 
 use nalgebra::{Matrix3, SMatrix, SVector, Vector3, Vector4};
-use quadcart_core::math;
+use quadcart_core::Real;
 
 use crate::config::WarmStart;
 use crate::model::{CartCorrection, Decoded, Model};
@@ -72,41 +73,42 @@ const IZZ: usize = index::LN_THRUST_OVER_IZZ - index::PARAMETERS;
 /// One prediction step: the commands held, its length and the cart
 /// correction at its middle.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub(crate) struct Step {
+pub(crate) struct Step<S> {
     /// Motor commands held over the step.
-    pub u_in: Vector4<f64>,
+    pub u_in: Vector4<S>,
     /// s.
-    pub dt: f64,
+    pub dt: S,
     /// The cart correction at the middle of the step.
-    pub mid: CartCorrection,
+    pub mid: CartCorrection<S>,
 }
 
 /// Normal equations `ΦᵀΦ θ = Φᵀy` of one channel with `N` coefficients.
 #[derive(Debug, Clone, Copy, PartialEq)]
-struct Normal<const N: usize> {
-    gram: SMatrix<f64, N, N>,
-    rhs: SVector<f64, N>,
-    yy: f64,
+struct Normal<S, const N: usize> {
+    gram: SMatrix<S, N, N>,
+    rhs: SVector<S, N>,
+    yy: S,
 }
 
-impl<const N: usize> Normal<N> {
+impl<S: Real, const N: usize> Normal<S, N> {
     fn new() -> Self {
         Self {
             gram: SMatrix::zeros(),
             rhs: SVector::zeros(),
-            yy: 0.0,
+            yy: S::zero(),
         }
     }
 
-    fn add(&mut self, phi: &SVector<f64, N>, y: f64) {
+    fn add(&mut self, phi: &SVector<S, N>, y: S) {
         self.gram += phi * phi.transpose();
         self.rhs += phi * y;
         self.yy += y * y;
     }
 
     /// The residual sum of squares at `theta`.
-    fn rss(&self, theta: &SVector<f64, N>) -> f64 {
-        (self.yy - 2.0 * theta.dot(&self.rhs) + theta.dot(&(self.gram * theta))).max(0.0)
+    fn rss(&self, theta: &SVector<S, N>) -> S {
+        (self.yy - S::lit(2.0) * theta.dot(&self.rhs) + theta.dot(&(self.gram * theta)))
+            .max(S::zero())
     }
 
     /// The ridge (Bayesian) solution with prior `mean` and prior standard
@@ -120,20 +122,20 @@ impl<const N: usize> Normal<N> {
     /// the plain ridge solution, bit for bit.
     fn solve(
         &self,
-        count: f64,
-        mean: &SVector<f64, N>,
-        std: &SVector<f64, N>,
-        noise_floor: f64,
-        constraint: &Constraint<N>,
-    ) -> Option<(SVector<f64, N>, SMatrix<f64, N, N>, f64)> {
-        let prior = SMatrix::<f64, N, N>::from_diagonal(&std.map(|s| 1.0 / (s * s)));
+        count: S,
+        mean: &SVector<S, N>,
+        std: &SVector<S, N>,
+        noise_floor: S,
+        constraint: &Constraint<S, N>,
+    ) -> Option<(SVector<S, N>, SMatrix<S, N, N>, S)> {
+        let prior = SMatrix::<S, N, N>::from_diagonal(&std.map(|s| S::one() / (s * s)));
         let prior_mean = prior * mean;
         let (b, m) = (&constraint.base, &constraint.map);
-        let pivot = SMatrix::<f64, N, N>::from_diagonal(&SVector::from_fn(|j, _| {
-            if m.column(j).iter().all(|v| *v == 0.0) {
-                1.0
+        let pivot = SMatrix::<S, N, N>::from_diagonal(&SVector::from_fn(|j, _| {
+            if m.column(j).iter().all(|v| *v == S::zero()) {
+                S::one()
             } else {
-                0.0
+                S::zero()
             }
         }));
         let mut variance = noise_floor;
@@ -146,7 +148,7 @@ impl<const N: usize> Normal<N> {
             let theta = b + m * phi;
             let rss = self.rss(&theta);
             out = Some((theta, m * chol.inverse() * m.transpose(), rss));
-            variance = (rss / count.max(1.0)).max(noise_floor);
+            variance = (rss / count.max(S::one())).max(noise_floor);
         }
         out
     }
@@ -155,12 +157,12 @@ impl<const N: usize> Normal<N> {
 /// Linear equality constraints on the coefficients of one channel,
 /// `θ = base + map φ` with `φ` free: how frozen parameters enter the fit.
 #[derive(Debug, Clone, Copy, PartialEq)]
-struct Constraint<const N: usize> {
-    base: SVector<f64, N>,
-    map: SMatrix<f64, N, N>,
+struct Constraint<S, const N: usize> {
+    base: SVector<S, N>,
+    map: SMatrix<S, N, N>,
 }
 
-impl<const N: usize> Constraint<N> {
+impl<S: Real, const N: usize> Constraint<S, N> {
     /// Every coefficient free.
     fn free() -> Self {
         Self {
@@ -170,9 +172,9 @@ impl<const N: usize> Constraint<N> {
     }
 
     /// Coefficient `i` fixed at `value` when `fixed`.
-    fn fix(mut self, fixed: bool, i: usize, value: f64) -> Self {
+    fn fix(mut self, fixed: bool, i: usize, value: S) -> Self {
         if fixed {
-            self.map.column_mut(i).fill(0.0);
+            self.map.column_mut(i).fill(S::zero());
             self.base[i] = value;
         }
         self
@@ -180,9 +182,9 @@ impl<const N: usize> Constraint<N> {
 
     /// Coefficient `i` tied to `factor` times coefficient `j` (itself free)
     /// when `tied`.
-    fn tie(mut self, tied: bool, i: usize, j: usize, factor: f64) -> Self {
+    fn tie(mut self, tied: bool, i: usize, j: usize, factor: S) -> Self {
         if tied {
-            self.map.column_mut(i).fill(0.0);
+            self.map.column_mut(i).fill(S::zero());
             self.map[(i, j)] = factor;
         }
         self
@@ -191,80 +193,93 @@ impl<const N: usize> Constraint<N> {
 
 /// One `τ` candidate: its motor states and the normal equations of its fit.
 #[derive(Debug, Clone, Copy, PartialEq)]
-struct Candidate {
-    tau: f64,
-    motor: Vector4<f64>,
-    roll: Normal<4>,
-    pitch: Normal<4>,
-    yaw: Normal<3>,
-    accel: Normal<1>,
+struct Candidate<S> {
+    tau: S,
+    motor: Vector4<S>,
+    roll: Normal<S, 4>,
+    pitch: Normal<S, 4>,
+    yaw: Normal<S, 3>,
+    accel: Normal<S, 1>,
 }
 
 /// The result of a warm start, in the filter's coordinates.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub(crate) struct Solution {
+pub(crate) struct Solution<S> {
     /// The parameter coordinates (the filter state's parameter block).
-    pub theta: [f64; PARAMETER_COUNT],
+    pub theta: [S; PARAMETER_COUNT],
     /// Their variances, inflated and floored.
-    pub variance: [f64; PARAMETER_COUNT],
+    pub variance: [S; PARAMETER_COUNT],
     /// The motor states of the chosen `τ`.
-    pub motor: Vector4<f64>,
+    pub motor: Vector4<S>,
+}
+
+/// What the fit takes from [`WarmStart`], in the filter's scalar.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Settings<S> {
+    /// [`WarmStart::duration`], s.
+    duration: S,
+    /// The spacing of the candidates in `ln τ`, `2 ln(span) / (CANDIDATES − 1)`.
+    grid: S,
+    /// [`WarmStart::inflation`].
+    inflation: S,
+    /// [`WarmStart::relative_floor`].
+    relative_floor: S,
+    /// [`WarmStart::offset_floor`], m.
+    offset_floor: S,
 }
 
 /// The warm start in progress.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub(crate) struct Fit {
-    settings: WarmStart,
-    candidates: [Candidate; CANDIDATES],
+pub(crate) struct Fit<S: Real> {
+    settings: Settings<S>,
+    candidates: [Candidate<S>; CANDIDATES],
     /// Time since the start, s.
-    elapsed: f64,
+    elapsed: S,
     /// Time the data start to count, s.
-    settled_at: f64,
+    settled_at: S,
     /// Samples that counted.
-    count: f64,
-    previous_gyro: Option<Vector3<f64>>,
+    count: S,
+    previous_gyro: Option<Vector3<S>>,
     /// The guesses (prior means), decoded, and their coordinates.
-    guess: Decoded,
-    guess_theta: [f64; PARAMETER_COUNT],
+    guess: Decoded<S>,
+    guess_theta: [S; PARAMETER_COUNT],
     /// Prior standard deviations in the filter's coordinates.
-    prior_std: [f64; PARAMETER_COUNT],
+    prior_std: [S; PARAMETER_COUNT],
     /// The parameters held at their guesses.
     frozen: [bool; PARAMETER_COUNT],
     /// The candidates in use: all, or only the guess when `τ` is frozen.
     active: usize,
     /// Variance floor of a gyro difference, (rad/s)².
-    gyro_floor: f64,
-    accel_floor: f64,
+    gyro_floor: S,
+    accel_floor: S,
 }
 
-impl Fit {
+impl<S: Real> Fit<S> {
     /// A warm start around the guesses `theta` (filter coordinates) with
     /// prior standard deviations `prior_std`, the parameters `frozen` held
     /// at their guesses, motors starting at `motor`.
     pub(crate) fn new(
-        model: &Model,
+        model: &Model<S>,
         settings: WarmStart,
-        theta: [f64; PARAMETER_COUNT],
-        prior_std: [f64; PARAMETER_COUNT],
+        theta: [S; PARAMETER_COUNT],
+        prior_std: [S; PARAMETER_COUNT],
         frozen: [bool; PARAMETER_COUNT],
-        motor: Vector4<f64>,
-        noise: (f64, f64),
+        motor: Vector4<S>,
+        noise: (S, S),
     ) -> Self {
-        let mut x = crate::parameters::StateVector::zeros();
+        let mut x = crate::parameters::StateVector::<S>::zeros();
         for (k, t) in theta.iter().enumerate() {
             x[index::PARAMETERS + k] = *t;
         }
         let guess = model.decode(&x);
         // A frozen τ: every candidate is the guess, and only the first runs.
         let tau_frozen = frozen[TAU];
-        let step = if tau_frozen {
-            0.0
-        } else {
-            math::ln(settings.span) * 2.0 / (CANDIDATES - 1) as f64
-        };
-        let centre = (CANDIDATES / 2) as f64;
+        let span = S::lit(settings.span);
+        let grid = span.ln() * S::lit(2.0) / S::lit((CANDIDATES - 1) as f64);
+        let step = if tau_frozen { S::zero() } else { grid };
+        let centre = S::lit((CANDIDATES / 2) as f64);
         let candidates = core::array::from_fn(|i| Candidate {
-            tau: guess.tau * math::exp((i as f64 - centre) * step),
+            tau: guess.tau * ((S::lit(i as f64) - centre) * step).exp(),
             motor,
             roll: Normal::new(),
             pitch: Normal::new(),
@@ -274,27 +289,33 @@ impl Fit {
         let slowest = if tau_frozen {
             guess.tau
         } else {
-            guess.tau * settings.span
+            guess.tau * span
         };
         Self {
-            settings,
+            settings: Settings {
+                duration: S::lit(settings.duration),
+                grid,
+                inflation: S::lit(settings.inflation),
+                relative_floor: S::lit(settings.relative_floor),
+                offset_floor: S::lit(settings.offset_floor),
+            },
             candidates,
-            elapsed: 0.0,
-            settled_at: settings.settle * slowest,
-            count: 0.0,
+            elapsed: S::zero(),
+            settled_at: S::lit(settings.settle) * slowest,
+            count: S::zero(),
             previous_gyro: None,
             guess,
             guess_theta: theta,
             prior_std,
             frozen,
             active: if tau_frozen { 1 } else { CANDIDATES },
-            gyro_floor: 2.0 * noise.0 * noise.0,
+            gyro_floor: S::lit(2.0) * noise.0 * noise.0,
             accel_floor: noise.1 * noise.1,
         }
     }
 
     /// Restarts every candidate's motors at `motor` (the filter's first sample).
-    pub(crate) fn set_motors(&mut self, motor: &Vector4<f64>) {
+    pub(crate) fn set_motors(&mut self, motor: &Vector4<S>) {
         for c in &mut self.candidates {
             c.motor = *motor;
         }
@@ -306,7 +327,7 @@ impl Fit {
     }
 
     /// The first sample: the gyro the next difference starts from.
-    pub(crate) fn start(&mut self, gyro: &Vector3<f64>) {
+    pub(crate) fn start(&mut self, gyro: &Vector3<S>) {
         self.previous_gyro = Some(*gyro);
     }
 
@@ -315,11 +336,11 @@ impl Fit {
     /// `β_m Σ n_z f` at the guesses: lever arm and cart).
     pub(crate) fn push(
         &mut self,
-        model: &Model,
-        step: &Step,
-        gyro: &Vector3<f64>,
-        accel_z: f64,
-        accel_extra: f64,
+        model: &Model<S>,
+        step: &Step<S>,
+        gyro: &Vector3<S>,
+        accel_z: S,
+        accel_extra: S,
     ) {
         let (u_in, dt, mid) = (&step.u_in, step.dt, &step.mid);
         let previous = self.previous_gyro.replace(*gyro);
@@ -328,7 +349,7 @@ impl Fit {
         let Some(previous) = previous else {
             return;
         };
-        let w = (previous + gyro) * 0.5;
+        let w = (previous + gyro) * S::lit(0.5);
         let y = mid.inertia_inverse * (gyro - previous);
         let v = mid.torque_rate * w + mid.torque;
         let cart = v * (dt / (self.guess.beta_m * model.mass()));
@@ -351,21 +372,20 @@ impl Fit {
             c.yaw
                 .add(&Vector3::new(s.r.z, s.t.z + cart.z, w.x * w.y * dt), y.z);
             let f = model.thrust_z(&c.motor);
-            c.accel
-                .add(&SVector::<f64, 1>::new(f), accel_z - accel_extra);
+            c.accel.add(&SVector::<S, 1>::new(f), accel_z - accel_extra);
         }
         if counts {
-            self.count += 1.0;
+            self.count += S::one();
         }
     }
 
     /// Solves every candidate, picks `τ` and maps the result to the filter's
     /// coordinates. `None` if no data counted or no fit succeeded.
-    pub(crate) fn solve(&self, model: &Model) -> Option<Solution> {
-        if self.count < 1.0 {
+    pub(crate) fn solve(&self, model: &Model<S>) -> Option<Solution<S>> {
+        if self.count < S::one() {
             return None;
         }
-        let fits: [Option<CandidateFit>; CANDIDATES] = core::array::from_fn(|i| {
+        let fits: [Option<CandidateFit<S>>; CANDIDATES] = core::array::from_fn(|i| {
             (i < self.active)
                 .then(|| self.fit(&self.candidates[i]))
                 .flatten()
@@ -373,7 +393,7 @@ impl Fit {
         let mut best = None;
         for (i, f) in fits.iter().enumerate() {
             if let Some(f) = f
-                && best.is_none_or(|(_, b): (usize, f64)| f.cost < b)
+                && best.is_none_or(|(_, b): (usize, S)| f.cost < b)
             {
                 best = Some((i, f.cost));
             }
@@ -382,27 +402,28 @@ impl Fit {
         let fit = fits[i]?;
         // Parabola through the neighbours in ln τ (grid step h): the minimum at
         // δ h, δ ∈ [−1/2, 1/2], and the curvature for σ(ln τ).
-        let h = math::ln(self.settings.span) * 2.0 / (CANDIDATES - 1) as f64;
-        let (mut delta, mut ln_tau_var) = (0.0, h * h);
+        let h = self.settings.grid;
+        let (mut delta, mut ln_tau_var) = (S::zero(), h * h);
         let mut chosen = fit;
         if i > 0
             && i + 1 < CANDIDATES
             && let (Some(lo), Some(hi)) = (fits[i - 1], fits[i + 1])
         {
-            let curvature = lo.cost - 2.0 * fit.cost + hi.cost;
-            if curvature > 0.0 {
-                delta = (0.5 * (lo.cost - hi.cost) / curvature).clamp(-0.5, 0.5);
+            let (half, two) = (S::lit(0.5), S::lit(2.0));
+            let curvature = lo.cost - two * fit.cost + hi.cost;
+            if curvature > S::zero() {
+                delta = (half * (lo.cost - hi.cost) / curvature).clamp(-half, half);
                 // cost ≈ −2 ln L: σ² = 2 / (d²cost/d(ln τ)²).
-                ln_tau_var = (2.0 * h * h / curvature).min(h * h);
-                let other = if delta < 0.0 { lo } else { hi };
+                ln_tau_var = (two * h * h / curvature).min(h * h);
+                let other = if delta < S::zero() { lo } else { hi };
                 chosen = fit.lerp(&other, delta.abs());
             }
         }
-        let ln_tau = math::ln(self.candidates[i].tau) + delta * h;
-        let motor = if delta == 0.0 {
+        let ln_tau = self.candidates[i].tau.ln() + delta * h;
+        let motor = if delta == S::zero() {
             self.candidates[i].motor
         } else {
-            let j = if delta < 0.0 { i - 1 } else { i + 1 };
+            let j = if delta < S::zero() { i - 1 } else { i + 1 };
             mix(
                 self.candidates[i].motor,
                 self.candidates[j].motor,
@@ -412,7 +433,7 @@ impl Fit {
         Some(self.map(model, &chosen, ln_tau, ln_tau_var, motor))
     }
 
-    fn fit(&self, c: &Candidate) -> Option<CandidateFit> {
+    fn fit(&self, c: &Candidate<S>) -> Option<CandidateFit<S>> {
         let g = &self.guess;
         let p = &self.prior_std;
         let kx = g.beta.x / g.beta.y - g.beta.x / g.beta.z;
@@ -425,10 +446,10 @@ impl Fit {
         let inertias = frozen[IXX] && frozen[IYY] && frozen[IZZ];
         // Roll and pitch have the same shape: (β, β Δl, G, k) of one axis,
         // `axis` the β of that axis and `offset` its Δl.
-        let tilt = |normal: &Normal<4>,
+        let tilt = |normal: &Normal<S, 4>,
                     [axis, offset]: [usize; 2],
-                    [beta, dl, g_axis, k]: [f64; 4],
-                    stds: [f64; 2]| {
+                    [beta, dl, g_axis, k]: [S; 4],
+                    stds: [S; 2]| {
             let constraint = Constraint::free()
                 .tie(frozen[offset], 1, 0, dl)
                 .fix(frozen[axis], 0, beta)
@@ -438,7 +459,12 @@ impl Fit {
             normal.solve(
                 n,
                 &Vector4::new(beta, beta * dl, g_axis, k),
-                &Vector4::new(beta * stds[0], beta * stds[1], g_axis * p[3] + 1e-9, 1.0),
+                &Vector4::new(
+                    beta * stds[0],
+                    beta * stds[1],
+                    g_axis * p[3] + S::lit(1e-9),
+                    S::one(),
+                ),
                 self.gyro_floor,
                 &constraint,
             )
@@ -458,7 +484,7 @@ impl Fit {
         let yaw = c.yaw.solve(
             n,
             &Vector3::new(g.g.z, g.beta.z, kz),
-            &Vector3::new(g.g.z * p[3], g.beta.z * p[7], 1.0),
+            &Vector3::new(g.g.z * p[3], g.beta.z * p[7], S::one()),
             self.gyro_floor,
             &Constraint::free()
                 .fix(frozen[PSI], 0, g.g.z)
@@ -467,15 +493,18 @@ impl Fit {
         )?;
         let accel = c.accel.solve(
             n,
-            &SVector::<f64, 1>::new(g.beta_m),
-            &SVector::<f64, 1>::new(g.beta_m * p[0]),
+            &SVector::<S, 1>::new(g.beta_m),
+            &SVector::<S, 1>::new(g.beta_m * p[0]),
             self.accel_floor,
             &Constraint::free().fix(frozen[MASS], 0, g.beta_m),
         )?;
+        // The smallest RSS per sample taken: 1e-300, or the smallest normal
+        // number of `S` where that is larger.
+        let tiny = S::lit(1e-300).max(S::MIN_POSITIVE);
         let cost = [roll.2, pitch.2, yaw.2, accel.2]
             .iter()
-            .map(|rss| n * math::ln((rss / n).max(1e-300)))
-            .sum();
+            .map(|rss| n * (*rss / n).max(tiny).ln())
+            .fold(-S::zero(), |a, b| a + b);
         Some(CandidateFit {
             roll: (roll.0, roll.1),
             pitch: (pitch.0, pitch.1),
@@ -490,12 +519,12 @@ impl Fit {
     /// and so does every frozen parameter (with its prior variance).
     fn map(
         &self,
-        model: &Model,
-        f: &CandidateFit,
-        ln_tau: f64,
-        ln_tau_var: f64,
-        motor: Vector4<f64>,
-    ) -> Solution {
+        model: &Model<S>,
+        f: &CandidateFit<S>,
+        ln_tau: S,
+        ln_tau_var: S,
+        motor: Vector4<S>,
+    ) -> Solution<S> {
         let s = &self.settings;
         let mut theta = self.guess_theta;
         let prior = self.prior_std.map(|v| v * v);
@@ -504,9 +533,9 @@ impl Fit {
         // Inflated, but never beyond the prior (data that did not inform a
         // parameter leave its prior as it was), and floored.
         let frozen = &self.frozen;
-        let mut positive = |k: usize, value: f64, var: f64| {
-            if !frozen[k] && value > 0.0 && value.is_finite() && var.is_finite() {
-                theta[k] = math::ln(value);
+        let mut positive = |k: usize, value: S, var: S| {
+            if !frozen[k] && value > S::zero() && value.is_finite() && var.is_finite() {
+                theta[k] = value.ln();
                 variance[k] = (s.inflation * var / (value * value))
                     .min(prior[k])
                     .max(relative_floor);
@@ -517,7 +546,7 @@ impl Fit {
         positive(IYY, f.pitch.0[0], f.pitch.1[(0, 0)]);
         positive(PSI, f.yaw.0[0], f.yaw.1[(0, 0)]);
         positive(IZZ, f.yaw.0[1], f.yaw.1[(1, 1)]);
-        let tau = math::exp(ln_tau);
+        let tau = ln_tau.exp();
         if !frozen[TAU] && tau.is_finite() {
             theta[TAU] = ln_tau;
             variance[TAU] = (s.inflation * ln_tau_var)
@@ -527,27 +556,28 @@ impl Fit {
         // Offsets: Δl = b / a from (a, b) = (β, β Δl), by the delta method.
         let l = model.arm_length();
         let offset_floor = s.offset_floor * s.offset_floor;
-        let mut offset = |k: usize, coef: &Vector4<f64>, cov: &nalgebra::Matrix4<f64>| {
+        let mut offset = |k: usize, coef: &Vector4<S>, cov: &nalgebra::Matrix4<S>| {
             let (a, b) = (coef[0], coef[1]);
             let dl = b / a;
-            let bound = 0.9 * l;
-            if !frozen[k] && a > 0.0 && dl.is_finite() && dl.abs() < bound {
-                let j = Vector3::new(-b / (a * a), 1.0 / a, 0.0);
+            let (zero, one) = (S::zero(), S::one());
+            let bound = S::lit(0.9) * l;
+            if !frozen[k] && a > zero && dl.is_finite() && dl.abs() < bound {
+                let j = Vector3::new(-b / (a * a), one / a, zero);
                 let sub = Matrix3::new(
                     cov[(0, 0)],
                     cov[(0, 1)],
-                    0.0,
+                    zero,
                     cov[(1, 0)],
                     cov[(1, 1)],
-                    0.0,
-                    0.0,
-                    0.0,
-                    0.0,
+                    zero,
+                    zero,
+                    zero,
+                    zero,
                 );
                 let var = (s.inflation * j.dot(&(sub * j))).max(offset_floor);
                 let r = dl / l;
-                let xi = math::ln((1.0 + r) / (1.0 - r));
-                let slope = 0.5 * l * (1.0 - r * r);
+                let xi = ((one + r) / (one - r)).ln();
+                let slope = S::lit(0.5) * l * (one - r * r);
                 theta[k] = xi;
                 variance[k] = (var / (slope * slope)).min(prior[k]);
             }
@@ -565,17 +595,17 @@ impl Fit {
 
 /// The solved fit of one candidate.
 #[derive(Debug, Clone, Copy, PartialEq)]
-struct CandidateFit {
-    roll: (Vector4<f64>, nalgebra::Matrix4<f64>),
-    pitch: (Vector4<f64>, nalgebra::Matrix4<f64>),
-    yaw: (Vector3<f64>, Matrix3<f64>),
-    accel: (f64, f64),
-    cost: f64,
+struct CandidateFit<S> {
+    roll: (Vector4<S>, nalgebra::Matrix4<S>),
+    pitch: (Vector4<S>, nalgebra::Matrix4<S>),
+    yaw: (Vector3<S>, Matrix3<S>),
+    accel: (S, S),
+    cost: S,
 }
 
-impl CandidateFit {
+impl<S: Real> CandidateFit<S> {
     /// The linear interpolation `(1 − a) self + a other` of every coefficient.
-    fn lerp(&self, other: &Self, a: f64) -> Self {
+    fn lerp(&self, other: &Self, a: S) -> Self {
         Self {
             roll: mix_pair(self.roll, other.roll, a),
             pitch: mix_pair(self.pitch, other.pitch, a),
@@ -587,18 +617,18 @@ impl CandidateFit {
 }
 
 /// `(1 − w) a + w b`.
-fn mix<T>(a: T, b: T, w: f64) -> T
+fn mix<S: Real, T>(a: T, b: T, w: S) -> T
 where
-    T: core::ops::Mul<f64, Output = T> + core::ops::Add<Output = T>,
+    T: core::ops::Mul<S, Output = T> + core::ops::Add<Output = T>,
 {
-    a * (1.0 - w) + b * w
+    a * (S::one() - w) + b * w
 }
 
 /// [`mix`] of both members of a pair.
-fn mix_pair<T, U>(a: (T, U), b: (T, U), w: f64) -> (T, U)
+fn mix_pair<S: Real, T, U>(a: (T, U), b: (T, U), w: S) -> (T, U)
 where
-    T: core::ops::Mul<f64, Output = T> + core::ops::Add<Output = T>,
-    U: core::ops::Mul<f64, Output = U> + core::ops::Add<Output = U>,
+    T: core::ops::Mul<S, Output = T> + core::ops::Add<Output = T>,
+    U: core::ops::Mul<S, Output = U> + core::ops::Add<Output = U>,
 {
     (mix(a.0, b.0, w), mix(a.1, b.1, w))
 }
