@@ -132,25 +132,26 @@ impl<T: Copy> Parameters<T> {
     }
 }
 
-/// One estimated parameter: its value and standard deviation, physical units.
+/// One estimated parameter: its value and standard deviation, physical units,
+/// in the filter's scalar (`f64` by default).
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Estimate {
+pub struct Estimate<S = f64> {
     /// The estimate.
-    pub value: f64,
+    pub value: S,
     /// Its standard deviation, propagated through the reparametrisation to
     /// first order (delta method): `value · σ_ln` for the positive parameters,
     /// `(L/2)(1 − tanh²(ξ/2)) σ_ξ` for the offsets.
-    pub std: f64,
+    pub std: S,
 }
 
 /// All estimated parameters with their standard deviations (the centre of
 /// mass with the cart at angle 0 in cart-aware mode).
-pub type Estimates = Parameters<Estimate>;
+pub type Estimates<S = f64> = Parameters<Estimate<S>>;
 
-impl Estimates {
+impl<S: Copy> Estimates<S> {
     /// The estimated values.
     #[must_use]
-    pub fn values(&self) -> Parameters {
+    pub fn values(&self) -> Parameters<S> {
         self.map(|e| e.value)
     }
 }

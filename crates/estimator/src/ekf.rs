@@ -526,20 +526,20 @@ impl<S: Real> ParameterEkf<S> {
     }
 
     /// Each parameter in physical units with its standard deviation (delta
-    /// method through `exp` and the logistic).
+    /// method through `exp` and the logistic), in the filter's scalar.
     #[must_use]
-    pub fn estimate(&self) -> Estimates {
+    pub fn estimate(&self) -> Estimates<S> {
         let positive = |k: usize| {
             let value = self.x[k].exp();
             Estimate {
-                value: value.to_f64(),
-                std: (value * self.covariance()[(k, k)].sqrt()).to_f64(),
+                value,
+                std: value * self.covariance()[(k, k)].sqrt(),
             }
         };
         let l = self.model.arm_length();
         let offset = |k: usize| Estimate {
-            value: (l * (S::lit(0.5) * self.x[k]).tanh()).to_f64(),
-            std: (offset_slope(l, self.x[k]) * self.covariance()[(k, k)].sqrt()).to_f64(),
+            value: l * (S::lit(0.5) * self.x[k]).tanh(),
+            std: offset_slope(l, self.x[k]) * self.covariance()[(k, k)].sqrt(),
         };
         Estimates {
             max_thrust_over_mass: positive(index::LN_THRUST_OVER_MASS),
@@ -555,19 +555,20 @@ impl<S: Real> ParameterEkf<S> {
 
     /// The estimated values.
     #[must_use]
-    pub fn parameters(&self) -> Parameters {
+    pub fn parameters(&self) -> Parameters<S> {
         self.estimate().values()
     }
 
-    /// Values and standard deviations in [`PARAMETER_NAMES`] order.
+    /// Values and standard deviations in [`PARAMETER_NAMES`] order, widened
+    /// to `f64` (for logs and reports).
     #[must_use]
     pub fn estimate_arrays(&self) -> ([f64; PARAMETER_COUNT], [f64; PARAMETER_COUNT]) {
         let e = self.estimate();
         let mut values = [0.0; PARAMETER_COUNT];
         let mut stds = [0.0; PARAMETER_COUNT];
         for (k, (_, est)) in e.iter().enumerate() {
-            values[k] = est.value;
-            stds[k] = est.std;
+            values[k] = est.value.to_f64();
+            stds[k] = est.std.to_f64();
         }
         (values, stds)
     }
