@@ -8,29 +8,29 @@
 //! settled yet may describe no physical vehicle; the controller then refuses
 //! it and keeps its last model (counted, not an error).
 
-use quadcart_core::Parameters;
 use quadcart_core::parameters::PARAMETER_NAMES;
+use quadcart_core::{Parameters, Real};
 use quadcart_estimator::ParameterEkf;
 
 use crate::error::{OnboardError, positive};
 
 /// The adaptive mode's settings.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Adaptation {
+pub struct Adaptation<S = f64> {
     /// How often the model takes the estimates, Hz.
-    rate: f64,
+    rate: S,
     /// The relative standard deviation below which an estimate is adopted.
-    threshold: f64,
+    threshold: S,
 }
 
-impl Adaptation {
+impl<S: Real> Adaptation<S> {
     /// Adapting `rate` times a second (Hz) with estimates whose relative
     /// standard deviation is below `threshold`.
     ///
     /// # Errors
     /// [`OnboardError::Setting`] naming `adaptation.rate` or
     /// `adaptation.threshold` unless both are finite and positive.
-    pub fn new(rate: f64, threshold: f64) -> Result<Self, OnboardError> {
+    pub fn new(rate: S, threshold: S) -> Result<Self, OnboardError> {
         Ok(Self {
             rate: positive("adaptation.rate", rate)?,
             threshold: positive("adaptation.threshold", threshold)?,
@@ -39,26 +39,26 @@ impl Adaptation {
 
     /// The adaptation rate, Hz.
     #[must_use]
-    pub fn rate(&self) -> f64 {
+    pub fn rate(&self) -> S {
         self.rate
     }
 
     /// The relative standard deviation below which an estimate is adopted.
     #[must_use]
-    pub fn threshold(&self) -> f64 {
+    pub fn threshold(&self) -> S {
         self.threshold
     }
 
     /// The time between adaptations, s.
     #[must_use]
-    pub fn period(&self) -> f64 {
-        1.0 / self.rate
+    pub fn period(&self) -> S {
+        S::one() / self.rate
     }
 
     /// The parameters to adopt: `ekf`'s estimate where it is certain enough,
     /// else `model`'s value.
     #[must_use]
-    pub fn adopted(&self, model: &Parameters, ekf: &ParameterEkf) -> Parameters {
+    pub fn adopted(&self, model: &Parameters<S>, ekf: &ParameterEkf<S>) -> Parameters<S> {
         let estimates = ekf.estimate();
         let arm = ekf.model().arm_length();
         let values = model.to_array();

@@ -4,6 +4,7 @@
 use core::fmt;
 
 use quadcart_control::ControlError;
+use quadcart_core::Real;
 use quadcart_estimator::EstimatorError;
 
 /// Everything that can go wrong in a tick or in setting up the loop.
@@ -64,14 +65,14 @@ impl From<ControlError> for OnboardError {
 }
 
 /// `value` if it is finite and positive, else [`OnboardError::Setting`].
-pub(crate) fn positive(field: &'static str, value: f64) -> Result<f64, OnboardError> {
-    if value.is_finite() && value > 0.0 {
+pub(crate) fn positive<S: Real>(field: &'static str, value: S) -> Result<S, OnboardError> {
+    if value.is_finite() && value > S::zero() {
         Ok(value)
     } else {
         Err(OnboardError::Setting {
             field,
             reason: "must be finite and positive",
-            value,
+            value: value.to_f64(),
         })
     }
 }

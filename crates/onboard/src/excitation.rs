@@ -9,22 +9,22 @@
 //! kept in `[0, 1]`.
 
 use nalgebra::Vector4;
-use quadcart_core::ROTOR_COUNT;
 use quadcart_core::vehicle::Rotor;
+use quadcart_core::{ROTOR_COUNT, Real};
 
 use crate::error::{OnboardError, positive};
 
 /// Doublets of `amplitude` (of the normalised rotor speed) with half-periods
 /// of `period` (s).
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Excitation {
-    amplitude: f64,
-    period: f64,
+pub struct Excitation<S = f64> {
+    amplitude: S,
+    period: S,
     /// Per rotor, the sign on the roll, pitch and yaw doublets.
-    mix: [[f64; 3]; ROTOR_COUNT],
+    mix: [[S; 3]; ROTOR_COUNT],
 }
 
-impl Excitation {
+impl<S: Real> Excitation<S> {
     /// Doublets of `amplitude` and half-period `period` (s), mixed onto
     /// `rotors`.
     ///
@@ -32,9 +32,9 @@ impl Excitation {
     /// [`OnboardError::Setting`] naming `excitation.amplitude` or
     /// `excitation.period` unless both are finite and positive.
     pub fn new(
-        amplitude: f64,
-        period: f64,
-        rotors: &[Rotor; ROTOR_COUNT],
+        amplitude: S,
+        period: S,
+        rotors: &[Rotor<S>; ROTOR_COUNT],
     ) -> Result<Self, OnboardError> {
         Ok(Self {
             amplitude: positive("excitation.amplitude", amplitude)?,
@@ -52,29 +52,38 @@ impl Excitation {
 
     /// The amplitude, of the normalised rotor speed.
     #[must_use]
-    pub fn amplitude(&self) -> f64 {
+    pub fn amplitude(&self) -> S {
         self.amplitude
     }
 
     /// The half-period, s.
     #[must_use]
-    pub fn period(&self) -> f64 {
+    pub fn period(&self) -> S {
         self.period
     }
 
-    /// `u_in` with the doublet due at `t` (s) added, kept in `[0, 1]`.
+    /// `u_in` with the doublet due at `t` (s, from 0) added, kept in `[0, 1]`.
+    ///
+    /// The half-period's index and its parity are counted in `S` (exact for
+    /// every index below 2²⁴ in `f32`: 93 days at a 0.5 s half-period), so
+    /// no integer conversion of a float is needed.
     #[must_use]
-    #[allow(
-        clippy::cast_possible_truncation,
-        clippy::cast_sign_loss,
-        reason = "the half-period index of a finite, non-negative time"
-    )]
-    pub fn apply(&self, t: f64, u_in: &Vector4<f64>) -> Vector4<f64> {
-        let half = quadcart_core::math::floor(t / self.period) as u64;
-        let sign = if half.is_multiple_of(2) { 1.0 } else { -1.0 };
-        let axis = ((half / 2) % 3) as usize;
+    pub fn apply(&self, t: S, u_in: &Vector4<S>) -> Vector4<S> {
+        let (two, three) = (S::lit(2.0), S::lit(3.0));
+        let half = (t / self.period).floor();
+        let even = half - two * (half / two).floor() < S::lit(0.5);
+        let sign = if even { S::one() } else { -S::one() };
+        let pair = (half / two).floor();
+        let axis = pair - three * (pair / three).floor();
+        let axis = if axis < S::lit(0.5) {
+            0
+        } else if axis < S::lit(1.5) {
+            1
+        } else {
+            2
+        };
         Vector4::from_fn(|i, _| {
-            (u_in[i] + self.amplitude * sign * self.mix[i][axis]).clamp(0.0, 1.0)
+            (u_in[i] + self.amplitude * sign * self.mix[i][axis]).clamp(S::zero(), S::one())
         })
     }
 }

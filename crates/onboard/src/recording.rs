@@ -161,10 +161,10 @@ pub enum Event<S> {
     },
 }
 
-impl Event<f64> {
+impl<S: Real> Event<S> {
     /// The event's time, s.
     #[must_use]
-    pub fn time(&self) -> f64 {
+    pub fn time(&self) -> S {
         match *self {
             Self::Imu { time, .. } | Self::Control { time, .. } => time,
         }
@@ -172,7 +172,7 @@ impl Event<f64> {
 
     /// The cart's kinematics given with the event.
     #[must_use]
-    pub fn cart(&self) -> CartKinematics {
+    pub fn cart(&self) -> CartKinematics<S> {
         let (Self::Imu { cart, .. } | Self::Control { cart, .. }) = *self;
         CartKinematics {
             angle: cart[0],
@@ -183,7 +183,7 @@ impl Event<f64> {
 
     /// A control tick's navigation solution (`None` for an IMU sample).
     #[must_use]
-    pub fn observation(&self) -> Option<Observation> {
+    pub fn observation(&self) -> Option<Observation<S>> {
         match *self {
             Self::Control {
                 position,
@@ -200,12 +200,12 @@ impl Event<f64> {
 /// The navigation solution of a control event's fields (position m,
 /// velocity m/s, attitude `[w, x, y, z]`, body rates rad/s).
 #[must_use]
-pub fn navigation(
-    position: [f64; 3],
-    velocity: [f64; 3],
-    attitude: [f64; 4],
-    omega: [f64; 3],
-) -> Observation {
+pub fn navigation<S: Real>(
+    position: [S; 3],
+    velocity: [S; 3],
+    attitude: [S; 4],
+    omega: [S; 3],
+) -> Observation<S> {
     Observation {
         position: position.into(),
         velocity: velocity.into(),

@@ -19,7 +19,7 @@ use quadcart_control::{Command, Controller, Observation};
 use quadcart_core::cart::CartKinematics;
 use quadcart_core::flatness::FlatOutput;
 use quadcart_core::reference::Reference;
-use quadcart_core::{Parameters, Vehicle};
+use quadcart_core::{Parameters, Real, Vehicle};
 use quadcart_estimator::{ParameterEkf, UpdateReport};
 
 use crate::adaptation::Adaptation;
@@ -27,7 +27,8 @@ use crate::error::{OnboardError, positive};
 use crate::excitation::Excitation;
 use crate::recording::{Event, navigation};
 
-/// Two events closer than this (s) are simultaneous.
+/// Two events closer than this (s) are simultaneous (in `f32`, whose times
+/// are coarser, only equal times are).
 const SIMULTANEOUS: f64 = 1e-12;
 
 /// The setpoint of `reference` at `t` (s): the trajectory, then hovering at
@@ -36,10 +37,10 @@ const SIMULTANEOUS: f64 = 1e-12;
 ///
 /// # Errors
 /// As [`Reference::evaluate`]: an empty reference or a non-finite time.
-pub fn setpoint<const N: usize, const C: usize>(
-    reference: &Reference<N, f64, C>,
-    t: f64,
-) -> Result<FlatOutput, quadcart_core::CoreError> {
+pub fn setpoint<S: Real, const N: usize, const C: usize>(
+    reference: &Reference<N, S, C>,
+    t: S,
+) -> Result<FlatOutput<S>, quadcart_core::CoreError> {
     let end = reference.duration();
     if t >= end {
         let last = reference.evaluate(end)?;
@@ -50,34 +51,34 @@ pub fn setpoint<const N: usize, const C: usize>(
 
 /// The loop's settings.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct OnboardConfig {
+pub struct OnboardConfig<S = f64> {
     /// The control rate, Hz: the time step of the first control tick.
-    pub control_rate: f64,
+    pub control_rate: S,
     /// The adaptive mode, or `None` for a controller that keeps its model.
-    pub adaptation: Option<Adaptation>,
+    pub adaptation: Option<Adaptation<S>>,
     /// The identification excitation, or `None`.
-    pub excitation: Option<Excitation>,
+    pub excitation: Option<Excitation<S>>,
 }
 
 /// The onboard loop: estimator, controller and what they share between
 /// ticks (module docs).
 #[derive(Debug, Clone)]
-pub struct Onboard {
-    controller: Controller,
-    ekf: Option<ParameterEkf>,
+pub struct Onboard<S: Real = f64> {
+    controller: Controller<S>,
+    ekf: Option<ParameterEkf<S>>,
     /// The controller's own model's parameters, cart at angle 0: the values
     /// it keeps where an estimate is not certain enough.
-    base: Parameters,
-    config: OnboardConfig,
-    u_in: Vector4<f64>,
-    last_imu_time: Option<f64>,
-    last_control_time: Option<f64>,
-    next_adaptation: f64,
-    nis: Option<f64>,
+    base: Parameters<S>,
+    config: OnboardConfig<S>,
+    u_in: Vector4<S>,
+    last_imu_time: Option<S>,
+    last_control_time: Option<S>,
+    next_adaptation: S,
+    nis: Option<S>,
     rejected_adaptations: u32,
 }
 
-impl Onboard {
+impl<S: Real> Onboard<S> {
     /// The loop of `controller` (built on the model `model`) and, for
     /// identification or adaptation, `ekf`, with the motors settled at
     /// `u_in` (normalised rotor speeds).
@@ -87,11 +88,11 @@ impl Onboard {
     /// positive, or for an adaptation without an estimator
     /// (`adaptation`, value 0).
     pub fn new(
-        controller: Controller,
-        model: &Vehicle,
-        ekf: Option<ParameterEkf>,
-        config: OnboardConfig,
-        u_in: Vector4<f64>,
+        controller: Controller<S>,
+        model: &Vehicle<S>,
+        ekf: Option<ParameterEkf<S>>,
+        config: OnboardConfig<S>,
+        u_in: Vector4<S>,
     ) -> Result<Self, OnboardError> {
         positive("control_rate", config.control_rate)?;
         if config.adaptation.is_some() && ekf.is_none() {
@@ -104,12 +105,12 @@ impl Onboard {
         Ok(Self {
             controller,
             ekf,
-            base: Parameters::from_vehicle(model, 0.0),
+            base: Parameters::from_vehicle(model, S::zero()),
             config,
             u_in,
             last_imu_time: None,
             last_control_time: None,
-            next_adaptation: 0.0,
+            next_adaptation: S::zero(),
             nis: None,
             rejected_adaptations: 0,
         })
@@ -124,11 +125,11 @@ impl Onboard {
     /// [`ParameterEkf::update`]; the filter is then unchanged.
     pub fn sense(
         &mut self,
-        now: f64,
-        gyro: &Vector3<f64>,
-        accel_z: f64,
-        cart: &CartKinematics,
-    ) -> Result<Option<UpdateReport>, OnboardError> {
+        now: S,
+        gyro: &Vector3<S>,
+        accel_z: S,
+        cart: &CartKinematics<S>,
+    ) -> Result<Option<UpdateReport<S>>, OnboardError> {
         let report = match &mut self.ekf {
             Some(ekf) => Some(match self.last_imu_time {
                 // The first sample: the motors have settled at the held command.
@@ -156,15 +157,15 @@ impl Onboard {
     /// happened).
     pub fn control(
         &mut self,
-        now: f64,
-        observation: &Observation,
-        reference: &FlatOutput,
-        cart: &CartKinematics,
-    ) -> Result<Command, OnboardError> {
+        now: S,
+        observation: &Observation<S>,
+        reference: &FlatOutput<S>,
+        cart: &CartKinematics<S>,
+    ) -> Result<Command<S>, OnboardError> {
         self.adapt_if_due(now);
         let dt = self
             .last_control_time
-            .map_or(1.0 / self.config.control_rate, |t| now - t);
+            .map_or(S::one() / self.config.control_rate, |t| now - t);
         let mut command = self.controller.track(observation, reference, cart, dt)?;
         self.last_control_time = Some(now);
         if let Some(excitation) = &self.config.excitation {
@@ -181,11 +182,11 @@ impl Onboard {
     /// [`Self::control`].
     pub fn control_along<const N: usize, const C: usize>(
         &mut self,
-        now: f64,
-        observation: &Observation,
-        reference: &Reference<N, f64, C>,
-        cart: &CartKinematics,
-    ) -> Result<Command, OnboardError> {
+        now: S,
+        observation: &Observation<S>,
+        reference: &Reference<N, S, C>,
+        cart: &CartKinematics<S>,
+    ) -> Result<Command<S>, OnboardError> {
         let setpoint = setpoint(reference, now).map_err(OnboardError::Reference)?;
         self.control(now, observation, &setpoint, cart)
     }
@@ -198,9 +199,9 @@ impl Onboard {
     /// As [`Self::sense`] and [`Self::control_along`].
     pub fn feed<const N: usize, const C: usize>(
         &mut self,
-        event: &Event<f64>,
-        reference: &Reference<N, f64, C>,
-    ) -> Result<Option<Command>, OnboardError> {
+        event: &Event<S>,
+        reference: &Reference<N, S, C>,
+    ) -> Result<Option<Command<S>>, OnboardError> {
         let (time, cart) = (event.time(), event.cart());
         match *event {
             Event::Imu { gyro, accel_z, .. } => {
@@ -221,11 +222,11 @@ impl Onboard {
         }
     }
 
-    fn adapt_if_due(&mut self, now: f64) {
+    fn adapt_if_due(&mut self, now: S) {
         let (Some(adaptation), Some(ekf)) = (&self.config.adaptation, &self.ekf) else {
             return;
         };
-        if now + SIMULTANEOUS < self.next_adaptation {
+        if now + S::lit(SIMULTANEOUS) < self.next_adaptation {
             return;
         }
         self.next_adaptation = now + adaptation.period();
@@ -237,25 +238,25 @@ impl Onboard {
 
     /// The command held since the last control tick.
     #[must_use]
-    pub fn held_command(&self) -> &Vector4<f64> {
+    pub fn held_command(&self) -> &Vector4<S> {
         &self.u_in
     }
 
     /// The estimator, if the loop has one.
     #[must_use]
-    pub fn ekf(&self) -> Option<&ParameterEkf> {
+    pub fn ekf(&self) -> Option<&ParameterEkf<S>> {
         self.ekf.as_ref()
     }
 
     /// The controller.
     #[must_use]
-    pub fn controller(&self) -> &Controller {
+    pub fn controller(&self) -> &Controller<S> {
         &self.controller
     }
 
     /// The normalised innovation squared of the last estimator update.
     #[must_use]
-    pub fn nis(&self) -> Option<f64> {
+    pub fn nis(&self) -> Option<S> {
         self.nis
     }
 

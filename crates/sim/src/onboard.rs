@@ -7,6 +7,7 @@
 //! in `f64`; `tests/onboard.rs` checks that, and the firmware example runs
 //! the replay on an emulated flight controller.
 
+use nalgebra::Vector4;
 use quadcart_control::Observation;
 use quadcart_core::Parameters;
 use quadcart_core::cart::CartKinematics;
@@ -17,6 +18,7 @@ use crate::error::SimError;
 use crate::flight::{Flight, Sample};
 use crate::observer::Observer;
 use crate::runner::Simulation;
+use crate::scenario::ControlMode;
 use crate::summary::Summary;
 
 /// The observer that collects the onboard inputs.
@@ -83,27 +85,43 @@ impl Simulation {
         })
     }
 
-    /// How the onboard loop is set up, as a recording states it: the
-    /// estimator's initial parameters (the model's without an estimator), the
-    /// settled command, the rates, the excitation and the IMU's position.
+    /// How the onboard loop is set up, as a recording states it:
+    /// [`Self::onboard_setup_at`] the initial state's motors.
     ///
     /// # Errors
     /// As [`Simulation::initial_state`].
     pub fn onboard_setup(&self) -> Result<Setup<f64>, SimError> {
-        let config = self.onboard_config()?;
+        self.onboard_setup_at(self.initial_state()?.motor)
+    }
+
+    /// How the onboard loop is set up with the motors settled at `u_in`: the
+    /// estimator's initial parameters (the model's without an estimator),
+    /// the control rate, the adaptive mode's rate and threshold (0 in
+    /// nominal mode), the excitation (0 without) and the IMU's position.
+    ///
+    /// # Errors
+    /// [`SimError::Scenario`] (`onboard`) for a rate or an excitation the
+    /// loop refuses.
+    pub fn onboard_setup_at(&self, u_in: Vector4<f64>) -> Result<Setup<f64>, SimError> {
+        let scenario = self.scenario();
+        let (controller, estimator) = (&scenario.controller, &scenario.estimator);
         let initial = self
             .estimator_setup()
             .map_or_else(|| Parameters::from_vehicle(self.model(), 0.0), |(_, p)| p);
-        let (adaptation_rate, adaptation_threshold) = config
-            .adaptation
-            .map_or((0.0, 0.0), |a| (a.rate(), a.threshold()));
-        let (excitation_amplitude, excitation_period) = config
-            .excitation
-            .map_or((0.0, 0.0), |e| (e.amplitude(), e.period()));
+        let (adaptation_rate, adaptation_threshold) = match controller.mode {
+            ControlMode::Adaptive => (controller.adapt_rate, controller.adapt_std),
+            ControlMode::Nominal => (0.0, 0.0),
+        };
+        let (excitation_amplitude, excitation_period) =
+            if estimator.enabled && estimator.excitation > 0.0 {
+                (estimator.excitation, estimator.excitation_period)
+            } else {
+                (0.0, 0.0)
+            };
         Ok(Setup {
             initial: initial.to_array(),
-            initial_command: self.initial_state()?.motor.into(),
-            control_rate: config.control_rate,
+            initial_command: u_in.into(),
+            control_rate: scenario.rates.control,
             adaptation_rate,
             adaptation_threshold,
             excitation_amplitude,

@@ -22,6 +22,7 @@ use std::time::Instant;
 
 use nalgebra::{Vector3, Vector4};
 use quadcart_control::{Command, Controller, Observation};
+use quadcart_core::Real;
 use quadcart_core::cart::CartProfile;
 use quadcart_core::dynamics::{CartFrame, Dynamics, Input, State};
 use quadcart_core::error::Sig;
@@ -30,6 +31,7 @@ use quadcart_core::integrate;
 use quadcart_core::sensors::{Imu, ImuConfig, ImuSample};
 use quadcart_core::vehicle::Vehicle;
 use quadcart_estimator::{EkfConfig, PARAMETER_COUNT, ParameterEkf, Parameters};
+use quadcart_onboard::recording::Setup;
 use quadcart_onboard::{Adaptation, Excitation, Onboard, OnboardConfig, OnboardError};
 use quadcart_planner::Trajectory;
 use quadcart_planner::feasibility::{FeasibilityLimits, FeasibilityReport};
@@ -606,50 +608,65 @@ impl Run {
 
 impl Simulation {
     /// The onboard loop a run starts with, the motors settled at `u_in`
-    /// (normalised rotor speeds): the controller on the model, the estimator
-    /// if enabled, the adaptive mode and the excitation of the scenario.
+    /// (normalised rotor speeds): [`Self::onboard_in`] `f64` with
+    /// [`Self::onboard_setup_at`] `u_in`.
+    ///
+    /// # Errors
+    /// As [`Self::onboard_in`].
+    pub fn onboard(&self, u_in: Vector4<f64>) -> Result<Onboard, SimError> {
+        self.onboard_in(&self.onboard_setup_at(u_in)?)
+    }
+
+    /// The onboard loop in the scalar `S` as `setup` says: the controller on
+    /// the model (rounded to `S` once), the estimator if enabled with the
+    /// scenario's filter settings and `setup`'s initial parameters, the
+    /// adaptive mode and the excitation (mixed by the true rotors' geometry).
     ///
     /// # Errors
     /// [`SimError::Estimator`] or [`SimError::Control`] (at time 0) if the
     /// estimator or the controller refuse their set-up.
-    pub fn onboard(&self, u_in: Vector4<f64>) -> Result<Onboard, SimError> {
+    pub fn onboard_in<S: Real>(&self, setup: &Setup<S>) -> Result<Onboard<S>, SimError> {
+        let model = self.model.cast::<S>();
         let ekf = match &self.estimator {
-            Some((config, initial)) => Some(
-                ParameterEkf::with_initial(&self.model, *config, initial)
+            Some((config, _)) => Some(
+                ParameterEkf::with_initial(&model, *config, &Parameters::from_array(setup.initial))
                     .map_err(|error| SimError::Estimator { time: 0.0, error })?,
             ),
             None => None,
         };
-        let controller = Controller::new(&self.model, self.scenario.controller.config())
+        let controller = Controller::new(&model, self.scenario.controller.config())
             .map_err(|error| SimError::Control { time: 0.0, error })?;
-        Onboard::new(controller, &self.model, ekf, self.onboard_config()?, u_in)
-            .map_err(|error| onboard_error(0.0, error))
-    }
-
-    /// The onboard loop's settings: the control rate, the adaptive mode and
-    /// the identification excitation (mixed by the true rotors' geometry).
-    pub(crate) fn onboard_config(&self) -> Result<OnboardConfig, SimError> {
-        let controller = &self.scenario.controller;
-        let spec = &self.scenario.estimator;
         let setting = |error| onboard_error(0.0, error);
-        Ok(OnboardConfig {
-            control_rate: self.scenario.rates.control,
-            adaptation: match controller.mode {
-                ControlMode::Adaptive => Some(
-                    Adaptation::new(controller.adapt_rate, controller.adapt_std)
-                        .map_err(setting)?,
-                ),
-                ControlMode::Nominal => None,
-            },
-            excitation: if spec.enabled && spec.excitation > 0.0 {
-                Some(
-                    Excitation::new(spec.excitation, spec.excitation_period, self.truth.rotors())
-                        .map_err(setting)?,
-                )
-            } else {
-                None
-            },
-        })
+        let adaptation = if setup.adaptation_rate > S::zero() {
+            Some(
+                Adaptation::new(setup.adaptation_rate, setup.adaptation_threshold)
+                    .map_err(setting)?,
+            )
+        } else {
+            None
+        };
+        let excitation = if setup.excitation_amplitude > S::zero() {
+            let rotors = *self.truth.cast::<S>().rotors();
+            Some(
+                Excitation::new(setup.excitation_amplitude, setup.excitation_period, &rotors)
+                    .map_err(setting)?,
+            )
+        } else {
+            None
+        };
+        let config = OnboardConfig {
+            control_rate: setup.control_rate,
+            adaptation,
+            excitation,
+        };
+        Onboard::new(
+            controller,
+            &model,
+            ekf,
+            config,
+            Vector4::from(setup.initial_command),
+        )
+        .map_err(setting)
     }
 
     /// How far `point` is outside the corridor of the segment the trajectory

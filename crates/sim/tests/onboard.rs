@@ -76,3 +76,4 @@ fn a_malformed_recording_is_a_clear_error() {
         "recording: its length does not match its header"
     );
 }
+
