@@ -167,7 +167,7 @@ pub(crate) fn angular_acceleration<S: Real>(
 /// the tilt bound of tracking (`gains.max_tilt`), then `cos θ / cos θ_max`, 0
 /// from 90° on, where the yaw acceleration is left to the drift.
 fn yaw_weight<S: Real>(gains: &LoopGains<S>, tilt: S) -> S {
-    (tilt.cos() / gains.cos_max_tilt).clamp(S::zero(), S::one())
+    (tilt.cosine() / gains.cos_max_tilt).clamp(S::zero(), S::one())
 }
 
 /// The angular acceleration of rate mode, `α = −k_Ω (Ω − Ω_d)`, bounded by

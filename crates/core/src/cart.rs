@@ -191,14 +191,14 @@ impl<S: Real> Cart<S> {
     #[must_use]
     pub fn position(&self, angle: S) -> Vector3<S> {
         let [a1, a2] = self.ring_axes;
-        self.ring_centre + (a1 * angle.cos() + a2 * angle.sin()) * self.radius
+        self.ring_centre + (a1 * angle.cosine() + a2 * angle.sine()) * self.radius
     }
 
     /// `∂p/∂γ`, m/rad.
     #[must_use]
     pub fn position_tangent(&self, angle: S) -> Vector3<S> {
         let [a1, a2] = self.ring_axes;
-        (a2 * angle.cos() - a1 * angle.sin()) * self.radius
+        (a2 * angle.cosine() - a1 * angle.sine()) * self.radius
     }
 
     /// The cart's own inertia about its centre of mass at angle `γ`, body axes:
@@ -212,7 +212,7 @@ impl<S: Real> Cart<S> {
     /// cosine (the simulator's inner loop asks for all of it at every stage).
     #[must_use]
     pub fn pose(&self, angle: S) -> CartPose<S> {
-        let (s, c) = (angle.sin(), angle.cos());
+        let (s, c) = (angle.sine(), angle.cosine());
         let [a1, a2] = self.ring_axes;
         let own_inertia = if self.has_isotropic_inertia() {
             self.inertia
@@ -447,7 +447,7 @@ impl<S: Real> CartProfile<S> {
                 let mid = S::lit(0.5) * (from + to);
                 let half = S::lit(0.5) * (to - from);
                 let w = rate / half.abs();
-                let (s, c) = ((w * t).sin(), (w * t).cos());
+                let (s, c) = ((w * t).sine(), (w * t).cosine());
                 CartKinematics {
                     angle: mid - half * c,
                     rate: half * w * s,

@@ -294,7 +294,7 @@ pub fn flat_attitude<S: Real>(
         });
     }
     let z_b = f / f_norm;
-    let (sin_yaw, cos_yaw) = (flat.yaw.sin(), flat.yaw.cos());
+    let (sin_yaw, cos_yaw) = (flat.yaw.sine(), flat.yaw.cosine());
     let x_c = Vector3::new(cos_yaw, sin_yaw, S::zero());
     let y_c = Vector3::new(-sin_yaw, cos_yaw, S::zero());
     let normal = y_c.cross(&z_b);

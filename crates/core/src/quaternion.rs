@@ -597,9 +597,9 @@ impl<S: Real> Quaternion<S> {
     #[must_use]
     pub fn from_euler_zyx(roll: S, pitch: S, yaw: S) -> Self {
         let half = S::lit(0.5);
-        let (sr, cr) = ((half * roll).sin(), (half * roll).cos());
-        let (sp, cp) = ((half * pitch).sin(), (half * pitch).cos());
-        let (sy, cy) = ((half * yaw).sin(), (half * yaw).cos());
+        let (sr, cr) = ((half * roll).sine(), (half * roll).cosine());
+        let (sp, cp) = ((half * pitch).sine(), (half * pitch).cosine());
+        let (sy, cy) = ((half * yaw).sine(), (half * yaw).cosine());
         Self::new(
             cr * cp * cy + sr * sp * sy,
             sr * cp * cy - cr * sp * sy,
@@ -672,9 +672,9 @@ impl<S: Real> Quaternion<S> {
             return Err(CoreError::ZeroQuaternion);
         }
         let half = S::lit(0.5);
-        let s = (half * angle).sin() / n;
+        let s = (half * angle).sine() / n;
         Ok(Self::new(
-            (half * angle).cos(),
+            (half * angle).cosine(),
             axis.x * s,
             axis.y * s,
             axis.z * s,
@@ -691,7 +691,7 @@ impl<S: Real> Quaternion<S> {
         let angle = v.dot(&v).sqrt();
         let e = self.w.exp();
         let s = e * sinc(angle);
-        Self::new(e * angle.cos(), v.x * s, v.y * s, v.z * s)
+        Self::new(e * angle.cosine(), v.x * s, v.y * s, v.z * s)
     }
 
     /// The quaternion logarithm, principal branch:
@@ -733,7 +733,7 @@ impl<S: Real> Quaternion<S> {
         let half = S::lit(0.5) * theta.dot(theta).sqrt();
         // sin(|θ|/2) / |θ| = ½ sinc(|θ|/2).
         let s = S::lit(0.5) * sinc(half);
-        Self::new(half.cos(), theta.x * s, theta.y * s, theta.z * s)
+        Self::new(half.cosine(), theta.x * s, theta.y * s, theta.z * s)
     }
 
     /// The logarithmic map: the rotation vector (axis times angle) of the attitude,
@@ -805,7 +805,7 @@ fn sinc<S: Real>(x: S) -> S {
         let x2 = x * x;
         S::one() - x2 / S::lit(6.0) * (S::one() - x2 / S::lit(20.0))
     } else {
-        x.sin() / x
+        x.sine() / x
     }
 }
 

@@ -85,6 +85,69 @@ pub trait Real: RealField + Copy + Default + core::fmt::Debug + 'static {
     fn cast<T: Real>(self) -> T {
         T::lit(self.to_f64())
     }
+
+    /// The sine and the cosine of `self` (rad). In `f64` they are
+    /// `RealField`'s (`std` or `libm`), bit for bit. In `f32` they are
+    /// computed in single precision only ([`sin_cos_f32`]): `libm`'s `sinf`
+    /// and `cosf` reduce and evaluate in double precision, which is software
+    /// on a Cortex-M4F.
+    fn sine_cosine(self) -> (Self, Self);
+
+    /// The sine of `self` (rad), as [`Self::sine_cosine`].
+    #[inline]
+    fn sine(self) -> Self {
+        self.sine_cosine().0
+    }
+
+    /// The cosine of `self` (rad), as [`Self::sine_cosine`].
+    #[inline]
+    fn cosine(self) -> Self {
+        self.sine_cosine().1
+    }
+}
+
+/// `(sin x, cos x)` in single-precision arithmetic only: `x` reduced to
+/// `r ∈ [−π/4, π/4]` by the nearest multiple `k` of `π/2` (Cody and Waite:
+/// `π/2` split in three `f32` parts, the first with 8 significant bits, so
+/// that `k · part` is exact for `|k| < 2¹⁶`), then Taylor polynomials of
+/// `sin r` to `r¹¹` and `cos r` to `r¹²` (truncation below `2·10⁻¹⁰` and
+/// `5·10⁻¹⁰` on the interval, under half an ulp of `f32`), and the quadrant.
+/// Within a few ulps of the exact values for `|x| < 10⁵` rad; NaN for a
+/// non-finite `x`.
+#[must_use]
+#[allow(
+    clippy::cast_possible_truncation,
+    reason = "k is an integer-valued f32 below 2^16 in magnitude where it matters"
+)]
+pub fn sin_cos_f32(x: f32) -> (f32, f32) {
+    const TWO_OVER_PI: f32 = core::f32::consts::FRAC_2_PI;
+    const PART_1: f32 = 1.570_312_5;
+    const PART_2: f32 = 4.837_513e-4;
+    const PART_3: f32 = 7.549_79e-8;
+    if !x.is_finite() {
+        return (f32::NAN, f32::NAN);
+    }
+    let k = libm::roundf(x * TWO_OVER_PI);
+    let r = ((x - k * PART_1) - k * PART_2) - k * PART_3;
+    let z = r * r;
+    let sin = r
+        * (1.0
+            + z * (-1.0 / 6.0
+                + z * (1.0 / 120.0
+                    + z * (-1.0 / 5040.0 + z * (1.0 / 362_880.0 + z * (-1.0 / 39_916_800.0))))));
+    let cos = 1.0
+        + z * (-0.5
+            + z * (1.0 / 24.0
+                + z * (-1.0 / 720.0
+                    + z * (1.0 / 40_320.0
+                        + z * (-1.0 / 3_628_800.0 + z * (1.0 / 479_001_600.0))))));
+    // The quadrant, k mod 4, from k's integer value (exact below 2^24).
+    match (k as i32).rem_euclid(4) {
+        0 => (sin, cos),
+        1 => (cos, -sin),
+        2 => (-sin, -cos),
+        _ => (-cos, sin),
+    }
 }
 
 impl Real for f64 {
@@ -108,6 +171,13 @@ impl Real for f64 {
         debug_assert!((Self::MIN_EXPONENT..=Self::MAX_EXPONENT).contains(&k));
         // The biased exponent `k + 1023` is in [1, 2046]; the mantissa is zero.
         f64::from_bits(u64::from((k + 1023).unsigned_abs()) << 52)
+    }
+
+    fn sine_cosine(self) -> (Self, Self) {
+        (
+            nalgebra::ComplexField::sin(self),
+            nalgebra::ComplexField::cos(self),
+        )
     }
 
     fn exponent(self) -> i32 {
@@ -144,6 +214,10 @@ impl Real for f32 {
         debug_assert!((Self::MIN_EXPONENT..=Self::MAX_EXPONENT).contains(&k));
         // The biased exponent `k + 127` is in [1, 254]; the mantissa is zero.
         f32::from_bits((k + 127).unsigned_abs() << 23)
+    }
+
+    fn sine_cosine(self) -> (Self, Self) {
+        sin_cos_f32(self)
     }
 
     fn exponent(self) -> i32 {

@@ -408,3 +408,30 @@ fn an_f32_reference_evaluates_within_horner_error_of_the_f64_one() {
         );
     }
 }
+
+/// `Real::sine_cosine` in f32 (single-precision arithmetic only) within a few
+/// roundings of the exact values, over angles up to 10⁴ rad and at the
+/// quadrant boundaries; f64's is RealField's, bit for bit.
+#[test]
+fn f32_sine_and_cosine_stay_within_a_few_ulps() {
+    use quadcart_core::Real;
+    let mut worst: f64 = 0.0;
+    let mut angles: Vec<f32> = (0..200_000)
+        .map(|k| (f64::from(k) * 0.050_123 - 5000.0) as f32)
+        .collect();
+    angles.extend((-64..=64).map(|k| (f64::from(k) * std::f64::consts::FRAC_PI_4) as f32));
+    for x in angles {
+        let (s, c) = x.sine_cosine();
+        let exact = f64::from(x);
+        worst = worst
+            .max((f64::from(s) - exact.sin()).abs())
+            .max((f64::from(c) - exact.cos()).abs());
+    }
+    // The reduction's rounding grows with |x| (k · π/2's last part): 4 EPS
+    // of f32 at 5000 rad, far below the controller's 1e-4.
+    assert!(worst < 4.0 * f64::from(f32::EPSILON), "worst {worst:e}");
+    for x in [0.3_f64, -2.0, 1e3] {
+        assert_eq!(x.sine_cosine(), (x.sin(), x.cos()));
+    }
+    assert!(f32::NAN.sine().is_nan() && f32::INFINITY.cosine().is_nan());
+}
