@@ -152,7 +152,10 @@ table! {
         /// Unmodelled angular acceleration, rad/s/√s. Default `1e-4`.
         pub omega: f64,
         /// Motor states, normalised speed (or its square for
-        /// [`MotorModel::Squared`]) per √s. Default `1e-5`.
+        /// [`MotorModel::Squared`]) per √s. Default `1e-5`. Over a step the
+        /// filter adds at least its precision floor, `64 ε` of its scalar
+        /// times the motor's variance, which only `f32` reaches (see
+        /// [`crate::ekf`], "Numerics").
         pub motor: f64,
         /// `ln max_thrust_over_mass`, 1/√s. Default `1e-3`.
         pub max_thrust_over_mass: f64,

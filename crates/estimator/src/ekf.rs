@@ -41,6 +41,39 @@
 //! rates keep their full gain. After every update the
 //! parameters are kept within physical [`Bounds`] (counted).
 //!
+//! ## Numerics, in `f64` and `f32`
+//! The filter runs in the scalar `S` (`f64` by default, `f32` onboard). `P`
+//! is symmetric bit for bit in either (the Joseph form is evaluated on the
+//! upper triangle and mirrored), and the state is well scaled already:
+//! logarithms of the positive parameters, the logistic of the offsets,
+//! normalised motor speeds, rates in rad/s. Rescaling it by a diagonal would
+//! change nothing: the rounding of a Joseph update or of a Cholesky
+//! factorisation is relative to `√(Pᵢᵢ Pⱼⱼ)`, so whether `P` stays positive
+//! definite is decided by its correlation matrix.
+//!
+//! That matrix has one ill-conditioned part, and it is physical: a motor
+//! state (3.7), (3.11) is almost a deterministic function of `τ` and the
+//! commands. With the default motor noise its variance given `τ` is about
+//! `10⁻⁹` of its variance while the warm-up considers `τ` at its prior: a
+//! correlation of `1 − 10⁻⁹`, which `f64` resolves and `f32` (`ε = 1.2·10⁻⁷`)
+//! cannot (rounded to `f32`, such a `P` is indefinite). So the process noise of
+//! each motor over a step is at least `κ P⁻ᵢᵢ`, with `κ = 64 ε` of the scalar
+//! (the precision floor): in `f32` a random walk of at least 4 % of the
+//! motor's standard deviation per √s at 222 Hz, which keeps the motors'
+//! correlations clear of one update's rounding (about `n ε`). In `f64`
+//! (`κ = 1.4·10⁻¹⁴`) the configured noise is larger, for any
+//! `process_noise.motor` above `√(κ P⁻ᵢᵢ / Δt)`, at most `1.8·10⁻⁶`/√s at
+//! 222 Hz (a motor standard deviation of 1, the whole range; the default is
+//! `10⁻⁵`): the floor never acts and the results are those of the filter
+//! without it, bit for bit.
+//!
+//! A square-root or UD filter would hold such correlations without a floor,
+//! but its time update (a triangularisation of `[F L, Q^½]`) costs several
+//! times the block-structured `F P Fᵀ` used here, Bierman's UD
+//! update assumes the optimal gain (the warm-up, the frozen parameters and
+//! the robust weighting apply others, which the Joseph form allows), and it
+//! would change the `f64` results.
+//!
 //! Inputs are checked before anything changes, so an error leaves the filter
 //! untouched. After every update the covariance is checked (finite, positive
 //! variances, correlations within ±1, and a Cholesky factorisation every
@@ -736,15 +769,17 @@ impl<S: Real> ParameterEkf<S> {
         let (src, dst) = slots(&mut self.p, self.current, slot);
         linalg::propagate(&src.data.0, &jac, &mut dst.data.0);
         // The offsets' noise in metres, through the logistic's slope (decoded
-        // already).
+        // already); the motors' at least the precision floor `κ P⁻ᵢᵢ`.
         let l = self.model.arm_length();
+        let kappa = precision_floor::<S>();
         for k in 0..STATE_DIM {
-            let q = match k {
-                index::OFFSET_X => self.q[k] / sq(floored_slope(l, decoded.slope[0])),
-                index::OFFSET_Y => self.q[k] / sq(floored_slope(l, decoded.slope[1])),
-                _ => self.q[k],
+            let noise = match k {
+                index::OFFSET_X => self.q[k] / sq(floored_slope(l, decoded.slope[0])) * dt,
+                index::OFFSET_Y => self.q[k] / sq(floored_slope(l, decoded.slope[1])) * dt,
+                index::MOTOR..index::PARAMETERS => (self.q[k] * dt).max(kappa * dst[(k, k)]),
+                _ => self.q[k] * dt,
             };
-            dst[(k, k)] += q * dt;
+            dst[(k, k)] += noise;
         }
         let step = Step {
             u_in: *u_in,
@@ -959,6 +994,13 @@ impl<S: Real> ParameterEkf<S> {
         }
         acted
     }
+}
+
+/// `κ = 64 ε` of the scalar `S` (`7.6e-6` in `f32`, `1.4e-14` in `f64`): the
+/// smallest process noise of a motor state per step relative to its predicted
+/// variance (see the module docs, "Numerics").
+fn precision_floor<S: Real>() -> S {
+    S::lit(64.0) * S::EPS
 }
 
 /// A shared and a mutable reference to two different covariance slots.

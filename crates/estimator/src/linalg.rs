@@ -235,8 +235,9 @@ pub(crate) fn joseph<S: Real>(p: &Sym<S>, inn: &Innovation<S>, kt: &[[S; N]; 4],
 
 /// The cheap checks of every step, in one pass over the columns: every
 /// element finite, every variance positive, every correlation
-/// `P_ij / √(P_ii P_jj)` within `±(1 + 1e-9)` (`1 + 64 ε` in `f32`, [`Real::tolerance`]) (every 2 × 2 principal minor
-/// non-negative). No early exit, so the loops vectorise.
+/// `P_ij / √(P_ii P_jj)` within `±(1 + 1e-9)` (every 2 × 2 principal minor
+/// non-negative; `1 + 64 ε` in `f32`, [`Real::tolerance`]). No early exit,
+/// so the loops vectorise.
 pub(crate) fn cheap_check<S: Real>(a: &Sym<S>) -> Result<(), crate::error::Divergence> {
     use crate::error::Divergence;
     let mut diag = [S::zero(); N];
