@@ -1,12 +1,14 @@
 //! The covariance stays exactly symmetric and positive definite over random
 //! sequences of steps: any bounded, physically possible inputs, in every
 //! phase (warm-up and tracking), motor model and cart mode, with frozen
-//! parameters, through `update`, `predict` and `correct` alike.
+//! parameters, through `update`, `predict` and `correct` alike, in `f64` and
+//! in `f32`.
 
 use nalgebra::{Cholesky, Vector3, Vector4};
 use proptest::collection::vec;
 use proptest::prelude::*;
-use quadcart_core::Vehicle;
+use proptest::test_runner::TestCaseError;
+use quadcart_core::{Real, Vehicle};
 use quadcart_estimator::{CartKinematics, Covariance, EkfConfig, MotorModel, ParameterEkf};
 
 /// One call to the filter.
@@ -83,8 +85,33 @@ fn config() -> impl Strategy<Value = EkfConfig> {
 }
 
 /// Exactly symmetric and factorisable by Cholesky.
-fn symmetric_positive_definite(p: &Covariance) -> bool {
+fn symmetric_positive_definite<S: Real>(p: &Covariance<S>) -> bool {
     *p == p.transpose() && Cholesky::new(*p).is_some()
+}
+
+/// Runs `steps` on a filter in the scalar `S` with `config`, the
+/// covariance checked after each.
+fn run<S: Real>(config: EkfConfig, steps: &[Step]) -> Result<(), TestCaseError> {
+    let lit = S::lit;
+    let mut ekf = ParameterEkf::new(&Vehicle::prometheus().cast::<S>(), config).unwrap();
+    prop_assert!(symmetric_positive_definite(ekf.covariance()));
+    for (k, s) in steps.iter().enumerate() {
+        let cart = Some(s.cart.cast::<S>());
+        let (gyro, accel_z, u_in, dt) =
+            (s.gyro.map(lit), lit(s.accel_z), s.u_in.map(lit), lit(s.dt));
+        let done = match s.call {
+            Call::Update => ekf.update(&gyro, accel_z, &u_in, dt, cart).map(|_| ()),
+            Call::Predict => ekf.predict(&u_in, dt, cart),
+            Call::Correct => ekf.correct(&gyro, accel_z, cart).map(|_| ()),
+        };
+        prop_assert!(done.is_ok(), "step {k} {s:?}: {done:?}");
+        prop_assert!(
+            symmetric_positive_definite(ekf.covariance()),
+            "step {k} {s:?}: {:?}",
+            ekf.covariance().diagonal()
+        );
+    }
+    Ok(())
 }
 
 proptest! {
@@ -95,21 +122,14 @@ proptest! {
         config in config(),
         steps in vec(step(), 1..600),
     ) {
-        let mut ekf = ParameterEkf::new(&Vehicle::prometheus(), config).unwrap();
-        prop_assert!(symmetric_positive_definite(ekf.covariance()));
-        for (k, s) in steps.iter().enumerate() {
-            let cart = Some(s.cart);
-            let done = match s.call {
-                Call::Update => ekf.update(&s.gyro, s.accel_z, &s.u_in, s.dt, cart).map(|_| ()),
-                Call::Predict => ekf.predict(&s.u_in, s.dt, cart),
-                Call::Correct => ekf.correct(&s.gyro, s.accel_z, cart).map(|_| ()),
-            };
-            prop_assert!(done.is_ok(), "step {k} {s:?}: {done:?}");
-            prop_assert!(
-                symmetric_positive_definite(ekf.covariance()),
-                "step {k} {s:?}: {:?}",
-                ekf.covariance().diagonal()
-            );
-        }
+        run::<f64>(config, &steps)?;
+    }
+
+    #[test]
+    fn the_covariance_stays_symmetric_positive_definite_in_f32(
+        config in config(),
+        steps in vec(step(), 1..600),
+    ) {
+        run::<f32>(config, &steps)?;
     }
 }

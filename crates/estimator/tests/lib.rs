@@ -12,3 +12,4 @@ mod long_run;
 mod models;
 mod rotorpy;
 mod sim;
+mod single_precision;
