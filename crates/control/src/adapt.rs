@@ -30,11 +30,14 @@
 //! table) after the shift is exact; the off-diagonal products of inertia are
 //! those of the rebuilt mass distribution. Rotor thrusts are unchanged, rotor
 //! torques scale by one common factor, every time constant becomes `τ`.
+//!
+//! In the controller's scalar `S` (`f64` by default, `f32` onboard): the
+//! estimate is a `Parameters<S>`.
 
 use nalgebra::{Matrix3, Vector3};
 use quadcart_core::cart::{Cart, InertiaTable, MAX_INERTIA_ROWS};
 use quadcart_core::vehicle::{Body, Rotor};
-use quadcart_core::{CoreError, Parameters, ROTOR_COUNT, Vehicle};
+use quadcart_core::{CoreError, Parameters, ROTOR_COUNT, Real, Vehicle};
 
 use crate::error::{ControlError, finite, positive};
 
@@ -47,10 +50,10 @@ use crate::error::{ControlError, finite, positive};
 /// [`ControlError::NonPhysicalEstimate`] if the rebuilt vehicle is invalid
 /// (e.g. a moment of inertia below the cart's own contribution, principal
 /// moments that violate the triangle inequality).
-pub(crate) fn adapted_vehicle(
-    nominal: &Vehicle,
-    estimate: &Parameters,
-) -> Result<Vehicle, ControlError> {
+pub(crate) fn adapted_vehicle<S: Real>(
+    nominal: &Vehicle<S>,
+    estimate: &Parameters<S>,
+) -> Result<Vehicle<S>, ControlError> {
     let p = estimate;
     for (value, field) in [
         (p.max_thrust_over_mass, "estimate.max_thrust_over_mass"),
@@ -66,9 +69,10 @@ pub(crate) fn adapted_vehicle(
     finite(p.cog_offset_y, "estimate.cog_offset_y")?;
     let reject = |reason| ControlError::NonPhysicalEstimate { reason };
 
-    let n = ROTOR_COUNT as f64;
-    let thrust_scale = nominal.rotors().iter().map(|r| r.max_thrust).sum::<f64>() / n;
-    let torque_mean = nominal.rotors().iter().map(|r| r.max_torque).sum::<f64>() / n;
+    let n = S::lit(ROTOR_COUNT as f64);
+    let sum = |f: fn(&Rotor<S>) -> S| nominal.rotors().iter().map(f).fold(S::zero(), |a, b| a + b);
+    let thrust_scale = sum(|r| r.max_thrust) / n;
+    let torque_mean = sum(|r| r.max_torque) / n;
     let mass = thrust_scale / p.max_thrust_over_mass;
     let diagonal = Vector3::new(
         thrust_scale / p.max_thrust_over_ixx,
@@ -76,7 +80,7 @@ pub(crate) fn adapted_vehicle(
         thrust_scale / p.max_thrust_over_izz,
     );
     let torque_factor = p.max_torque_over_izz * diagonal.z / torque_mean;
-    let rotors: [Rotor; ROTOR_COUNT] = nominal.rotors().map(|r| Rotor {
+    let rotors: [Rotor<S>; ROTOR_COUNT] = nominal.rotors().map(|r| Rotor {
         max_torque: r.max_torque * torque_factor,
         time_constant: p.motor_time_constant,
         ..r
@@ -87,7 +91,7 @@ pub(crate) fn adapted_vehicle(
     let target_com = Vector3::new(
         p.cog_offset_x,
         p.cog_offset_y,
-        nominal.mass_properties(0.0).centre_of_mass.z,
+        nominal.mass_properties(S::zero()).centre_of_mass.z,
     );
     let cart = match nominal.cart() {
         Some(c) => Some(Cart {
@@ -108,7 +112,7 @@ pub(crate) fn adapted_vehicle(
             Body {
                 mass: body_mass,
                 inertia: nominal.body().inertia * lambda,
-                centre_of_mass: (target_com * mass - c.position(0.0) * c.mass) / body_mass,
+                centre_of_mass: (target_com * mass - c.position(S::zero()) * c.mass) / body_mass,
             }
         }
         None => Body {
@@ -120,7 +124,7 @@ pub(crate) fn adapted_vehicle(
     let shifted = Vehicle::new(body, rotors, cart).map_err(reject)?;
 
     // Inertia: one diagonal correction, exact because I(0) is affine in it.
-    let current = shifted.mass_properties(0.0).inertia;
+    let current = shifted.mass_properties(S::zero()).inertia;
     let correction = Matrix3::from_diagonal(&(diagonal - current.diagonal()));
     match cart {
         Some(Cart {
@@ -145,11 +149,11 @@ pub(crate) fn adapted_vehicle(
 }
 
 /// The table with `f` applied to every row's inertia.
-fn mapped_table(
-    table: &InertiaTable,
-    f: impl Fn(Matrix3<f64>) -> Matrix3<f64>,
-) -> Result<InertiaTable, CoreError> {
-    let mut rows = [(0.0, Matrix3::zeros()); MAX_INERTIA_ROWS];
+fn mapped_table<S: Real>(
+    table: &InertiaTable<S>,
+    f: impl Fn(Matrix3<S>) -> Matrix3<S>,
+) -> Result<InertiaTable<S>, CoreError> {
+    let mut rows = [(S::zero(), Matrix3::zeros()); MAX_INERTIA_ROWS];
     let mut len = 0;
     for (row, (angle, inertia)) in rows.iter_mut().zip(table.rows()) {
         *row = (angle, f(inertia));

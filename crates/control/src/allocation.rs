@@ -32,9 +32,13 @@
 //! room for it; a pure yaw overload never disturbs roll, pitch or collective.
 //! Any rotor layout whose `B` is invertible works (tilted axes included), and
 //! any sign of `c_i`.
+//!
+//! Generic over the scalar `S` of the vehicle (`f64` by default, `f32`
+//! onboard): the closed form keeps its priorities in `f32` and only the
+//! thrusts are rounded.
 
 use nalgebra::{Matrix4, Vector3, Vector4};
-use quadcart_core::{CoreError, ROTOR_COUNT, Vehicle};
+use quadcart_core::{CoreError, ROTOR_COUNT, Real, Vehicle};
 
 use crate::error::{ControlError, finite, finite_all};
 
@@ -44,15 +48,15 @@ const NO_COLLECTIVE: f64 = 1e-12;
 
 /// The result of one allocation.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Allocation {
+pub struct Allocation<S = f64> {
     /// Rotor thrusts, N, each in `[0, max_thrust_i]`.
-    pub thrusts: Vector4<f64>,
+    pub thrusts: Vector4<S>,
     /// The wrench they produce, `B thrusts`.
-    pub wrench: Vector4<f64>,
+    pub wrench: Vector4<S>,
     /// The fraction `k` of the roll/pitch torque kept, in `[0, 1]`.
-    pub torque_scale: f64,
+    pub torque_scale: S,
     /// The fraction `k_y` of the yaw torque kept, in `[0, 1]`.
-    pub yaw_scale: f64,
+    pub yaw_scale: S,
     /// Whether anything was reduced (`k < 1`, `k_y < 1` or the collective changed).
     pub saturated: bool,
 }
@@ -78,19 +82,19 @@ pub struct Allocation {
 /// # Ok::<(), quadcart_control::ControlError>(())
 /// ```
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Allocator {
-    effectiveness: Matrix4<f64>,
-    inverse: Matrix4<f64>,
-    max_thrust: Vector4<f64>,
+pub struct Allocator<S = f64> {
+    effectiveness: Matrix4<S>,
+    inverse: Matrix4<S>,
+    max_thrust: Vector4<S>,
 }
 
-impl Allocator {
+impl<S: Real> Allocator<S> {
     /// The allocator of `vehicle` with its cart at `cart_angle` (rad).
     ///
     /// # Errors
     /// [`ControlError::NonFinite`] for a non-finite angle, as
     /// [`Self::from_effectiveness`] otherwise.
-    pub fn new(vehicle: &Vehicle, cart_angle: f64) -> Result<Self, ControlError> {
+    pub fn new(vehicle: &Vehicle<S>, cart_angle: S) -> Result<Self, ControlError> {
         finite(cart_angle, "cart_angle")?;
         let rotors = vehicle.rotors();
         let max_thrust = Vector4::from_fn(|i, _| rotors[i].max_thrust);
@@ -106,8 +110,8 @@ impl Allocator {
     /// `ControlError::Core(CoreError::RotorsNotControllable)` if `B` cannot be
     /// inverted.
     pub fn from_effectiveness(
-        effectiveness: &Matrix4<f64>,
-        max_thrust: &Vector4<f64>,
+        effectiveness: &Matrix4<S>,
+        max_thrust: &Vector4<S>,
     ) -> Result<Self, ControlError> {
         finite_all(effectiveness.iter(), "effectiveness")?;
         for t in max_thrust {
@@ -126,13 +130,13 @@ impl Allocator {
 
     /// The effectiveness matrix `B`.
     #[must_use]
-    pub fn effectiveness(&self) -> &Matrix4<f64> {
+    pub fn effectiveness(&self) -> &Matrix4<S> {
         &self.effectiveness
     }
 
     /// The rotors' maximum thrusts, N.
     #[must_use]
-    pub fn max_thrust(&self) -> &Vector4<f64> {
+    pub fn max_thrust(&self) -> &Vector4<S> {
         &self.max_thrust
     }
 
@@ -141,22 +145,21 @@ impl Allocator {
     ///
     /// # Errors
     /// [`ControlError::NonFinite`] for a non-finite wrench (`wrench`).
-    pub fn allocate(&self, wrench: &Vector4<f64>) -> Result<Allocation, ControlError> {
+    pub fn allocate(&self, wrench: &Vector4<S>) -> Result<Allocation<S>, ControlError> {
         finite_all(wrench.iter(), "wrench")?;
         let exact = self.inverse * wrench;
         if self.in_box(&exact) {
             return Ok(Allocation {
                 thrusts: exact,
                 wrench: self.effectiveness * exact,
-                torque_scale: 1.0,
-                yaw_scale: 1.0,
+                torque_scale: S::one(),
+                yaw_scale: S::one(),
                 saturated: false,
             });
         }
-        let c: Vector4<f64> = self.inverse.column(0).into();
-        let r: Vector4<f64> =
-            self.inverse.column(1) * wrench[1] + self.inverse.column(2) * wrench[2];
-        let y: Vector4<f64> = self.inverse.column(3) * wrench[3];
+        let c: Vector4<S> = self.inverse.column(0).into();
+        let r: Vector4<S> = self.inverse.column(1) * wrench[1] + self.inverse.column(2) * wrench[2];
+        let y: Vector4<S> = self.inverse.column(3) * wrench[3];
 
         let k = self.largest_torque_scale(&c, &r);
         let (lo, hi) = self.collective_interval(&c, &r, k);
@@ -164,18 +167,18 @@ impl Allocator {
             wrench[0].clamp(lo, hi)
         } else {
             // Only by rounding at the largest k: the interval is a point.
-            0.5 * (lo + hi)
+            S::lit(0.5) * (lo + hi)
         };
         let base = c * collective + r * k;
-        let k_yaw = self.room(&base, &y).min(1.0);
+        let k_yaw = self.room(&base, &y).min(S::one());
         let thrusts =
-            Vector4::from_fn(|i, _| (base[i] + k_yaw * y[i]).clamp(0.0, self.max_thrust[i]));
+            Vector4::from_fn(|i, _| (base[i] + k_yaw * y[i]).clamp(S::zero(), self.max_thrust[i]));
         Ok(Allocation {
             thrusts,
             wrench: self.effectiveness * thrusts,
             torque_scale: k,
             yaw_scale: k_yaw,
-            saturated: k < 1.0 || k_yaw < 1.0 || collective != wrench[0],
+            saturated: k < S::one() || k_yaw < S::one() || collective != wrench[0],
         })
     }
 
@@ -202,50 +205,50 @@ impl Allocator {
     /// # Ok::<(), quadcart_control::ControlError>(())
     /// ```
     #[must_use]
-    pub fn torque_authority(&self, collective: f64) -> Vector3<f64> {
-        let c: Vector4<f64> = self.inverse.column(0).into();
+    pub fn torque_authority(&self, collective: S) -> Vector3<S> {
+        let c: Vector4<S> = self.inverse.column(0).into();
         let zero = Vector4::zeros();
-        let (lo, hi) = self.collective_interval(&c, &zero, 0.0);
-        let base = c * collective.clamp(lo.max(0.0), hi.max(0.0));
+        let (lo, hi) = self.collective_interval(&c, &zero, S::zero());
+        let base = c * collective.clamp(lo.max(S::zero()), hi.max(S::zero()));
         Vector3::from_fn(|axis, _| {
-            let b: Vector4<f64> = self.inverse.column(axis + 1).into();
+            let b: Vector4<S> = self.inverse.column(axis + 1).into();
             self.room(&base, &b).min(self.room(&base, &-b))
         })
     }
 
-    fn in_box(&self, t: &Vector4<f64>) -> bool {
+    fn in_box(&self, t: &Vector4<S>) -> bool {
         t.iter()
             .zip(self.max_thrust.iter())
-            .all(|(t, max)| *t >= 0.0 && *t <= *max)
+            .all(|(t, max)| *t >= S::zero() && *t <= *max)
     }
 
     /// The rotor `i`'s bounds on the collective `a` as affine functions of the
     /// roll/pitch scale `k`: `(lower, upper)` each as `(value at 0, slope)`,
     /// `None` for a rotor that does not contribute to the collective.
-    fn bounds(&self, c: &Vector4<f64>, r: &Vector4<f64>, i: usize) -> Option<[(f64, f64); 2]> {
-        if c[i].abs() <= NO_COLLECTIVE {
+    fn bounds(&self, c: &Vector4<S>, r: &Vector4<S>, i: usize) -> Option<[(S, S); 2]> {
+        if c[i].abs() <= S::lit(NO_COLLECTIVE) {
             return None;
         }
         let slope = -r[i] / c[i];
         let far = self.max_thrust[i] / c[i];
-        Some(if c[i] > 0.0 {
-            [(0.0, slope), (far, slope)]
+        Some(if c[i] > S::zero() {
+            [(S::zero(), slope), (far, slope)]
         } else {
-            [(far, slope), (0.0, slope)]
+            [(far, slope), (S::zero(), slope)]
         })
     }
 
     /// The largest `k ∈ [0, 1]` for which some collective keeps `a c + k r` in the box.
-    fn largest_torque_scale(&self, c: &Vector4<f64>, r: &Vector4<f64>) -> f64 {
-        let mut k: f64 = 1.0;
+    fn largest_torque_scale(&self, c: &Vector4<S>, r: &Vector4<S>) -> S {
+        let mut k = S::one();
         for i in 0..ROTOR_COUNT {
             match self.bounds(c, r, i) {
                 None => {
                     // 0 ≤ k r_i ≤ T̄_i directly.
-                    if r[i] > 0.0 {
+                    if r[i] > S::zero() {
                         k = k.min(self.max_thrust[i] / r[i]);
-                    } else if r[i] < 0.0 {
-                        k = 0.0;
+                    } else if r[i] < S::zero() {
+                        k = S::zero();
                     }
                 }
                 Some([(lower0, lower_slope), _]) => {
@@ -256,7 +259,7 @@ impl Allocator {
                         if let Some([_, (upper0, upper_slope)]) = self.bounds(c, r, j) {
                             // lower_i(k) ≤ upper_j(k), with lower0 ≤ 0 ≤ upper0.
                             let rate = lower_slope - upper_slope;
-                            if rate > 0.0 {
+                            if rate > S::zero() {
                                 k = k.min((upper0 - lower0) / rate);
                             }
                         }
@@ -264,12 +267,12 @@ impl Allocator {
                 }
             }
         }
-        k.max(0.0)
+        k.max(S::zero())
     }
 
     /// The interval of collectives that keeps `a c + k r` in the box.
-    fn collective_interval(&self, c: &Vector4<f64>, r: &Vector4<f64>, k: f64) -> (f64, f64) {
-        let (mut lo, mut hi) = (f64::NEG_INFINITY, f64::INFINITY);
+    fn collective_interval(&self, c: &Vector4<S>, r: &Vector4<S>, k: S) -> (S, S) {
+        let (mut lo, mut hi) = (S::lit(f64::NEG_INFINITY), S::lit(f64::INFINITY));
         for i in 0..ROTOR_COUNT {
             if let Some([(l0, ls), (u0, us)]) = self.bounds(c, r, i) {
                 lo = lo.max(l0 + ls * k);
@@ -281,16 +284,16 @@ impl Allocator {
 
     /// The largest `s ≥ 0` that keeps `base + s direction` in the box (`base`
     /// in it), infinite if no rotor limits it.
-    fn room(&self, base: &Vector4<f64>, direction: &Vector4<f64>) -> f64 {
-        let mut s = f64::INFINITY;
+    fn room(&self, base: &Vector4<S>, direction: &Vector4<S>) -> S {
+        let mut s = S::lit(f64::INFINITY);
         for i in 0..ROTOR_COUNT {
-            if direction[i] > 0.0 {
+            if direction[i] > S::zero() {
                 s = s.min((self.max_thrust[i] - base[i]) / direction[i]);
-            } else if direction[i] < 0.0 {
+            } else if direction[i] < S::zero() {
                 s = s.min(base[i] / -direction[i]);
             }
         }
-        s.max(0.0)
+        s.max(S::zero())
     }
 }
 
@@ -299,10 +302,10 @@ impl Allocator {
 ///
 /// # Errors
 /// As [`Allocator::new`] and [`Allocator::allocate`].
-pub fn allocate(
-    vehicle: &Vehicle,
-    cart_angle: f64,
-    wrench: &Vector4<f64>,
-) -> Result<Allocation, ControlError> {
+pub fn allocate<S: Real>(
+    vehicle: &Vehicle<S>,
+    cart_angle: S,
+    wrench: &Vector4<S>,
+) -> Result<Allocation<S>, ControlError> {
     Allocator::new(vehicle, cart_angle)?.allocate(wrench)
 }

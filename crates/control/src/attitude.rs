@@ -61,10 +61,12 @@
 //!   would otherwise hold the allocation in saturation for the whole flip.
 //!   The vehicle is let spin while it rights itself and brakes the spin after.
 //!
-use nalgebra::Vector3;
-use quadcart_core::{Quaternion, math};
+//! In the controller's scalar `S` (`f64` by default, `f32` onboard).
 
-use crate::gains::Gains;
+use nalgebra::Vector3;
+use quadcart_core::{Quaternion, Real};
+
+use crate::gains::LoopGains;
 use crate::shaping::approach_speed;
 
 /// Below this `√(w² + z²)` of the error quaternion the tilt error is taken as
@@ -94,70 +96,58 @@ const INVERTED: f64 = 1e-9;
 /// assert!((e.xy().norm() - 0.2).abs() < 1e-12 && (e.z - 0.5).abs() < 1e-12);
 /// ```
 #[must_use]
-pub fn attitude_error(q: &Quaternion, q_d: &Quaternion) -> Vector3<f64> {
+pub fn attitude_error<S: Real>(q: &Quaternion<S>, q_d: &Quaternion<S>) -> Vector3<S> {
     let mut e = q.conjugate().multiply(q_d);
-    if e.w < 0.0 {
+    if e.w < S::zero() {
         e = -e;
     }
-    let s = math::sqrt(e.w * e.w + e.z * e.z);
-    if s <= INVERTED {
+    let s = (e.w * e.w + e.z * e.z).sqrt();
+    if s <= S::lit(INVERTED) {
         // Exactly inverted: e is [0, x, y, 0], all tilt.
-        let tilt = Quaternion::new(0.0, e.x, e.y, 0.0).to_rotation_vector();
-        return Vector3::new(-tilt.x, -tilt.y, 0.0);
+        let tilt = Quaternion::new(S::zero(), e.x, e.y, S::zero()).to_rotation_vector();
+        return Vector3::new(-tilt.x, -tilt.y, S::zero());
     }
     let tilt = Quaternion::new(
         s,
         (e.w * e.x - e.y * e.z) / s,
         (e.w * e.y + e.x * e.z) / s,
-        0.0,
+        S::zero(),
     )
     .to_rotation_vector();
-    let yaw = 2.0 * math::atan2(e.z, e.w);
+    let yaw = S::lit(2.0) * e.z.atan2(e.w);
     Vector3::new(-tilt.x, -tilt.y, -yaw)
-}
-
-/// The proportional gains `k_R = [ωₐ², ωₐ², ω_ψ²]`.
-pub(crate) fn stiffness(gains: &Gains) -> Vector3<f64> {
-    let (a, y) = (gains.attitude.stiffness(), gains.yaw.stiffness());
-    Vector3::new(a, a, y)
-}
-
-/// The derivative gains `k_Ω = [2ζₐωₐ, 2ζₐωₐ, 2ζ_ψω_ψ]`.
-pub(crate) fn damping(gains: &Gains) -> Vector3<f64> {
-    let (a, y) = (gains.attitude.damping_gain(), gains.yaw.damping_gain());
-    Vector3::new(a, a, y)
 }
 
 /// What bounds the attitude feedback, from the model's rotor authority.
 #[derive(Debug, Clone, Copy)]
-pub(crate) struct Limits {
+pub(crate) struct Limits<S> {
     /// Bound of the feedback angular acceleration per body axis, rad/s².
-    pub acceleration: Vector3<f64>,
+    pub acceleration: Vector3<S>,
     /// The model's drift (angular acceleration without rotors), rad/s².
-    pub drift: Vector3<f64>,
+    pub drift: Vector3<S>,
 }
 
 /// What the attitude law is asked to follow.
 #[derive(Debug, Clone, Copy)]
-pub(crate) struct AttitudeTarget {
+pub(crate) struct AttitudeTarget<S> {
     /// Desired attitude `q_d` (unit).
-    pub attitude: Quaternion,
+    pub attitude: Quaternion<S>,
     /// Desired body rates `Ω_d`, desired body axes.
-    pub omega: Vector3<f64>,
+    pub omega: Vector3<S>,
     /// Desired angular acceleration `Ω̇_d`, desired body axes.
-    pub omega_dot: Vector3<f64>,
+    pub omega_dot: Vector3<S>,
 }
 
 /// The demanded angular acceleration `α` (module docs) at the measured unit
 /// attitude `q` and body rates `omega`, the feedback bounded per body axis by
 /// `limits`, the yaw demand faded to the drift at large tilt errors.
-pub(crate) fn angular_acceleration(
-    gains: &Gains,
-    q: &Quaternion,
-    omega: &Vector3<f64>,
-    target: &AttitudeTarget,
-    limits: &Limits,
-) -> Vector3<f64> {
+pub(crate) fn angular_acceleration<S: Real>(
+    gains: &LoopGains<S>,
+    q: &Quaternion<S>,
+    omega: &Vector3<S>,
+    target: &AttitudeTarget<S>,
+    limits: &Limits<S>,
+) -> Vector3<S> {
     let e_r = attitude_error(q, &target.attitude);
     // Rᵀ R_d maps desired body axes to measured body axes.
     let relative = q.conjugate().multiply(&target.attitude);
@@ -167,58 +157,65 @@ pub(crate) fn angular_acceleration(
     let rates = rate_setpoint(gains, &e_r, limits);
     let mut alpha = feed_forward
         + bounded(
-            &(-damping(gains).component_mul(&(e_w - rates))),
+            &(-gains.attitude_damping.component_mul(&(e_w - rates))),
             &limits.acceleration,
         );
-    let weight = yaw_weight(gains, math::sqrt(e_r.x * e_r.x + e_r.y * e_r.y));
-    alpha.z = weight * alpha.z + (1.0 - weight) * limits.drift.z;
+    let weight = yaw_weight(gains, (e_r.x * e_r.x + e_r.y * e_r.y).sqrt());
+    alpha.z = weight * alpha.z + (S::one() - weight) * limits.drift.z;
     alpha
 }
 
 /// How much the yaw channel controls, by the tilt error `tilt` (rad): 1 up to
 /// the tilt bound of tracking (`gains.max_tilt`), then `cos θ / cos θ_max`, 0
 /// from 90° on, where the yaw acceleration is left to the drift.
-fn yaw_weight(gains: &Gains, tilt: f64) -> f64 {
-    (math::cos(tilt) / math::cos(gains.max_tilt)).clamp(0.0, 1.0)
+fn yaw_weight<S: Real>(gains: &LoopGains<S>, tilt: S) -> S {
+    (tilt.cos() / gains.cos_max_tilt).clamp(S::zero(), S::one())
 }
 
 /// The angular acceleration of rate mode, `α = −k_Ω (Ω − Ω_d)`, bounded by
 /// `bound` as in [`angular_acceleration`].
-pub(crate) fn rate_acceleration(
-    gains: &Gains,
-    omega: &Vector3<f64>,
-    omega_d: &Vector3<f64>,
-    bound: &Vector3<f64>,
-) -> Vector3<f64> {
-    bounded(&(-damping(gains).component_mul(&(omega - omega_d))), bound)
+pub(crate) fn rate_acceleration<S: Real>(
+    gains: &LoopGains<S>,
+    omega: &Vector3<S>,
+    omega_d: &Vector3<S>,
+    bound: &Vector3<S>,
+) -> Vector3<S> {
+    bounded(
+        &(-gains.attitude_damping.component_mul(&(omega - omega_d))),
+        bound,
+    )
 }
 
 /// The rate-error setpoint `−(k_R/k_Ω) e_R` with the square-root approach
 /// ([`crate::shaping`]) for large errors: tilt along its own direction,
 /// braking at half of what the bound allows along it, yaw likewise.
-fn rate_setpoint(gains: &Gains, e_r: &Vector3<f64>, limits: &Limits) -> Vector3<f64> {
+fn rate_setpoint<S: Real>(
+    gains: &LoopGains<S>,
+    e_r: &Vector3<S>,
+    limits: &Limits<S>,
+) -> Vector3<S> {
     let bound = &limits.acceleration;
-    let kp = stiffness(gains).component_div(&damping(gains));
-    let tilt = math::sqrt(e_r.x * e_r.x + e_r.y * e_r.y);
+    let kp = &gains.attitude_approach;
+    let tilt = (e_r.x * e_r.x + e_r.y * e_r.y).sqrt();
     let mut rates = Vector3::zeros();
-    if tilt > 0.0 {
+    if tilt > S::zero() {
         let (nx, ny) = (e_r.x / tilt, e_r.y / tilt);
         let along = (bound.x / nx.abs()).min(bound.y / ny.abs());
-        let (speed, _) = approach_speed(tilt, kp.x, 0.5 * along);
+        let (speed, _) = approach_speed(tilt, kp.x, S::lit(0.5) * along);
         rates.x = -nx * speed;
         rates.y = -ny * speed;
     }
-    let (speed, _) = approach_speed(e_r.z.abs(), kp.z, 0.5 * bound.z);
+    let (speed, _) = approach_speed(e_r.z.abs(), kp.z, S::lit(0.5) * bound.z);
     rates.z = -e_r.z.signum() * speed;
     rates
 }
 
 /// `alpha` with its x-y part scaled (direction kept) into `|α_x| ≤ b_x`,
 /// `|α_y| ≤ b_y`, and its z part clamped into `±b_z`.
-fn bounded(alpha: &Vector3<f64>, bound: &Vector3<f64>) -> Vector3<f64> {
+fn bounded<S: Real>(alpha: &Vector3<S>, bound: &Vector3<S>) -> Vector3<S> {
     let scale = (bound.x / alpha.x.abs())
         .min(bound.y / alpha.y.abs())
-        .min(1.0);
+        .min(S::one());
     Vector3::new(
         alpha.x * scale,
         alpha.y * scale,

@@ -44,19 +44,28 @@
 //! [`Controller::attitude`] flies a given attitude and collective with the same
 //! attitude law and zero feed-forward; [`Controller::rate`] flies given body
 //! rates and collective with `α = −k_Ω (Ω − Ω_d)`. Both compensate the drift.
+//!
+//! # Scalar
+//! [`Controller<S>`] computes in `S` (`f64` by default, `f32` onboard) from a
+//! `Vehicle<S>`; its configuration stays `f64` and is converted once in
+//! [`Controller::new`] ([`crate::gains`]). The law depends on positions only
+//! through `p_c − p_r`: in `f32`, positions far from the origin are rounded
+//! (0.5 µm at 10 m), so onboard they are best given relative to a nearby
+//! origin (`quadcart-sim`'s `f32_controller` test measures both).
 
 use nalgebra::{Vector3, Vector4};
 use quadcart_core::cart::CartKinematics;
 use quadcart_core::dynamics::Dynamics;
 use quadcart_core::flatness::{FlatOutput, flat_attitude};
-use quadcart_core::{Parameters, Quaternion, Vehicle, math};
+use quadcart_core::{Parameters, Quaternion, Real, Vehicle};
 
 use crate::adapt::adapted_vehicle;
 use crate::allocation::Allocator;
 use crate::attitude::{AttitudeTarget, angular_acceleration, rate_acceleration};
 use crate::command::Command;
-use crate::config::{ControllerConfig, MAX_MAGNITUDE};
+use crate::config::ControllerConfig;
 use crate::error::{ControlError, bounded_all, time_step};
+use crate::gains::LoopGains;
 use crate::lag;
 use crate::model::{self, ModelPoint, modelled_cart};
 use crate::observation::Observation;
@@ -93,38 +102,53 @@ const MIN_VERTICAL: f64 = 1e-3;
 /// )?;
 /// assert!((command.u_in - dynamics.hover_command(cart.angle)?).norm() < 1e-9);
 /// assert!(!command.saturated);
+///
+/// // The same in f32, as on a flight controller's single-precision FPU: the
+/// // model is the vehicle cast to f32, every input and output is f32.
+/// let mut onboard = Controller::new(&vehicle.cast::<f32>(), ControllerConfig::default())?;
+/// let single = onboard.track(
+///     &Observation::from(&state).cast(),
+///     &FlatOutput::hover(com, 0.0).cast(),
+///     &cart.cast(),
+///     1.0_f32 / 222.0,
+/// )?;
+/// assert!((single.cast::<f64>().u_in - command.u_in).norm() < 1e-5);
 /// # Ok::<(), Box<dyn std::error::Error>>(())
 /// ```
 #[derive(Debug, Clone, PartialEq)]
-pub struct Controller {
+pub struct Controller<S: Real = f64> {
     config: ControllerConfig,
+    /// The gains of a step, from `config` in `S`.
+    gains: LoopGains<S>,
     /// The description given to [`Controller::new`] or [`Controller::set_model`]:
     /// the geometry and thrust scale [`Controller::adapt`] starts from.
-    nominal: Vehicle,
-    /// The model in use (its vehicle is [`Controller::model`]).
-    dynamics: Dynamics,
+    nominal: Vehicle<S>,
+    /// The model in use (its vehicle is [`Controller::model`]; its gravity
+    /// the configuration's).
+    dynamics: Dynamics<S>,
     /// The integral's acceleration `a_I`, world frame, m/s².
-    integral: Vector3<f64>,
+    integral: Vector3<S>,
     /// Whether the last step saturated or hit a bound (freezes the integral).
     limited: bool,
     /// The last desired rotor speeds, for the lag lead.
-    previous_speeds: Option<Vector4<f64>>,
+    previous_speeds: Option<Vector4<S>>,
 }
 
-impl Controller {
+impl<S: Real> Controller<S> {
     /// A controller for `vehicle` (its model, until [`Self::adapt`] or
     /// [`Self::set_model`]) with `config`.
     ///
     /// # Errors
     /// As [`ControllerConfig::validate`]; `ControlError::Core` if the
     /// vehicle's effectiveness matrix at cart angle 0 cannot be inverted.
-    pub fn new(vehicle: &Vehicle, config: ControllerConfig) -> Result<Self, ControlError> {
+    pub fn new(vehicle: &Vehicle<S>, config: ControllerConfig) -> Result<Self, ControlError> {
         config.validate()?;
-        Allocator::new(vehicle, 0.0)?;
+        Allocator::new(vehicle, S::zero())?;
         Ok(Self {
             config,
+            gains: LoopGains::new(&config.gains),
             nominal: *vehicle,
-            dynamics: model::dynamics(vehicle, config.gravity),
+            dynamics: model::dynamics(vehicle, S::lit(config.gravity)),
             integral: Vector3::zeros(),
             limited: false,
             previous_speeds: None,
@@ -142,43 +166,42 @@ impl Controller {
     /// [`ControlError::NonFinite`] naming the first non-finite field of the
     /// observation (`observation.*`), the reference (`reference.*`) or the
     /// cart (`cart.*`), [`ControlError::OutOfRange`] for a component beyond
-    /// [`MAX_MAGNITUDE`], [`ControlError::ZeroQuaternion`] for a zero attitude.
+    /// [`MAX_MAGNITUDE`](crate::config::MAX_MAGNITUDE), [`ControlError::ZeroQuaternion`] for a zero attitude.
     /// On error the controller is unchanged.
     pub fn track(
         &mut self,
-        obs: &Observation,
-        reference: &FlatOutput,
-        cart: &CartKinematics,
-        dt: f64,
-    ) -> Result<Command, ControlError> {
+        obs: &Observation<S>,
+        reference: &FlatOutput<S>,
+        cart: &CartKinematics<S>,
+        dt: S,
+    ) -> Result<Command<S>, ControlError> {
         time_step(dt)?;
         let q = obs.validate()?;
         validate_reference(reference)?;
         validate_cart(cart)?;
         let point = self.evaluate(obs, &q, cart)?;
-        let gains = &self.config.gains;
-        let g = self.config.gravity;
+        let gains = &self.gains;
+        let g = self.dynamics.gravity;
 
         let e_p = point.com_position - reference.position;
         let e_v = point.com_velocity - reference.velocity;
-        let (kx, kv) = (gains.position.stiffness(), gains.position.damping_gain());
-        let (approach, shaped) = approach_velocity(&e_p, kx / kv, 0.5 * gains.max_acceleration);
-        let (feedback, _) = clamp_norm(-(e_v - approach) * kv, gains.max_acceleration);
+        let (approach, shaped) = approach_velocity(&e_p, gains.position_approach, gains.braking);
+        let (feedback, _) = clamp_norm(-(e_v - approach) * gains.velocity, gains.max_acceleration);
         // Conditional integration: not while the last step was limited, not on
         // large errors (the braking curve's region), not while the error closes.
-        let closing = e_p.dot(&e_v) < 0.0;
+        let closing = e_p.dot(&e_v) < S::zero();
         let integral = if self.limited || shaped || closing {
             self.integral
         } else {
             clamp_norm(
-                self.integral + e_p * (kx * gains.position_integral * dt),
+                self.integral + e_p * (gains.integral * dt),
                 gains.integral_limit,
             )
             .0
         };
         let acceleration = reference.acceleration + feedback - integral;
         let (thrust_vector, tilt_limited) =
-            tilt_limit(acceleration + Vector3::z() * g, gains.max_tilt, g);
+            tilt_limit(acceleration + Vector3::z() * g, gains.tan_max_tilt, g);
 
         // A tilt-limited command no longer follows the reference, so its jerk
         // and snap would feed forward rates of a manoeuvre not being flown.
@@ -194,7 +217,7 @@ impl Controller {
             ..*reference
         };
         let desired = flat_attitude(g, &flat)?;
-        let collective = point.mass * thrust_vector.dot(&q.rotate(&Vector3::z())).max(0.0);
+        let collective = point.mass * thrust_vector.dot(&q.rotate(&Vector3::z())).max(S::zero());
         let target = AttitudeTarget {
             attitude: desired.attitude,
             omega: desired.omega,
@@ -242,11 +265,11 @@ impl Controller {
     /// ```
     pub fn attitude(
         &mut self,
-        obs: &Observation,
-        setpoint: &AttitudeSetpoint,
-        cart: &CartKinematics,
-        dt: f64,
-    ) -> Result<Command, ControlError> {
+        obs: &Observation<S>,
+        setpoint: &AttitudeSetpoint<S>,
+        cart: &CartKinematics<S>,
+        dt: S,
+    ) -> Result<Command<S>, ControlError> {
         time_step(dt)?;
         let q = obs.validate()?;
         let q_d = setpoint.validate()?;
@@ -258,7 +281,7 @@ impl Controller {
             omega_dot: Vector3::zeros(),
         };
         let alpha = angular_acceleration(
-            &self.config.gains,
+            &self.gains,
             &q,
             &obs.omega,
             &target,
@@ -278,18 +301,18 @@ impl Controller {
     /// As [`Self::attitude`].
     pub fn rate(
         &mut self,
-        obs: &Observation,
-        setpoint: &RateSetpoint,
-        cart: &CartKinematics,
-        dt: f64,
-    ) -> Result<Command, ControlError> {
+        obs: &Observation<S>,
+        setpoint: &RateSetpoint<S>,
+        cart: &CartKinematics<S>,
+        dt: S,
+    ) -> Result<Command<S>, ControlError> {
         time_step(dt)?;
         let q = obs.validate()?;
         setpoint.validate()?;
         validate_cart(cart)?;
         let point = self.evaluate(obs, &q, cart)?;
         let alpha = rate_acceleration(
-            &self.config.gains,
+            &self.gains,
             &obs.omega,
             &setpoint.omega,
             &point.limits(setpoint.thrust).acceleration,
@@ -330,16 +353,16 @@ impl Controller {
     /// );
     /// # Ok::<(), quadcart_control::ControlError>(())
     /// ```
-    pub fn adapt(&mut self, estimate: &Parameters) -> Result<(), ControlError> {
+    pub fn adapt(&mut self, estimate: &Parameters<S>) -> Result<(), ControlError> {
         let vehicle = adapted_vehicle(&self.nominal, estimate)?;
-        Allocator::new(&vehicle, 0.0)?;
+        Allocator::new(&vehicle, S::zero())?;
         self.dynamics.vehicle = vehicle;
         Ok(())
     }
 
     /// The controller's current model of the vehicle.
     #[must_use]
-    pub fn model(&self) -> &Vehicle {
+    pub fn model(&self) -> &Vehicle<S> {
         &self.dynamics.vehicle
     }
 
@@ -349,8 +372,8 @@ impl Controller {
     /// # Errors
     /// `ControlError::Core` if the vehicle's effectiveness matrix at cart
     /// angle 0 cannot be inverted; the model is then unchanged.
-    pub fn set_model(&mut self, vehicle: &Vehicle) -> Result<(), ControlError> {
-        Allocator::new(vehicle, 0.0)?;
+    pub fn set_model(&mut self, vehicle: &Vehicle<S>) -> Result<(), ControlError> {
+        Allocator::new(vehicle, S::zero())?;
         self.nominal = *vehicle;
         self.dynamics.vehicle = *vehicle;
         Ok(())
@@ -365,7 +388,7 @@ impl Controller {
     /// The position loop's integral acceleration `a_I`, world frame, m/s²
     /// (subtracted from the commanded acceleration).
     #[must_use]
-    pub fn integral(&self) -> &Vector3<f64> {
+    pub fn integral(&self) -> &Vector3<S> {
         &self.integral
     }
 
@@ -379,10 +402,10 @@ impl Controller {
     /// The model at the observed state, with the modelled cart.
     fn evaluate(
         &self,
-        obs: &Observation,
-        q: &Quaternion,
-        cart: &CartKinematics,
-    ) -> Result<ModelPoint, ControlError> {
+        obs: &Observation<S>,
+        q: &Quaternion<S>,
+        cart: &CartKinematics<S>,
+    ) -> Result<ModelPoint<S>, ControlError> {
         model::evaluate(
             &self.dynamics,
             &obs.position,
@@ -398,11 +421,11 @@ impl Controller {
     /// position errors zero) and the desired speeds for the lead's memory.
     fn output(
         &self,
-        point: &ModelPoint,
-        collective: f64,
-        alpha: &Vector3<f64>,
-        dt: f64,
-    ) -> Result<(Command, Vector4<f64>), ControlError> {
+        point: &ModelPoint<S>,
+        collective: S,
+        alpha: &Vector3<S>,
+        dt: S,
+    ) -> Result<(Command<S>, Vector4<S>), ControlError> {
         let torque = point.torque_for(alpha);
         let wrench_desired = Vector4::new(collective, torque.x, torque.y, torque.z);
         let allocation = point.allocator.allocate(&wrench_desired)?;
@@ -410,7 +433,7 @@ impl Controller {
         let speeds = Vector4::from_fn(|i, _| {
             rotors[i]
                 .speed_for_thrust(allocation.thrusts[i])
-                .clamp(0.0, 1.0)
+                .clamp(S::zero(), S::one())
         });
         let u_in = match (self.config.motor_lag_compensation, &self.previous_speeds) {
             (true, Some(previous)) => {
@@ -426,7 +449,7 @@ impl Controller {
                 wrench_desired,
                 wrench: allocation.wrench,
                 saturated: allocation.saturated,
-                attitude_error: 0.0,
+                attitude_error: S::zero(),
                 position_error: Vector3::zeros(),
             },
             speeds,
@@ -435,34 +458,26 @@ impl Controller {
 }
 
 /// Checks the reference's numbers, naming `reference.*`.
-fn validate_reference(r: &FlatOutput) -> Result<(), ControlError> {
-    bounded_all(r.position.iter(), "reference.position", MAX_MAGNITUDE)?;
-    bounded_all(r.velocity.iter(), "reference.velocity", MAX_MAGNITUDE)?;
-    bounded_all(
-        r.acceleration.iter(),
-        "reference.acceleration",
-        MAX_MAGNITUDE,
-    )?;
-    bounded_all(r.jerk.iter(), "reference.jerk", MAX_MAGNITUDE)?;
-    bounded_all(r.snap.iter(), "reference.snap", MAX_MAGNITUDE)?;
-    bounded_all([r.yaw].iter(), "reference.yaw", MAX_MAGNITUDE)?;
-    bounded_all([r.yaw_rate].iter(), "reference.yaw_rate", MAX_MAGNITUDE)?;
-    bounded_all(
-        [r.yaw_acceleration].iter(),
-        "reference.yaw_acceleration",
-        MAX_MAGNITUDE,
-    )
+fn validate_reference<S: Real>(r: &FlatOutput<S>) -> Result<(), ControlError> {
+    bounded_all(r.position.iter(), "reference.position")?;
+    bounded_all(r.velocity.iter(), "reference.velocity")?;
+    bounded_all(r.acceleration.iter(), "reference.acceleration")?;
+    bounded_all(r.jerk.iter(), "reference.jerk")?;
+    bounded_all(r.snap.iter(), "reference.snap")?;
+    bounded_all([r.yaw].iter(), "reference.yaw")?;
+    bounded_all([r.yaw_rate].iter(), "reference.yaw_rate")?;
+    bounded_all([r.yaw_acceleration].iter(), "reference.yaw_acceleration")
 }
 
 /// Checks the cart kinematics, naming `cart.*`.
-fn validate_cart(c: &CartKinematics) -> Result<(), ControlError> {
-    bounded_all([c.angle].iter(), "cart.angle", MAX_MAGNITUDE)?;
-    bounded_all([c.rate].iter(), "cart.rate", MAX_MAGNITUDE)?;
-    bounded_all([c.acceleration].iter(), "cart.acceleration", MAX_MAGNITUDE)
+fn validate_cart<S: Real>(c: &CartKinematics<S>) -> Result<(), ControlError> {
+    bounded_all([c.angle].iter(), "cart.angle")?;
+    bounded_all([c.rate].iter(), "cart.rate")?;
+    bounded_all([c.acceleration].iter(), "cart.acceleration")
 }
 
 /// `v` scaled down to norm `bound` if longer, and whether it was.
-fn clamp_norm(v: Vector3<f64>, bound: f64) -> (Vector3<f64>, bool) {
+fn clamp_norm<S: Real>(v: Vector3<S>, bound: S) -> (Vector3<S>, bool) {
     let n = v.norm();
     if n > bound {
         (v * (bound / n), true)
@@ -474,10 +489,10 @@ fn clamp_norm(v: Vector3<f64>, bound: f64) -> (Vector3<f64>, bool) {
 /// The velocity, relative to the reference, at which the position error `e`
 /// should close ([`crate::shaping`], linear gain `kp`, braking at
 /// `deceleration`), and whether the braking curve gave it.
-fn approach_velocity(e: &Vector3<f64>, kp: f64, deceleration: f64) -> (Vector3<f64>, bool) {
+fn approach_velocity<S: Real>(e: &Vector3<S>, kp: S, deceleration: S) -> (Vector3<S>, bool) {
     let distance = e.norm();
     let (speed, shaped) = approach_speed(distance, kp, deceleration);
-    if distance > 0.0 {
+    if distance > S::zero() {
         (-e * (speed / distance), shaped)
     } else {
         (Vector3::zeros(), false)
@@ -485,17 +500,18 @@ fn approach_velocity(e: &Vector3<f64>, kp: f64, deceleration: f64) -> (Vector3<f
 }
 
 /// The specific thrust `f` with its vertical part at least `MIN_VERTICAL g`
-/// and its tilt from `e₃` at most `max_tilt` (the horizontal part is cut, the
-/// vertical part kept), and whether anything was changed.
-fn tilt_limit(f: Vector3<f64>, max_tilt: f64, g: f64) -> (Vector3<f64>, bool) {
-    let vertical = f.z.max(MIN_VERTICAL * g);
-    let horizontal = math::sqrt(f.x * f.x + f.y * f.y);
-    let bound = vertical * math::tan(max_tilt);
+/// and its tilt from `e₃` at most the angle whose tangent is `tan_max_tilt`
+/// (the horizontal part is cut, the vertical part kept), and whether anything
+/// was changed.
+fn tilt_limit<S: Real>(f: Vector3<S>, tan_max_tilt: S, g: S) -> (Vector3<S>, bool) {
+    let vertical = f.z.max(S::lit(MIN_VERTICAL) * g);
+    let horizontal = (f.x * f.x + f.y * f.y).sqrt();
+    let bound = vertical * tan_max_tilt;
     let limited = vertical != f.z || horizontal > bound;
     let scale = if horizontal > bound {
         bound / horizontal
     } else {
-        1.0
+        S::one()
     };
     (Vector3::new(f.x * scale, f.y * scale, vertical), limited)
 }

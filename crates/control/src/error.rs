@@ -9,7 +9,9 @@
 
 use core::fmt;
 
-use quadcart_core::CoreError;
+use quadcart_core::{CoreError, Real};
+
+use crate::config::MAX_MAGNITUDE;
 use quadcart_core::error::Sig;
 
 /// Everything that can go wrong in `quadcart-control`.
@@ -179,7 +181,7 @@ impl From<CoreError> for ControlError {
 }
 
 /// `Ok` if `x` is finite.
-pub(crate) fn finite(x: f64, field: &'static str) -> Result<(), ControlError> {
+pub(crate) fn finite<S: Real>(x: S, field: &'static str) -> Result<(), ControlError> {
     if x.is_finite() {
         Ok(())
     } else {
@@ -188,8 +190,8 @@ pub(crate) fn finite(x: f64, field: &'static str) -> Result<(), ControlError> {
 }
 
 /// `Ok` if every component of `v` is finite.
-pub(crate) fn finite_all<'a>(
-    v: impl IntoIterator<Item = &'a f64>,
+pub(crate) fn finite_all<'a, S: Real>(
+    v: impl IntoIterator<Item = &'a S>,
     field: &'static str,
 ) -> Result<(), ControlError> {
     if v.into_iter().all(|x| x.is_finite()) {
@@ -200,39 +202,45 @@ pub(crate) fn finite_all<'a>(
 }
 
 /// `Ok` if `x` is finite and strictly positive.
-pub(crate) fn positive(x: f64, field: &'static str) -> Result<(), ControlError> {
+pub(crate) fn positive<S: Real>(x: S, field: &'static str) -> Result<(), ControlError> {
     finite(x, field)?;
-    if x > 0.0 {
+    if x > S::zero() {
         Ok(())
     } else {
-        Err(ControlError::NonPositive { field, value: x })
+        Err(ControlError::NonPositive {
+            field,
+            value: x.to_f64(),
+        })
     }
 }
 
 /// `Ok` if `x` is finite and not negative.
-pub(crate) fn non_negative(x: f64, field: &'static str) -> Result<(), ControlError> {
+pub(crate) fn non_negative<S: Real>(x: S, field: &'static str) -> Result<(), ControlError> {
     finite(x, field)?;
-    if x >= 0.0 {
+    if x >= S::zero() {
         Ok(())
     } else {
-        Err(ControlError::Negative { field, value: x })
+        Err(ControlError::Negative {
+            field,
+            value: x.to_f64(),
+        })
     }
 }
 
-/// `Ok` if every component of `v` is finite and at most `bound` in magnitude.
-pub(crate) fn bounded_all<'a>(
-    v: impl IntoIterator<Item = &'a f64>,
+/// `Ok` if every component of `v` is finite and at most
+/// [`MAX_MAGNITUDE`] in magnitude.
+pub(crate) fn bounded_all<'a, S: Real>(
+    v: impl IntoIterator<Item = &'a S>,
     field: &'static str,
-    bound: f64,
 ) -> Result<(), ControlError> {
     for x in v {
         finite(*x, field)?;
-        if x.abs() > bound {
+        if x.abs() > S::lit(MAX_MAGNITUDE) {
             return Err(ControlError::OutOfRange {
                 field,
-                value: *x,
-                min: -bound,
-                max: bound,
+                value: x.to_f64(),
+                min: -MAX_MAGNITUDE,
+                max: MAX_MAGNITUDE,
             });
         }
     }
@@ -240,14 +248,14 @@ pub(crate) fn bounded_all<'a>(
 }
 
 /// `Ok` if `dt` is finite and at least [`crate::config::MIN_TIME_STEP`].
-pub(crate) fn time_step(dt: f64) -> Result<(), ControlError> {
-    if !(dt.is_finite() && dt > 0.0) {
-        return Err(ControlError::InvalidTimeStep { dt });
+pub(crate) fn time_step<S: Real>(dt: S) -> Result<(), ControlError> {
+    if !(dt.is_finite() && dt > S::zero()) {
+        return Err(ControlError::InvalidTimeStep { dt: dt.to_f64() });
     }
-    if dt < crate::config::MIN_TIME_STEP {
+    if dt < S::lit(crate::config::MIN_TIME_STEP) {
         return Err(ControlError::OutOfRange {
             field: "dt",
-            value: dt,
+            value: dt.to_f64(),
             min: crate::config::MIN_TIME_STEP,
             max: f64::INFINITY,
         });

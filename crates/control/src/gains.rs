@@ -13,6 +13,14 @@
 //! the form of a PI corner frequency `ω_i` (see [`Gains::position_integral`]):
 //! the closed loop is then `s³ + kᵥ s² + kₓ s + kₓ ω_i`, stable (Routh) while
 //! `ω_i < kᵥ = 2ζωₙ`, which [`Gains::validate`] enforces.
+//!
+//! The gains are configuration (the scenario file, Python dicts) and stay
+//! `f64`; the controller works out once, when it is built, the products and
+//! ratios a step uses, rounded to its scalar `S` (`f64` by default, `f32`
+//! onboard), so that a step does no `f64` arithmetic.
+
+use nalgebra::Vector3;
+use quadcart_core::{Real, math};
 
 use crate::error::{ControlError, non_negative, positive};
 
@@ -209,5 +217,57 @@ impl Gains {
             .validate(["gains.attitude.natural_frequency", "gains.attitude.damping"])?;
         self.yaw
             .validate(["gains.yaw.natural_frequency", "gains.yaw.damping"])
+    }
+}
+
+/// The gains as a controller step uses them, in the scalar `S`: worked out
+/// in `f64` from [`Gains`] once and rounded (exact for `f64`, whose steps
+/// compute the same numbers).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct LoopGains<S> {
+    /// The position loop's `kᵥ = 2ζωₙ`, 1/s.
+    pub velocity: S,
+    /// The position loop's linear approach gain `kₓ/kᵥ`, 1/s ([`crate::shaping`]).
+    pub position_approach: S,
+    /// The integral gain `kₓ ω_i`, 1/s³.
+    pub integral: S,
+    /// [`Gains::integral_limit`], m/s².
+    pub integral_limit: S,
+    /// [`Gains::max_acceleration`], m/s².
+    pub max_acceleration: S,
+    /// The braking deceleration of large position errors, half of
+    /// [`Gains::max_acceleration`], m/s².
+    pub braking: S,
+    /// `tan` of [`Gains::max_tilt`].
+    pub tan_max_tilt: S,
+    /// `cos` of [`Gains::max_tilt`].
+    pub cos_max_tilt: S,
+    /// `k_Ω = [2ζₐωₐ, 2ζₐωₐ, 2ζ_ψω_ψ]`, 1/s.
+    pub attitude_damping: Vector3<S>,
+    /// The attitude loops' linear approach gains `k_R/k_Ω` with
+    /// `k_R = [ωₐ², ωₐ², ω_ψ²]`, 1/s.
+    pub attitude_approach: Vector3<S>,
+}
+
+impl<S: Real> LoopGains<S> {
+    /// The gains of a step from `gains`.
+    pub(crate) fn new(gains: &Gains) -> Self {
+        let (kx, kv) = (gains.position.stiffness(), gains.position.damping_gain());
+        let (a, y) = (gains.attitude.stiffness(), gains.yaw.stiffness());
+        let stiffness = Vector3::new(a, a, y);
+        let (a, y) = (gains.attitude.damping_gain(), gains.yaw.damping_gain());
+        let damping = Vector3::new(a, a, y);
+        Self {
+            velocity: S::lit(kv),
+            position_approach: S::lit(kx / kv),
+            integral: S::lit(kx * gains.position_integral),
+            integral_limit: S::lit(gains.integral_limit),
+            max_acceleration: S::lit(gains.max_acceleration),
+            braking: S::lit(0.5 * gains.max_acceleration),
+            tan_max_tilt: S::lit(math::tan(gains.max_tilt)),
+            cos_max_tilt: S::lit(math::cos(gains.max_tilt)),
+            attitude_damping: damping.map(S::lit),
+            attitude_approach: stiffness.component_div(&damping).map(S::lit),
+        }
     }
 }

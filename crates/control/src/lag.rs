@@ -17,16 +17,21 @@
 //! (`Command::thrusts`) are the steady-state targets, without the lead. The
 //! memory is the previous desired speed, cleared by `Controller::reset`; the
 //! first step after it has no lead.
+//!
+//! In the controller's scalar `S` (`f64` by default, `f32` onboard).
 
 use nalgebra::Vector4;
+use quadcart_core::Real;
 
 /// The lead `u_d + (τ/Δt)(u_d − u_prev)` clamped to `[0, 1]`, per rotor, with
 /// time constants `tau` (s) and controller period `dt` (s).
-pub(crate) fn lead(
-    desired: &Vector4<f64>,
-    previous: &Vector4<f64>,
-    tau: &Vector4<f64>,
-    dt: f64,
-) -> Vector4<f64> {
-    Vector4::from_fn(|i, _| (desired[i] + tau[i] / dt * (desired[i] - previous[i])).clamp(0.0, 1.0))
+pub(crate) fn lead<S: Real>(
+    desired: &Vector4<S>,
+    previous: &Vector4<S>,
+    tau: &Vector4<S>,
+    dt: S,
+) -> Vector4<S> {
+    Vector4::from_fn(|i, _| {
+        (desired[i] + tau[i] / dt * (desired[i] - previous[i])).clamp(S::zero(), S::one())
+    })
 }

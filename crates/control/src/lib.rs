@@ -22,6 +22,13 @@
 //! `no_std` (the `std` feature, on by default, only selects std float math),
 //! fixed-size `nalgebra` types, no allocation in any step.
 //!
+//! Generic over the scalar `S:` [`quadcart_core::Real`]: `f64` by default
+//! (the host, the simulator, Python), `f32` on a flight controller's
+//! single-precision FPU (`Controller::new(&vehicle.cast::<f32>(), config)`).
+//! The gains and settings stay `f64` configuration; the controller converts
+//! what a step needs once when it is built, so an `f32` step does no
+//! double-precision arithmetic. Errors carry `f64` values.
+//!
 //! ## Modules
 //! - [`controller`]: [`Controller`]: tracking, attitude and rate modes.
 //! - [`attitude`]: the tilt-prioritised attitude error and law.

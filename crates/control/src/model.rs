@@ -39,11 +39,13 @@
 //! acceleration. Cart-unaware, at angle 0 with the cart standing still, for
 //! the centre of mass, its velocity, the inertia, the drift and the
 //! effectiveness matrix alike: the baseline that ignores the cart.
+//!
+//! Evaluated in the controller's scalar `S` (`f64` by default, `f32` onboard).
 
 use nalgebra::{Matrix3, Vector3, Vector4};
 use quadcart_core::cart::CartKinematics;
 use quadcart_core::dynamics::{CartCoupling, Dynamics, State};
-use quadcart_core::{Quaternion, Vehicle};
+use quadcart_core::{Quaternion, Real, Vehicle};
 
 use crate::allocation::Allocator;
 use crate::attitude::Limits;
@@ -56,26 +58,26 @@ pub(crate) const YAW_SHARE: f64 = 0.8;
 
 /// The model evaluated at one instant.
 #[derive(Debug, Clone, Copy)]
-pub(crate) struct ModelPoint {
+pub(crate) struct ModelPoint<S> {
     /// Total mass, kg.
-    pub mass: f64,
+    pub mass: S,
     /// Centre of mass in the world, m.
-    pub com_position: Vector3<f64>,
+    pub com_position: Vector3<S>,
     /// Its world velocity, m/s.
-    pub com_velocity: Vector3<f64>,
+    pub com_velocity: Vector3<S>,
     /// Inertia about the centre of mass, body axes, kg·m².
-    pub inertia: Matrix3<f64>,
+    pub inertia: Matrix3<S>,
     /// Angular acceleration without rotors, rad/s².
-    pub drift: Vector3<f64>,
+    pub drift: Vector3<S>,
     /// Roll and pitch: the angular acceleration each axis alone can get at
     /// the hover collective `M g` (both signs), rad/s², infinite for an axis
     /// the hover leaves no room on (the allocation alone then limits it).
-    pub tilt_authority: [f64; 2],
+    pub tilt_authority: [S; 2],
     /// The allocation at the modelled cart angle.
-    pub allocator: Allocator,
+    pub allocator: Allocator<S>,
 }
 
-impl ModelPoint {
+impl<S: Real> ModelPoint<S> {
     /// What bounds the attitude feedback at the collective `collective` (N):
     /// roll and pitch [`Self::tilt_authority`] (the allocation may raise the
     /// collective for them, so the hover value stands for what they can get),
@@ -83,27 +85,30 @@ impl ModelPoint {
     /// collective (the allocation never changes the collective for yaw; zero
     /// without thrust); and the drift, which the yaw channel is left to at
     /// large tilt errors.
-    pub fn limits(&self, collective: f64) -> Limits {
+    pub fn limits(&self, collective: S) -> Limits<S> {
         let yaw = self.allocator.torque_authority(collective).z / self.inertia[(2, 2)];
         Limits {
             acceleration: Vector3::new(
                 self.tilt_authority[0],
                 self.tilt_authority[1],
-                YAW_SHARE * yaw,
+                S::lit(YAW_SHARE) * yaw,
             ),
             drift: self.drift,
         }
     }
 
     /// The torque about the centre of mass that gives angular acceleration `alpha`.
-    pub fn torque_for(&self, alpha: &Vector3<f64>) -> Vector3<f64> {
+    pub fn torque_for(&self, alpha: &Vector3<S>) -> Vector3<S> {
         self.inertia * (alpha - self.drift)
     }
 }
 
 /// The cart kinematics the model uses: the measured ones cart-aware, the cart
 /// at rest at angle 0 otherwise.
-pub(crate) fn modelled_cart(cart: &CartKinematics, cart_aware: bool) -> CartKinematics {
+pub(crate) fn modelled_cart<S: Real>(
+    cart: &CartKinematics<S>,
+    cart_aware: bool,
+) -> CartKinematics<S> {
     if cart_aware {
         *cart
     } else {
@@ -114,19 +119,19 @@ pub(crate) fn modelled_cart(cart: &CartKinematics, cart_aware: bool) -> CartKine
 /// Evaluates `dynamics` (the model, full cart coupling) at the observed body
 /// origin `position`, `velocity`, unit attitude `q` and rates `omega` with the
 /// cart at `cart` (already the modelled kinematics).
-pub(crate) fn evaluate(
-    dynamics: &Dynamics,
-    position: &Vector3<f64>,
-    velocity: &Vector3<f64>,
-    q: &Quaternion,
-    omega: &Vector3<f64>,
-    cart: &CartKinematics,
-) -> Result<ModelPoint, ControlError> {
+pub(crate) fn evaluate<S: Real>(
+    dynamics: &Dynamics<S>,
+    position: &Vector3<S>,
+    velocity: &Vector3<S>,
+    q: &Quaternion<S>,
+    omega: &Vector3<S>,
+    cart: &CartKinematics<S>,
+) -> Result<ModelPoint<S>, ControlError> {
     let vehicle = &dynamics.vehicle;
     let frame = dynamics.frame(cart);
     let mp = frame.mass_properties;
     let state = State {
-        time: 0.0,
+        time: S::zero(),
         position: *position,
         velocity: *velocity,
         attitude: *q,
@@ -150,7 +155,11 @@ pub(crate) fn evaluate(
     let torque = allocator.torque_authority(mp.mass * dynamics.gravity);
     let tilt_authority = [0, 1].map(|i| {
         let alpha = torque[i] / mp.inertia[(i, i)];
-        if alpha > 0.0 { alpha } else { f64::INFINITY }
+        if alpha > S::zero() {
+            alpha
+        } else {
+            S::lit(f64::INFINITY)
+        }
     });
     Ok(ModelPoint {
         mass: mp.mass,
@@ -164,7 +173,7 @@ pub(crate) fn evaluate(
 }
 
 /// The model's dynamics: `vehicle` with the full cart coupling and `gravity`.
-pub(crate) fn dynamics(vehicle: &Vehicle, gravity: f64) -> Dynamics {
+pub(crate) fn dynamics<S: Real>(vehicle: &Vehicle<S>, gravity: S) -> Dynamics<S> {
     Dynamics {
         vehicle: *vehicle,
         coupling: CartCoupling::Full,

@@ -21,19 +21,21 @@
 //! error): time-optimal up to a factor, without overshoot. Linear-region
 //! behaviour is untouched, so every small-error result (tracking accuracy, the
 //! stability of the linear design) is that of the plain PD law.
+//!
+//! In the controller's scalar `S` (`f64` by default, `f32` onboard).
 
-use quadcart_core::math;
+use quadcart_core::Real;
 
 /// The setpoint speed `|ė_sp|` for an error of size `distance ≥ 0`, with the
 /// linear gain `kp` (1/s) and the braking deceleration `deceleration`, and
 /// whether the braking curve (not the linear law) gave it.
-pub(crate) fn approach_speed(distance: f64, kp: f64, deceleration: f64) -> (f64, bool) {
+pub(crate) fn approach_speed<S: Real>(distance: S, kp: S, deceleration: S) -> (S, bool) {
     let linear = deceleration / (kp * kp);
     if distance <= linear {
         (kp * distance, false)
     } else {
         (
-            math::sqrt(2.0 * deceleration * (distance - 0.5 * linear)),
+            (S::lit(2.0) * deceleration * (distance - S::lit(0.5) * linear)).sqrt(),
             true,
         )
     }
