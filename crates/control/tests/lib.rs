@@ -10,4 +10,5 @@ mod modes;
 mod recovery;
 mod robustness;
 mod sim;
+mod single_precision;
 mod tracking;

@@ -135,9 +135,23 @@ pub fn track(
     cart: CartProfile,
     duration: f64,
 ) -> TrackingErrors {
+    track_with(truth, reference, cart, duration, |obs, r, kin| {
+        controller.track(obs, r, kin, DT)
+    })
+}
+
+/// As [`track`], with `step` the controller's step on the observation, the
+/// reference and the cart (another controller, another scalar).
+pub fn track_with(
+    truth: &Vehicle,
+    reference: fn(f64) -> FlatOutput,
+    cart: CartProfile,
+    duration: f64,
+    mut step: impl FnMut(&Observation, &FlatOutput, &CartKinematics) -> Result<Command, ControlError>,
+) -> TrackingErrors {
     let initial = start_on(truth, &reference(0.0), &cart);
     let samples = fly(truth, initial, cart, duration, |obs, kin, t| {
-        controller.track(obs, &reference(t), kin, DT)
+        step(obs, &reference(t), kin)
     });
     let errors: Vec<f64> = samples
         .iter()
