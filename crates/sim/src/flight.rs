@@ -1,15 +1,23 @@
 //! What a run records: one [`Sample`] per controller step, and the
 //! [`Flight`] that collects them.
 
-use nalgebra::Vector3;
+use nalgebra::{Vector3, Vector4};
 use quadcart_control::Command;
 use quadcart_core::cart::CartKinematics;
 use quadcart_core::dynamics::State;
 use quadcart_core::flatness::FlatOutput;
 use quadcart_core::sensors::ImuSample;
-use quadcart_estimator::PARAMETER_COUNT;
+use quadcart_estimator::{PARAMETER_COUNT, Parameters};
 
 /// Everything known at one controller step (simulated time `state.time`).
+///
+/// It holds every input of the controller's step, so the controller can be run
+/// again over a flight: in adaptive mode `adapt` with [`Self::adapted`] when
+/// given, then `track` with the observation `state` (its position, velocity
+/// and attitude) with [`Self::imu`]'s gyro as the body rates, the
+/// [`Self::reference`], the [`Self::cart`] and the time since the previous
+/// sample (the control period for the first); that gives
+/// [`Self::command`] with [`Self::controller_u_in`] as its `u_in`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Sample {
     /// The true state (body-frame origin, world frame) at the step.
@@ -23,8 +31,16 @@ pub struct Sample {
     pub reference: FlatOutput,
     /// The most recent IMU sample.
     pub imu: ImuSample,
-    /// The controller's output for the next control period.
+    /// The controller's output for the next control period, its `u_in` with
+    /// the identification excitation (what the motors are sent).
     pub command: Command,
+    /// The controller's own motor commands, before the excitation (equal to
+    /// `command.u_in` without excitation).
+    pub controller_u_in: Vector4<f64>,
+    /// The parameters adaptive mode gave the controller just before this step
+    /// (at `controller.adapt_rate`; it keeps its last model when they describe
+    /// no physical vehicle), `None` at the other steps and in nominal mode.
+    pub adapted: Option<Parameters>,
     /// The estimator's parameters, in the order of [`Flight::parameter_names`]
     /// (unused entries are zero).
     pub estimate: [f64; PARAMETER_COUNT],

@@ -526,6 +526,7 @@ impl Run {
         let control_error = |error| SimError::Control { time: now, error };
         let kin = self.frame.kinematics;
         let adapt_due = now + SIMULTANEOUS >= self.next_adaptation;
+        let mut adapted = None;
         if let (ControlMode::Adaptive, Some(ekf), true) =
             (sim.scenario.controller.mode, &self.ekf, adapt_due)
         {
@@ -540,6 +541,7 @@ impl Run {
             if self.controller.adapt(&adopted).is_err() {
                 self.flight.rejected_adaptations += 1;
             }
+            adapted = Some(adopted);
         }
         let reference = sim.reference(now)?;
         let observation = Observation {
@@ -552,12 +554,13 @@ impl Run {
             .track(&observation, &reference, &kin, dt)
             .map_err(control_error)?;
         self.last_control_time = Some(now);
+        let controller_u_in = command.u_in;
         command.u_in = sim.excite(now, &command.u_in);
         self.u_in = command.u_in;
         if command.saturated {
             self.saturated_s += period;
         }
-        Ok(self.record(sim, now, reference, command))
+        Ok(self.record(sim, now, reference, command, controller_u_in, adapted))
     }
 
     fn record(
@@ -566,6 +569,8 @@ impl Run {
         now: f64,
         reference: FlatOutput,
         command: Command,
+        controller_u_in: Vector4<f64>,
+        adapted: Option<Parameters>,
     ) -> Sample {
         let frame = &self.frame;
         let mut state = self.state;
@@ -586,6 +591,8 @@ impl Run {
             reference,
             imu: self.last_imu,
             command,
+            controller_u_in,
+            adapted,
             estimate,
             estimate_std,
             nis: self.nis,
