@@ -4,6 +4,7 @@
 mod closed_loop;
 mod common;
 mod determinism;
+mod f32_controller;
 mod identification;
 mod px4;
 mod robustness;
