@@ -43,7 +43,8 @@ use quadcart_core::{CoreError, ROTOR_COUNT, Real, Vehicle};
 use crate::error::{ControlError, finite, finite_all};
 
 /// Below this `|c_i|` (N per N of collective) a rotor is taken as not
-/// contributing to the collective at all.
+/// contributing to the collective at all (in `f32`, `Real::tolerance` raises
+/// it above rounding).
 const NO_COLLECTIVE: f64 = 1e-12;
 
 /// The result of one allocation.
@@ -226,7 +227,7 @@ impl<S: Real> Allocator<S> {
     /// roll/pitch scale `k`: `(lower, upper)` each as `(value at 0, slope)`,
     /// `None` for a rotor that does not contribute to the collective.
     fn bounds(&self, c: &Vector4<S>, r: &Vector4<S>, i: usize) -> Option<[(S, S); 2]> {
-        if c[i].abs() <= S::lit(NO_COLLECTIVE) {
+        if c[i].abs() <= S::tolerance(NO_COLLECTIVE) {
             return None;
         }
         let slope = -r[i] / c[i];

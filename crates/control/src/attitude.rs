@@ -70,7 +70,8 @@ use crate::gains::LoopGains;
 use crate::shaping::approach_speed;
 
 /// Below this `√(w² + z²)` of the error quaternion the tilt error is taken as
-/// exactly 180° (no yaw part).
+/// exactly 180° (no yaw part); in `f32`, `Real::tolerance` raises it above
+/// rounding.
 const INVERTED: f64 = 1e-9;
 
 /// The tilt-prioritised attitude error `e_R` (module docs) of the measured
@@ -102,7 +103,7 @@ pub fn attitude_error<S: Real>(q: &Quaternion<S>, q_d: &Quaternion<S>) -> Vector
         e = -e;
     }
     let s = (e.w * e.w + e.z * e.z).sqrt();
-    if s <= S::lit(INVERTED) {
+    if s <= S::tolerance(INVERTED) {
         // Exactly inverted: e is [0, x, y, 0], all tilt.
         let tilt = Quaternion::new(S::zero(), e.x, e.y, S::zero()).to_rotation_vector();
         return Vector3::new(-tilt.x, -tilt.y, S::zero());

@@ -94,6 +94,27 @@ fn f32_attitude_error_is_the_f64_one() {
 }
 
 #[test]
+fn f32_upside_down_is_all_tilt_as_in_f64() {
+    // Turned over by 180° about a horizontal body axis from a general
+    // attitude: the error quaternion's w and z are what f32 rounding leaves
+    // of a cancellation (1e-8, not 1e-17), so the threshold of "exactly
+    // inverted" must sit above it, else the yaw part is the angle of noise.
+    for (roll, pitch, yaw, axis) in [
+        (0.3, -0.4, 1.2, 0.5),
+        (1.0, 0.2, -2.0, 2.0),
+        (-0.7, 0.9, 0.1, -1.0),
+    ] {
+        let q_d = Quaternion::from_euler_zyx(roll, pitch, yaw);
+        let n = Vector3::new(f64::cos(axis), f64::sin(axis), 0.0);
+        let q = q_d.multiply(&Quaternion::from_axis_angle(&n, core::f64::consts::PI).unwrap());
+        let e = attitude_error(&q, &q_d);
+        let e32 = attitude_error(&q.cast::<f32>(), &q_d.cast::<f32>());
+        assert!((e.xy().norm() - core::f64::consts::PI).abs() < 1e-9 && e.z == 0.0);
+        assert!((double(&e32) - e).norm() < 1e-5, "{e32:?} {e:?}");
+    }
+}
+
+#[test]
 fn the_f32_hover_command_is_the_f64_one() {
     let vehicle = Vehicle::prometheus();
     let dynamics = Dynamics::new(vehicle);
