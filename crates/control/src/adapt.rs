@@ -30,6 +30,9 @@
 //! table) after the shift is exact; the off-diagonal products of inertia are
 //! those of the rebuilt mass distribution. Rotor thrusts are unchanged, rotor
 //! torques scale by one common factor, every time constant becomes `τ`.
+//!
+//! In the controller's scalar `S` (`f64` by default, `f32` onboard): the
+//! estimate is a `Parameters<S>`.
 
 use nalgebra::{Matrix3, Vector3};
 use quadcart_core::cart::{Cart, InertiaTable, MAX_INERTIA_ROWS};

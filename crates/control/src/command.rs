@@ -1,4 +1,6 @@
 //! What one controller step returns: the motor commands and what led to them.
+//!
+//! In the controller's scalar `S` (`f64` by default, `f32` onboard).
 
 use nalgebra::{Vector3, Vector4};
 use quadcart_core::Real;

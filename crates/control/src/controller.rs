@@ -44,6 +44,14 @@
 //! [`Controller::attitude`] flies a given attitude and collective with the same
 //! attitude law and zero feed-forward; [`Controller::rate`] flies given body
 //! rates and collective with `α = −k_Ω (Ω − Ω_d)`. Both compensate the drift.
+//!
+//! # Scalar
+//! [`Controller<S>`] computes in `S` (`f64` by default, `f32` onboard) from a
+//! `Vehicle<S>`; its configuration stays `f64` and is converted once in
+//! [`Controller::new`] ([`crate::gains`]). The law depends on positions only
+//! through `p_c − p_r`: in `f32`, positions far from the origin are rounded
+//! (0.5 µm at 10 m), so onboard they are best given relative to a nearby
+//! origin (`quadcart-sim`'s `f32_controller` test measures both).
 
 use nalgebra::{Vector3, Vector4};
 use quadcart_core::cart::CartKinematics;
@@ -94,6 +102,17 @@ const MIN_VERTICAL: f64 = 1e-3;
 /// )?;
 /// assert!((command.u_in - dynamics.hover_command(cart.angle)?).norm() < 1e-9);
 /// assert!(!command.saturated);
+///
+/// // The same in f32, as on a flight controller's single-precision FPU: the
+/// // model is the vehicle cast to f32, every input and output is f32.
+/// let mut onboard = Controller::new(&vehicle.cast::<f32>(), ControllerConfig::default())?;
+/// let single = onboard.track(
+///     &Observation::from(&state).cast(),
+///     &FlatOutput::hover(com, 0.0).cast(),
+///     &cart.cast(),
+///     1.0_f32 / 222.0,
+/// )?;
+/// assert!((single.cast::<f64>().u_in - command.u_in).norm() < 1e-5);
 /// # Ok::<(), Box<dyn std::error::Error>>(())
 /// ```
 #[derive(Debug, Clone, PartialEq)]
@@ -147,7 +166,7 @@ impl<S: Real> Controller<S> {
     /// [`ControlError::NonFinite`] naming the first non-finite field of the
     /// observation (`observation.*`), the reference (`reference.*`) or the
     /// cart (`cart.*`), [`ControlError::OutOfRange`] for a component beyond
-    /// [`MAX_MAGNITUDE`], [`ControlError::ZeroQuaternion`] for a zero attitude.
+    /// [`MAX_MAGNITUDE`](crate::config::MAX_MAGNITUDE), [`ControlError::ZeroQuaternion`] for a zero attitude.
     /// On error the controller is unchanged.
     pub fn track(
         &mut self,

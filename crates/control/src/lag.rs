@@ -17,6 +17,8 @@
 //! (`Command::thrusts`) are the steady-state targets, without the lead. The
 //! memory is the previous desired speed, cleared by `Controller::reset`; the
 //! first step after it has no lead.
+//!
+//! In the controller's scalar `S` (`f64` by default, `f32` onboard).
 
 use nalgebra::Vector4;
 use quadcart_core::Real;

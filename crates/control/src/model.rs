@@ -39,6 +39,8 @@
 //! acceleration. Cart-unaware, at angle 0 with the cart standing still, for
 //! the centre of mass, its velocity, the inertia, the drift and the
 //! effectiveness matrix alike: the baseline that ignores the cart.
+//!
+//! Evaluated in the controller's scalar `S` (`f64` by default, `f32` onboard).
 
 use nalgebra::{Matrix3, Vector3, Vector4};
 use quadcart_core::cart::CartKinematics;

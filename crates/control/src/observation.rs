@@ -4,6 +4,8 @@
 //! centre), as `quadcart_core`'s [`State`] and as a flight controller's
 //! navigation filter report it, not of the centre of mass, which moves with the
 //! cart: the controller finds the centre of mass from its model.
+//!
+//! In the controller's scalar `S` (`f64` by default, `f32` onboard).
 
 use nalgebra::Vector3;
 use quadcart_core::dynamics::State;

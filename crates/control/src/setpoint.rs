@@ -1,6 +1,8 @@
 //! Setpoints of the inner modes: an attitude with a collective thrust, or body
 //! rates with a collective thrust (what a pilot's sticks or an outer loop
 //! command).
+//!
+//! In the controller's scalar `S` (`f64` by default, `f32` onboard).
 
 use nalgebra::Vector3;
 use quadcart_core::{Quaternion, Real};

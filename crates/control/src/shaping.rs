@@ -21,6 +21,8 @@
 //! error): time-optimal up to a factor, without overshoot. Linear-region
 //! behaviour is untouched, so every small-error result (tracking accuracy, the
 //! stability of the linear design) is that of the plain PD law.
+//!
+//! In the controller's scalar `S` (`f64` by default, `f32` onboard).
 
 use quadcart_core::Real;
 

@@ -617,7 +617,9 @@ pub(crate) fn validate_inertia<S: Real>(m: &Matrix3<S>, field: Field) -> Result<
     if !m.iter().all(|x| x.is_finite()) {
         return Err(CoreError::NonFinite { field });
     }
-    let tolerance = S::lit(TOLERANCE);
+    // Above this type's rounding: an f32 estimate of a flat frame, whose
+    // I_zz is nearly I_xx + I_yy, must not fail on rounding alone.
+    let tolerance = S::tolerance(TOLERANCE);
     let scale = m.abs().max();
     if (m - m.transpose()).abs().max() > tolerance * scale {
         return Err(CoreError::InertiaNotSymmetric { field });
@@ -638,7 +640,7 @@ fn validate_rotor<S: Real>(r: &Rotor<S>, i: usize) -> Result<(), CoreError> {
     if norm == S::zero() {
         return Err(CoreError::ZeroAxis { rotor: i });
     }
-    if (norm - S::one()).abs() > S::lit(TOLERANCE) {
+    if (norm - S::one()).abs() > S::tolerance(TOLERANCE) {
         return Err(CoreError::NonUnitAxis {
             rotor: i,
             norm: norm.to_f64(),

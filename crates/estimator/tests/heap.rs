@@ -75,7 +75,7 @@ fn steps_do_not_allocate<S: Real>() {
                 // The error paths and the outputs.
                 ok &= ekf.update(&gyro, lit(f64::NAN), &u, dt, angle).is_err();
                 ok &= ekf.predict(&u, S::zero(), angle).is_err();
-                ok &= ekf.estimate().max_thrust_over_mass.value > 0.0;
+                ok &= ekf.estimate().max_thrust_over_mass.value > S::zero();
                 ok &= ekf.nis().is_some();
                 let r = ekf.check_covariance();
                 assert!(r.is_ok(), "{k} check {r:?}");

@@ -146,6 +146,6 @@ fn a_million_f32_steps_keep_the_covariance_symmetric_positive_definite() {
         let target = truth.get(name).unwrap();
         let (tol, _) = tolerance(name);
         println!("  {name}: {} ± {:.2e} (truth {target})", e.value, e.std);
-        assert!(error(name, e.value, target) <= tol, "{name}");
+        assert!(error(name, f64::from(e.value), target) <= tol, "{name}");
     }
 }

@@ -54,7 +54,7 @@ fn worst_disagreement(label: &str, flight: &Flight, config: &EkfConfig, seed: u6
     let (narrow, wide) = (narrow.estimate(), wide.estimate());
     let mut worst = 0.0_f64;
     for ((name, w), (_, n)) in wide.iter().zip(narrow.iter()) {
-        let z = (n.value - w.value) / w.std;
+        let z = (f64::from(n.value) - w.value) / w.std;
         println!(
             "  {label:24} {name:22} f64 {:.6e} ± {:.1e}, f32 {:.6e} ± {:.1e}: {z:+.3}σ",
             w.value, w.std, n.value, n.std

@@ -76,6 +76,10 @@ pub struct Onboard<S: Real = f64> {
     next_adaptation: S,
     nis: Option<S>,
     rejected_adaptations: u32,
+    /// What the last control tick offered the controller, if it adapted.
+    adopted: Option<Parameters<S>>,
+    /// The last controller command before the excitation.
+    controller_u_in: Vector4<S>,
 }
 
 impl<S: Real> Onboard<S> {
@@ -113,6 +117,8 @@ impl<S: Real> Onboard<S> {
             next_adaptation: S::zero(),
             nis: None,
             rejected_adaptations: 0,
+            adopted: None,
+            controller_u_in: u_in,
         })
     }
 
@@ -168,6 +174,7 @@ impl<S: Real> Onboard<S> {
             .map_or(S::one() / self.config.control_rate, |t| now - t);
         let mut command = self.controller.track(observation, reference, cart, dt)?;
         self.last_control_time = Some(now);
+        self.controller_u_in = command.u_in;
         if let Some(excitation) = &self.config.excitation {
             command.u_in = excitation.apply(now, &command.u_in);
         }
@@ -223,6 +230,7 @@ impl<S: Real> Onboard<S> {
     }
 
     fn adapt_if_due(&mut self, now: S) {
+        self.adopted = None;
         let (Some(adaptation), Some(ekf)) = (&self.config.adaptation, &self.ekf) else {
             return;
         };
@@ -234,6 +242,21 @@ impl<S: Real> Onboard<S> {
         if self.controller.adapt(&adopted).is_err() {
             self.rejected_adaptations += 1;
         }
+        self.adopted = Some(adopted);
+    }
+
+    /// The parameters the last control tick offered the controller's model,
+    /// if an adaptation was due (whether the controller took them or not).
+    #[must_use]
+    pub fn adopted(&self) -> Option<&Parameters<S>> {
+        self.adopted.as_ref()
+    }
+
+    /// The controller's command of the last control tick, before the
+    /// excitation (the held command is this plus the excitation).
+    #[must_use]
+    pub fn controller_command(&self) -> &Vector4<S> {
+        &self.controller_u_in
     }
 
     /// The command held since the last control tick.

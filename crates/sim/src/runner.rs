@@ -547,6 +547,8 @@ impl Run {
             reference,
             imu: self.last_imu,
             command,
+            controller_u_in: *self.onboard.controller_command(),
+            adapted: self.onboard.adopted().copied(),
             estimate,
             estimate_std,
             nis: self.onboard.nis(),

@@ -101,7 +101,7 @@ fn over_the_default_mission_the_f32_estimator_ends_within_half_a_sigma_of_f64() 
     let mut worst = 0.0_f64;
     for ((name, w), (_, n)) in wide.estimate().iter().zip(narrow.estimate().iter()) {
         assert_eq!(summary.parameters[name].estimate, w.value, "{name}");
-        let z = (n.value - w.value) / w.std;
+        let z = (f64::from(n.value) - w.value) / w.std;
         println!(
             "  {name:22} f64 {:.7e} ± {:.2e}, f32 {:.7e} ± {:.2e}: {z:+.4}σ",
             w.value, w.std, n.value, n.std

@@ -76,4 +76,3 @@ fn a_malformed_recording_is_a_clear_error() {
         "recording: its length does not match its header"
     );
 }
-
