@@ -46,6 +46,15 @@ use cortex_m::peripheral::syst::SystClkSource;
 use cortex_m_rt::entry;
 use cortex_m_semihosting::{debug, hio};
 use panic_semihosting as _;
+use quadcart_onboard::Onboard;
+use quadcart_onboard::recording::Event;
+
+/// The scalar the loop runs in: `f32` with the feature `f32` (the FPU's),
+/// else `f64` (software floating point on the M4F).
+#[cfg(feature = "f32")]
+type Scalar = f32;
+#[cfg(not(feature = "f32"))]
+type Scalar = f64;
 
 /// SysTick's reload: its full 24 bits.
 const RELOAD: u32 = 0x00ff_ffff;
@@ -145,7 +154,7 @@ fn main() -> ! {
     let calibration = c1 - c0;
     let known = 2 * u64::from(CALIBRATION_LOOPS);
 
-    let (recording, reference) = match firmware_loop::load(RECORDING) {
+    let (recording, reference) = match firmware_loop::load::<Scalar>(RECORDING) {
         Ok(loaded) => loaded,
         Err(e) => fail_with(&mut out, "the recording", &e),
     };
@@ -192,9 +201,9 @@ fn main() -> ! {
 #[inline(never)]
 #[unsafe(no_mangle)]
 fn quadcart_tick(
-    onboard: &mut firmware_loop::LoopOnboard,
-    reference: &firmware_loop::UploadedReference,
-    event: &firmware_loop::LoopEvent,
+    onboard: &mut Onboard<Scalar>,
+    reference: &firmware_loop::UploadedReference<Scalar>,
+    event: &Event<Scalar>,
     clock: &mut Clock,
     timing: &mut firmware_loop::Timing,
     out: &mut hio::HostStream,

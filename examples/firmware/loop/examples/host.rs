@@ -1,5 +1,5 @@
 //! The firmware's loop on the build machine: replays the recording given as
-//! the first argument and prints the same `command` and `estimate` lines as
+//! the first argument (in the scalar its header names) and prints the same `command` and `estimate` lines as
 //! the firmware under QEMU, which `scripts/test` compares with them.
 //!
 //! ```sh
@@ -23,9 +23,15 @@ fn main() -> ExitCode {
         }
     };
     let mut text = String::new();
-    let replayed = firmware_loop::load(&bytes).and_then(|(recording, reference)| {
-        firmware_loop::replay(&recording, &reference, &mut || 0, &mut text)
-    });
+    // The recording's header says its scalar: f64, else f32.
+    let replayed = match firmware_loop::load::<f64>(&bytes) {
+        Ok((recording, reference)) => {
+            firmware_loop::replay(&recording, &reference, &mut || 0, &mut text)
+        }
+        Err(_) => firmware_loop::load::<f32>(&bytes).and_then(|(recording, reference)| {
+            firmware_loop::replay(&recording, &reference, &mut || 0, &mut text)
+        }),
+    };
     match replayed {
         Ok(_) => {
             print!("{text}");

@@ -22,21 +22,36 @@ use nalgebra::{Vector3, Vector4};
 use quadcart_control::{ControlError, Controller, ControllerConfig};
 use quadcart_core::reference::Reference;
 use quadcart_core::{CoreError, Parameters, Vehicle};
-use quadcart_estimator::{EkfConfig, EstimatorError, PARAMETER_NAMES, ParameterEkf};
-use quadcart_onboard::recording::{Event, Recording, Setup, navigation};
+use quadcart_estimator::{EkfConfig, EstimatorError, ParameterEkf};
+use quadcart_onboard::recording::{Event, Recording, Setup, Wire, navigation};
 use quadcart_onboard::{Adaptation, Excitation, Onboard, OnboardConfig, OnboardError};
 
 /// Segments the uploaded reference may have.
 pub const SEGMENTS: usize = 16;
 
 /// The uploaded reference.
-pub type UploadedReference = Reference<SEGMENTS>;
+pub type UploadedReference<S> = Reference<SEGMENTS, S>;
 
-/// The onboard loop this program runs.
-pub type LoopOnboard = Onboard;
+/// A scalar the loop runs in: `f64` or `f32`, printed as its bits.
+pub trait Scalar: Wire {
+    /// `self`'s bits in hex, `f64` as 16 digits, `f32` as 8.
+    ///
+    /// # Errors
+    /// As `out`.
+    fn write_bits(self, out: &mut impl fmt::Write) -> fmt::Result;
+}
 
-/// One recorded input.
-pub type LoopEvent = Event<f64>;
+impl Scalar for f64 {
+    fn write_bits(self, out: &mut impl fmt::Write) -> fmt::Result {
+        write!(out, "{:016x}", self.to_bits())
+    }
+}
+
+impl Scalar for f32 {
+    fn write_bits(self, out: &mut impl fmt::Write) -> fmt::Result {
+        write!(out, "{:08x}", self.to_bits())
+    }
+}
 
 /// What failed.
 #[derive(Debug, Clone, Copy)]
@@ -98,17 +113,17 @@ pub struct Timing {
 ///
 /// # Errors
 /// The first error of the set-up.
-pub fn onboard(setup: &Setup<f64>) -> Result<Onboard, LoopError> {
-    let vehicle = Vehicle::prometheus();
+pub fn onboard<S: Scalar>(setup: &Setup<S>) -> Result<Onboard<S>, LoopError> {
+    let vehicle = Vehicle::prometheus().cast::<S>();
     let controller = Controller::new(&vehicle, ControllerConfig::default())?;
     let config = EkfConfig {
         cart_aware: true,
-        imu_position: Vector3::from(setup.imu_position),
+        imu_position: Vector3::from(setup.imu_position.map(S::to_f64)),
         ..EkfConfig::default()
     };
     let initial = Parameters::from_array(setup.initial);
     let ekf = ParameterEkf::with_initial(&vehicle, config, &initial)?;
-    let adaptation = if setup.adaptation_rate > 0.0 {
+    let adaptation = if setup.adaptation_rate > S::zero() {
         Some(Adaptation::new(
             setup.adaptation_rate,
             setup.adaptation_threshold,
@@ -116,7 +131,7 @@ pub fn onboard(setup: &Setup<f64>) -> Result<Onboard, LoopError> {
     } else {
         None
     };
-    let excitation = if setup.excitation_amplitude > 0.0 {
+    let excitation = if setup.excitation_amplitude > S::zero() {
         Some(Excitation::new(
             setup.excitation_amplitude,
             setup.excitation_period,
@@ -143,8 +158,10 @@ pub fn onboard(setup: &Setup<f64>) -> Result<Onboard, LoopError> {
 ///
 /// # Errors
 /// As [`Recording::parse`] and [`Recording::reference`].
-pub fn load(bytes: &[u8]) -> Result<(Recording<'_, f64>, UploadedReference), LoopError> {
-    let recording = Recording::<f64>::parse(bytes)?;
+pub fn load<S: Scalar>(
+    bytes: &[u8],
+) -> Result<(Recording<'_, S>, UploadedReference<S>), LoopError> {
+    let recording = Recording::<S>::parse(bytes)?;
     let reference = recording.reference()?;
     Ok((recording, reference))
 }
@@ -157,9 +174,9 @@ pub fn load(bytes: &[u8]) -> Result<(Recording<'_, f64>, UploadedReference), Loo
 /// # Errors
 /// The first error of the recording, the set-up or the loop;
 /// [`LoopError::Output`] if `out` fails.
-pub fn replay(
-    recording: &Recording<'_, f64>,
-    reference: &UploadedReference,
+pub fn replay<S: Scalar>(
+    recording: &Recording<'_, S>,
+    reference: &UploadedReference<S>,
     clock: &mut impl FnMut() -> u64,
     out: &mut impl fmt::Write,
 ) -> Result<Timing, LoopError> {
@@ -178,10 +195,10 @@ pub fn replay(
 ///
 /// # Errors
 /// The loop's error, [`LoopError::Output`] if `out` fails.
-pub fn step(
-    onboard: &mut Onboard,
-    reference: &UploadedReference,
-    event: &Event<f64>,
+pub fn step<S: Scalar>(
+    onboard: &mut Onboard<S>,
+    reference: &UploadedReference<S>,
+    event: &Event<S>,
     clock: &mut impl FnMut() -> u64,
     timing: &mut Timing,
     out: &mut impl fmt::Write,
@@ -222,7 +239,7 @@ pub fn step(
 ///
 /// # Errors
 /// [`LoopError::Output`] if `out` fails.
-pub fn finish(onboard: &Onboard, out: &mut impl fmt::Write) -> Result<(), LoopError> {
+pub fn finish<S: Scalar>(onboard: &Onboard<S>, out: &mut impl fmt::Write) -> Result<(), LoopError> {
     match onboard.ekf() {
         Some(ekf) => write_estimates(out, ekf).map_err(|_| LoopError::Output),
         None => Ok(()),
@@ -230,24 +247,27 @@ pub fn finish(onboard: &Onboard, out: &mut impl fmt::Write) -> Result<(), LoopEr
 }
 
 /// `command <tick> <u_in bits in hex, 4 times>`.
-fn write_command(out: &mut impl fmt::Write, tick: u64, u_in: &Vector4<f64>) -> fmt::Result {
+fn write_command<S: Scalar>(
+    out: &mut impl fmt::Write,
+    tick: u64,
+    u_in: &Vector4<S>,
+) -> fmt::Result {
     write!(out, "command {tick}")?;
     for u in u_in.iter() {
-        write!(out, " {:016x}", u.to_bits())?;
+        out.write_char(' ')?;
+        u.write_bits(out)?;
     }
     writeln!(out)
 }
 
 /// `estimate <name> <value bits> <std bits>` per parameter.
-fn write_estimates(out: &mut impl fmt::Write, ekf: &ParameterEkf) -> fmt::Result {
-    let (values, stds) = ekf.estimate_arrays();
-    for ((name, value), std) in PARAMETER_NAMES.iter().zip(values).zip(stds) {
-        writeln!(
-            out,
-            "estimate {name} {:016x} {:016x}",
-            value.to_bits(),
-            std.to_bits()
-        )?;
+fn write_estimates<S: Scalar>(out: &mut impl fmt::Write, ekf: &ParameterEkf<S>) -> fmt::Result {
+    for (name, e) in ekf.estimate().iter() {
+        write!(out, "estimate {name} ")?;
+        e.value.write_bits(out)?;
+        out.write_char(' ')?;
+        e.std.write_bits(out)?;
+        writeln!(out)?;
     }
     Ok(())
 }
