@@ -24,9 +24,13 @@
 use quadcart_control::Observation;
 use quadcart_core::cart::CartKinematics;
 use quadcart_core::reference::Reference;
-use quadcart_core::{Quaternion, Real};
+use quadcart_core::vehicle::Rotor;
+use quadcart_core::{Quaternion, ROTOR_COUNT, Real};
 
+use crate::adaptation::Adaptation;
 use crate::error::OnboardError;
+use crate::excitation::Excitation;
+use crate::tick::OnboardConfig;
 
 /// How the loop was set up for the recorded flight, beyond the vehicle model
 /// and the filter's and controller's defaults that the replaying program
@@ -49,6 +53,42 @@ pub struct Setup<S> {
     pub excitation_period: S,
     /// Where the IMU sits in the body frame, m.
     pub imu_position: [S; 3],
+}
+
+impl<S: Real> Setup<S> {
+    /// The loop's settings this set-up names: its control rate, the adaptive
+    /// mode if its rate is positive, and the excitation, mixed onto `rotors`,
+    /// if its amplitude is positive.
+    ///
+    /// # Errors
+    /// As [`Adaptation::new`] and [`Excitation::new`].
+    pub fn config(
+        &self,
+        rotors: &[Rotor<S>; ROTOR_COUNT],
+    ) -> Result<OnboardConfig<S>, OnboardError> {
+        let adaptation = if self.adaptation_rate > S::zero() {
+            Some(Adaptation::new(
+                self.adaptation_rate,
+                self.adaptation_threshold,
+            )?)
+        } else {
+            None
+        };
+        let excitation = if self.excitation_amplitude > S::zero() {
+            Some(Excitation::new(
+                self.excitation_amplitude,
+                self.excitation_period,
+                rotors,
+            )?)
+        } else {
+            None
+        };
+        Ok(OnboardConfig {
+            control_rate: self.control_rate,
+            adaptation,
+            excitation,
+        })
+    }
 }
 
 /// The numbers of a [`Setup`].

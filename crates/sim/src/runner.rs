@@ -32,7 +32,7 @@ use quadcart_core::sensors::{Imu, ImuConfig, ImuSample};
 use quadcart_core::vehicle::Vehicle;
 use quadcart_estimator::{EkfConfig, PARAMETER_COUNT, ParameterEkf, Parameters};
 use quadcart_onboard::recording::Setup;
-use quadcart_onboard::{Adaptation, Excitation, Onboard, OnboardConfig, OnboardError};
+use quadcart_onboard::{Onboard, OnboardError};
 use quadcart_planner::Trajectory;
 use quadcart_planner::feasibility::{FeasibilityLimits, FeasibilityReport};
 use rand_chacha::ChaCha8Rng;
@@ -639,28 +639,9 @@ impl Simulation {
         let controller = Controller::new(&model, self.scenario.controller.config())
             .map_err(|error| SimError::Control { time: 0.0, error })?;
         let setting = |error| onboard_error(0.0, error);
-        let adaptation = if setup.adaptation_rate > S::zero() {
-            Some(
-                Adaptation::new(setup.adaptation_rate, setup.adaptation_threshold)
-                    .map_err(setting)?,
-            )
-        } else {
-            None
-        };
-        let excitation = if setup.excitation_amplitude > S::zero() {
-            let rotors = *self.truth.cast::<S>().rotors();
-            Some(
-                Excitation::new(setup.excitation_amplitude, setup.excitation_period, &rotors)
-                    .map_err(setting)?,
-            )
-        } else {
-            None
-        };
-        let config = OnboardConfig {
-            control_rate: setup.control_rate,
-            adaptation,
-            excitation,
-        };
+        let config = setup
+            .config(self.truth.cast::<S>().rotors())
+            .map_err(setting)?;
         Onboard::new(
             controller,
             &model,

@@ -24,7 +24,7 @@ use quadcart_core::reference::Reference;
 use quadcart_core::{CoreError, Parameters, Vehicle};
 use quadcart_estimator::{EkfConfig, EstimatorError, ParameterEkf};
 use quadcart_onboard::recording::{Event, Recording, Setup, Wire, navigation};
-use quadcart_onboard::{Adaptation, Excitation, Onboard, OnboardConfig, OnboardError};
+use quadcart_onboard::{Onboard, OnboardError};
 
 /// Segments the uploaded reference may have.
 pub const SEGMENTS: usize = 16;
@@ -123,28 +123,7 @@ pub fn onboard<S: Scalar>(setup: &Setup<S>) -> Result<Onboard<S>, LoopError> {
     };
     let initial = Parameters::from_array(setup.initial);
     let ekf = ParameterEkf::with_initial(&vehicle, config, &initial)?;
-    let adaptation = if setup.adaptation_rate > S::zero() {
-        Some(Adaptation::new(
-            setup.adaptation_rate,
-            setup.adaptation_threshold,
-        )?)
-    } else {
-        None
-    };
-    let excitation = if setup.excitation_amplitude > S::zero() {
-        Some(Excitation::new(
-            setup.excitation_amplitude,
-            setup.excitation_period,
-            vehicle.rotors(),
-        )?)
-    } else {
-        None
-    };
-    let config = OnboardConfig {
-        control_rate: setup.control_rate,
-        adaptation,
-        excitation,
-    };
+    let config = setup.config(vehicle.rotors())?;
     Ok(Onboard::new(
         controller,
         &vehicle,
