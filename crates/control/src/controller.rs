@@ -183,7 +183,7 @@ impl<S: Real> Controller<S> {
         let gains = &self.gains;
         let g = self.dynamics.gravity;
 
-        let e_p = point.com_position - reference.position;
+        let e_p = (obs.position - reference.position) + point.com_offset;
         let e_v = point.com_velocity - reference.velocity;
         let (approach, shaped) = approach_velocity(&e_p, gains.position_approach, gains.braking);
         let (feedback, _) = clamp_norm(-(e_v - approach) * gains.velocity, gains.max_acceleration);

@@ -61,8 +61,11 @@ pub(crate) const YAW_SHARE: f64 = 0.8;
 pub(crate) struct ModelPoint<S> {
     /// Total mass, kg.
     pub mass: S,
-    /// Centre of mass in the world, m.
-    pub com_position: Vector3<S>,
+    /// The centre of mass from the body origin in world axes, `R c`, m (the
+    /// position error is formed as `(p − p_r) + R c`, the difference of two
+    /// nearby positions first, which loses nothing far from the origin in
+    /// `f32`).
+    pub com_offset: Vector3<S>,
     /// Its world velocity, m/s.
     pub com_velocity: Vector3<S>,
     /// Inertia about the centre of mass, body axes, kg·m².
@@ -163,7 +166,7 @@ pub(crate) fn evaluate<S: Real>(
     });
     Ok(ModelPoint {
         mass: mp.mass,
-        com_position: position + q.rotate(&mp.centre_of_mass),
+        com_offset: q.rotate(&mp.centre_of_mass),
         com_velocity,
         inertia: mp.inertia,
         drift,

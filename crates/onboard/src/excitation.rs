@@ -14,6 +14,19 @@ use quadcart_core::{ROTOR_COUNT, Real};
 
 use crate::error::{OnboardError, positive};
 
+/// How close (relative) below a half-period's end a time counts as at it.
+///
+/// A control tick can fall on a boundary exactly (at 222 Hz with 0.15 s
+/// half-periods, every 1.5 s); the quotient `t / period` is then an integer
+/// only up to rounding, and rounding would pick the half-period, differently
+/// in `f32` and `f64` and with a period rounded to `f32`. `5e-7` is 4 `f32`
+/// ulps, above the 1.5 ulps that rounding the time, the period and the
+/// quotient gives; it moves a boundary by 0.3 ms ten minutes into a flight,
+/// less than a tick there can be from one (0.45 ms at 222 Hz and 0.15 s). In
+/// `f32` the loop's time resolves 61 µs at ten minutes; longer flights want
+/// the time from a later origin.
+pub const BOUNDARY: f64 = 5e-7;
+
 /// Doublets of `amplitude` (of the normalised rotor speed) with half-periods
 /// of `period` (s).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -66,11 +79,12 @@ impl<S: Real> Excitation<S> {
     ///
     /// The half-period's index and its parity are counted in `S` (exact for
     /// every index below 2²⁴ in `f32`: 93 days at a 0.5 s half-period), so
-    /// no integer conversion of a float is needed.
+    /// no integer conversion of a float is needed. A time within
+    /// [`BOUNDARY`] (relative) below a half-period's end is at it.
     #[must_use]
     pub fn apply(&self, t: S, u_in: &Vector4<S>) -> Vector4<S> {
         let (two, three) = (S::lit(2.0), S::lit(3.0));
-        let half = (t / self.period).floor();
+        let half = (t / self.period * (S::one() + S::lit(BOUNDARY))).floor();
         let even = half - two * (half / two).floor() < S::lit(0.5);
         let sign = if even { S::one() } else { -S::one() };
         let pair = (half / two).floor();

@@ -9,7 +9,7 @@
 //!
 //! Layout, little-endian, every number in the recording's scalar (`f32` or
 //! `f64`, [`Wire`]):
-//! - `b"QCRC"`, `u16` version 1, `u16` scalar size in bytes;
+//! - `b"QCRC"`, `u16` version 2, `u16` scalar size in bytes;
 //! - `u32` position degree, `u32` yaw coefficients (0 without yaw),
 //!   `u32` segments, `u32` events;
 //! - the [`Setup`], [`SETUP_SCALARS`] numbers in its field order;
@@ -19,7 +19,13 @@
 //!   - IMU: time (s), gyro (rad/s, 3), specific force along body z (m/s²),
 //!     cart angle (rad), rate (rad/s), acceleration (rad/s²), zeros;
 //!   - control: time (s), position (m, 3), velocity (m/s, 3), attitude
-//!     (`[w, x, y, z]`), body rates (rad/s, 3), cart angle, rate, acceleration.
+//!     (`[w, x, y, z]`), body rates (rad/s, 3), cart angle, rate, acceleration,
+//!     the command the motors got (4).
+//!
+//! The command the motors got is the flight's. A replay holds it in place of
+//! its own ([`crate::Onboard::hold`]): its estimator then predicts with what
+//! the recorded vehicle flew, as the recorded IMU answers, whatever the
+//! replay's own commands (in `f32`, or with another controller) are.
 
 use quadcart_control::Observation;
 use quadcart_core::cart::CartKinematics;
@@ -89,6 +95,27 @@ impl<S: Real> Setup<S> {
             excitation,
         })
     }
+
+    /// The set-up with every number rounded to `T` (exact when `T` is at
+    /// least as wide): an `f32` recording's set-up for an `f64` loop.
+    #[must_use]
+    pub fn cast<T: Real>(&self) -> Setup<T> {
+        Setup {
+            initial: cast_all(self.initial),
+            initial_command: cast_all(self.initial_command),
+            control_rate: self.control_rate.cast(),
+            adaptation_rate: self.adaptation_rate.cast(),
+            adaptation_threshold: self.adaptation_threshold.cast(),
+            excitation_amplitude: self.excitation_amplitude.cast(),
+            excitation_period: self.excitation_period.cast(),
+            imu_position: cast_all(self.imu_position),
+        }
+    }
+}
+
+/// Every number of `v` rounded to `T`.
+fn cast_all<S: Real, T: Real, const K: usize>(v: [S; K]) -> [T; K] {
+    v.map(Real::cast)
 }
 
 /// The numbers of a [`Setup`].
@@ -126,10 +153,10 @@ impl<S: Copy> Setup<S> {
 }
 
 /// The numbers after an event's kind.
-pub const EVENT_SCALARS: usize = 17;
+pub const EVENT_SCALARS: usize = 21;
 
 const MAGIC: &[u8; 4] = b"QCRC";
-const VERSION: u16 = 1;
+const VERSION: u16 = 2;
 /// Magic, version, scalar size, then four `u32`.
 const COUNTS_BYTES: usize = 4 + 2 + 2 + 4 * 4;
 
@@ -198,6 +225,9 @@ pub enum Event<S> {
         omega: [S; 3],
         /// Cart angle (rad), rate (rad/s), acceleration (rad/s²).
         cart: [S; 3],
+        /// The command the motors got from this tick on, normalised rotor
+        /// speeds (module docs).
+        applied: [S; 4],
     },
 }
 
@@ -218,6 +248,42 @@ impl<S: Real> Event<S> {
             angle: cart[0],
             rate: cart[1],
             acceleration: cart[2],
+        }
+    }
+
+    /// The event with every number rounded to `T` (exact when `T` is at
+    /// least as wide): an `f32` recording's inputs for an `f64` loop.
+    #[must_use]
+    pub fn cast<T: Real>(&self) -> Event<T> {
+        match *self {
+            Self::Imu {
+                time,
+                gyro,
+                accel_z,
+                cart,
+            } => Event::Imu {
+                time: time.cast(),
+                gyro: cast_all(gyro),
+                accel_z: accel_z.cast(),
+                cart: cast_all(cart),
+            },
+            Self::Control {
+                time,
+                position,
+                velocity,
+                attitude,
+                omega,
+                cart,
+                applied,
+            } => Event::Control {
+                time: time.cast(),
+                position: cast_all(position),
+                velocity: cast_all(velocity),
+                attitude: cast_all(attitude),
+                omega: cast_all(omega),
+                cart: cast_all(cart),
+                applied: cast_all(applied),
+            },
         }
     }
 
@@ -271,6 +337,7 @@ impl<S: Wire> Event<S> {
                 attitude: [v[7], v[8], v[9], v[10]],
                 omega: three(11),
                 cart: three(14),
+                applied: [v[17], v[18], v[19], v[20]],
             }),
             _ => Err(malformed("an event kind other than 0 (IMU) or 1 (control)")),
         }
@@ -311,7 +378,7 @@ impl<'a, S: Wire> Recording<'a, S> {
             ));
         }
         if u16::from_le_bytes([bytes[4], bytes[5]]) != VERSION {
-            return Err(malformed("a recording version other than 1"));
+            return Err(malformed("a recording version other than 2"));
         }
         if usize::from(u16::from_le_bytes([bytes[6], bytes[7]])) != S::BYTES {
             return Err(malformed("its scalar size is not this loop's"));
@@ -467,9 +534,10 @@ pub fn encode<S: Wire>(
                 attitude,
                 omega,
                 cart,
+                applied,
             } => {
                 let mut v = vec![*time];
-                for part in [&position[..], velocity, attitude, omega, cart] {
+                for part in [&position[..], velocity, attitude, omega, cart, applied] {
                     v.extend_from_slice(part);
                 }
                 (1, v)

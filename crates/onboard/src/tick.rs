@@ -200,10 +200,11 @@ impl<S: Real> Onboard<S> {
 
     /// One recorded input ([`crate::recording`]): an IMU sample to
     /// [`Self::sense`], a control tick to [`Self::control_along`] `reference`,
-    /// whose command it returns.
+    /// whose command it returns, then [`Self::hold`] of the command the
+    /// recorded motors got.
     ///
     /// # Errors
-    /// As [`Self::sense`] and [`Self::control_along`].
+    /// As [`Self::sense`], [`Self::control_along`] and [`Self::hold`].
     pub fn feed<const N: usize, const C: usize>(
         &mut self,
         event: &Event<S>,
@@ -220,13 +221,36 @@ impl<S: Real> Onboard<S> {
                 velocity,
                 attitude,
                 omega,
+                applied,
                 ..
             } => {
                 let observation = navigation(position, velocity, attitude, omega);
-                self.control_along(time, &observation, reference, &cart)
-                    .map(Some)
+                let command = self.control_along(time, &observation, reference, &cart)?;
+                self.hold(&Vector4::from(applied))?;
+                Ok(Some(command))
             }
         }
+    }
+
+    /// Holds `u_in` (normalised rotor speeds) until the next control tick in
+    /// place of the loop's own command: what the motors got when something
+    /// other than this loop commanded them (a failsafe, a manual mode, or the
+    /// recorded flight a replay follows), so that the estimator predicts with
+    /// the command the vehicle flew.
+    ///
+    /// # Errors
+    /// [`OnboardError::Setting`] (`u_in`) for a component that is not in
+    /// `[0, 1]` (NaN included); the held command is then unchanged.
+    pub fn hold(&mut self, u_in: &Vector4<S>) -> Result<(), OnboardError> {
+        if let Some(u) = u_in.iter().find(|u| !(**u >= S::zero() && **u <= S::one())) {
+            return Err(OnboardError::Setting {
+                field: "u_in",
+                reason: "must be in [0, 1]",
+                value: u.to_f64(),
+            });
+        }
+        self.u_in = *u_in;
+        Ok(())
     }
 
     fn adapt_if_due(&mut self, now: S) {

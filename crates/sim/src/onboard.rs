@@ -54,6 +54,7 @@ impl Observer for Recorder {
             attitude: observation.attitude.to_vector().into(),
             omega: observation.omega.into(),
             cart: cart_array(&sample.cart),
+            applied: sample.command.u_in.into(),
         });
         Ok(())
     }

@@ -4,7 +4,7 @@
 //! runner's setpoints bit for bit.
 
 use nalgebra::Vector4;
-use quadcart_onboard::recording::Recording;
+use quadcart_onboard::recording::{EVENT_SCALARS, Recording};
 use quadcart_onboard::setpoint;
 use quadcart_sim::{Scenario, Simulation};
 
@@ -74,5 +74,68 @@ fn a_malformed_recording_is_a_clear_error() {
     assert_eq!(
         message(&f64_bytes[..f64_bytes.len() - 1]),
         "recording: its length does not match its header"
+    );
+    let mut version = f64_bytes.clone();
+    version[4] = 1;
+    assert_eq!(
+        message(&version),
+        "recording: a recording version other than 2"
+    );
+    // The last event's kind: neither IMU nor control.
+    let mut kind = f64_bytes.clone();
+    let last = kind.len() - (4 + EVENT_SCALARS * 8);
+    kind[last..last + 4].copy_from_slice(&7_u32.to_le_bytes());
+    let recording = Recording::<f64>::parse(&kind).unwrap();
+    let errors: Vec<String> = recording
+        .events()
+        .filter_map(|e| e.err().map(|e| e.to_string()))
+        .collect();
+    assert_eq!(
+        errors,
+        ["recording: an event kind other than 0 (IMU) or 1 (control)"]
+    );
+}
+
+/// The `f32` loop on the `f32` recording, as the firmware runs it: the
+/// filter fed the recorded command (held by `Onboard::feed`) ends within
+/// 0.5σ of the flight's for every parameter (issue 17, item 3's bound), and
+/// the controller refuses no adaptation the flight took.
+#[test]
+fn the_f32_loop_on_the_f32_recording_ends_within_half_a_sigma_of_the_flight() {
+    let sim = Simulation::new(&Scenario::default_mission().unwrap()).unwrap();
+    let recorded = sim.record_onboard().unwrap();
+    let setup = sim.onboard_setup().unwrap();
+    let bytes = sim.encode_onboard::<f32>(&setup, &recorded.events);
+    let recording = Recording::<f32>::parse(&bytes).unwrap();
+    let reference = recording.reference::<64, 16>().unwrap();
+    let mut onboard = sim.onboard_in::<f32>(recording.setup()).unwrap();
+    let mut worst_command = 0.0_f64;
+    let mut samples = recorded.flight.samples.iter();
+    for event in recording.events() {
+        if let Some(command) = onboard.feed(&event.unwrap(), &reference).unwrap() {
+            let flown = samples.next().unwrap().command.u_in;
+            for (a, b) in command.u_in.iter().zip(flown.iter()) {
+                worst_command = worst_command.max((f64::from(*a) - b).abs());
+            }
+        }
+    }
+    assert_eq!(
+        onboard.rejected_adaptations() as usize,
+        recorded.flight.rejected_adaptations
+    );
+    let last = recorded.flight.samples.last().unwrap();
+    let (single, _) = onboard.ekf().unwrap().estimate_arrays();
+    let mut worst = (0.0_f64, 0);
+    for (k, value) in single.iter().enumerate() {
+        let sigmas = (value - last.estimate[k]).abs() / last.estimate_std[k];
+        assert!(sigmas < 0.5, "parameter {k}: {sigmas} σ from the flight");
+        if sigmas > worst.0 {
+            worst = (sigmas, k);
+        }
+    }
+    println!(
+        "f32 loop on the f32 recording against the f64 flight: estimates within {:.3} σ \
+         (parameter {}), commands within {worst_command:.2e}",
+        worst.0, worst.1
     );
 }

@@ -6,6 +6,8 @@
 //! compare <reference.txt> <run.txt> <max command difference> <max estimate difference in σ>
 //! ```
 //!
+//! A bound given as `-` is reported, not checked.
+//!
 //! Values are bits in hex, `f64` (16 digits) or `f32` (8 digits); the
 //! comparison is in `f64`. It fails on different numbers of lines or
 //! parameters, on a bound exceeded, and on a non-finite value.
@@ -62,7 +64,17 @@ fn compare(args: &[String]) -> Result<String, String> {
                 .into(),
         );
     };
-    let bound = |s: &str| s.parse::<f64>().map_err(|e| format!("{s}: {e}"));
+    let bound = |s: &str| match s {
+        "-" => Ok(f64::INFINITY),
+        _ => s.parse::<f64>().map_err(|e| format!("{s}: {e}")),
+    };
+    let shown = |b: f64| {
+        if b.is_finite() {
+            format!("{b:e}")
+        } else {
+            "none (reported)".into()
+        }
+    };
     let (command_bound, sigma_bound) = (bound(command_bound)?, bound(sigma_bound)?);
     let (a, b) = (read(reference)?, read(run)?);
     if a.commands.is_empty() || a.commands.len() != b.commands.len() {
@@ -88,8 +100,10 @@ fn compare(args: &[String]) -> Result<String, String> {
         }
     }
     let mut report = format!(
-        "worst command difference {:e} (tick {}), bound {command_bound:e}\n",
-        worst.0, worst.1
+        "worst command difference {:e} (tick {}), bound {}\n",
+        worst.0,
+        worst.1,
+        shown(command_bound)
     );
     let mut failed = worst.0 > command_bound;
     for (name, (value, std)) in &a.estimates {
@@ -100,7 +114,7 @@ fn compare(args: &[String]) -> Result<String, String> {
         }
         report += &format!("{name}: {value:e} against {other:e}, {sigmas:.3e} σ\n");
     }
-    report += &format!("estimates bound {sigma_bound} σ\n");
+    report += &format!("estimates bound {}\n", shown(sigma_bound) + " σ");
     if failed {
         Err(format!("{report}a bound is exceeded"))
     } else {

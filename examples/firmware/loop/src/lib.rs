@@ -145,24 +145,28 @@ pub fn load<S: Scalar>(
     Ok((recording, reference))
 }
 
-/// Replays `recording` with its uploaded `reference` through the loop,
-/// writing a `command` line per control tick and an `estimate` line per
-/// parameter at the end to `out`. `clock` is read before and after each
-/// part: a monotonic counter (the firmware's SysTick), or `|| 0`.
+/// Replays `recording` with its uploaded `reference` through the loop in
+/// the scalar `T`, writing a `command` line per control tick and an
+/// `estimate` line per parameter at the end to `out`. `T` is the
+/// recording's scalar `S` on the firmware; on the host an `f32` recording
+/// replayed in `f64` gives the `f64` loop on the very inputs of the `f32`
+/// one (widening is exact). `clock` is read before and after each part: a
+/// monotonic counter (the firmware's SysTick), or `|| 0`.
 ///
 /// # Errors
 /// The first error of the recording, the set-up or the loop;
 /// [`LoopError::Output`] if `out` fails.
-pub fn replay<S: Scalar>(
+pub fn replay<S: Scalar, T: Scalar>(
     recording: &Recording<'_, S>,
-    reference: &UploadedReference<S>,
+    reference: &UploadedReference<T>,
     clock: &mut impl FnMut() -> u64,
     out: &mut impl fmt::Write,
 ) -> Result<Timing, LoopError> {
-    let mut onboard = onboard(recording.setup())?;
+    let mut onboard = onboard(&recording.setup().cast::<T>())?;
     let mut timing = Timing::default();
     for event in recording.events() {
-        step(&mut onboard, reference, &event?, clock, &mut timing, out)?;
+        let event = event?.cast::<T>();
+        step(&mut onboard, reference, &event, clock, &mut timing, out)?;
     }
     finish(&onboard, out)?;
     Ok(timing)
@@ -170,7 +174,8 @@ pub fn replay<S: Scalar>(
 
 /// Feeds one event to `onboard`: an IMU sample to [`Onboard::sense`], a
 /// control tick to [`Onboard::control`] against `reference`'s setpoint, whose
-/// command goes to `out` as a `command` line. The clock counts go to `timing`.
+/// command goes to `out` as a `command` line, then [`Onboard::hold`] of the
+/// command the recorded motors got (as [`Onboard::feed`]). The clock counts go to `timing`.
 ///
 /// # Errors
 /// The loop's error, [`LoopError::Output`] if `out` fails.
@@ -195,6 +200,7 @@ pub fn step<S: Scalar>(
             velocity,
             attitude,
             omega,
+            applied,
             ..
         } => {
             let observation = navigation(position, velocity, attitude, omega);
@@ -204,6 +210,7 @@ pub fn step<S: Scalar>(
             let t1 = clock();
             let command = onboard.control(time, &observation, &setpoint, &cart)?;
             let t2 = clock();
+            onboard.hold(&Vector4::from(applied))?;
             timing.reference += t1 - t0;
             timing.control += t2 - t1;
             write_command(out, timing.control_events, &command.u_in)
