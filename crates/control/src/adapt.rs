@@ -121,31 +121,20 @@ pub(crate) fn adapted_vehicle<S: Real>(
             centre_of_mass: target_com,
         },
     };
-    let shifted = Vehicle::new(body, rotors, cart).map_err(reject)?;
-
     // Inertia: one diagonal correction, exact because I(0) is affine in it.
-    let current = shifted.mass_properties(S::zero()).inertia;
+    // The shifted vehicle's inertia at angle 0 needs no vehicle of its own:
+    // the one built below is validated whole.
+    let current = match &cart {
+        Some(c) => c.combined_with(&body, &c.pose(S::zero())).inertia,
+        None => body.inertia,
+    };
     let correction = Matrix3::from_diagonal(&(diagonal - current.diagonal()));
-    match cart {
-        Some(Cart {
-            inertia_table: Some(table),
-            ..
-        }) => {
-            let table = mapped_table(&table, |m| m + correction).map_err(reject)?;
-            let cart = cart.map(|c| Cart {
-                inertia_table: Some(table),
-                ..c
-            });
-            Vehicle::new(body, rotors, cart).map_err(reject)
-        }
-        _ => {
-            let body = Body {
-                inertia: body.inertia + correction,
-                ..body
-            };
-            Vehicle::new(body, rotors, cart).map_err(reject)
-        }
+    let (mut body, mut cart) = (body, cart);
+    match cart.as_mut().and_then(|c| c.inertia_table.as_mut()) {
+        Some(table) => *table = mapped_table(table, |m| m + correction).map_err(reject)?,
+        None => body.inertia += correction,
     }
+    Vehicle::new(body, rotors, cart).map_err(reject)
 }
 
 /// The table with `f` applied to every row's inertia.

@@ -1,6 +1,9 @@
 //! Allocation-free kernels of the filter on the 15 × 15 covariance, written
 //! on plain arrays so that they exploit the structure of `F` and `H` and
-//! compile to tight loops.
+//! compile to tight loops: every inner product runs along a contiguous column
+//! (the covariance is symmetric, so a column is a row), with its terms
+//! spelled out, so that even a size-optimised build for a microcontroller
+//! keeps the operands in registers (`docs/benchmarks.md`, "Onboard").
 //!
 //! Storage is nalgebra's column-major `[[S; 15]; 15]` (`a[column][row]`);
 //! every matrix handled here is symmetric, so `a[i][j]` reads either way.
@@ -42,27 +45,19 @@ pub(crate) fn propagate<S: Real>(p: &Sym<S>, jac: &Transition<S>, out: &mut Sym<
     }
     let d = jac.motor_motor;
     let g = jac.motor_time_constant;
-    // M = F P: rows ω and motors (the parameter rows are those of P). With P
-    // symmetric, row k of P is its (contiguous) column k.
+    // M = F P: rows ω and motors (the parameter rows are those of P). Row w
+    // of F over all 15 states is [Ω_w, A_w]; with P symmetric, (F P)_wj is
+    // that row against P's (contiguous) column j.
     let o = &jac.omega_omega;
+    let f: [[S; N]; 3] = core::array::from_fn(|w| {
+        core::array::from_fn(|k| if k < 3 { o[(w, k)] } else { a[w][k - 3] })
+    });
     let mut m_w = [[zero; N]; 3];
-    for w in 0..3 {
-        let mut row = [zero; N];
-        for v in 0..3 {
-            let c = o[(w, v)];
-            let src = &p[W + v];
-            for j in 0..N {
-                row[j] += c * src[j];
-            }
-        }
-        for k in 0..N - 3 {
-            let c = a[w][k];
-            let src = &p[3 + k];
-            for j in 0..N {
-                row[j] += c * src[j];
-            }
-        }
-        m_w[w] = row;
+    for j in 0..N {
+        let [x, y, z] = dot3(&f, &p[j]);
+        m_w[0][j] = x;
+        m_w[1][j] = y;
+        m_w[2][j] = z;
     }
     let mut m_u = [[zero; N]; 4];
     for i in 0..4 {
@@ -117,6 +112,38 @@ pub(crate) fn propagate<S: Real>(p: &Sym<S>, jac: &Transition<S>, out: &mut Sym<
     }
 }
 
+/// `[f₀ · c, f₁ · c, f₂ · c]`: three rows against one column, which is
+/// loaded once.
+fn dot3<S: Real>(f: &[[S; N]; 3], c: &[S; N]) -> [S; 3] {
+    let mut acc = [S::zero(); 3];
+    for i in 0..N {
+        let v = c[i];
+        acc[0] += f[0][i] * v;
+        acc[1] += f[1][i] * v;
+        acc[2] += f[2][i] * v;
+    }
+    acc
+}
+
+/// `a · b`, in three interleaved partial sums.
+fn dot<S: Real>(a: &[S; N], b: &[S; N]) -> S {
+    let mut acc = [S::zero(); 3];
+    for k in 0..N / 3 {
+        let i = 3 * k;
+        acc[0] += a[i] * b[i];
+        acc[1] += a[i + 1] * b[i + 1];
+        acc[2] += a[i + 2] * b[i + 2];
+    }
+    acc[0] + acc[1] + acc[2]
+}
+
+/// `m v` for the 4 × 4 `m`.
+fn times4<S: Real>(m: &Matrix4<S>, v: [S; 4]) -> [S; 4] {
+    core::array::from_fn(|r| {
+        m[(r, 0)] * v[0] + m[(r, 1)] * v[1] + m[(r, 2)] * v[2] + m[(r, 3)] * v[3]
+    })
+}
+
 /// The measurement update's linear algebra for `H = [[I₃, 0], [h]]`.
 pub(crate) struct Innovation<S: Real> {
     /// `H P` by rows.
@@ -139,23 +166,15 @@ impl<S: Real> Innovation<S> {
 pub(crate) fn innovation<S: Real>(p: &Sym<S>, h: &[S; N], r: &Vector4<S>) -> Option<Innovation<S>> {
     // Rows of P are its columns (symmetric).
     let mut hp = [p[W], p[W + 1], p[W + 2], [S::zero(); N]];
-    for i in 0..N {
-        let c = h[i];
-        let src = &p[i];
-        for j in 0..N {
-            hp[3][j] += c * src[j];
-        }
+    for j in 0..N {
+        hp[3][j] = dot(h, &p[j]);
     }
     let mut s = Matrix4::zeros();
     for a in 0..4 {
         for b in 0..3 {
             s[(a, b)] = hp[a][W + b];
         }
-        let mut v = S::zero();
-        for j in 0..N {
-            v += hp[a][j] * h[j];
-        }
-        s[(a, 3)] = v;
+        s[(a, 3)] = dot(&hp[a], h);
     }
     // Symmetric by construction up to rounding: use the upper triangle.
     for a in 0..4 {
@@ -183,16 +202,19 @@ pub(crate) fn gain<S: Real>(inn: &Innovation<S>) -> [[S; N]; 4] {
         .l_dirty()
         .solve_lower_triangular_unchecked(&Matrix4::identity());
     let s_inv = l_inv.transpose() * l_inv;
-    let mut kt = [[S::zero(); N]; 4];
-    for m in 0..4 {
-        for n in 0..4 {
-            let c = s_inv[(m, n)];
-            for j in 0..N {
-                kt[m][j] += c * inn.hp[n][j];
-            }
+    times_columns(&s_inv, &inn.hp)
+}
+
+/// `m x` for the 4 × 4 `m` and the 4 × 15 `x` (by rows), a column at a time.
+fn times_columns<S: Real>(m: &Matrix4<S>, x: &[[S; N]; 4]) -> [[S; N]; 4] {
+    let mut out = [[S::zero(); N]; 4];
+    for j in 0..N {
+        let column = times4(m, [x[0][j], x[1][j], x[2][j], x[3][j]]);
+        for (row, v) in out.iter_mut().zip(column) {
+            row[j] = v;
         }
     }
-    kt
+    out
 }
 
 /// The Joseph-form covariance update
@@ -203,27 +225,24 @@ pub(crate) fn gain<S: Real>(inn: &Innovation<S>) -> [[S; N]; 4] {
 /// (exactly symmetric).
 pub(crate) fn joseph<S: Real>(p: &Sym<S>, inn: &Innovation<S>, kt: &[[S; N]; 4], out: &mut Sym<S>) {
     let hp = &inn.hp;
+    let skt = times_columns(&inn.s, kt);
     let mut e = *hp;
-    for m in 0..4 {
-        for n in 0..4 {
-            let c = inn.s[(m, n)];
-            for j in 0..N {
-                e[m][j] -= c * kt[n][j];
-            }
+    for (row, sk) in e.iter_mut().zip(&skt) {
+        for (v, d) in row.iter_mut().zip(sk) {
+            *v -= *d;
         }
     }
     // Row i of the result (stored as column i: the result is symmetric), from
     // the diagonal on; the lower part is the mirror image.
+    let ([k0, k1, k2, k3], [e0, e1, e2, e3]) = (kt, &e);
     for i in 0..N {
-        let k_i = [kt[0][i], kt[1][i], kt[2][i], kt[3][i]];
-        let hp_i = [hp[0][i], hp[1][i], hp[2][i], hp[3][i]];
+        let k = [k0[i], k1[i], k2[i], k3[i]];
+        let h = [hp[0][i], hp[1][i], hp[2][i], hp[3][i]];
         let (src, row) = (&p[i], &mut out[i]);
         for j in i..N {
-            let mut v = src[j];
-            for m in 0..4 {
-                v -= k_i[m] * e[m][j] + kt[m][j] * hp_i[m];
-            }
-            row[j] = v;
+            let ke = k[0] * e0[j] + k[1] * e1[j] + k[2] * e2[j] + k[3] * e3[j];
+            let kh = k0[j] * h[0] + k1[j] * h[1] + k2[j] * h[2] + k3[j] * h[3];
+            row[j] = src[j] - (ke + kh);
         }
     }
     for i in 0..N {
@@ -233,36 +252,150 @@ pub(crate) fn joseph<S: Real>(p: &Sym<S>, inn: &Innovation<S>, kt: &[[S; N]; 4],
     }
 }
 
-/// The cheap checks of every step, in one pass over the columns: every
-/// element finite, every variance positive, every correlation
+/// The cheap checks of every step, in one pass over the upper triangle (the
+/// covariance is symmetric bit for bit, [`propagate`] and [`joseph`] fill it
+/// so): every element finite, every variance positive, every correlation
 /// `P_ij / √(P_ii P_jj)` within `±(1 + 1e-9)` (every 2 × 2 principal minor
-/// non-negative; `1 + 64 ε` in `f32`, [`Real::tolerance`]). No early exit,
-/// so the loops vectorise.
+/// non-negative; `1 + 64 ε` in `f32`, [`Real::tolerance`]). No early exit and
+/// no branch per element: `0 · c` is NaN exactly for a non-finite `c`, so one
+/// sum of them tells, and the correlation's excess is a running maximum.
 pub(crate) fn cheap_check<S: Real>(a: &Sym<S>) -> Result<(), crate::error::Divergence> {
     use crate::error::Divergence;
-    let mut diag = [S::zero(); N];
-    for i in 0..N {
-        diag[i] = a[i][i];
-    }
-    // Per-row flags (independent lanes, no early exit, so the loops vectorise).
-    let mut non_finite = [false; N];
-    let mut correlation = [false; N];
+    let zero = S::zero();
+    let diag: [S; N] = core::array::from_fn(|i| a[i][i]);
+    let slack = S::one() + S::tolerance(1e-9);
+    let (mut not_finite, mut excess) = (zero, zero);
     for j in 0..N {
-        let col = &a[j];
-        let dj = diag[j] * (S::one() + S::tolerance(1e-9));
-        for i in 0..N {
+        let (col, dj) = (&a[j], diag[j] * slack);
+        for i in 0..=j {
             let c = col[i];
-            non_finite[i] |= !c.is_finite();
-            correlation[i] |= c * c > diag[i] * dj;
+            not_finite += zero * c;
+            let e = c * c - diag[i] * dj;
+            excess = if e > excess { e } else { excess };
         }
     }
-    if non_finite.iter().any(|b| *b) {
+    if not_finite.is_nan() {
         Err(Divergence::NonFinite)
-    } else if diag.iter().any(|d| *d <= S::zero()) {
+    } else if diag.iter().any(|d| *d <= zero) {
         Err(Divergence::NonPositiveVariance)
-    } else if correlation.iter().any(|b| *b) {
+    } else if excess > zero {
         Err(Divergence::Correlation)
     } else {
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    //! The kernels against the dense products they stand for, and the cheap
+    //! check's verdicts.
+    #![allow(clippy::unwrap_used, clippy::expect_used)]
+
+    use nalgebra::{SMatrix, Vector4};
+    use rand::{RngExt, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+
+    use super::{Sym, cheap_check, gain, innovation, joseph, propagate};
+    use crate::error::Divergence;
+    use crate::model::Transition;
+    use crate::parameters::STATE_DIM as N;
+
+    type Dense = SMatrix<f64, N, N>;
+
+    fn random_spd(rng: &mut ChaCha8Rng) -> Dense {
+        let a = Dense::from_fn(|_, _| rng.random_range(-1.0..1.0));
+        a * a.transpose() + Dense::identity() * 0.1
+    }
+
+    fn sym(d: &Dense) -> Sym<f64> {
+        d.data.0
+    }
+
+    fn worst(a: &Sym<f64>, b: &Dense) -> f64 {
+        let scale = b.abs().max();
+        (Dense::from_data(nalgebra::ArrayStorage(*a)) - b)
+            .abs()
+            .max()
+            / scale
+    }
+
+    #[test]
+    fn propagate_is_f_p_f_transposed_and_symmetric() {
+        let mut rng = ChaCha8Rng::seed_from_u64(17);
+        for _ in 0..20 {
+            let p = random_spd(&mut rng);
+            let mut r = || rng.random_range(-2.0..2.0);
+            let jac = Transition {
+                omega_omega: SMatrix::from_fn(|_, _| r()),
+                omega_motor: SMatrix::from_fn(|_, _| r()),
+                omega_parameters: SMatrix::from_fn(|_, _| r()),
+                motor_motor: Vector4::from_fn(|_, _| r()),
+                motor_time_constant: Vector4::from_fn(|_, _| r()),
+            };
+            let f = jac.dense();
+            let mut out = [[0.0; N]; N];
+            propagate(&sym(&p), &jac, &mut out);
+            assert!(worst(&out, &(f * p * f.transpose())) < 1e-14);
+            assert!((0..N).all(|i| (0..N).all(|j| out[i][j] == out[j][i])));
+        }
+    }
+
+    #[test]
+    fn the_joseph_kernels_are_the_dense_joseph_form_and_symmetric() {
+        let mut rng = ChaCha8Rng::seed_from_u64(18);
+        for _ in 0..20 {
+            let p = random_spd(&mut rng);
+            let h_row: [f64; N] = core::array::from_fn(|_| rng.random_range(-3.0..3.0));
+            let r = Vector4::from_fn(|_, _| rng.random_range(0.01..1.0));
+            let mut h = SMatrix::<f64, 4, N>::zeros();
+            for i in 0..3 {
+                h[(i, i)] = 1.0;
+            }
+            for (j, v) in h_row.iter().enumerate() {
+                h[(3, j)] = *v;
+            }
+            let inn = innovation(&sym(&p), &h_row, &r).unwrap();
+            let s = h * p * h.transpose() + nalgebra::Matrix4::from_diagonal(&r);
+            assert!((inn.s - s).abs().max() < 1e-12 * s.abs().max());
+            let kt = gain(&inn);
+            let k = p * h.transpose() * s.try_inverse().unwrap();
+            let kt_dense = SMatrix::<f64, 4, N>::from_fn(|m, j| kt[m][j]);
+            assert!((kt_dense - k.transpose()).abs().max() < 1e-10 * k.abs().max());
+            let mut out = [[0.0; N]; N];
+            joseph(&sym(&p), &inn, &kt, &mut out);
+            let i_kh = Dense::identity() - k * h;
+            let dense = i_kh * p * i_kh.transpose()
+                + k * nalgebra::Matrix4::from_diagonal(&r) * k.transpose();
+            assert!(worst(&out, &dense) < 1e-10);
+            assert!((0..N).all(|i| (0..N).all(|j| out[i][j] == out[j][i])));
+        }
+    }
+
+    #[test]
+    fn the_cheap_check_tells_non_finite_non_positive_and_over_correlated() {
+        let mut rng = ChaCha8Rng::seed_from_u64(19);
+        let p = sym(&random_spd(&mut rng));
+        assert_eq!(cheap_check(&p), Ok(()));
+        // Fully correlated (rank one) is still a covariance.
+        let v: [f64; N] = core::array::from_fn(|i| 1.0 + i as f64);
+        let rank_one: Sym<f64> = core::array::from_fn(|j| core::array::from_fn(|i| v[i] * v[j]));
+        assert_eq!(cheap_check(&rank_one), Ok(()));
+        for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+            let mut q = p;
+            (q[9][4], q[4][9]) = (bad, bad);
+            assert_eq!(cheap_check(&q), Err(Divergence::NonFinite));
+        }
+        let mut q = p;
+        q[6][6] = 0.0;
+        assert_eq!(cheap_check(&q), Err(Divergence::NonPositiveVariance));
+        let mut q = p;
+        let c = 1.001 * (p[2][2] * p[11][11]).sqrt();
+        (q[11][2], q[2][11]) = (c, c);
+        assert_eq!(cheap_check(&q), Err(Divergence::Correlation));
+        let mut single: Sym<f32> =
+            core::array::from_fn(|j| core::array::from_fn(|i| p[j][i] as f32));
+        assert_eq!(cheap_check(&single), Ok(()));
+        single[3][3] = -1.0;
+        assert_eq!(cheap_check(&single), Err(Divergence::NonPositiveVariance));
     }
 }

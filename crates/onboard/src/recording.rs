@@ -255,18 +255,32 @@ impl<S: Real> Event<S> {
     /// least as wide): an `f32` recording's inputs for an `f64` loop.
     #[must_use]
     pub fn cast<T: Real>(&self) -> Event<T> {
-        match *self {
+        let (kind, values) = self.record();
+        Event::from_values(kind, &cast_all(values))
+    }
+
+    /// The event's kind (0 IMU, 1 control) and its numbers as the recording
+    /// stores them (module docs), zeros after an IMU sample's.
+    fn record(&self) -> (u32, [S; EVENT_SCALARS]) {
+        let mut v = [S::zero(); EVENT_SCALARS];
+        let (kind, parts): (u32, [&[S]; 7]) = match self {
             Self::Imu {
                 time,
                 gyro,
                 accel_z,
                 cart,
-            } => Event::Imu {
-                time: time.cast(),
-                gyro: cast_all(gyro),
-                accel_z: accel_z.cast(),
-                cart: cast_all(cart),
-            },
+            } => (
+                0,
+                [
+                    core::slice::from_ref(time),
+                    gyro,
+                    core::slice::from_ref(accel_z),
+                    cart,
+                    &[],
+                    &[],
+                    &[],
+                ],
+            ),
             Self::Control {
                 time,
                 position,
@@ -275,15 +289,48 @@ impl<S: Real> Event<S> {
                 omega,
                 cart,
                 applied,
-            } => Event::Control {
-                time: time.cast(),
-                position: cast_all(position),
-                velocity: cast_all(velocity),
-                attitude: cast_all(attitude),
-                omega: cast_all(omega),
-                cart: cast_all(cart),
-                applied: cast_all(applied),
-            },
+            } => (
+                1,
+                [
+                    core::slice::from_ref(time),
+                    position,
+                    velocity,
+                    attitude,
+                    omega,
+                    cart,
+                    applied,
+                ],
+            ),
+        };
+        let mut at = 0;
+        for part in parts {
+            v[at..at + part.len()].copy_from_slice(part);
+            at += part.len();
+        }
+        (kind, v)
+    }
+
+    /// The event of a kind known to be 0 (IMU) or anything else (control)
+    /// and its numbers.
+    fn from_values(kind: u32, v: &[S; EVENT_SCALARS]) -> Self {
+        let three = |i: usize| [v[i], v[i + 1], v[i + 2]];
+        if kind == 0 {
+            Self::Imu {
+                time: v[0],
+                gyro: three(1),
+                accel_z: v[4],
+                cart: three(5),
+            }
+        } else {
+            Self::Control {
+                time: v[0],
+                position: three(1),
+                velocity: three(4),
+                attitude: [v[7], v[8], v[9], v[10]],
+                omega: three(11),
+                cart: three(14),
+                applied: [v[17], v[18], v[19], v[20]],
+            }
         }
     }
 
@@ -322,23 +369,8 @@ pub fn navigation<S: Real>(
 
 impl<S: Wire> Event<S> {
     fn from_record(kind: u32, v: &[S; EVENT_SCALARS]) -> Result<Self, OnboardError> {
-        let three = |i: usize| [v[i], v[i + 1], v[i + 2]];
         match kind {
-            0 => Ok(Self::Imu {
-                time: v[0],
-                gyro: three(1),
-                accel_z: v[4],
-                cart: three(5),
-            }),
-            1 => Ok(Self::Control {
-                time: v[0],
-                position: three(1),
-                velocity: three(4),
-                attitude: [v[7], v[8], v[9], v[10]],
-                omega: three(11),
-                cart: three(14),
-                applied: [v[17], v[18], v[19], v[20]],
-            }),
+            0 | 1 => Ok(Self::from_values(kind, v)),
             _ => Err(malformed("an event kind other than 0 (IMU) or 1 (control)")),
         }
     }
@@ -514,38 +546,10 @@ pub fn encode<S: Wire>(
         }
     }
     for event in events {
-        let (kind, values): (u32, Vec<f64>) = match event {
-            Event::Imu {
-                time,
-                gyro,
-                accel_z,
-                cart,
-            } => {
-                let mut v = vec![*time];
-                v.extend_from_slice(gyro);
-                v.push(*accel_z);
-                v.extend_from_slice(cart);
-                (0, v)
-            }
-            Event::Control {
-                time,
-                position,
-                velocity,
-                attitude,
-                omega,
-                cart,
-                applied,
-            } => {
-                let mut v = vec![*time];
-                for part in [&position[..], velocity, attitude, omega, cart, applied] {
-                    v.extend_from_slice(part);
-                }
-                (1, v)
-            }
-        };
+        let (kind, values) = event.record();
         out.extend_from_slice(&kind.to_le_bytes());
-        for k in 0..EVENT_SCALARS {
-            S::lit(values.get(k).copied().unwrap_or(0.0)).write(&mut out);
+        for value in values {
+            S::lit(value).write(&mut out);
         }
     }
     out

@@ -168,7 +168,8 @@ impl<S: Real> Onboard<S> {
         reference: &FlatOutput<S>,
         cart: &CartKinematics<S>,
     ) -> Result<Command<S>, OnboardError> {
-        self.adapt_if_due(now);
+        self.adopted = None;
+        self.adapt(now);
         let dt = self
             .last_control_time
             .map_or(S::one() / self.config.control_rate, |t| now - t);
@@ -253,13 +254,21 @@ impl<S: Real> Onboard<S> {
         Ok(())
     }
 
-    fn adapt_if_due(&mut self, now: S) {
-        self.adopted = None;
+    /// The adaptation, if one is due at `now` (s): the controller's model
+    /// takes the estimates that are certain enough ([`Adaptation`]); a
+    /// combination that gives no physical vehicle is counted and refused.
+    /// Returns whether one was due.
+    ///
+    /// [`Self::control`] calls it first. It rebuilds the controller's model
+    /// and takes several control steps' time, so a flight controller may run
+    /// it in a lower-priority task instead, before the control tick it
+    /// precedes (the firmware example times it apart this way).
+    pub fn adapt(&mut self, now: S) -> bool {
         let (Some(adaptation), Some(ekf)) = (&self.config.adaptation, &self.ekf) else {
-            return;
+            return false;
         };
         if now + S::lit(SIMULTANEOUS) < self.next_adaptation {
-            return;
+            return false;
         }
         self.next_adaptation = now + adaptation.period();
         let adopted = adaptation.adopted(&self.base, ekf);
@@ -267,6 +276,7 @@ impl<S: Real> Onboard<S> {
             self.rejected_adaptations += 1;
         }
         self.adopted = Some(adopted);
+        true
     }
 
     /// The parameters the last control tick offered the controller's model,

@@ -111,8 +111,11 @@ fn the_f32_loop_on_the_f32_recording_ends_within_half_a_sigma_of_the_flight() {
     let mut onboard = sim.onboard_in::<f32>(recording.setup()).unwrap();
     let mut worst_command = 0.0_f64;
     let mut samples = recorded.flight.samples.iter();
-    for event in recording.events() {
-        if let Some(command) = onboard.feed(&event.unwrap(), &reference).unwrap() {
+    for (event, original) in recording.events().zip(&recorded.events) {
+        let event = event.unwrap();
+        // The f32 recording holds the flight's inputs rounded to f32.
+        assert_eq!(event, original.cast::<f32>());
+        if let Some(command) = onboard.feed(&event, &reference).unwrap() {
             let flown = samples.next().unwrap().command.u_in;
             for (a, b) in command.u_in.iter().zip(flown.iter()) {
                 worst_command = worst_command.max((f64::from(*a) - b).abs());

@@ -39,7 +39,7 @@
 extern crate alloc;
 
 use core::arch::asm;
-use core::fmt::{self, Write};
+use core::fmt::Write;
 
 use cortex_m::peripheral::SYST;
 use cortex_m::peripheral::syst::SystClkSource;
@@ -73,15 +73,15 @@ const PAINTED: usize = 64 * 1024;
 /// The paint.
 const PAINT: u32 = 0xC0FF_EE00;
 
-/// Paints the `PAINTED` bytes below `below` (an address inside the caller's
-/// frame, minus a margin for this call's own frame).
+/// Paints the stack from `lowest` up to `below` (an address inside the
+/// caller's frame, minus a margin for this call's own frame), word-aligned.
 ///
 /// # Safety
-/// `below - PAINTED .. below` must be unused stack: below every live frame.
+/// `lowest .. below` must be unused stack: below every live frame.
 #[inline(never)]
-unsafe fn paint(below: usize) {
-    let start = (below - PAINTED) as *mut u32;
-    for k in 0..PAINTED / 4 {
+unsafe fn paint(lowest: usize, below: usize) {
+    let start = lowest as *mut u32;
+    for k in 0..(below - lowest) / 4 {
         // SAFETY: inside the unused stack the caller names.
         unsafe { start.add(k).write_volatile(PAINT) };
     }
@@ -95,6 +95,17 @@ fn lowest_used(below: usize) -> usize {
         // SAFETY: reading the painted region, all of which is RAM.
         .find(|&k| unsafe { start.add(k).read_volatile() } != PAINT)
         .map_or(below, |k| below - PAINTED + 4 * k)
+}
+
+/// The peak stack of each kind of tick, bytes.
+#[derive(Default)]
+struct Stack {
+    /// An IMU sample: the EKF update.
+    sense: usize,
+    /// A control tick without adaptation: reference and controller step.
+    control: usize,
+    /// A control tick that adapted first.
+    adapting: usize,
 }
 
 /// A 64-bit count of SysTick's down-counting 24-bit counter. Read at least
@@ -163,33 +174,46 @@ fn main() -> ! {
         Err(e) => fail_with(&mut out, "the set-up", &e),
     };
     let mut timing = firmware_loop::Timing::default();
-    // Every tick runs below this frame: paint under it, 256 bytes down for
-    // the calls that do the painting.
+    // Every tick runs below this frame: paint under it before each tick, 256
+    // bytes down for the calls that do the painting, and find how deep the
+    // tick went.
     let frame = cortex_m::register::msp::read() as usize - 256;
+    let mut stack = Stack::default();
     // SAFETY: nothing lives below the current frame's stack pointer.
-    unsafe { paint(frame) };
+    unsafe { paint(frame - PAINTED, frame) };
     for event in recording.events() {
-        let stepped = event
-            .map_err(firmware_loop::LoopError::Onboard)
-            .and_then(|event| {
-                quadcart_tick(
-                    &mut onboard,
-                    &reference,
-                    &event,
-                    &mut clock,
-                    &mut timing,
-                    &mut out,
-                )
-            });
+        let event = match event {
+            Ok(event) => event,
+            Err(e) => fail_with(&mut out, "the recording", &e.into()),
+        };
+        let adaptations = timing.adaptations;
+        let stepped = quadcart_tick(
+            &mut onboard,
+            &reference,
+            &event,
+            &mut clock,
+            &mut timing,
+            &mut out,
+        );
+        let lowest = lowest_used(frame);
+        // Only what the tick overwrote needs the paint again.
+        // SAFETY: nothing lives below the current frame's stack pointer.
+        unsafe { paint(lowest, frame) };
+        let used = frame - lowest;
         if let Err(e) = stepped {
             fail_with(&mut out, "the loop", &e);
         }
+        let peak = match event {
+            Event::Imu { .. } => &mut stack.sense,
+            Event::Control { .. } if timing.adaptations > adaptations => &mut stack.adapting,
+            Event::Control { .. } => &mut stack.control,
+        };
+        *peak = (*peak).max(used);
     }
-    let stack = frame - lowest_used(frame);
     if let Err(e) = firmware_loop::finish(&onboard, &mut out) {
         fail_with(&mut out, "the estimates", &e);
     }
-    report(&mut out, &timing, calibration, known, stack);
+    report(&mut out, &timing, calibration, known, &stack);
     let _ = writeln!(out, "firmware done");
     debug::exit(debug::EXIT_SUCCESS);
     fail("exit returned")
@@ -212,19 +236,29 @@ fn quadcart_tick(
 }
 
 /// Prints the instructions per call of each part and per tick, and the peak
-/// stack of a tick.
+/// stack of each kind of tick.
 fn report(
     out: &mut impl Write,
     timing: &firmware_loop::Timing,
     calibration: u64,
     known: u64,
-    stack: usize,
+    stack: &Stack,
 ) {
     let _ = writeln!(
         out,
         "timing calibration {known} instructions = {calibration} SysTick counts"
     );
-    let _ = writeln!(out, "stack tick_peak {stack} bytes");
+    for (part, bytes) in [
+        ("ekf_update", stack.sense),
+        ("control_tick", stack.control),
+        ("adapting_control_tick", stack.adapting),
+        (
+            "tick_peak",
+            stack.sense.max(stack.control).max(stack.adapting),
+        ),
+    ] {
+        let _ = writeln!(out, "stack {part} {bytes} bytes");
+    }
     if calibration == 0 || timing.imu_events == 0 || timing.control_events == 0 {
         let _ = writeln!(out, "timing: SysTick did not run, or no events");
         return;
@@ -234,14 +268,27 @@ fn report(
         (counts * known + calibration * calls / 2) / (calibration * calls)
     };
     let (imu, control) = (timing.imu_events, timing.control_events);
+    let (sense, reference, step) = (
+        per(timing.sense, imu),
+        per(timing.reference, control),
+        per(timing.control, control),
+    );
+    // The adaptation per call (10 Hz), and spread over every control tick.
+    let (adaptation, spread) = match timing.adaptations {
+        0 => (0, 0),
+        n => (per(timing.adaptation, n), per(timing.adaptation, control)),
+    };
     let lines = [
-        ("ekf_update", per(timing.sense, imu)),
-        ("reference_evaluation", per(timing.reference, control)),
-        ("controller_step", per(timing.control, control)),
+        ("ekf_update", sense),
+        ("reference_evaluation", reference),
+        ("controller_step", step),
+        ("adaptation", adaptation),
+        ("onboard_tick", sense + reference + step),
         (
-            "onboard_tick",
-            per(timing.sense, imu) + per(timing.reference + timing.control, control),
+            "onboard_tick_with_adaptation_spread",
+            sense + reference + step + spread,
         ),
+        ("adapting_tick", sense + reference + step + adaptation),
     ];
     for (part, instructions) in lines {
         let _ = writeln!(out, "timing {part} {instructions} instructions");
@@ -249,8 +296,12 @@ fn report(
 }
 
 /// Reports what failed, and `error`, then exits with failure.
-fn fail_with(out: &mut impl Write, what: &str, error: &dyn fmt::Debug) -> ! {
-    let _ = writeln!(out, "error: {what} failed: {error:?}");
+fn fail_with(out: &mut impl Write, what: &str, error: &firmware_loop::LoopError) -> ! {
+    let (source, detail) = error.summary();
+    let _ = writeln!(
+        out,
+        "error: {what} failed in {source} ({detail}); examples/host.rs on the same recording prints the whole error"
+    );
     fail("the loop failed")
 }
 

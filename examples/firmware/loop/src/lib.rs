@@ -68,6 +68,25 @@ pub enum LoopError {
     Output,
 }
 
+impl LoopError {
+    /// Which crate refused, and for the loop's own errors what was wrong,
+    /// without formatting a float: a firmware image then links no float
+    /// formatting code (about 15 kB). The host twin, given the same
+    /// recording, prints the whole error.
+    #[must_use]
+    pub fn summary(&self) -> (&'static str, &'static str) {
+        match self {
+            Self::Core(_) => ("quadcart-core", "the model"),
+            Self::Control(_) => ("quadcart-control", "the controller"),
+            Self::Estimator(_) => ("quadcart-estimator", "the estimator"),
+            Self::Onboard(OnboardError::Recording { reason }) => ("the recording", reason),
+            Self::Onboard(OnboardError::Setting { field, .. }) => ("a setting", field),
+            Self::Onboard(_) => ("quadcart-onboard", "the loop"),
+            Self::Output => ("the output", "a write failed"),
+        }
+    }
+}
+
 impl From<CoreError> for LoopError {
     fn from(e: CoreError) -> Self {
         Self::Core(e)
@@ -104,8 +123,13 @@ pub struct Timing {
     pub sense: u64,
     /// Evaluating the uploaded reference.
     pub reference: u64,
-    /// [`Onboard::control`]: adaptation when due, the controller step.
+    /// [`Onboard::control`]: the controller step (and the check that no
+    /// adaptation is due).
     pub control: u64,
+    /// Control ticks that adapted first.
+    pub adaptations: u64,
+    /// [`Onboard::adapt`] when it adapted.
+    pub adaptation: u64,
 }
 
 /// The onboard loop as the recording's setup and the compiled-in defaults
@@ -173,9 +197,10 @@ pub fn replay<S: Scalar, T: Scalar>(
 }
 
 /// Feeds one event to `onboard`: an IMU sample to [`Onboard::sense`], a
-/// control tick to [`Onboard::control`] against `reference`'s setpoint, whose
-/// command goes to `out` as a `command` line, then [`Onboard::hold`] of the
-/// command the recorded motors got (as [`Onboard::feed`]). The clock counts go to `timing`.
+/// control tick to [`Onboard::adapt`] (timed apart) and [`Onboard::control`]
+/// against `reference`'s setpoint, whose command goes to `out` as a `command`
+/// line, then [`Onboard::hold`] of the command the recorded motors got (as
+/// [`Onboard::feed`]). The clock counts go to `timing`.
 ///
 /// # Errors
 /// The loop's error, [`LoopError::Output`] if `out` fails.
@@ -208,11 +233,19 @@ pub fn step<S: Scalar>(
             let setpoint =
                 quadcart_onboard::setpoint(reference, time).map_err(OnboardError::Reference)?;
             let t1 = clock();
-            let command = onboard.control(time, &observation, &setpoint, &cart)?;
+            let adapted = onboard.adapt(time);
             let t2 = clock();
+            let command = onboard.control(time, &observation, &setpoint, &cart)?;
+            let t3 = clock();
             onboard.hold(&Vector4::from(applied))?;
             timing.reference += t1 - t0;
-            timing.control += t2 - t1;
+            timing.control += t3 - t2;
+            if adapted {
+                timing.adaptation += t2 - t1;
+                timing.adaptations += 1;
+            } else {
+                timing.control += t2 - t1;
+            }
             write_command(out, timing.control_events, &command.u_in)
                 .map_err(|_| LoopError::Output)?;
             timing.control_events += 1;
