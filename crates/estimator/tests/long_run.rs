@@ -50,16 +50,7 @@ fn a_million_steps_keep_the_covariance_symmetric_positive_definite() {
         eig.max()
     );
     assert!(eig.min() > 0.0);
-    let counts = ekf.counts();
-    println!("{counts:?}");
-    assert_eq!(counts.divergences, 0);
-    assert!(counts.downweighted < 1000, "{counts:?}");
-    for (name, e) in ekf.estimate().iter() {
-        let target = truth.get(name).unwrap();
-        let (tol, _) = tolerance(name);
-        println!("  {name}: {} ± {:.2e} (truth {target})", e.value, e.std);
-        assert!(error(name, e.value, target) <= tol, "{name}");
-    }
+    assert_final(&ekf, &truth);
 }
 
 /// What one look at an `f32` covariance found.
@@ -138,6 +129,12 @@ fn a_million_f32_steps_keep_the_covariance_symmetric_positive_definite() {
         }
     }
     println!("f32, over 10⁶ steps (every 10 000): {worst:?}");
+    assert_final(&ekf, &truth);
+}
+
+/// A long run's end: no divergence, few down-weighted samples, every
+/// estimate within its tolerance of the truth.
+fn assert_final<S: Real>(ekf: &ParameterEkf<S>, truth: &Parameters) {
     let counts = ekf.counts();
     println!("{counts:?}");
     assert_eq!(counts.divergences, 0);
@@ -145,7 +142,11 @@ fn a_million_f32_steps_keep_the_covariance_symmetric_positive_definite() {
     for (name, e) in ekf.estimate().iter() {
         let target = truth.get(name).unwrap();
         let (tol, _) = tolerance(name);
-        println!("  {name}: {} ± {:.2e} (truth {target})", e.value, e.std);
-        assert!(error(name, f64::from(e.value), target) <= tol, "{name}");
+        println!(
+            "  {name}: {:?} ± {:.2e} (truth {target})",
+            e.value,
+            e.std.to_f64()
+        );
+        assert!(error(name, e.value.to_f64(), target) <= tol, "{name}");
     }
 }

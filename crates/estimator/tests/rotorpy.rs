@@ -335,3 +335,51 @@ fn a_violent_start_ends_within_one_sigma_of_the_flight_without_its_first_second(
     .unwrap();
     within_one_sigma("quadcart", &full, &trimmed);
 }
+
+/// The filter step by step in the scalar `S` over `r`, from its stored
+/// guesses, every command held over the interval after it was issued.
+fn run_in<S: quadcart_core::Real>(r: &Reference) -> quadcart_estimator::ParameterEkf<S> {
+    use nalgebra::{Vector3, Vector4};
+    let three = |a: &[f64; 3]| Vector3::from(a.map(S::lit));
+    let four = |a: &[f64; 4]| Vector4::from(a.map(S::lit));
+    let vehicle = r.guess.cast::<S>();
+    let mut ekf = quadcart_estimator::ParameterEkf::new(&vehicle, at_centre_of_mass()).unwrap();
+    ekf.start(
+        &three(&r.gyro[0]),
+        S::lit(r.accel_z[0]),
+        &four(&r.u_in[0]),
+        None,
+    )
+    .unwrap();
+    for k in 1..r.t.len() {
+        let dt = S::lit(r.t[k] - r.t[k - 1]);
+        let (gyro, accel_z) = (three(&r.gyro[k]), S::lit(r.accel_z[k]));
+        ekf.update(&gyro, accel_z, &four(&r.u_in[k - 1]), dt, None)
+            .unwrap();
+    }
+    ekf
+}
+
+/// Issue 17, item 3, on data the filter was not built from: in `f32` each
+/// flight of the independent simulator ends within 0.5σ of `f64` for every
+/// parameter, and the covariance passes the full check (Cholesky).
+#[test]
+fn in_f32_each_flight_ends_within_half_a_sigma_of_f64() {
+    for r in flights() {
+        let (double, single) = (run_in::<f64>(&r), run_in::<f32>(&r));
+        single.check_covariance().unwrap();
+        let ((d, d_std), (s, _)) = (double.estimate_arrays(), single.estimate_arrays());
+        let mut worst = (0.0_f64, "");
+        for (k, name) in PARAMETER_NAMES.iter().enumerate() {
+            let sigmas = (s[k] - d[k]).abs() / d_std[k];
+            assert!(sigmas < 0.5, "{}: {name} {sigmas} σ from f64", r.name);
+            if sigmas > worst.0 {
+                worst = (sigmas, name);
+            }
+        }
+        println!(
+            "{}: f32 within {:.3} σ of f64 ({})",
+            r.name, worst.0, worst.1
+        );
+    }
+}

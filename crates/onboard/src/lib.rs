@@ -32,4 +32,4 @@ pub mod tick;
 pub use adaptation::Adaptation;
 pub use error::OnboardError;
 pub use excitation::Excitation;
-pub use tick::{Onboard, OnboardConfig, setpoint};
+pub use tick::{Onboard, OnboardConfig, SIMULTANEOUS, setpoint};

@@ -28,8 +28,9 @@ use crate::excitation::Excitation;
 use crate::recording::{Event, navigation};
 
 /// Two events closer than this (s) are simultaneous (in `f32`, whose times
-/// are coarser, only equal times are).
-const SIMULTANEOUS: f64 = 1e-12;
+/// are coarser, only equal times are); the simulator schedules its events
+/// with the same figure.
+pub const SIMULTANEOUS: f64 = 1e-12;
 
 /// The setpoint of `reference` at `t` (s): the trajectory, then hovering at
 /// its end (position and yaw of the end, every derivative zero). Before the

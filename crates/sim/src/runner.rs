@@ -32,7 +32,7 @@ use quadcart_core::sensors::{Imu, ImuConfig, ImuSample};
 use quadcart_core::vehicle::Vehicle;
 use quadcart_estimator::{EkfConfig, PARAMETER_COUNT, ParameterEkf, Parameters};
 use quadcart_onboard::recording::Setup;
-use quadcart_onboard::{Onboard, OnboardError};
+use quadcart_onboard::{Onboard, OnboardError, SIMULTANEOUS};
 use quadcart_planner::Trajectory;
 use quadcart_planner::feasibility::{FeasibilityLimits, FeasibilityReport};
 use rand_chacha::ChaCha8Rng;
@@ -43,9 +43,6 @@ use crate::flight::{Flight, Sample};
 use crate::observer::{NoObserver, Observer};
 use crate::scenario::{ControlMode, Scenario};
 use crate::summary::{ParameterSummary, Summary};
-
-/// Events closer than this are simultaneous, s.
-const SIMULTANEOUS: f64 = 1e-12;
 
 /// The longest flight a [`Simulation`] runs, s (one hour: about 800 000
 /// control steps at 222 Hz, whose samples the flight keeps, about 0.6 GB).
