@@ -207,8 +207,10 @@ def test_ctrl_c_stops_a_long_plan_promptly() -> None:
             quadcart.plan(waypoints, max_speed=2.0, max_acceleration=2.0, corridor=0.2, corridor_samples=1000)
     finally:
         timer.cancel()
-    # Clarabel's setup (about 1 s here) cannot be interrupted; its iterations can.
-    assert time.perf_counter() - started < 3.0
+    # Clarabel's setup (1 to 3 s, with the machine's load) cannot be
+    # interrupted; its iterations can. An interrupt honoured only at the end
+    # would take the whole plan's 7 s.
+    assert time.perf_counter() - started < 5.0
 
 
 def test_the_size_of_one_plan_is_bounded() -> None:
