@@ -27,6 +27,7 @@
 //! the recorded vehicle flew, as the recorded IMU answers, whatever the
 //! replay's own commands (in `f32`, or with another controller) are.
 
+use nalgebra::{Vector3, Vector4};
 use quadcart_control::Observation;
 use quadcart_core::cart::CartKinematics;
 use quadcart_core::reference::Reference;
@@ -334,37 +335,55 @@ impl<S: Real> Event<S> {
         }
     }
 
-    /// A control tick's navigation solution (`None` for an IMU sample).
+    /// What the loop takes from the event: an IMU sample's body rates and
+    /// specific force, or a control tick's navigation solution and the
+    /// command the motors got.
     #[must_use]
-    pub fn observation(&self) -> Option<Observation<S>> {
+    pub fn input(&self) -> Input<S> {
         match *self {
+            Self::Imu { gyro, accel_z, .. } => Input::Imu {
+                gyro: gyro.into(),
+                accel_z,
+            },
             Self::Control {
                 position,
                 velocity,
                 attitude,
                 omega,
+                applied,
                 ..
-            } => Some(navigation(position, velocity, attitude, omega)),
-            Self::Imu { .. } => None,
+            } => Input::Control {
+                observation: Observation {
+                    position: position.into(),
+                    velocity: velocity.into(),
+                    attitude: Quaternion::from_vector(&attitude.into()),
+                    omega: omega.into(),
+                },
+                applied: applied.into(),
+            },
         }
     }
 }
 
-/// The navigation solution of a control event's fields (position m,
-/// velocity m/s, attitude `[w, x, y, z]`, body rates rad/s).
-#[must_use]
-pub fn navigation<S: Real>(
-    position: [S; 3],
-    velocity: [S; 3],
-    attitude: [S; 4],
-    omega: [S; 3],
-) -> Observation<S> {
-    Observation {
-        position: position.into(),
-        velocity: velocity.into(),
-        attitude: Quaternion::from_vector(&attitude.into()),
-        omega: omega.into(),
-    }
+/// An [`Event`] as the loop takes it ([`Event::input`]); the time and the
+/// cart are [`Event::time`] and [`Event::cart`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Input<S: Real> {
+    /// For [`crate::Onboard::sense`].
+    Imu {
+        /// Body rates, rad/s.
+        gyro: Vector3<S>,
+        /// Specific force along body z, m/s².
+        accel_z: S,
+    },
+    /// For [`crate::Onboard::control`], then [`crate::Onboard::hold`].
+    Control {
+        /// The navigation solution (position m, velocity m/s, attitude,
+        /// body rates rad/s).
+        observation: Observation<S>,
+        /// The command the motors got, normalised rotor speeds.
+        applied: Vector4<S>,
+    },
 }
 
 impl<S: Wire> Event<S> {

@@ -25,7 +25,7 @@ use quadcart_estimator::{ParameterEkf, UpdateReport};
 use crate::adaptation::Adaptation;
 use crate::error::{OnboardError, positive};
 use crate::excitation::Excitation;
-use crate::recording::{Event, navigation};
+use crate::recording::{Event, Input};
 
 /// Two events closer than this (s) are simultaneous (in `f32`, whose times
 /// are coarser, only equal times are); the simulator schedules its events
@@ -213,22 +213,17 @@ impl<S: Real> Onboard<S> {
         reference: &Reference<N, S, C>,
     ) -> Result<Option<Command<S>>, OnboardError> {
         let (time, cart) = (event.time(), event.cart());
-        match *event {
-            Event::Imu { gyro, accel_z, .. } => {
-                self.sense(time, &Vector3::from(gyro), accel_z, &cart)?;
+        match event.input() {
+            Input::Imu { gyro, accel_z } => {
+                self.sense(time, &gyro, accel_z, &cart)?;
                 Ok(None)
             }
-            Event::Control {
-                position,
-                velocity,
-                attitude,
-                omega,
+            Input::Control {
+                observation,
                 applied,
-                ..
             } => {
-                let observation = navigation(position, velocity, attitude, omega);
                 let command = self.control_along(time, &observation, reference, &cart)?;
-                self.hold(&Vector4::from(applied))?;
+                self.hold(&applied)?;
                 Ok(Some(command))
             }
         }

@@ -23,7 +23,7 @@ use quadcart_control::{ControlError, Controller, ControllerConfig};
 use quadcart_core::reference::Reference;
 use quadcart_core::{CoreError, Parameters, Vehicle};
 use quadcart_estimator::{EkfConfig, EstimatorError, ParameterEkf};
-use quadcart_onboard::recording::{Event, Recording, Setup, Wire, navigation};
+use quadcart_onboard::recording::{Event, Input, Recording, Setup, Wire};
 use quadcart_onboard::{Onboard, OnboardError};
 
 /// Segments the uploaded reference may have.
@@ -213,22 +213,17 @@ pub fn step<S: Scalar>(
     out: &mut impl fmt::Write,
 ) -> Result<(), LoopError> {
     let (time, cart) = (event.time(), event.cart());
-    match *event {
-        Event::Imu { gyro, accel_z, .. } => {
+    match event.input() {
+        Input::Imu { gyro, accel_z } => {
             let t0 = clock();
-            onboard.sense(time, &Vector3::from(gyro), accel_z, &cart)?;
+            onboard.sense(time, &gyro, accel_z, &cart)?;
             timing.sense += clock() - t0;
             timing.imu_events += 1;
         }
-        Event::Control {
-            position,
-            velocity,
-            attitude,
-            omega,
+        Input::Control {
+            observation,
             applied,
-            ..
         } => {
-            let observation = navigation(position, velocity, attitude, omega);
             let t0 = clock();
             let setpoint =
                 quadcart_onboard::setpoint(reference, time).map_err(OnboardError::Reference)?;
@@ -237,7 +232,7 @@ pub fn step<S: Scalar>(
             let t2 = clock();
             let command = onboard.control(time, &observation, &setpoint, &cart)?;
             let t3 = clock();
-            onboard.hold(&Vector4::from(applied))?;
+            onboard.hold(&applied)?;
             timing.reference += t1 - t0;
             timing.control += t3 - t2;
             if adapted {
