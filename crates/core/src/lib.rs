@@ -70,6 +70,7 @@ pub mod quaternion;
 pub mod real;
 pub mod reference;
 pub mod sensors;
+pub mod singular;
 pub mod vehicle;
 
 pub use error::CoreError;

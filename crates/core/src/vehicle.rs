@@ -14,10 +14,11 @@
 //! With `std`, vehicles load from TOML (see `docs/vehicle.md`) through
 //! [`VehicleConfig`], the serde mirror of the schema.
 
-use nalgebra::{Matrix3, Matrix3x4, Matrix4, SymmetricEigen, Vector3, Vector4};
+use nalgebra::{Cholesky, Matrix3, Matrix3x4, Matrix4, Vector3, Vector4};
 
 use crate::cart::{Cart, MassProperties, inertia_shift};
 use crate::error::{CoreError, Field};
+use crate::singular::singular_values;
 use crate::{ROTOR_COUNT, Real};
 
 #[cfg(feature = "std")]
@@ -325,8 +326,8 @@ impl<S: Real> Vehicle<S> {
         let ratio = min_inertia_ratio::<S>();
         for k in 0..8 {
             let angle = S::lit(f64::from(k)) * S::frac_pi_4();
-            let moments = SymmetricEigen::new(self.mass_properties(angle).inertia).eigenvalues;
-            if moments.min().is_nan() || moments.min() <= ratio * moments.max() {
+            let moments = principal_moments(&self.mass_properties(angle).inertia);
+            if moments.is_none_or(|m| m.min() <= ratio * m.max()) {
                 return Err(CoreError::IllConditioned {
                     field: blame_lengths(&self.body, cart),
                     quantity: "the smallest principal moment of the combined inertia",
@@ -431,9 +432,9 @@ impl<S: Real> Vehicle<S> {
                 &Vector4::new(r.axis.dot(&direction), torque.x, torque.y, torque.z),
             );
         }
-        let sv = b.singular_values();
+        let sv = singular_values(&b);
         let (lo, hi) = (sv.min(), sv.max());
-        if sv.iter().any(|x| x.is_nan()) || hi <= S::zero() || lo / hi <= S::lit(1e-6) {
+        if sv.as_slice().iter().any(|x| x.is_nan()) || hi <= S::zero() || lo / hi <= S::lit(1e-6) {
             return Err(CoreError::RotorsNotControllable);
         }
         Ok(())
@@ -604,7 +605,7 @@ pub(crate) fn positive<S: Real>(x: S, field: Field) -> Result<(), CoreError> {
 }
 
 pub(crate) fn finite_vector<S: Real>(v: &Vector3<S>, field: Field) -> Result<(), CoreError> {
-    if v.iter().all(|x| x.is_finite()) {
+    if v.as_slice().iter().all(|x| x.is_finite()) {
         Ok(())
     } else {
         Err(CoreError::NonFinite { field })
@@ -614,7 +615,7 @@ pub(crate) fn finite_vector<S: Real>(v: &Vector3<S>, field: Field) -> Result<(),
 /// Checks that `m` is a physical inertia: finite, symmetric, positive definite,
 /// and its principal moments obey the triangle inequality `I1 + I2 ≥ I3`.
 pub(crate) fn validate_inertia<S: Real>(m: &Matrix3<S>, field: Field) -> Result<(), CoreError> {
-    if !m.iter().all(|x| x.is_finite()) {
+    if !m.as_slice().iter().all(|x| x.is_finite()) {
         return Err(CoreError::NonFinite { field });
     }
     // Above this type's rounding: an f32 estimate of a flat frame, whose
@@ -624,13 +625,28 @@ pub(crate) fn validate_inertia<S: Real>(m: &Matrix3<S>, field: Field) -> Result<
     if (m - m.transpose()).abs().max() > tolerance * scale {
         return Err(CoreError::InertiaNotSymmetric { field });
     }
-    let eig = SymmetricEigen::new(*m).eigenvalues;
-    let (lo, sum) = (eig.min(), eig.sum());
-    let hi = eig.max();
-    if lo.is_nan() || lo <= S::zero() || hi > sum - hi + tolerance * scale {
+    let Some(moments) = principal_moments(m) else {
+        return Err(CoreError::InertiaNotPositiveDefinite { field });
+    };
+    let (lo, sum) = (moments.min(), moments.sum());
+    let hi = moments.max();
+    if lo <= S::zero() || hi > sum - hi + tolerance * scale {
         return Err(CoreError::InertiaNotPositiveDefinite { field });
     }
     Ok(())
+}
+
+/// The principal moments (eigenvalues) of the symmetric inertia `m`, or
+/// `None` if it is not positive definite (or not finite): for a positive
+/// definite matrix they are its singular values.
+fn principal_moments<S: Real>(m: &Matrix3<S>) -> Option<Vector3<S>> {
+    Cholesky::new(*m)?;
+    let moments = singular_values(m);
+    moments
+        .as_slice()
+        .iter()
+        .all(|x| !x.is_nan())
+        .then_some(moments)
 }
 
 fn validate_rotor<S: Real>(r: &Rotor<S>, i: usize) -> Result<(), CoreError> {
