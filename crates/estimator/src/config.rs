@@ -485,13 +485,18 @@ fn positive(value: f64, argument: &'static str) -> Result<(), EstimatorError> {
     Ok(())
 }
 
-/// A noise density: finite, not negative, at most [`MAX_STD`].
+/// A noise density: finite, not negative, at most [`MAX_STD`]. This and
+/// [`std_dev`] are never inlined: [`EkfConfig::validate`] checks sixteen
+/// settings with them, and a copy of each check per setting took 2 kB of a
+/// flight controller's flash.
+#[inline(never)]
 fn density(value: f64, argument: &'static str) -> Result<(), EstimatorError> {
     non_negative(value, argument)?;
     at_most(value, argument)
 }
 
 /// A standard deviation: finite, positive, at most [`MAX_STD`].
+#[inline(never)]
 fn std_dev(value: f64, argument: &'static str) -> Result<(), EstimatorError> {
     positive(value, argument)?;
     at_most(value, argument)

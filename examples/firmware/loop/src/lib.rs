@@ -135,8 +135,12 @@ pub struct Timing {
 /// The onboard loop as the recording's setup and the compiled-in defaults
 /// make it.
 ///
+/// Never inlined: the set-up runs once, and inlined into the firmware's
+/// `main` it took 3 kB more flash.
+///
 /// # Errors
 /// The first error of the set-up.
+#[inline(never)]
 pub fn onboard<S: Scalar>(setup: &Setup<S>) -> Result<Onboard<S>, LoopError> {
     let vehicle = Vehicle::prometheus().cast::<S>();
     let controller = Controller::new(&vehicle, ControllerConfig::default())?;
