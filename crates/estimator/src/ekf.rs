@@ -606,8 +606,10 @@ impl<S: Real> ParameterEkf<S> {
         (values, stds)
     }
 
-    /// Checks the whole covariance: finite, symmetric, positive definite
-    /// (Cholesky).
+    /// Checks the state and the whole covariance: a finite state, a finite
+    /// upper triangle with positive variances and correlations within ±1
+    /// (the cheap check), and positive definiteness (Cholesky). Symmetry is not checked: the filter mirrors every update,
+    /// so its covariance is symmetric bit for bit by construction.
     ///
     /// # Errors
     /// [`EstimatorError::Diverged`] with what failed.
