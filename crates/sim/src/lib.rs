@@ -24,6 +24,7 @@
 //! - [`recorder`]: the observer that writes a run to an MCAP log
 //!   (`quadcart-log`) that opens in Foxglove.
 //! - [`replay`]: the estimator run again over a log.
+//! - [`sweep`]: Monte-Carlo campaigns, one scenario flown with perturbed fields.
 //! - [`locate`]: the line of a field in a TOML file, for errors.
 //! - [`error`]: the error type, [`SimError`].
 //!
@@ -50,6 +51,7 @@ pub mod replay;
 pub mod runner;
 pub mod scenario;
 pub mod summary;
+pub mod sweep;
 
 pub use error::SimError;
 pub use flight::{Flight, Sample};
@@ -57,6 +59,7 @@ pub use observer::{NoObserver, Observer};
 pub use runner::{MAX_DURATION, Simulation, simulate};
 pub use scenario::Scenario;
 pub use summary::{ParameterSummary, Summary};
+pub use sweep::{Campaign, SweepSpec};
 
 /// The README's Rust examples, compiled and run as doctests so that they stay
 /// true (its Python examples run in `tests/test_readme.py`).

@@ -72,6 +72,10 @@ pub struct Scenario {
     /// What the MCAP log records (used by the `quadcart` command).
     #[serde(default)]
     pub logging: LoggingSpec,
+    /// A Monte-Carlo campaign on this scenario (`quadcart sweep`,
+    /// `quadcart.sweep`; `docs/sweeps.md`); a single flight ignores it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sweep: Option<crate::sweep::SweepSpec>,
 }
 
 fn default_name() -> String {
@@ -822,6 +826,7 @@ impl Scenario {
             rates: Rates::default(),
             physics: PhysicsSpec::default(),
             logging: LoggingSpec::default(),
+            sweep: None,
         }
     }
 

@@ -11,3 +11,4 @@ mod onboard;
 mod px4;
 mod robustness;
 mod scenario;
+mod sweep;
