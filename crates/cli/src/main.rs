@@ -1,15 +1,18 @@
 //! `quadcart`: simulate a mission from a scenario file (or the embedded
-//! default), write its MCAP log, plan only, inspect a log, or identify the
-//! vehicle from one. Exit codes: 0 success, 1 runtime failure, 2 usage or
-//! input error, 130 a run interrupted by SIGINT, SIGTERM or SIGHUP (its log
-//! finished up to there), each failure with a one-line message on stderr
-//! that names the file (or the argument) and the cause.
+//! default), write its MCAP log, plan only, inspect a log, identify the
+//! vehicle from one, or fly a Monte-Carlo campaign and write its table.
+//! Exit codes: 0 success, 1 runtime failure, 2 usage or input error, 130 a
+//! run or a campaign interrupted by SIGINT, SIGTERM or SIGHUP (its log, or
+//! its table, written up to there), each failure with a one-line message on
+//! stderr that names the file (or the argument) and the cause.
 
 use std::io::{IsTerminal, Write};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
+
+mod sweep;
 
 use clap::error::ErrorKind;
 use clap::{CommandFactory, Parser, Subcommand};
@@ -98,6 +101,32 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Fly a Monte-Carlo campaign (a scenario's `[sweep]` section) and write
+    /// its table as CSV.
+    ///
+    /// The `[sweep]` section says how many runs, their seed, and which
+    /// fields are drawn from which distributions. One CSV line per run (its
+    /// draws, metrics and estimates, or its error), then the percentiles of
+    /// each metric and the share of runs past each limit on stdout. Ctrl-C
+    /// finishes the runs in flight and writes those done (exit 130).
+    Sweep {
+        /// Scenario TOML file with a `[sweep]` section.
+        campaign: PathBuf,
+        /// Override the `[sweep]` section's number of runs.
+        #[arg(long, value_parser = sweep::runs_parser())]
+        runs: Option<usize>,
+        /// Threads flying the runs; 0 for one per core. The table is the same
+        /// for any number.
+        #[arg(long, default_value_t = 0, value_parser = sweep::workers_parser())]
+        workers: usize,
+        /// The CSV table to write.
+        #[arg(long, default_value = "sweep.csv")]
+        out: PathBuf,
+        /// Print the campaign and its description as JSON on stdout (and
+        /// nothing else).
+        #[arg(long)]
+        json: bool,
+    },
 }
 
 /// The command timing of `quadcart identify --commands`.
@@ -137,6 +166,15 @@ impl Failure {
     fn runtime(message: impl Into<String>) -> Self {
         Self {
             code: 1,
+            message: message.into(),
+        }
+    }
+
+    /// A run or a campaign cut short by a signal: exit 130, 128 + SIGINT,
+    /// the shell's convention, so that scripts see it was cut short.
+    fn interrupted(message: impl Into<String>) -> Self {
+        Self {
+            code: 130,
             message: message.into(),
         }
     }
@@ -213,6 +251,13 @@ fn main() -> ExitCode {
         Command::Scenario { out } => print_scenario(out.as_deref()),
         Command::Plan { scenario, out } => plan(&scenario, out.as_deref()),
         Command::Inspect { file } => inspect(&file),
+        Command::Sweep {
+            campaign,
+            runs,
+            workers,
+            out,
+            json,
+        } => sweep::sweep(&campaign, runs, workers, &out, json),
         Command::Identify {
             file,
             commands,
@@ -250,6 +295,48 @@ fn fail(failure: &Failure) -> ExitCode {
     ExitCode::from(failure.code)
 }
 
+/// A scenario file (or the embedded default) as read: its text, the name its
+/// errors give it, and the scenario.
+struct Source {
+    text: String,
+    origin: String,
+    scenario: Scenario,
+}
+
+impl Source {
+    /// The scenario of `path`, or the default; a file that cannot be read or
+    /// parsed is bad input.
+    fn read(path: Option<&Path>) -> Result<Self, Failure> {
+        let (text, origin) = match path {
+            Some(p) => (
+                std::fs::read_to_string(p)
+                    .map_err(|e| Failure::input(format!("{}: {e}", p.display())))?,
+                p.display().to_string(),
+            ),
+            None => (DEFAULT_SCENARIO.to_owned(), "<default scenario>".to_owned()),
+        };
+        let scenario =
+            Scenario::from_toml_str(&text, &origin).map_err(|e| Failure::scenario(e, &origin))?;
+        Ok(Self {
+            text,
+            origin,
+            scenario,
+        })
+    }
+
+    /// `e`, found checking this scenario, as bad input naming the file and
+    /// the line of the field where the file has it.
+    fn invalid(&self, e: &SimError) -> Failure {
+        let line = e
+            .field()
+            .and_then(|f| quadcart_sim::locate::line_of(&self.text, f));
+        match line {
+            Some(line) => Failure::input(format!("{}: {e} at line {line}", self.origin)),
+            None => Failure::input(format!("{}: {e}", self.origin)),
+        }
+    }
+}
+
 /// The scenario of `path` (or the default) resolved and planned; scenario
 /// errors carry the file and the line of the field.
 fn load(
@@ -257,32 +344,15 @@ fn load(
     seed: Option<u64>,
     duration: Option<f64>,
 ) -> Result<Simulation, Failure> {
-    let (text, origin) = match path {
-        Some(p) => (
-            std::fs::read_to_string(p)
-                .map_err(|e| Failure::input(format!("{}: {e}", p.display())))?,
-            p.display().to_string(),
-        ),
-        None => (DEFAULT_SCENARIO.to_owned(), "<default scenario>".to_owned()),
-    };
-    let mut scenario =
-        Scenario::from_toml_str(&text, &origin).map_err(|e| Failure::scenario(e, &origin))?;
+    let mut source = Source::read(path)?;
     if let Some(seed) = seed {
-        scenario.seed = seed;
+        source.scenario.seed = seed;
     }
     if let Some(d) = duration {
-        scenario.duration = Some(d);
+        source.scenario.duration = Some(d);
     }
-    let base = path.and_then(Path::parent);
-    Simulation::with_base_dir(&scenario, base).map_err(|e| {
-        let line = e
-            .field()
-            .and_then(|f| quadcart_sim::locate::line_of(&text, f));
-        match line {
-            Some(line) => Failure::input(format!("{origin}: {e} at line {line}")),
-            None => Failure::input(format!("{origin}: {e}")),
-        }
-    })
+    Simulation::with_base_dir(&source.scenario, path.and_then(Path::parent))
+        .map_err(|e| source.invalid(&e))
 }
 
 /// What the command watches a run with: the log, a progress bar when stderr
@@ -325,16 +395,20 @@ impl Observer for Watch {
     }
 }
 
-fn progress_bar() -> Option<ProgressBar> {
+/// The commands' bar style with `template` (indicatif's template keys).
+fn bar_style(template: &str) -> ProgressStyle {
+    ProgressStyle::with_template(template)
+        .map(|s| s.progress_chars("=> "))
+        .unwrap_or_else(|_| ProgressStyle::default_bar())
+}
+
+/// A progress bar on stderr in `style`, when stderr is a terminal (none in
+/// a pipe or a file, which it would only clutter).
+fn progress_bar(style: ProgressStyle) -> Option<ProgressBar> {
     if !std::io::stderr().is_terminal() {
         return None;
     }
     let bar = ProgressBar::new(0);
-    let style = ProgressStyle::with_template(
-        "{spinner} simulating [{bar:40}] {msg} {elapsed_precise} (eta {eta})",
-    )
-    .map(|s| s.progress_chars("=> "))
-    .unwrap_or_else(|_| ProgressStyle::default_bar());
     bar.set_style(style);
     Some(bar)
 }
@@ -389,7 +463,9 @@ fn simulate(
     let _ = ctrlc::set_handler(move || flag.store(true, Ordering::Relaxed));
     let mut watch = Watch {
         recorder,
-        progress: progress_bar(),
+        progress: progress_bar(bar_style(
+            "{spinner} simulating [{bar:40}] {msg} {elapsed_precise} (eta {eta})",
+        )),
         interrupted: Arc::clone(&interrupted),
     };
     let result = sim.run_observed(&mut watch);
@@ -416,15 +492,11 @@ fn simulate(
         print!("{}", summary_table(&sim, &summary, out, bytes));
     }
     if interrupted.load(Ordering::Relaxed) {
-        // 128 + SIGINT, the shell's convention, so scripts see the run was cut short.
-        return Err(Failure {
-            code: 130,
-            message: format!(
-                "interrupted at t = {:.2} s; {} is complete up to there",
-                summary.sim_s,
-                out.display()
-            ),
-        });
+        return Err(Failure::interrupted(format!(
+            "interrupted at t = {:.2} s; {} is complete up to there",
+            summary.sim_s,
+            out.display()
+        )));
     }
     Ok(())
 }

@@ -1,13 +1,15 @@
 //! The `quadcart` command: the default mission, its log, determinism, a
-//! killed run, Ctrl-C, bad scenario files, `identify` on a log, and the exit
-//! codes and one-line messages of every failure.
+//! killed run, Ctrl-C, bad scenario files, `identify` on a log, `sweep`
+//! campaigns, and the exit codes and one-line messages of every failure.
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic, missing_docs)]
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output, Stdio};
+use std::process::{Child, Command, Output, Stdio};
 use std::time::{Duration, Instant};
 
 use quadcart_log::{self as log, Topic};
+use quadcart_sim::scenario::DEFAULT_SCENARIO;
+use quadcart_sim::sweep::METRICS;
 use quadcart_test_support::reference;
 
 fn bin() -> Command {
@@ -170,17 +172,22 @@ fn a_killed_run_keeps_everything_up_to_its_last_flush() {
     assert!(next_second - last < 1.0 / 222.0 + 1e-6, "ends at {last}");
 }
 
+/// Sends `signal` (`-INT`, `-TERM`) to `child` as a shell's `kill` does.
+fn send(signal: &str, child: &Child) {
+    let status = Command::new("kill")
+        .args([signal, &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(status.success());
+}
+
 #[test]
 fn ctrl_c_and_sigterm_finish_the_log_and_exit_130() {
     for signal in ["-INT", "-TERM"] {
         let dir = scratch(&format!("signal{signal}"));
         let out = dir.join("int.mcap");
         let child = long_run(&out, 100_000);
-        let status = Command::new("kill")
-            .args([signal, &child.id().to_string()])
-            .status()
-            .unwrap();
-        assert!(status.success());
+        send(signal, &child);
         let output = child.wait_with_output().unwrap();
         assert_eq!(
             output.status.code(),
@@ -215,6 +222,7 @@ fn the_log_never_overwrites_the_scenario() {
         ("simulate", &scenario),
         ("simulate", &same),
         ("plan", &scenario),
+        ("sweep", &same),
     ] {
         let output = run(&[
             command,
@@ -478,6 +486,7 @@ fn an_out_that_cannot_be_created_exits_2_naming_it() {
     let dir = scratch("unwritable");
     let scenario = dir.join("s.toml");
     std::fs::write(&scenario, run(&["scenario"]).stdout).unwrap();
+    let sweep = campaign(&dir, 0.5, "[sweep]\nruns = 1\n");
     let missing = dir.join("no-such-dir").join("x.out");
     // A directory where the file should go (what a read-only directory
     // gives too, but not to root).
@@ -489,6 +498,7 @@ fn an_out_that_cannot_be_created_exits_2_naming_it() {
             vec!["simulate", "--duration", "1", "--out", out],
             vec!["scenario", "--out", out],
             vec!["plan", scenario.to_str().unwrap(), "--out", out],
+            vec!["sweep", sweep.to_str().unwrap(), "--out", out],
         ] {
             let output = run(&args);
             assert_eq!(output.status.code(), Some(2), "{args:?}");
@@ -507,23 +517,38 @@ fn an_out_that_cannot_be_created_exits_2_naming_it() {
     assert!(!missing.parent().unwrap().exists());
 }
 
-/// A log that stops being writable mid-run (the file-size limit of
-/// `ulimit -f`, with SIGXFSZ ignored so that a write fails with EFBIG).
+/// The command with `args` under a file-size limit of `blocks` (`ulimit -f`),
+/// with SIGXFSZ ignored so that a write past it fails with EFBIG.
+#[cfg(target_os = "linux")]
+fn run_with_file_limit(blocks: u32, args: &[&str]) -> Output {
+    Command::new("sh")
+        .arg("-c")
+        .arg(format!(
+            "trap '' XFSZ; ulimit -f {blocks}; exec \"$0\" \"$@\""
+        ))
+        .arg(env!("CARGO_BIN_EXE_quadcart"))
+        .args(args)
+        .stdin(Stdio::null())
+        .output()
+        .unwrap()
+}
+
+/// A log that stops being writable mid-run.
 #[cfg(target_os = "linux")]
 #[test]
 fn a_log_that_fails_mid_run_exits_1_naming_it() {
     let dir = scratch("efbig");
     let out = dir.join("x.mcap");
-    let script = format!(
-        "trap '' XFSZ; ulimit -f 100; exec '{}' simulate --duration 20 --out '{}'",
-        env!("CARGO_BIN_EXE_quadcart"),
-        out.display()
+    let output = run_with_file_limit(
+        100,
+        &[
+            "simulate",
+            "--duration",
+            "20",
+            "--out",
+            out.to_str().unwrap(),
+        ],
     );
-    let output = Command::new("sh")
-        .args(["-c", &script])
-        .stdin(Stdio::null())
-        .output()
-        .unwrap();
     assert_eq!(output.status.code(), Some(1), "{}", text(&output.stderr));
     let stderr = one_line_naming(&output, &format!("{}: ", out.display()));
     assert!(stderr.contains("File too large"), "{stderr}");
@@ -581,10 +606,11 @@ fn inspect_of_an_empty_or_cut_log_exits_2_naming_it() {
 
 #[test]
 fn usage_errors_are_one_line_and_exit_2() {
-    let cases: [(&[&str], &str); 5] = [
+    let cases: [(&[&str], &str); 6] = [
         (&["fly"], "'fly'"),
         (&["simulate", "--bogus"], "'--bogus'"),
         (&["identify"], "<FILE>"),
+        (&["sweep", "c.toml", "--runs", "0"], "'--runs <RUNS>'"),
         (&[], "a command is required"),
         (
             &["identify", "f.mcap", "--commands", "late"],
@@ -682,4 +708,308 @@ fn an_infeasible_plan_is_refused_unless_allowed() {
         "{warning}"
     );
     assert!(log::inspect(&out).unwrap().damage.is_none());
+}
+
+/// The default mission cut to `duration` s with `sweep` (its `[sweep]`
+/// section), written to `campaign.toml` in `dir`.
+fn campaign(dir: &Path, duration: f64, sweep: &str) -> PathBuf {
+    let path = dir.join("campaign.toml");
+    std::fs::write(
+        &path,
+        format!("duration = {duration}\n{DEFAULT_SCENARIO}\n{sweep}"),
+    )
+    .unwrap();
+    path
+}
+
+/// Twenty runs, the controller's mass and the cart's rate drawn.
+const CAMPAIGN: &str = r#"
+[sweep]
+runs = 20
+seed = 7
+[sweep.perturb]
+"controller.model_error.mass" = { uniform = [0.8, 1.2] }
+"cart.rate" = { choice = [0.0, 1.5, 3.0] }
+"#;
+
+/// `quadcart sweep campaign --out out` with `extra`.
+fn sweep(campaign: &Path, out: &Path, extra: &[&str]) -> Output {
+    let mut args = vec![
+        "sweep",
+        campaign.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ];
+    args.extend_from_slice(extra);
+    run(&args)
+}
+
+/// A sweep's CSV, its fields as text.
+struct Csv {
+    header: Vec<String>,
+    /// Each line's fields, the error text (the one field that may be
+    /// quoted) last, unquoted.
+    rows: Vec<Vec<String>>,
+}
+
+impl Csv {
+    fn read(path: &Path) -> Self {
+        let text = std::fs::read_to_string(path).unwrap();
+        let mut lines = text.lines();
+        let header: Vec<String> = lines
+            .next()
+            .unwrap()
+            .split(',')
+            .map(str::to_owned)
+            .collect();
+        let rows = lines
+            .map(|line| {
+                let mut fields: Vec<String> =
+                    line.splitn(header.len(), ',').map(str::to_owned).collect();
+                assert_eq!(fields.len(), header.len(), "{line}");
+                let error = fields.pop().unwrap();
+                fields.push(match error.strip_prefix('"') {
+                    Some(quoted) => quoted.strip_suffix('"').unwrap().replace("\"\"", "\""),
+                    None => error,
+                });
+                fields
+            })
+            .collect();
+        Self { header, rows }
+    }
+
+    fn column(&self, name: &str) -> Vec<&str> {
+        let k = self.header.iter().position(|c| c == name).unwrap();
+        self.rows.iter().map(|r| r[k].as_str()).collect()
+    }
+
+    fn numbers(&self, name: &str) -> Vec<f64> {
+        self.column(name)
+            .iter()
+            .map(|x| x.parse().unwrap())
+            .collect()
+    }
+}
+
+#[test]
+fn a_sweep_writes_a_line_per_run_the_same_on_any_number_of_workers() {
+    let dir = scratch("sweep");
+    let path = campaign(&dir, 0.5, CAMPAIGN);
+    let (one, two) = (dir.join("one.csv"), dir.join("two.csv"));
+    let output = sweep(&path, &one, &["--workers", "1"]);
+    assert!(output.status.success(), "{}", text(&output.stderr));
+    let stdout = text(&output.stdout);
+    assert!(
+        stdout.contains("20 runs, 0 failed")
+            && stdout.contains(&format!("table: {}", one.display())),
+        "{stdout}"
+    );
+    let table = Csv::read(&one);
+    assert_eq!(
+        table.header[..4],
+        ["index", "seed", "cart.rate", "controller.model_error.mass"]
+    );
+    assert_eq!(table.header[4..4 + METRICS.len()], METRICS);
+    assert_eq!(table.header.last().unwrap(), "error");
+    assert_eq!(table.rows.len(), 20);
+    let indices: Vec<String> = (0..20).map(|i| i.to_string()).collect();
+    assert_eq!(table.column("index"), indices);
+    assert!(table.column("error").iter().all(|e| e.is_empty()));
+    let mass = table.numbers("controller.model_error.mass");
+    assert!(mass.iter().all(|m| (0.8..1.2).contains(m)), "{mass:?}");
+    let rate = table.numbers("cart.rate");
+    assert!(rate.iter().all(|r| [0.0, 1.5, 3.0].contains(r)), "{rate:?}");
+    assert!(
+        table
+            .numbers("tracking_rmse_m")
+            .iter()
+            .all(|x| x.is_finite())
+    );
+
+    // Two workers, and JSON on stdout: the same table, byte for byte.
+    let output = sweep(&path, &two, &["--workers", "2", "--json"]);
+    assert!(output.status.success(), "{}", text(&output.stderr));
+    assert!(
+        std::fs::read(&one).unwrap() == std::fs::read(&two).unwrap(),
+        "1 and 2 workers differ"
+    );
+    let v: serde_json::Value = serde_json::from_slice(&output.stdout).unwrap();
+    assert_eq!((&v["runs"], &v["failed"]), (&20.into(), &0.into()), "{v}");
+    assert_eq!(v["interrupted"], false);
+    assert_eq!(v["out"], two.to_str().unwrap());
+    assert_eq!(
+        (&v["campaign"]["runs"], &v["campaign"]["seed"]),
+        (&20.into(), &7.into())
+    );
+    let perturbed: Vec<&String> = v["campaign"]["perturb"]
+        .as_object()
+        .unwrap()
+        .keys()
+        .collect();
+    assert_eq!(perturbed, ["cart.rate", "controller.model_error.mass"]);
+    let metrics: Vec<&str> = v["metrics"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|m| m["metric"].as_str().unwrap())
+        .collect();
+    assert_eq!(metrics, METRICS);
+    let rmse = table.numbers("tracking_rmse_m");
+    assert_eq!(
+        v["metrics"][0]["max"].as_f64().unwrap(),
+        rmse.iter().copied().fold(f64::MIN, f64::max)
+    );
+
+    // `--runs 5`, into the default `sweep.csv`: the first five runs.
+    let output = bin()
+        .args(["sweep", path.to_str().unwrap(), "--runs", "5"])
+        .current_dir(&dir)
+        .stdin(Stdio::null())
+        .output()
+        .unwrap();
+    assert!(output.status.success(), "{}", text(&output.stderr));
+    let five = std::fs::read_to_string(dir.join("sweep.csv")).unwrap();
+    let all = std::fs::read_to_string(&one).unwrap();
+    assert_eq!(
+        five.lines().collect::<Vec<_>>(),
+        all.lines().take(6).collect::<Vec<_>>()
+    );
+}
+
+#[test]
+fn a_bad_campaign_exits_2_naming_it_before_anything_runs() {
+    let dir = scratch("sweep-bad");
+    let out = dir.join("x.csv");
+    let cases = [
+        (
+            CAMPAIGN.replace("model_error.mass\"", "model_error.masss\""),
+            "`controller.model_error.masss`: unknown field `masss`",
+        ),
+        (
+            CAMPAIGN.replace("[0.8, 1.2]", "[1.2, 0.8]"),
+            "`sweep.perturb.\"controller.model_error.mass\"`: uniform needs low ≤ high",
+        ),
+        (
+            CAMPAIGN.replace("{ uniform", "{ gaussian"),
+            "unknown variant `gaussian`",
+        ),
+        (
+            CAMPAIGN.replace("runs = 20", "runs = 0"),
+            "`sweep.runs`: must be 1 to",
+        ),
+        (
+            String::new(),
+            "`sweep`: the scenario has no [sweep] section",
+        ),
+    ];
+    for (sweep_section, needle) in cases {
+        let path = campaign(&dir, 0.5, &sweep_section);
+        let output = sweep(&path, &out, &[]);
+        assert_eq!(output.status.code(), Some(2), "{needle}");
+        let stderr = one_line_naming(&output, "campaign.toml: ");
+        assert!(stderr.contains(needle), "{needle} not in {stderr}");
+        assert!(output.stdout.is_empty(), "{}", text(&output.stdout));
+        assert!(!out.exists(), "{needle}: the table was created");
+    }
+}
+
+#[test]
+fn runs_that_a_draw_makes_invalid_hold_their_error() {
+    let dir = scratch("sweep-invalid");
+    let path = campaign(&dir, 0.3, &CAMPAIGN.replace("[0.8, 1.2]", "[-1, 1.5]"));
+    let out = dir.join("x.csv");
+    let output = sweep(&path, &out, &[]);
+    assert!(output.status.success(), "{}", text(&output.stderr));
+    let table = Csv::read(&out);
+    assert_eq!(table.rows.len(), 20);
+    let mass = table.numbers("controller.model_error.mass");
+    let (rmse, errors) = (table.column("tracking_rmse_m"), table.column("error"));
+    for r in 0..20 {
+        if mass[r] < 0.001 {
+            assert!(
+                errors[r].starts_with("`controller.model_error.mass`: must be a factor"),
+                "run {r}: {}",
+                errors[r]
+            );
+            assert_eq!(rmse[r], "", "run {r}");
+        } else {
+            assert_eq!(errors[r], "", "run {r}");
+            assert!(rmse[r].parse::<f64>().unwrap().is_finite(), "run {r}");
+        }
+    }
+    let failed = mass.iter().filter(|m| **m < 0.001).count();
+    assert!(failed > 0 && failed < 20, "{mass:?}");
+    let stdout = text(&output.stdout);
+    assert!(
+        stdout.contains(&format!("20 runs, {failed} failed")),
+        "{stdout}"
+    );
+}
+
+#[test]
+fn ctrl_c_writes_the_runs_done_and_exits_130() {
+    let dir = scratch("sweep-int");
+    let path = campaign(&dir, 2.0, "[sweep]\nruns = 2000\n");
+    let out = dir.join("x.csv");
+    let child = bin()
+        .args([
+            "sweep",
+            path.to_str().unwrap(),
+            "--workers",
+            "1",
+            "--out",
+            out.to_str().unwrap(),
+        ])
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(Duration::from_millis(1500));
+    send("-INT", &child);
+    let output = child.wait_with_output().unwrap();
+    assert_eq!(output.status.code(), Some(130), "{}", text(&output.stderr));
+    let table = Csv::read(&out);
+    let k = table.rows.len();
+    assert!(0 < k && k < 2000, "{k} runs");
+    let indices: Vec<String> = (0..k).map(|i| i.to_string()).collect();
+    assert_eq!(table.column("index"), indices);
+    assert!(table.column("error").iter().all(|e| e.is_empty()));
+    let stderr = one_line_naming(&output, &out.display().to_string());
+    assert!(
+        stderr.contains(&format!("interrupted: {k} of 2000 runs written to")),
+        "{stderr}"
+    );
+    let stdout = text(&output.stdout);
+    assert!(
+        stdout.contains("(interrupted)") && stdout.contains(&format!("{k} runs, 0 failed")),
+        "{stdout}"
+    );
+}
+
+/// A table that cannot be written: exit 1 naming it, its description still
+/// on stdout.
+#[cfg(target_os = "linux")]
+#[test]
+fn a_table_that_cannot_be_written_exits_1_naming_it() {
+    let dir = scratch("sweep-efbig");
+    let path = campaign(&dir, 0.3, &CAMPAIGN.replace("runs = 20", "runs = 5"));
+    let out = dir.join("x.csv");
+    let output = run_with_file_limit(
+        2,
+        &[
+            "sweep",
+            path.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ],
+    );
+    assert_eq!(output.status.code(), Some(1), "{}", text(&output.stderr));
+    let stderr = one_line_naming(&output, &format!("{}: cannot write: ", out.display()));
+    assert!(stderr.contains("File too large"), "{stderr}");
+    let stdout = text(&output.stdout);
+    assert!(
+        stdout.contains("5 runs, 0 failed") && !stdout.contains("table:"),
+        "{stdout}"
+    );
 }
