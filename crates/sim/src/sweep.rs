@@ -196,16 +196,15 @@ impl Campaign {
             .iter()
             .map(|(path, perturbation)| Draw::new(&base, path, perturbation))
             .collect::<Result<Vec<_>, _>>()?;
-        // A dry run: every path takes a value of its distribution and the
+        // A dry run per path: it takes a value of its distribution and the
         // scenario still reads (an unknown key, a number for a string).
-        let mut probe = base.clone();
         for draw in &draws {
+            let mut probe = base.clone();
             draw.write(&mut probe, &draw.probe())?;
+            read_scenario(probe).map_err(|e| {
+                SimError::scenario(format!("sweep.perturb.\"{}\"", draw.path), e.to_string())
+            })?;
         }
-        read_scenario(probe).map_err(|e| match e {
-            SimError::Parse { message, .. } => SimError::scenario("sweep.perturb", message),
-            other => other,
-        })?;
         let replan = draws
             .iter()
             .any(|d| matches!(d.steps.first(), Some(Step::Key(k)) if k == "trajectory"));

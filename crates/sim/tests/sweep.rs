@@ -233,7 +233,13 @@ fn a_bad_path_or_distribution_is_refused_before_anything_runs() {
         assert!(error.contains(expected), "{perturbation}: {error}");
     }
     // The path is named.
-    assert!(error_of(r#""name" = { uniform = [0.8, 1.2] }"#).contains("sweep.perturb.\"name\""));
+    for path in ["name", "controller.model_error.masss"] {
+        let error = error_of(&format!("\"{path}\" = {{ uniform = [0.8, 1.2] }}"));
+        assert!(
+            error.contains(&format!("sweep.perturb.\"{path}\"")),
+            "{error}"
+        );
+    }
     let zero = campaign(0.3, "[sweep]\nruns = 0\n")
         .unwrap_err()
         .to_string();
