@@ -20,6 +20,11 @@
 //! - `control`: `Controller`, one tracking step per call.
 //! - `sim`: `Scenario`, `simulate` and `FlightResult`, the closed loop (the GIL
 //!   is released while flying).
+//! - `sweep`: `Campaign`, a Monte-Carlo campaign of `quadcart-sim`: its runs
+//!   flown on threads (the GIL released), its runs' scenarios, one run flown
+//!   again with its log, pickled as JSON for other processes; the description
+//!   of a campaign's table as `quadcart sweep` gives it. Wrapped by the
+//!   pure-Python `quadcart.sweep`.
 //! - `logs`: `read_log`, an MCAP flight log as numpy arrays.
 //! - `px4`: PX4 flight logs (ULog) through `quadcart-px4`: read, find the
 //!   airborne window, identify with the report, write synthetic logs (the
@@ -42,6 +47,7 @@ mod scalars;
 mod signals;
 mod sim;
 mod simulate;
+mod sweep;
 mod vehicle;
 
 /// The extension module `quadcart._core`.
@@ -56,6 +62,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     estimator::register(m)?;
     control::register(m)?;
     sim::register(m)?;
+    sweep::register(m)?;
     logs::register(m)?;
     px4::register(m)?;
     Ok(())

@@ -5,7 +5,7 @@
 //! in Python), and its own conversion errors name the argument only in an
 //! exception note, not in the message. Every scalar argument is therefore
 //! declared with `#[pyo3(from_py_with = scalars::real::rate)]` (or
-//! `optional_real`, `integer`, `text`, `flag`, `path`, [`vehicle`]): one
+//! `optional_real`, `integer`, `unsigned`, `text`, `flag`, `path`, [`vehicle`]): one
 //! reader per argument name, generated below, that refuses what is not of its
 //! type with a `QuadcartError` such as `` `rate`: expected a real number
 //! (float or int), got bool ``. Ranges (finite, positive, ...) stay with the
@@ -71,6 +71,19 @@ pub(crate) fn integer(name: &str, obj: &Bound<'_, PyAny>) -> PyResult<i64> {
     expect(integral, name, "an integer", obj)?;
     obj.extract::<i64>()
         .map_err(|_| invalid(format!("`{name}`: {obj} does not fit in 64 bits")))
+}
+
+/// Reads a count or a seed: an integer as [`integer`] reads it, from 0 to
+/// 2⁶⁴ − 1.
+pub(crate) fn unsigned(name: &str, obj: &Bound<'_, PyAny>) -> PyResult<u64> {
+    let integral = (obj.is_instance_of::<PyInt>() && !obj.is_instance_of::<PyBool>())
+        || has_dtype_kind(obj, &['i', 'u']);
+    expect(integral, name, "an integer", obj)?;
+    obj.extract::<u64>().map_err(|_| {
+        invalid(format!(
+            "`{name}`: must be 0 to 2^64 - 1 (a whole number, not negative), got {obj}"
+        ))
+    })
 }
 
 /// Reads a string (a Python `str`; bytes are refused, not decoded).
@@ -158,6 +171,16 @@ pub(crate) mod integer {
     readers!(integer -> i64:
         derivative, degree, corridor_samples, samples_per_segment, start_timestamp_us,
     );
+}
+
+/// Readers of the counts and seeds that may be `None`.
+pub(crate) mod optional_unsigned {
+    readers!(optional unsigned -> u64: runs, seed);
+}
+
+/// Readers of the counts and seeds.
+pub(crate) mod unsigned {
+    readers!(unsigned -> u64: workers, index);
 }
 
 /// Readers of the string arguments.

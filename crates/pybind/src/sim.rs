@@ -79,7 +79,6 @@ impl PyScenario {
     }
 }
 
-/// A `Scenario` object or a dict in its schema.
 /// `scenario` as a `Scenario` once every field has been checked as a flight
 /// checks it (the vehicle resolved relative to `base`, the trajectory
 /// planned), so that a `Scenario` object is always one that can fly: a bad
@@ -91,7 +90,8 @@ fn checked(scenario: Scenario, base: Option<&Path>) -> PyResult<PyScenario> {
     Ok(PyScenario { inner: scenario })
 }
 
-fn read_scenario(obj: &Bound<'_, PyAny>) -> PyResult<Scenario> {
+/// A `Scenario` object or a dict in its schema.
+pub(crate) fn read_scenario(obj: &Bound<'_, PyAny>) -> PyResult<Scenario> {
     if let Ok(s) = obj.cast::<PyScenario>() {
         return Ok(s.get().inner.clone());
     }
@@ -127,46 +127,58 @@ fn simulate(
                 format!("the vehicle cannot fly the planned trajectory{why}; flying it anyway");
             PyErr::warn(py, &category, &std::ffi::CString::new(message)?, 1)?;
         }
-        let (flight, summary, pending) = py
-            .detach(|| -> Result<_, quadcart_sim::SimError> {
-                let mut recorder = log
-                    .as_ref()
-                    .map(|path| {
-                        Recorder::create(
-                            path,
-                            sim.vehicle(),
-                            &sim.scenario().logging,
-                            &sim.parameter_names(),
-                        )
-                    })
-                    .transpose()?;
-                let signals = SignalWatch::default();
-                let mut watch = Interruptible {
-                    recorder: recorder.as_mut(),
-                    steps: 0,
-                    signals: signals.clone(),
-                };
-                let result = sim.run_observed(&mut watch);
-                let pending = signals.take();
-                let (flight, summary) = match &mut recorder {
-                    Some(recorder) => recorder.finish_after(result)?,
-                    None => result?,
-                };
-                Ok((flight, summary, pending))
-            })
-            .py()?;
-        // Ctrl-C: the log is finished up to there; the interrupt is raised.
-        if let Some(err) = pending {
-            return Err(err);
-        }
-        Ok(PyFlightResult {
-            flight,
-            summary,
-            scenario,
-            trajectory: sim.trajectory().clone(),
-        })
+        fly(py, &sim, scenario, log.as_deref())
     };
     run().map_err(|e| narrow::<crate::errors::SimError>(py, e))
+}
+
+/// Flies `sim` (the simulation of `scenario`) with the GIL released, writing
+/// its MCAP log to `log` if given: what `simulate` does once the scenario is
+/// checked, and what `Campaign.fly` does for one run. A Ctrl-C stops the
+/// flight; its log is finished up to there and the `KeyboardInterrupt`
+/// raised.
+pub(crate) fn fly(
+    py: Python<'_>,
+    sim: &Simulation,
+    scenario: Scenario,
+    log: Option<&Path>,
+) -> PyResult<PyFlightResult> {
+    let (flight, summary, pending) = py
+        .detach(|| -> Result<_, quadcart_sim::SimError> {
+            let mut recorder = log
+                .map(|path| {
+                    Recorder::create(
+                        path,
+                        sim.vehicle(),
+                        &sim.scenario().logging,
+                        &sim.parameter_names(),
+                    )
+                })
+                .transpose()?;
+            let signals = SignalWatch::default();
+            let mut watch = Interruptible {
+                recorder: recorder.as_mut(),
+                steps: 0,
+                signals: signals.clone(),
+            };
+            let result = sim.run_observed(&mut watch);
+            let pending = signals.take();
+            let (flight, summary) = match &mut recorder {
+                Some(recorder) => recorder.finish_after(result)?,
+                None => result?,
+            };
+            Ok((flight, summary, pending))
+        })
+        .py()?;
+    if let Some(err) = pending {
+        return Err(err);
+    }
+    Ok(PyFlightResult {
+        flight,
+        summary,
+        scenario,
+        trajectory: sim.trajectory().clone(),
+    })
 }
 
 /// The observer of a Python `simulate`: the log's recorder, if any, and a

@@ -18,6 +18,7 @@ from ._results import Extreme, MassProperties, RotorExtreme
 
 __all__ = [
     "PARAMETER_NAMES",
+    "Campaign",
     "Cart",
     "ControlError",
     "Controller",
@@ -35,6 +36,8 @@ __all__ = [
     "Trajectory",
     "Vehicle",
     "__version__",
+    "_campaign_from_json",
+    "_describe_sweep",
     "_px4_airborne_window",
     "_identify",
     "_px4_identify",
@@ -651,6 +654,126 @@ def read_log(path: str | os.PathLike[str]) -> dict[str, dict[str, NDArray[Any]]]
     (N,) or (N, k)}}``, float64, bool for flags (``saturated``); vectors ``(N, 3)``, quaternions ``(N, 4)`` ``[w, x, y, z]``,
     nested fields with dotted keys. A truncated log gives its intact prefix and a
     ``UserWarning``."""
+
+# ---- Monte-Carlo campaigns (wrapped by quadcart.sweep) -------------------------
+
+class _Uniform(TypedDict):
+    uniform: Sequence[float | Sequence[float]]
+
+class _Normal(TypedDict):
+    normal: Sequence[float | Sequence[float]]
+
+class _LogUniform(TypedDict):
+    log_uniform: Sequence[float | Sequence[float]]
+
+class _Choice(TypedDict):
+    choice: Sequence[float | Sequence[float]]
+
+_Perturbation = _Uniform | _Normal | _LogUniform | _Choice
+"""A distribution: ``{"uniform": [low, high]}``, ``{"normal": [mean, std]}``,
+``{"log_uniform": [low, high]}`` or ``{"choice": [a, b, ...]}``, each parameter a
+number or one per element of a vector field."""
+
+class _SweepSection(TypedDict, total=False):
+    runs: int
+    seed: int
+    perturb: Mapping[str, _Perturbation]
+
+@final
+class Campaign:
+    """A Monte-Carlo campaign (``docs/sweeps.md``): one scenario flown ``runs``
+    times, each of its perturbed fields drawn for run ``i`` from ``(seed, i)``
+    alone, so that any subset of the runs, flown anywhere in any order, gives
+    the same rows. Pickles as its JSON (:meth:`to_json`)."""
+
+    def __new__(
+        cls,
+        scenario: Mapping[str, Any] | Scenario | str | os.PathLike[str],
+        sweep: _SweepSection | Mapping[str, Any] | None = None,
+        *,
+        runs: int | None = None,
+        seed: int | None = None,
+        perturb: Mapping[str, _Perturbation] | Mapping[str, Any] | None = None,
+    ) -> Campaign:
+        """The campaign of ``scenario`` (a dict, a :class:`Scenario`, or the path of a
+        TOML file, whose directory a relative vehicle path resolves against) with
+        ``sweep`` (the schema of the ``[sweep]`` section) or the scenario's own
+        ``[sweep]``; ``runs``, ``seed`` and ``perturb`` replace its values
+        (``perturb`` the whole table). Every path and distribution is checked
+        here: a :class:`SimError` naming it."""
+    @staticmethod
+    def from_json(text: str) -> Campaign:
+        """The campaign :meth:`to_json` wrote."""
+    def to_json(self) -> str:
+        """The scenario with its ``[sweep]`` section and the vehicle's base directory, as JSON."""
+    def __reduce__(self) -> tuple[Callable[[str], Campaign], tuple[str]]: ...
+    @property
+    def runs(self) -> int:
+        """Number of runs."""
+    @property
+    def seed(self) -> int:
+        """The campaign's seed."""
+    @property
+    def sweep(self) -> dict[str, Any]:
+        """The ``[sweep]`` section: ``runs``, ``seed``, ``perturb``."""
+    @property
+    def drawn_columns(self) -> list[str]:
+        """The drawn values' columns: a scalar field's path, ``path[k]`` for a vector's elements."""
+    @property
+    def columns(self) -> list[str]:
+        """Every column of :meth:`run`'s table: ``index``, ``seed``, the drawn values, the
+        summary metrics, ``<parameter>.estimate``, ``.std``, ``.error_pct``, then ``error``."""
+    def scenario(self, index: int) -> dict[str, Any]:
+        """Run ``index``'s scenario as a dict (its seed and draws applied); a :class:`SimError`
+        naming the field a draw made invalid."""
+    def run(
+        self,
+        indices: Sequence[int] | NDArray[np.integer[Any]] | None = None,
+        *,
+        workers: int = 0,
+        progress_callback: Callable[[int], object] | None = None,
+    ) -> dict[str, NDArray[Any]]:
+        """Flies runs ``indices`` (default all; each once) on ``workers`` threads (0: one
+        per core), the GIL released, and returns their table in index order:
+        ``index`` and ``seed`` int64, ``error`` str (empty for a run that flew), the
+        rest float64 (NaN where a failed run has no value). ``progress_callback(done)``
+        is called about every 0.1 s while the count changes. Ctrl-C (or an exception of
+        the callback) lets the runs in flight finish, starts no more, and is raised."""
+    def fly(self, index: int, *, log: str | os.PathLike[str] | None = None) -> FlightResult:
+        """Flies run ``index`` again, the whole flight kept (its summary is the run's row);
+        with ``log``, also writes its MCAP log."""
+
+def _campaign_from_json(text: str) -> Campaign:
+    """What a pickled :class:`Campaign` calls: :meth:`Campaign.from_json`."""
+
+class _MetricSummary(TypedDict):
+    metric: str
+    min: float
+    p5: float
+    p50: float
+    p95: float
+    max: float
+    mean: float
+
+class _LimitShare(TypedDict):
+    metric: str
+    above: float
+    share: float
+
+class _Description(TypedDict):
+    runs: int
+    failed: int
+    failed_share: float
+    metrics: list[_MetricSummary]
+    past: list[_LimitShare]
+    text: str
+
+def _describe_sweep(
+    table: Mapping[str, ArrayLike | Sequence[str]],
+    limits: Mapping[str, float] | Sequence[tuple[str, float]] | None = None,
+) -> _Description:
+    """The engine of ``SweepResult.describe`` (``quadcart sweep``'s numbers): percentiles
+    of every metric over the runs that flew and the share of runs past each limit."""
 
 # ---- PX4 logs (wrapped and documented by quadcart.px4) --------------------------
 
