@@ -12,6 +12,7 @@ read or written raises its ``OSError`` (``FileNotFoundError``, ...).
 from . import _core
 from ._core import (
     PARAMETER_NAMES,
+    Campaign,
     Cart,
     ControlError,
     Controller,
@@ -40,6 +41,7 @@ from ._core import (
 from ._identification import FilterConfig, Identification, identify
 from ._keywords import keyword_tail
 from ._results import Extreme, MassProperties, RotorExtreme
+from ._sweep import SweepResult, sweep
 
 # Options are keyword-only; passing one positionally, as before 0.1, warns
 # (FutureWarning) and is removed in 0.2.
@@ -55,6 +57,7 @@ Controller.command = keyword_tail(Controller.command, "cart_angle")  # type: ign
 
 __all__ = [
     "PARAMETER_NAMES",
+    "Campaign",
     "Cart",
     "ControlError",
     "Controller",
@@ -74,6 +77,7 @@ __all__ = [
     "RotorExtreme",
     "Scenario",
     "SimError",
+    "SweepResult",
     "Trajectory",
     "Vehicle",
     "__version__",
@@ -87,4 +91,5 @@ __all__ = [
     "read_log",
     "simulate",
     "simulate_open_loop",
+    "sweep",
 ]

@@ -11,6 +11,9 @@
 - :func:`tracking`: a closed-loop flight: reference against flown path,
   position and attitude error, motor commands with the saturated stretches
   shaded, the cart angle.
+- :func:`sweep`: a Monte-Carlo campaign of :func:`quadcart.sweep`: the
+  histogram of a metric over the runs, and the metric against each perturbed
+  input.
 
 Every function returns a :class:`matplotlib.figure.Figure` built with the
 object-oriented API: no pyplot, no global state, nothing is shown, so it works
@@ -54,8 +57,10 @@ __all__ = [
     "MAX_SAMPLES",
     "PARAMETER_LABELS",
     "IdentifiedFlight",
+    "SweptCampaign",
     "TrackedFlight",
     "identification",
+    "sweep",
     "tracking",
     "trajectory",
 ]
@@ -137,6 +142,18 @@ class TrackedFlight(Protocol):
     @property
     def cart_angle(self) -> _Array: ...
 
+
+
+class SweptCampaign(Protocol):
+    """What :func:`sweep` reads from a campaign (a :class:`quadcart.SweepResult`):
+    ``table``, a mapping column → values (N,) with the metric, the drawn columns
+    and ``error`` (str, empty for a run that flew), and ``drawn_columns``, the
+    names of the perturbed inputs' columns."""
+
+    @property
+    def table(self) -> Mapping[str, Any]: ...
+    @property
+    def drawn_columns(self) -> Sequence[str]: ...
 
 # ---- matplotlib, imported when a figure is drawn ------------------------------------
 
@@ -872,3 +889,98 @@ def _summary_line(flight: object, summary: Mapping[str, Any]) -> str:
             parts.append(f"{text} {scale * number:.3g} {unit}")
     return ", ".join(parts)
 
+
+
+_UNITS = (("_deg", "deg"), ("_pct", "%"), ("_m", "m"), ("_s", "s"))
+
+
+def _with_unit(column: str) -> str:
+    """A column's name with its unit, read from its suffix: ``tracking_rmse_m (m)``."""
+    for suffix, unit in _UNITS:
+        if column.endswith(suffix):
+            return f"{column} ({unit})"
+    return column
+
+
+def sweep(result: SweptCampaign, *, metric: str = "tracking_rmse_m") -> _Figure:
+    """A Monte-Carlo campaign: how ``metric`` spreads over the runs, and what it follows.
+
+    First (axes ``"histogram"``) the histogram of ``metric`` over the runs that flew;
+    then one axes per perturbed input that varies over the campaign (labelled with its
+    column, ``"controller.model_error.mass"``, ``"…centre_of_mass[0]"``; an input
+    drawn with a zero spread is left out), ``metric`` against that input for each run
+    that flew (a scatter with gid ``"flew"``), and the runs that failed as crosses
+    along the bottom at their drawn value (gid ``"failed"``). Three axes to a row.
+    The title counts the runs and the failures.
+
+    Parameters
+    ----------
+    result
+        A :class:`quadcart.SweepResult` of :func:`quadcart.sweep`, or any object with
+        the attributes of :class:`SweptCampaign`.
+    metric
+        A numeric column of the table: a summary metric (``tracking_rmse_m``,
+        ``attitude_error_max_deg``...) or a parameter's ``<name>.error_pct``.
+
+    Returns a :class:`matplotlib.figure.Figure`. A ``quadcart.QuadcartError`` for
+    ``result`` without the attributes of :class:`SweptCampaign`, a ``metric`` or
+    drawn column that is not in the table, or columns of different lengths.
+    """
+    _attributes("result", result, SweptCampaign, "a quadcart.SweepResult")
+    table = result.table
+    if not isinstance(table, Mapping):
+        raise QuadcartError(f"`result.table`: expected a dict of columns, got {_type_name(table)}")
+    if not isinstance(metric, str) or metric not in table or metric in ("index", "seed", "error"):
+        shown = repr(metric) if isinstance(metric, str) else _type_name(metric)
+        raise QuadcartError(f"`metric`: {shown} is not a numeric column of the table")
+    values = _array(metric, table[metric], (None,))
+    if "error" in table:
+        failed = np.asarray(table["error"]) != ""
+        if failed.shape != values.shape:
+            raise QuadcartError(f"`error`: has {failed.size} rows, `{metric}` has {len(values)}")
+    else:
+        failed = np.isnan(values)
+    flew = ~failed & np.isfinite(values)
+    inputs: list[tuple[str, _Array]] = []
+    for column in _names("result.drawn_columns", result.drawn_columns):
+        if column not in table:
+            raise QuadcartError(f"`result.drawn_columns`: {column!r} is not a column of the table")
+        drawn = _array(column, table[column], (None,))
+        if len(drawn) != len(values):
+            raise QuadcartError(f"`{column}`: has {len(drawn)} rows, `{metric}` has {len(values)}")
+        finite = drawn[np.isfinite(drawn)]
+        if len(finite) and finite.max() > finite.min():
+            inputs.append((column, drawn))
+
+    panels = 1 + len(inputs)
+    columns = min(3, panels)
+    rows = math.ceil(panels / columns)
+    fig = _new_figure(4.2 * columns, 3.4 * rows)
+    grid = fig.add_gridspec(rows, columns)
+    ax_hist = fig.add_subplot(grid[0, 0], label="histogram")
+    shown = values[flew]
+    ax_hist.hist(shown, bins=int(np.clip(np.sqrt(len(shown)), 10, 50)), color="C0", alpha=0.8)
+    ax_hist.set_xlabel(_with_unit(metric))
+    ax_hist.set_ylabel("runs")
+    for k, (column, drawn) in enumerate(inputs, start=1):
+        ax = fig.add_subplot(grid[k // columns, k % columns], label=column)
+        dots = ax.scatter(drawn[flew], values[flew], s=8, alpha=0.6, color="C0", linewidths=0, label="flew")
+        dots.set_gid("flew")
+        lost = failed & np.isfinite(drawn)
+        if np.any(lost):
+            crosses = ax.scatter(
+                drawn[lost], np.full(int(np.count_nonzero(lost)), 0.03), marker="x", color="C3", s=16,
+                transform=ax.get_xaxis_transform(), label="failed",
+            )
+            crosses.set_gid("failed")
+            ax.legend(loc="upper right", fontsize=8)
+        ax.set_xlabel(column)
+        ax.set_ylabel(_with_unit(metric))
+    for ax in fig.axes:
+        ax.grid(True, alpha=0.3)
+    n_failed = int(np.count_nonzero(failed))
+    fig.suptitle(
+        f"{len(values)} runs ({n_failed} failed): {metric} over the runs that flew, and against each perturbed input",
+        fontsize=10,
+    )
+    return fig
