@@ -17,6 +17,7 @@ import _thread
 import multiprocessing
 import os
 import pickle
+import re
 import subprocess
 import sys
 import threading
@@ -189,6 +190,31 @@ def test_a_process_pool_and_a_multiprocessing_pool_give_the_same_table(one_threa
         assert_same_table(campaign(executor=executor).table, one_thread.table)
     with spawn.Pool(2) as pool:  # map (imap_unordered), as Ray's Pool
         assert_same_table(campaign(executor=pool).table, one_thread.table)
+
+
+def test_a_scenario_file_with_its_sweep_section_and_a_relative_vehicle(tmp_path: Path, repo_root: Path) -> None:
+    # The campaign's TOML beside its vehicle file (examples/prometheus.toml, the preset's numbers),
+    # flown from another directory.
+    (tmp_path / "campaign").mkdir()
+    (tmp_path / "campaign" / "prometheus.toml").write_text((repo_root / "examples" / "prometheus.toml").read_text())
+    text = quadcart.Scenario.default().to_toml()
+    assert 'preset = "prometheus"' in text
+    text = text.replace('preset = "prometheus"', 'path = "prometheus.toml"', 1)
+    path = tmp_path / "campaign" / "campaign.toml"
+    path.write_text(
+        f"duration = {DURATION}\n{text}\n[sweep]\nruns = 6\nseed = 2\n"
+        '[sweep.perturb]\n"controller.model_error.mass" = { uniform = [0.8, 1.2] }\n'
+    )
+    from_file = quadcart.sweep(path, progress=False)
+    assert from_file.campaign.sweep["runs"] == 6 and np.all(from_file.table["error"] == "")
+    # The same vehicle inline: the same table.
+    inline = quadcart.Scenario.default().to_dict()
+    inline["duration"] = DURATION
+    same = quadcart.sweep(inline, runs=6, seed=2, perturb={"controller.model_error.mass": {"uniform": [0.8, 1.2]}}, progress=False)
+    assert_same_table(from_file.table, same.table)
+    # A worker process rebuilds it with the vehicle file's directory.
+    with ProcessPoolExecutor(max_workers=1, mp_context=multiprocessing.get_context("spawn")) as executor:
+        assert_same_table(quadcart.sweep(str(path), executor=executor, progress=False).table, same.table)
 
 
 # ---- bad campaigns ---------------------------------------------------------------------------
@@ -444,7 +470,8 @@ def test_progress_goes_to_stderr_and_only_when_asked(capfd: pytest.CaptureFixtur
     quadcart.sweep(mission(), runs=50)
     shown = capfd.readouterr()
     assert shown.out == ""
-    assert "50/50" in shown.err and "runs/s" in shown.err
+    # The count and the rate (tqdm's "run/s" where it is installed).
+    assert "50/50" in shown.err and re.search(r"runs?/s", shown.err)
 
 
 def test_the_progress_callback_counts_up_to_the_runs(one_thread: quadcart.SweepResult) -> None:

@@ -942,7 +942,10 @@ def sweep(result: SweptCampaign, *, metric: str = "tracking_rmse_m") -> _Figure:
         failed = np.isnan(values)
     flew = ~failed & np.isfinite(values)
     inputs: list[tuple[str, _Array]] = []
-    for column in _names("result.drawn_columns", result.drawn_columns):
+    drawn_columns = result.drawn_columns
+    if not _is_sequence(drawn_columns) or not all(isinstance(c, str) for c in drawn_columns):
+        raise QuadcartError(f"`result.drawn_columns`: expected a list of column names, got {_type_name(drawn_columns)}")
+    for column in drawn_columns:
         if column not in table:
             raise QuadcartError(f"`result.drawn_columns`: {column!r} is not a column of the table")
         drawn = _array(column, table[column], (None,))
