@@ -39,8 +39,11 @@ use crate::sim::{PyFlightResult, read_scenario};
 const TICK: Duration = Duration::from_millis(100);
 
 /// Runs flown per call of `Campaign::run`: the rows of a batch (each with
-/// its summary) become table columns before the next batch starts.
-const BATCH: usize = 10_000;
+/// its summary, about 1 kB) become table columns (about 0.5 kB a run)
+/// before the next batch starts. 10 000 held 5 MiB more at the peak of a
+/// 10 000-run campaign (`docs/benchmarks.md`, "Campaigns"); the barrier
+/// between batches costs at most one run's time per thousand.
+const BATCH: usize = 1_000;
 
 /// A campaign: one scenario flown `runs` times with the perturbations of its
 /// `[sweep]` section, run `i` drawn from `(seed, i)` alone.
