@@ -442,65 +442,51 @@ impl Draw {
             }
         };
         let elements = self.elements.unwrap_or(1);
-        let each =
-            |check: &dyn Fn(f64, f64) -> Result<(), String>, a: &Parameter, b: &Parameter| {
-                (0..elements).try_for_each(|k| check(a.at(k), b.at(k)))
-            };
+        // A two-parameter distribution: shapes, finiteness, then `valid` on
+        // each element's pair.
+        let pair = |kind: &str,
+                    names: [&str; 2],
+                    parameters: [&Parameter; 2],
+                    valid: fn(f64, f64) -> bool,
+                    rule: &str| {
+            for (name, p) in names.iter().zip(parameters) {
+                shape(p)?;
+                finite(p, &format!("{kind}'s {name}"))?;
+            }
+            (0..elements).try_for_each(|k| {
+                let (a, b) = (parameters[0].at(k), parameters[1].at(k));
+                if valid(a, b) {
+                    Ok(())
+                } else {
+                    Err(format!("{kind} needs {rule}, got [{a}, {b}]"))
+                }
+            })
+        };
         if self.integer && !matches!(self.perturbation, Perturbation::Choice(_)) {
             return Err("is an integer field: draw it with `choice`".to_owned());
         }
         match &self.perturbation {
-            Perturbation::Uniform(low, high) => {
-                shape(low)?;
-                shape(high)?;
-                finite(low, "uniform's low")?;
-                finite(high, "uniform's high")?;
-                each(
-                    &|a, b| {
-                        if a <= b {
-                            Ok(())
-                        } else {
-                            Err(format!("uniform needs low ≤ high, got [{a}, {b}]"))
-                        }
-                    },
-                    low,
-                    high,
-                )
-            }
-            Perturbation::Normal(mean, std) => {
-                shape(mean)?;
-                shape(std)?;
-                finite(mean, "normal's mean")?;
-                finite(std, "normal's std")?;
-                each(
-                    &|_, s| {
-                        if s >= 0.0 {
-                            Ok(())
-                        } else {
-                            Err(format!("normal's std must not be negative, got {s}"))
-                        }
-                    },
-                    mean,
-                    std,
-                )
-            }
-            Perturbation::LogUniform(low, high) => {
-                shape(low)?;
-                shape(high)?;
-                finite(low, "log_uniform's low")?;
-                finite(high, "log_uniform's high")?;
-                each(
-                    &|a, b| {
-                        if a > 0.0 && a <= b {
-                            Ok(())
-                        } else {
-                            Err(format!("log_uniform needs 0 < low ≤ high, got [{a}, {b}]"))
-                        }
-                    },
-                    low,
-                    high,
-                )
-            }
+            Perturbation::Uniform(low, high) => pair(
+                "uniform",
+                ["low", "high"],
+                [low, high],
+                |a, b| a <= b,
+                "low ≤ high",
+            ),
+            Perturbation::Normal(mean, std) => pair(
+                "normal",
+                ["mean", "std"],
+                [mean, std],
+                |_, s| s >= 0.0,
+                "std ≥ 0 (not negative)",
+            ),
+            Perturbation::LogUniform(low, high) => pair(
+                "log_uniform",
+                ["low", "high"],
+                [low, high],
+                |a, b| a > 0.0 && a <= b,
+                "0 < low ≤ high",
+            ),
             Perturbation::Choice(values) => {
                 if values.is_empty() {
                     return Err("choice needs at least one value".to_owned());
