@@ -20,6 +20,7 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::mpsc;
 
+use quadcart_core::error::Sig;
 use quadcart_estimator::PARAMETER_NAMES;
 use quadcart_planner::Trajectory;
 use rand::RngExt;
@@ -84,6 +85,18 @@ impl Parameter {
         match self {
             Self::Scalar(_) => None,
             Self::Vector(v) => Some(v.len()),
+        }
+    }
+
+    /// The parameter as a message shows it: `1.5`, `[0, 0.5, 1]` (six
+    /// significant digits, so `1e300` is not printed in full).
+    fn show(&self) -> String {
+        match self {
+            Self::Scalar(x) => Sig(*x).to_string(),
+            Self::Vector(v) => {
+                let items: Vec<String> = v.iter().map(|x| Sig(*x).to_string()).collect();
+                format!("[{}]", items.join(", "))
+            }
         }
     }
 
@@ -437,7 +450,7 @@ impl Draw {
         let finite = |p: &Parameter, what: &str| {
             let n = p.len().unwrap_or(1);
             match (0..n).map(|k| p.at(k)).find(|x| !x.is_finite()) {
-                Some(x) => Err(format!("{what} must be finite, got {x}")),
+                Some(x) => Err(format!("{what} must be finite, got {}", Sig(x))),
                 None => Ok(()),
             }
         };
@@ -458,7 +471,7 @@ impl Draw {
                 if valid(a, b) {
                     Ok(())
                 } else {
-                    Err(format!("{kind} needs {rule}, got [{a}, {b}]"))
+                    Err(format!("{kind} needs {rule}, got [{}, {}]", Sig(a), Sig(b)))
                 }
             })
         };
@@ -497,7 +510,8 @@ impl Draw {
                     let n = value.len().unwrap_or(1);
                     if self.integer && (0..n).any(|k| value.at(k).fract() != 0.0) {
                         return Err(format!(
-                            "is an integer field: every choice must be a whole number, got {value:?}"
+                            "is an integer field: every choice must be a whole number, got {}",
+                            value.show()
                         ));
                     }
                 }
@@ -979,7 +993,7 @@ impl Description {
                 out,
                 "past {} > {}: {:.1} % of runs",
                 limit.metric,
-                limit.above,
+                Sig(limit.above),
                 100.0 * share
             );
         }

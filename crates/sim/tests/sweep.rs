@@ -247,6 +247,54 @@ fn a_bad_path_or_distribution_is_refused_before_anything_runs() {
 }
 
 #[test]
+fn a_distribution_error_shows_its_numbers_in_short() {
+    // 1e300 in full is 301 digits; the messages show six significant ones.
+    for (perturbation, expected) in [
+        (
+            r#""controller.model_error.mass" = { uniform = [1e300, 1.0] }"#,
+            "uniform needs low ≤ high, got [1e300, 1]",
+        ),
+        (
+            r#""controller.model_error.mass" = { normal = [1.0, -1e300] }"#,
+            "normal needs std ≥ 0 (not negative), got [1, -1e300]",
+        ),
+        (
+            r#""controller.model_error.mass" = { log_uniform = [1e-300, 1e-301] }"#,
+            "log_uniform needs 0 < low ≤ high, got [1e-300, 1e-301]",
+        ),
+        (
+            r#""trajectory.corridor_samples" = { choice = [1.5] }"#,
+            "every choice must be a whole number, got 1.5",
+        ),
+    ] {
+        let error = error_of(perturbation);
+        assert!(error.ends_with(expected), "{perturbation}: {error}");
+    }
+}
+
+#[test]
+fn the_description_shows_a_limit_in_short() {
+    let c = campaign(0.3, "[sweep]\nruns = 1\n").unwrap();
+    let rows = c.run(&[0], 1, &AtomicBool::new(false), |_| {});
+    let limits = [quadcart_sim::sweep::Limit {
+        metric: "tracking_max_m".to_owned(),
+        above: 1e300,
+    }];
+    let text = Table::new(&c, &rows).describe(&limits).to_text();
+    assert!(
+        text.contains("past tracking_max_m > 1e300: 0.0 % of runs"),
+        "{text}"
+    );
+    // The default limits read as they are written.
+    let text = Table::new(&c, &rows).describe(&default_limits()).to_text();
+    assert!(text.contains("past tracking_max_m > 0.1: "), "{text}");
+    assert!(
+        text.contains("past attitude_error_max_deg > 10: "),
+        "{text}"
+    );
+}
+
+#[test]
 fn a_draw_that_makes_the_vehicle_invalid_is_that_runs_error() {
     let c = campaign(
         0.3,
