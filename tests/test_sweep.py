@@ -192,6 +192,65 @@ def test_a_process_pool_and_a_multiprocessing_pool_give_the_same_table(one_threa
         assert_same_table(campaign(executor=pool).table, one_thread.table)
 
 
+class _SubmitsNothing:
+    """An executor whose submit returns no future."""
+
+    def submit(self, fn: Any, *args: Any) -> None:
+        return None
+
+
+class _MapsNone:
+    """A Pool whose map gives None for each chunk."""
+
+    def map(self, fn: Any, jobs: Any) -> list[None]:
+        return [None for _ in jobs]
+
+
+class _MapsAColumnLess:
+    """A Pool whose map gives dicts without the table's columns."""
+
+    def map(self, fn: Any, jobs: Any) -> list[dict[str, Any]]:
+        return [{} for _ in jobs]
+
+
+class _MapsTheFirstChunkTwice:
+    """A Pool whose map flies the first chunk twice and the second never."""
+
+    def map(self, fn: Any, jobs: Any) -> list[Any]:
+        first = list(jobs)[0]
+        return [fn(first), fn(first)]
+
+
+class _SubmitIsNotAFunction:
+    submit = 1
+
+
+@pytest.mark.parametrize(
+    ("executor", "message"),
+    [
+        (_SubmitsNothing(), r"^`executor`: its submit returned NoneType, not a future"),
+        (_MapsNone(), r"^`executor`: its map gave NoneType for a chunk, not the chunk's table"),
+        (_MapsAColumnLess(), r"^`executor`: its map gave a chunk's table without the column 'index'"),
+        (_MapsTheFirstChunkTwice(), r"^`executor`: the chunks it returned do not hold runs 0 to 1 once each \(row 1 is run 0\)"),
+        (_SubmitIsNotAFunction(), r"^`executor`: expected a concurrent\.futures\.Executor"),
+    ],
+)
+def test_an_executor_that_returns_something_else_is_named(executor: Any, message: str) -> None:
+    # Before: AttributeError ('NoneType' has no 'cancel'), TypeError, KeyError 'index', a
+    # table with run 0 twice, "'int' object is not callable".
+    with pytest.raises(quadcart.QuadcartError, match=message):
+        quadcart.sweep(mission(), runs=2, executor=executor, progress=False)
+
+
+def test_an_executors_own_error_is_raised_as_it_is() -> None:
+    class Broken:
+        def submit(self, fn: Any, *args: Any) -> Any:
+            raise RuntimeError("no workers")
+
+    with pytest.raises(RuntimeError, match="^no workers$"):
+        quadcart.sweep(mission(), runs=2, executor=Broken(), progress=False)
+
+
 def test_a_scenario_file_with_its_sweep_section_and_a_relative_vehicle(tmp_path: Path, repo_root: Path) -> None:
     # The campaign's TOML beside its vehicle file (examples/prometheus.toml, the preset's numbers),
     # flown from another directory.
@@ -275,6 +334,27 @@ def test_bad_options_are_refused_before_anything_flies(
     with pytest.raises(quadcart.QuadcartError, match=message):
         campaign(**{"progress": True, **options})
     assert capfd.readouterr().err == ""
+
+
+def test_a_log_dir_that_is_a_file_is_refused_before_anything_flies(
+    tmp_path: Path, capfd: pytest.CaptureFixture[str]
+) -> None:
+    # Before: FileExistsError after the whole campaign flew, or nothing at all with no run kept.
+    file = tmp_path / "runs"
+    file.write_text("not a directory")
+    for keep in ({"log_dir": file, "worst": 1}, {"log_dir": str(file)}):
+        with pytest.raises(quadcart.QuadcartError, match=rf"^`keep\['log_dir'\]`: {re.escape(str(file))} is a file, not a directory$"):
+            campaign(progress=True, keep=keep)
+    assert capfd.readouterr().err == ""
+    assert file.read_text() == "not a directory"
+
+
+def test_campaign_scenario_and_fly_name_an_index_past_the_campaign(one_thread: quadcart.SweepResult) -> None:
+    # Before: "`sweep.runs`: run 200 is past ...", naming the section rather than the argument.
+    c = one_thread.campaign
+    for call in (c.scenario, c.fly):
+        with pytest.raises(quadcart.QuadcartError, match=r"^`index`: run 200 is past the campaign's 200 runs \(0 to 199\)$"):
+            call(200)
 
 
 def test_campaign_run_refuses_indices_past_the_campaign_or_given_twice(one_thread: quadcart.SweepResult) -> None:

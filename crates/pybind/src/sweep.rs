@@ -126,6 +126,18 @@ impl PyCampaign {
         Ok(out)
     }
 
+    /// `index` as a run of the campaign: below `runs`.
+    fn index(&self, index: u64) -> PyResult<usize> {
+        let runs = self.inner.runs();
+        match usize::try_from(index) {
+            Ok(i) if i < runs => Ok(i),
+            _ => Err(invalid(format!(
+                "`index`: run {index} is past the campaign's {runs} runs (0 to {})",
+                runs - 1
+            ))),
+        }
+    }
+
     /// `indices` as sorted run indices, each below `runs` and given once.
     fn indices(&self, obj: Option<&Bound<'_, PyAny>>) -> PyResult<Vec<usize>> {
         let runs = self.inner.runs();
@@ -297,7 +309,7 @@ impl PyCampaign {
         py: Python<'py>,
         #[pyo3(from_py_with = crate::scalars::unsigned::index)] index: u64,
     ) -> PyResult<Bound<'py, PyAny>> {
-        let index = usize::try_from(index).unwrap_or(usize::MAX);
+        let index = self.index(index)?;
         let (scenario, _, _) = self
             .inner
             .scenario(index)
@@ -415,8 +427,8 @@ impl PyCampaign {
         #[pyo3(from_py_with = crate::scalars::unsigned::index)] index: u64,
         #[pyo3(from_py_with = crate::scalars::optional_path::log)] log: Option<PathBuf>,
     ) -> PyResult<PyFlightResult> {
+        let index = self.index(index)?;
         let run = || -> PyResult<PyFlightResult> {
-            let index = usize::try_from(index).unwrap_or(usize::MAX);
             let (scenario, ..) = self.inner.scenario(index).py()?;
             let sim = py
                 .detach(|| Simulation::with_base_dir(&scenario, self.base_dir.as_deref()))

@@ -266,29 +266,51 @@ def _chunks(runs: int) -> list[list[int]]:
     return [list(range(start, min(start + size, runs))) for start in range(0, runs, size)]
 
 
+def _chunk_table(part: object, columns: Sequence[str], source: str) -> _Table:
+    """What the executor's ``source`` gave for a chunk, checked to be a chunk's table."""
+    if not isinstance(part, Mapping):
+        raise QuadcartError(f"`executor`: its {source} gave {_type_name(part)} for a chunk, not the chunk's table (a dict)")
+    missing = [name for name in columns if name not in part]
+    if missing:
+        raise QuadcartError(f"`executor`: its {source} gave a chunk's table without the column {missing[0]!r}")
+    return cast(_Table, part)
+
+
 def _on_executor(executor: Any, campaign: Campaign, workers: int, advance: Callable[[int], None]) -> list[_Table]:
     """Flies every run of ``campaign`` in chunks on ``executor``; the chunks' tables as they come."""
     chunks = _chunks(campaign.runs)
+    columns = campaign.columns
     parts: list[_Table] = []
-    if hasattr(executor, "submit"):
-        futures = [executor.submit(_fly_chunk, campaign, chunk, workers) for chunk in chunks]
+    if callable(getattr(executor, "submit", None)):
+        futures: list[Any] = []
         try:
+            for chunk in chunks:
+                future = executor.submit(_fly_chunk, campaign, chunk, workers)
+                if not callable(getattr(future, "result", None)):
+                    raise QuadcartError(f"`executor`: its submit returned {_type_name(future)}, not a future (with result())")
+                futures.append(future)
             standard = all(isinstance(f, concurrent.futures.Future) for f in futures)
             ordered: Iterator[Any] = concurrent.futures.as_completed(futures) if standard else iter(futures)
             for future in ordered:
-                part = future.result()
+                part = _chunk_table(future.result(), columns, "submit")
                 parts.append(part)
                 advance(len(part["index"]))
         except BaseException:
             for future in futures:
-                future.cancel()
+                if callable(getattr(future, "cancel", None)):
+                    future.cancel()
             raise
         return parts
     jobs = [(campaign, chunk, workers) for chunk in chunks]
     mapped = executor.imap_unordered(_fly_packed, jobs) if hasattr(executor, "imap_unordered") else executor.map(_fly_packed, jobs)
-    for part in mapped:
-        parts.append(part)
-        advance(len(part["index"]))
+    try:
+        parts_in = iter(mapped)
+    except TypeError:
+        raise QuadcartError(f"`executor`: its map returned {_type_name(mapped)}, not an iterable of the chunks' tables") from None
+    for part in parts_in:
+        checked = _chunk_table(part, columns, "map")
+        parts.append(checked)
+        advance(len(checked["index"]))
     return parts
 
 
@@ -305,7 +327,7 @@ def _merged(parts: list[_Table], columns: list[str]) -> _Table:
 
 
 def _check_executor(executor: object) -> None:
-    if executor is not None and not (hasattr(executor, "submit") or hasattr(executor, "map")):
+    if executor is not None and not (callable(getattr(executor, "submit", None)) or callable(getattr(executor, "map", None))):
         raise QuadcartError(
             f"`executor`: expected a concurrent.futures.Executor (with submit, such as "
             f"dask.distributed.Client(...).get_executor() or ProcessPoolExecutor) or a Pool "
@@ -342,7 +364,10 @@ def _check_keep(keep: object) -> _Kept:
         log_dir = keep["log_dir"]
         if not isinstance(log_dir, (str, os.PathLike)):
             raise QuadcartError(f"`keep['log_dir']`: expected a path (str or os.PathLike), got {_type_name(log_dir)}")
-        kept["log_dir"] = Path(log_dir)
+        directory = Path(log_dir)
+        if directory.exists() and not directory.is_dir():
+            raise QuadcartError(f"`keep['log_dir']`: {os.fspath(log_dir)} is a file, not a directory")
+        kept["log_dir"] = directory
     if "worst" in keep:
         worst = keep["worst"]
         if not _is_integer(worst) or int(worst) < 0:
@@ -530,6 +555,13 @@ def sweep(
     if len(table["index"]) != campaign.runs:
         raise QuadcartError(
             f"internal error: the executor returned {len(table['index'])} rows for {campaign.runs} runs"
+        )
+    wrong = np.flatnonzero(table["index"] != np.arange(campaign.runs))
+    if len(wrong):
+        row = int(wrong[0])
+        raise QuadcartError(
+            f"`executor`: the chunks it returned do not hold runs 0 to {campaign.runs - 1} once each "
+            f"(row {row} is run {int(table['index'][row])})"
         )
     flights, logs = _keep(campaign, table, kept)
     return SweepResult(table, campaign, wall_s, flights, logs)
