@@ -893,6 +893,11 @@ fn a_bad_campaign_exits_2_naming_it_before_anything_runs() {
             CAMPAIGN.replace("{ uniform", "{ gaussian"),
             "unknown variant `gaussian`",
         ),
+        // Shown in short, not as the 301 digits of 1e300.
+        (
+            CAMPAIGN.replace("[0.8, 1.2]", "[1e300, 1.2]"),
+            "uniform needs low ≤ high, got [1e300, 1.2]",
+        ),
         (
             CAMPAIGN.replace("runs = 20", "runs = 0"),
             "`sweep.runs`: must be 1 to",
