@@ -113,11 +113,11 @@ enum Command {
         /// Scenario TOML file with a `[sweep]` section.
         campaign: PathBuf,
         /// Override the `[sweep]` section's number of runs.
-        #[arg(long, value_parser = sweep::runs_parser())]
+        #[arg(long, allow_negative_numbers = true, value_parser = sweep::runs_parser())]
         runs: Option<usize>,
         /// Threads flying the runs; 0 for one per core. The table is the same
         /// for any number.
-        #[arg(long, default_value_t = 0, value_parser = sweep::workers_parser())]
+        #[arg(long, default_value_t = 0, allow_negative_numbers = true, value_parser = sweep::workers_parser())]
         workers: usize,
         /// The CSV table to write.
         #[arg(long, default_value = "sweep.csv")]

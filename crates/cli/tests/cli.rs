@@ -606,11 +606,20 @@ fn inspect_of_an_empty_or_cut_log_exits_2_naming_it() {
 
 #[test]
 fn usage_errors_are_one_line_and_exit_2() {
-    let cases: [(&[&str], &str); 6] = [
+    let cases: [(&[&str], &str); 8] = [
         (&["fly"], "'fly'"),
         (&["simulate", "--bogus"], "'--bogus'"),
         (&["identify"], "<FILE>"),
         (&["sweep", "c.toml", "--runs", "0"], "'--runs <RUNS>'"),
+        // A negative count is the flag's bad value, not "unexpected argument '-1'".
+        (
+            &["sweep", "c.toml", "--runs", "-1"],
+            "'-1' for '--runs <RUNS>'",
+        ),
+        (
+            &["sweep", "c.toml", "--workers", "-1"],
+            "'-1' for '--workers <WORKERS>'",
+        ),
         (&[], "a command is required"),
         (
             &["identify", "f.mcap", "--commands", "late"],
