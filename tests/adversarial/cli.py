@@ -159,6 +159,77 @@ def _plain_cases(cwd: Path, mcap: Path, scenario: Path) -> Iterator[Case]:
     yield _case("identify --json", ["identify", "--json", mcap], (0,), [], cwd)
 
 
+def _campaign(path: Path, sweep: str) -> Path:
+    """The default mission cut to 0.3 s with ``sweep`` (TOML) as its [sweep] section."""
+    text = __import__("quadcart").Scenario.default().to_toml()
+    path.write_text(f"duration = 0.3\n{text}\n{sweep}")
+    return path
+
+
+def _sweep_cases(files: Files, cwd: Path, scenario: Path) -> Iterator[Case]:
+    """``quadcart sweep``: tiny campaigns (3 runs of 0.3 s), bad files, counts and tables."""
+    good = _campaign(cwd / "campaign.toml", '[sweep]\nruns = 3\nseed = 7\n[sweep.perturb]\n'
+                     '"controller.model_error.mass" = { uniform = [0.8, 1.2] }\n')
+    csv = cwd / "sweep.csv"
+    yield _case("sweep campaign", ["sweep", good, "--out", csv], (0,), [], cwd)
+    yield _case("sweep --json", ["sweep", good, "--json", "--out", cwd / "j.csv"], (0,), [], cwd)
+    yield _case("sweep --runs 2 --workers 1", ["sweep", good, "--runs", "2", "--workers", "1", "--out", csv], (0,), [],
+                cwd)
+    yield _case("sweep --workers 1024", ["sweep", good, "--workers", "1024", "--out", csv], (0,), [], cwd)
+    yield _case("sweep (default --out)", ["sweep", good], (0,), [], cwd)
+    failing = _campaign(cwd / "failing.toml", '[sweep]\nruns = 4\nseed = 3\n[sweep.perturb]\n'
+                        '"controller.model_error.mass" = { uniform = [-1.0, 1.5] }\n')
+    yield _case("sweep draws that invalidate runs", ["sweep", failing, "--out", csv], (0,), [], cwd)
+    yield _case("sweep --help", ["sweep", "--help"], (0,), [], cwd)
+    yield _case("help sweep", ["help", "sweep"], (0,), [], cwd)
+    yield _case("sweep --bogus", ["sweep", good, "--bogus"], (2,), ["--bogus"], cwd)
+    yield _case("sweep (no file)", ["sweep"], (2,), ["<CAMPAIGN>", "required"], cwd)
+    yield _case("sweep two files", ["sweep", good, good], (2,), [str(good), "unexpected"], cwd)
+    yield _case("sweep no [sweep]", ["sweep", scenario, "--out", csv], (2,), ["`sweep`", "[sweep]"], cwd)
+    bad_sections = {
+        "unknown path": ('"controler.model_error.mass" = { uniform = [0.8, 1.2] }', "controler.model_error.mass"),
+        "string field": ('"name" = { uniform = [0.0, 1.0] }', '"name"'),
+        "low above high": ('"controller.model_error.mass" = { uniform = [1.2, 0.8] }', "controller.model_error.mass"),
+        "huge low above high": ('"controller.model_error.mass" = { uniform = [1e300, 1.2] }',
+                                "controller.model_error.mass"),
+        "nan parameter": ('"controller.model_error.mass" = { normal = [nan, 0.1] }', "controller.model_error.mass"),
+        "inf parameter": ('"controller.model_error.mass" = { uniform = [0.8, inf] }', "controller.model_error.mass"),
+        "negative std": ('"controller.model_error.mass" = { normal = [1.0, -0.1] }', "controller.model_error.mass"),
+        "empty choice": ('"controller.model_error.mass" = { choice = [] }', "controller.model_error.mass"),
+        "unknown kind": ('"controller.model_error.mass" = { gaussian = [1.0, 0.1] }', "gaussian"),
+        "wrong length": ('"controller.model_error.centre_of_mass" = { normal = [[0, 0], [1, 1]] }',
+                         "controller.model_error.centre_of_mass"),
+        "integer field": ('"trajectory.corridor_samples" = { uniform = [5, 10] }', "trajectory.corridor_samples"),
+    }
+    for label, (line, name) in bad_sections.items():
+        path = _campaign(cwd / f"bad-{label.replace(' ', '-')}.toml", f"[sweep]\nruns = 3\n[sweep.perturb]\n{line}\n")
+        yield _case(f"sweep {label}", ["sweep", path, "--out", cwd / "bad.csv"], (2,), [name], cwd)
+    for label, section in {"runs 0": "[sweep]\nruns = 0\n", "runs negative": "[sweep]\nruns = -1\n",
+                           "runs fraction": "[sweep]\nruns = 1.5\n", "no runs": "[sweep]\nseed = 1\n",
+                           "seed negative": "[sweep]\nruns = 2\nseed = -1\n",
+                           "unknown key": "[sweep]\nruns = 2\nbogus = 1\n"}.items():
+        path = _campaign(cwd / f"section-{label.replace(' ', '-')}.toml", section)
+        names = ["bogus"] if label == "unknown key" else ["seed"] if label.startswith("seed") else ["runs"]
+        yield _case(f"sweep section {label}", ["sweep", path, "--out", cwd / "bad.csv"], (2,), names, cwd)
+    for label, path in files.foreign("sweep.toml").items():
+        yield _case(f"sweep {label}", ["sweep", path, "--out", cwd / "bad.csv"], (2,), [path.name, str(path)], cwd)
+    for value in ("0", "-1", "1.5", "abc", "1e300", "100000001", "99999999999999999999999", "", "nan", "-0"):
+        yield _case(f"sweep --runs {value!r}", ["sweep", good, "--runs", value, "--out", csv], (2,),
+                    ["--runs", "runs"], cwd)
+    for value in ("-1", "1.5", "1025", "abc", "", "1e300", "99999999999999999999999", "nan"):
+        yield _case(f"sweep --workers {value!r}", ["sweep", good, "--workers", value, "--out", csv], (2,),
+                    ["--workers", "workers"], cwd)
+    outs = {"proc": "/proc/adversarial.csv", "directory": str(cwd), "missing_dir": "/nonexistent/dir/x.csv",
+            "empty": ""}
+    for label, out in outs.items():
+        names = [out, "--out"] if out else ["--out", "out"]
+        yield _case(f"sweep --out {label}", ["sweep", good, "--out", out], (2,), names, cwd)
+    copy = _campaign(cwd / "same-campaign.toml", "[sweep]\nruns = 2\n")
+    yield _case("sweep --out = scenario", ["sweep", copy, "--out", copy], (2,), [copy.name, "--out"], cwd)
+    yield _case("sweep --out = ./scenario", ["sweep", copy, "--out", f"./{copy.name}"], (2,), [copy.name, "--out"],
+                cwd)
+
+
 def _signal_cases(cwd: Path) -> Iterator[Case]:
     for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
         yield Case(f"cli/simulate --duration 3600 + {sig.name}", "cli", partial(_interrupted, sig, cwd), "cli",
@@ -177,4 +248,5 @@ def cases(files: Files, mcap: Path) -> Iterator[Case]:
     yield from _number_cases(cwd)
     yield from _file_cases(files, cwd, mcap, scenario)
     yield from _out_cases(cwd, mcap, scenario)
+    yield from _sweep_cases(files, cwd, scenario)
     yield from _signal_cases(cwd)
