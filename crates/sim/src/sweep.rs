@@ -289,11 +289,9 @@ impl Campaign {
     pub fn fly(&self, index: usize) -> Row {
         let flown = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
             let (seed, drawn, value) = self.draw(index)?;
+            // `Simulation`'s constructors validate the scenario first.
             let outcome = read_scenario(value)
-                .and_then(|scenario| {
-                    scenario.validate()?;
-                    self.simulate(&scenario)
-                })
+                .and_then(|scenario| self.simulate(&scenario))
                 .map_err(|e| e.to_string());
             Ok::<_, SimError>((seed, drawn, outcome))
         }));
