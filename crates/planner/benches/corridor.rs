@@ -7,7 +7,10 @@
 //! (`CorridorQp::build`) and solving a prebuilt problem alone (`CorridorPlanner::solve`:
 //! updating the planner's kept Clarabel solver, iterations, assembling the
 //! trajectory), and once more with a fresh solver (`solve_cold`: Clarabel's setup,
-//! AMD ordering and symbolic factorisation on every solve, as for a first plan).
+//! AMD ordering and symbolic factorisation on every solve, as for a first plan),
+//! and with a fresh solver and every corridor row from the start
+//! (`solve_cold_all_rows`: without the active-set presolve). The last case, a
+//! 0.3 m corridor, has few active rows.
 //!
 //! Run with `cargo bench -p quadcart-planner --bench corridor -- --warm-up-time 1 --measurement-time 5`.
 
@@ -36,9 +39,11 @@ fn corridor(c: &mut Criterion) {
         ("sampled", CorridorMode::Sampled, 19),
         ("sampled", CorridorMode::Sampled, 99),
         ("guaranteed", CorridorMode::Guaranteed, 19),
+        ("sampled-wide", CorridorMode::Sampled, 99),
     ];
     for (name, mode, m) in cases {
-        let req = request(m, mode, 0.1);
+        let width = if name == "sampled-wide" { 0.3 } else { 0.1 };
+        let req = request(m, mode, width);
         let durations = vec![1.0; m];
         let Ok(qp) = CorridorQp::build(&req, &durations) else {
             eprintln!("corridor/{name}/{m}: the problem does not build");
@@ -48,10 +53,14 @@ fn corridor(c: &mut Criterion) {
         if let Ok((trajectory, stats)) = qp.solve_with(&QpSettings::default()) {
             let (p, a) = qp.nonzeros();
             eprintln!(
-                "corridor/{name}/{m}: {} unknowns, {} rows, nnz(P) = {p}, nnz(A) = {a}; KKT nnz {:?}; {} iterations, \
+                "corridor/{name}/{m}: {} unknowns, {} rows ({} inequalities), nnz(P) = {p}, nnz(A) = {a}; \
+                 {} Clarabel solves, the last with {} inequalities and KKT nnz {:?}; {} iterations in all, \
                  Clarabel setup {:.3} ms, iterations {:.3} ms; cost {:.6e}, dense-grid violation {:.2e} m",
                 qp.variables(),
                 qp.equalities() + qp.inequalities(),
+                qp.inequalities(),
+                stats.solves,
+                stats.rows,
                 stats.kkt_nonzeros,
                 stats.iterations,
                 stats.setup_seconds * 1e3,
@@ -76,6 +85,13 @@ fn corridor(c: &mut Criterion) {
         // symbolic factorisation) on every solve.
         group.bench_with_input(BenchmarkId::new("solve_cold", m), &qp, |b, qp| {
             b.iter(|| black_box(qp).solve_with(&settings));
+        });
+        let all_rows = QpSettings {
+            active_set: false,
+            ..settings
+        };
+        group.bench_with_input(BenchmarkId::new("solve_cold_all_rows", m), &qp, |b, qp| {
+            b.iter(|| black_box(qp).solve_with(&all_rows));
         });
         group.finish();
     }

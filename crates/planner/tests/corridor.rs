@@ -4,7 +4,7 @@
 
 use nalgebra::{Matrix3, Vector3};
 use proptest::prelude::*;
-use quadcart_planner::corridor::{self, CorridorPlanner, CorridorQp, Formulation};
+use quadcart_planner::corridor::{self, CorridorPlanner, CorridorQp, Formulation, QpSettings};
 use quadcart_planner::{
     CorridorMode, EndConditions, Method, PlanError, PlanRequest, Trajectory, plan, plan_with,
 };
@@ -605,4 +605,105 @@ proptest! {
             Err(other) => prop_assert!(false, "unexpected error {other}"),
         }
     }
+}
+
+/// `m` segments zig-zagging across the x axis: each turn is sharp, so a narrow
+/// corridor is active at many samples.
+fn zig_zag(m: usize) -> PlanRequest {
+    let waypoints = (0..=m)
+        .map(|i| {
+            Vector3::new(
+                i as f64 * 0.4,
+                if i % 2 == 0 { 0.0 } else { 0.6 },
+                0.1 * i as f64,
+            )
+        })
+        .collect();
+    PlanRequest::new(waypoints, vec![1.0; m])
+}
+
+#[test]
+fn the_active_set_presolve_gives_the_optimum_with_every_row() {
+    let all_rows = QpSettings {
+        active_set: false,
+        ..QpSettings::default()
+    };
+    let variants = [
+        QpSettings::default(),
+        // Rounds of accurate solves only, with rows added only once violated.
+        QpSettings {
+            active_set_margin: 0.0,
+            active_set_rough_gap: None,
+            ..QpSettings::default()
+        },
+        QpSettings {
+            active_set_margin: 0.5,
+            ..QpSettings::default()
+        },
+    ];
+    let mut rng = ChaCha8Rng::seed_from_u64(19);
+    let mut cases = Vec::new();
+    for (seed, width) in [(1, 0.02), (2, 0.05), (3, 0.1), (4, 0.3), (5, 10.0)] {
+        for mode in [CorridorMode::Sampled, CorridorMode::Guaranteed] {
+            let m = rng.random_range(3..12);
+            cases.push(with_corridor(unit_steps(m, seed), width, mode, 10));
+        }
+    }
+    for width in [0.01, 0.05, 0.2] {
+        cases.push(with_corridor(zig_zag(9), width, CorridorMode::Sampled, 10));
+    }
+    let (mut none_active, mut rounds, mut every_row) = (0, 0, 0);
+    for request in &cases {
+        let m = request.segment_count();
+        let widths = request.corridor.clone().unwrap();
+        let durations: Vec<f64> = (0..m).map(|_| rng.random_range(0.5..2.0)).collect();
+        let qp = CorridorQp::build(request, &durations).unwrap();
+        let (reference, _) = qp.solve_with(&all_rows).unwrap();
+        for settings in &variants {
+            let (trajectory, stats) = qp.solve_with(settings).unwrap();
+            let what = format!(
+                "{:?}, width {}, {m} segments, margin {}: {stats:?}",
+                request.corridor_mode, widths[0], settings.active_set_margin
+            );
+            assert!(
+                ((trajectory.cost() - reference.cost()) / reference.cost()).abs() < 1e-7,
+                "{what}: cost {} vs {}",
+                trajectory.cost(),
+                reference.cost()
+            );
+            for j in 0..=200 {
+                let t = reference.duration() * j as f64 / 200.0;
+                let error =
+                    (trajectory.evaluate(t, 0).unwrap() - reference.evaluate(t, 0).unwrap()).amax();
+                assert!(error < 5e-5, "{what}: {error} m apart at t = {t}");
+            }
+            match request.corridor_mode {
+                CorridorMode::Sampled => {
+                    let excess = worst_sample_excess(&trajectory, &widths, 10);
+                    assert!(excess < 1e-6, "{what}: a sample is {excess} m outside");
+                }
+                CorridorMode::Guaranteed => {
+                    assert!(trajectory.max_corridor_violation(200) < 1e-6, "{what}");
+                }
+            }
+            if stats.solves == 0 {
+                // The unconstrained optimum keeps every row: it is the answer.
+                let unconstrained = qp.unconstrained_cost();
+                assert!(
+                    ((trajectory.cost() - unconstrained) / unconstrained).abs() < 1e-9,
+                    "{what}"
+                );
+                none_active += 1;
+            } else if stats.rows == qp.inequalities() {
+                every_row += 1;
+            } else {
+                assert!(stats.rows > 0 && stats.rows < qp.inequalities(), "{what}");
+                rounds += usize::from(stats.solves >= 2);
+            }
+        }
+    }
+    // The 10 m corridors constrain nothing; the narrowest are active nearly
+    // everywhere (solved with every row); the others take rounds.
+    assert!(none_active >= 2 * variants.len(), "{none_active}");
+    assert!(every_row >= 3 && rounds >= 10, "{every_row}, {rounds}");
 }

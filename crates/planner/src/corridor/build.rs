@@ -357,7 +357,9 @@ pub(super) fn cost_matrix(
 /// The scaled cost of the problem without corridors, `const − qᵀ P⁻¹ q` from a
 /// banded factorisation of `P` (`const`, the cost with every unknown zero, if `P`
 /// is not numerically positive definite); with corridors (`constrained`), `P`
-/// and `q` are then normalised so that this optimum is [`COST_TARGET`].
+/// and `q` are then normalised so that this optimum is [`COST_TARGET`]. Also
+/// returns the unconstrained optimum's unknowns (`None` if `P` is not numerically
+/// positive definite).
 // `axis` indexes the entries of `fixed`, not `fixed` (clippy misreads it).
 #[allow(clippy::needless_range_loop)]
 pub(super) fn normalise(
@@ -367,7 +369,7 @@ pub(super) fn normalise(
     q_matrix: &DMatrix<f64>,
     weight: &[f64],
     constrained: bool,
-) -> f64 {
+) -> (f64, Option<Vec<f64>>) {
     let n1 = q_matrix.nrows();
     let mut constant_cost = 0.0;
     for (i, w) in weight.iter().enumerate() {
@@ -376,8 +378,9 @@ pub(super) fn normalise(
             constant_cost += z.dot(&(q_matrix * &z)) * w;
         }
     }
-    let unconstrained_cost = match banded_solve(p, q) {
-        Some(x) => constant_cost + q.iter().zip(&x).map(|(a, b)| a * b).sum::<f64>(),
+    let optimum = banded_solve(p, q);
+    let unconstrained_cost = match &optimum {
+        Some(x) => constant_cost + q.iter().zip(x).map(|(a, b)| a * b).sum::<f64>(),
         None => constant_cost,
     };
     // Normalise the objective so that its optimum is of order ten: the dual variables
@@ -391,7 +394,7 @@ pub(super) fn normalise(
         p.nzval.iter_mut().for_each(|x| *x *= cost_scale);
         q.iter_mut().for_each(|x| *x *= cost_scale);
     }
-    unconstrained_cost
+    (unconstrained_cost, optimum)
 }
 
 /// The corridor rows' evaluation functionals `E` (rows × (n + 1)) on the Hermite

@@ -93,10 +93,19 @@
 //! `docs/benchmarks.md` has what each of these choices measured). Without any
 //! inequality the QP is a single linear solve, which is then refined.
 //!
+//! # Active set
+//! Most corridor rows are inactive at the optimum. By default
+//! ([`QpSettings::active_set`]) Clarabel only sees the rows that the unconstrained
+//! optimum violates or nearly meets, then those that each restricted optimum does,
+//! until none is left out that is violated or within a tenth of the width of its
+//! bound ([`active_set`] says why that is the full problem's optimum and why the
+//! loop ends). Where few rows are active this is several times as fast; where most
+//! are, the full problem is solved at once.
+//!
 //! # Warm structure
 //! Replanning repeats problems of the same shape. A [`CorridorPlanner`] keeps the
-//! Clarabel solver of its last problem; a problem with exactly the same sparsity
-//! pattern only overwrites its numbers (`update_P`, `update_A`, …), which skips the
+//! Clarabel solvers of its last problem (one per restricted QP); a QP with exactly
+//! the sparsity pattern of one of them only overwrites its numbers (`update_P`, `update_A`, …), which skips the
 //! KKT assembly, the AMD ordering and the symbolic factorisation. A reused solver
 //! whose solve does not end `Solved` is dropped and the solve repeated with a fresh
 //! one before any error is reported. [`solve`] and [`crate::plan`] use a planner of
@@ -132,6 +141,7 @@ use build::{
     cost_matrix, drop_round_off, jacobi_scale, normalise, parametrise,
 };
 
+mod active_set;
 mod build;
 
 /// Solves the corridor-constrained problem for the given segment durations (s),
@@ -182,6 +192,18 @@ pub struct QpSettings {
     /// A reused solve that does not end `Solved` is repeated from scratch before any
     /// error is reported.
     pub reuse_structure: bool,
+    /// Solve with only the corridor rows that the unconstrained optimum, and then
+    /// each restricted optimum, violates or nearly meets, adding rows until no other
+    /// is violated ([`active_set`]): the same optimum as with every row, usually
+    /// with far fewer of them. Off: every row from the start.
+    pub active_set: bool,
+    /// A row joins the active set once its slack is below this fraction of the
+    /// corridor width (so every row left out is strictly inactive).
+    pub active_set_margin: f64,
+    /// If set, the first active set is refined by a rough solve, to this absolute
+    /// gap (and feasibility to its tenth), whose nearly met rows join before the
+    /// accurate solves: fewer rounds at full accuracy.
+    pub active_set_rough_gap: Option<f64>,
 }
 
 impl Default for QpSettings {
@@ -197,6 +219,9 @@ impl Default for QpSettings {
             static_regularization_constant: 1e-8,
             max_step_fraction: 0.999,
             reuse_structure: true,
+            active_set: true,
+            active_set_margin: 0.1,
+            active_set_rough_gap: Some(1e-3),
         }
     }
 }
@@ -224,15 +249,15 @@ impl QpSettings {
     }
 }
 
-/// Solves corridor QPs and keeps the Clarabel solver of the last one for the next.
+/// Solves corridor QPs and keeps the Clarabel solvers of the last one for the next.
 ///
 /// Replanning solves problems of one shape again and again; a planner given a
-/// problem with exactly the sparsity pattern (and [`QpSettings`]) of its last one
-/// only overwrites the solver's numbers, which skips Clarabel's setup (KKT assembly,
-/// AMD ordering, symbolic factorisation). With the default settings (no
-/// equilibration) the answer is the one a fresh solver gives (the tests compare
-/// them bit for bit); with
-/// [`QpSettings::equilibrate`] the kept solver keeps the scaling of the problem it
+/// problem whose (restricted, [`active_set`]) QPs have exactly the sparsity
+/// patterns (and [`QpSettings`]) of its last one's only overwrites the solvers'
+/// numbers, which skips Clarabel's setup (KKT assembly, AMD ordering, symbolic
+/// factorisation). With the default settings (no equilibration) the answer is the
+/// one a fresh solver gives (the tests compare them bit for bit); with
+/// [`QpSettings::equilibrate`] a kept solver keeps the scaling of the problem it
 /// was set up for. [`solve`] and [`crate::plan`] make a planner for the one call;
 /// keep one to share the setup between calls.
 ///
@@ -247,7 +272,7 @@ impl QpSettings {
 ///
 /// let mut planner = CorridorPlanner::new();
 /// let first = planner.plan(&request, &[1.0, 1.0], None)?;
-/// // Replanning with other durations reuses the solver's setup...
+/// // Replanning with other durations reuses the solvers' setup where it fits...
 /// let again = planner.plan(&request, &[1.2, 0.9], None)?;
 /// // ...and gives exactly what a fresh solve gives.
 /// assert_eq!(again, corridor::solve(&request, &[1.2, 0.9])?);
@@ -256,10 +281,13 @@ impl QpSettings {
 /// ```
 #[derive(Default)]
 pub struct CorridorPlanner {
-    last: Option<KeptSolver>,
+    /// The solvers of the last problem, one per QP it solved.
+    kept: Vec<KeptSolver>,
+    /// While a problem is being solved, the solvers of the one before.
+    previous: Vec<KeptSolver>,
 }
 
-/// The solver of a planner's last problem, with what identifies its structure.
+/// A solver of a planner's last problem, with what identifies its structure.
 struct KeptSolver {
     settings: QpSettings,
     p_colptr: Vec<usize>,
@@ -271,21 +299,21 @@ struct KeptSolver {
 }
 
 impl KeptSolver {
-    /// Whether `qp` with `settings` has this solver's structure.
-    fn fits(&self, qp: &CorridorQp, settings: &QpSettings) -> bool {
+    /// Whether `data` with `settings` has this solver's structure.
+    fn fits(&self, data: &QpData, settings: &QpSettings) -> bool {
         self.settings == *settings
-            && self.equalities == qp.equalities
-            && self.p_colptr == qp.p.colptr
-            && self.p_rowval == qp.p.rowval
-            && self.a_colptr == qp.a.colptr
-            && self.a_rowval == qp.a.rowval
+            && self.equalities == data.equalities
+            && self.p_colptr == data.p.colptr
+            && self.p_rowval == data.p.rowval
+            && self.a_colptr == data.a.colptr
+            && self.a_rowval == data.a.rowval
     }
 }
 
 impl fmt::Debug for CorridorPlanner {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         f.debug_struct("CorridorPlanner")
-            .field("keeps_a_solver", &self.last.is_some())
+            .field("kept_solvers", &self.kept.len())
             .finish()
     }
 }
@@ -326,20 +354,29 @@ impl CorridorPlanner {
         settings: &QpSettings,
         stop: Option<&Stop>,
     ) -> Result<(Trajectory, SolveStats), PlanError> {
-        let (y, stats) = self.solve_scaled(qp, settings, stop)?;
+        self.previous = std::mem::take(&mut self.kept);
+        let result = if settings.active_set {
+            self.solve_active_set(qp, settings, stop)
+        } else {
+            self.solve_scaled(qp, &qp.full, settings, stop)
+        };
+        self.previous.clear();
+        let (y, stats) = result?;
         Ok((qp.trajectory(&y)?, stats))
     }
 
-    /// Runs Clarabel and checks its status; returns the scaled unknowns.
+    /// Runs Clarabel on `data` (`qp`'s problem or a restriction of it) and checks
+    /// its status; returns the scaled unknowns.
     fn solve_scaled(
         &mut self,
         qp: &CorridorQp,
+        data: &QpData,
         settings: &QpSettings,
         stop: Option<&Stop>,
     ) -> Result<(Vec<f64>, SolveStats), PlanError> {
-        if qp.variables() == 0 {
+        if data.variables() == 0 {
             // Everything is fixed: nothing to solve (and nothing to violate but the data).
-            return if qp.b.iter().all(|x| *x >= 0.0) {
+            return if data.b.iter().all(|x| *x >= 0.0) {
                 Ok((Vec::new(), SolveStats::default()))
             } else {
                 Err(qp.infeasible())
@@ -348,7 +385,7 @@ impl CorridorPlanner {
         // Fast first; then, only if that fails or its solution does not verify (Clarabel's
         // tolerances are relative to the size of the iterates, which on badly scaled
         // problems can hide a real violation), with equilibration, then also with much
-        // tighter tolerances. A returned solution always satisfies every corridor row.
+        // tighter tolerances. A returned solution always satisfies every row of `data`.
         let equilibrated = QpSettings {
             equilibrate: true,
             reuse_structure: false,
@@ -370,7 +407,7 @@ impl CorridorPlanner {
             if stop.is_some_and(Stop::requested) {
                 return Err(PlanError::Interrupted);
             }
-            match self.solve_verified(qp, current, stop) {
+            match self.solve_verified(qp, data, current, stop) {
                 Err(PlanError::Interrupted) => return Err(PlanError::Interrupted),
                 Err(_) => {}
                 solved => return solved,
@@ -379,82 +416,88 @@ impl CorridorPlanner {
         if stop.is_some_and(Stop::requested) {
             return Err(PlanError::Interrupted);
         }
-        self.solve_verified(qp, &tight, stop)
+        self.solve_verified(qp, data, &tight, stop)
     }
 
-    /// One solve whose solution satisfies every corridor row ([`VIOLATION_TOLERANCE`]).
+    /// One solve whose solution satisfies every row of `data` ([`VIOLATION_TOLERANCE`]).
     fn solve_verified(
         &mut self,
         qp: &CorridorQp,
+        data: &QpData,
         settings: &QpSettings,
         stop: Option<&Stop>,
     ) -> Result<(Vec<f64>, SolveStats), PlanError> {
-        let (y, stats) = self.solve_once(qp, settings, stop)?;
-        match qp.violation_error(&y, &stats) {
+        let (y, stats) = self.solve_once(qp, data, settings, stop)?;
+        match data.violation_error(&y, &stats) {
             None => Ok((y, stats)),
             Some(error) => Err(error),
         }
     }
 
-    /// One solve with the kept solver or a fresh one.
+    /// One solve with a kept solver or a fresh one.
     fn solve_once(
         &mut self,
         qp: &CorridorQp,
+        data: &QpData,
         settings: &QpSettings,
         stop: Option<&Stop>,
     ) -> Result<(Vec<f64>, SolveStats), PlanError> {
         if settings.reuse_structure
-            && let Some(result) = self.solve_kept(qp, settings, stop)
+            && let Some(result) = self.solve_kept(qp, data, settings, stop)
         {
             return result;
         }
         let start = Instant::now();
-        let mut solver = qp.new_solver(settings)?;
+        let mut solver = data.new_solver(settings)?;
         let setup_seconds = start.elapsed().as_secs_f64();
-        let result = qp.run(&mut solver, setup_seconds, stop);
+        let result = qp.run(data, &mut solver, setup_seconds, stop);
         if settings.reuse_structure {
-            self.last = Some(KeptSolver {
+            self.kept.push(KeptSolver {
                 settings: *settings,
-                p_colptr: qp.p.colptr.clone(),
-                p_rowval: qp.p.rowval.clone(),
-                a_colptr: qp.a.colptr.clone(),
-                a_rowval: qp.a.rowval.clone(),
-                equalities: qp.equalities,
+                p_colptr: data.p.colptr.clone(),
+                p_rowval: data.p.rowval.clone(),
+                a_colptr: data.a.colptr.clone(),
+                a_rowval: data.a.rowval.clone(),
+                equalities: data.equalities,
                 solver,
             });
         }
         result
     }
 
-    /// Solves with the kept solver if it has this problem's structure; `None` if
-    /// there is none or its solve did not end `Solved` (it is then dropped).
+    /// Solves with a solver of the last problem if one has this structure; `None` if
+    /// none has or its solve did not end `Solved` (it is then dropped).
     fn solve_kept(
         &mut self,
         qp: &CorridorQp,
+        data: &QpData,
         settings: &QpSettings,
         stop: Option<&Stop>,
     ) -> Option<Result<(Vec<f64>, SolveStats), PlanError>> {
-        let kept = self.last.as_mut().filter(|kept| kept.fits(qp, settings))?;
+        let index = self
+            .previous
+            .iter()
+            .position(|kept| kept.fits(data, settings))?;
+        let mut kept = self.previous.swap_remove(index);
         let start = Instant::now();
         let solver = &mut kept.solver;
-        let updated = solver.update_P(&qp.p.nzval).is_ok()
-            && solver.update_q(&qp.q).is_ok()
-            && solver.update_A(&qp.a.nzval).is_ok()
-            && solver.update_b(&qp.b).is_ok();
+        let updated = solver.update_P(&data.p.nzval).is_ok()
+            && solver.update_q(&data.q).is_ok()
+            && solver.update_A(&data.a.nzval).is_ok()
+            && solver.update_b(&data.b).is_ok();
         if !updated {
-            self.last = None;
             return None;
         }
         let setup_seconds = start.elapsed().as_secs_f64();
-        let result = qp.run(solver, setup_seconds, stop);
+        let result = qp.run(data, solver, setup_seconds, stop);
         if result
             .as_ref()
             .is_err_and(|e| !matches!(e, PlanError::Interrupted))
         {
             // Possibly the equilibration of an earlier problem: start afresh.
-            self.last = None;
             return None;
         }
+        self.kept.push(kept);
         Some(result)
     }
 }
@@ -468,8 +511,25 @@ pub struct SolveStats {
     pub iterate_seconds: f64,
     /// Interior-point iterations taken.
     pub iterations: u32,
-    /// Nonzeros of the KKT matrix and of its `LDLᵀ` factor.
+    /// Nonzeros of the KKT matrix and of its `LDLᵀ` factor (of the last solve).
     pub kkt_nonzeros: (usize, usize),
+    /// Clarabel solves: one per round of the active-set presolve (zero if the
+    /// unconstrained optimum keeps every corridor row).
+    pub solves: u32,
+    /// Inequality rows of the last solve.
+    pub rows: usize,
+}
+
+impl SolveStats {
+    /// Adds the work of a further solve (its KKT size and rows replace these).
+    fn add(&mut self, other: &Self) {
+        self.setup_seconds += other.setup_seconds;
+        self.iterate_seconds += other.iterate_seconds;
+        self.iterations += other.iterations;
+        self.kkt_nonzeros = other.kkt_nonzeros;
+        self.solves += other.solves;
+        self.rows = other.rows;
+    }
 }
 
 /// How the corridor rows are written.
@@ -511,16 +571,13 @@ pub struct CorridorQp {
     /// Fixed Hermite data `(m, n + 1)` in scaled world coordinates (`τ` units).
     fixed: Vec<Vector3<f64>>,
     unknowns: Vec<Unknown>,
-    p: CscMatrix<f64>,
-    q: Vec<f64>,
-    a: CscMatrix<f64>,
-    b: Vec<f64>,
-    /// The first `equalities` rows of `A` are equalities (the lifted offsets), the rest `≤`.
-    equalities: usize,
-    /// Per row of `A`: its segment, metres per unit of the row, and the segment's width (m).
-    row_meta: Vec<(usize, f64, f64)>,
+    /// The QP with every corridor row.
+    full: QpData,
     /// The scaled cost of the problem without corridors.
     unconstrained_cost: f64,
+    /// The trajectory unknowns of the problem without corridors (`None` if the banded
+    /// factorisation failed), where the active-set presolve starts.
+    unconstrained: Option<Vec<f64>>,
     /// The constrained segments, how their corridors are imposed and at how many
     /// points per segment, for [`PlanError::Infeasible`].
     constrained: Vec<usize>,
@@ -568,7 +625,7 @@ impl CorridorQp {
         let (fixed, mut unknowns) = parametrise(request, &scaling, &scaled, &frames);
         jacobi_scale(&mut unknowns, &q_matrix, &weight);
         let (mut p, mut q) = cost_matrix(&unknowns, &frames, &fixed, &q_matrix, &weight);
-        let unconstrained_cost = normalise(
+        let (unconstrained_cost, unconstrained) = normalise(
             &mut p,
             &mut q,
             &fixed,
@@ -609,13 +666,16 @@ impl CorridorQp {
             frames: frames.frames,
             fixed,
             unknowns,
-            p,
-            q,
-            a,
-            b: rows.b,
-            equalities: rows.equalities,
-            row_meta: rows.meta,
+            full: QpData {
+                p,
+                q,
+                a,
+                b: rows.b,
+                equalities: rows.equalities,
+                row_meta: rows.meta,
+            },
             unconstrained_cost,
+            unconstrained,
             constrained: segments.constrained,
             mode: request.corridor_mode,
             points: functionals.nrows(),
@@ -625,7 +685,7 @@ impl CorridorQp {
     /// Number of unknowns of the QP (trajectory unknowns plus lifted offsets).
     #[must_use]
     pub fn variables(&self) -> usize {
-        self.q.len()
+        self.full.variables()
     }
 
     /// Number of unknowns that parametrise the trajectory: free knot derivatives and bubbles.
@@ -637,13 +697,13 @@ impl CorridorQp {
     /// Number of inequality rows of the QP.
     #[must_use]
     pub fn inequalities(&self) -> usize {
-        self.b.len() - self.equalities
+        self.full.inequalities()
     }
 
     /// Number of equality rows of the QP (the lifted offsets' definitions).
     #[must_use]
     pub fn equalities(&self) -> usize {
-        self.equalities
+        self.full.equalities
     }
 
     /// The cost of the same problem without corridors, SI units (from the banded
@@ -656,7 +716,7 @@ impl CorridorQp {
     /// Nonzeros of the upper triangle of `P` and of `A`.
     #[must_use]
     pub fn nonzeros(&self) -> (usize, usize) {
-        (self.p.nzval.len(), self.a.nzval.len())
+        (self.full.p.nzval.len(), self.full.a.nzval.len())
     }
 
     /// Solves the QP with the default [`QpSettings`] and a fresh solver, and
@@ -678,35 +738,11 @@ impl CorridorQp {
         CorridorPlanner::new().solve(self, settings, None)
     }
 
-    /// A fresh Clarabel solver for this problem.
-    fn new_solver(&self, settings: &QpSettings) -> Result<DefaultSolver<f64>, PlanError> {
-        let mut cones = Vec::new();
-        if self.equalities > 0 {
-            cones.push(SupportedConeT::ZeroConeT(self.equalities));
-        }
-        if self.inequalities() > 0 {
-            cones.push(SupportedConeT::NonnegativeConeT(self.inequalities()));
-        }
-        DefaultSolver::new(
-            &self.p,
-            &self.q,
-            &self.a,
-            &self.b,
-            &cones,
-            settings.clarabel(!self.b.is_empty()),
-        )
-        .map_err(|e| PlanError::Inaccurate {
-            status: SolverStatus::Unsolved,
-            iterations: 0,
-            reason: Inaccuracy::Rejected {
-                message: e.to_string(),
-            },
-        })
-    }
-
-    /// Runs the iterations (asking `stop` after each) and checks the status.
+    /// Runs the iterations of `solver`, set up for `data` (this problem or a
+    /// restriction of it), asking `stop` after each, and checks the status.
     fn run(
         &self,
+        data: &QpData,
         solver: &mut DefaultSolver<f64>,
         setup_seconds: f64,
         stop: Option<&Stop>,
@@ -724,6 +760,8 @@ impl CorridorQp {
             iterate_seconds: start.elapsed().as_secs_f64(),
             iterations: solver.solution.iterations,
             kkt_nonzeros: (solver.info.linsolver.nnzA, solver.info.linsolver.nnzL),
+            solves: 1,
+            rows: data.inequalities(),
         };
         let inaccurate = |status, reason| PlanError::Inaccurate {
             status,
@@ -733,7 +771,7 @@ impl CorridorQp {
         match status_of(solver.solution.status) {
             SolverStatus::Solved => {
                 let y = solver.solution.x.clone();
-                if y.len() == self.variables() && y.iter().all(|x| x.is_finite()) {
+                if y.len() == data.variables() && y.iter().all(|x| x.is_finite()) {
                     Ok((y, stats))
                 } else {
                     Err(inaccurate(SolverStatus::Solved, Inaccuracy::NonFinite))
@@ -754,46 +792,6 @@ impl CorridorQp {
             mode: self.mode,
             points: self.points,
         }
-    }
-
-    /// [`PlanError::Inaccurate`] if `y` (solved in `stats.iterations`) violates a
-    /// corridor row by more than [`VIOLATION_TOLERANCE`] of its width.
-    fn violation_error(&self, y: &[f64], stats: &SolveStats) -> Option<PlanError> {
-        let ((excess, metres, fraction), segment) = self.worst_violation(y);
-        (excess > 0.0).then_some(PlanError::Inaccurate {
-            status: SolverStatus::Solved,
-            iterations: stats.iterations,
-            reason: Inaccuracy::CorridorViolated {
-                segment,
-                metres,
-                fraction,
-            },
-        })
-    }
-
-    /// The worst violation of a corridor row by `y` beyond [`VIOLATION_TOLERANCE`] of the
-    /// width: `((excess, metres, fraction of the width), segment)`, `excess > 0` if any.
-    fn worst_violation(&self, y: &[f64]) -> ((f64, f64, f64), usize) {
-        let mut residual: Vec<f64> = self.b.iter().map(|b| -b).collect();
-        for (column, value) in y.iter().enumerate() {
-            for idx in self.a.colptr[column]..self.a.colptr[column + 1] {
-                residual[self.a.rowval[idx]] += self.a.nzval[idx] * value;
-            }
-        }
-        let mut worst = ((0.0, 0.0, 0.0), 0);
-        for (row, (r, &(segment, metres, width))) in residual.iter().zip(&self.row_meta).enumerate()
-        {
-            let violation = if row < self.equalities {
-                r.abs()
-            } else {
-                r.max(0.0)
-            } * metres;
-            let excess = violation - VIOLATION_TOLERANCE * width;
-            if excess > worst.0.0 {
-                worst = ((excess, violation, violation / width), segment);
-            }
-        }
-        worst
     }
 
     /// Coefficients and cost from the scaled unknowns `y`.
@@ -838,6 +836,98 @@ impl CorridorQp {
             self.scaling.cost(scaled_cost.max(0.0), self.k),
             self.corridor.clone(),
         )
+    }
+}
+
+/// One QP as Clarabel takes it: `min ½ yᵀ P y + qᵀ y` subject to `A y + s = b`,
+/// `s` in `{0}ᵉ × ℝ₊ⁱ`; a [`CorridorQp`]'s problem with all its corridor rows, or
+/// a restriction of it to some of them ([`active_set`]).
+#[derive(Debug, Clone)]
+struct QpData {
+    /// Upper triangle.
+    p: CscMatrix<f64>,
+    q: Vec<f64>,
+    a: CscMatrix<f64>,
+    b: Vec<f64>,
+    /// The first `equalities` rows of `A` are equalities (the lifted offsets), the rest `≤`.
+    equalities: usize,
+    /// Per row of `A`: its segment, metres per unit of the row, and the segment's width (m).
+    row_meta: Vec<(usize, f64, f64)>,
+}
+
+impl QpData {
+    fn variables(&self) -> usize {
+        self.q.len()
+    }
+
+    fn inequalities(&self) -> usize {
+        self.b.len() - self.equalities
+    }
+
+    /// A fresh Clarabel solver for this QP.
+    fn new_solver(&self, settings: &QpSettings) -> Result<DefaultSolver<f64>, PlanError> {
+        let mut cones = Vec::new();
+        if self.equalities > 0 {
+            cones.push(SupportedConeT::ZeroConeT(self.equalities));
+        }
+        if self.inequalities() > 0 {
+            cones.push(SupportedConeT::NonnegativeConeT(self.inequalities()));
+        }
+        DefaultSolver::new(
+            &self.p,
+            &self.q,
+            &self.a,
+            &self.b,
+            &cones,
+            settings.clarabel(!self.b.is_empty()),
+        )
+        .map_err(|e| PlanError::Inaccurate {
+            status: SolverStatus::Unsolved,
+            iterations: 0,
+            reason: Inaccuracy::Rejected {
+                message: e.to_string(),
+            },
+        })
+    }
+
+    /// [`PlanError::Inaccurate`] if `y` (solved in `stats.iterations`) violates a
+    /// corridor row by more than [`VIOLATION_TOLERANCE`] of its width.
+    fn violation_error(&self, y: &[f64], stats: &SolveStats) -> Option<PlanError> {
+        let ((excess, metres, fraction), segment) = self.worst_violation(y);
+        (excess > 0.0).then_some(PlanError::Inaccurate {
+            status: SolverStatus::Solved,
+            iterations: stats.iterations,
+            reason: Inaccuracy::CorridorViolated {
+                segment,
+                metres,
+                fraction,
+            },
+        })
+    }
+
+    /// The worst violation of a corridor row by `y` beyond [`VIOLATION_TOLERANCE`] of the
+    /// width: `((excess, metres, fraction of the width), segment)`, `excess > 0` if any.
+    fn worst_violation(&self, y: &[f64]) -> ((f64, f64, f64), usize) {
+        let mut residual: Vec<f64> = self.b.iter().map(|b| -b).collect();
+        for (column, value) in y.iter().enumerate() {
+            for idx in self.a.colptr[column]..self.a.colptr[column + 1] {
+                residual[self.a.rowval[idx]] += self.a.nzval[idx] * value;
+            }
+        }
+        let mut worst = ((0.0, 0.0, 0.0), 0);
+        for (row, (r, &(segment, metres, width))) in residual.iter().zip(&self.row_meta).enumerate()
+        {
+            let violation = if row < self.equalities {
+                r.abs()
+            } else {
+                r.max(0.0)
+            } * metres;
+            let excess = violation - VIOLATION_TOLERANCE * width;
+            if excess > worst.0.0 {
+                worst = ((excess, violation, violation / width), segment);
+            }
+        }
+        worst
     }
 }
 
