@@ -11,9 +11,11 @@
 //! Two refinements:
 //! - each Clarabel solve starts afresh (an interior-point method cannot be warm
 //!   started), so rounds are expensive; with [`QpSettings::active_set_rough_gap`]
-//!   the first restricted problem is first solved roughly (absolute gap 1e-3 by
-//!   default, a few iterations) and the rows nearly met there join before the
-//!   first accurate solve, which usually makes it the last;
+//!   the first restricted problem is first solved roughly (absolute gap 1e-2 by
+//!   default, a few iterations) and the rows within 30 % of the width there join
+//!   before the first accurate solve, which usually makes it the last (on the
+//!   bench problems, 2 solves of 11-13 iterations in all instead of 2-3 solves of
+//!   16-30 iterations without the rough solve);
 //! - when the unconstrained optimum already violates or nearly meets more than a
 //!   quarter of the rows, most rows will be active and the full problem is solved
 //!   at once.
@@ -22,7 +24,7 @@
 //! it (a subset of its rows), so its optimum costs at most the full optimum, and
 //! once that optimum satisfies every row it is feasible for the full problem and so
 //! optimal for it. Better, every row left out then has a slack of at least the margin
-//! (a tenth of the width by default), far beyond Clarabel's tolerances, so the
+//! (5 % of the width by default), far beyond Clarabel's tolerances, so the
 //! restricted problem's KKT conditions, with zero multipliers for the rows left out,
 //! are the full problem's: the returned point is what a solve with every row
 //! converges to, to the same tolerances. The cost is strictly convex in the
@@ -85,7 +87,11 @@ impl CorridorPlanner {
                 Ok((y, round)) => {
                     stats.add(&round);
                     let rough_optimum = qp.complete(&y[..qp.trajectory_unknowns()]);
-                    qp.activate(&rough_optimum, margin, &mut active);
+                    qp.activate(
+                        &rough_optimum,
+                        settings.active_set_rough_margin,
+                        &mut active,
+                    );
                 }
                 Err(PlanError::Interrupted) => return Err(PlanError::Interrupted),
                 Err(_) => {}

@@ -97,7 +97,7 @@
 //! Most corridor rows are inactive at the optimum. By default
 //! ([`QpSettings::active_set`]) Clarabel only sees the rows that the unconstrained
 //! optimum violates or nearly meets, then those that each restricted optimum does,
-//! until none is left out that is violated or within a tenth of the width of its
+//! until none is left out that is violated or within 5 % of the width of its
 //! bound ([`active_set`] says why that is the full problem's optimum and why the
 //! loop ends). Where few rows are active this is several times as fast; where most
 //! are, the full problem is solved at once.
@@ -201,9 +201,12 @@ pub struct QpSettings {
     /// corridor width (so every row left out is strictly inactive).
     pub active_set_margin: f64,
     /// If set, the first active set is refined by a rough solve, to this absolute
-    /// gap (and feasibility to its tenth), whose nearly met rows join before the
-    /// accurate solves: fewer rounds at full accuracy.
+    /// gap (and feasibility to its tenth), whose rows within
+    /// `active_set_rough_margin` of the width join before the accurate solves:
+    /// fewer rounds at full accuracy.
     pub active_set_rough_gap: Option<f64>,
+    /// The margin, as a fraction of the width, for the rows of the rough solve.
+    pub active_set_rough_margin: f64,
 }
 
 impl Default for QpSettings {
@@ -220,8 +223,9 @@ impl Default for QpSettings {
             max_step_fraction: 0.999,
             reuse_structure: true,
             active_set: true,
-            active_set_margin: 0.1,
-            active_set_rough_gap: Some(1e-3),
+            active_set_margin: 0.05,
+            active_set_rough_gap: Some(1e-2),
+            active_set_rough_margin: 0.3,
         }
     }
 }
