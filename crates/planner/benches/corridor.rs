@@ -1,5 +1,7 @@
-//! Corridor QP benchmarks (issue targets: sampled `n_c = 10` on every segment,
-//! at most 3 ms for 19 segments and 15 ms for 99, building included).
+//! Corridor QP benchmarks (issue #19 targets: sampled `n_c = 10` on every segment,
+//! a whole `plan` call with a fresh planner in at most 1.5 ms for 19 segments and
+//! 10 ms for 99). The instrumented solve printed first gives the active-set
+//! presolve's Clarabel solves, the rows of the last one and the iterations in all.
 //!
 //! Random unit steps, 1 s segments, degree 7, minimum snap, zero end
 //! derivatives, width 0.1 m. Each size is measured as a whole plan
