@@ -182,6 +182,7 @@ impl<S: Real> Cart<S> {
     }
 
     /// The ring normal `n = a₁ × a₂` (the axis the cart turns about).
+    #[inline]
     #[must_use]
     pub fn normal(&self) -> Vector3<S> {
         self.ring_axes[0].cross(&self.ring_axes[1])
@@ -210,9 +211,10 @@ impl<S: Real> Cart<S> {
 
     /// Everything about the cart at angle `γ` at once, with one sine and one
     /// cosine (the simulator's inner loop asks for all of it at every stage).
+    #[inline]
     #[must_use]
     pub fn pose(&self, angle: S) -> CartPose<S> {
-        let (s, c) = (angle.sine(), angle.cosine());
+        let (s, c) = angle.sine_cosine();
         let [a1, a2] = self.ring_axes;
         let own_inertia = if self.has_isotropic_inertia() {
             self.inertia
@@ -231,6 +233,7 @@ impl<S: Real> Cart<S> {
 
     /// Whether the cart's own inertia is the same in any axes (a point mass, a
     /// sphere), so that turning on the ring leaves it unchanged.
+    #[inline]
     #[must_use]
     pub fn has_isotropic_inertia(&self) -> bool {
         let i = &self.inertia;
@@ -247,6 +250,7 @@ impl<S: Real> Cart<S> {
 
     /// The combined mass properties of `body` and this cart at `pose`
     /// ([`Self::pose`] of the cart angle `γ`).
+    #[inline]
     #[must_use]
     pub fn combined_with(&self, body: &Body<S>, pose: &CartPose<S>) -> MassProperties<S> {
         let mass = body.mass + self.mass;
@@ -271,6 +275,7 @@ impl<S: Real> Cart<S> {
 
     /// The cart's velocity and acceleration relative to the body frame at
     /// `pose` ([`Self::pose`] of `k.angle`) moving as `k`, m/s and m/s².
+    #[inline]
     #[must_use]
     pub fn relative_motion(
         &self,
@@ -299,6 +304,7 @@ pub struct CartPose<S: Real = f64> {
 }
 
 /// The parallel-axis term `m (|d|² 1 - d dᵀ)`, kg·m².
+#[inline]
 #[must_use]
 pub fn inertia_shift<S: Real>(mass: S, d: &Vector3<S>) -> Matrix3<S> {
     (Matrix3::identity() * d.norm_squared() - d * d.transpose()) * mass
@@ -447,7 +453,7 @@ impl<S: Real> CartProfile<S> {
                 let mid = S::lit(0.5) * (from + to);
                 let half = S::lit(0.5) * (to - from);
                 let w = rate / half.abs();
-                let (s, c) = ((w * t).sine(), (w * t).cosine());
+                let (s, c) = (w * t).sine_cosine();
                 CartKinematics {
                     angle: mid - half * c,
                     rate: half * w * s,

@@ -267,12 +267,15 @@ impl<S: Real> Dynamics<S> {
                 let n = c.normal();
                 let own = pose.own_inertia;
                 let spin = n * cart.rate;
-                // `İ = γ̇ [n]× I − I γ̇ [n]×`, zero for an isotropic cart.
-                let own_dot = if c.has_isotropic_inertia() {
-                    Matrix3::zeros()
+                let spun = own * (n * cart.acceleration);
+                // `İ = γ̇ [n]× I − I γ̇ [n]×`, zero for an isotropic cart (whose
+                // `İ γ̇ n` is then left out of the fixed torque: it adds zeros).
+                let (own_dot, fixed_torque) = if c.has_isotropic_inertia() {
+                    (Matrix3::zeros(), spun)
                 } else {
                     let k = crate::quaternion::skew(&n);
-                    (k * own - own * k) * cart.rate
+                    let own_dot = (k * own - own * k) * cart.rate;
+                    (own_dot, own_dot * spin + spun)
                 };
                 Some(CouplingTerms {
                     cart_mass: c.mass,
@@ -281,7 +284,7 @@ impl<S: Real> Dynamics<S> {
                     arm: pose.position - mass_properties.centre_of_mass,
                     own_dot,
                     spin_momentum: own * spin,
-                    fixed_torque: own_dot * spin + own * (n * cart.acceleration),
+                    fixed_torque,
                 })
             }
             _ => None,
@@ -453,8 +456,8 @@ pub struct CouplingTerms<S: Real = f64> {
 }
 
 /// The inverse of a symmetric positive definite 3×3 `A`: its six distinct
-/// cofactors over the determinant (zero if singular, which a validated
-/// vehicle's inertia never is).
+/// cofactors times the reciprocal of the determinant (one division instead
+/// of nine; zero if singular, which a validated vehicle's inertia never is).
 fn inverse_spd<S: Real>(a: &Matrix3<S>) -> Matrix3<S> {
     let (a11, a12, a13, a22, a23, a33) = (a.m11, a.m12, a.m13, a.m22, a.m23, a.m33);
     let c11 = a22 * a33 - a23 * a23;
@@ -467,5 +470,5 @@ fn inverse_spd<S: Real>(a: &Matrix3<S>) -> Matrix3<S> {
     let c22 = a11 * a33 - a13 * a13;
     let c23 = a12 * a13 - a11 * a23;
     let c33 = a11 * a22 - a12 * a12;
-    Matrix3::new(c11, c12, c13, c12, c22, c23, c13, c23, c33) / det
+    Matrix3::new(c11, c12, c13, c12, c22, c23, c13, c23, c33) * (S::one() / det)
 }

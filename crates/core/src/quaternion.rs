@@ -220,6 +220,15 @@ impl<S: Real> Quaternion<S> {
         if r.is_finite() {
             return r;
         }
+        self.multiply_rescaled(rhs, r)
+    }
+
+    /// [`Self::multiply`] when the direct product `r` is not finite: the
+    /// factors rescaled by powers of two, or `r` for a non-finite factor. Out
+    /// of line, so that the direct product inlines into the integrator's stages.
+    #[cold]
+    #[inline(never)]
+    fn multiply_rescaled(&self, rhs: &Self, r: Self) -> Self {
         match (self.split_exponent(), rhs.split_exponent()) {
             (Some((p, ep)), Some((q, eq))) => {
                 // Beyond these bounds the rescaled product, of components at most 4,
@@ -268,11 +277,20 @@ impl<S: Real> Quaternion<S> {
     /// `self`, or, when `|q|²` would overflow or lose digits to underflow, `self`
     /// rescaled exactly by a power of two so that its largest component is in
     /// `[1, 2)`, with the binary exponent `e` it was divided by (`self = 2ᵉ q`).
+    #[inline]
     fn well_scaled(&self) -> (Self, i32) {
         let n2 = self.norm_squared();
         if n2.is_finite() && n2 >= squares_exact_above() {
             return (*self, 0);
         }
+        self.rescaled()
+    }
+
+    /// [`Self::well_scaled`] when `|q|²` overflows or underflows: out of line,
+    /// so that the common case inlines into every rotation of an RK4 stage.
+    #[cold]
+    #[inline(never)]
+    fn rescaled(&self) -> (Self, i32) {
         self.split_exponent().unwrap_or((*self, 0))
     }
 
@@ -553,7 +571,22 @@ impl<S: Real> Quaternion<S> {
     #[inline]
     #[must_use]
     pub fn derivative_from_body_rate(&self, omega_body: &Vector3<S>) -> Self {
-        self.multiply(&Self::pure(omega_body)).scale(S::lit(0.5))
+        // `q ⊗ [0, ω]` without the products with the zero scalar (`q_w · 0`
+        // and its kin add a signed zero: the same bits for finite factors,
+        // up to the sign of a zero component).
+        let (q, w) = (self, omega_body);
+        let r = Self::new(
+            -(q.x * w.x) - q.y * w.y - q.z * w.z,
+            q.w * w.x + q.y * w.z - q.z * w.y,
+            q.w * w.y - q.x * w.z + q.z * w.x,
+            q.w * w.z + q.x * w.y - q.y * w.x,
+        );
+        let r = if r.is_finite() {
+            r
+        } else {
+            self.multiply(&Self::pure(omega_body))
+        };
+        r.scale(S::lit(0.5))
     }
 
     /// The quaternion rate `q̇ = ½ [0, ω_world] ⊗ q = ½ Q̄(q) [0, ω_world]` for the

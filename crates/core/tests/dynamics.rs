@@ -311,3 +311,44 @@ fn stepping_on_with_the_end_frame_equals_stepping_afresh() {
     // The same instants give the same frames: identical states.
     assert_eq!(fresh, chained);
 }
+
+/// The frame's inverse inertia and coupling terms against independent
+/// computations (nalgebra's inverse, the formulas of the module docs), for the
+/// isotropic *Prometheus* cart, whose zero `İ_cart` the frame skips, and for
+/// an anisotropic one.
+#[test]
+fn the_cart_frame_matches_its_formulas_for_isotropic_and_anisotropic_carts() {
+    use nalgebra::Matrix3;
+    use quadcart_core::cart::CartKinematics;
+    use quadcart_core::quaternion::skew;
+    use quadcart_core::vehicle::Vehicle;
+
+    let isotropic = prometheus();
+    let mut cart = *isotropic.cart().unwrap();
+    cart.inertia = Matrix3::new(2e-4, 1e-5, -2e-5, 1e-5, 1.2e-4, 3e-6, -2e-5, 3e-6, 1.7e-4);
+    let anisotropic = Vehicle::new(*isotropic.body(), *isotropic.rotors(), Some(cart)).unwrap();
+    for vehicle in [isotropic, anisotropic] {
+        let dynamics = Dynamics::new(vehicle);
+        let c = vehicle.cart().unwrap();
+        for (i, angle) in CART_ANGLES.iter().enumerate() {
+            let k = CartKinematics {
+                angle: *angle,
+                rate: 1.5 - 0.4 * i as f64,
+                acceleration: 2.0 * i as f64 - 3.0,
+            };
+            let frame = dynamics.frame(&k);
+            let inertia = vehicle.mass_properties(k.angle).inertia;
+            let inverse = inertia.try_inverse().unwrap();
+            let scale = inverse.abs().max();
+            assert!((frame.inverse_inertia - inverse).abs().max() < 1e-12 * scale);
+            let t = frame.coupling.unwrap();
+            let n = c.normal();
+            let own = c.own_inertia(k.angle);
+            let own_dot = (skew(&n) * own - own * skew(&n)) * k.rate;
+            let fixed = own_dot * (n * k.rate) + own * (n * k.acceleration);
+            assert!((t.own_dot - own_dot).abs().max() < 1e-15);
+            assert!((t.fixed_torque - fixed).norm() < 1e-15 + 1e-12 * fixed.norm());
+            assert!((t.spin_momentum - own * (n * k.rate)).norm() < 1e-15);
+        }
+    }
+}

@@ -207,6 +207,35 @@ proptest! {
 }
 
 #[test]
+fn body_rate_derivative_of_huge_components_is_the_rescaled_product() {
+    // Where the direct formula overflows it falls back on the general product
+    // (rescaled, or the IEEE answer): the same bits, NaN and infinities included.
+    let bits = |q: Quaternion| q.to_vector().map(f64::to_bits);
+    for (q, omega) in [
+        (
+            Quaternion::new(0.0, 1e300, 1e300, 0.0),
+            Vector3::new(1e10, -1e10, 0.0),
+        ),
+        (
+            Quaternion::new(1e300, -1e300, 0.5e300, 0.0),
+            Vector3::new(1e7, -2e7, 3e6),
+        ),
+        (
+            Quaternion::new(f64::INFINITY, 1.0, 0.0, 0.0),
+            Vector3::new(1.0, 0.0, 0.0),
+        ),
+        (
+            Quaternion::new(1.0, f64::NAN, 0.0, 0.0),
+            Vector3::new(1.0, 2.0, 3.0),
+        ),
+    ] {
+        let direct = q.derivative_from_body_rate(&omega);
+        let product = q.multiply(&Quaternion::pure(&omega)).scale(0.5);
+        assert_eq!(bits(direct), bits(product), "{q:?} {omega:?}");
+    }
+}
+
+#[test]
 fn basis_products_follow_hamilton_rules() {
     let one = Quaternion::IDENTITY;
     let i = Quaternion::new(0.0, 1.0, 0.0, 0.0);
@@ -524,6 +553,17 @@ proptest! {
         let pure = Quaternion::pure(&omega).to_vector();
         prop_assert!((q.left_matrix() * pure * 0.5 - from_body.to_vector()).norm() < 1e-13);
         prop_assert!((q.right_matrix() * pure * 0.5 - from_world.to_vector()).norm() < 1e-13);
+    }
+
+    #[test]
+    fn body_rate_derivative_is_half_the_product_with_the_pure_quaternion_bit_for_bit(
+        q in any_quaternion(), omega in vector3(10.0)
+    ) {
+        // The direct formula drops the products with the zero scalar, which
+        // only add signed zeros: the same numbers as the general product.
+        let direct = q.derivative_from_body_rate(&omega);
+        let product = q.multiply(&Quaternion::pure(&omega)).scale(0.5);
+        prop_assert!(direct.to_vector().iter().zip(product.to_vector().iter()).all(|(a, b)| a == b));
     }
 
     #[test]
