@@ -19,6 +19,14 @@
 //! and mirrored, so the covariance is exactly symmetric. A floor on the
 //! diagonal keeps variances from collapsing.
 //!
+//! In `f64`, a full update with the optimal gain (tracking, the NIS within
+//! the threshold, nothing frozen) takes the short form `P⁺ = P⁻ − K H P⁻`
+//! instead, on the upper triangle and mirrored: the same in exact
+//! arithmetic at half the work; the rounding of the gain enters it to first
+//! order, at about `10⁻¹⁶` of `P⁻`, far below the floor and a step's process
+//! noise. Every other gain (the warm-up's, the robust weighting's, a frozen
+//! parameter's) and every update in `f32` takes the Joseph form.
+//!
 //! The filter runs in two phases ([`Phase`]):
 //! 1. **Warm-up**: while the [`crate::warm_start`] fit collects its data, only
 //!    the body rates are updated (the gain rows of the motors and parameters
@@ -103,6 +111,10 @@ pub type Covariance<S = f64> = SMatrix<S, STATE_DIM, STATE_DIM>;
 /// The standard deviation of the motor states when the warm start hands over
 /// (they come from the commands through the chosen `τ`), normalised speed.
 const MOTOR_STD_AFTER_WARM_START: f64 = 0.01;
+
+/// The machine epsilon below which the optimal gain's covariance update
+/// takes the short form `P − K H P` (`f64`; `f32` keeps the Joseph form).
+const SHORT_FORM_BELOW_EPS: f64 = 1e-10;
 
 /// How one measurement update was weighted.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -871,7 +883,15 @@ impl<S: Real> ParameterEkf<S> {
             .find(|s| *s != src && *s != self.current)
             .unwrap_or((src + 1) % 3);
         let (p, out) = slots(&mut self.p, src, slot);
-        linalg::joseph(&p.data.0, &inn, &kt, &mut out.data.0);
+        // The optimal gain (a full update, nothing frozen) in `f64` takes the
+        // short form; every other gain, and every gain in `f32`, the Joseph
+        // form (module docs).
+        let optimal = weight == S::one() && !self.config.frozen.iter().any(|f| *f);
+        if optimal && S::EPS.to_f64() < SHORT_FORM_BELOW_EPS {
+            linalg::optimal_update(&p.data.0, &inn, &kt, &mut out.data.0);
+        } else {
+            linalg::joseph(&p.data.0, &inn, &kt, &mut out.data.0);
+        }
         // The floor spares the frozen parameters: their variance is the
         // prior's, whatever its size.
         let floor = self.floor;

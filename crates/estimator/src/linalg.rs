@@ -252,6 +252,33 @@ pub(crate) fn joseph<S: Real>(p: &Sym<S>, inn: &Innovation<S>, kt: &[[S; N]; 4],
     }
 }
 
+/// The covariance update of the optimal gain `Kᵀ = S⁻¹ H P` ([`gain`]):
+/// `P − K (H P)`, on the upper triangle and mirrored (exactly symmetric),
+/// about 500 multiply-adds. It is the Joseph form in exact arithmetic (its
+/// `K E` term is zero with `E = H P − S Kᵀ`); in floating point the two differ
+/// by the rounding of the gain, to first order here and to second order in
+/// [`joseph`], which is what any other gain needs.
+pub(crate) fn optimal_update<S: Real>(
+    p: &Sym<S>,
+    inn: &Innovation<S>,
+    kt: &[[S; N]; 4],
+    out: &mut Sym<S>,
+) {
+    let [h0, h1, h2, h3] = &inn.hp;
+    for i in 0..N {
+        let k = [kt[0][i], kt[1][i], kt[2][i], kt[3][i]];
+        let (src, row) = (&p[i], &mut out[i]);
+        for j in i..N {
+            row[j] = src[j] - (k[0] * h0[j] + k[1] * h1[j] + k[2] * h2[j] + k[3] * h3[j]);
+        }
+    }
+    for i in 0..N {
+        for j in (i + 1)..N {
+            out[j][i] = out[i][j];
+        }
+    }
+}
+
 /// The cheap checks of every step, in one pass over the upper triangle (the
 /// covariance is symmetric bit for bit, [`propagate`] and [`joseph`] fill it
 /// so): every element finite, every variance positive, every correlation
@@ -295,7 +322,7 @@ mod tests {
     use rand::{RngExt, SeedableRng};
     use rand_chacha::ChaCha8Rng;
 
-    use super::{Sym, cheap_check, gain, innovation, joseph, propagate};
+    use super::{Sym, cheap_check, gain, innovation, joseph, optimal_update, propagate};
     use crate::error::Divergence;
     use crate::model::Transition;
     use crate::parameters::STATE_DIM as N;
@@ -368,6 +395,12 @@ mod tests {
                 + k * nalgebra::Matrix4::from_diagonal(&r) * k.transpose();
             assert!(worst(&out, &dense) < 1e-10);
             assert!((0..N).all(|i| (0..N).all(|j| out[i][j] == out[j][i])));
+            // The optimal gain's short form is the same update.
+            let mut short = [[0.0; N]; N];
+            optimal_update(&sym(&p), &inn, &kt, &mut short);
+            assert!(worst(&short, &dense) < 1e-10);
+            assert!(worst(&short, &Dense::from_data(nalgebra::ArrayStorage(out))) < 1e-12);
+            assert!((0..N).all(|i| (0..N).all(|j| short[i][j] == short[j][i])));
         }
     }
 
