@@ -22,9 +22,17 @@
 //! carry the same instant as a Foxglove [`Timestamp`](foxglove::Timestamp)
 //! `{"sec", "nsec"}`.
 //!
+//! ## Threads
+//! [`FlightLog`] encodes, compresses and writes on a thread of its own, in
+//! the order the messages were handed over, so the simulation pays little
+//! more than building its messages ([`FlightLog::send`] hands one over by
+//! value, to be encoded there) and the bytes are those one thread would
+//! write.
+//!
 //! ## Durability
 //! Messages collect in an open chunk; [`FlightLog::flush`] closes it and hands
-//! everything to the operating system. [`FlightLog::write`] also does so by
+//! everything to the operating system, waiting for the writer thread to get
+//! there. [`FlightLog::write`] also does so by
 //! itself whenever a message's log time crosses the next whole simulated
 //! second, so at most one simulated second is lost if the process is killed.
 //! [`FlightLog::finish`] writes the summary section (indexes, statistics)

@@ -10,6 +10,7 @@ use std::collections::BTreeMap;
 use std::error::Error;
 use std::fs;
 use std::path::{Path, PathBuf};
+use std::time::Instant;
 
 use jsonschema::Validator;
 use nalgebra::{Vector3 as NaVector3, Vector4};
@@ -895,13 +896,18 @@ fn a_killed_writer_leaves_every_message_up_to_its_last_flush() -> TestResult {
         let t = 2.0 + f64::from(step) / 100.0;
         flight_log.write(Topic::PlanPath, t, &noisy_path(t, &mut seed))?;
     }
-    // Killed: nothing is finished, no buffer is written.
+    // Killed: nothing is finished, no buffer is written. The writer thread
+    // compresses what it was handed while the caller goes on: wait for part
+    // of the open chunk to reach the file.
     std::mem::forget(flight_log);
-    let size = fs::metadata(&file)?.len();
-    assert!(
-        size > size_at_last_flush + 8192,
-        "part of the open chunk reached the file"
-    );
+    let deadline = Instant::now() + std::time::Duration::from_secs(30);
+    while fs::metadata(&file)?.len() <= size_at_last_flush + 8192 {
+        assert!(
+            Instant::now() < deadline,
+            "part of the open chunk reached the file"
+        );
+        std::thread::sleep(std::time::Duration::from_millis(5));
+    }
 
     let (messages, damage) = log::read_messages(&file)?;
     assert_eq!(messages.len(), written);

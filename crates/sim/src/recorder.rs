@@ -12,6 +12,9 @@
 //! `real_time_factor`, so that a run's file depends only on its scenario and
 //! seed) when the run ends. The log flushes every simulated
 //! second, so a killed run keeps everything up to its last second.
+//!
+//! Messages are handed over by value ([`FlightLog::send`]): the log's writer
+//! thread encodes and compresses them while the simulation goes on.
 
 use std::path::Path;
 
@@ -161,11 +164,11 @@ impl Observer for Recorder {
         log.metadata(METADATA_SCENARIO, [("toml", toml)])
             .map_err(SimError::Log)?;
         let t0 = Timestamp::from_seconds(0.0);
-        log.write(Topic::PlanPath, 0.0, &plan_path(trajectory, t0)?)
+        log.send(Topic::PlanPath, 0.0, plan_path(trajectory, t0)?)
             .map_err(SimError::Log)?;
-        log.write(Topic::PlanScene, 0.0, &plan_scene(trajectory, t0)?)
+        log.send(Topic::PlanScene, 0.0, plan_scene(trajectory, t0)?)
             .map_err(SimError::Log)?;
-        log.write(Topic::VehicleScene, 0.0, &vehicle_scene(&vehicle, t0))
+        log.send(Topic::VehicleScene, 0.0, vehicle_scene(&vehicle, t0))
             .map_err(SimError::Log)?;
         Ok(())
     }
@@ -188,10 +191,10 @@ impl Observer for Recorder {
                     Quaternion::from_rotation_vector(&(c.normal() * s.cart.angle)),
                 )
             });
-            log.write(
+            log.send(
                 Topic::State,
                 t,
-                &StateMsg::from_state(&s.state, &s.centre_of_mass),
+                StateMsg::from_state(&s.state, &s.centre_of_mass),
             )
             .map_err(SimError::Log)?;
             let mut transforms = vec![FrameTransform::new(
@@ -210,34 +213,26 @@ impl Observer for Recorder {
                     rotation,
                 ));
             }
-            log.write(Topic::Tf, t, &FrameTransforms { transforms })
+            log.send(Topic::Tf, t, FrameTransforms { transforms })
                 .map_err(SimError::Log)?;
             let pose = |position: Vector3<f64>, attitude: Quaternion| PoseInFrame {
                 timestamp: stamp,
                 frame_id: WORLD_FRAME.to_owned(),
                 pose: Pose::new(position, attitude),
             };
-            log.write(
-                Topic::PoseTrue,
-                t,
-                &pose(s.state.position, s.state.attitude),
-            )
-            .map_err(SimError::Log)?;
+            log.send(Topic::PoseTrue, t, pose(s.state.position, s.state.attitude))
+                .map_err(SimError::Log)?;
             let desired = flat_attitude(quadcart_core::GRAVITY, &s.reference)
                 .map_or(Quaternion::IDENTITY, |a| a.attitude);
-            log.write(
-                Topic::PoseReference,
-                t,
-                &pose(s.reference.position, desired),
-            )
-            .map_err(SimError::Log)?;
+            log.send(Topic::PoseReference, t, pose(s.reference.position, desired))
+                .map_err(SimError::Log)?;
             let metrics = MetricsMsg {
                 timestamp: stamp,
                 tracking_error: s.tracking_error,
                 attitude_error: s.command.attitude_error,
                 corridor_violation: s.corridor_violation,
             };
-            log.write(Topic::Metrics, t, &metrics)
+            log.send(Topic::Metrics, t, metrics)
                 .map_err(SimError::Log)?;
         }
         if imu_due {
@@ -245,7 +240,7 @@ impl Observer for Recorder {
                 timestamp: stamp,
                 ..ImuMsg::from_sample(&s.imu)
             };
-            log.write(Topic::Imu, t, &imu).map_err(SimError::Log)?;
+            log.send(Topic::Imu, t, imu).map_err(SimError::Log)?;
         }
         if command_due {
             let w: Vector4<f64> = s.command.wrench;
@@ -256,7 +251,7 @@ impl Observer for Recorder {
                 torque: Vector3::new(w[1], w[2], w[3]).into(),
                 saturated: s.command.saturated,
             };
-            log.write(Topic::Command, t, &command)
+            log.send(Topic::Command, t, command)
                 .map_err(SimError::Log)?;
         }
         if estimator_due && !names.is_empty() {
@@ -274,7 +269,7 @@ impl Observer for Recorder {
                     .collect(),
                 nis: s.nis,
             };
-            log.write(Topic::Estimator, t, &estimator)
+            log.send(Topic::Estimator, t, estimator)
                 .map_err(SimError::Log)?;
         }
         Ok(())
