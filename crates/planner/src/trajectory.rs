@@ -38,6 +38,14 @@ pub struct Trajectory {
 /// Relative tolerance on times just outside `[0, duration]` (rounding of sums).
 const TIME_SLACK: f64 = 1e-9;
 
+/// Whether every value is finite, without stopping early so that the check
+/// vectorises (it runs on every planned coefficient).
+fn all_finite(values: &[f64]) -> bool {
+    values
+        .chunks(8)
+        .all(|chunk| chunk.iter().fold(true, |ok, v| ok & v.is_finite()))
+}
+
 impl Trajectory {
     /// Assembles a trajectory from SI coefficients `(m, 3, degree + 1)` in local seconds.
     ///
@@ -64,7 +72,7 @@ impl Trajectory {
                 ),
             ));
         }
-        if !coefficients.iter().all(|c| c.is_finite()) || !cost.is_finite() {
+        if !all_finite(&coefficients) || !cost.is_finite() {
             return Err(PlanError::Singular {
                 detail: "the solution is not finite".into(),
             });

@@ -1,7 +1,9 @@
 //! The fast sweep: the optimality conditions of the unconstrained problem, the
 //! gradient of the cost (4.7) in the free knot derivatives, form a symmetric
 //! positive definite block-tridiagonal system (continuity (4.18)-(4.21) holds by
-//! construction), solved here by block Cholesky (block Thomas), `O(m)`. Each
+//! construction), solved here by block Cholesky (block Thomas) in its
+//! square-root-free form `L Δ Lᵀ` (the same pivots, no square roots on the
+//! serial chain from knot to knot), `O(m)`. Each
 //! segment of scaled duration `T̃` adds the blocks of `G` ([`super::constants`](mod@super::constants))
 //! scaled by powers of `T̃`, with the exponent `2k − 1` of erratum 8
 //! ([`GramBlocks::segment`]); fixed end derivatives move to the right-hand side.
@@ -58,9 +60,9 @@ impl<const B: usize> GramBlocks<B> {
     /// orders `r + 1`, `s + 1`) scales by `t^(r + s + 2 − (2k − 1))`.
     fn segment(&self, t: f64) -> GramBlocks<B> {
         let mut power = [0.0; 2 * MAX_DERIVATIVE];
+        let inverse = 1.0 / t;
         if B > 0 {
             // power[e] = t^(e − (2k − 3)), e = 0..=2B−2.
-            let inverse = 1.0 / t;
             let mut p = inverse;
             for _ in 1..(2 * B - 1) {
                 p *= inverse;
@@ -75,86 +77,98 @@ impl<const B: usize> GramBlocks<B> {
             aa: scale(&self.aa),
             ab: scale(&self.ab),
             bb: scale(&self.bb),
-            a_step: SVector::from_fn(|r, _| self.a_step[r] * power[r] / t),
-            b_step: SVector::from_fn(|r, _| self.b_step[r] * power[r] / t),
+            a_step: SVector::from_fn(|r, _| self.a_step[r] * power[r] * inverse),
+            b_step: SVector::from_fn(|r, _| self.b_step[r] * power[r] * inverse),
         }
     }
 }
 
-/// A Cholesky factor `L Lᵀ` of a small SPD block.
+/// A square-root-free Cholesky factor `L Δ Lᵀ` of a small SPD block (`L` unit
+/// lower triangular, `Δ` diagonal): the same pivots as `L Lᵀ` without the square
+/// roots, which would sit on the sweep's serial chain from knot to knot.
 #[derive(Clone, Copy)]
-struct Cholesky<const B: usize> {
-    l: SMatrix<f64, B, B>,
-    inverse_diagonal: [f64; B],
+struct Ldl<const B: usize> {
+    /// `lower[i][j]`, `j < i`: the entries of `L` below the diagonal.
+    lower: [[f64; B]; B],
+    /// `1 / Δᵢ`.
+    inverse_pivot: [f64; B],
 }
 
-impl<const B: usize> Cholesky<B> {
-    #[inline]
+impl<const B: usize> Ldl<B> {
     /// Factors `a`; `None` when a pivot is not above [`PIVOT_TOLERANCE`] times
     /// the corresponding entry of `reference` (the diagonal before cancellation).
+    #[inline]
     fn new(a: &SMatrix<f64, B, B>, reference: &SVector<f64, B>) -> Option<Self> {
-        let mut l = SMatrix::<f64, B, B>::zeros();
-        let mut inverse_diagonal = [0.0; B];
-        for i in 0..B {
-            for j in 0..=i {
+        let mut lower = [[0.0; B]; B];
+        // scaled[i][p] = L_ip Δ_p, kept to save a multiplication per update.
+        let mut scaled = [[0.0; B]; B];
+        let mut inverse_pivot = [0.0; B];
+        for j in 0..B {
+            let mut pivot = a[(j, j)];
+            for p in 0..j {
+                pivot -= scaled[j][p] * lower[j][p];
+            }
+            if !(pivot > PIVOT_TOLERANCE * reference[j] && pivot.is_finite()) {
+                return None;
+            }
+            let inverse = 1.0 / pivot;
+            inverse_pivot[j] = inverse;
+            for i in (j + 1)..B {
                 let mut s = a[(i, j)];
                 for p in 0..j {
-                    s -= l[(i, p)] * l[(j, p)];
+                    s -= scaled[i][p] * lower[j][p];
                 }
-                if i == j {
-                    if !(s > PIVOT_TOLERANCE * reference[i] && s.is_finite()) {
-                        return None;
-                    }
-                    let root = s.sqrt();
-                    l[(i, i)] = root;
-                    inverse_diagonal[i] = 1.0 / root;
-                } else {
-                    l[(i, j)] = s * inverse_diagonal[j];
-                }
+                scaled[i][j] = s;
+                lower[i][j] = s * inverse;
             }
         }
         Some(Self {
-            l,
-            inverse_diagonal,
+            lower,
+            inverse_pivot,
         })
     }
 
-    /// `L⁻¹ rhs`.
+    /// `L⁻¹ rhs` and `Δ⁻¹ L⁻¹ rhs`.
     #[inline]
-    fn forward<const C: usize>(&self, rhs: &SMatrix<f64, B, C>) -> SMatrix<f64, B, C> {
-        let mut x = *rhs;
-        for i in 0..B {
-            for col in 0..C {
-                let mut s = x[(i, col)];
+    fn forward<const C: usize>(
+        &self,
+        rhs: &SMatrix<f64, B, C>,
+    ) -> (SMatrix<f64, B, C>, SMatrix<f64, B, C>) {
+        let mut x = [[0.0; B]; C];
+        let mut scaled = *rhs;
+        for col in 0..C {
+            for i in 0..B {
+                let mut s = rhs[(i, col)];
                 for p in 0..i {
-                    s -= self.l[(i, p)] * x[(p, col)];
+                    s -= self.lower[i][p] * x[col][p];
                 }
-                x[(i, col)] = s * self.inverse_diagonal[i];
+                x[col][i] = s;
+                scaled[(i, col)] = s * self.inverse_pivot[i];
             }
         }
-        x
+        (SMatrix::from_fn(|i, col| x[col][i]), scaled)
     }
 
     /// `L⁻ᵀ rhs`.
     #[inline]
     fn backward<const C: usize>(&self, rhs: &SMatrix<f64, B, C>) -> SMatrix<f64, B, C> {
         let mut x = *rhs;
-        for i in (0..B).rev() {
-            for col in 0..C {
+        for col in 0..C {
+            for i in (0..B).rev() {
                 let mut s = x[(i, col)];
                 for p in (i + 1)..B {
-                    s -= self.l[(p, i)] * x[(p, col)];
+                    s -= self.lower[p][i] * x[(p, col)];
                 }
-                x[(i, col)] = s * self.inverse_diagonal[i];
+                x[(i, col)] = s;
             }
         }
         x
     }
 
-    /// `(L Lᵀ)⁻¹ rhs`.
+    /// `(L Δ Lᵀ)⁻¹ rhs`.
     #[cfg(test)]
     fn solve<const C: usize>(&self, rhs: &SMatrix<f64, B, C>) -> SMatrix<f64, B, C> {
-        self.backward(&self.forward(rhs))
+        self.backward(&self.forward(rhs).1)
     }
 }
 
@@ -181,7 +195,16 @@ fn fix_knot<const B: usize, const A: usize>(
     }
 }
 
-/// The block-tridiagonal normal equations by block Cholesky (block Thomas):
+/// One knot of the forward sweep: its factor `L_j Δ_j L_jᵀ`, `Ŷ_j = Δ_j⁻¹ L_j⁻¹ U_j`
+/// (the coupling to the next knot) and `ŵ_j = Δ_j⁻¹ L_j⁻¹ r'_j`.
+#[derive(Clone, Copy)]
+struct Eliminated<const B: usize, const A: usize> {
+    factor: Ldl<B>,
+    coupling: SMatrix<f64, B, B>,
+    rhs: SMatrix<f64, B, A>,
+}
+
+/// The block-tridiagonal normal equations by block `L Δ Lᵀ` (block Thomas):
 /// the fast sweep. `None` when a pivot cancels (see [`PIVOT_TOLERANCE`]).
 pub(super) fn cholesky_sweep<const B: usize, const A: usize>(
     problem: &Problem<'_, B, A, impl Fn(usize) -> SVector<f64, A>>,
@@ -189,16 +212,14 @@ pub(super) fn cholesky_sweep<const B: usize, const A: usize>(
     let (start, end) = (&problem.start, &problem.end);
     let m = problem.durations.len();
     let gram = GramBlocks::<B>::new(problem.constants);
-    // Forward sweep: W_j = D'_j⁻¹ U_j, y_j = D'_j⁻¹ r'_j.
-    // Forward: L_j L_jᵀ = D_j − X_{j−1}ᵀ X_{j−1}, X_j = L_j⁻¹ U_j,
-    // z_j = L_j⁻¹ (r_j − X_{j−1}ᵀ z_{j−1}).
-    let mut factors: Vec<Cholesky<B>> = Vec::with_capacity(m + 1);
-    let mut x_store: Vec<SMatrix<f64, B, B>> = Vec::with_capacity(m);
-    let mut z_store: Vec<SMatrix<f64, B, A>> = Vec::with_capacity(m + 1);
+    // Forward: L_j Δ_j L_jᵀ = S_j = D_j − Y_{j−1}ᵀ Ŷ_{j−1} with Y = L⁻¹ U, Ŷ = Δ⁻¹ Y
+    // (so Y_{j−1}ᵀ Ŷ_{j−1} = U_{j−1}ᵀ S_{j−1}⁻¹ U_{j−1}), and the right-hand side
+    // r'_j = r_j − Y_{j−1}ᵀ ŵ_{j−1}, ŵ = Δ⁻¹ L⁻¹ r'.
+    let mut eliminated: Vec<Eliminated<B, A>> = Vec::with_capacity(m + 1);
     let mut carry_d = SMatrix::<f64, B, B>::zeros();
     let mut carry_r = SMatrix::<f64, B, A>::zeros();
-    let mut carry_x = SMatrix::<f64, B, B>::zeros();
-    let mut carry_z = SMatrix::<f64, B, A>::zeros();
+    let mut carry_y = SMatrix::<f64, B, B>::zeros();
+    let mut carry_w = SMatrix::<f64, B, A>::zeros();
     let mut p_prev = (problem.position)(0);
     for j in 0..=m {
         let mut d = carry_d;
@@ -241,28 +262,34 @@ pub(super) fn cholesky_sweep<const B: usize, const A: usize>(
         }
         let reference = d.diagonal();
         if j > 0 {
-            d -= carry_x.transpose() * carry_x;
-            r -= carry_x.transpose() * carry_z;
+            let (y, y_scaled) = (carry_y, eliminated[j - 1].coupling);
+            d -= y.transpose() * y_scaled;
+            r -= y.transpose() * carry_w;
         }
-        let factor = Cholesky::new(&d, &reference)?;
-        carry_z = factor.forward(&r);
-        z_store.push(carry_z);
-        if j < m {
-            carry_x = factor.forward(&u);
-            x_store.push(carry_x);
-        }
-        factors.push(factor);
+        let factor = Ldl::new(&d, &reference)?;
+        let (_, w_scaled) = factor.forward(&r);
+        let (y, y_scaled) = factor.forward(&u);
+        eliminated.push(Eliminated {
+            factor,
+            coupling: y_scaled,
+            rhs: w_scaled,
+        });
+        carry_y = y;
+        carry_w = w_scaled;
         carry_d = next_d;
         carry_r = next_r;
     }
-    // Back: u_m = L_m⁻ᵀ z_m, u_j = L_j⁻ᵀ (z_j − X_j u_{j+1}) (in place of z).
-    z_store[m] = factors[m].backward(&z_store[m]);
+    // Back: u_m = L_m⁻ᵀ ŵ_m, u_j = L_j⁻ᵀ (ŵ_j − Ŷ_j u_{j+1}).
+    let mut knots = vec![SMatrix::<f64, B, A>::zeros(); m + 1];
+    let mut next = eliminated[m].factor.backward(&eliminated[m].rhs);
+    knots[m] = next;
     for j in (0..m).rev() {
-        let next = z_store[j + 1];
-        z_store[j] = factors[j].backward(&(z_store[j] - x_store[j] * next));
+        let knot = &eliminated[j];
+        next = knot.factor.backward(&(knot.rhs - knot.coupling * next));
+        knots[j] = next;
     }
-    restore_fixed_ends(&mut z_store, start, end);
-    Some(z_store)
+    restore_fixed_ends(&mut knots, start, end);
+    Some(knots)
 }
 
 #[cfg(test)]
@@ -272,10 +299,10 @@ mod tests {
     #[test]
     fn cholesky_solves_and_rejects_singular_blocks() {
         let a = SMatrix::<f64, 3, 3>::new(4.0, 1.0, 0.5, 1.0, 3.0, 0.2, 0.5, 0.2, 2.0);
-        let f = Cholesky::new(&a, &a.diagonal()).unwrap();
+        let f = Ldl::new(&a, &a.diagonal()).unwrap();
         let b = SMatrix::<f64, 3, 2>::new(1.0, 0.0, 2.0, 1.0, 3.0, -1.0);
         assert!((a * f.solve(&b) - b).norm() < 1e-14);
         let s = SMatrix::<f64, 2, 2>::new(1.0, 1.0, 1.0, 1.0);
-        assert!(Cholesky::new(&s, &s.diagonal()).is_none());
+        assert!(Ldl::new(&s, &s.diagonal()).is_none());
     }
 }

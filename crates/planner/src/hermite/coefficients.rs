@@ -49,18 +49,26 @@ pub(super) fn write_segments<const B: usize, const A: usize>(
     let k = B + 1;
     let h = 2 * k;
     let n1 = out.degree + 1;
-    // Column `col` of the stacked map z ↦ [c̃_k … c̃_{2k−1}, √w_q x⁽ᵏ⁾(τ_q) …]: the
-    // rows r < k of M are z_r / r! (the Taylor coefficients at 0), so only the
-    // rows k..2k of M are needed, then the k-th derivative at the Gauss nodes.
-    // Stored by column so that the products vectorise over the rows.
-    let mut map = [[0.0; 2 * MAX_DERIVATIVE]; MAX_PARAMETERS];
+    // The rows r < k of M are z_r / r! (the Taylor coefficients at 0), so only
+    // its rows k..2k (the upper coefficients c̃_k … c̃_{2k−1}) are applied, and
+    // of those the columns of the derivatives and of the position step: a
+    // constant has no upper coefficients, so the columns of x(0) and x(1) are
+    // opposite there. Stored by column (`upper[0]` the step's) so that the
+    // products vectorise over the rows.
+    let mut upper = [[0.0; MAX_DERIVATIVE]; MAX_PARAMETERS - 1];
     let mut inverse_factorial = [1.0; MAX_DERIVATIVE];
+    let mut nodal = [[0.0; MAX_DERIVATIVE]; MAX_DERIVATIVE];
     for r in 0..k {
-        for col in 0..h {
-            map[col][r] = constants.to_power[(k + r) * h + col];
-            map[col][k + r] = constants.kth_at_nodes[r * h + col];
+        let row = &constants.to_power[(k + r) * h..(k + r + 1) * h];
+        upper[0][r] = row[k];
+        for c in 0..B {
+            upper[1 + c][r] = row[1 + c];
+            upper[1 + B + c][r] = row[k + 1 + c];
         }
         inverse_factorial[r] = constants.to_power[r * h + r];
+        for q in 0..k {
+            nodal[r][q] = constants.kth_from_upper[q * k + r];
+        }
     }
     let length = out.scaling.length;
     let mut cost = 0.0;
@@ -80,26 +88,37 @@ pub(super) fn write_segments<const B: usize, const A: usize>(
             to_si[j] = to_si[j - 1] * inverse_duration;
         }
         let (u_a, u_b) = (&knots[i], &knots[i + 1]);
-        // Hermite data in τ, z[axis][parameter].
-        let mut z = [[0.0; MAX_PARAMETERS]; A];
+        // The derivatives of the Hermite data in τ, [x'(0) … x⁽ᵏ⁻¹⁾(0), x'(1) …].
+        let mut z = [[0.0; 2 * MAX_DERIVATIVE]; A];
         for a in 0..A {
-            z[a][0] = p_a[a];
-            z[a][k] = p_b[a];
             for c in 0..B {
-                z[a][c + 1] = u_a[(c, a)] * powers[c + 1];
-                z[a][k + c + 1] = u_b[(c, a)] * powers[c + 1];
+                z[a][c] = u_a[(c, a)] * powers[c + 1];
+                z[a][B + c] = u_b[(c, a)] * powers[c + 1];
             }
         }
-        let mut mapped = [[0.0; 2 * MAX_DERIVATIVE]; A];
+        // Upper coefficients c̃_k … c̃_{2k−1}, then √w_q x⁽ᵏ⁾(τ_q) from them.
+        let mut mapped = [[0.0; MAX_DERIVATIVE]; A];
+        let mut kth = [[0.0; MAX_DERIVATIVE]; A];
         for a in 0..A {
-            let mut acc = [0.0; 2 * MAX_DERIVATIVE];
-            for col in 0..h {
+            let mut acc = [0.0; MAX_DERIVATIVE];
+            let step = p_b[a] - p_a[a];
+            for (sum, m) in acc.iter_mut().zip(&upper[0]).take(k) {
+                *sum = m * step;
+            }
+            for col in 0..2 * B {
                 let zc = z[a][col];
-                for (sum, m) in acc.iter_mut().zip(&map[col]).take(h) {
+                for (sum, m) in acc.iter_mut().zip(&upper[1 + col]).take(k) {
                     *sum += m * zc;
                 }
             }
+            let mut at_nodes = [0.0; MAX_DERIVATIVE];
+            for r in 0..k {
+                for (sum, n) in at_nodes.iter_mut().zip(&nodal[r]).take(k) {
+                    *sum += n * acc[r];
+                }
+            }
             mapped[a] = acc;
+            kth[a] = at_nodes;
         }
         let mut squares = 0.0;
         for a in 0..A {
@@ -107,12 +126,16 @@ pub(super) fn write_segments<const B: usize, const A: usize>(
             let target = &mut out.coefficients[start..start + n1];
             let mut swing = 0.0;
             for r in 0..k {
-                let low = z[a][r] * inverse_factorial[r];
-                let upper = mapped[a][r];
-                swing += low.abs() + upper.abs();
+                let low = if r == 0 {
+                    p_a[a]
+                } else {
+                    z[a][r - 1] * inverse_factorial[r]
+                };
+                let high = mapped[a][r];
+                swing += low.abs() + high.abs();
                 target[r] = low * to_si[r];
-                target[k + r] = upper * to_si[k + r];
-                squares += mapped[a][k + r] * mapped[a][k + r];
+                target[k + r] = high * to_si[k + r];
+                squares += kth[a][r] * kth[a][r];
             }
             target[0] += out.scaling.origin[out.scaling_axis[a]];
             target[h..].fill(0.0);

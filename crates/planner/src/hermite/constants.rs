@@ -29,6 +29,10 @@ pub(super) struct Constants {
     /// `k × 2k` row-major: `√w_q x⁽ᵏ⁾(τ_q)` for Hermite data `z`, at the
     /// Gauss-Legendre nodes of `[0, 1]`; the cost is the squared norm.
     pub(super) kth_at_nodes: Vec<f64>,
+    /// `k × k` row-major: the same `√w_q x⁽ᵏ⁾(τ_q)` from the upper power
+    /// coefficients `c_k … c_{2k−1}` (the lower ones do not reach the `k`-th
+    /// derivative): `√w_q (k + r)!/r! τ_qʳ`.
+    pub(super) kth_from_upper: Vec<f64>,
 }
 
 impl Constants {
@@ -70,6 +74,14 @@ impl Constants {
             }
         }
         let (nodes, weights) = gauss_legendre(k);
+        let mut kth_from_upper = vec![0.0; k * k];
+        for q in 0..k {
+            for r in 0..k {
+                kth_from_upper[q * k + r] = weights[q].sqrt()
+                    * polynomial::falling::<f64>(k + r, k)
+                    * nodes[q].powi(r as i32);
+            }
+        }
         let mut kth_at_nodes = vec![0.0; k * h];
         for q in 0..k {
             for a in 0..h {
@@ -84,6 +96,7 @@ impl Constants {
             gram,
             to_power,
             kth_at_nodes,
+            kth_from_upper,
         }
     }
 }
@@ -206,6 +219,19 @@ mod tests {
                     (c.gram[i * h] + c.gram[i * h + k]).abs() < 1e-11 * scale,
                     "k={k}"
                 );
+            }
+            // The k-th derivative at the nodes from the upper coefficients of M.
+            let nodal_scale = c.kth_at_nodes.iter().fold(0.0_f64, |a, v| a.max(v.abs()));
+            for q in 0..k {
+                for col in 0..h {
+                    let via_upper: f64 = (0..k)
+                        .map(|r| c.kth_from_upper[q * k + r] * c.to_power[(k + r) * h + col])
+                        .sum();
+                    assert!(
+                        (via_upper - c.kth_at_nodes[q * h + col]).abs() < 1e-12 * nodal_scale,
+                        "k={k} q={q} col={col}"
+                    );
+                }
             }
         }
     }

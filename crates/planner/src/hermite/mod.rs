@@ -501,7 +501,152 @@ fn solve_scalar_with<const B: usize>(
 
 #[cfg(test)]
 mod tests {
+    use nalgebra::{DMatrix, Vector3};
+    use rand::{RngExt, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+
     use super::*;
+
+    /// The optimality conditions of `problem` assembled densely from the whole
+    /// Gram matrix `G` of every segment, independently of the sweeps' blocks:
+    /// unknowns the derivatives `1..=B` at every knot (scaled), fixed ones
+    /// substituted, solved by nalgebra's dense LU. Returns the knots, the
+    /// residual `‖H u − b‖∞ / (‖H‖∞ ‖u‖∞ + ‖b‖∞)` of `candidate` in that system
+    /// (its backward error) and the condition number of `H`.
+    fn dense_knots<const B: usize>(
+        problem: &Problem<'_, B, 3, impl Fn(usize) -> SVector<f64, 3>>,
+        candidate: &[SMatrix<f64, B, 3>],
+    ) -> (Vec<SMatrix<f64, B, 3>>, f64, f64) {
+        let k = B + 1;
+        let h = 2 * k;
+        let m = problem.durations.len();
+        let n = (m + 1) * B;
+        let mut hessian = DMatrix::<f64>::zeros(n, n);
+        let mut rhs = DMatrix::<f64>::zeros(n, 3);
+        // Parameter `a` of segment `i`: a position (known) or an unknown's index.
+        let unknown = |i: usize, a: usize| (a % k != 0).then(|| (i + a / k) * B + a % k - 1);
+        for (i, duration) in problem.durations.iter().enumerate() {
+            let t = duration * problem.inverse_time;
+            let scale = |a: usize| t.powi((a % k) as i32);
+            let weight = 1.0 / t.powi(2 * k as i32 - 1);
+            for a in 0..h {
+                let Some(row) = unknown(i, a) else { continue };
+                for b in 0..h {
+                    let g = problem.constants.gram[a * h + b] * scale(a) * scale(b) * weight;
+                    match unknown(i, b) {
+                        Some(col) => hessian[(row, col)] += g,
+                        None => {
+                            let p = (problem.position)(i + b / k);
+                            for axis in 0..3 {
+                                rhs[(row, axis)] -= g * p[axis];
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        for (knot, fix) in [(0, &problem.start), (m, &problem.end)] {
+            for c in 0..B {
+                if fix.fixed[c] {
+                    let g = knot * B + c;
+                    for axis in 0..3 {
+                        let v = fix.values[(c, axis)];
+                        for row in 0..n {
+                            rhs[(row, axis)] -= hessian[(row, g)] * v;
+                        }
+                    }
+                    hessian.row_mut(g).fill(0.0);
+                    hessian.column_mut(g).fill(0.0);
+                    hessian[(g, g)] = 1.0;
+                    for axis in 0..3 {
+                        rhs[(g, axis)] = fix.values[(c, axis)];
+                    }
+                }
+            }
+        }
+        let solution = hessian.clone().lu().solve(&rhs).unwrap();
+        let knots = (0..=m)
+            .map(|j| SMatrix::from_fn(|c, axis| solution[(j * B + c, axis)]))
+            .collect();
+        // The residual of the candidate in the reduced system (fixed rows exact).
+        let u = DMatrix::from_fn(n, 3, |g, axis| candidate[g / B][(g % B, axis)]);
+        let residual = (&hessian * &u - &rhs).amax();
+        let norm = |a: &DMatrix<f64>| {
+            a.row_iter()
+                .map(|r| r.iter().map(|x| x.abs()).sum::<f64>())
+                .fold(0.0, f64::max)
+        };
+        let singular = hessian.singular_values();
+        let condition = singular.max() / singular.min();
+        (
+            knots,
+            residual / (norm(&hessian) * u.amax() + rhs.amax()),
+            condition,
+        )
+    }
+
+    /// Random problems for `k = B + 1` within the Cholesky sweep's duration
+    /// ratio, with random fixed and free end derivatives: the square-root-free
+    /// block sweep solves its normal equations to rounding (backward error
+    /// below `1e-14`) and agrees with the dense solve and the QR sweep to
+    /// `1e-12` relative, or where the condition `κ` of the normal equations is
+    /// too large for that (`k ≥ 4`), to `1e-15 κ`.
+    fn check_against_dense<const B: usize>() {
+        let mut rng = ChaCha8Rng::seed_from_u64(19 + B as u64);
+        let ratio = CHOLESKY_MAX_RATIO[B].min(4.0);
+        let mut worst_backward = 0.0_f64;
+        for trial in 0..40 {
+            let m = rng.random_range(B.max(2)..12);
+            let durations: Vec<f64> = (0..m)
+                .map(|_| 0.3 * (1.0 + rng.random::<f64>() * (ratio - 1.0)))
+                .collect();
+            let positions: Vec<SVector<f64, 3>> = (0..=m)
+                .map(|_| Vector3::from_fn(|_, _| rng.random_range(-1.0..1.0)))
+                .collect();
+            let mut fix = || EndFix::<B, 3> {
+                fixed: std::array::from_fn(|_| rng.random_bool(0.7)),
+                values: SMatrix::from_fn(|_, _| rng.random_range(-1.0..1.0)),
+            };
+            let (start, end) = (fix(), fix());
+            let problem = Problem {
+                constants: constants(B + 1),
+                durations: &durations,
+                inverse_time: 1.0 / 0.3,
+                position: |j: usize| positions[j],
+                start,
+                end,
+            };
+            let Some(swept) = cholesky_sweep(&problem) else {
+                panic!("B={B} trial {trial}: the Cholesky sweep gave up");
+            };
+            let (dense, backward, condition) = dense_knots(&problem, &swept);
+            let qr = qr_sweep(&problem).unwrap();
+            let scale = dense.iter().fold(1.0_f64, |a, u| a.max(u.amax()));
+            let mut forward = 0.0_f64;
+            for ((a, b), c) in swept.iter().zip(&dense).zip(&qr) {
+                forward = forward.max((a - b).amax().max((a - c).amax()) / scale);
+            }
+            let tolerance = (1e-15 * condition).max(1e-12);
+            assert!(
+                forward < tolerance,
+                "B={B} trial {trial}: forward error {forward:e}, condition {condition:e}"
+            );
+            worst_backward = worst_backward.max(backward);
+        }
+        assert!(
+            worst_backward < 1e-14,
+            "B={B}: backward error {worst_backward:e}"
+        );
+    }
+
+    #[test]
+    fn cholesky_sweep_matches_a_dense_solve_on_random_problems() {
+        check_against_dense::<1>();
+        check_against_dense::<2>();
+        check_against_dense::<3>();
+        check_against_dense::<4>();
+        check_against_dense::<5>();
+    }
 
     /// Both sweeps on one random problem with `B + 1 = k`; returns the knots.
     fn both_sweeps<const B: usize>(
