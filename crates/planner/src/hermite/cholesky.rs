@@ -221,6 +221,9 @@ pub(super) fn cholesky_sweep<const B: usize, const A: usize>(
     let mut carry_y = SMatrix::<f64, B, B>::zeros();
     let mut carry_w = SMatrix::<f64, B, A>::zeros();
     let mut p_prev = (problem.position)(0);
+    // A segment as long as the one before reuses its blocks (uniform timing).
+    let mut blocks = gram.segment(problem.durations[0] * problem.inverse_time);
+    let mut blocks_duration = problem.durations[0];
     for j in 0..=m {
         let mut d = carry_d;
         let mut r = carry_r;
@@ -228,7 +231,10 @@ pub(super) fn cholesky_sweep<const B: usize, const A: usize>(
         let mut next_d = SMatrix::<f64, B, B>::zeros();
         let mut next_r = SMatrix::<f64, B, A>::zeros();
         if j < m {
-            let blocks = gram.segment(problem.durations[j] * problem.inverse_time);
+            if problem.durations[j] != blocks_duration {
+                blocks_duration = problem.durations[j];
+                blocks = gram.segment(blocks_duration * problem.inverse_time);
+            }
             let p_next = (problem.position)(j + 1);
             let step = (p_next - p_prev).transpose();
             d += blocks.aa;

@@ -73,19 +73,26 @@ pub(super) fn write_segments<const B: usize, const A: usize>(
     let length = out.scaling.length;
     let mut cost = 0.0;
     let mut p_a = position(0);
+    // What depends on the duration alone, kept while durations repeat:
+    // powers of the scaled duration, the cost's scale and L / Tʲ.
+    let mut last_duration = f64::NAN;
+    let mut powers = [1.0; MAX_DERIVATIVE];
+    let mut cost_scale = 0.0;
+    let mut to_si = [0.0; MAX_PARAMETERS];
     for (i, &duration) in durations.iter().enumerate() {
         let p_b = position(i + 1);
-        let t = duration * inverse_time;
-        let mut powers = [1.0; MAX_DERIVATIVE];
-        for r in 1..k {
-            powers[r] = powers[r - 1] * t;
-        }
-        let cost_scale = 1.0 / (powers[k - 1] * powers[k - 1] * t);
-        let inverse_duration = 1.0 / duration;
-        let mut to_si = [0.0; MAX_PARAMETERS];
-        to_si[0] = length;
-        for j in 1..h {
-            to_si[j] = to_si[j - 1] * inverse_duration;
+        if duration != last_duration {
+            last_duration = duration;
+            let t = duration * inverse_time;
+            for r in 1..k {
+                powers[r] = powers[r - 1] * t;
+            }
+            cost_scale = 1.0 / (powers[k - 1] * powers[k - 1] * t);
+            let inverse_duration = 1.0 / duration;
+            to_si[0] = length;
+            for j in 1..h {
+                to_si[j] = to_si[j - 1] * inverse_duration;
+            }
         }
         let (u_a, u_b) = (&knots[i], &knots[i + 1]);
         // The derivatives of the Hermite data in τ, [x'(0) … x⁽ᵏ⁻¹⁾(0), x'(1) …].

@@ -348,13 +348,18 @@ fn solve_request<const B: usize>(
         durations,
         scaling,
     };
+    // Scaled positions by one multiplication each: every knot's is read by
+    // the sweep and again by `write_segments`.
+    let inverse_length = 1.0 / scaling.length;
     if shared {
-        batch.solve::<B, 3>(coefficients, [0, 1, 2], |j| scaling.position(&waypoints[j]))
+        batch.solve::<B, 3>(coefficients, [0, 1, 2], |j| {
+            (waypoints[j] - scaling.origin) * inverse_length
+        })
     } else {
         let mut cost = 0.0;
         for axis in 0..3 {
             cost += batch.solve::<B, 1>(&mut *coefficients, [axis], |j| {
-                SVector::<f64, 1>::new((waypoints[j][axis] - scaling.origin[axis]) / scaling.length)
+                SVector::<f64, 1>::new((waypoints[j][axis] - scaling.origin[axis]) * inverse_length)
             })?;
         }
         Ok(cost)
