@@ -223,3 +223,33 @@ def test_the_size_of_one_plan_is_bounded() -> None:
     traj = quadcart.plan(zigzag[:3], np.ones(2))
     with pytest.raises(quadcart.PlanError, match=r"^`samples_per_segment`: must be between 2 and 100000"):
         traj.max_corridor_violation(samples_per_segment=100_001)
+
+
+def test_every_array_layout_and_dtype_plans_the_same_trajectory() -> None:
+    # The contiguous float64 arrays are read straight from their buffer; views,
+    # Fortran order, integers, float32 and lists go through numpy's conversion.
+    # Both must give the same plan, bit for bit, and refuse what is not real.
+    rng = np.random.default_rng(19)
+    waypoints = np.round(np.cumsum(rng.uniform(-3, 3, size=(8, 3)), axis=0))
+    durations = np.array([1.0, 2.0, 1.5, 1.0, 0.5, 2.0, 1.0])
+    reference = quadcart.plan(waypoints, durations)
+    wide = np.zeros((8, 6))
+    wide[:, ::2] = waypoints
+    layouts = {
+        "fortran": (np.asfortranarray(waypoints), durations),
+        "strided view": (wide[:, ::2], np.repeat(durations, 2)[::2]),
+        "negative strides": (waypoints[::-1].copy()[::-1], durations[::-1].copy()[::-1]),
+        "int64": (waypoints.astype(np.int64), durations),
+        "float32": (waypoints.astype(np.float32), durations.astype(np.float32)),
+        "lists": (waypoints.tolist(), durations.tolist()),
+    }
+    for name, (w, d) in layouts.items():
+        traj = quadcart.plan(w, d)
+        assert np.array_equal(traj.coefficients, reference.coefficients), name
+        assert traj.cost == reference.cost, name
+        np.testing.assert_array_equal(traj.waypoints, waypoints, err_msg=name)
+    for bad, what in ((waypoints > 0, "booleans"), (waypoints + 1j, "complex numbers"), (waypoints.astype(str), "strings")):
+        with pytest.raises(quadcart.QuadcartError, match=f"`waypoints`: expected real numbers .*got {what}"):
+            quadcart.plan(bad, durations)
+        with pytest.raises(quadcart.QuadcartError, match=f"`durations`: expected real numbers .*got {what}"):
+            quadcart.plan(waypoints, bad[:, 0])

@@ -8,7 +8,10 @@
 //! refused by name rather than converted.
 
 use numpy::ndarray::{ArrayD, IxDyn};
-use numpy::{AllowTypeChange, Element, IntoPyArray, PyArrayDyn, PyArrayLikeDyn};
+use numpy::{
+    AllowTypeChange, Element, IntoPyArray, PyArrayDescrMethods, PyArrayDyn, PyArrayLikeDyn,
+    PyUntypedArray, PyUntypedArrayMethods,
+};
 use pyo3::prelude::*;
 use pyo3::types::{PyBool, PyFloat, PyInt};
 
@@ -60,6 +63,11 @@ fn dtype_kind(obj: &Bound<'_, PyAny>) -> PyResult<char> {
     }
     if obj.is_instance_of::<PyFloat>() || obj.is_instance_of::<PyInt>() {
         return Ok('f');
+    }
+    // An ndarray's kind straight from its descriptor: the common argument,
+    // without two attribute lookups through Python.
+    if let Ok(array) = obj.cast::<PyUntypedArray>() {
+        return Ok(char::from(array.dtype().kind()));
     }
     let dtype = if obj.hasattr("dtype")? {
         obj.getattr("dtype")?
@@ -137,12 +145,16 @@ pub(crate) fn read_rows_any<const W: usize>(
             )));
         }
     };
-    // `iter` walks the logical (row-major) order whatever the strides are.
-    let flat: Vec<f64> = view.iter().copied().collect();
-    let rows = flat
-        .chunks_exact(W)
-        .map(|chunk| core::array::from_fn(|i| chunk[i]))
-        .collect();
+    let chunk = |chunk: &[f64]| core::array::from_fn(|i| chunk[i]);
+    let rows = match view.as_slice() {
+        // A C-contiguous array is its rows in order.
+        Some(flat) => flat.chunks_exact(W).map(chunk).collect(),
+        // `iter` walks the logical (row-major) order whatever the strides are.
+        None => {
+            let flat: Vec<f64> = view.iter().copied().collect();
+            flat.chunks_exact(W).map(chunk).collect()
+        }
+    };
     Ok(Rows { rows, single })
 }
 

@@ -21,7 +21,11 @@ use crate::vehicle::PyVehicle;
 fn any_array<'py>(name: &str, obj: &Bound<'py, PyAny>) -> PyResult<(Vec<usize>, Vec<f64>)> {
     let array = float_array(name, obj)?;
     let view = array.as_array();
-    Ok((view.shape().to_vec(), view.iter().copied().collect()))
+    let data = match view.as_slice() {
+        Some(contiguous) => contiguous.to_vec(),
+        None => view.iter().copied().collect(),
+    };
+    Ok((view.shape().to_vec(), data))
 }
 
 /// End conditions from `None` (at rest) or a `(k-1, 3)` array, NaN meaning free.
