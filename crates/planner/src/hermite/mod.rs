@@ -529,7 +529,8 @@ mod tests {
         let mut hessian = DMatrix::<f64>::zeros(n, n);
         let mut rhs = DMatrix::<f64>::zeros(n, 3);
         // Parameter `a` of segment `i`: a position (known) or an unknown's index.
-        let unknown = |i: usize, a: usize| (a % k != 0).then(|| (i + a / k) * B + a % k - 1);
+        let unknown =
+            |i: usize, a: usize| (!a.is_multiple_of(k)).then(|| (i + a / k) * B + a % k - 1);
         for (i, duration) in problem.durations.iter().enumerate() {
             let t = duration * problem.inverse_time;
             let scale = |a: usize| t.powi((a % k) as i32);
