@@ -98,9 +98,12 @@
 //! ([`QpSettings::active_set`]) Clarabel only sees the rows that the unconstrained
 //! optimum violates or nearly meets, then those that each restricted optimum does,
 //! until none is left out that is violated or within 5 % of the width of its
-//! bound ([`active_set`] says why that is the full problem's optimum and why the
-//! loop ends). Where few rows are active this is several times as fast; where most
-//! are, the full problem is solved at once.
+//! bound. That is the full problem's optimum: every row left out then has a slack
+//! of at least that margin, far beyond Clarabel's tolerances, so the restricted
+//! problem's KKT point, with zero multipliers on those rows, is the full problem's
+//! (and the strictly convex cost makes the trajectory the same). The set only
+//! grows, so at worst the last solve has every row. Where few rows are active this
+//! is several times as fast; where most are, the full problem is solved at once.
 //!
 //! # Warm structure
 //! Replanning repeats problems of the same shape. A [`CorridorPlanner`] keeps the
@@ -194,7 +197,7 @@ pub struct QpSettings {
     pub reuse_structure: bool,
     /// Solve with only the corridor rows that the unconstrained optimum, and then
     /// each restricted optimum, violates or nearly meets, adding rows until no other
-    /// is violated ([`active_set`]): the same optimum as with every row, usually
+    /// is violated (the module's *Active set*): the same optimum as with every row, usually
     /// with far fewer of them. Off: every row from the start.
     pub active_set: bool,
     /// A row joins the active set once its slack is below this fraction of the
@@ -256,7 +259,7 @@ impl QpSettings {
 /// Solves corridor QPs and keeps the Clarabel solvers of the last one for the next.
 ///
 /// Replanning solves problems of one shape again and again; a planner given a
-/// problem whose (restricted, [`active_set`]) QPs have exactly the sparsity
+/// problem whose (restricted: the module's *Active set*) QPs have exactly the sparsity
 /// patterns (and [`QpSettings`]) of its last one's only overwrites the solvers'
 /// numbers, which skips Clarabel's setup (KKT assembly, AMD ordering, symbolic
 /// factorisation). With the default settings (no equilibration) the answer is the
