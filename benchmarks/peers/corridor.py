@@ -239,8 +239,8 @@ def run(cfg: Config) -> Section:
     section.notes.append(
         f"Random unit steps, 1 s segments, degree 7, zero end derivatives, corridor half-width {WIDTH} m "
         f"sampled at {SAMPLES} points on every segment. quadcart: `plan(..., corridor={WIDTH}, "
-        f"corridor_samples={SAMPLES})` (Hermite parametrisation, lifted offsets, one sparse Clarabel QP; "
-        "it keeps its Clarabel solver between calls of the same shape, as when replanning). "
+        f"corridor_samples={SAMPLES})` (Hermite parametrisation, lifted offsets, sparse Clarabel QPs with the rows "
+        "its active-set presolve keeps; every call sets up its own solvers, as a first plan does). "
         "cvxpy: power coefficients with equality rows, rebuilt and canonicalised on every call. "
         "Violation: largest excess of the ∞-norm offset over the half-width on 1000 samples a segment "
         "(the sampled constraints hold at their samples only)."
