@@ -124,19 +124,8 @@ impl CorridorQp {
     /// offsets from their definition rows (each lifted column's first entry, in an
     /// equality row that no other lifted column enters).
     fn complete(&self, y: &[f64]) -> Vec<f64> {
-        let full = &self.full;
-        let a = &full.a;
-        let equalities = full.equalities;
-        let mut residual: Vec<f64> = full.b[..equalities].iter().map(|b| -b).collect();
-        for (column, value) in y.iter().enumerate() {
-            for idx in a.colptr[column]..a.colptr[column + 1] {
-                let row = a.rowval[idx];
-                if row >= equalities {
-                    break;
-                }
-                residual[row] += a.nzval[idx] * value;
-            }
-        }
+        let a = &self.full.a;
+        let residual = self.full.residual(y);
         let mut x = y.to_vec();
         x.extend((y.len()..a.n).map(|column| {
             let idx = a.colptr[column];
@@ -149,18 +138,10 @@ impl CorridorQp {
     /// `margin` of its corridor's width; returns how many were added.
     fn activate(&self, x: &[f64], margin: f64, active: &mut [bool]) -> usize {
         let full = &self.full;
-        let a = &full.a;
         let equalities = full.equalities;
-        let mut residual: Vec<f64> = full.b[equalities..].iter().map(|b| -b).collect();
-        for (column, value) in x.iter().enumerate() {
-            for idx in a.colptr[column]..a.colptr[column + 1] {
-                if let Some(row) = a.rowval[idx].checked_sub(equalities) {
-                    residual[row] += a.nzval[idx] * value;
-                }
-            }
-        }
+        let residual = full.residual(x);
         let mut added = 0;
-        for ((r, is_active), &(_, metres, width)) in residual
+        for ((r, is_active), &(_, metres, width)) in residual[equalities..]
             .iter()
             .zip(active.iter_mut())
             .zip(&full.row_meta[equalities..])

@@ -912,15 +912,22 @@ impl QpData {
         })
     }
 
-    /// The worst violation of a corridor row by `y` beyond [`VIOLATION_TOLERANCE`] of the
-    /// width: `((excess, metres, fraction of the width), segment)`, `excess > 0` if any.
-    fn worst_violation(&self, y: &[f64]) -> ((f64, f64, f64), usize) {
+    /// `A y − b` for every row, `y` the first `y.len()` unknowns (the rest taken as
+    /// zero).
+    fn residual(&self, y: &[f64]) -> Vec<f64> {
         let mut residual: Vec<f64> = self.b.iter().map(|b| -b).collect();
         for (column, value) in y.iter().enumerate() {
             for idx in self.a.colptr[column]..self.a.colptr[column + 1] {
                 residual[self.a.rowval[idx]] += self.a.nzval[idx] * value;
             }
         }
+        residual
+    }
+
+    /// The worst violation of a corridor row by `y` beyond [`VIOLATION_TOLERANCE`] of the
+    /// width: `((excess, metres, fraction of the width), segment)`, `excess > 0` if any.
+    fn worst_violation(&self, y: &[f64]) -> ((f64, f64, f64), usize) {
+        let residual = self.residual(y);
         let mut worst = ((0.0, 0.0, 0.0), 0);
         for (row, (r, &(segment, metres, width))) in residual.iter().zip(&self.row_meta).enumerate()
         {
