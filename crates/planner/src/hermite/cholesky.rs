@@ -13,10 +13,11 @@
 //! when a pivot cancels ([`PIVOT_TOLERANCE`]), leaving the problem to the QR sweep
 //! ([`super::qr`]).
 
-use nalgebra::{SMatrix, SVector};
+use nalgebra::SVector;
 
 use super::constants::Constants;
-use super::{EndFix, Problem, restore_fixed_ends};
+use super::{EndFix, Problem};
+use crate::PlanError;
 use crate::request::MAX_DERIVATIVE;
 
 /// The Cholesky sweep is used while the longest segment is at most this many
@@ -30,14 +31,35 @@ pub(super) const CHOLESKY_MAX_RATIO: [f64; MAX_DERIVATIVE] =
 /// elimination cancelled more than ten digits: the QR sweep takes over.
 const PIVOT_TOLERANCE: f64 = 1e-10;
 
+/// A block of `R` rows of `C` entries (`block[row][column]`): the sweep's own
+/// layout, so that every row operation runs over contiguous entries (the axes
+/// of a right-hand side, the columns of a coupling) and the compiler unrolls it
+/// for the constant sizes.
+pub(super) type Rows<const R: usize, const C: usize> = [[f64; C]; R];
+
+/// `a -= Σ_p x[p] · b[p]` for the rows `b[p]` and the weights `x[p]`.
+#[inline(always)]
+fn subtract_combination<const C: usize>(
+    a: &mut [f64; C],
+    x: impl Iterator<Item = f64>,
+    b: &[[f64; C]],
+) {
+    for (weight, row) in x.zip(b) {
+        for (entry, value) in a.iter_mut().zip(row) {
+            *entry -= weight * value;
+        }
+    }
+}
+
 /// The Gram blocks of one `k = B + 1`: unknown derivatives at the start (`a`)
 /// and end (`b`) of a segment, and their coupling to the position step.
+#[derive(Clone, Copy)]
 struct GramBlocks<const B: usize> {
-    aa: SMatrix<f64, B, B>,
-    ab: SMatrix<f64, B, B>,
-    bb: SMatrix<f64, B, B>,
-    a_step: SVector<f64, B>,
-    b_step: SVector<f64, B>,
+    aa: Rows<B, B>,
+    ab: Rows<B, B>,
+    bb: Rows<B, B>,
+    a_step: [f64; B],
+    b_step: [f64; B],
 }
 
 impl<const B: usize> GramBlocks<B> {
@@ -46,13 +68,13 @@ impl<const B: usize> GramBlocks<B> {
         let h = 2 * k;
         let g = |i: usize, j: usize| c.gram[i * h + j];
         Self {
-            aa: SMatrix::from_fn(|r, s| g(1 + r, 1 + s)),
-            ab: SMatrix::from_fn(|r, s| g(1 + r, k + 1 + s)),
-            bb: SMatrix::from_fn(|r, s| g(k + 1 + r, k + 1 + s)),
+            aa: core::array::from_fn(|r| core::array::from_fn(|s| g(1 + r, 1 + s))),
+            ab: core::array::from_fn(|r| core::array::from_fn(|s| g(1 + r, k + 1 + s))),
+            bb: core::array::from_fn(|r| core::array::from_fn(|s| g(k + 1 + r, k + 1 + s))),
             // G e₀ = −G e_k (a constant costs nothing), so the positions enter
             // only through their difference, exactly translation invariant.
-            a_step: SVector::from_fn(|r, _| g(1 + r, k)),
-            b_step: SVector::from_fn(|r, _| g(k + 1 + r, k)),
+            a_step: core::array::from_fn(|r| g(1 + r, k)),
+            b_step: core::array::from_fn(|r| g(k + 1 + r, k)),
         }
     }
 
@@ -72,13 +94,15 @@ impl<const B: usize> GramBlocks<B> {
                 p *= t;
             }
         }
-        let scale = |m: &SMatrix<f64, B, B>| SMatrix::from_fn(|r, s| m[(r, s)] * power[r + s]);
+        let scale = |m: &Rows<B, B>| -> Rows<B, B> {
+            core::array::from_fn(|r| core::array::from_fn(|s| m[r][s] * power[r + s]))
+        };
         GramBlocks {
             aa: scale(&self.aa),
             ab: scale(&self.ab),
             bb: scale(&self.bb),
-            a_step: SVector::from_fn(|r, _| self.a_step[r] * power[r] * inverse),
-            b_step: SVector::from_fn(|r, _| self.b_step[r] * power[r] * inverse),
+            a_step: core::array::from_fn(|r| self.a_step[r] * power[r] * inverse),
+            b_step: core::array::from_fn(|r| self.b_step[r] * power[r] * inverse),
         }
     }
 }
@@ -89,22 +113,23 @@ impl<const B: usize> GramBlocks<B> {
 #[derive(Clone, Copy)]
 struct Ldl<const B: usize> {
     /// `lower[i][j]`, `j < i`: the entries of `L` below the diagonal.
-    lower: [[f64; B]; B],
+    lower: Rows<B, B>,
     /// `1 / Δᵢ`.
     inverse_pivot: [f64; B],
 }
 
 impl<const B: usize> Ldl<B> {
-    /// Factors `a`; `None` when a pivot is not above [`PIVOT_TOLERANCE`] times
-    /// the corresponding entry of `reference` (the diagonal before cancellation).
+    /// Factors the symmetric `a` from its lower triangle; `None` when a pivot is
+    /// not above [`PIVOT_TOLERANCE`] times the corresponding entry of `reference`
+    /// (the diagonal before cancellation).
     #[inline]
-    fn new(a: &SMatrix<f64, B, B>, reference: &SVector<f64, B>) -> Option<Self> {
+    fn new(a: &Rows<B, B>, reference: &[f64; B]) -> Option<Self> {
         let mut lower = [[0.0; B]; B];
         // scaled[i][p] = L_ip Δ_p, kept to save a multiplication per update.
         let mut scaled = [[0.0; B]; B];
         let mut inverse_pivot = [0.0; B];
         for j in 0..B {
-            let mut pivot = a[(j, j)];
+            let mut pivot = a[j][j];
             for p in 0..j {
                 pivot -= scaled[j][p] * lower[j][p];
             }
@@ -114,7 +139,7 @@ impl<const B: usize> Ldl<B> {
             let inverse = 1.0 / pivot;
             inverse_pivot[j] = inverse;
             for i in (j + 1)..B {
-                let mut s = a[(i, j)];
+                let mut s = a[i][j];
                 for p in 0..j {
                     s -= scaled[i][p] * lower[j][p];
                 }
@@ -128,46 +153,39 @@ impl<const B: usize> Ldl<B> {
         })
     }
 
-    /// `L⁻¹ rhs` and `Δ⁻¹ L⁻¹ rhs`.
+    /// `L⁻¹ rhs` and `Δ⁻¹ L⁻¹ rhs`, row by row.
     #[inline]
-    fn forward<const C: usize>(
-        &self,
-        rhs: &SMatrix<f64, B, C>,
-    ) -> (SMatrix<f64, B, C>, SMatrix<f64, B, C>) {
-        let mut x = [[0.0; B]; C];
+    fn forward<const C: usize>(&self, rhs: &Rows<B, C>) -> (Rows<B, C>, Rows<B, C>) {
+        let mut x = *rhs;
         let mut scaled = *rhs;
-        for col in 0..C {
-            for i in 0..B {
-                let mut s = rhs[(i, col)];
-                for p in 0..i {
-                    s -= self.lower[i][p] * x[col][p];
-                }
-                x[col][i] = s;
-                scaled[(i, col)] = s * self.inverse_pivot[i];
+        for i in 0..B {
+            let (solved, rest) = x.split_at_mut(i);
+            subtract_combination(&mut rest[0], self.lower[i][..i].iter().copied(), solved);
+            for (s, v) in scaled[i].iter_mut().zip(&rest[0]) {
+                *s = v * self.inverse_pivot[i];
             }
         }
-        (SMatrix::from_fn(|i, col| x[col][i]), scaled)
+        (x, scaled)
     }
 
-    /// `L⁻ᵀ rhs`.
+    /// `L⁻ᵀ rhs`, row by row from the last.
     #[inline]
-    fn backward<const C: usize>(&self, rhs: &SMatrix<f64, B, C>) -> SMatrix<f64, B, C> {
+    fn backward<const C: usize>(&self, rhs: &Rows<B, C>) -> Rows<B, C> {
         let mut x = *rhs;
-        for col in 0..C {
-            for i in (0..B).rev() {
-                let mut s = x[(i, col)];
-                for p in (i + 1)..B {
-                    s -= self.lower[p][i] * x[(p, col)];
-                }
-                x[(i, col)] = s;
-            }
+        for i in (0..B).rev() {
+            let (head, solved) = x.split_at_mut(i + 1);
+            subtract_combination(
+                &mut head[i],
+                self.lower[i + 1..].iter().map(|row| row[i]),
+                solved,
+            );
         }
         x
     }
 
     /// `(L Δ Lᵀ)⁻¹ rhs`.
     #[cfg(test)]
-    fn solve<const C: usize>(&self, rhs: &SMatrix<f64, B, C>) -> SMatrix<f64, B, C> {
+    fn solve<const C: usize>(&self, rhs: &Rows<B, C>) -> Rows<B, C> {
         self.backward(&self.forward(rhs).1)
     }
 }
@@ -176,23 +194,35 @@ impl<const B: usize> Ldl<B> {
 /// `values`) out of the diagonal block `d`: their columns go to `rhs`, their
 /// rows and columns become identity and their right-hand side the value.
 fn fix_knot<const B: usize, const A: usize>(
-    d: &mut SMatrix<f64, B, B>,
-    rhs: &mut SMatrix<f64, B, A>,
-    end: &EndFix<B, A>,
+    d: &mut Rows<B, B>,
+    rhs: &mut Rows<B, A>,
+    fixed: &[bool; B],
+    values: &Rows<B, A>,
 ) {
     for c in 0..B {
-        if end.fixed[c] {
-            *rhs -= d.column(c) * end.values.row(c);
+        if fixed[c] {
+            for (row, d_row) in rhs.iter_mut().zip(d.iter()) {
+                for (entry, value) in row.iter_mut().zip(&values[c]) {
+                    *entry -= d_row[c] * value;
+                }
+            }
         }
     }
     for c in 0..B {
-        if end.fixed[c] {
-            d.row_mut(c).fill(0.0);
-            d.column_mut(c).fill(0.0);
-            d[(c, c)] = 1.0;
-            rhs.row_mut(c).copy_from(&end.values.row(c));
+        if fixed[c] {
+            d[c] = [0.0; B];
+            for row in d.iter_mut() {
+                row[c] = 0.0;
+            }
+            d[c][c] = 1.0;
+            rhs[c] = values[c];
         }
     }
+}
+
+/// An end's fixed values by rows.
+fn value_rows<const B: usize, const A: usize>(end: &EndFix<B, A>) -> Rows<B, A> {
+    core::array::from_fn(|c| core::array::from_fn(|a| end.values[(c, a)]))
 }
 
 /// One knot of the forward sweep: its factor `L_j Δ_j L_jᵀ`, `Ŷ_j = Δ_j⁻¹ L_j⁻¹ U_j`
@@ -200,26 +230,32 @@ fn fix_knot<const B: usize, const A: usize>(
 #[derive(Clone, Copy)]
 struct Eliminated<const B: usize, const A: usize> {
     factor: Ldl<B>,
-    coupling: SMatrix<f64, B, B>,
-    rhs: SMatrix<f64, B, A>,
+    coupling: Rows<B, B>,
+    rhs: Rows<B, A>,
 }
 
 /// The block-tridiagonal normal equations by block `L Δ Lᵀ` (block Thomas):
-/// the fast sweep. `None` when a pivot cancels (see [`PIVOT_TOLERANCE`]).
+/// the fast sweep. `None` when a pivot cancels (see [`PIVOT_TOLERANCE`]);
+/// otherwise hands each segment `i` to `write(i, u_i, u_{i+1})` as the back
+/// substitution reaches it (from the last segment to the first, the fixed end
+/// derivatives exact) and returns the first error `write` gives.
 pub(super) fn cholesky_sweep<const B: usize, const A: usize>(
     problem: &Problem<'_, B, A, impl Fn(usize) -> SVector<f64, A>>,
-) -> Option<Vec<SMatrix<f64, B, A>>> {
+    mut write: impl FnMut(usize, &Rows<B, A>, &Rows<B, A>) -> Result<(), PlanError>,
+) -> Option<Result<(), PlanError>> {
     let (start, end) = (&problem.start, &problem.end);
+    let (start_values, end_values) = (value_rows(start), value_rows(end));
     let m = problem.durations.len();
     let gram = GramBlocks::<B>::new(problem.constants);
     // Forward: L_j Δ_j L_jᵀ = S_j = D_j − Y_{j−1}ᵀ Ŷ_{j−1} with Y = L⁻¹ U, Ŷ = Δ⁻¹ Y
     // (so Y_{j−1}ᵀ Ŷ_{j−1} = U_{j−1}ᵀ S_{j−1}⁻¹ U_{j−1}), and the right-hand side
     // r'_j = r_j − Y_{j−1}ᵀ ŵ_{j−1}, ŵ = Δ⁻¹ L⁻¹ r'.
     let mut eliminated: Vec<Eliminated<B, A>> = Vec::with_capacity(m + 1);
-    let mut carry_d = SMatrix::<f64, B, B>::zeros();
-    let mut carry_r = SMatrix::<f64, B, A>::zeros();
-    let mut carry_y = SMatrix::<f64, B, B>::zeros();
-    let mut carry_w = SMatrix::<f64, B, A>::zeros();
+    let mut carry_d = [[0.0; B]; B];
+    let mut carry_r = [[0.0; A]; B];
+    let mut carry_y = [[0.0; B]; B];
+    let mut carry_y_scaled = [[0.0; B]; B];
+    let mut carry_w = [[0.0; A]; B];
     let mut p_prev = (problem.position)(0);
     // A segment as long as the one before reuses its blocks (uniform timing).
     let mut blocks = gram.segment(problem.durations[0] * problem.inverse_time);
@@ -227,28 +263,36 @@ pub(super) fn cholesky_sweep<const B: usize, const A: usize>(
     for j in 0..=m {
         let mut d = carry_d;
         let mut r = carry_r;
-        let mut u = SMatrix::<f64, B, B>::zeros();
-        let mut next_d = SMatrix::<f64, B, B>::zeros();
-        let mut next_r = SMatrix::<f64, B, A>::zeros();
+        let mut u = [[0.0; B]; B];
         if j < m {
             if problem.durations[j] != blocks_duration {
                 blocks_duration = problem.durations[j];
                 blocks = gram.segment(blocks_duration * problem.inverse_time);
             }
             let p_next = (problem.position)(j + 1);
-            let step = (p_next - p_prev).transpose();
-            d += blocks.aa;
-            r -= blocks.a_step * step;
-            u = blocks.ab;
-            next_d = blocks.bb;
-            next_r -= blocks.b_step * step;
+            let step: [f64; A] = core::array::from_fn(|a| p_next[a] - p_prev[a]);
             p_prev = p_next;
+            for i in 0..B {
+                for c in 0..B {
+                    d[i][c] += blocks.aa[i][c];
+                }
+                for a in 0..A {
+                    r[i][a] -= blocks.a_step[i] * step[a];
+                    carry_r[i][a] = -(blocks.b_step[i] * step[a]);
+                }
+            }
+            u = blocks.ab;
+            carry_d = blocks.bb;
             if j + 1 == m {
                 // Fixed end derivatives: move their columns of U_{m−1} to this rhs.
                 for c in 0..B {
                     if end.fixed[c] {
-                        r -= u.column(c) * end.values.row(c);
-                        u.column_mut(c).fill(0.0);
+                        for (row, u_row) in r.iter_mut().zip(u.iter_mut()) {
+                            for (entry, value) in row.iter_mut().zip(&end_values[c]) {
+                                *entry -= u_row[c] * value;
+                            }
+                            u_row[c] = 0.0;
+                        }
                     }
                 }
             }
@@ -257,20 +301,32 @@ pub(super) fn cholesky_sweep<const B: usize, const A: usize>(
             // Fixed start derivatives: their coupling to knot 1 (L₁ = U₀ᵀ) goes to its rhs.
             for c in 0..B {
                 if start.fixed[c] {
-                    next_r -= u.row(c).transpose() * start.values.row(c);
-                    u.row_mut(c).fill(0.0);
+                    for (row, coupling) in carry_r.iter_mut().zip(&u[c]) {
+                        for (entry, value) in row.iter_mut().zip(&start_values[c]) {
+                            *entry -= coupling * value;
+                        }
+                    }
+                    u[c] = [0.0; B];
                 }
             }
-            fix_knot(&mut d, &mut r, start);
+            fix_knot(&mut d, &mut r, &start.fixed, &start_values);
         }
         if j == m {
-            fix_knot(&mut d, &mut r, end);
+            fix_knot(&mut d, &mut r, &end.fixed, &end_values);
         }
-        let reference = d.diagonal();
+        let reference: [f64; B] = core::array::from_fn(|i| d[i][i]);
         if j > 0 {
-            let (y, y_scaled) = (carry_y, eliminated[j - 1].coupling);
-            d -= y.transpose() * y_scaled;
-            r -= y.transpose() * carry_w;
+            // The lower triangle of Yᵀ Ŷ (symmetric) and Yᵀ ŵ.
+            for i in 0..B {
+                for l in 0..=i {
+                    let mut s = 0.0;
+                    for p in 0..B {
+                        s += carry_y[p][i] * carry_y_scaled[p][l];
+                    }
+                    d[i][l] -= s;
+                }
+                subtract_combination(&mut r[i], carry_y.iter().map(|row| row[i]), &carry_w);
+            }
         }
         let factor = Ldl::new(&d, &reference)?;
         let (_, w_scaled) = factor.forward(&r);
@@ -281,21 +337,43 @@ pub(super) fn cholesky_sweep<const B: usize, const A: usize>(
             rhs: w_scaled,
         });
         carry_y = y;
+        carry_y_scaled = y_scaled;
         carry_w = w_scaled;
-        carry_d = next_d;
-        carry_r = next_r;
     }
-    // Back: u_m = L_m⁻ᵀ ŵ_m, u_j = L_j⁻ᵀ (ŵ_j − Ŷ_j u_{j+1}).
-    let mut knots = vec![SMatrix::<f64, B, A>::zeros(); m + 1];
+    // Back: u_m = L_m⁻ᵀ ŵ_m, u_j = L_j⁻ᵀ (ŵ_j − Ŷ_j u_{j+1}). The sweep solves for
+    // the fixed end derivatives too, only to within rounding: they are written
+    // back (their columns of Ŷ_{m−1} are zero, so u_{m−1} does not change).
     let mut next = eliminated[m].factor.backward(&eliminated[m].rhs);
-    knots[m] = next;
+    restore_fixed(&mut next, &end.fixed, &end_values);
     for j in (0..m).rev() {
         let knot = &eliminated[j];
-        next = knot.factor.backward(&(knot.rhs - knot.coupling * next));
-        knots[j] = next;
+        let mut rhs = knot.rhs;
+        for (row, coupling) in rhs.iter_mut().zip(&knot.coupling) {
+            subtract_combination(row, coupling.iter().copied(), &next);
+        }
+        let mut current = knot.factor.backward(&rhs);
+        if j == 0 {
+            restore_fixed(&mut current, &start.fixed, &start_values);
+        }
+        if let Err(error) = write(j, &current, &next) {
+            return Some(Err(error));
+        }
+        next = current;
     }
-    restore_fixed_ends(&mut knots, start, end);
-    Some(knots)
+    Some(Ok(()))
+}
+
+/// Writes the fixed rows of an end's values into `knot`.
+fn restore_fixed<const B: usize, const A: usize>(
+    knot: &mut Rows<B, A>,
+    fixed: &[bool; B],
+    values: &Rows<B, A>,
+) {
+    for c in 0..B {
+        if fixed[c] {
+            knot[c] = values[c];
+        }
+    }
 }
 
 #[cfg(test)]
@@ -304,11 +382,17 @@ mod tests {
 
     #[test]
     fn cholesky_solves_and_rejects_singular_blocks() {
-        let a = SMatrix::<f64, 3, 3>::new(4.0, 1.0, 0.5, 1.0, 3.0, 0.2, 0.5, 0.2, 2.0);
-        let f = Ldl::new(&a, &a.diagonal()).unwrap();
-        let b = SMatrix::<f64, 3, 2>::new(1.0, 0.0, 2.0, 1.0, 3.0, -1.0);
-        assert!((a * f.solve(&b) - b).norm() < 1e-14);
-        let s = SMatrix::<f64, 2, 2>::new(1.0, 1.0, 1.0, 1.0);
-        assert!(Ldl::new(&s, &s.diagonal()).is_none());
+        let a = [[4.0, 1.0, 0.5], [1.0, 3.0, 0.2], [0.5, 0.2, 2.0]];
+        let f = Ldl::new(&a, &[4.0, 3.0, 2.0]).unwrap();
+        let b = [[1.0, 0.0], [2.0, 1.0], [3.0, -1.0]];
+        let x = f.solve(&b);
+        for i in 0..3 {
+            for c in 0..2 {
+                let product: f64 = (0..3).map(|p| a[i][p] * x[p][c]).sum();
+                assert!((product - b[i][c]).abs() < 1e-14);
+            }
+        }
+        let s = [[1.0, 1.0], [1.0, 1.0]];
+        assert!(Ldl::new(&s, &[1.0, 1.0]).is_none());
     }
 }

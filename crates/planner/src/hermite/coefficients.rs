@@ -7,13 +7,11 @@
 //! `dᵀ G d` would cancel (nearly straight trajectories). An optimum that swings
 //! more than [`MAX_SWING`] times the waypoint spread is refused.
 
-use nalgebra::{SMatrix, SVector};
+use nalgebra::SVector;
 use quadcart_core::error::Sig;
 
-use super::constants::MAX_PARAMETERS;
 use super::{MAX_SWING, Problem};
 use crate::PlanError;
-use crate::request::MAX_DERIVATIVE;
 use crate::scaling::Scaling;
 
 /// Where the coefficients of a batch of axes go, and how to convert them.
@@ -33,119 +31,151 @@ pub(super) struct Output<'a, const A: usize> {
 
 /// Rebuilds every segment's coefficients from its Hermite data, converts them to
 /// seconds into `out` (`c_j = L c̃_j / Tᵢʲ` plus the origin on `c_0`, as
-/// [`Scaling::to_seconds`], with multiplications) and returns the scaled cost.
-pub(super) fn write_segments<const B: usize, const A: usize>(
-    problem: &Problem<'_, B, A, impl Fn(usize) -> SVector<f64, A>>,
-    knots: &[SMatrix<f64, B, A>],
-    out: &mut Output<'_, A>,
-) -> Result<f64, PlanError> {
-    let &Problem {
-        constants,
-        durations,
-        inverse_time,
-        ref position,
-        ..
-    } = problem;
-    let k = B + 1;
-    let h = 2 * k;
-    let n1 = out.degree + 1;
-    // The rows r < k of M are z_r / r! (the Taylor coefficients at 0), so only
-    // its rows k..2k (the upper coefficients c̃_k … c̃_{2k−1}) are applied, and
-    // of those the columns of the derivatives and of the position step: a
-    // constant has no upper coefficients, so the columns of x(0) and x(1) are
-    // opposite there. Stored by column (`upper[0]` the step's) so that the
-    // products vectorise over the rows.
-    let mut upper = [[0.0; MAX_DERIVATIVE]; MAX_PARAMETERS - 1];
-    let mut inverse_factorial = [1.0; MAX_DERIVATIVE];
-    let mut nodal = [[0.0; MAX_DERIVATIVE]; MAX_DERIVATIVE];
-    for r in 0..k {
-        let row = &constants.to_power[(k + r) * h..(k + r + 1) * h];
-        upper[0][r] = row[k];
-        for c in 0..B {
-            upper[1 + c][r] = row[1 + c];
-            upper[1 + B + c][r] = row[k + 1 + c];
-        }
-        inverse_factorial[r] = constants.to_power[r * h + r];
-        for q in 0..k {
-            nodal[r][q] = constants.kth_from_upper[q * k + r];
+/// [`Scaling::to_seconds`], with multiplications) and sums the scaled cost, one
+/// segment at a time in any order ([`SegmentWriter::write`]), so that a sweep
+/// can write each segment as soon as it has the derivatives at both its knots.
+/// `K = B + 1` is the derivative order `k` (a constant of its own: array
+/// lengths cannot be `B + 1` in stable Rust), so that every loop has a constant
+/// length.
+pub(super) struct SegmentWriter<'p, 'o, const B: usize, const K: usize, const A: usize, P> {
+    problem: &'p Problem<'p, B, A, P>,
+    out: &'p mut Output<'o, A>,
+    /// Rows `k..2k` of `M`: the rows `r < k` are `z_r / r!` (the Taylor
+    /// coefficients at 0), and a constant has no upper coefficients, so the
+    /// columns of `x(0)` and `x(1)` are opposite there and only the position
+    /// step's column (`upper_step`) and the derivatives' (`upper_start`,
+    /// `upper_end`, one array per column so that the products vectorise over
+    /// the rows) are applied.
+    upper_step: [f64; K],
+    upper_start: [[f64; K]; B],
+    upper_end: [[f64; K]; B],
+    /// `1 / r!` for derivative `r + 1`.
+    inverse_factorial: [f64; B],
+    /// `√w_q x⁽ᵏ⁾(τ_q)` from the upper coefficients, by row of those.
+    nodal: [[f64; K]; K],
+    /// What depends on the duration alone, kept while durations repeat: the
+    /// duration, the powers `T̃¹ … T̃ᴮ` of the scaled duration, the cost's scale
+    /// and `L / Tʲ` for the lower (`j < k`) and upper coefficients.
+    last_duration: f64,
+    powers: [f64; B],
+    cost_scale: f64,
+    to_si_low: [f64; K],
+    to_si_high: [f64; K],
+    cost: f64,
+}
+
+impl<'p, 'o, const B: usize, const K: usize, const A: usize, P: Fn(usize) -> SVector<f64, A>>
+    SegmentWriter<'p, 'o, B, K, A, P>
+{
+    pub(super) fn new(problem: &'p Problem<'p, B, A, P>, out: &'p mut Output<'o, A>) -> Self {
+        debug_assert_eq!(K, B + 1);
+        let constants = problem.constants;
+        let h = 2 * K;
+        let upper = |r: usize, column: usize| constants.to_power[(K + r) * h + column];
+        Self {
+            problem,
+            out,
+            upper_step: core::array::from_fn(|r| upper(r, K)),
+            upper_start: core::array::from_fn(|c| core::array::from_fn(|r| upper(r, 1 + c))),
+            upper_end: core::array::from_fn(|c| core::array::from_fn(|r| upper(r, K + 1 + c))),
+            inverse_factorial: core::array::from_fn(|c| constants.to_power[(c + 1) * (h + 1)]),
+            nodal: core::array::from_fn(|r| {
+                core::array::from_fn(|q| constants.kth_from_upper[q * K + r])
+            }),
+            last_duration: f64::NAN,
+            powers: [0.0; B],
+            cost_scale: 0.0,
+            to_si_low: [0.0; K],
+            to_si_high: [0.0; K],
+            cost: 0.0,
         }
     }
-    let length = out.scaling.length;
-    let mut cost = 0.0;
-    let mut p_a = position(0);
-    // What depends on the duration alone, kept while durations repeat:
-    // powers of the scaled duration, the cost's scale and L / Tʲ.
-    let mut last_duration = f64::NAN;
-    let mut powers = [1.0; MAX_DERIVATIVE];
-    let mut cost_scale = 0.0;
-    let mut to_si = [0.0; MAX_PARAMETERS];
-    for (i, &duration) in durations.iter().enumerate() {
-        let p_b = position(i + 1);
-        if duration != last_duration {
-            last_duration = duration;
-            let t = duration * inverse_time;
-            for r in 1..k {
-                powers[r] = powers[r - 1] * t;
-            }
-            cost_scale = 1.0 / (powers[k - 1] * powers[k - 1] * t);
-            let inverse_duration = 1.0 / duration;
-            to_si[0] = length;
-            for j in 1..h {
-                to_si[j] = to_si[j - 1] * inverse_duration;
-            }
-        }
-        let (u_a, u_b) = (&knots[i], &knots[i + 1]);
-        // The derivatives of the Hermite data in τ, [x'(0) … x⁽ᵏ⁻¹⁾(0), x'(1) …].
-        let mut z = [[0.0; 2 * MAX_DERIVATIVE]; A];
-        for a in 0..A {
-            for c in 0..B {
-                z[a][c] = u_a[(c, a)] * powers[c + 1];
-                z[a][B + c] = u_b[(c, a)] * powers[c + 1];
-            }
-        }
-        // Upper coefficients c̃_k … c̃_{2k−1}, then √w_q x⁽ᵏ⁾(τ_q) from them.
-        let mut mapped = [[0.0; MAX_DERIVATIVE]; A];
-        let mut kth = [[0.0; MAX_DERIVATIVE]; A];
-        for a in 0..A {
-            let mut acc = [0.0; MAX_DERIVATIVE];
-            let step = p_b[a] - p_a[a];
-            for (sum, m) in acc.iter_mut().zip(&upper[0]).take(k) {
-                *sum = m * step;
-            }
-            for col in 0..2 * B {
-                let zc = z[a][col];
-                for (sum, m) in acc.iter_mut().zip(&upper[1 + col]).take(k) {
-                    *sum += m * zc;
-                }
-            }
-            let mut at_nodes = [0.0; MAX_DERIVATIVE];
-            for r in 0..k {
-                for (sum, n) in at_nodes.iter_mut().zip(&nodal[r]).take(k) {
-                    *sum += n * acc[r];
-                }
-            }
-            mapped[a] = acc;
-            kth[a] = at_nodes;
-        }
+
+    /// Segment `i`'s scaled `τ`-coefficients per axis, lower (`c̃_0 … c̃_{k−1}`,
+    /// the Taylor coefficients at its start) and upper (`c̃_k … c̃_{2k−1}`), and
+    /// `Σ_q w_q (x⁽ᵏ⁾(τ_q))²` over its axes; computed in locals only, so that
+    /// nothing stored to the coefficient buffer can alias what it reads.
+    #[inline(always)]
+    fn scaled(
+        &self,
+        u_a: &[[f64; A]; B],
+        u_b: &[[f64; A]; B],
+        p_a: &SVector<f64, A>,
+        p_b: &SVector<f64, A>,
+    ) -> ([[f64; K]; A], [[f64; K]; A], f64) {
+        let mut low = [[0.0; K]; A];
+        let mut high = [[0.0; K]; A];
         let mut squares = 0.0;
         for a in 0..A {
-            let start = i * out.segment_stride + out.axis_offset[a];
-            let target = &mut out.coefficients[start..start + n1];
-            let mut swing = 0.0;
-            for r in 0..k {
-                let low = if r == 0 {
-                    p_a[a]
-                } else {
-                    z[a][r - 1] * inverse_factorial[r]
-                };
-                let high = mapped[a][r];
-                swing += low.abs() + high.abs();
-                target[r] = low * to_si[r];
-                target[k + r] = high * to_si[k + r];
-                squares += kth[a][r] * kth[a][r];
+            // The derivatives of the Hermite data in τ, at the start and the end.
+            let z_a: [f64; B] = core::array::from_fn(|c| u_a[c][a] * self.powers[c]);
+            let z_b: [f64; B] = core::array::from_fn(|c| u_b[c][a] * self.powers[c]);
+            low[a][0] = p_a[a];
+            for c in 0..B {
+                low[a][c + 1] = z_a[c] * self.inverse_factorial[c];
             }
-            target[0] += out.scaling.origin[out.scaling_axis[a]];
-            target[h..].fill(0.0);
+            let step = p_b[a] - p_a[a];
+            let mut upper: [f64; K] = core::array::from_fn(|r| self.upper_step[r] * step);
+            for c in 0..B {
+                for r in 0..K {
+                    upper[r] += self.upper_start[c][r] * z_a[c] + self.upper_end[c][r] * z_b[c];
+                }
+            }
+            // √w_q x⁽ᵏ⁾(τ_q) from the upper coefficients.
+            let mut at_nodes = [0.0; K];
+            for (row, value) in self.nodal.iter().zip(&upper) {
+                for (sum, n) in at_nodes.iter_mut().zip(row) {
+                    *sum += n * value;
+                }
+            }
+            squares += at_nodes.iter().map(|x| x * x).sum::<f64>();
+            high[a] = upper;
+        }
+        (low, high, squares)
+    }
+
+    /// The scaled cost of the segments written so far.
+    pub(super) fn cost(&self) -> f64 {
+        self.cost
+    }
+
+    /// Writes segment `i` from the scaled derivatives `1..=B` at its knots
+    /// (`u_a[c][axis]` at the start, `u_b` at the end).
+    ///
+    /// # Errors
+    /// [`PlanError::Singular`] when the segment overflows or swings more than
+    /// [`MAX_SWING`] times the waypoint spread.
+    #[inline(always)]
+    pub(super) fn write(
+        &mut self,
+        i: usize,
+        u_a: &[[f64; A]; B],
+        u_b: &[[f64; A]; B],
+    ) -> Result<(), PlanError> {
+        let n1 = self.out.degree + 1;
+        let duration = self.problem.durations[i];
+        if duration != self.last_duration {
+            self.last_duration = duration;
+            let t = duration * self.problem.inverse_time;
+            let mut power = 1.0;
+            for slot in &mut self.powers {
+                power *= t;
+                *slot = power;
+            }
+            // t^(2k − 1) = (t^(k−1))² t.
+            self.cost_scale = 1.0 / (power * power * t);
+            let inverse_duration = 1.0 / duration;
+            let mut scale = self.out.scaling.length;
+            for slot in self.to_si_low.iter_mut().chain(&mut self.to_si_high) {
+                *slot = scale;
+                scale *= inverse_duration;
+            }
+        }
+        let p_a = (self.problem.position)(i);
+        let p_b = (self.problem.position)(i + 1);
+        let (low, high, squares) = self.scaled(u_a, u_b, &p_a, &p_b);
+        for a in 0..A {
+            let swing = low[a].iter().chain(&high[a]).fold(0.0, |s, c| s + c.abs());
             if !swing.is_finite() {
                 return Err(PlanError::Singular {
                     detail: format!(
@@ -163,9 +193,20 @@ pub(super) fn write_segments<const B: usize, const A: usize>(
                     ),
                 });
             }
+            let start = i * self.out.segment_stride + self.out.axis_offset[a];
+            let target = &mut self.out.coefficients[start..start + n1];
+            let (lower, rest) = target.split_at_mut(K);
+            let (upper, zeros) = rest.split_at_mut(K);
+            for ((slot, c), scale) in lower.iter_mut().zip(&low[a]).zip(&self.to_si_low) {
+                *slot = c * scale;
+            }
+            for ((slot, c), scale) in upper.iter_mut().zip(&high[a]).zip(&self.to_si_high) {
+                *slot = c * scale;
+            }
+            lower[0] += self.out.scaling.origin[self.out.scaling_axis[a]];
+            zeros.fill(0.0);
         }
-        cost += squares * cost_scale;
-        p_a = p_b;
+        self.cost += squares * self.cost_scale;
+        Ok(())
     }
-    Ok(cost)
 }

@@ -93,26 +93,28 @@ mod qr;
 
 use nalgebra::{SMatrix, SVector, Vector3};
 
-use self::cholesky::{CHOLESKY_MAX_RATIO, cholesky_sweep};
-use self::coefficients::{Output, write_segments};
+use self::cholesky::{CHOLESKY_MAX_RATIO, Rows, cholesky_sweep};
+use self::coefficients::{Output, SegmentWriter};
 use self::constants::{Constants, constants};
 use self::qr::qr_sweep;
 use crate::request::{MAX_DEGREE, MAX_DERIVATIVE, check_duration};
 use crate::scaling::Scaling;
 use crate::{PlanError, PlanRequest, Trajectory};
 
-/// Calls `function::<B>(arguments)` with the band `B` a constant equal to
-/// `band` (0 to 5; a larger value as 5, `MAX_DERIVATIVE - 1`): the one
-/// dispatch from a run-time derivative order to the const-generic solvers.
+/// Calls `function::<B, K>(arguments)` with the band `B` a constant equal to
+/// `band` (0 to 5; a larger value as 5, `MAX_DERIVATIVE - 1`) and `K = B + 1`
+/// (the derivative order; its own constant, as array lengths cannot be
+/// `B + 1` in stable Rust): the one dispatch from a run-time derivative order
+/// to the const-generic solvers.
 macro_rules! with_band {
     ($band:expr, $function:ident($($argument:expr),* $(,)?)) => {
         match $band {
-            0 => $function::<0>($($argument),*),
-            1 => $function::<1>($($argument),*),
-            2 => $function::<2>($($argument),*),
-            3 => $function::<3>($($argument),*),
-            4 => $function::<4>($($argument),*),
-            _ => $function::<5>($($argument),*),
+            0 => $function::<0, 1>($($argument),*),
+            1 => $function::<1, 2>($($argument),*),
+            2 => $function::<2, 3>($($argument),*),
+            3 => $function::<3, 4>($($argument),*),
+            4 => $function::<4, 5>($($argument),*),
+            _ => $function::<5, 6>($($argument),*),
         }
     };
 }
@@ -132,7 +134,7 @@ struct EndFix<const B: usize, const A: usize> {
 }
 
 /// One batch's banded problem in scaled units, as both sweeps and
-/// [`write_segments`] read it: `durations` in seconds, `inverse_time = 1 / T₀`,
+/// [`SegmentWriter`] read it: `durations` in seconds, `inverse_time = 1 / T₀`,
 /// `position(j)` the scaled position of knot `j`, and the end conditions.
 struct Problem<'a, const B: usize, const A: usize, P> {
     constants: &'a Constants,
@@ -176,7 +178,7 @@ fn singular(knot: usize) -> PlanError {
 /// Chooses the sweep: Cholesky on the normal equations when the durations are
 /// close enough ([`CHOLESKY_MAX_RATIO`]) and its pivots do not cancel, the
 /// square-root (QR) sweep otherwise.
-fn solve_batch<const B: usize, const A: usize>(
+fn solve_batch<const B: usize, const K: usize, const A: usize>(
     problem: &Problem<'_, B, A, impl Fn(usize) -> SVector<f64, A>>,
     out: &mut Output<'_, A>,
 ) -> Result<f64, PlanError> {
@@ -186,16 +188,27 @@ fn solve_batch<const B: usize, const A: usize>(
         .fold((f64::INFINITY, 0.0_f64), |(lo, hi), t| {
             (lo.min(*t), hi.max(*t))
         });
-    let knots = if longest <= CHOLESKY_MAX_RATIO[B] * shortest {
-        cholesky_sweep(problem)
+    let mut writer = SegmentWriter::<B, K, A, _>::new(problem, out);
+    let swept = if longest <= CHOLESKY_MAX_RATIO[B] * shortest {
+        cholesky_sweep(problem, |i, u_a, u_b| writer.write(i, u_a, u_b))
     } else {
         None
     };
-    let knots = match knots {
-        Some(knots) => knots,
-        None => qr_sweep(problem)?,
-    };
-    write_segments(problem, &knots, out)
+    match swept {
+        Some(written) => written?,
+        None => {
+            let knots = qr_sweep(problem)?.iter().map(rows).collect::<Vec<_>>();
+            for (i, pair) in knots.windows(2).enumerate() {
+                writer.write(i, &pair[0], &pair[1])?;
+            }
+        }
+    }
+    Ok(writer.cost())
+}
+
+/// A knot's derivatives by rows, as the sweeps' writer reads them.
+fn rows<const B: usize, const A: usize>(knot: &SMatrix<f64, B, A>) -> Rows<B, A> {
+    std::array::from_fn(|c| std::array::from_fn(|a| knot[(c, a)]))
 }
 
 /// Checks what [`solve`] and [`solve_scalar`] rely on, so that they never panic.
@@ -329,7 +342,7 @@ fn end_fix<const B: usize, const A: usize>(
     fix
 }
 
-fn solve_request<const B: usize>(
+fn solve_request<const B: usize, const K: usize>(
     request: &PlanRequest,
     durations: &[f64],
     scaling: &Scaling,
@@ -349,16 +362,16 @@ fn solve_request<const B: usize>(
         scaling,
     };
     // Scaled positions by one multiplication each: every knot's is read by
-    // the sweep and again by `write_segments`.
+    // the sweep and again by `SegmentWriter`.
     let inverse_length = 1.0 / scaling.length;
     if shared {
-        batch.solve::<B, 3>(coefficients, [0, 1, 2], |j| {
+        batch.solve::<B, K, 3>(coefficients, [0, 1, 2], |j| {
             (waypoints[j] - scaling.origin) * inverse_length
         })
     } else {
         let mut cost = 0.0;
         for axis in 0..3 {
-            cost += batch.solve::<B, 1>(&mut *coefficients, [axis], |j| {
+            cost += batch.solve::<B, K, 1>(&mut *coefficients, [axis], |j| {
                 SVector::<f64, 1>::new((waypoints[j][axis] - scaling.origin[axis]) * inverse_length)
             })?;
         }
@@ -376,7 +389,7 @@ struct Batch<'a> {
 impl Batch<'_> {
     /// Solves the axes `axes` together (knot `j` at the scaled `position(j)`),
     /// writing their coefficients into `coefficients`; returns the scaled cost.
-    fn solve<const B: usize, const A: usize>(
+    fn solve<const B: usize, const K: usize, const A: usize>(
         &self,
         coefficients: &mut [f64],
         axes: [usize; A],
@@ -399,7 +412,7 @@ impl Batch<'_> {
             start: end_fix(&self.request.start, axes, self.scaling),
             end: end_fix(&self.request.end, axes, self.scaling),
         };
-        solve_batch::<B, A>(&problem, &mut out)
+        solve_batch::<B, K, A>(&problem, &mut out)
     }
 }
 
@@ -470,7 +483,7 @@ pub fn solve_scalar(
     Ok((coefficients, cost))
 }
 
-fn solve_scalar_with<const B: usize>(
+fn solve_scalar_with<const B: usize, const K: usize>(
     values: &[f64],
     durations: &[f64],
     degree: usize,
@@ -501,7 +514,7 @@ fn solve_scalar_with<const B: usize>(
         start: fix(start),
         end: fix(end),
     };
-    solve_batch::<B, 1>(&problem, &mut out)
+    solve_batch::<B, K, 1>(&problem, &mut out)
 }
 
 #[cfg(test)]
@@ -511,6 +524,21 @@ mod tests {
     use rand_chacha::ChaCha8Rng;
 
     use super::*;
+
+    /// The Cholesky sweep's knots, collected from the segments it writes.
+    fn cholesky_knots<const B: usize>(
+        problem: &Problem<'_, B, 3, impl Fn(usize) -> SVector<f64, 3>>,
+    ) -> Option<Vec<SMatrix<f64, B, 3>>> {
+        let matrix = |x: &Rows<B, 3>| SMatrix::<f64, B, 3>::from_fn(|c, a| x[c][a]);
+        let mut knots = vec![SMatrix::zeros(); problem.durations.len() + 1];
+        cholesky_sweep(problem, |i, u_a, u_b| {
+            knots[i] = matrix(u_a);
+            knots[i + 1] = matrix(u_b);
+            Ok(())
+        })?
+        .unwrap();
+        Some(knots)
+    }
 
     /// The optimality conditions of `problem` assembled densely from the whole
     /// Gram matrix `G` of every segment, independently of the sweeps' blocks:
@@ -622,7 +650,7 @@ mod tests {
                 start,
                 end,
             };
-            let Some(swept) = cholesky_sweep(&problem) else {
+            let Some(swept) = cholesky_knots(&problem) else {
                 panic!("B={B} trial {trial}: the Cholesky sweep gave up");
             };
             let (dense, backward, condition) = dense_knots(&problem, &swept);
@@ -682,7 +710,7 @@ mod tests {
             start: fix,
             end: fix,
         };
-        let chol = cholesky_sweep(&problem).unwrap();
+        let chol = cholesky_knots(&problem).unwrap();
         let qr = qr_sweep(&problem).unwrap();
         (chol, qr)
     }
