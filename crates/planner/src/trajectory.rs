@@ -46,6 +46,13 @@ fn all_finite(values: &[f64]) -> bool {
         .all(|chunk| chunk.iter().fold(true, |ok, v| ok & v.is_finite()))
 }
 
+/// The error of a solution with a coefficient or its cost not finite.
+pub(crate) fn not_finite() -> PlanError {
+    PlanError::Singular {
+        detail: "the solution is not finite".into(),
+    }
+}
+
 impl Trajectory {
     /// Assembles a trajectory from SI coefficients `(m, 3, degree + 1)` in local seconds.
     ///
@@ -73,10 +80,34 @@ impl Trajectory {
             ));
         }
         if !all_finite(&coefficients) || !cost.is_finite() {
-            return Err(PlanError::Singular {
-                detail: "the solution is not finite".into(),
-            });
+            return Err(not_finite());
         }
+        Ok(Self::from_finite(
+            waypoints,
+            durations,
+            degree,
+            derivative,
+            coefficients,
+            cost,
+            corridor,
+        ))
+    }
+
+    /// [`Trajectory::new`] for a solver that has checked the shapes and every
+    /// coefficient finite itself, as it wrote them: the same trajectory without
+    /// a second scan of the coefficients.
+    pub(crate) fn from_finite(
+        waypoints: Vec<Vector3<f64>>,
+        durations: Vec<f64>,
+        degree: usize,
+        derivative: usize,
+        coefficients: Vec<f64>,
+        cost: f64,
+        corridor: Option<Vec<f64>>,
+    ) -> Self {
+        let m = durations.len();
+        debug_assert!(waypoints.len() == m + 1 && coefficients.len() == m * 3 * (degree + 1));
+        debug_assert!(all_finite(&coefficients));
         let mut starts = Vec::with_capacity(m + 1);
         let mut t = 0.0;
         starts.push(t);
@@ -84,7 +115,7 @@ impl Trajectory {
             t += d;
             starts.push(t);
         }
-        Ok(Self {
+        Self {
             waypoints,
             durations,
             starts,
@@ -94,7 +125,7 @@ impl Trajectory {
             cost,
             corridor,
             yaw: None,
-        })
+        }
     }
 
     /// Attaches a yaw track with one row per segment.

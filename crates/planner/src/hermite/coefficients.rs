@@ -13,6 +13,7 @@ use quadcart_core::error::Sig;
 use super::{MAX_SWING, Problem};
 use crate::PlanError;
 use crate::scaling::Scaling;
+use crate::trajectory::not_finite;
 
 /// Where the coefficients of a batch of axes go, and how to convert them.
 pub(super) struct Output<'a, const A: usize> {
@@ -143,8 +144,9 @@ impl<'p, 'o, const B: usize, const K: usize, const A: usize, P: Fn(usize) -> SVe
     /// (`u_a[c][axis]` at the start, `u_b` at the end).
     ///
     /// # Errors
-    /// [`PlanError::Singular`] when the segment overflows or swings more than
-    /// [`MAX_SWING`] times the waypoint spread.
+    /// [`PlanError::Singular`] when the segment overflows, swings more than
+    /// [`MAX_SWING`] times the waypoint spread, or a coefficient in seconds is
+    /// not finite (so that the trajectory need not check them again).
     #[inline(always)]
     pub(super) fn write(
         &mut self,
@@ -197,14 +199,22 @@ impl<'p, 'o, const B: usize, const K: usize, const A: usize, P: Fn(usize) -> SVe
             let target = &mut self.out.coefficients[start..start + n1];
             let (lower, rest) = target.split_at_mut(K);
             let (upper, zeros) = rest.split_at_mut(K);
+            let mut finite = true;
             for ((slot, c), scale) in lower.iter_mut().zip(&low[a]).zip(&self.to_si_low) {
                 *slot = c * scale;
             }
+            lower[0] += self.out.scaling.origin[self.out.scaling_axis[a]];
+            for slot in lower.iter() {
+                finite &= slot.is_finite();
+            }
             for ((slot, c), scale) in upper.iter_mut().zip(&high[a]).zip(&self.to_si_high) {
                 *slot = c * scale;
+                finite &= slot.is_finite();
             }
-            lower[0] += self.out.scaling.origin[self.out.scaling_axis[a]];
             zeros.fill(0.0);
+            if !finite {
+                return Err(not_finite());
+            }
         }
         self.cost += squares * self.cost_scale;
         Ok(())

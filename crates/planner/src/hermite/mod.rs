@@ -99,6 +99,7 @@ use self::constants::{Constants, constants};
 use self::qr::qr_sweep;
 use crate::request::{MAX_DEGREE, MAX_DERIVATIVE, check_duration};
 use crate::scaling::Scaling;
+use crate::trajectory::not_finite;
 use crate::{PlanError, PlanRequest, Trajectory};
 
 /// Calls `function::<B, K>(arguments)` with the band `B` a constant equal to
@@ -310,15 +311,20 @@ pub fn solve(request: &PlanRequest, durations: &[f64]) -> Result<Trajectory, Pla
         k - 1,
         solve_request(request, durations, &scaling, &mut coefficients)
     )?;
-    Trajectory::new(
+    let cost = scaling.cost(scaled_cost, k);
+    if !cost.is_finite() {
+        return Err(not_finite());
+    }
+    // Every coefficient is finite: `SegmentWriter::write` checks each it writes.
+    Ok(Trajectory::from_finite(
         request.waypoints.clone(),
         durations.to_vec(),
         request.degree,
         k,
         coefficients,
-        scaling.cost(scaled_cost, k),
+        cost,
         None,
-    )
+    ))
 }
 
 /// The end conditions of `ends` for `axes`, scaled.
@@ -671,6 +677,29 @@ mod tests {
             worst_backward < 1e-14,
             "B={B}: backward error {worst_backward:e}"
         );
+    }
+
+    /// Coefficients that overflow in seconds (a huge spread over a short
+    /// segment, beyond what `PlanRequest` admits but not what `solve` is given)
+    /// are refused as the writer stores them, on both sweeps.
+    #[test]
+    fn coefficients_that_overflow_in_seconds_are_refused() {
+        for durations in [vec![1e-3], vec![1e-3, 1.0]] {
+            let mut waypoints = vec![Vector3::zeros(), Vector3::new(1e300, 0.0, 0.0)];
+            waypoints.truncate(durations.len() + 1);
+            if durations.len() == 2 {
+                waypoints.push(Vector3::zeros());
+            }
+            let request = PlanRequest::new(waypoints, durations.clone());
+            let result = solve(&request, &durations);
+            assert!(
+                matches!(&result, Err(PlanError::Singular { detail }) if detail.contains("not finite")),
+                "{durations:?}: {result:?}"
+            );
+        }
+        // The same step at 1 m is planned.
+        let request = PlanRequest::new(vec![Vector3::zeros(), Vector3::x()], vec![1e-3]);
+        assert!(solve(&request, &[1e-3]).is_ok());
     }
 
     #[test]
