@@ -199,20 +199,21 @@ impl<'p, 'o, const B: usize, const K: usize, const A: usize, P: Fn(usize) -> SVe
             let target = &mut self.out.coefficients[start..start + n1];
             let (lower, rest) = target.split_at_mut(K);
             let (upper, zeros) = rest.split_at_mut(K);
-            let mut finite = true;
             for ((slot, c), scale) in lower.iter_mut().zip(&low[a]).zip(&self.to_si_low) {
                 *slot = c * scale;
             }
             lower[0] += self.out.scaling.origin[self.out.scaling_axis[a]];
-            for slot in lower.iter() {
-                finite &= slot.is_finite();
-            }
             for ((slot, c), scale) in upper.iter_mut().zip(&high[a]).zip(&self.to_si_high) {
                 *slot = c * scale;
-                finite &= slot.is_finite();
             }
             zeros.fill(0.0);
-            if !finite {
+            // `x · 0` is zero exactly when `x` is finite (NaN for ±∞ and NaN),
+            // a test without branches that vectorises.
+            let probe = lower
+                .iter()
+                .chain(upper.iter())
+                .fold(0.0, |sum, c| sum + c * 0.0);
+            if probe != 0.0 {
                 return Err(not_finite());
             }
         }
