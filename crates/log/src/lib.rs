@@ -84,6 +84,7 @@
 
 mod error;
 pub mod foxglove;
+mod json;
 mod reader;
 mod schema;
 pub mod topics;

@@ -57,15 +57,31 @@ pub trait MessageSchema: Serialize + JsonSchema {
     fn schema() -> String {
         json_schema::<Self>()
     }
+
+    /// Appends the message's JSON, the data of its MCAP message, to `out`:
+    /// the bytes of `serde_json::to_writer`. quadcart's own message types
+    /// write it by hand, faster and never failing (see the `json` module).
+    ///
+    /// # Errors
+    /// What `serde_json` returns for a message it cannot write.
+    fn write_json(&self, out: &mut Vec<u8>) -> Result<(), serde_json::Error> {
+        serde_json::to_writer(out, self)
+    }
 }
 
-/// Implements [`MessageSchema`] for each message type with its schema name:
+/// Implements [`MessageSchema`] for each message type with its schema name,
+/// writing its JSON by hand:
 /// `schema_names! { StateMsg => "quadcart.State" }`.
 macro_rules! schema_names {
     ($($message:ty => $name:literal),* $(,)?) => {
         $(
             impl $crate::topics::MessageSchema for $message {
                 const SCHEMA_NAME: &'static str = $name;
+
+                fn write_json(&self, out: &mut Vec<u8>) -> Result<(), serde_json::Error> {
+                    $crate::json::WriteJson::write_json(self, out);
+                    Ok(())
+                }
             }
         )*
     };

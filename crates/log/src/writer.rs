@@ -27,7 +27,6 @@ use std::thread::JoinHandle;
 
 use mcap::records::{MessageHeader, Metadata};
 use mcap::{Compression, McapError, WriteOptions, Writer};
-use serde::Serialize;
 
 use super::error::LogError;
 use super::topics::{MessageSchema, Topic};
@@ -67,9 +66,9 @@ trait Encode: Send {
     fn encode(&self, out: &mut Vec<u8>) -> Result<(), serde_json::Error>;
 }
 
-impl<M: Serialize + Send> Encode for M {
+impl<M: MessageSchema + Send> Encode for M {
     fn encode(&self, out: &mut Vec<u8>) -> Result<(), serde_json::Error> {
-        serde_json::to_writer(out, self)
+        self.write_json(out)
     }
 }
 
@@ -236,11 +235,13 @@ impl FlightLog {
     ) -> Result<(), LogError> {
         let time_ns = self.check::<M>(topic, time_s)?;
         let mut json = Vec::new();
-        serde_json::to_writer(&mut json, message).map_err(|source| LogError::Encode {
-            path: self.path.clone(),
-            topic: topic.name(),
-            source,
-        })?;
+        message
+            .write_json(&mut json)
+            .map_err(|source| LogError::Encode {
+                path: self.path.clone(),
+                topic: topic.name(),
+                source,
+            })?;
         self.batch_bytes += json.len();
         self.queue(topic, time_ns, Body::Json(json))
     }

@@ -282,6 +282,27 @@ impl Sent {
         }
     }
 
+    /// The message's JSON as [`MessageSchema::write_json`] writes it, and
+    /// as `serde_json` does.
+    fn json_both_ways(&self) -> serde_json::Result<(Vec<u8>, Vec<u8>)> {
+        fn both<M: MessageSchema>(m: &M) -> serde_json::Result<(Vec<u8>, Vec<u8>)> {
+            let mut written = Vec::new();
+            m.write_json(&mut written)?;
+            Ok((written, serde_json::to_vec(m)?))
+        }
+        match self {
+            Self::Tf(m) => both(m),
+            Self::Pose(_, m) => both(m),
+            Self::Path(m) => both(m),
+            Self::Scene(_, m) => both(m),
+            Self::State(m) => both(m),
+            Self::Imu(m) => both(m),
+            Self::Command(m) => both(m),
+            Self::Estimator(m) => both(m),
+            Self::Metrics(m) => both(m),
+        }
+    }
+
     /// The message read back as the type `self` was sent as.
     fn decode_like(&self, message: &LogMessage) -> Result<Self, LogError> {
         Ok(match self {
@@ -371,6 +392,40 @@ fn every_message_type_round_trips_through_a_file() -> TestResult {
         assert_eq!(&original.decode_like(message)?, original, "{topic} at {t}");
     }
     assert_eq!(sequences.len(), Topic::ALL.len(), "every topic was written");
+    Ok(())
+}
+
+#[test]
+fn every_message_type_writes_the_json_serde_json_writes() -> TestResult {
+    let mut messages: Vec<Sent> = [0.0, 0.1, 1.0 / 3.0, 17.25, 1e6 + 0.7]
+        .into_iter()
+        .flat_map(every_message)
+        .collect();
+    // Numbers JSON has no literal for, and strings that need escaping.
+    let odd = "a \"frame\" \\ \u{1}\t\n é 🛸";
+    let mut odd_tf = tf(0.5);
+    odd_tf.transforms[0].parent_frame_id = odd.to_owned();
+    odd_tf.transforms[1].translation = Vector3::new(f64::NAN, f64::INFINITY, -0.0);
+    messages.push(Sent::Tf(odd_tf));
+    let mut odd_estimator = estimator(0.5, Some(f64::NEG_INFINITY));
+    odd_estimator
+        .parameters
+        .insert(odd.to_owned(), f64::MIN_POSITIVE);
+    messages.push(Sent::Estimator(odd_estimator));
+    messages.push(Sent::Estimator(estimator(0.5, None)));
+    let mut odd_scene = vehicle_scene(0.5);
+    odd_scene.entities[0].id = odd.to_owned();
+    odd_scene.entities[0].lines[0].colors = vec![Color::rgba(f64::NAN, 0.0, 1.0, 5e-324)];
+    odd_scene.entities[0].lines[0].indices = vec![0, 7, u32::MAX];
+    messages.push(Sent::Scene(Topic::VehicleScene, odd_scene));
+    for message in &messages {
+        let (written, serde) = message.json_both_ways()?;
+        assert_eq!(
+            String::from_utf8(written)?,
+            String::from_utf8(serde)?,
+            "{message:?}"
+        );
+    }
     Ok(())
 }
 
