@@ -267,9 +267,17 @@ pub(crate) fn optimal_update<S: Real>(
     let [h0, h1, h2, h3] = &inn.hp;
     for i in 0..N {
         let k = [kt[0][i], kt[1][i], kt[2][i], kt[3][i]];
-        let (src, row) = (&p[i], &mut out[i]);
-        for j in i..N {
-            row[j] = src[j] - (k[0] * h0[j] + k[1] * h1[j] + k[2] * h2[j] + k[3] * h3[j]);
+        let element =
+            |j: usize| p[i][j] - (k[0] * h0[j] + k[1] * h1[j] + k[2] * h2[j] + k[3] * h3[j]);
+        // Row i from the diagonal on: its first element alone when an odd
+        // number remain, then pairs of neighbours (which vectorise).
+        let start = i + (N - i) % 2;
+        if start > i {
+            out[i][i] = element(i);
+        }
+        let (rows, _) = out[i][start..].as_chunks_mut::<2>();
+        for (pair, j) in rows.iter_mut().zip((start..N).step_by(2)) {
+            *pair = [element(j), element(j + 1)];
         }
     }
     for i in 0..N {
@@ -430,5 +438,28 @@ mod tests {
         assert_eq!(cheap_check(&single), Ok(()));
         single[3][3] = -1.0;
         assert_eq!(cheap_check(&single), Err(Divergence::NonPositiveVariance));
+    }
+
+    #[test]
+    fn the_short_form_by_pairs_is_the_elementwise_update_bit_for_bit() {
+        let mut rng = ChaCha8Rng::seed_from_u64(20);
+        for _ in 0..50 {
+            let p = sym(&random_spd(&mut rng));
+            let h: [f64; N] = core::array::from_fn(|_| rng.random_range(-3.0..3.0));
+            let inn = innovation(&p, &h, &Vector4::repeat(0.5)).unwrap();
+            let kt = gain(&inn);
+            let mut short = [[0.0; N]; N];
+            optimal_update(&p, &inn, &kt, &mut short);
+            for i in 0..N {
+                for j in i..N {
+                    let k = [kt[0][i], kt[1][i], kt[2][i], kt[3][i]];
+                    let hp = &inn.hp;
+                    let v = p[i][j]
+                        - (k[0] * hp[0][j] + k[1] * hp[1][j] + k[2] * hp[2][j] + k[3] * hp[3][j]);
+                    assert_eq!(short[i][j].to_bits(), v.to_bits());
+                    assert_eq!(short[j][i].to_bits(), v.to_bits());
+                }
+            }
+        }
     }
 }
