@@ -304,7 +304,7 @@ impl<S: Real> Dynamics<S> {
     pub fn accelerations(&self, state: &State<S>, frame: &CartFrame<S>) -> Accelerations<S> {
         let w = state.omega;
         let mp = &frame.mass_properties;
-        let (mass, com, inertia) = (mp.mass, mp.centre_of_mass, mp.inertia);
+        let (mass, com, inertia) = (mp.mass, &mp.centre_of_mass, &mp.inertia);
 
         let (a, b) = self.vehicle.rotor_wrench_matrices();
         let u2 = state.motor.component_mul(&state.motor);
@@ -322,7 +322,7 @@ impl<S: Real> Dynamics<S> {
         torque -= w.cross(&(inertia * w));
         let omega_dot = frame.inverse_inertia * torque;
         let specific_force =
-            (force - w.cross(&w.cross(&com)) * mass - lin_extra) / mass + com.cross(&omega_dot);
+            (force - w.cross(&w.cross(com)) * mass - lin_extra) / mass + com.cross(&omega_dot);
         let acceleration =
             state.attitude.rotate_non_unit(&specific_force) - Vector3::z() * self.gravity;
         Accelerations {

@@ -318,6 +318,10 @@ fn stepping_on_with_the_end_frame_equals_stepping_afresh() {
 /// an anisotropic one.
 #[test]
 fn the_cart_frame_matches_its_formulas_for_isotropic_and_anisotropic_carts() {
+    // `İ_cart` is zero exactly for a cart that turning leaves unchanged.
+    let t_is_zero = |frame: &quadcart_core::dynamics::CartFrame| {
+        frame.coupling.unwrap().own_dot == nalgebra::Matrix3::zeros()
+    };
     use nalgebra::Matrix3;
     use quadcart_core::cart::CartKinematics;
     use quadcart_core::quaternion::skew;
@@ -337,6 +341,12 @@ fn the_cart_frame_matches_its_formulas_for_isotropic_and_anisotropic_carts() {
                 acceleration: 2.0 * i as f64 - 3.0,
             };
             let frame = dynamics.frame(&k);
+            // The frame asks the cart's isotropy once for its pose and its
+            // coupling: the same pose and mass properties, bit for bit, as
+            // the cart and the vehicle give on their own.
+            assert_eq!(frame.pose, Some(c.pose(k.angle)));
+            assert_eq!(frame.mass_properties, vehicle.mass_properties(k.angle));
+            assert_eq!(t_is_zero(&frame), c.has_isotropic_inertia());
             let inertia = vehicle.mass_properties(k.angle).inertia;
             let inverse = inertia.try_inverse().unwrap();
             let scale = inverse.abs().max();
