@@ -190,6 +190,21 @@ impl<const B: usize> Ldl<B> {
     }
 }
 
+/// `rhs -= column valuesᵀ`: a fixed unknown's column (of a diagonal block or a
+/// coupling, `column[i]` for row `i`) moved to the right-hand side with its
+/// values (one per axis).
+fn move_to_rhs<const B: usize, const A: usize>(
+    rhs: &mut Rows<B, A>,
+    column: impl Iterator<Item = f64>,
+    values: &[f64; A],
+) {
+    for (row, coefficient) in rhs.iter_mut().zip(column) {
+        for (entry, value) in row.iter_mut().zip(values) {
+            *entry -= coefficient * value;
+        }
+    }
+}
+
 /// Moves the fixed components `fixed` of the unknowns at this knot (values
 /// `values`) out of the diagonal block `d`: their columns go to `rhs`, their
 /// rows and columns become identity and their right-hand side the value.
@@ -201,11 +216,7 @@ fn fix_knot<const B: usize, const A: usize>(
 ) {
     for c in 0..B {
         if fixed[c] {
-            for (row, d_row) in rhs.iter_mut().zip(d.iter()) {
-                for (entry, value) in row.iter_mut().zip(&values[c]) {
-                    *entry -= d_row[c] * value;
-                }
-            }
+            move_to_rhs(rhs, d.iter().map(|row| row[c]), &values[c]);
         }
     }
     for c in 0..B {
@@ -287,11 +298,9 @@ pub(super) fn cholesky_sweep<const B: usize, const A: usize>(
                 // Fixed end derivatives: move their columns of U_{m−1} to this rhs.
                 for c in 0..B {
                     if end.fixed[c] {
-                        for (row, u_row) in r.iter_mut().zip(u.iter_mut()) {
-                            for (entry, value) in row.iter_mut().zip(&end_values[c]) {
-                                *entry -= u_row[c] * value;
-                            }
-                            u_row[c] = 0.0;
+                        move_to_rhs(&mut r, u.iter().map(|row| row[c]), &end_values[c]);
+                        for row in &mut u {
+                            row[c] = 0.0;
                         }
                     }
                 }
@@ -301,11 +310,7 @@ pub(super) fn cholesky_sweep<const B: usize, const A: usize>(
             // Fixed start derivatives: their coupling to knot 1 (L₁ = U₀ᵀ) goes to its rhs.
             for c in 0..B {
                 if start.fixed[c] {
-                    for (row, coupling) in carry_r.iter_mut().zip(&u[c]) {
-                        for (entry, value) in row.iter_mut().zip(&start_values[c]) {
-                            *entry -= coupling * value;
-                        }
-                    }
+                    move_to_rhs(&mut carry_r, u[c].iter().copied(), &start_values[c]);
                     u[c] = [0.0; B];
                 }
             }
