@@ -406,24 +406,25 @@ impl CorridorPlanner {
             max_iter: settings.max_iter.max(400),
             ..equilibrated
         };
-        let first = [
+        let attempts = [
             Some(*settings),
             (!settings.equilibrate).then_some(equilibrated),
+            Some(tight),
         ];
-        for current in first.iter().flatten() {
+        // The last attempt's error is the one returned (there always is one:
+        // the tight attempt runs whenever the others fail).
+        let mut failed = None;
+        for current in attempts.iter().flatten() {
             if stop.is_some_and(Stop::requested) {
                 return Err(PlanError::Interrupted);
             }
             match self.solve_verified(qp, data, current, stop) {
                 Err(PlanError::Interrupted) => return Err(PlanError::Interrupted),
-                Err(_) => {}
+                Err(error) => failed = Some(error),
                 solved => return solved,
             }
         }
-        if stop.is_some_and(Stop::requested) {
-            return Err(PlanError::Interrupted);
-        }
-        self.solve_verified(qp, data, &tight, stop)
+        Err(failed.unwrap_or_else(|| qp.infeasible()))
     }
 
     /// One solve whose solution satisfies every row of `data` ([`VIOLATION_TOLERANCE`]).
