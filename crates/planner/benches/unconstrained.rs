@@ -1,7 +1,8 @@
 //! The banded unconstrained solve (`hermite::solve`): random unit steps, 1 s
 //! segments, degree 7, minimum snap, at rest at both ends, for 4 to 100 000
-//! segments. Targets (issue 3): ≤ 2 µs for 4 segments, ≤ 8 µs for 19, ≤ 40 µs
-//! for 99 and ≤ 1 µs per segment up to 100 000.
+//! segments. Targets (issue 19): ≤ 0.6 µs for 4 segments, ≤ 2 µs for 19,
+//! ≤ 10 µs for 99, and linear growth to 100 000 (issue 3's ≤ 2 / 8 / 40 µs and
+//! 1 µs per segment are met); `docs/benchmarks.md` has the figures.
 #![allow(missing_docs, clippy::unwrap_used, clippy::expect_used)]
 
 // Each bench uses one of the shared problem generators.

@@ -63,9 +63,9 @@ impl CorridorPlanner {
         };
         let margin = settings.active_set_margin;
         let mut active = vec![false; full.inequalities()];
-        let mut x = qp.complete(start);
+        let (mut x, mut residual) = qp.complete(start);
         let mut stats = SolveStats::default();
-        let initial = qp.activate(&x, margin, &mut active);
+        let initial = qp.activate(&residual, margin, &mut active);
         if initial == 0 {
             return Ok((x, stats));
         }
@@ -86,9 +86,9 @@ impl CorridorPlanner {
             match self.solve_once(qp, &data, &rough, stop) {
                 Ok((y, round)) => {
                     stats.add(&round);
-                    let rough_optimum = qp.complete(&y[..qp.trajectory_unknowns()]);
+                    let (_, rough_residual) = qp.complete(&y[..qp.trajectory_unknowns()]);
                     qp.activate(
-                        &rough_optimum,
+                        &rough_residual,
                         settings.active_set_rough_margin,
                         &mut active,
                     );
@@ -107,12 +107,12 @@ impl CorridorPlanner {
             };
             let (y, round) = self.solve_scaled(qp, data, settings, stop)?;
             stats.add(&round);
-            x = qp.complete(&y[..qp.trajectory_unknowns()]);
-            if qp.activate(&x, margin, &mut active) == 0 {
+            (x, residual) = qp.complete(&y[..qp.trajectory_unknowns()]);
+            if qp.activate(&residual, margin, &mut active) == 0 {
                 break;
             }
         }
-        match full.violation_error(&x, &stats) {
+        match full.violation_error(&residual, &stats) {
             None => Ok((x, stats)),
             Some(error) => Err(error),
         }
@@ -120,26 +120,32 @@ impl CorridorPlanner {
 }
 
 impl CorridorQp {
-    /// The full problem's unknowns from the trajectory unknowns `y`: the lifted
+    /// The full problem's unknowns `x` from the trajectory unknowns `y`, the lifted
     /// offsets from their definition rows (each lifted column's first entry, in an
-    /// equality row that no other lifted column enters).
-    fn complete(&self, y: &[f64]) -> Vec<f64> {
+    /// equality row that no other lifted column enters), and the full residual
+    /// `A x − b`. The lifted columns come last, so adding their entries to the
+    /// residual of `y` is the same sum, in the same order, as the residual of `x`.
+    fn complete(&self, y: &[f64]) -> (Vec<f64>, Vec<f64>) {
         let a = &self.full.a;
-        let residual = self.full.residual(y);
+        let mut residual = self.full.residual(y);
         let mut x = y.to_vec();
-        x.extend((y.len()..a.n).map(|column| {
-            let idx = a.colptr[column];
-            -residual[a.rowval[idx]] / a.nzval[idx]
-        }));
-        x
+        for column in y.len()..a.n {
+            let entries = a.colptr[column]..a.colptr[column + 1];
+            let value = -residual[a.rowval[entries.start]] / a.nzval[entries.start];
+            for idx in entries {
+                residual[a.rowval[idx]] += a.nzval[idx] * value;
+            }
+            x.push(value);
+        }
+        (x, residual)
     }
 
-    /// Marks as active every inequality row that `x` violates or meets within
-    /// `margin` of its corridor's width; returns how many were added.
-    fn activate(&self, x: &[f64], margin: f64, active: &mut [bool]) -> usize {
+    /// Marks as active every inequality row whose residual (`A x − b` of the full
+    /// problem) is a violation or within `margin` of its corridor's width; returns
+    /// how many were added.
+    fn activate(&self, residual: &[f64], margin: f64, active: &mut [bool]) -> usize {
         let full = &self.full;
         let equalities = full.equalities;
-        let residual = full.residual(x);
         let mut added = 0;
         for ((r, is_active), &(_, metres, width)) in residual[equalities..]
             .iter()
@@ -214,6 +220,46 @@ impl CorridorQp {
             b,
             equalities: kept_equalities,
             row_meta,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use nalgebra::Vector3;
+
+    use crate::{CorridorMode, PlanRequest};
+
+    use super::CorridorQp;
+
+    /// `complete`'s residual, built from the residual of the trajectory unknowns,
+    /// is the residual of the completed point bit for bit, with the definition
+    /// rows met.
+    #[test]
+    fn the_completed_residual_is_the_residual_of_the_completed_point() {
+        let waypoints: Vec<Vector3<f64>> = (0..7)
+            .map(|i| {
+                let t = f64::from(i);
+                Vector3::new(t, (0.9 * t).sin(), 0.3 * (1.3 * t).cos())
+            })
+            .collect();
+        for mode in [CorridorMode::Sampled, CorridorMode::Guaranteed] {
+            let mut request = PlanRequest::new(waypoints.clone(), vec![1.0; 6]);
+            request.corridor = Some(vec![0.05; 6]);
+            request.corridor_mode = mode;
+            let qp = CorridorQp::build(&request, &[1.0, 0.7, 1.2, 1.0, 0.9, 1.1]).unwrap();
+            let start = qp.unconstrained.clone().unwrap();
+            let (x, residual) = qp.complete(&start);
+            assert_eq!(x.len(), qp.full.a.n);
+            assert!(x.len() > start.len(), "the problem has lifted offsets");
+            let direct = qp.full.residual(&x);
+            assert_eq!(
+                residual.iter().map(|r| r.to_bits()).collect::<Vec<_>>(),
+                direct.iter().map(|r| r.to_bits()).collect::<Vec<_>>()
+            );
+            let equalities = qp.full.equalities;
+            assert!(equalities > 0);
+            assert!(residual[..equalities].iter().all(|r| r.abs() < 1e-12));
         }
     }
 }

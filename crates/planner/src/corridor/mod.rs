@@ -436,7 +436,7 @@ impl CorridorPlanner {
         stop: Option<&Stop>,
     ) -> Result<(Vec<f64>, SolveStats), PlanError> {
         let (y, stats) = self.solve_once(qp, data, settings, stop)?;
-        match data.violation_error(&y, &stats) {
+        match data.violation_error(&data.residual(&y), &stats) {
             None => Ok((y, stats)),
             Some(error) => Err(error),
         }
@@ -898,10 +898,11 @@ impl QpData {
         })
     }
 
-    /// [`PlanError::Inaccurate`] if `y` (solved in `stats.iterations`) violates a
-    /// corridor row by more than [`VIOLATION_TOLERANCE`] of its width.
-    fn violation_error(&self, y: &[f64], stats: &SolveStats) -> Option<PlanError> {
-        let ((excess, metres, fraction), segment) = self.worst_violation(y);
+    /// [`PlanError::Inaccurate`] if the point of `residual` ([`Self::residual`], solved
+    /// in `stats.iterations`) violates a corridor row by more than
+    /// [`VIOLATION_TOLERANCE`] of its width.
+    fn violation_error(&self, residual: &[f64], stats: &SolveStats) -> Option<PlanError> {
+        let ((excess, metres, fraction), segment) = self.worst_violation(residual);
         (excess > 0.0).then_some(PlanError::Inaccurate {
             status: SolverStatus::Solved,
             iterations: stats.iterations,
@@ -925,10 +926,10 @@ impl QpData {
         residual
     }
 
-    /// The worst violation of a corridor row by `y` beyond [`VIOLATION_TOLERANCE`] of the
-    /// width: `((excess, metres, fraction of the width), segment)`, `excess > 0` if any.
-    fn worst_violation(&self, y: &[f64]) -> ((f64, f64, f64), usize) {
-        let residual = self.residual(y);
+    /// The worst violation of a row, from its `residual` ([`Self::residual`]), beyond
+    /// [`VIOLATION_TOLERANCE`] of the width: `((excess, metres, fraction of the width),
+    /// segment)`, `excess > 0` if any.
+    fn worst_violation(&self, residual: &[f64]) -> ((f64, f64, f64), usize) {
         let mut worst = ((0.0, 0.0, 0.0), 0);
         for (row, (r, &(segment, metres, width))) in residual.iter().zip(&self.row_meta).enumerate()
         {
