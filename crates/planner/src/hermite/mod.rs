@@ -306,7 +306,11 @@ pub fn solve(request: &PlanRequest, durations: &[f64]) -> Result<Trajectory, Pla
     let n1 = request.degree + 1;
     let m = durations.len();
     let scaling = Scaling::new(&request.waypoints, durations);
-    let mut coefficients = vec![0.0; m * 3 * n1];
+    // Not `vec![0.0; …]`: that is calloc, which skips glibc's thread cache and
+    // takes its slow path even for a few segments' buffer (the writer stores
+    // every coefficient anyway).
+    let mut coefficients = Vec::with_capacity(m * 3 * n1);
+    coefficients.resize(m * 3 * n1, 0.0);
     let scaled_cost = with_band!(
         k - 1,
         solve_request(request, durations, &scaling, &mut coefficients)
