@@ -29,6 +29,7 @@
 //! # Ok::<(), quadcart_planner::PlanError>(())
 //! ```
 
+use std::borrow::Cow;
 use std::cell::RefCell;
 
 pub mod corridor;
@@ -104,8 +105,8 @@ fn plan_stoppable(
 ) -> Result<Trajectory, PlanError> {
     request.validate()?;
     let durations = match &request.durations {
-        Some(d) => d.clone(),
-        None => timing::allocate(request)?,
+        Some(d) => Cow::Borrowed(d.as_slice()),
+        None => Cow::Owned(timing::allocate(request)?),
     };
     // One corridor planner for every solve of this call (refinement repeats the shape).
     let planner = RefCell::new(corridor::CorridorPlanner::new());
@@ -119,7 +120,7 @@ fn plan_stoppable(
         }
     };
     let durations = match (request.durations.is_none(), request.time_penalty) {
-        (true, Some(penalty)) => timing::refine(&durations, penalty, &solve)?,
+        (true, Some(penalty)) => Cow::Owned(timing::refine(&durations, penalty, &solve)?),
         _ => durations,
     };
     let trajectory = solve(&durations)?;

@@ -14,7 +14,8 @@
 //! - `quaternion`: vectorised quaternion helpers on `(N, 4)` arrays.
 //! - `vehicle`: `Vehicle`, `Rotor`, `Cart`.
 //! - `estimator`: `ParameterEkf` and `identify` (the GIL is released while identifying).
-//! - `planner`: `plan` and `Trajectory` (the GIL is released while solving).
+//! - `planner`: `plan` and `Trajectory` (the GIL is released while solving, but for a
+//!   single banded solve).
 //! - `simulate`: `hover_command` and `simulate_open_loop` (the GIL is released
 //!   while integrating).
 //! - `control`: `Controller`, one tracking step per call.

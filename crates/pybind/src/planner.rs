@@ -1,11 +1,13 @@
 //! `plan` and `Trajectory`: quadcart-planner's minimum-snap trajectories.
 //!
-//! The GIL is released while solving. Errors are `quadcart.PlanError`.
+//! The GIL is released while solving a corridor QP or allocating the segment
+//! times, and Ctrl-C stops such a plan; a single banded solve (durations given,
+//! no corridor: at most about 2 ms) keeps it. Errors are `quadcart.PlanError`.
 
 use nalgebra::Vector3;
 use pyo3::prelude::*;
 use quadcart_planner::{
-    CorridorMode, EndConditions, Method, PlanError, PlanRequest, Trajectory, plan_until,
+    CorridorMode, EndConditions, Method, PlanError, PlanRequest, Trajectory, plan_until, plan_with,
 };
 
 use pyo3::types::PyDict;
@@ -151,12 +153,21 @@ pub fn plan(
             time_penalty,
             waypoints,
         };
-        let signals = SignalWatch::default();
-        let stop = signals.stop();
-        let planned = py.detach(|| plan_until(&request, Method::Auto, &stop));
-        if let Some(interrupt) = signals.take() {
-            return Err(interrupt);
-        }
+        let planned = if request.durations.is_some() && !request.has_corridor() {
+            // One banded solve: about 1 µs at a few segments and 2 ms at the
+            // 10 000-segment limit. Releasing the GIL and watching for signals
+            // would cost a tenth of a small plan; a Ctrl-C meanwhile is raised
+            // as the call returns.
+            plan_with(&request, Method::Auto)
+        } else {
+            let signals = SignalWatch::default();
+            let stop = signals.stop();
+            let planned = py.detach(|| plan_until(&request, Method::Auto, &stop));
+            if let Some(interrupt) = signals.take() {
+                return Err(interrupt);
+            }
+            planned
+        };
         Ok(PyTrajectory {
             inner: planned.py()?,
         })
