@@ -472,6 +472,17 @@ impl PlanRequest {
             .as_ref()
             .is_some_and(|w| w.iter().any(|x| x.is_finite()))
     }
+
+    /// Whether [`crate::plan`] answers this request with one banded solve
+    /// ([`crate::hermite`]): durations given and no finite corridor. Such a plan
+    /// takes `O(m)` time, about 2 ms at the segment limit, and asks a
+    /// [`crate::Stop`] only once, before it starts; the others allocate the
+    /// times (refining them with a solve per round under a time penalty) or
+    /// solve corridor QPs, whose iterations ask it too.
+    #[must_use]
+    pub fn is_one_banded_solve(&self) -> bool {
+        self.durations.is_some() && !self.has_corridor()
+    }
 }
 
 /// `Ok` if `t` (s) is a segment duration within

@@ -977,3 +977,53 @@ fn hopelessly_disparate_durations_are_refused() {
         );
     }
 }
+
+/// `is_one_banded_solve` holds exactly for durations given and no finite
+/// corridor, and then `plan` is `hermite::solve`, bit for bit, asking its stop
+/// once.
+#[test]
+fn one_banded_solve_is_what_plan_does_with_durations_and_no_corridor() {
+    use std::sync::Arc;
+    use std::sync::atomic::{AtomicUsize, Ordering};
+
+    use quadcart_planner::{Method, Stop, plan_until};
+
+    let request = random_walk(12, 7);
+    assert!(request.durations.is_some() && request.is_one_banded_solve());
+    let mut infinite = request.clone();
+    infinite.corridor = Some(vec![f64::INFINITY; 12]);
+    assert!(infinite.is_one_banded_solve());
+    let mut corridor = request.clone();
+    corridor.corridor = Some(vec![f64::INFINITY; 12]);
+    corridor.corridor.as_mut().unwrap()[3] = 0.5;
+    assert!(!corridor.is_one_banded_solve());
+    let mut timed = request.clone();
+    timed.durations = None;
+    timed.max_speed = Some(2.0);
+    timed.max_acceleration = Some(2.0);
+    assert!(!timed.is_one_banded_solve());
+
+    let asked = Arc::new(AtomicUsize::new(0));
+    let counter = Arc::clone(&asked);
+    let stop = Stop::new(move || {
+        counter.fetch_add(1, Ordering::Relaxed);
+        false
+    });
+    let planned = plan_until(&request, Method::Auto, &stop).unwrap();
+    assert_eq!(asked.load(Ordering::Relaxed), 1);
+    let durations = request.durations.clone().unwrap();
+    let direct = hermite::solve(&request, &durations).unwrap();
+    assert_eq!(planned.cost().to_bits(), direct.cost().to_bits());
+    assert_eq!(
+        planned
+            .coefficients()
+            .iter()
+            .map(|c| c.to_bits())
+            .collect::<Vec<_>>(),
+        direct
+            .coefficients()
+            .iter()
+            .map(|c| c.to_bits())
+            .collect::<Vec<_>>()
+    );
+}

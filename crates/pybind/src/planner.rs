@@ -153,11 +153,11 @@ pub fn plan(
             time_penalty,
             waypoints,
         };
-        let planned = if request.durations.is_some() && !request.has_corridor() {
-            // One banded solve: about 1 µs at a few segments and 2 ms at the
-            // 10 000-segment limit. Releasing the GIL and watching for signals
-            // would cost a tenth of a small plan; a Ctrl-C meanwhile is raised
-            // as the call returns.
+        let planned = if request.is_one_banded_solve() {
+            // About 1 µs at a few segments and 2 ms at the 10 000-segment
+            // limit: releasing the GIL and watching for signals would cost a
+            // tenth of a small plan; a Ctrl-C meanwhile is raised as the call
+            // returns.
             plan_with(&request, Method::Auto)
         } else {
             let signals = SignalWatch::default();
