@@ -93,9 +93,9 @@ impl Trajectory {
         ))
     }
 
-    /// [`Trajectory::new`] for a solver that has checked the shapes and every
-    /// coefficient finite itself, as it wrote them: the same trajectory without
-    /// a second scan of the coefficients.
+    /// [`Trajectory::new`] for a solver that has checked the shapes, the cost
+    /// and every coefficient finite itself, as it wrote them: the same
+    /// trajectory without a second scan of the coefficients.
     pub(crate) fn from_finite(
         waypoints: Vec<Vector3<f64>>,
         durations: Vec<f64>,
@@ -107,7 +107,7 @@ impl Trajectory {
     ) -> Self {
         let m = durations.len();
         debug_assert!(waypoints.len() == m + 1 && coefficients.len() == m * 3 * (degree + 1));
-        debug_assert!(all_finite(&coefficients));
+        debug_assert!(all_finite(&coefficients) && cost.is_finite());
         let mut starts = Vec::with_capacity(m + 1);
         let mut t = 0.0;
         starts.push(t);
